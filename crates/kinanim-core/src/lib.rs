@@ -1,0 +1,363 @@
+//! kinanim's data model.
+//!
+//! One convention, stated once: a [`Trial`] holds named markers × frames × 3 coordinates, `f64`,
+//! in **metres** (SI inside; readers convert from the file's units). Planar (2-D) data have
+//! `dims == 2` and z stored as `0.0`. A missing sample is `NaN` in every coordinate and carries
+//! [`Provenance::Missing`]; missing samples are data, never errors.
+//!
+//! Frames are indexed `0..n_frames` inside; `frame_numbers` keeps the numbers as the file wrote
+//! them (1-based when the file has none), for reporting.
+
+use std::fmt;
+
+/// Where a sample came from.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+pub enum Provenance {
+    /// As read from the file (after unit conversion).
+    Raw,
+    /// Filled in by interpolation across a gap.
+    Interpolated,
+    /// Replaced by a filtered value.
+    Filtered,
+    /// Not present: the coordinates are NaN.
+    Missing,
+}
+
+/// A length unit a file can be written in.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+pub enum LengthUnit {
+    Millimetre,
+    Centimetre,
+    Metre,
+}
+
+impl LengthUnit {
+    /// Metres per one of this unit.
+    pub fn metres_per_unit(self) -> f64 {
+        match self {
+            LengthUnit::Millimetre => 1e-3,
+            LengthUnit::Centimetre => 1e-2,
+            LengthUnit::Metre => 1.0,
+        }
+    }
+
+    /// The unit named by `s` (`mm`, `cm`, `m`, and spelled-out forms), case-insensitively.
+    pub fn parse(s: &str) -> Option<LengthUnit> {
+        match s.trim().to_ascii_lowercase().as_str() {
+            "mm" | "millimeter" | "millimeters" | "millimetre" | "millimetres" => {
+                Some(LengthUnit::Millimetre)
+            }
+            "cm" | "centimeter" | "centimeters" | "centimetre" | "centimetres" => {
+                Some(LengthUnit::Centimetre)
+            }
+            "m" | "meter" | "meters" | "metre" | "metres" => Some(LengthUnit::Metre),
+            _ => None,
+        }
+    }
+
+    /// The short symbol written to files: `mm`, `cm` or `m`.
+    pub fn symbol(self) -> &'static str {
+        match self {
+            LengthUnit::Millimetre => "mm",
+            LengthUnit::Centimetre => "cm",
+            LengthUnit::Metre => "m",
+        }
+    }
+}
+
+impl fmt::Display for LengthUnit {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.write_str(self.symbol())
+    }
+}
+
+/// One marker's samples over a trial.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Marker {
+    /// Unique name within the trial (a repeated file label gets a suffix, see [`unique_names`]).
+    pub name: String,
+    /// The label exactly as the file wrote it (may repeat across markers, may be empty).
+    pub label: String,
+    /// Position per frame, metres; `[NaN; 3]` where missing.
+    pub positions_m: Vec<[f64; 3]>,
+    /// Provenance per frame.
+    pub provenance: Vec<Provenance>,
+}
+
+impl Marker {
+    /// A marker whose provenance is derived from the samples: `Raw` where present, `Missing`
+    /// where any coordinate is NaN (and then all coordinates are set to NaN).
+    pub fn from_raw(
+        name: impl Into<String>,
+        label: impl Into<String>,
+        mut positions_m: Vec<[f64; 3]>,
+    ) -> Marker {
+        let provenance = positions_m
+            .iter_mut()
+            .map(|p| {
+                if p.iter().any(|c| !c.is_finite()) {
+                    *p = [f64::NAN; 3];
+                    Provenance::Missing
+                } else {
+                    Provenance::Raw
+                }
+            })
+            .collect();
+        Marker {
+            name: name.into(),
+            label: label.into(),
+            positions_m,
+            provenance,
+        }
+    }
+
+    /// Whether frame `i` has a sample.
+    pub fn is_present(&self, i: usize) -> bool {
+        self.provenance
+            .get(i)
+            .is_some_and(|p| *p != Provenance::Missing)
+    }
+
+    /// Number of frames with a sample.
+    pub fn present_count(&self) -> usize {
+        self.provenance
+            .iter()
+            .filter(|p| **p != Provenance::Missing)
+            .count()
+    }
+}
+
+/// Analog channels kept from a file (C3D), in the file's scaled units.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct Analog {
+    pub sample_rate_hz: f64,
+    pub labels: Vec<String>,
+    pub units: Vec<String>,
+    /// One vector of samples per channel.
+    pub channels: Vec<Vec<f64>>,
+}
+
+/// A trial: markers sampled at a fixed rate.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Trial {
+    /// 2 for planar data, 3 for spatial data.
+    pub dims: usize,
+    pub sample_rate_hz: f64,
+    /// Frame numbers as the file numbered them, one per frame.
+    pub frame_numbers: Vec<i64>,
+    /// Time of the first frame, seconds (frame i is at `start_time_s + i / sample_rate_hz`).
+    pub start_time_s: f64,
+    pub markers: Vec<Marker>,
+    /// The unit the file stored lengths in (the data are converted to metres).
+    pub source_unit: LengthUnit,
+    pub analog: Option<Analog>,
+    /// Things the reader noticed and the user should hear about (never errors).
+    pub warnings: Vec<String>,
+}
+
+impl Trial {
+    pub fn n_frames(&self) -> usize {
+        self.frame_numbers.len()
+    }
+
+    /// Time of frame `i`, seconds.
+    pub fn time_s(&self, i: usize) -> f64 {
+        self.start_time_s + i as f64 / self.sample_rate_hz
+    }
+
+    pub fn marker(&self, name: &str) -> Option<&Marker> {
+        self.markers.iter().find(|m| m.name == name)
+    }
+
+    pub fn marker_names(&self) -> Vec<&str> {
+        self.markers.iter().map(|m| m.name.as_str()).collect()
+    }
+
+    /// Checks the invariants every reader and transform must keep; returns what is broken.
+    pub fn check(&self) -> Result<(), InvariantError> {
+        let n = self.n_frames();
+        if !(self.sample_rate_hz.is_finite() && self.sample_rate_hz > 0.0) {
+            return Err(InvariantError::SampleRate {
+                sample_rate_hz: self.sample_rate_hz,
+            });
+        }
+        if self.dims != 2 && self.dims != 3 {
+            return Err(InvariantError::Dims { dims: self.dims });
+        }
+        for m in &self.markers {
+            if m.positions_m.len() != n || m.provenance.len() != n {
+                return Err(InvariantError::Length {
+                    marker: m.name.clone(),
+                    samples: m.positions_m.len(),
+                    frames: n,
+                });
+            }
+        }
+        let mut names: Vec<&str> = self.marker_names();
+        names.sort_unstable();
+        if let Some(w) = names.windows(2).find(|w| w[0] == w[1]) {
+            return Err(InvariantError::DuplicateName {
+                name: w[0].to_string(),
+            });
+        }
+        Ok(())
+    }
+}
+
+/// A broken [`Trial`] invariant (a bug in whoever built the trial).
+#[derive(Debug, thiserror::Error, PartialEq)]
+pub enum InvariantError {
+    #[error("sample rate {sample_rate_hz} Hz is not a positive finite number")]
+    SampleRate { sample_rate_hz: f64 },
+    #[error("dims is {dims}; expected 2 or 3")]
+    Dims { dims: usize },
+    #[error("marker {marker:?} has {samples} samples for {frames} frames")]
+    Length {
+        marker: String,
+        samples: usize,
+        frames: usize,
+    },
+    #[error("marker name {name:?} appears twice")]
+    DuplicateName { name: String },
+}
+
+/// Makes labels unique: an empty label becomes `unnamed_K` (K its 1-based position), a repeated
+/// one gets `_2`, `_3` … (skipping names already taken). Returns the names and one warning per
+/// renamed label.
+pub fn unique_names(labels: &[String]) -> (Vec<String>, Vec<String>) {
+    use std::collections::HashSet;
+    let mut taken: HashSet<String> = HashSet::new();
+    // Names that appear once and are not empty keep their name: reserve them first so a suffix
+    // never steals a later marker's own name.
+    let mut counts = std::collections::HashMap::<&str, usize>::new();
+    for l in labels {
+        *counts.entry(l.as_str()).or_default() += 1;
+    }
+    for l in labels {
+        if !l.is_empty() {
+            taken.insert(l.clone());
+        }
+    }
+    let mut seen: HashSet<&str> = HashSet::new();
+    let mut names = Vec::with_capacity(labels.len());
+    let mut warnings = Vec::new();
+    for (k, l) in labels.iter().enumerate() {
+        if l.is_empty() {
+            let mut name = format!("unnamed_{}", k + 1);
+            let mut n = 2;
+            while taken.contains(&name) {
+                name = format!("unnamed_{}_{n}", k + 1);
+                n += 1;
+            }
+            taken.insert(name.clone());
+            warnings.push(format!(
+                "marker {} has an empty label; named it {name:?}",
+                k + 1
+            ));
+            names.push(name);
+        } else if seen.insert(l.as_str()) {
+            names.push(l.clone());
+        } else {
+            let mut n = 2;
+            let mut name = format!("{l}_{n}");
+            while taken.contains(&name) {
+                n += 1;
+                name = format!("{l}_{n}");
+            }
+            taken.insert(name.clone());
+            warnings.push(format!(
+                "label {l:?} appears {} times; marker {} renamed {name:?}",
+                counts[l.as_str()],
+                k + 1
+            ));
+            names.push(name);
+        }
+    }
+    (names, warnings)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn unique_names_suffixes_repeats_and_names_empty_labels() {
+        let labels: Vec<String> = ["RKNE", "RKNE_2", "RKNE", "", "A", "A"]
+            .iter()
+            .map(|s| s.to_string())
+            .collect();
+        let (names, warnings) = unique_names(&labels);
+        assert_eq!(names, ["RKNE", "RKNE_2", "RKNE_3", "unnamed_4", "A", "A_2"]);
+        assert_eq!(warnings.len(), 3);
+    }
+
+    #[test]
+    fn from_raw_marks_any_nan_coordinate_missing() {
+        let m = Marker::from_raw("a", "a", vec![[1.0, 2.0, 0.0], [f64::NAN, 1.0, 0.0]]);
+        assert_eq!(m.provenance, [Provenance::Raw, Provenance::Missing]);
+        assert!(m.positions_m[1].iter().all(|c| c.is_nan()));
+        assert_eq!(m.present_count(), 1);
+    }
+
+    #[test]
+    fn units_convert_to_metres() {
+        assert_eq!(LengthUnit::parse("MM"), Some(LengthUnit::Millimetre));
+        assert_eq!(
+            LengthUnit::parse("cm").map(|u| u.metres_per_unit()),
+            Some(1e-2)
+        );
+        assert_eq!(LengthUnit::parse("furlong"), None);
+    }
+}
+
+/// Finding the shared test data and deciding whether a missing tool or file skips or fails.
+///
+/// Tests read real data from `shared/` beside the workspace (found by walking up from a crate's
+/// `CARGO_MANIFEST_DIR`) or from `KINANIM_SHARED`. Under `KINANIM_REQUIRE_TOOLS=1` a missing one
+/// is a failure instead of a skip.
+pub mod testdata {
+    use std::path::{Path, PathBuf};
+
+    /// Whether `KINANIM_REQUIRE_TOOLS=1` is set.
+    pub fn tools_required() -> bool {
+        std::env::var("KINANIM_REQUIRE_TOOLS").is_ok_and(|v| v == "1")
+    }
+
+    /// The shared folder (holding `data/` and `reference/`), if it can be found.
+    pub fn shared_dir(manifest_dir: &str) -> Option<PathBuf> {
+        if let Ok(p) = std::env::var("KINANIM_SHARED") {
+            let p = PathBuf::from(p);
+            return p.join("data").is_dir().then_some(p);
+        }
+        let mut dir: Option<&Path> = Some(Path::new(manifest_dir));
+        while let Some(d) = dir {
+            for cand in [d.join("shared"), d.join("..").join("shared")] {
+                if cand.join("data").is_dir() && cand.join("reference").is_dir() {
+                    return Some(cand);
+                }
+            }
+            dir = d.parent();
+        }
+        None
+    }
+
+    /// The shared folder, or `None` after printing why the calling test skips. Panics (fails the
+    /// test) when `KINANIM_REQUIRE_TOOLS=1`.
+    pub fn shared_or_skip(manifest_dir: &str, test: &str) -> Option<PathBuf> {
+        match shared_dir(manifest_dir) {
+            Some(p) => Some(p),
+            None => {
+                skip_or_fail(test, "shared data folder not found (set KINANIM_SHARED)");
+                None
+            }
+        }
+    }
+
+    /// Prints that `test` skips for `reason`, or panics when tools are required.
+    pub fn skip_or_fail(test: &str, reason: &str) {
+        if tools_required() {
+            panic!("{test}: {reason}, and KINANIM_REQUIRE_TOOLS=1");
+        }
+        eprintln!("SKIP {test}: {reason}");
+    }
+}

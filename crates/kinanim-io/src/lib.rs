@@ -1,0 +1,197 @@
+//! kinanim's readers and writers.
+//!
+//! Every reader returns a [`Trial`] in metres; every error says which file, where in it (line
+//! and column for text, byte offset for binary) and what was expected. Readers never panic on
+//! input. Writers write to a temporary file beside the target and rename it into place, so a
+//! failed write leaves nothing half-written, and the same trial always gives the same bytes.
+
+use std::path::{Path, PathBuf};
+
+use kinanim_core::{LengthUnit, Trial};
+
+pub mod c3d;
+pub mod csv;
+pub mod text;
+pub mod trc;
+
+/// What a reader may be told from outside the file.
+#[derive(Clone, Debug, Default)]
+pub struct ReadOptions {
+    /// Sample rate, Hz: wins over the file's time column or stated rate.
+    pub rate_hz: Option<f64>,
+    /// The file's length unit when the file does not say (or says wrongly).
+    pub units: Option<LengthUnit>,
+}
+
+/// Everything that can go wrong reading a trial.
+#[derive(Debug, thiserror::Error)]
+pub enum ReadError {
+    #[error("{}: cannot read: {source}", path.display())]
+    Io {
+        path: PathBuf,
+        source: std::io::Error,
+    },
+    #[error("{}: unknown format {extension:?}; expected .csv, .txt, .tsv, .trc or .c3d", path.display())]
+    UnknownFormat { path: PathBuf, extension: String },
+    #[error("{}: the file is empty", path.display())]
+    Empty { path: PathBuf },
+    #[error("{}: line {line}: no data rows after the header", path.display())]
+    NoData { path: PathBuf, line: usize },
+    /// A text file does not say what it must at a place.
+    #[error("{}:{line}:{column}: expected {expected}, found {found:?}", path.display())]
+    Syntax {
+        path: PathBuf,
+        line: usize,
+        column: usize,
+        expected: String,
+        found: String,
+    },
+    #[error("{}:{line}:{column}: marker name {name:?} appears twice in the header", path.display())]
+    DuplicateName {
+        path: PathBuf,
+        line: usize,
+        column: usize,
+        name: String,
+    },
+    #[error("{}:{line}: time goes backwards ({time_s} s after {previous_s} s)", path.display())]
+    TimeBackwards {
+        path: PathBuf,
+        line: usize,
+        time_s: f64,
+        previous_s: f64,
+    },
+    #[error("{}: no sample rate: give --rate-hz or a time column", path.display())]
+    NoRate { path: PathBuf },
+    /// A binary file holds something other than what the format allows at an offset.
+    #[error("{}: byte {offset}: expected {expected}", path.display())]
+    Binary {
+        path: PathBuf,
+        offset: u64,
+        expected: String,
+    },
+}
+
+/// Everything that can go wrong writing a trial.
+#[derive(Debug, thiserror::Error)]
+pub enum WriteError {
+    #[error("{}: cannot write: {source}", path.display())]
+    Io {
+        path: PathBuf,
+        source: std::io::Error,
+    },
+    #[error("{}: unknown output format {extension:?}; expected .csv or .trc", path.display())]
+    UnknownFormat { path: PathBuf, extension: String },
+    #[error("{}: {format} cannot hold {what}", path.display())]
+    Unsupported {
+        path: PathBuf,
+        format: &'static str,
+        what: String,
+    },
+}
+
+/// The formats kinanim reads, chosen from a file's extension.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Format {
+    /// Wide CSV, `frame,time_s,NAME_x,NAME_y[,NAME_z],…`.
+    Csv,
+    /// Tab/space separated text as Tracker and Winter's table write it.
+    Text,
+    /// OpenSim TRC.
+    Trc,
+    /// C3D.
+    C3d,
+}
+
+impl Format {
+    pub fn from_path(path: &Path) -> Option<Format> {
+        let ext = path.extension()?.to_str()?.to_ascii_lowercase();
+        match ext.as_str() {
+            "csv" => Some(Format::Csv),
+            "txt" | "tsv" | "dat" => Some(Format::Text),
+            "trc" => Some(Format::Trc),
+            "c3d" => Some(Format::C3d),
+            _ => None,
+        }
+    }
+}
+
+fn extension_of(path: &Path) -> String {
+    path.extension()
+        .and_then(|e| e.to_str())
+        .unwrap_or("")
+        .to_string()
+}
+
+/// Reads a trial, the format chosen by extension.
+pub fn read_trial(path: &Path, options: &ReadOptions) -> Result<Trial, ReadError> {
+    let format = Format::from_path(path).ok_or_else(|| ReadError::UnknownFormat {
+        path: path.to_path_buf(),
+        extension: extension_of(path),
+    })?;
+    let bytes = std::fs::read(path).map_err(|source| ReadError::Io {
+        path: path.to_path_buf(),
+        source,
+    })?;
+    if bytes.is_empty() {
+        return Err(ReadError::Empty {
+            path: path.to_path_buf(),
+        });
+    }
+    match format {
+        Format::Csv => csv::parse(path, &bytes, options),
+        Format::Text => text::parse(path, &bytes, options),
+        Format::Trc => trc::parse(path, &bytes, options),
+        Format::C3d => c3d::parse(path, &bytes, options),
+    }
+}
+
+/// Writes a trial, the format chosen by extension (`.csv` or `.trc`).
+pub fn write_trial(path: &Path, trial: &Trial) -> Result<(), WriteError> {
+    let bytes = match Format::from_path(path) {
+        Some(Format::Csv) => csv::to_bytes(trial),
+        Some(Format::Trc) => trc::to_bytes(trial),
+        _ => {
+            return Err(WriteError::UnknownFormat {
+                path: path.to_path_buf(),
+                extension: extension_of(path),
+            })
+        }
+    };
+    write_atomic(path, &bytes)
+}
+
+/// Writes `bytes` to a temporary file beside `path`, then renames it over `path`.
+pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<(), WriteError> {
+    use std::io::Write;
+    let err = |source| WriteError::Io {
+        path: path.to_path_buf(),
+        source,
+    };
+    let dir = match path.parent() {
+        Some(d) if !d.as_os_str().is_empty() => d.to_path_buf(),
+        _ => PathBuf::from("."),
+    };
+    let file_name = path.file_name().and_then(|n| n.to_str()).unwrap_or("out");
+    let tmp = dir.join(format!(".{file_name}.tmp{}", std::process::id()));
+    let result = (|| {
+        let mut f = std::fs::File::create(&tmp)?;
+        f.write_all(bytes)?;
+        f.sync_all()?;
+        std::fs::rename(&tmp, path)
+    })();
+    if result.is_err() {
+        let _ = std::fs::remove_file(&tmp);
+    }
+    result.map_err(err)
+}
+
+/// Formats a float with the shortest representation that reads back to the same value; NaN
+/// (a missing sample) becomes the empty string.
+pub fn fmt_f64(x: f64) -> String {
+    if x.is_nan() {
+        String::new()
+    } else {
+        // Rust's Display for f64 is the shortest string that round-trips.
+        format!("{x}")
+    }
+}
