@@ -1,1 +1,422 @@
-//! stub
+//! Planar kinematics, the paper's §3.1.
+//!
+//! Conventions: the lab frame has x toward the target, y up, z to the thrower's right
+//! (right-handed); pictures look from +z, and angles are positive counterclockwise seen from
+//! there. Angles are radians inside.
+//!
+//! Per frame: segment vectors `v_k = p_(k+1) − p_k` and their lengths; the signed joint angle α
+//! at each inner marker between the reversed incoming and the outgoing segment,
+//! `α = atan2(−v_k × v_(k+1), ⟨−v_k, v_(k+1)⟩)` in (−π, π]; θ, the rotation since the first frame
+//! that has the angle, by the paper's recurrence with its rule for passing ±π; and the root's
+//! translation and the trunk's rotation φ relative to its first frame, unwrapped the same way.
+
+pub mod model;
+pub mod plane;
+
+use std::f64::consts::PI;
+
+use kinanim_core::Trial;
+pub use model::{Model, ModelError};
+pub use plane::{PlaneOrientation, PlaneSpec, SignedAxis};
+
+/// How a trial is turned into planar kinematics.
+#[derive(Clone, Debug, Default)]
+pub struct Options {
+    pub plane: PlaneSpec,
+    /// Negate the picture's horizontal (data filmed from the thrower's left).
+    pub flip_x: bool,
+}
+
+/// Segments shorter than this (metres) in a frame are coincident markers: no angle there.
+pub const MIN_SEGMENT_LENGTH_M: f64 = 1e-9;
+
+/// What can go wrong computing kinematics.
+#[derive(Debug, thiserror::Error)]
+pub enum KinematicsError {
+    #[error(transparent)]
+    Model(#[from] ModelError),
+    #[error("--plane names lab axis {axis} but the data are planar (x, y only)")]
+    PlaneOnPlanarData { axis: char },
+    #[error("cannot fit a plane: fewer than three present, non-collinear samples of the chain's markers")]
+    DegeneratePlane,
+    #[error("segment {segment:?} ({from} → {to}) is shorter than 1e-9 m in every frame: coincident markers")]
+    CoincidentEverywhere {
+        segment: String,
+        from: String,
+        to: String,
+    },
+}
+
+/// One segment's vectors over the trial.
+#[derive(Clone, Debug)]
+pub struct SegmentSeries {
+    pub name: String,
+    pub from: String,
+    pub to: String,
+    /// `p_to − p_from` per frame, metres, NaN where either marker is missing.
+    pub vectors_m: Vec<[f64; 2]>,
+    pub lengths_m: Vec<f64>,
+}
+
+impl SegmentSeries {
+    /// Mean and population SD of the length over frames that have it.
+    pub fn length_stats_m(&self) -> (f64, f64) {
+        mean_sd(self.lengths_m.iter().copied())
+    }
+}
+
+/// One joint's angles over the trial.
+#[derive(Clone, Debug)]
+pub struct JointSeries {
+    /// The model's name of the joint's marker.
+    pub name: String,
+    /// Signed angle in (−π, π], NaN where missing.
+    pub alpha_rad: Vec<f64>,
+    /// Rotation since the first frame with an angle, continuous, NaN where missing.
+    pub theta_rad: Vec<f64>,
+}
+
+/// The root's motion.
+#[derive(Clone, Debug)]
+pub struct RootSeries {
+    pub marker: String,
+    /// Root position per frame, metres, in the picture plane.
+    pub position_m: Vec<[f64; 2]>,
+    /// Root position minus its first present position.
+    pub translation_m: Vec<[f64; 2]>,
+    /// Trunk (first segment) rotation since its first present frame, unwrapped.
+    pub rotation_rad: Vec<f64>,
+}
+
+/// The planar kinematics of one trial.
+#[derive(Clone, Debug)]
+pub struct Kinematics {
+    pub model: String,
+    pub orientation: PlaneOrientation,
+    /// Chain marker positions in the picture plane, chain order.
+    pub points_m: Vec<Vec<[f64; 2]>>,
+    pub segments: Vec<SegmentSeries>,
+    pub joints: Vec<JointSeries>,
+    pub root: RootSeries,
+    pub warnings: Vec<String>,
+}
+
+/// The signed angle from `a` to `b`, in (−π, π].
+pub fn signed_angle(a: [f64; 2], b: [f64; 2]) -> f64 {
+    let cross = a[0] * b[1] - a[1] * b[0];
+    let dot = a[0] * b[0] + a[1] * b[1];
+    let t = cross.atan2(dot);
+    if t == -PI {
+        PI
+    } else {
+        t
+    }
+}
+
+/// The paper's joint angle at the marker between segments `v_in` and `v_out`: the signed angle
+/// from `−v_in` to `v_out`, in (−π, π]. NaN when either is missing or shorter than 1e-9 m.
+pub fn joint_angle(v_in: [f64; 2], v_out: [f64; 2]) -> f64 {
+    if !(len(v_in) >= MIN_SEGMENT_LENGTH_M && len(v_out) >= MIN_SEGMENT_LENGTH_M) {
+        return f64::NAN;
+    }
+    signed_angle([-v_in[0], -v_in[1]], v_out)
+}
+
+fn len(v: [f64; 2]) -> f64 {
+    v[0].hypot(v[1])
+}
+
+/// The paper's rotation since the first frame: `θ_1 = 0`, `θ_n = θ_(n−1) + (α_n − α_(n−1))`, with
+/// the term replaced by `sign(α_(n−1))·(2π − |α_n| − |α_(n−1)|)` where α passes through ±π
+/// (the difference exceeds π). Missing angles (NaN) give NaN; the recurrence carries on across
+/// a gap from the last present angle, and counts from the first present one.
+pub fn unwrap_paper(alpha: &[f64]) -> Vec<f64> {
+    let mut out = vec![f64::NAN; alpha.len()];
+    let mut last: Option<(f64, f64)> = None; // (α, θ) at the last present frame
+    for (i, &a) in alpha.iter().enumerate() {
+        if a.is_nan() {
+            continue;
+        }
+        let theta = match last {
+            None => 0.0,
+            Some((prev, theta_prev)) => {
+                let d = a - prev;
+                let step = if d.abs() > PI {
+                    prev.signum() * (2.0 * PI - a.abs() - prev.abs())
+                } else {
+                    d
+                };
+                theta_prev + step
+            }
+        };
+        out[i] = theta;
+        last = Some((a, theta));
+    }
+    out
+}
+
+/// Mean and population SD of the finite values (NaN, NaN when there are none).
+pub fn mean_sd(values: impl Iterator<Item = f64> + Clone) -> (f64, f64) {
+    let (mut n, mut sum) = (0usize, 0.0);
+    for v in values.clone().filter(|v| v.is_finite()) {
+        n += 1;
+        sum += v;
+    }
+    if n == 0 {
+        return (f64::NAN, f64::NAN);
+    }
+    let mean = sum / n as f64;
+    let var = values
+        .filter(|v| v.is_finite())
+        .map(|v| (v - mean) * (v - mean))
+        .sum::<f64>()
+        / n as f64;
+    (mean, var.sqrt())
+}
+
+/// Projects the chain's markers into the picture plane.
+pub fn project(
+    trial: &Trial,
+    chain: &[usize],
+    options: &Options,
+) -> Result<(PlaneOrientation, Vec<Vec<[f64; 2]>>), KinematicsError> {
+    let mut orientation = match options.plane {
+        PlaneSpec::Axes { h, v } => {
+            if trial.dims == 2 {
+                if let Some(a) = [h, v].iter().find(|a| a.axis == 2) {
+                    let _ = a;
+                    return Err(KinematicsError::PlaneOnPlanarData { axis: 'z' });
+                }
+            }
+            plane::axes_orientation(h, v)
+        }
+        PlaneSpec::Fit if trial.dims == 2 => plane::axes_orientation(
+            SignedAxis {
+                axis: 0,
+                negate: false,
+            },
+            SignedAxis {
+                axis: 1,
+                negate: false,
+            },
+        ),
+        PlaneSpec::Fit => plane::fit_plane(trial, chain).ok_or(KinematicsError::DegeneratePlane)?,
+    };
+    orientation.flip_x = options.flip_x;
+    let points = chain
+        .iter()
+        .map(|&k| {
+            trial.markers[k]
+                .positions_m
+                .iter()
+                .map(|&p| plane::project_point(&orientation, p))
+                .collect()
+        })
+        .collect();
+    Ok((orientation, points))
+}
+
+/// The kinematics of `trial` under `model`.
+pub fn analyze(
+    trial: &Trial,
+    model: &Model,
+    options: &Options,
+) -> Result<Kinematics, KinematicsError> {
+    let chain = model.resolve(trial)?;
+    let (orientation, points) = project(trial, &chain, options)?;
+    let n = trial.n_frames();
+    let mut warnings = Vec::new();
+    let mut segments = Vec::with_capacity(chain.len() - 1);
+    for s in 0..chain.len() - 1 {
+        let (a, b) = (&points[s], &points[s + 1]);
+        let vectors_m: Vec<[f64; 2]> = (0..n)
+            .map(|i| [b[i][0] - a[i][0], b[i][1] - a[i][1]])
+            .collect();
+        let mut lengths_m: Vec<f64> = vectors_m.iter().map(|&v| len(v)).collect();
+        let (from, to) = (
+            trial.markers[chain[s]].name.clone(),
+            trial.markers[chain[s + 1]].name.clone(),
+        );
+        let coincident = lengths_m
+            .iter()
+            .filter(|l| **l < MIN_SEGMENT_LENGTH_M)
+            .count();
+        let present = lengths_m.iter().filter(|l| !l.is_nan()).count();
+        if present > 0 && coincident == present {
+            return Err(KinematicsError::CoincidentEverywhere {
+                segment: model.segments[s].clone(),
+                from,
+                to,
+            });
+        }
+        if coincident > 0 {
+            warnings.push(format!(
+                "segment {} ({from} → {to}) is shorter than 1e-9 m in {coincident} frame(s): those frames' angles are missing",
+                model.segments[s]
+            ));
+            for l in lengths_m.iter_mut().filter(|l| **l < MIN_SEGMENT_LENGTH_M) {
+                *l = f64::NAN;
+            }
+        }
+        segments.push(SegmentSeries {
+            name: model.segments[s].clone(),
+            from,
+            to,
+            vectors_m,
+            lengths_m,
+        });
+    }
+    let joints = (0..chain.len() - 2)
+        .map(|j| {
+            let alpha_rad: Vec<f64> = (0..n)
+                .map(|i| joint_angle(segments[j].vectors_m[i], segments[j + 1].vectors_m[i]))
+                .collect();
+            let theta_rad = unwrap_paper(&alpha_rad);
+            JointSeries {
+                name: model.chain[j + 1].clone(),
+                alpha_rad,
+                theta_rad,
+            }
+        })
+        .collect();
+    let root_pos = points[0].clone();
+    let first_root = root_pos.iter().find(|p| p[0].is_finite()).copied();
+    let translation_m = root_pos
+        .iter()
+        .map(|p| match first_root {
+            Some(f) => [p[0] - f[0], p[1] - f[1]],
+            None => [f64::NAN; 2],
+        })
+        .collect();
+    let trunk = &segments[0];
+    let first_trunk = trunk
+        .vectors_m
+        .iter()
+        .zip(&trunk.lengths_m)
+        .find(|(_, l)| l.is_finite())
+        .map(|(v, _)| *v);
+    let phi_raw: Vec<f64> = trunk
+        .vectors_m
+        .iter()
+        .zip(&trunk.lengths_m)
+        .map(|(&v, l)| match first_trunk {
+            Some(f) if l.is_finite() => signed_angle(f, v),
+            _ => f64::NAN,
+        })
+        .collect();
+    let rotation_rad = unwrap_paper(&phi_raw);
+    Ok(Kinematics {
+        model: model.name.clone(),
+        orientation,
+        root: RootSeries {
+            marker: model.chain[0].clone(),
+            position_m: root_pos,
+            translation_m,
+            rotation_rad,
+        },
+        points_m: points,
+        segments,
+        joints,
+        warnings,
+    })
+}
+
+/// The chain rebuilt by forward kinematics from the root, the trunk's rotation, the joint angles
+/// and constant segment lengths.
+#[derive(Clone, Debug)]
+pub struct Reconstruction {
+    /// Mean length per segment used, metres.
+    pub lengths_m: Vec<f64>,
+    /// Rebuilt positions per chain marker per frame (NaN where an input is missing).
+    pub points_m: Vec<Vec<[f64; 2]>>,
+    /// Euclidean RMS error per chain marker over frames where both exist, metres.
+    pub rms_m: Vec<f64>,
+}
+
+/// Forward kinematics: marker positions from a root position, the first segment's absolute
+/// direction, the joint angles α (paper's convention) and segment lengths.
+pub fn forward(
+    root_m: [f64; 2],
+    trunk_direction_rad: f64,
+    alpha_rad: &[f64],
+    lengths_m: &[f64],
+) -> Vec<[f64; 2]> {
+    let mut out = Vec::with_capacity(lengths_m.len() + 1);
+    out.push(root_m);
+    let mut dir = trunk_direction_rad;
+    let mut p = root_m;
+    for (k, &l) in lengths_m.iter().enumerate() {
+        if k > 0 {
+            // α is the angle from the reversed incoming segment to the outgoing one.
+            dir += PI + alpha_rad[k - 1];
+        }
+        p = [p[0] + l * dir.cos(), p[1] + l * dir.sin()];
+        out.push(p);
+    }
+    out
+}
+
+/// Rebuilds every chain marker from [`Kinematics`] with the mean segment lengths, and reports
+/// each marker's RMS error: what the paper's constant-length assumption costs.
+pub fn reconstruct(kin: &Kinematics) -> Reconstruction {
+    let lengths_m: Vec<f64> = kin.segments.iter().map(|s| s.length_stats_m().0).collect();
+    let n = kin.root.position_m.len();
+    let m = kin.points_m.len();
+    let trunk0 = kin.segments[0]
+        .vectors_m
+        .iter()
+        .zip(&kin.segments[0].lengths_m)
+        .find(|(_, l)| l.is_finite());
+    let base_dir = trunk0.map(|(v, _)| v[1].atan2(v[0])).unwrap_or(f64::NAN);
+    let first_root = kin
+        .root
+        .position_m
+        .iter()
+        .find(|p| p[0].is_finite())
+        .copied()
+        .unwrap_or([f64::NAN; 2]);
+    let mut points_m = vec![Vec::with_capacity(n); m];
+    let mut alpha = vec![0.0; kin.joints.len()];
+    for i in 0..n {
+        let t = kin.root.translation_m[i];
+        let root = [first_root[0] + t[0], first_root[1] + t[1]];
+        for (a, j) in alpha.iter_mut().zip(&kin.joints) {
+            *a = j.alpha_rad[i];
+        }
+        let pts = forward(
+            root,
+            base_dir + kin.root.rotation_rad[i],
+            &alpha,
+            &lengths_m,
+        );
+        for (col, p) in points_m.iter_mut().zip(pts) {
+            col.push(p);
+        }
+    }
+    let rms_m = (0..m)
+        .map(|k| {
+            let (mut sum, mut count) = (0.0, 0usize);
+            for i in 0..n {
+                let (a, b) = (kin.points_m[k][i], points_m[k][i]);
+                let e2 = (a[0] - b[0]).powi(2) + (a[1] - b[1]).powi(2);
+                if e2.is_finite() {
+                    sum += e2;
+                    count += 1;
+                }
+            }
+            if count == 0 {
+                f64::NAN
+            } else {
+                (sum / count as f64).sqrt()
+            }
+        })
+        .collect();
+    Reconstruction {
+        lengths_m,
+        points_m,
+        rms_m,
+    }
+}
+
+#[cfg(test)]
+mod tests;

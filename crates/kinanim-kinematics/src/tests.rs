@@ -1,0 +1,310 @@
+use super::*;
+use kinanim_core::{LengthUnit, Marker, Trial};
+use proptest::prelude::*;
+
+fn trial_from_points(names: &[&str], points: Vec<Vec<[f64; 2]>>) -> Trial {
+    let n = points[0].len();
+    Trial {
+        dims: 2,
+        sample_rate_hz: 30.0,
+        frame_numbers: (1..=n as i64).collect(),
+        start_time_s: 0.0,
+        markers: names
+            .iter()
+            .zip(points)
+            .map(|(name, pts)| {
+                Marker::from_raw(
+                    *name,
+                    *name,
+                    pts.into_iter().map(|p| [p[0], p[1], 0.0]).collect(),
+                )
+            })
+            .collect(),
+        source_unit: LengthUnit::Metre,
+        analog: None,
+        warnings: vec![],
+    }
+}
+
+fn deg(x: f64) -> f64 {
+    x.to_radians()
+}
+
+/// The paper's formula as printed (corrected dot product): sign(cross)·arccos(dot/(|a||b|)).
+fn paper_alpha(v_in: [f64; 2], v_out: [f64; 2]) -> f64 {
+    let cross = -v_in[0] * v_out[1] + v_in[1] * v_out[0];
+    let dot = -(v_in[0] * v_out[0] + v_in[1] * v_out[1]);
+    let c = dot / (len(v_in) * len(v_out));
+    cross.signum() * c.clamp(-1.0, 1.0).acos()
+}
+
+#[test]
+fn joint_angle_matches_papers_arccos_form_away_from_the_cut() {
+    for (a, b) in [
+        ([1.0, 0.0], [0.0, 1.0]),
+        ([0.3, -2.0], [1.5, 0.2]),
+        ([-1.0, -1.0], [-0.2, 0.9]),
+    ] {
+        // 1e-12 rad: arccos loses digits near 0 and π; these pairs are far from both.
+        assert!((joint_angle(a, b) - paper_alpha(a, b)).abs() < 1e-12);
+    }
+}
+
+#[test]
+fn joint_angle_is_counterclockwise_positive_and_straight_is_plus_pi() {
+    // Incoming along +x, outgoing turning left (counterclockwise): seen from +z the angle
+    // from the reversed incoming (−x) to +y is −90°.
+    assert!((joint_angle([1.0, 0.0], [0.0, 1.0]) - deg(-90.0)).abs() < 1e-15);
+    assert!((joint_angle([1.0, 0.0], [0.0, -1.0]) - deg(90.0)).abs() < 1e-15);
+    // A straight chain sits on the cut, reported as +π (the interval is (−π, π]).
+    assert_eq!(joint_angle([1.0, 0.0], [2.0, 0.0]), PI);
+    assert_eq!(joint_angle([1.0, -0.0], [2.0, 0.0]), PI);
+}
+
+#[test]
+fn unwrap_paper_passes_through_the_cut_both_ways() {
+    let a = [deg(170.0), deg(-170.0), deg(-150.0), deg(175.0)];
+    let t = unwrap_paper(&a);
+    let want = [0.0, 20.0, 40.0, 5.0];
+    for (got, w) in t.iter().zip(want) {
+        // 1e-12°: sums of a few doubles of order π.
+        assert!((got.to_degrees() - w).abs() < 1e-12, "{t:?}");
+    }
+}
+
+#[test]
+fn unwrap_paper_carries_on_across_a_gap_and_counts_from_the_first_present_frame() {
+    let a = [f64::NAN, deg(10.0), f64::NAN, deg(30.0), deg(-179.0)];
+    let t = unwrap_paper(&a);
+    assert!(t[0].is_nan() && t[2].is_nan());
+    assert_eq!(t[1], 0.0);
+    assert!((t[3] - deg(20.0)).abs() < 1e-12);
+    assert!((t[4] - deg(20.0 + 151.0)).abs() < 1e-12);
+}
+
+#[test]
+fn missing_marker_gives_missing_angles_not_a_panic() {
+    let mut pts = vec![
+        vec![[0.0, 0.0]; 3],
+        vec![[0.0, 0.5]; 3],
+        vec![[0.2, 0.3], [f64::NAN, f64::NAN], [0.25, 0.3]],
+        vec![[0.4, 0.4]; 3],
+    ];
+    pts[3][1] = [0.45, 0.4];
+    let trial = trial_from_points(&["hip", "shoulder", "elbow", "wrist"], pts);
+    let model = Model::from_toml(
+        std::path::Path::new("m.toml"),
+        r#"chain = ["hip", "shoulder", "elbow", "wrist"]"#,
+    )
+    .unwrap();
+    let kin = analyze(&trial, &model, &Options::default()).unwrap();
+    assert!(kin.joints[0].alpha_rad[1].is_nan() && kin.joints[1].alpha_rad[1].is_nan());
+    assert!(kin.joints[0].theta_rad[2].is_finite());
+}
+
+#[test]
+fn coincident_markers_in_some_frames_warn_and_in_all_frames_fail() {
+    let model =
+        Model::from_toml(std::path::Path::new("m.toml"), r#"chain = ["a", "b", "c"]"#).unwrap();
+    let some = trial_from_points(
+        &["a", "b", "c"],
+        vec![
+            vec![[0.0, 0.0]; 2],
+            vec![[0.0, 0.0], [0.0, 1.0]],
+            vec![[1.0, 1.0]; 2],
+        ],
+    );
+    let kin = analyze(&some, &model, &Options::default()).unwrap();
+    assert!(kin.joints[0].alpha_rad[0].is_nan());
+    assert!(kin.joints[0].alpha_rad[1].is_finite());
+    assert_eq!(kin.warnings.len(), 1);
+    let all = trial_from_points(
+        &["a", "b", "c"],
+        vec![
+            vec![[0.0, 0.0]; 2],
+            vec![[0.0, 0.0]; 2],
+            vec![[1.0, 1.0]; 2],
+        ],
+    );
+    assert!(matches!(
+        analyze(&all, &model, &Options::default()),
+        Err(KinematicsError::CoincidentEverywhere { .. })
+    ));
+}
+
+#[test]
+fn arm5_matches_aliases_case_insensitively() {
+    let pts = vec![
+        vec![[0.0, 0.0]],
+        vec![[0.0, 0.5]],
+        vec![[0.1, 0.2]],
+        vec![[0.2, 0.0]],
+        vec![[0.3, -0.1]],
+    ];
+    let trial = trial_from_points(&["WAIST", "L.Shoulder", "Elbow", "wrist", "Index"], pts);
+    // "L.Shoulder" normalizes to "lshoulder", not an alias; the resolver must say so.
+    let err = Model::arm5().resolve(&trial).unwrap_err();
+    assert!(
+        matches!(err, ModelError::MissingMarker { ref marker, .. } if marker == "shoulder"),
+        "{err}"
+    );
+    let pts = vec![
+        vec![[0.0, 0.0]],
+        vec![[0.0, 0.5]],
+        vec![[0.1, 0.2]],
+        vec![[0.2, 0.0]],
+        vec![[0.3, -0.1]],
+    ];
+    let trial = trial_from_points(&["WAIST", "LSHO", "Elbow", "wrist", "Index"], pts);
+    assert_eq!(Model::arm5().resolve(&trial).unwrap(), [0, 1, 2, 3, 4]);
+}
+
+#[test]
+fn repeated_label_is_ambiguous_but_its_suffixed_name_resolves() {
+    let mut trial = trial_from_points(
+        &["a", "b", "b_2"],
+        vec![vec![[0.0, 0.0]], vec![[1.0, 0.0]], vec![[2.0, 0.0]]],
+    );
+    trial.markers[2].label = "b".into();
+    let model = Model::from_toml(std::path::Path::new("m.toml"), r#"chain = ["a", "b"]"#).unwrap();
+    assert!(matches!(
+        model.resolve(&trial),
+        Err(ModelError::AmbiguousMarker { .. })
+    ));
+    let model =
+        Model::from_toml(std::path::Path::new("m.toml"), r#"chain = ["a", "b_2"]"#).unwrap();
+    assert_eq!(model.resolve(&trial).unwrap(), [0, 2]);
+}
+
+#[test]
+fn model_toml_errors_name_the_problem() {
+    let p = std::path::Path::new("bad.toml");
+    assert!(Model::from_toml(p, r#"chain = ["a"]"#).is_err());
+    assert!(Model::from_toml(p, r#"chain = ["a", "A"]"#).is_err());
+    assert!(Model::from_toml(p, "chain = [\"a\", \"b\"]\nsegments = [\"x\", \"y\"]").is_err());
+    assert!(Model::from_toml(p, "chain = [\"a\", \"b\"]\n[aliases]\nq = [\"z\"]").is_err());
+    assert!(Model::from_toml(p, "chain = [\"a\", \"b\"]\nbogus = 1").is_err());
+    let m = Model::from_toml(
+        p,
+        "name = \"leg\"\nchain = [\"rib\", \"hip\", \"knee\"]\n[aliases]\nrib = [\"rib cage\"]",
+    )
+    .unwrap();
+    assert_eq!(m.segments, ["rib_hip", "hip_knee"]);
+    assert_eq!(m.joints(), ["hip"]);
+}
+
+#[test]
+fn plane_fit_recovers_a_tilted_plane() {
+    // Points in the plane spanned by x and (0, cos 20°, sin 20°): the fit must find that plane,
+    // with up = the tilted y.
+    let t = 20f64.to_radians();
+    let v = [0.0, t.cos(), t.sin()];
+    let mk = |a: f64, b: f64| [a, b * v[1], b * v[2]];
+    let markers: Vec<Marker> = (0..3)
+        .map(|k| {
+            let pts = (0..10)
+                .map(|i| {
+                    mk(
+                        i as f64 * 0.1 + k as f64,
+                        (i * i) as f64 * 0.01 - k as f64 * 0.3,
+                    )
+                })
+                .collect();
+            Marker::from_raw(format!("m{k}"), format!("m{k}"), pts)
+        })
+        .collect();
+    let trial = Trial {
+        dims: 3,
+        sample_rate_hz: 100.0,
+        frame_numbers: (1..=10).collect(),
+        start_time_s: 0.0,
+        markers,
+        source_unit: LengthUnit::Metre,
+        analog: None,
+        warnings: vec![],
+    };
+    let o = plane::fit_plane(&trial, &[0, 1, 2]).unwrap();
+    // The data lie exactly in the plane; 1e-9 allows the Jacobi iteration's rounding.
+    for d in 0..3 {
+        assert!((o.v[d] - v[d]).abs() < 1e-9, "{o:?}");
+    }
+    assert!((o.h[0] - 1.0).abs() < 1e-9, "{o:?}");
+}
+
+/// Builds a planar chain from absolute segment directions per frame.
+fn chain_from_directions(
+    root: &[[f64; 2]],
+    dirs: &[Vec<f64>],
+    lengths: &[f64],
+) -> Vec<Vec<[f64; 2]>> {
+    let n = root.len();
+    let mut pts = vec![root.to_vec()];
+    for (k, l) in lengths.iter().enumerate() {
+        let prev = pts[k].clone();
+        pts.push(
+            (0..n)
+                .map(|i| {
+                    [
+                        prev[i][0] + l * dirs[k][i].cos(),
+                        prev[i][1] + l * dirs[k][i].sin(),
+                    ]
+                })
+                .collect(),
+        );
+    }
+    pts
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig { cases: 200, ..ProptestConfig::default() })]
+
+    /// θ equals the true continuous relative rotation for any motion turning less than 180°
+    /// between frames, including several full turns; reconstruction is exact for rigid segments.
+    #[test]
+    fn theta_is_the_true_continuous_rotation(
+        start in prop::collection::vec(-10.0f64..10.0, 4),
+        steps in prop::collection::vec(prop::collection::vec(-3.0f64..3.0, 4), 2..60),
+        lengths in prop::collection::vec(0.05f64..2.0, 4),
+    ) {
+        let n = steps.len() + 1;
+        // Absolute directions ψ_k; relative rotations r_k = ψ_(k+1) − ψ_k change by
+        // |Δψ_(k+1) − Δψ_k| which can exceed π, so build from relative steps instead.
+        let mut rel = vec![vec![0.0; n]; 3];
+        let mut trunk = vec![start[0]; n];
+        for (j, r) in rel.iter_mut().enumerate() {
+            r[0] = start[j + 1];
+        }
+        for i in 1..n {
+            trunk[i] = trunk[i - 1] + steps[i - 1][0];
+            for (j, r) in rel.iter_mut().enumerate() {
+                r[i] = r[i - 1] + steps[i - 1][j + 1];
+            }
+        }
+        let mut dirs = vec![trunk.clone()];
+        for r in &rel {
+            let prev = dirs.last().unwrap().clone();
+            dirs.push((0..n).map(|i| prev[i] + r[i]).collect());
+        }
+        let root: Vec<[f64; 2]> = (0..n).map(|i| [0.1 * i as f64, 1.0 - 0.05 * i as f64]).collect();
+        let pts = chain_from_directions(&root, &dirs, &lengths);
+        let trial = trial_from_points(&["a", "b", "c", "d", "e"], pts);
+        let model = Model::from_toml(std::path::Path::new("m.toml"), r#"chain = ["a", "b", "c", "d", "e"]"#).unwrap();
+        let kin = analyze(&trial, &model, &Options::default()).unwrap();
+        for (j, joint) in kin.joints.iter().enumerate() {
+            for i in 0..n {
+                let truth = rel[j][i] - rel[j][0];
+                // Coordinates up to ~10 m with lengths down to 5 cm: atan2 of differences of
+                // such numbers is good to ~1e-13 rad per frame, summed over < 60 frames.
+                prop_assert!((joint.theta_rad[i] - truth).abs() < 1e-9, "joint {j} frame {i}: {} vs {truth}", joint.theta_rad[i]);
+            }
+        }
+        for i in 0..n {
+            prop_assert!((kin.root.rotation_rad[i] - (trunk[i] - trunk[0])).abs() < 1e-9);
+        }
+        let rec = reconstruct(&kin);
+        for e in rec.rms_m {
+            // Rigid segments: only rounding remains (metres, coordinates of order 10).
+            prop_assert!(e < 1e-9, "rms {e}");
+        }
+    }
+}
