@@ -1,0 +1,451 @@
+//! Command-line definitions and the commands.
+
+use std::path::{Path, PathBuf};
+use std::time::Instant;
+
+use anyhow::{Context, Result};
+use clap::{Args, Parser, Subcommand};
+use kinanim_core::LengthUnit;
+use kinanim_io::ReadOptions;
+use kinanim_kinematics::{Model, Options, PlaneSpec};
+use kinanim_synth::SessionSpec;
+
+use crate::analysis::{analyze_file, analyze_trial, Analysis, AnalyzeSettings, InputError};
+
+/// Marker coordinates of a human movement into kinematics, ball flight and animation.
+#[derive(Parser, Debug)]
+#[command(name = "kinanim", version, about, long_about = None)]
+pub struct Cli {
+    #[command(subcommand)]
+    pub command: Command,
+}
+
+#[derive(Subcommand, Debug)]
+pub enum Command {
+    /// Planar kinematics of trials: segment lengths, signed joint angles, rotations, root motion.
+    Analyze(AnalyzeArgs),
+    /// Convert a trial between formats (by extension: .csv .txt .trc .c3d in; .csv .trc out).
+    Convert(ConvertArgs),
+    /// Write a synthetic practice session of underhand throws, with ground truth.
+    Synth(SynthArgs),
+    /// Synthesize the built-in session, analyze every throw and print a summary.
+    Demo(DemoArgs),
+}
+
+#[derive(Args, Debug, Clone)]
+pub struct ReadArgs {
+    /// Sample rate in Hz; wins over the file's time column or stated rate.
+    #[arg(long, value_name = "HZ")]
+    pub rate_hz: Option<f64>,
+    /// Length unit of the file's coordinates when it does not say (or says wrongly).
+    #[arg(long, value_parser = parse_unit, value_name = "mm|cm|m")]
+    pub units: Option<LengthUnit>,
+}
+
+#[derive(Args, Debug)]
+pub struct AnalyzeArgs {
+    /// Trial files (.csv .txt .trc .c3d) or folders of them.
+    #[arg(required = true, value_name = "FILE|DIR")]
+    pub inputs: Vec<PathBuf>,
+    /// Marker model: `arm5` (hip → shoulder → elbow → wrist → finger) or a TOML model file.
+    #[arg(long, default_value = "arm5", value_name = "arm5|PATH")]
+    pub model: String,
+    #[command(flatten)]
+    pub read: ReadArgs,
+    /// Negate the horizontal: for data filmed from the thrower's left (target to the image's left).
+    #[arg(long)]
+    pub flip_x: bool,
+    /// Plane of 3-D data: two lab axes `H,V` for the picture's right and up (`x,y`, `x,z`,
+    /// `-y,z` …), or `fit` for the least-squares plane of the chain's markers.
+    #[arg(long, default_value = "x,y", value_parser = parse_plane, value_name = "H,V|fit")]
+    pub plane: PlaneSpec,
+    /// Write `<name>.json` and `<name>.angles.csv` per trial into this folder.
+    #[arg(long, value_name = "DIR")]
+    pub out: Option<PathBuf>,
+    /// Print the analysis as JSON (one object, or an array for several files).
+    #[arg(long)]
+    pub json: bool,
+}
+
+#[derive(Args, Debug)]
+pub struct ConvertArgs {
+    /// Input trial (.csv .txt .trc .c3d).
+    pub input: PathBuf,
+    /// Output trial (.csv or .trc).
+    pub output: PathBuf,
+    #[command(flatten)]
+    pub read: ReadArgs,
+}
+
+#[derive(Args, Debug)]
+pub struct SynthArgs {
+    /// Number of throws.
+    #[arg(long, default_value_t = 150)]
+    pub trials: usize,
+    /// Random seed: the same seed gives the same bytes.
+    #[arg(long, default_value_t = 1)]
+    pub seed: u64,
+    /// Digitizing noise, SD in millimetres (0 for noiseless).
+    #[arg(long, default_value_t = 3.0)]
+    pub noise_mm: f64,
+    /// Output folder.
+    #[arg(long, default_value = "kinanim-session")]
+    pub out: PathBuf,
+}
+
+#[derive(Args, Debug)]
+pub struct DemoArgs {
+    /// Output folder.
+    #[arg(long, default_value = "kinanim-demo")]
+    pub out: PathBuf,
+    /// Random seed of the session.
+    #[arg(long, default_value_t = 1)]
+    pub seed: u64,
+}
+
+fn parse_unit(s: &str) -> Result<LengthUnit, String> {
+    LengthUnit::parse(s).ok_or_else(|| format!("unknown unit {s:?}; expected mm, cm or m"))
+}
+
+fn parse_plane(s: &str) -> Result<PlaneSpec, String> {
+    s.parse::<PlaneSpec>().map_err(|e| e.to_string())
+}
+
+impl ReadArgs {
+    fn options(&self) -> Result<ReadOptions> {
+        if let Some(r) = self.rate_hz {
+            if !(r.is_finite() && r > 0.0) {
+                anyhow::bail!(InputError::Usage {
+                    path: PathBuf::from("--rate-hz"),
+                    message: format!("{r} is not a positive rate")
+                });
+            }
+        }
+        Ok(ReadOptions {
+            rate_hz: self.rate_hz,
+            units: self.units,
+        })
+    }
+}
+
+/// Whether an error is the input's fault (exit code 2) rather than ours (exit code 1).
+pub fn is_input_error(e: &anyhow::Error) -> bool {
+    e.chain().any(|c| {
+        c.downcast_ref::<InputError>().is_some()
+            || c.downcast_ref::<kinanim_io::ReadError>().is_some()
+            || c.downcast_ref::<kinanim_kinematics::ModelError>().is_some()
+    })
+}
+
+pub fn run(cli: Cli) -> Result<()> {
+    match cli.command {
+        Command::Analyze(a) => analyze(a),
+        Command::Convert(c) => convert(c),
+        Command::Synth(s) => synth(s),
+        Command::Demo(d) => demo(d),
+    }
+}
+
+/// Files named on the command line, folders expanded to their trial files (sorted).
+fn expand_inputs(inputs: &[PathBuf]) -> Result<Vec<PathBuf>> {
+    let mut files = Vec::new();
+    for p in inputs {
+        if p.is_dir() {
+            let mut found: Vec<PathBuf> = std::fs::read_dir(p)
+                .with_context(|| format!("{}: cannot list folder", p.display()))?
+                .filter_map(|e| e.ok().map(|e| e.path()))
+                .filter(|f| f.is_file() && kinanim_io::Format::from_path(f).is_some())
+                .collect();
+            found.sort();
+            if found.is_empty() {
+                anyhow::bail!(InputError::Usage {
+                    path: p.clone(),
+                    message: "no .csv, .txt, .trc or .c3d files in this folder".into()
+                });
+            }
+            files.extend(found);
+        } else {
+            files.push(p.clone());
+        }
+    }
+    Ok(files)
+}
+
+fn stem(path: &Path) -> String {
+    path.file_stem()
+        .and_then(|s| s.to_str())
+        .unwrap_or("trial")
+        .to_string()
+}
+
+fn write_json(path: &Path, value: &impl serde::Serialize) -> Result<()> {
+    let mut bytes = serde_json::to_vec_pretty(value)?;
+    bytes.push(b'\n');
+    kinanim_io::write_atomic(path, &bytes)?;
+    Ok(())
+}
+
+fn analyze(args: AnalyzeArgs) -> Result<()> {
+    let settings = AnalyzeSettings {
+        read: args.read.options()?,
+        model: Model::load(&args.model)?,
+        kinematics: Options {
+            plane: args.plane,
+            flip_x: args.flip_x,
+        },
+    };
+    let files = expand_inputs(&args.inputs)?;
+    // Everything is computed before anything is written: a bad file leaves no partial output.
+    let analyses: Vec<Analysis> = files
+        .iter()
+        .map(|f| analyze_file(f, &settings))
+        .collect::<Result<_, _>>()?;
+    for a in &analyses {
+        for w in a.warnings() {
+            eprintln!("kinanim: warning: {}: {w}", a.path.display());
+        }
+    }
+    if let Some(out) = &args.out {
+        std::fs::create_dir_all(out)
+            .with_context(|| format!("{}: cannot create folder", out.display()))?;
+        for a in &analyses {
+            let s = stem(&a.path);
+            write_json(&out.join(format!("{s}.json")), &a.report())?;
+            kinanim_io::write_atomic(
+                &out.join(format!("{s}.angles.csv")),
+                a.angles_csv().as_bytes(),
+            )?;
+        }
+    }
+    if args.json {
+        let reports: Vec<_> = analyses.iter().map(|a| a.report()).collect();
+        let text = if reports.len() == 1 {
+            serde_json::to_string_pretty(&reports[0])?
+        } else {
+            serde_json::to_string_pretty(&reports)?
+        };
+        println!("{text}");
+    } else {
+        for a in &analyses {
+            print_summary(a);
+        }
+        if let Some(out) = &args.out {
+            println!(
+                "wrote {} trial analyses to {}",
+                analyses.len(),
+                out.display()
+            );
+        }
+    }
+    Ok(())
+}
+
+fn print_summary(a: &Analysis) {
+    let k = &a.kinematics;
+    println!(
+        "{}: {} frames at {} Hz, model {}, {} markers in file",
+        a.path.display(),
+        a.trial.n_frames(),
+        a.trial.sample_rate_hz,
+        k.model,
+        a.trial.markers.len()
+    );
+    for s in &k.segments {
+        let (mean, sd) = s.length_stats_m();
+        println!("  segment {:<10} {:>8.4} m  (SD {:.4} m)", s.name, mean, sd);
+    }
+    for j in &k.joints {
+        let (lo, hi) = j
+            .theta_rad
+            .iter()
+            .filter(|t| t.is_finite())
+            .fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), &t| {
+                (lo.min(t), hi.max(t))
+            });
+        let missing = j.alpha_rad.iter().filter(|a| a.is_nan()).count();
+        println!(
+            "  joint   {:<10} θ from {:>8.2}° to {:>8.2}°  ({} frames missing)",
+            j.name,
+            lo.to_degrees(),
+            hi.to_degrees(),
+            missing
+        );
+    }
+    let worst = a
+        .reconstruction
+        .rms_m
+        .iter()
+        .copied()
+        .filter(|e| e.is_finite())
+        .fold(0.0, f64::max);
+    println!(
+        "  reconstruction with mean segment lengths: worst marker RMS {:.4} mm",
+        worst * 1e3
+    );
+}
+
+fn convert(args: ConvertArgs) -> Result<()> {
+    let trial = kinanim_io::read_trial(&args.input, &args.read.options()?)?;
+    for w in &trial.warnings {
+        eprintln!("kinanim: warning: {}: {w}", args.input.display());
+    }
+    kinanim_io::write_trial(&args.output, &trial)?;
+    println!(
+        "wrote {} ({} markers × {} frames)",
+        args.output.display(),
+        trial.markers.len(),
+        trial.n_frames()
+    );
+    Ok(())
+}
+
+/// Writes the session's trials and truth into `out`; returns the trial paths.
+fn write_session(
+    spec: &SessionSpec,
+    out: &Path,
+) -> Result<(Vec<kinanim_synth::Throw>, Vec<PathBuf>)> {
+    std::fs::create_dir_all(out)
+        .with_context(|| format!("{}: cannot create folder", out.display()))?;
+    let (throws, truth) = kinanim_synth::session(spec);
+    let mut paths = Vec::with_capacity(throws.len());
+    for t in &throws {
+        let p = out.join(&t.truth.file);
+        kinanim_io::write_trial(&p, &t.trial)?;
+        paths.push(p);
+    }
+    write_json(&out.join("truth.json"), &truth)?;
+    Ok((throws, paths))
+}
+
+fn synth(args: SynthArgs) -> Result<()> {
+    if !(args.noise_mm.is_finite() && args.noise_mm >= 0.0) {
+        anyhow::bail!(InputError::Usage {
+            path: "--noise-mm".into(),
+            message: format!("{} is not a non-negative number", args.noise_mm)
+        });
+    }
+    let spec = SessionSpec {
+        trials: args.trials,
+        seed: args.seed,
+        noise_mm: args.noise_mm,
+        ..SessionSpec::default()
+    };
+    let (_, paths) = write_session(&spec, &args.out)?;
+    println!(
+        "wrote {} throws and truth.json to {}",
+        paths.len(),
+        args.out.display()
+    );
+    Ok(())
+}
+
+fn demo(args: DemoArgs) -> Result<()> {
+    let start = Instant::now();
+    let spec = SessionSpec {
+        seed: args.seed,
+        ..SessionSpec::default()
+    };
+    let session_dir = args.out.join("session");
+    let (throws, paths) = write_session(&spec, &session_dir)?;
+    let settings = AnalyzeSettings {
+        read: ReadOptions::default(),
+        model: Model::arm5(),
+        kinematics: Options::default(),
+    };
+    let kin_dir = args.out.join("kinematics");
+    std::fs::create_dir_all(&kin_dir)?;
+    let mut summary = String::from("trial,block,frames,trunk_m,upper_arm_m,forearm_m,hand_m,shoulder_alpha_rmse_deg,elbow_alpha_rmse_deg,wrist_alpha_rmse_deg,worst_reconstruction_rms_m\n");
+    let mut alpha_sq = [0.0f64; 3];
+    let mut alpha_n = 0usize;
+    let mut worst_rec: f64 = 0.0;
+    let mut length_sum = [0.0f64; 4];
+    for (t, p) in throws.iter().zip(&paths) {
+        // Analyze what was written, as a user would.
+        let trial = kinanim_io::read_trial(p, &settings.read)?;
+        let a = analyze_trial(p, trial, &settings)?;
+        let s = stem(p);
+        write_json(&kin_dir.join(format!("{s}.json")), &a.report())?;
+        kinanim_io::write_atomic(
+            &kin_dir.join(format!("{s}.angles.csv")),
+            a.angles_csv().as_bytes(),
+        )?;
+        let mut rmse = [0.0; 3];
+        for (j, (joint, truth)) in a.kinematics.joints.iter().zip(&t.truth.joints).enumerate() {
+            let mut sq = 0.0;
+            for (got, want) in joint.alpha_rad.iter().zip(&truth.alpha_deg) {
+                let d = (got.to_degrees() - want).rem_euclid(360.0);
+                let d = d.min(360.0 - d);
+                sq += d * d;
+            }
+            alpha_sq[j] += sq;
+            rmse[j] = (sq / joint.alpha_rad.len() as f64).sqrt();
+        }
+        alpha_n += a.trial.n_frames();
+        let rec = a.reconstruction.rms_m.iter().copied().fold(0.0, f64::max);
+        worst_rec = worst_rec.max(rec);
+        let lengths: Vec<f64> = a
+            .kinematics
+            .segments
+            .iter()
+            .map(|s| s.length_stats_m().0)
+            .collect();
+        for (sum, l) in length_sum.iter_mut().zip(&lengths) {
+            *sum += l;
+        }
+        summary.push_str(&format!(
+            "{},{},{},{},{},{},{},{},{},{},{}\n",
+            t.truth.trial,
+            t.truth.block,
+            a.trial.n_frames(),
+            lengths[0],
+            lengths[1],
+            lengths[2],
+            lengths[3],
+            rmse[0],
+            rmse[1],
+            rmse[2],
+            rec
+        ));
+    }
+    kinanim_io::write_atomic(&args.out.join("summary.csv"), summary.as_bytes())?;
+    let n = throws.len() as f64;
+    let truth_lengths = throws[0].truth.segment_lengths_m;
+    println!(
+        "kinanim demo: {} underhand throws at {} frames/s, {} mm digitizing noise (seed {})",
+        throws.len(),
+        spec.sample_rate_hz,
+        spec.noise_mm,
+        spec.seed
+    );
+    println!(
+        "  segment lengths (mean over throws; truth from Winter's proportions, H = {} m):",
+        spec.body_height_m
+    );
+    for (k, name) in ["trunk", "upper arm", "forearm", "hand"].iter().enumerate() {
+        println!(
+            "    {:<10} {:.4} m   (truth {:.4} m)",
+            name,
+            length_sum[k] / n,
+            truth_lengths[k]
+        );
+    }
+    println!("  joint angle α error against ground truth (RMS over all frames, unfiltered):");
+    for (j, name) in ["shoulder", "elbow", "wrist"].iter().enumerate() {
+        println!(
+            "    {:<10} {:.3}°",
+            name,
+            (alpha_sq[j] / alpha_n as f64).sqrt()
+        );
+    }
+    println!("  reconstruction from mean segment lengths: worst marker RMS {:.2} mm (the error the paper ignored)", worst_rec * 1e3);
+    println!("wrote:");
+    println!(
+        "  {}  ({} trials as CSV, truth.json)",
+        session_dir.display(),
+        throws.len()
+    );
+    println!("  {}  (per-trial .json and .angles.csv)", kin_dir.display());
+    println!("  {}", args.out.join("summary.csv").display());
+    println!("done in {:.2} s", start.elapsed().as_secs_f64());
+    Ok(())
+}

@@ -1,0 +1,285 @@
+//! The binary end to end: demo, analyze, convert, synth, and the catalogue of bad input.
+
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
+
+use serde_json::Value;
+
+fn kinanim(args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_kinanim"))
+        .args(args)
+        .output()
+        .expect("run kinanim")
+}
+
+fn scratch(name: &str) -> PathBuf {
+    let d = Path::new(env!("CARGO_TARGET_TMPDIR")).join(name);
+    let _ = std::fs::remove_dir_all(&d);
+    std::fs::create_dir_all(&d).unwrap();
+    d
+}
+
+fn stderr(o: &Output) -> String {
+    String::from_utf8_lossy(&o.stderr).into_owned()
+}
+
+fn shared() -> Option<PathBuf> {
+    kinanim_core::testdata::shared_or_skip(env!("CARGO_MANIFEST_DIR"), "cli")
+}
+
+#[test]
+fn demo_writes_the_session_kinematics_and_summary() {
+    let dir = scratch("demo");
+    let out = dir.join("out");
+    let o = kinanim(&["demo", "--out", out.to_str().unwrap()]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let text = String::from_utf8(o.stdout).unwrap();
+    assert!(text.contains("150 underhand throws"), "{text}");
+    assert!(text.contains("wrote:"));
+    assert!(out.join("session/trial_150.csv").is_file());
+    assert!(out.join("session/truth.json").is_file());
+    assert!(out.join("kinematics/trial_001.json").is_file());
+    assert!(out.join("kinematics/trial_001.angles.csv").is_file());
+    let summary = std::fs::read_to_string(out.join("summary.csv")).unwrap();
+    assert_eq!(summary.lines().count(), 151);
+}
+
+#[test]
+fn synth_is_byte_identical_for_the_same_seed() {
+    let dir = scratch("synth_seed");
+    let (a, b) = (dir.join("a"), dir.join("b"));
+    for d in [&a, &b] {
+        let o = kinanim(&[
+            "synth",
+            "--trials",
+            "3",
+            "--seed",
+            "7",
+            "--out",
+            d.to_str().unwrap(),
+        ]);
+        assert!(o.status.success(), "{}", stderr(&o));
+    }
+    for f in ["trial_001.csv", "trial_003.csv", "truth.json"] {
+        assert_eq!(
+            std::fs::read(a.join(f)).unwrap(),
+            std::fs::read(b.join(f)).unwrap(),
+            "{f}"
+        );
+    }
+}
+
+#[test]
+fn analyze_json_has_the_documented_fields_and_matches_truth_on_noiseless_data() {
+    let dir = scratch("analyze_json");
+    let o = kinanim(&[
+        "synth",
+        "--trials",
+        "2",
+        "--noise-mm",
+        "0",
+        "--out",
+        dir.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let o = kinanim(&[
+        "analyze",
+        "--json",
+        dir.join("trial_002.csv").to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let v: Value = serde_json::from_slice(&o.stdout).unwrap();
+    let truth: Value =
+        serde_json::from_slice(&std::fs::read(dir.join("truth.json")).unwrap()).unwrap();
+    let t = &truth["trials"][1];
+    assert_eq!(v["frames"], 72);
+    assert_eq!(v["sample_rate_hz"], 30.0);
+    assert_eq!(v["markers"].as_array().unwrap().len(), 6);
+    assert_eq!(v["segments"].as_array().unwrap().len(), 4);
+    assert_eq!(v["segments"][1]["name"], "upper_arm");
+    let len = v["segments"][1]["length_mean_m"].as_f64().unwrap();
+    // The CSV holds shortest round-trip decimals, so the read-back is exact and only the
+    // length arithmetic rounds.
+    assert!((len - t["segment_lengths_m"][1].as_f64().unwrap()).abs() < 1e-12);
+    assert!(v["segments"][1]["length_sd_m"].as_f64().unwrap() < 1e-12);
+    let joints = v["joints"].as_array().unwrap();
+    assert_eq!(
+        joints
+            .iter()
+            .map(|j| j["name"].as_str().unwrap())
+            .collect::<Vec<_>>(),
+        ["shoulder", "elbow", "wrist"]
+    );
+    for (j, jt) in joints.iter().zip(t["joints"].as_array().unwrap()) {
+        for (a, b) in j["theta_deg"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .zip(jt["theta_deg"].as_array().unwrap())
+        {
+            // 1e-9°: see the synth crate's noiseless test; JSON keeps every digit.
+            assert!((a.as_f64().unwrap() - b.as_f64().unwrap()).abs() < 1e-9);
+        }
+    }
+    assert_eq!(v["root"]["marker"], "hip");
+    assert_eq!(v["root"]["translation_m"][0], serde_json::json!([0.0, 0.0]));
+    assert_eq!(v["root"]["rotation_deg"].as_array().unwrap().len(), 72);
+    assert!(v["reconstruction_rms_m"]["finger"].as_f64().unwrap() < 1e-9);
+
+    // Several files: an array.
+    let o = kinanim(&["analyze", "--json", dir.to_str().unwrap()]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let v: Value = serde_json::from_slice(&o.stdout).unwrap();
+    assert_eq!(v.as_array().unwrap().len(), 2);
+}
+
+#[test]
+fn analyze_out_writes_json_and_angles_csv() {
+    let dir = scratch("analyze_out");
+    let o = kinanim(&["synth", "--trials", "1", "--out", dir.to_str().unwrap()]);
+    assert!(o.status.success());
+    let out = dir.join("k");
+    let o = kinanim(&[
+        "analyze",
+        dir.join("trial_001.csv").to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let csv = std::fs::read_to_string(out.join("trial_001.angles.csv")).unwrap();
+    assert!(csv.starts_with("frame,time_s,shoulder_alpha_deg,shoulder_theta_deg,"));
+    assert_eq!(csv.lines().count(), 73);
+    assert!(out.join("trial_001.json").is_file());
+}
+
+#[test]
+fn winter_leg_with_a_toml_model_and_c3d_convert() {
+    let Some(shared) = shared() else { return };
+    let dir = scratch("winter");
+    let model = dir.join("leg.toml");
+    std::fs::write(
+        &model,
+        "name = \"winter_leg\"\nchain = [\"rib\", \"hip\", \"knee\", \"ankle\", \"toe\"]\nsegments = [\"trunk\", \"thigh\", \"leg\", \"foot\"]\n[aliases]\nrib = [\"rib cage\"]\nhip = [\"right hip\"]\nknee = [\"right knee\"]\nankle = [\"right ankle\"]\ntoe = [\"right toe\"]\n",
+    )
+    .unwrap();
+    let winter = shared.join("data/text/WinterTableA1.txt");
+    let o = kinanim(&[
+        "analyze",
+        "--json",
+        "--model",
+        model.to_str().unwrap(),
+        winter.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let v: Value = serde_json::from_slice(&o.stdout).unwrap();
+    assert_eq!(v["frames"], 106);
+    assert_eq!(v["sample_rate_hz"], 69.9);
+    assert_eq!(v["joints"].as_array().unwrap().len(), 3);
+    // Thigh length (hip to knee): about 0.31–0.32 m in Winter's subject.
+    let thigh = v["segments"][1]["length_mean_m"].as_f64().unwrap();
+    assert!((0.28..0.36).contains(&thigh), "{thigh}");
+
+    let c3d = shared.join("data/c3d/c3dorg_sample_01_Eb015pi.c3d");
+    let csv = dir.join("eb015.csv");
+    let o = kinanim(&["convert", c3d.to_str().unwrap(), csv.to_str().unwrap()]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let text = std::fs::read_to_string(&csv).unwrap();
+    assert_eq!(text.lines().count(), 2 + 450);
+}
+
+/// Each bad input: exit code 2, one line on stderr naming the file, nothing written.
+fn assert_rejected(name: &str, file_name: &str, contents: &[u8], extra: &[&str], expect: &str) {
+    let dir = scratch(&format!("bad_{name}"));
+    let file = dir.join(file_name);
+    std::fs::write(&file, contents).unwrap();
+    let out = dir.join("out");
+    let mut args = vec![
+        "analyze",
+        file.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+    ];
+    args.extend_from_slice(extra);
+    let o = kinanim(&args);
+    let err = stderr(&o);
+    assert_eq!(o.status.code(), Some(2), "{name}: {err}");
+    let lines: Vec<&str> = err.lines().filter(|l| !l.contains("warning")).collect();
+    assert_eq!(lines.len(), 1, "{name}: {err}");
+    assert!(lines[0].contains(file_name), "{name}: {err}");
+    assert!(
+        lines[0].contains(expect),
+        "{name}: expected {expect:?} in {err}"
+    );
+    assert!(
+        !out.exists() || std::fs::read_dir(&out).unwrap().next().is_none(),
+        "{name}: output written"
+    );
+}
+
+#[test]
+fn bad_input_catalogue() {
+    let hdr = "frame,time_s,hip_x,hip_y,shoulder_x,shoulder_y,elbow_x,elbow_y,wrist_x,wrist_y,finger_x,finger_y\n";
+    let row = |f: usize, t: f64| format!("{f},{t},0,1,0,1.5,0.1,1.2,0.2,1,0.3,0.9\n");
+    assert_rejected("empty", "empty.csv", b"", &[], "empty");
+    assert_rejected("header_only", "header.csv", hdr.as_bytes(), &[], "no data");
+    let ragged = format!("{hdr}{}1,0.1,0,1\n", row(0, 0.0));
+    assert_rejected("ragged", "ragged.csv", ragged.as_bytes(), &[], ":3");
+    let text = format!("{hdr}{}", row(0, 0.0).replace("0.3", "abc"));
+    assert_rejected("text_cell", "text.csv", text.as_bytes(), &[], "abc");
+    let dup = format!("frame,time_s,hip_x,hip_y,hip_x,hip_y\n0,0,1,1,1,1\n");
+    assert_rejected("repeated_name", "dup.csv", dup.as_bytes(), &[], "hip");
+    let missing = "frame,time_s,hip_x,hip_y,knee_x,knee_y\n0,0,1,1,1,0.5\n1,0.1,1,1,1,0.5\n";
+    assert_rejected(
+        "missing_marker",
+        "nomarker.csv",
+        missing.as_bytes(),
+        &[],
+        "shoulder",
+    );
+    let back = format!("{hdr}{}{}{}", row(0, 0.0), row(1, 0.1), row(2, 0.05));
+    assert_rejected(
+        "time_backwards",
+        "back.csv",
+        back.as_bytes(),
+        &[],
+        "backwards",
+    );
+    assert_rejected(
+        "corrupt_c3d",
+        "bad.c3d",
+        &[0x02, 0x50, 1, 2, 3],
+        &[],
+        "byte",
+    );
+    let coincident =
+        format!("{hdr}0,0,0,1,0,1,0.1,1.2,0.2,1,0.3,0.9\n1,0.1,0,1,0,1,0.1,1.2,0.2,1,0.3,0.9\n");
+    assert_rejected(
+        "coincident_everywhere",
+        "coincident.csv",
+        coincident.as_bytes(),
+        &[],
+        "coincident",
+    );
+}
+
+#[test]
+fn truncated_real_c3d_is_rejected_with_an_offset() {
+    let Some(shared) = shared() else { return };
+    let bytes = std::fs::read(shared.join("data/c3d/c3dorg_sample_03_gait-raw.c3d")).unwrap();
+    assert_rejected(
+        "truncated_c3d",
+        "cut.c3d",
+        &bytes[..bytes.len() / 2],
+        &[],
+        "byte",
+    );
+}
+
+#[test]
+fn internal_and_usage_errors_do_not_panic() {
+    let o = kinanim(&["analyze", "/nonexistent/file.csv"]);
+    assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
+    let o = kinanim(&["analyze", "--plane", "q,y", "x.csv"]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(!stderr(&o).contains("panicked"));
+}
