@@ -11,6 +11,7 @@ use kinanim_core::{LengthUnit, Trial};
 
 pub mod c3d;
 pub mod csv;
+mod lines;
 pub mod text;
 pub mod trc;
 
@@ -149,7 +150,13 @@ pub fn read_trial(path: &Path, options: &ReadOptions) -> Result<Trial, ReadError
 pub fn write_trial(path: &Path, trial: &Trial) -> Result<(), WriteError> {
     let bytes = match Format::from_path(path) {
         Some(Format::Csv) => csv::to_bytes(trial),
-        Some(Format::Trc) => trc::to_bytes(trial),
+        Some(Format::Trc) => {
+            let name = path
+                .file_name()
+                .and_then(|n| n.to_str())
+                .unwrap_or(trc::DEFAULT_FILE_NAME);
+            trc::to_bytes_named(trial, LengthUnit::Metre, name)
+        }
         _ => {
             return Err(WriteError::UnknownFormat {
                 path: path.to_path_buf(),

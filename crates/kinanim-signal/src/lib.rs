@@ -1,0 +1,489 @@
+//! Signal processing for digitized trajectories.
+//!
+//! - [`lowpass`]: a second-order Butterworth section run forward then backward (zero lag), with
+//!   scipy's `filtfilt` edge handling, on each contiguous run of present samples.
+//! - [`residual_curve`] and [`auto_cutoff`]: Winter's residual analysis for an objective cutoff.
+//! - [`fill_gaps`]: cubic-spline filling of short gaps.
+//! - [`derivative`]: central differences, one-sided at the ends of each run.
+//!
+//! Missing samples are NaN throughout and stay NaN unless a function says it fills them.
+
+pub mod trial;
+
+use std::f64::consts::{PI, SQRT_2};
+
+/// Winter's correction constant for a dual-pass second-order filter, exactly `(√2 − 1)^(1/4)`
+/// (Winter prints 0.802).
+pub fn winter_c() -> f64 {
+    (SQRT_2 - 1.0).powf(0.25)
+}
+
+/// How the cutoff of the dual pass is defined.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
+pub enum Convention {
+    /// Winter's: the single pass is designed at `atan(tan(π·fc/fs)/C)·fs/π`, so the dual pass is
+    /// −3 dB at fc.
+    #[default]
+    Winter,
+    /// scipy's `filtfilt(butter(2, fc))`: the single pass is −3 dB at fc, the dual pass −6 dB.
+    Plain,
+}
+
+impl Convention {
+    pub fn name(self) -> &'static str {
+        match self {
+            Convention::Winter => "winter",
+            Convention::Plain => "plain",
+        }
+    }
+}
+
+impl std::str::FromStr for Convention {
+    type Err = String;
+    fn from_str(s: &str) -> Result<Self, String> {
+        match s.to_ascii_lowercase().as_str() {
+            "winter" => Ok(Convention::Winter),
+            "plain" => Ok(Convention::Plain),
+            _ => Err(format!(
+                "unknown filter convention {s:?}; expected winter or plain"
+            )),
+        }
+    }
+}
+
+/// A zero-lag low-pass filter.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Lowpass {
+    pub cutoff_hz: f64,
+    pub sample_rate_hz: f64,
+    pub convention: Convention,
+}
+
+/// What can go wrong designing a filter.
+#[derive(Debug, thiserror::Error, PartialEq)]
+pub enum SignalError {
+    #[error(
+        "cutoff {cutoff_hz} Hz must be positive and below the Nyquist frequency {nyquist_hz} Hz"
+    )]
+    Cutoff { cutoff_hz: f64, nyquist_hz: f64 },
+    #[error("sample rate {sample_rate_hz} Hz is not a positive finite number")]
+    SampleRate { sample_rate_hz: f64 },
+}
+
+/// A second-order section `b0 + b1 z⁻¹ + b2 z⁻²` over `1 + a1 z⁻¹ + a2 z⁻²`.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Biquad {
+    pub b: [f64; 3],
+    /// `[1, a1, a2]`.
+    pub a: [f64; 3],
+}
+
+impl Lowpass {
+    /// The single-pass cutoff actually designed, Hz.
+    pub fn single_pass_cutoff_hz(&self) -> f64 {
+        match self.convention {
+            Convention::Plain => self.cutoff_hz,
+            Convention::Winter => {
+                ((PI * self.cutoff_hz / self.sample_rate_hz).tan() / winter_c()).atan()
+                    * self.sample_rate_hz
+                    / PI
+            }
+        }
+    }
+
+    /// The second-order Butterworth section (bilinear transform with pre-warping, as scipy's
+    /// `butter(2, fc / (fs / 2))`).
+    pub fn biquad(&self) -> Result<Biquad, SignalError> {
+        let fs = self.sample_rate_hz;
+        if !(fs.is_finite() && fs > 0.0) {
+            return Err(SignalError::SampleRate { sample_rate_hz: fs });
+        }
+        let nyquist_hz = fs / 2.0;
+        if !(self.cutoff_hz > 0.0 && self.cutoff_hz < nyquist_hz) {
+            return Err(SignalError::Cutoff {
+                cutoff_hz: self.cutoff_hz,
+                nyquist_hz,
+            });
+        }
+        let k = (PI * self.single_pass_cutoff_hz() / fs).tan();
+        let k2 = k * k;
+        let norm = 1.0 / (1.0 + SQRT_2 * k + k2);
+        let b0 = k2 * norm;
+        Ok(Biquad {
+            b: [b0, 2.0 * b0, b0],
+            a: [1.0, 2.0 * (k2 - 1.0) * norm, (1.0 - SQRT_2 * k + k2) * norm],
+        })
+    }
+}
+
+impl Biquad {
+    /// The initial state for a unit step (scipy's `lfilter_zi`), direct form II transposed.
+    pub fn step_state(&self) -> [f64; 2] {
+        let [b0, b1, b2] = self.b;
+        let [_, a1, a2] = self.a;
+        let (c0, c1) = (b1 - a1 * b0, b2 - a2 * b0);
+        let z0 = (c0 + c1) / (1.0 + a1 + a2);
+        [z0, c1 - a2 * z0]
+    }
+
+    /// Runs the section over `x` in place from state `z` (direct form II transposed, as
+    /// scipy's `lfilter`).
+    fn run(&self, x: &mut [f64], mut z: [f64; 2]) {
+        let [b0, b1, b2] = self.b;
+        let [_, a1, a2] = self.a;
+        for v in x.iter_mut() {
+            let xn = *v;
+            let y = b0 * xn + z[0];
+            z[0] = b1 * xn - a1 * y + z[1];
+            z[1] = b2 * xn - a2 * y;
+            *v = y;
+        }
+    }
+}
+
+/// The padding scipy's `filtfilt` uses for one second-order section: `3 · max(len(a), len(b))`.
+pub const FILTFILT_PADLEN: usize = 9;
+
+/// Zero-lag filtering of a run of present samples, as scipy's `filtfilt(b, a, x)` with its
+/// defaults: odd extension of 9 samples at each end, each pass started from the step state
+/// scaled by that pass's first sample.
+///
+/// Runs too short for scipy (9 samples or fewer) are padded by `len − 1` samples instead, the
+/// most an odd extension can take; a run of one sample is returned as it is.
+pub fn filtfilt(x: &[f64], biquad: &Biquad) -> Vec<f64> {
+    let n = x.len();
+    if n < 2 {
+        return x.to_vec();
+    }
+    let pad = FILTFILT_PADLEN.min(n - 1);
+    let mut ext = Vec::with_capacity(n + 2 * pad);
+    // Odd extension: 2·x[0] − x[pad..0], then x, then 2·x[n−1] − x[n−2..n−2−pad].
+    ext.extend((1..=pad).rev().map(|i| 2.0 * x[0] - x[i]));
+    ext.extend_from_slice(x);
+    ext.extend((1..=pad).map(|i| 2.0 * x[n - 1] - x[n - 1 - i]));
+    let zi = biquad.step_state();
+    let x0 = ext[0];
+    biquad.run(&mut ext, [zi[0] * x0, zi[1] * x0]);
+    ext.reverse();
+    let y0 = ext[0];
+    biquad.run(&mut ext, [zi[0] * y0, zi[1] * y0]);
+    ext.reverse();
+    ext[pad..pad + n].to_vec()
+}
+
+/// The contiguous runs of finite samples, as half-open index ranges.
+pub fn present_runs(x: &[f64]) -> Vec<std::ops::Range<usize>> {
+    let mut runs = Vec::new();
+    let mut start = None;
+    for (i, v) in x.iter().enumerate() {
+        match (v.is_finite(), start) {
+            (true, None) => start = Some(i),
+            (false, Some(s)) => {
+                runs.push(s..i);
+                start = None;
+            }
+            _ => {}
+        }
+    }
+    if let Some(s) = start {
+        runs.push(s..x.len());
+    }
+    runs
+}
+
+/// Low-passes `x`, each contiguous run of present samples separately; NaN stays NaN.
+pub fn lowpass(x: &[f64], filter: &Lowpass) -> Result<Vec<f64>, SignalError> {
+    let biquad = filter.biquad()?;
+    let mut out = vec![f64::NAN; x.len()];
+    for run in present_runs(x) {
+        let y = filtfilt(&x[run.clone()], &biquad);
+        out[run].copy_from_slice(&y);
+    }
+    Ok(out)
+}
+
+/// RMS of `raw − filtered` over the present samples, for each cutoff (Winter §3.4.4.3).
+pub fn residual_curve(
+    x: &[f64],
+    sample_rate_hz: f64,
+    convention: Convention,
+    cutoffs_hz: &[f64],
+) -> Result<Vec<f64>, SignalError> {
+    residual_curve_multi(&[x], sample_rate_hz, convention, cutoffs_hz)
+}
+
+/// One residual curve over several signals together (one cutoff for a marker's coordinates).
+pub fn residual_curve_multi(
+    xs: &[&[f64]],
+    sample_rate_hz: f64,
+    convention: Convention,
+    cutoffs_hz: &[f64],
+) -> Result<Vec<f64>, SignalError> {
+    cutoffs_hz
+        .iter()
+        .map(|&cutoff_hz| {
+            let filter = Lowpass {
+                cutoff_hz,
+                sample_rate_hz,
+                convention,
+            };
+            let (mut sum, mut n) = (0.0, 0usize);
+            for x in xs {
+                let y = lowpass(x, &filter)?;
+                for (a, b) in x.iter().zip(&y) {
+                    if a.is_finite() {
+                        sum += (a - b) * (a - b);
+                        n += 1;
+                    }
+                }
+            }
+            Ok(if n == 0 {
+                f64::NAN
+            } else {
+                (sum / n as f64).sqrt()
+            })
+        })
+        .collect()
+}
+
+/// Settings of the residual analysis.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct ResidualAnalysis {
+    pub sample_rate_hz: f64,
+    pub convention: Convention,
+    /// Grid step of the cutoffs tried, Hz (from one step up to `fit_to` × fs).
+    pub step_hz: f64,
+    /// The noise line is fitted to the curve between these fractions of the sample rate.
+    pub fit_from: f64,
+    pub fit_to: f64,
+}
+
+impl ResidualAnalysis {
+    /// Defaults: a grid of fs/200 steps; the line fitted between fs/4 and 0.45·fs, where a
+    /// movement sampled fast enough for its content holds only noise.
+    pub fn new(sample_rate_hz: f64, convention: Convention) -> ResidualAnalysis {
+        ResidualAnalysis {
+            sample_rate_hz,
+            convention,
+            step_hz: sample_rate_hz / 200.0,
+            fit_from: 0.25,
+            fit_to: 0.45,
+        }
+    }
+}
+
+/// The outcome of a residual analysis.
+#[derive(Clone, Debug, PartialEq)]
+pub struct CutoffChoice {
+    /// The chosen cutoff, Hz: where the residual curve first falls to the noise line's
+    /// intercept (linear interpolation between grid points).
+    pub cutoff_hz: f64,
+    /// The intercept at 0 Hz of the line fitted to the curve's high-frequency part: the RMS of
+    /// the noise.
+    pub noise_rms: f64,
+    pub slope_per_hz: f64,
+    pub cutoffs_hz: Vec<f64>,
+    pub residuals: Vec<f64>,
+}
+
+/// Winter's residual analysis: the RMS residual against cutoff, a line fitted to its
+/// high-frequency (noise) part, and the cutoff where the curve meets that line's intercept.
+/// `None` when there are too few samples or the curve never reaches the intercept.
+pub fn auto_cutoff(
+    xs: &[&[f64]],
+    settings: &ResidualAnalysis,
+) -> Result<Option<CutoffChoice>, SignalError> {
+    let fs = settings.sample_rate_hz;
+    let top = settings.fit_to * fs;
+    let steps = (top / settings.step_hz).floor() as usize;
+    let cutoffs_hz: Vec<f64> = (1..=steps).map(|k| k as f64 * settings.step_hz).collect();
+    let present: usize = xs
+        .iter()
+        .map(|x| x.iter().filter(|v| v.is_finite()).count())
+        .sum();
+    if cutoffs_hz.len() < 4 || present < 8 {
+        return Ok(None);
+    }
+    let residuals = residual_curve_multi(xs, fs, settings.convention, &cutoffs_hz)?;
+    let lo = settings.fit_from * fs;
+    let pts: Vec<(f64, f64)> = cutoffs_hz
+        .iter()
+        .zip(&residuals)
+        .filter(|(f, r)| **f >= lo && r.is_finite())
+        .map(|(f, r)| (*f, *r))
+        .collect();
+    if pts.len() < 2 {
+        return Ok(None);
+    }
+    let n = pts.len() as f64;
+    let mx = pts.iter().map(|p| p.0).sum::<f64>() / n;
+    let my = pts.iter().map(|p| p.1).sum::<f64>() / n;
+    let sxy: f64 = pts.iter().map(|p| (p.0 - mx) * (p.1 - my)).sum();
+    let sxx: f64 = pts.iter().map(|p| (p.0 - mx) * (p.0 - mx)).sum();
+    let slope = sxy / sxx;
+    let intercept = my - slope * mx;
+    let mut cutoff = None;
+    for k in 0..residuals.len() {
+        if residuals[k] <= intercept {
+            cutoff = Some(if k == 0 {
+                cutoffs_hz[0]
+            } else {
+                let (f0, f1, r0, r1) = (
+                    cutoffs_hz[k - 1],
+                    cutoffs_hz[k],
+                    residuals[k - 1],
+                    residuals[k],
+                );
+                f0 + (r0 - intercept) / (r0 - r1) * (f1 - f0)
+            });
+            break;
+        }
+    }
+    Ok(cutoff.map(|cutoff_hz| CutoffChoice {
+        cutoff_hz,
+        noise_rms: intercept,
+        slope_per_hz: slope,
+        cutoffs_hz,
+        residuals,
+    }))
+}
+
+/// A gap of missing samples, as a half-open index range.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct Gap {
+    pub start: usize,
+    pub end: usize,
+}
+
+impl Gap {
+    pub fn len(&self) -> usize {
+        self.end - self.start
+    }
+    pub fn is_empty(&self) -> bool {
+        self.end == self.start
+    }
+}
+
+/// The interior gaps of `x` (missing runs with present samples on both sides).
+pub fn interior_gaps(x: &[f64]) -> Vec<Gap> {
+    let runs = present_runs(x);
+    runs.windows(2)
+        .map(|w| Gap {
+            start: w[0].end,
+            end: w[1].start,
+        })
+        .collect()
+}
+
+/// Fills interior gaps of at most `max_gap` samples with a natural cubic spline through the
+/// present samples around them: up to `SPLINE_NEIGHBOURS` on each side (the spline's knots are
+/// at those samples' indices). Returns the filled series and the gaps filled and left.
+pub fn fill_gaps(x: &[f64], max_gap: usize) -> (Vec<f64>, Vec<Gap>, Vec<Gap>) {
+    let mut out = x.to_vec();
+    let (mut filled, mut left) = (Vec::new(), Vec::new());
+    for gap in interior_gaps(x) {
+        if gap.len() > max_gap {
+            left.push(gap);
+            continue;
+        }
+        let before: Vec<usize> = (0..gap.start)
+            .rev()
+            .filter(|&i| x[i].is_finite())
+            .take(SPLINE_NEIGHBOURS)
+            .collect();
+        let after: Vec<usize> = (gap.end..x.len())
+            .filter(|&i| x[i].is_finite())
+            .take(SPLINE_NEIGHBOURS)
+            .collect();
+        let knots: Vec<usize> = before.into_iter().rev().chain(after).collect();
+        let ts: Vec<f64> = knots.iter().map(|&i| i as f64).collect();
+        let ys: Vec<f64> = knots.iter().map(|&i| x[i]).collect();
+        let spline = NaturalSpline::new(&ts, &ys);
+        for (i, slot) in out.iter_mut().enumerate().take(gap.end).skip(gap.start) {
+            *slot = spline.at(i as f64);
+        }
+        filled.push(gap);
+    }
+    (out, filled, left)
+}
+
+/// Present samples used on each side of a gap by [`fill_gaps`].
+pub const SPLINE_NEIGHBOURS: usize = 4;
+
+/// A natural cubic spline through (t, y) knots with increasing t.
+pub struct NaturalSpline {
+    t: Vec<f64>,
+    y: Vec<f64>,
+    /// Second derivatives at the knots.
+    m: Vec<f64>,
+}
+
+impl NaturalSpline {
+    pub fn new(t: &[f64], y: &[f64]) -> NaturalSpline {
+        let n = t.len();
+        let mut m = vec![0.0; n];
+        if n > 2 {
+            // Tridiagonal system for the interior second derivatives (Thomas algorithm).
+            let mut c_prime = vec![0.0; n];
+            let mut d_prime = vec![0.0; n];
+            for i in 1..n - 1 {
+                let h0 = t[i] - t[i - 1];
+                let h1 = t[i + 1] - t[i];
+                let a = h0;
+                let b = 2.0 * (h0 + h1);
+                let c = h1;
+                let d = 6.0 * ((y[i + 1] - y[i]) / h1 - (y[i] - y[i - 1]) / h0);
+                let denom = b - a * c_prime[i - 1];
+                c_prime[i] = c / denom;
+                d_prime[i] = (d - a * d_prime[i - 1]) / denom;
+            }
+            for i in (1..n - 1).rev() {
+                m[i] = d_prime[i] - c_prime[i] * m[i + 1];
+            }
+        }
+        NaturalSpline {
+            t: t.to_vec(),
+            y: y.to_vec(),
+            m,
+        }
+    }
+
+    pub fn at(&self, x: f64) -> f64 {
+        let n = self.t.len();
+        if n == 1 {
+            return self.y[0];
+        }
+        let k = match self.t.iter().position(|&tk| tk > x) {
+            Some(0) => 0,
+            Some(k) => k - 1,
+            None => n - 2,
+        };
+        let (t0, t1) = (self.t[k], self.t[k + 1]);
+        let h = t1 - t0;
+        let (a, b) = ((t1 - x) / h, (x - t0) / h);
+        a * self.y[k]
+            + b * self.y[k + 1]
+            + ((a * a * a - a) * self.m[k] + (b * b * b - b) * self.m[k + 1]) * h * h / 6.0
+    }
+}
+
+/// The first derivative by central differences, one-sided at the ends of each run of present
+/// samples (numpy's `gradient` with `edge_order=1`); a run of one sample has none (NaN).
+pub fn derivative(x: &[f64], sample_rate_hz: f64) -> Vec<f64> {
+    let mut out = vec![f64::NAN; x.len()];
+    for run in present_runs(x) {
+        let (s, e) = (run.start, run.end);
+        if e - s < 2 {
+            continue;
+        }
+        out[s] = (x[s + 1] - x[s]) * sample_rate_hz;
+        out[e - 1] = (x[e - 1] - x[e - 2]) * sample_rate_hz;
+        for i in s + 1..e - 1 {
+            out[i] = (x[i + 1] - x[i - 1]) * sample_rate_hz / 2.0;
+        }
+    }
+    out
+}
+
+#[cfg(test)]
+mod tests;

@@ -1,0 +1,203 @@
+//! Gap filling and filtering of a whole [`Trial`], with a report of what was done.
+
+use kinanim_core::{Provenance, Trial};
+
+use crate::{auto_cutoff, fill_gaps, lowpass, Convention, Lowpass, ResidualAnalysis, SignalError};
+
+/// Which cutoff to use.
+#[derive(Clone, Copy, Debug, PartialEq, Default)]
+pub enum Cutoff {
+    /// No filtering.
+    #[default]
+    None,
+    /// Winter's residual analysis picks the cutoff.
+    Auto,
+    /// A fixed cutoff, Hz.
+    Hz(f64),
+}
+
+impl std::str::FromStr for Cutoff {
+    type Err = String;
+    fn from_str(s: &str) -> Result<Self, String> {
+        match s.to_ascii_lowercase().as_str() {
+            "none" => Ok(Cutoff::None),
+            "auto" => Ok(Cutoff::Auto),
+            other => match other.parse::<f64>() {
+                Ok(hz) if hz.is_finite() && hz > 0.0 => Ok(Cutoff::Hz(hz)),
+                _ => Err(format!(
+                    "filter {s:?}: expected auto, none or a cutoff in Hz"
+                )),
+            },
+        }
+    }
+}
+
+/// Whether residual analysis picks one cutoff per coordinate or one per marker.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
+pub enum AutoScope {
+    #[default]
+    Coordinate,
+    Marker,
+}
+
+/// How a trial is cleaned before analysis.
+#[derive(Clone, Debug, Default)]
+pub struct Cleaning {
+    pub cutoff: Cutoff,
+    pub convention: Convention,
+    pub scope: AutoScope,
+    /// Fill gaps of at most this many frames (0: fill nothing).
+    pub max_gap_frames: usize,
+    /// Markers (by unique name) left unfiltered — a ball in flight, whose kink at release a
+    /// low-pass would smear. Gaps are still filled.
+    pub unfiltered: Vec<String>,
+}
+
+/// The cutoffs applied to one marker, per coordinate (None: not filtered).
+#[derive(Clone, Debug, PartialEq)]
+pub struct MarkerCutoffs {
+    pub marker: String,
+    pub cutoff_hz: Vec<Option<f64>>,
+}
+
+/// A gap, by the file's frame numbers (inclusive).
+#[derive(Clone, Debug, PartialEq)]
+pub struct GapReport {
+    pub marker: String,
+    pub first_frame: i64,
+    pub last_frame: i64,
+    pub frames: usize,
+}
+
+/// What [`clean`] did.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct CleaningReport {
+    pub convention: Option<Convention>,
+    pub cutoffs: Vec<MarkerCutoffs>,
+    pub filled_gaps: Vec<GapReport>,
+    pub unfilled_gaps: Vec<GapReport>,
+    pub warnings: Vec<String>,
+}
+
+/// Fills short gaps (flagged `Interpolated`), then low-passes every marker not excluded
+/// (present raw samples become `Filtered`). Coordinates are filtered independently, each
+/// contiguous run separately.
+pub fn clean(trial: &mut Trial, cleaning: &Cleaning) -> Result<CleaningReport, SignalError> {
+    let mut report = CleaningReport::default();
+    let dims = trial.dims;
+    let fs = trial.sample_rate_hz;
+    for m in trial.markers.iter_mut() {
+        // Gaps are the same in every coordinate (a sample is missing as a whole).
+        let mut gaps_done = false;
+        for d in 0..dims {
+            let x: Vec<f64> = m.positions_m.iter().map(|p| p[d]).collect();
+            let (y, filled, left) = fill_gaps(&x, cleaning.max_gap_frames);
+            for g in &filled {
+                for i in g.start..g.end {
+                    m.positions_m[i][d] = y[i];
+                }
+            }
+            if !gaps_done {
+                let frame = |i: usize| trial.frame_numbers[i];
+                for g in &filled {
+                    for i in g.start..g.end {
+                        m.provenance[i] = Provenance::Interpolated;
+                    }
+                    report.filled_gaps.push(GapReport {
+                        marker: m.name.clone(),
+                        first_frame: frame(g.start),
+                        last_frame: frame(g.end - 1),
+                        frames: g.len(),
+                    });
+                }
+                for g in &left {
+                    report.unfilled_gaps.push(GapReport {
+                        marker: m.name.clone(),
+                        first_frame: frame(g.start),
+                        last_frame: frame(g.end - 1),
+                        frames: g.len(),
+                    });
+                }
+                gaps_done = true;
+            }
+        }
+        if dims == 2 {
+            // Planar data keep z = 0 on every present sample.
+            for (p, prov) in m.positions_m.iter_mut().zip(&m.provenance) {
+                if *prov == Provenance::Interpolated {
+                    p[2] = 0.0;
+                }
+            }
+        }
+    }
+    if cleaning.cutoff == Cutoff::None {
+        return Ok(report);
+    }
+    report.convention = Some(cleaning.convention);
+    for m in trial.markers.iter_mut() {
+        if cleaning.unfiltered.iter().any(|u| *u == m.name) {
+            report.cutoffs.push(MarkerCutoffs {
+                marker: m.name.clone(),
+                cutoff_hz: vec![None; dims],
+            });
+            continue;
+        }
+        let columns: Vec<Vec<f64>> = (0..dims)
+            .map(|d| m.positions_m.iter().map(|p| p[d]).collect())
+            .collect();
+        let cutoffs: Vec<Option<f64>> = match cleaning.cutoff {
+            Cutoff::None => vec![None; dims],
+            Cutoff::Hz(hz) => vec![Some(hz); dims],
+            Cutoff::Auto => {
+                let settings = ResidualAnalysis::new(fs, cleaning.convention);
+                match cleaning.scope {
+                    AutoScope::Coordinate => columns
+                        .iter()
+                        .map(|c| {
+                            auto_cutoff(&[c.as_slice()], &settings).map(|o| o.map(|c| c.cutoff_hz))
+                        })
+                        .collect::<Result<_, _>>()?,
+                    AutoScope::Marker => {
+                        let refs: Vec<&[f64]> = columns.iter().map(|c| c.as_slice()).collect();
+                        vec![auto_cutoff(&refs, &settings)?.map(|c| c.cutoff_hz); dims]
+                    }
+                }
+            }
+        };
+        for (d, c) in cutoffs.iter().enumerate() {
+            let Some(cutoff_hz) = c else {
+                if cleaning.cutoff == Cutoff::Auto && m.present_count() > 0 {
+                    report.warnings.push(format!(
+                        "{}: residual analysis found no cutoff for coordinate {}; left unfiltered",
+                        m.name,
+                        ["x", "y", "z"][d]
+                    ));
+                }
+                continue;
+            };
+            let y = lowpass(
+                &columns[d],
+                &Lowpass {
+                    cutoff_hz: *cutoff_hz,
+                    sample_rate_hz: fs,
+                    convention: cleaning.convention,
+                },
+            )?;
+            for (p, v) in m.positions_m.iter_mut().zip(&y) {
+                if v.is_finite() {
+                    p[d] = *v;
+                }
+            }
+        }
+        if cutoffs.iter().any(Option::is_some) {
+            for p in m.provenance.iter_mut().filter(|p| **p == Provenance::Raw) {
+                *p = Provenance::Filtered;
+            }
+        }
+        report.cutoffs.push(MarkerCutoffs {
+            marker: m.name.clone(),
+            cutoff_hz: cutoffs,
+        });
+    }
+    Ok(report)
+}
