@@ -13,11 +13,14 @@ fn main() -> ExitCode {
         Ok(()) => ExitCode::SUCCESS,
         Err(e) => {
             let code = if cli::is_input_error(&e) { 2 } else { 1 };
-            // One line: the chain of causes joined.
+            // One line: the chain of causes joined, skipping a cause the message already says.
             let mut msg = e.to_string();
             for cause in e.chain().skip(1) {
-                msg.push_str(": ");
-                msg.push_str(&cause.to_string());
+                let c = cause.to_string();
+                if !msg.contains(&c) {
+                    msg.push_str(": ");
+                    msg.push_str(&c);
+                }
             }
             eprintln!("kinanim: error: {}", msg.replace('\n', " "));
             ExitCode::from(code)
