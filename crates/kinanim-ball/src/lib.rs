@@ -1,0 +1,401 @@
+//! Release and ball flight, the paper's §3.2 done so a biomechanist can trust it.
+//!
+//! Positions are planar (the picture plane: x toward the target, y up, metres); frames are
+//! indexed from 0 at the trial's rate. The release frame R is the last frame with the ball in
+//! hand; the release state is taken at R's time.
+
+pub mod release;
+
+/// Standard gravity used for every ballistic prediction, m/s².
+pub const G_M_PER_S2: f64 = 9.81;
+
+/// A fitted g more than this fraction away from 9.81 m/s² gets a warning.
+pub const GRAVITY_TOLERANCE: f64 = 0.10;
+
+/// A position and velocity in the picture plane.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct ReleaseState {
+    pub position_m: [f64; 2],
+    pub velocity_m_per_s: [f64; 2],
+}
+
+impl ReleaseState {
+    pub fn speed_m_per_s(&self) -> f64 {
+        self.velocity_m_per_s[0].hypot(self.velocity_m_per_s[1])
+    }
+    /// Angle above the horizontal (toward +x), radians: `atan2(v_y, v_x)`.
+    pub fn angle_rad(&self) -> f64 {
+        self.velocity_m_per_s[1].atan2(self.velocity_m_per_s[0])
+    }
+    /// The state of a ball thrown with `speed` at `angle` from `position`.
+    pub fn from_polar(position_m: [f64; 2], speed_m_per_s: f64, angle_rad: f64) -> ReleaseState {
+        ReleaseState {
+            position_m,
+            velocity_m_per_s: [
+                speed_m_per_s * angle_rad.cos(),
+                speed_m_per_s * angle_rad.sin(),
+            ],
+        }
+    }
+    /// Where a projectile from this state is `t_s` later.
+    pub fn position_after(&self, t_s: f64, g_m_per_s2: f64) -> [f64; 2] {
+        let [x, y] = self.position_m;
+        let [vx, vy] = self.velocity_m_per_s;
+        [x + vx * t_s, y + vy * t_s - 0.5 * g_m_per_s2 * t_s * t_s]
+    }
+}
+
+/// Gravity in a projectile fit.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Gravity {
+    Fixed(f64),
+    Free,
+}
+
+/// A least-squares projectile.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct ProjectileFit {
+    /// Position and velocity at the reference time.
+    pub state: ReleaseState,
+    pub g_m_per_s2: f64,
+    /// RMS of the Euclidean residuals, metres.
+    pub rms_residual_m: f64,
+    pub samples: usize,
+}
+
+/// Solves a small symmetric positive-definite system by Gaussian elimination with partial
+/// pivoting; `None` when singular.
+fn solve<const N: usize>(mut a: [[f64; N]; N], mut b: [f64; N]) -> Option<[f64; N]> {
+    for col in 0..N {
+        let piv = (col..N).max_by(|&i, &j| a[i][col].abs().total_cmp(&a[j][col].abs()))?;
+        if a[piv][col].abs() < 1e-300 {
+            return None;
+        }
+        a.swap(col, piv);
+        b.swap(col, piv);
+        for row in col + 1..N {
+            let f = a[row][col] / a[col][col];
+            for k in col..N {
+                a[row][k] -= f * a[col][k];
+            }
+            b[row] -= f * b[col];
+        }
+    }
+    let mut x = [0.0; N];
+    for row in (0..N).rev() {
+        let s: f64 = (row + 1..N).map(|k| a[row][k] * x[k]).sum();
+        x[row] = (b[row] - s) / a[row][row];
+    }
+    Some(x)
+}
+
+/// Least-squares polynomial of degree `D − 1` through (τ, y); coefficients lowest first.
+fn polyfit<const D: usize>(tau: &[f64], y: &[f64]) -> Option<[f64; D]> {
+    let mut ata = [[0.0; D]; D];
+    let mut aty = [0.0; D];
+    for (&t, &v) in tau.iter().zip(y) {
+        let mut p = [1.0; D];
+        for k in 1..D {
+            p[k] = p[k - 1] * t;
+        }
+        for i in 0..D {
+            aty[i] += p[i] * v;
+            for j in 0..D {
+                ata[i][j] += p[i] * p[j];
+            }
+        }
+    }
+    solve(ata, aty)
+}
+
+/// Fits x linear and y quadratic in time (or y + ½gτ² linear, g fixed) through samples
+/// `(t_s, position)`, returning the state at `t_ref_s`. Needs two samples with g fixed, three
+/// with g free.
+pub fn fit_projectile(
+    samples: &[(f64, [f64; 2])],
+    t_ref_s: f64,
+    gravity: Gravity,
+) -> Option<ProjectileFit> {
+    let need = if gravity == Gravity::Free { 3 } else { 2 };
+    if samples.len() < need {
+        return None;
+    }
+    let tau: Vec<f64> = samples.iter().map(|s| s.0 - t_ref_s).collect();
+    let xs: Vec<f64> = samples.iter().map(|s| s.1[0]).collect();
+    let [x0, vx] = polyfit::<2>(&tau, &xs)?;
+    let (y0, vy, g) = match gravity {
+        Gravity::Fixed(g) => {
+            let ys: Vec<f64> = samples
+                .iter()
+                .zip(&tau)
+                .map(|(s, t)| s.1[1] + 0.5 * g * t * t)
+                .collect();
+            let [y0, vy] = polyfit::<2>(&tau, &ys)?;
+            (y0, vy, g)
+        }
+        Gravity::Free => {
+            let ys: Vec<f64> = samples.iter().map(|s| s.1[1]).collect();
+            let [y0, vy, c2] = polyfit::<3>(&tau, &ys)?;
+            (y0, vy, -2.0 * c2)
+        }
+    };
+    let state = ReleaseState {
+        position_m: [x0, y0],
+        velocity_m_per_s: [vx, vy],
+    };
+    let sq: f64 = samples
+        .iter()
+        .zip(&tau)
+        .map(|(s, &t)| {
+            let p = state.position_after(t, g);
+            (p[0] - s.1[0]).powi(2) + (p[1] - s.1[1]).powi(2)
+        })
+        .sum();
+    Some(ProjectileFit {
+        state,
+        g_m_per_s2: g,
+        rms_residual_m: (sq / samples.len() as f64).sqrt(),
+        samples: samples.len(),
+    })
+}
+
+fn present(p: &[f64; 2]) -> bool {
+    p[0].is_finite() && p[1].is_finite()
+}
+
+/// The release frame from a tracked ball: the first frame after which the ball separates from
+/// the finger and keeps separating. Rule: take the frame where the ball–finger distance is
+/// largest (the first such), walk back while the distance falls frame by frame, and return
+/// where that run of growing separation starts. `None` when the ball never gets 10 cm from
+/// the finger or the two are never present together.
+pub fn release_from_ball(ball: &[[f64; 2]], finger: &[[f64; 2]]) -> Option<usize> {
+    let d: Vec<f64> = ball
+        .iter()
+        .zip(finger)
+        .map(|(b, f)| {
+            if present(b) && present(f) {
+                (b[0] - f[0]).hypot(b[1] - f[1])
+            } else {
+                f64::NAN
+            }
+        })
+        .collect();
+    let mut m = None;
+    for (i, v) in d.iter().enumerate() {
+        if v.is_finite() && m.is_none_or(|k: usize| *v > d[k]) {
+            m = Some(i);
+        }
+    }
+    let m = m?;
+    if d[m] < 0.10 {
+        return None;
+    }
+    let mut i = m;
+    while i > 0 && d[i - 1].is_finite() && d[i - 1] < d[i] {
+        i -= 1;
+    }
+    Some(i)
+}
+
+/// The release frame from the finger's kinematics alone: the frame of the finger's greatest
+/// speed. An underhand throw releases the ball near the bottom of the arc, where the swing is
+/// fastest; the synthetic session measures how close this lands (see the tests and README).
+pub fn release_from_finger(finger_velocity: &[[f64; 2]]) -> Option<usize> {
+    let mut best: Option<(usize, f64)> = None;
+    for (i, v) in finger_velocity.iter().enumerate() {
+        if present(v) {
+            let s = v[0].hypot(v[1]);
+            if best.is_none_or(|(_, b)| s > b) {
+                best = Some((i, s));
+            }
+        }
+    }
+    best.map(|b| b.0)
+}
+
+/// The paper's eqs. (4)–(5), corrected: the mean of the velocities over frames R→R+1 and
+/// R+2→R+3, differences times the frame rate, plus g·t at the intervals' midpoints
+/// (t₁ = 0.5/fs, t₃ = 2.5/fs) to undo gravity's slowing. Exact for a noiseless projectile
+/// released at frame R. Position: the sample at R.
+pub fn paper_estimate(
+    positions: &[[f64; 2]],
+    r: usize,
+    sample_rate_hz: f64,
+    g_m_per_s2: f64,
+) -> Option<ReleaseState> {
+    let p = |k: usize| positions.get(r + k).copied().filter(present);
+    let (p0, p1, p2, p3) = (p(0)?, p(1)?, p(2)?, p(3)?);
+    let fs = sample_rate_hz;
+    let (t1, t3) = (0.5 / fs, 2.5 / fs);
+    let vx = ((p1[0] - p0[0]) * fs + (p3[0] - p2[0]) * fs) / 2.0;
+    let vy =
+        ((p1[1] - p0[1]) * fs + g_m_per_s2 * t1 + (p3[1] - p2[1]) * fs + g_m_per_s2 * t3) / 2.0;
+    Some(ReleaseState {
+        position_m: p0,
+        velocity_m_per_s: [vx, vy],
+    })
+}
+
+/// A least-squares projectile through the present samples of frames R..=R+K, state at R.
+pub fn fit_estimate(
+    positions: &[[f64; 2]],
+    r: usize,
+    k: usize,
+    sample_rate_hz: f64,
+    gravity: Gravity,
+) -> Option<ProjectileFit> {
+    let end = (r + k + 1).min(positions.len());
+    let samples: Vec<(f64, [f64; 2])> = (r..end)
+        .filter(|&i| present(&positions[i]))
+        .map(|i| ((i - r) as f64 / sample_rate_hz, positions[i]))
+        .collect();
+    fit_projectile(&samples, 0.0, gravity)
+}
+
+/// The finger's central-difference velocity at R (one-sided at a run's end), position at R.
+pub fn finger_estimate(finger: &[[f64; 2]], r: usize, sample_rate_hz: f64) -> Option<ReleaseState> {
+    let p0 = finger.get(r).copied().filter(present)?;
+    let prev = r
+        .checked_sub(1)
+        .and_then(|i| finger.get(i))
+        .copied()
+        .filter(present);
+    let next = finger.get(r + 1).copied().filter(present);
+    let fs = sample_rate_hz;
+    let v = match (prev, next) {
+        (Some(a), Some(b)) => [(b[0] - a[0]) * fs / 2.0, (b[1] - a[1]) * fs / 2.0],
+        (None, Some(b)) => [(b[0] - p0[0]) * fs, (b[1] - p0[1]) * fs],
+        (Some(a), None) => [(p0[0] - a[0]) * fs, (p0[1] - a[1]) * fs],
+        (None, None) => return None,
+    };
+    Some(ReleaseState {
+        position_m: p0,
+        velocity_m_per_s: v,
+    })
+}
+
+/// The target's plane.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
+pub enum TargetPlane {
+    /// A wall at x = target x: the miss is vertical (arrival height − target height).
+    #[default]
+    Vertical,
+    /// A floor (or table) at y = target y: the miss is horizontal (landing x − target x).
+    Horizontal,
+}
+
+impl std::str::FromStr for TargetPlane {
+    type Err = String;
+    fn from_str(s: &str) -> Result<Self, String> {
+        match s.to_ascii_lowercase().as_str() {
+            "vertical" | "wall" => Ok(TargetPlane::Vertical),
+            "horizontal" | "floor" => Ok(TargetPlane::Horizontal),
+            _ => Err(format!(
+                "target plane {s:?}: expected vertical or horizontal"
+            )),
+        }
+    }
+}
+
+/// Where the ball is aimed.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Target {
+    pub x_m: f64,
+    pub y_m: f64,
+    pub plane: TargetPlane,
+}
+
+impl Default for Target {
+    /// The synthetic session's wall target: plane x = 5 m, centre 1 m high.
+    fn default() -> Self {
+        Target {
+            x_m: 5.0,
+            y_m: 1.0,
+            plane: TargetPlane::Vertical,
+        }
+    }
+}
+
+/// Where the flight meets the target's plane.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Outcome {
+    /// Signed miss, metres (positive: above the centre on a wall, beyond it on a floor).
+    pub miss_m: f64,
+    pub flight_time_s: f64,
+    pub crossing_m: [f64; 2],
+}
+
+/// The projectile from `release` to the target's plane; `None` when it never gets there.
+pub fn outcome(release: &ReleaseState, target: &Target, g_m_per_s2: f64) -> Option<Outcome> {
+    let [x0, y0] = release.position_m;
+    let [vx, vy] = release.velocity_m_per_s;
+    let t = match target.plane {
+        TargetPlane::Vertical => {
+            if vx <= 0.0 || x0 > target.x_m {
+                return None;
+            }
+            (target.x_m - x0) / vx
+        }
+        TargetPlane::Horizontal => {
+            // y0 + vy t − g t²/2 = y_target, the later (descending) root.
+            let (a, b, c) = (0.5 * g_m_per_s2, -vy, target.y_m - y0);
+            let disc = b * b - 4.0 * a * c;
+            if disc < 0.0 || a <= 0.0 {
+                return None;
+            }
+            let t = (-b + disc.sqrt()) / (2.0 * a);
+            if t <= 0.0 {
+                return None;
+            }
+            t
+        }
+    };
+    let p = release.position_after(t, g_m_per_s2);
+    let miss_m = match target.plane {
+        TargetPlane::Vertical => p[1] - target.y_m,
+        TargetPlane::Horizontal => p[0] - target.x_m,
+    };
+    Some(Outcome {
+        miss_m,
+        flight_time_s: t,
+        crossing_m: p,
+    })
+}
+
+/// A free-g fit of the tracked flight.
+#[derive(Clone, Debug, PartialEq)]
+pub struct GravityCheck {
+    pub g_fit_m_per_s2: f64,
+    pub samples: usize,
+    /// Set when the fitted g is more than 10 % from 9.81 m/s².
+    pub warning: Option<String>,
+}
+
+/// Fits g freely to the ball's contiguous flight after the release frame (frames R+1 on, up to
+/// the first missing sample); needs four samples. A g far from 9.81 m/s² means a wrong scale,
+/// a wrong frame rate or slow-motion video.
+pub fn gravity_check(ball: &[[f64; 2]], r: usize, sample_rate_hz: f64) -> Option<GravityCheck> {
+    let samples: Vec<(f64, [f64; 2])> = (r + 1..ball.len())
+        .take_while(|&i| present(&ball[i]))
+        .map(|i| ((i - r) as f64 / sample_rate_hz, ball[i]))
+        .collect();
+    if samples.len() < 4 {
+        return None;
+    }
+    let fit = fit_projectile(&samples, 0.0, Gravity::Free)?;
+    let g = fit.g_m_per_s2;
+    let warning = ((g - G_M_PER_S2).abs() > GRAVITY_TOLERANCE * G_M_PER_S2).then(|| {
+        format!(
+            "the ball's flight implies g = {g:.3} m/s², more than {:.0} % from 9.81: check the units (--units), the frame rate (--rate-hz) or slow-motion video",
+            GRAVITY_TOLERANCE * 100.0
+        )
+    });
+    Some(GravityCheck {
+        g_fit_m_per_s2: g,
+        samples: samples.len(),
+        warning,
+    })
+}
+
+#[cfg(test)]
+mod tests;
