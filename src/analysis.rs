@@ -2,9 +2,12 @@
 
 use std::path::{Path, PathBuf};
 
+use kinanim_ball::release::{analyze_release, ReleaseAnalysis, ReleaseInput, ReleaseOptions};
+use kinanim_ball::Gravity;
 use kinanim_core::Trial;
 use kinanim_io::ReadOptions;
 use kinanim_kinematics::{Kinematics, Model, Options, Reconstruction};
+use kinanim_signal::trial::{clean, Cleaning, CleaningReport, Cutoff};
 use serde::Serialize;
 
 /// What `analyze` needs to know besides the file.
@@ -13,14 +16,31 @@ pub struct AnalyzeSettings {
     pub read: ReadOptions,
     pub model: Model,
     pub kinematics: Options,
+    pub cleaning: Cleaning,
+    pub release: ReleaseSettings,
+}
+
+/// When and how the release is analysed.
+#[derive(Clone, Debug, Default)]
+pub struct ReleaseSettings {
+    /// The release frame as numbered in the file.
+    pub frame: Option<i64>,
+    /// `options.release_index` is set per trial from `frame`.
+    pub options: ReleaseOptions,
 }
 
 /// A trial with its kinematics.
 pub struct Analysis {
     pub path: PathBuf,
+    /// The trial as analysed (gap-filled and filtered when asked).
     pub trial: Trial,
+    pub cleaning: CleaningReport,
+    pub cutoff: Cutoff,
     pub kinematics: Kinematics,
     pub reconstruction: Reconstruction,
+    pub release: Option<ReleaseAnalysis>,
+    pub release_options: ReleaseOptions,
+    pub release_warnings: Vec<String>,
 }
 
 /// An input problem (exit code 2) with the file it concerns.
@@ -29,12 +49,13 @@ pub enum InputError {
     #[error(transparent)]
     Read(#[from] kinanim_io::ReadError),
     #[error("{}: {source}", path.display())]
-    Kinematics {
-        path: PathBuf,
-        source: kinanim_kinematics::KinematicsError,
-    },
+    Kinematics { path: PathBuf, source: kinanim_kinematics::KinematicsError },
     #[error(transparent)]
     Model(#[from] kinanim_kinematics::ModelError),
+    #[error("{}: {source}", path.display())]
+    Release { path: PathBuf, source: kinanim_ball::release::ReleaseError },
+    #[error("{}: {source}", path.display())]
+    Signal { path: PathBuf, source: kinanim_signal::SignalError },
     #[error("{}: {message}", path.display())]
     Usage { path: PathBuf, message: String },
 }
@@ -44,22 +65,67 @@ pub fn analyze_file(path: &Path, settings: &AnalyzeSettings) -> Result<Analysis,
     analyze_trial(path, trial, settings)
 }
 
-pub fn analyze_trial(
-    path: &Path,
-    trial: Trial,
-    settings: &AnalyzeSettings,
-) -> Result<Analysis, InputError> {
+/// The trial's ball marker (a name or label `ball`, any case), if any.
+fn ball_index(trial: &Trial) -> Option<usize> {
+    use kinanim_kinematics::model::normalize_name;
+    trial.markers.iter().position(|m| normalize_name(&m.label) == "ball" || normalize_name(&m.name) == "ball")
+}
+
+pub fn analyze_trial(path: &Path, mut trial: Trial, settings: &AnalyzeSettings) -> Result<Analysis, InputError> {
+    let ball = ball_index(&trial);
+    let mut cleaning = settings.cleaning.clone();
+    if let Some(b) = ball {
+        // The ball's flight has a kink at release that a low-pass would smear: gaps only.
+        cleaning.unfiltered.push(trial.markers[b].name.clone());
+    }
+    let report =
+        clean(&mut trial, &cleaning).map_err(|source| InputError::Signal { path: path.to_path_buf(), source })?;
     let kinematics = kinanim_kinematics::analyze(&trial, &settings.model, &settings.kinematics)
-        .map_err(|source| InputError::Kinematics {
-            path: path.to_path_buf(),
-            source,
-        })?;
+        .map_err(|source| InputError::Kinematics { path: path.to_path_buf(), source })?;
     let reconstruction = kinanim_kinematics::reconstruct(&kinematics);
+    let ball_m: Option<Vec<[f64; 2]>> = ball.map(|b| {
+        trial.markers[b]
+            .positions_m
+            .iter()
+            .map(|&p| kinanim_kinematics::plane::project_point(&kinematics.orientation, p))
+            .collect()
+    });
+    let wants_release = ball.is_some()
+        || settings.release.frame.is_some()
+        || settings.release.options.method.is_some()
+        || settings.model.name == "arm5";
+    let mut release = None;
+    if wants_release {
+        let mut options = settings.release.options;
+        if let Some(f) = settings.release.frame {
+            let index = trial.frame_numbers.iter().position(|&n| n == f).ok_or_else(|| InputError::Usage {
+                path: path.to_path_buf(),
+                message: format!(
+                    "--release-frame {f} is not a frame of this trial (frames {} to {})",
+                    trial.frame_numbers.first().copied().unwrap_or(0),
+                    trial.frame_numbers.last().copied().unwrap_or(0)
+                ),
+            })?;
+            options.release_index = Some(index);
+        }
+        let finger = kinematics.points_m.last().map(Vec::as_slice).unwrap_or(&[]);
+        let input = ReleaseInput { sample_rate_hz: trial.sample_rate_hz, ball: ball_m.as_deref(), finger };
+        release = Some(
+            analyze_release(&input, &options)
+                .map_err(|source| InputError::Release { path: path.to_path_buf(), source })?,
+        );
+    }
+    let release_warnings = release.as_ref().map(|r| r.warnings.clone()).unwrap_or_default();
     Ok(Analysis {
         path: path.to_path_buf(),
         trial,
+        cleaning: report,
+        cutoff: settings.cleaning.cutoff,
         kinematics,
         reconstruction,
+        release,
+        release_options: settings.release.options,
+        release_warnings,
     })
 }
 
@@ -84,7 +150,92 @@ pub struct Report {
     pub joints: Vec<JointJson>,
     pub root: RootJson,
     pub reconstruction_rms_m: serde_json::Map<String, serde_json::Value>,
+    pub filter: FilterJson,
+    pub release: Option<ReleaseJson>,
+    pub outcome: Option<OutcomeJson>,
     pub warnings: Vec<String>,
+}
+
+#[derive(Serialize)]
+pub struct FilterJson {
+    /// `none`, `auto` or `fixed`.
+    pub mode: &'static str,
+    pub convention: Option<&'static str>,
+    /// Per marker, per coordinate (`x`, `y`[, `z`]), Hz; null where not filtered.
+    pub cutoffs_hz: serde_json::Map<String, serde_json::Value>,
+    pub filled_gaps: Vec<GapJson>,
+    pub unfilled_gaps: Vec<GapJson>,
+}
+
+#[derive(Serialize)]
+pub struct GapJson {
+    pub marker: String,
+    pub first_frame: i64,
+    pub last_frame: i64,
+    pub frames: usize,
+}
+
+#[derive(Serialize)]
+pub struct EstimateJson {
+    pub speed_m_per_s: f64,
+    pub angle_deg: f64,
+    pub height_m: f64,
+    pub x_m: f64,
+    pub velocity_m_per_s: [f64; 2],
+    #[serde(flatten)]
+    pub extra: serde_json::Map<String, serde_json::Value>,
+}
+
+impl EstimateJson {
+    fn new(s: &kinanim_ball::ReleaseState) -> EstimateJson {
+        EstimateJson {
+            speed_m_per_s: s.speed_m_per_s(),
+            angle_deg: s.angle_rad().to_degrees(),
+            height_m: s.position_m[1],
+            x_m: s.position_m[0],
+            velocity_m_per_s: s.velocity_m_per_s,
+            extra: serde_json::Map::new(),
+        }
+    }
+    fn with(mut self, key: &str, value: impl Into<serde_json::Value>) -> EstimateJson {
+        self.extra.insert(key.to_string(), value.into());
+        self
+    }
+}
+
+#[derive(Serialize)]
+pub struct ReleaseJson {
+    /// The last frame with the ball in hand, as numbered in the file.
+    pub frame: i64,
+    pub time_s: f64,
+    /// How the frame was found: `ball`, `given` or `finger`.
+    pub detection: &'static str,
+    pub method: &'static str,
+    #[serde(flatten)]
+    pub chosen: EstimateJson,
+    pub estimators: EstimatorsJson,
+}
+
+#[derive(Serialize)]
+pub struct EstimatorsJson {
+    pub paper: Option<EstimateJson>,
+    pub fit: Option<EstimateJson>,
+    pub finger: Option<EstimateJson>,
+}
+
+#[derive(Serialize)]
+pub struct OutcomeJson {
+    pub miss_m: Option<f64>,
+    pub flight_time_s: Option<f64>,
+    pub g_fit_m_per_s2: Option<f64>,
+    pub target: TargetJson,
+}
+
+#[derive(Serialize)]
+pub struct TargetJson {
+    pub x_m: f64,
+    pub y_m: f64,
+    pub plane: &'static str,
 }
 
 #[derive(Serialize)]
@@ -125,25 +276,98 @@ impl Analysis {
         self.trial
             .warnings
             .iter()
+            .chain(&self.cleaning.warnings)
             .chain(&self.kinematics.warnings)
+            .chain(&self.release_warnings)
             .cloned()
             .collect()
+    }
+
+    fn filter_json(&self) -> FilterJson {
+        let axes = ["x", "y", "z"];
+        let mut cutoffs_hz = serde_json::Map::new();
+        for c in &self.cleaning.cutoffs {
+            let mut per = serde_json::Map::new();
+            for (d, hz) in c.cutoff_hz.iter().enumerate() {
+                per.insert(axes[d].to_string(), hz.map_or(serde_json::Value::Null, serde_json::Value::from));
+            }
+            cutoffs_hz.insert(c.marker.clone(), serde_json::Value::Object(per));
+        }
+        let gaps = |g: &[kinanim_signal::trial::GapReport]| {
+            g.iter()
+                .map(|g| GapJson {
+                    marker: g.marker.clone(),
+                    first_frame: g.first_frame,
+                    last_frame: g.last_frame,
+                    frames: g.frames,
+                })
+                .collect()
+        };
+        FilterJson {
+            mode: match self.cutoff {
+                Cutoff::None => "none",
+                Cutoff::Auto => "auto",
+                Cutoff::Hz(_) => "fixed",
+            },
+            convention: self.cleaning.convention.map(|c| c.name()),
+            cutoffs_hz,
+            filled_gaps: gaps(&self.cleaning.filled_gaps),
+            unfilled_gaps: gaps(&self.cleaning.unfilled_gaps),
+        }
+    }
+
+    fn release_json(&self) -> Option<(ReleaseJson, OutcomeJson)> {
+        let r = self.release.as_ref()?;
+        let filtered = self.cutoff != Cutoff::None;
+        let gravity = if self.release_options.gravity == Gravity::Free { "free" } else { "fixed" };
+        let release = ReleaseJson {
+            frame: self.trial.frame_numbers[r.index],
+            time_s: self.trial.time_s(r.index),
+            detection: r.detection.name(),
+            method: r.method.name(),
+            chosen: EstimateJson::new(&r.state),
+            estimators: EstimatorsJson {
+                paper: r.paper.map(|(s, marker)| EstimateJson::new(&s).with("marker", marker)),
+                fit: r.fit.map(|f| {
+                    EstimateJson::new(&f.state)
+                        .with("gravity", gravity)
+                        .with("g_m_per_s2", f.g_m_per_s2)
+                        .with("rms_residual_m", f.rms_residual_m)
+                        .with("samples", f.samples)
+                }),
+                finger: r
+                    .finger
+                    .map(|s| EstimateJson::new(&s).with("positions", if filtered { "filtered" } else { "raw" })),
+            },
+        };
+        let t = &self.release_options.target;
+        let outcome = OutcomeJson {
+            miss_m: r.outcome.map(|o| o.miss_m),
+            flight_time_s: r.outcome.map(|o| o.flight_time_s),
+            g_fit_m_per_s2: r.gravity.as_ref().map(|g| g.g_fit_m_per_s2),
+            target: TargetJson {
+                x_m: t.x_m,
+                y_m: t.y_m,
+                plane: match t.plane {
+                    kinanim_ball::TargetPlane::Vertical => "vertical",
+                    kinanim_ball::TargetPlane::Horizontal => "horizontal",
+                },
+            },
+        };
+        Some((release, outcome))
     }
 
     pub fn report(&self) -> Report {
         let k = &self.kinematics;
         let o = &k.orientation;
+        let (release, outcome) = match self.release_json() {
+            Some((r, o)) => (Some(r), Some(o)),
+            None => (None, None),
+        };
         let mut rms = serde_json::Map::new();
         for (i, e) in self.reconstruction.rms_m.iter().enumerate() {
-            let name = k
-                .segments
-                .get(i)
-                .map(|s| s.from.clone())
-                .unwrap_or_else(|| k.segments[i - 1].to.clone());
-            rms.insert(
-                name,
-                opt(*e).map_or(serde_json::Value::Null, serde_json::Value::from),
-            );
+            let name = k.segments.get(i).map(|s| s.from.clone()).unwrap_or_else(|| k.segments[i - 1].to.clone());
+            rms.insert(name, opt(*e).map_or(serde_json::Value::Null, serde_json::Value::from));
         }
         Report {
             file: self.path.display().to_string(),
@@ -152,12 +376,7 @@ impl Analysis {
             source_unit: self.trial.source_unit.symbol().to_string(),
             markers: self.trial.markers.iter().map(|m| m.name.clone()).collect(),
             model: k.model.clone(),
-            plane: PlaneJson {
-                h: o.h,
-                v: o.v,
-                normal: o.normal,
-                flip_x: o.flip_x,
-            },
+            plane: PlaneJson { h: o.h, v: o.v, normal: o.normal, flip_x: o.flip_x },
             segments: k
                 .segments
                 .iter()
@@ -192,6 +411,9 @@ impl Analysis {
                 rotation_deg: k.root.rotation_rad.iter().map(|a| deg(*a)).collect(),
             },
             reconstruction_rms_m: rms,
+            filter: self.filter_json(),
+            release,
+            outcome,
             warnings: self.warnings(),
         }
     }
@@ -205,11 +427,7 @@ impl Analysis {
         }
         s.push_str(",root_dx_m,root_dy_m,root_rotation_deg\n");
         for i in 0..self.trial.n_frames() {
-            s.push_str(&format!(
-                "{},{}",
-                self.trial.frame_numbers[i],
-                kinanim_io::fmt_f64(self.trial.time_s(i))
-            ));
+            s.push_str(&format!("{},{}", self.trial.frame_numbers[i], kinanim_io::fmt_f64(self.trial.time_s(i))));
             for j in &k.joints {
                 s.push_str(&format!(
                     ",{},{}",

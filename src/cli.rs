@@ -10,7 +10,12 @@ use kinanim_io::ReadOptions;
 use kinanim_kinematics::{Model, Options, PlaneSpec};
 use kinanim_synth::SessionSpec;
 
-use crate::analysis::{analyze_file, analyze_trial, Analysis, AnalyzeSettings, InputError};
+use kinanim_ball::release::{Method, ReleaseOptions};
+use kinanim_ball::{Gravity, Target, TargetPlane};
+use kinanim_signal::trial::{AutoScope, Cleaning, Cutoff};
+use kinanim_signal::Convention;
+
+use crate::analysis::{analyze_file, analyze_trial, Analysis, AnalyzeSettings, InputError, ReleaseSettings};
 
 /// Marker coordinates of a human movement into kinematics, ball flight and animation.
 #[derive(Parser, Debug)]
@@ -59,12 +64,111 @@ pub struct AnalyzeArgs {
     /// `-y,z` …), or `fit` for the least-squares plane of the chain's markers.
     #[arg(long, default_value = "x,y", value_parser = parse_plane, value_name = "H,V|fit")]
     pub plane: PlaneSpec,
+    #[command(flatten)]
+    pub clean: CleanArgs,
+    #[command(flatten)]
+    pub release: ReleaseArgs,
     /// Write `<name>.json` and `<name>.angles.csv` per trial into this folder.
     #[arg(long, value_name = "DIR")]
     pub out: Option<PathBuf>,
     /// Print the analysis as JSON (one object, or an array for several files).
     #[arg(long)]
     pub json: bool,
+}
+
+#[derive(Args, Debug, Clone)]
+pub struct CleanArgs {
+    /// Low-pass filter: `none` (the paper's unfiltered angles), `auto` (Winter's residual
+    /// analysis picks the cutoff) or a cutoff in Hz.
+    #[arg(long, default_value = "none", value_name = "auto|none|HZ")]
+    pub filter: Cutoff,
+    /// Cutoff convention: `winter` (the dual pass is −3 dB at the cutoff) or `plain` (scipy's
+    /// filtfilt(butter(2, fc))).
+    #[arg(long, default_value = "winter", value_name = "winter|plain")]
+    pub filter_convention: Convention,
+    /// With `--filter auto`: one cutoff per coordinate or one per marker.
+    #[arg(long, default_value = "coordinate", value_parser = parse_scope, value_name = "coordinate|marker")]
+    pub cutoff_per: AutoScope,
+    /// Fill gaps of up to this many frames with a cubic spline (0: fill nothing).
+    #[arg(long, default_value_t = 0, value_name = "FRAMES")]
+    pub max_gap: usize,
+}
+
+#[derive(Args, Debug, Clone)]
+pub struct ReleaseArgs {
+    /// The release frame (the last frame with the ball in hand), as numbered in the file.
+    #[arg(long, value_name = "N")]
+    pub release_frame: Option<i64>,
+    /// Release estimator: `paper` (eqs. 4–5, corrected), `fit` (least-squares projectile through
+    /// the ball) or `finger` (the finger's velocity). Default: fit with a tracked ball, else finger.
+    #[arg(long, value_name = "paper|fit|finger")]
+    pub release_method: Option<Method>,
+    /// Frames after release the fit uses (frames R to R+K).
+    #[arg(long, default_value_t = 10, value_name = "K")]
+    pub fit_frames: usize,
+    /// Gravity in the fit: fixed at 9.81 m/s² or free.
+    #[arg(long, default_value = "fixed", value_parser = parse_gravity, value_name = "fixed|free")]
+    pub gravity: Gravity,
+    /// The target's centre `X,Y` in metres (lab frame).
+    #[arg(long, default_value = "5,1", value_parser = parse_xy, value_name = "X,Y")]
+    pub target: [f64; 2],
+    /// `vertical` (a wall at x = X; vertical miss) or `horizontal` (a floor at y = Y; horizontal miss).
+    #[arg(long, default_value = "vertical", value_name = "vertical|horizontal")]
+    pub target_plane: TargetPlane,
+}
+
+impl CleanArgs {
+    fn cleaning(&self) -> Cleaning {
+        Cleaning {
+            cutoff: self.filter,
+            convention: self.filter_convention,
+            scope: self.cutoff_per,
+            max_gap_frames: self.max_gap,
+            unfiltered: Vec::new(),
+        }
+    }
+}
+
+impl ReleaseArgs {
+    fn settings(&self) -> ReleaseSettings {
+        ReleaseSettings {
+            frame: self.release_frame,
+            options: ReleaseOptions {
+                method: self.release_method,
+                release_index: None,
+                fit_frames: self.fit_frames,
+                gravity: self.gravity,
+                target: Target { x_m: self.target[0], y_m: self.target[1], plane: self.target_plane },
+            },
+        }
+    }
+}
+
+fn parse_scope(s: &str) -> Result<AutoScope, String> {
+    match s.to_ascii_lowercase().as_str() {
+        "coordinate" => Ok(AutoScope::Coordinate),
+        "marker" => Ok(AutoScope::Marker),
+        _ => Err(format!("{s:?}: expected coordinate or marker")),
+    }
+}
+
+fn parse_gravity(s: &str) -> Result<Gravity, String> {
+    match s.to_ascii_lowercase().as_str() {
+        "fixed" => Ok(Gravity::Fixed(kinanim_ball::G_M_PER_S2)),
+        "free" => Ok(Gravity::Free),
+        _ => Err(format!("{s:?}: expected fixed or free")),
+    }
+}
+
+fn parse_xy(s: &str) -> Result<[f64; 2], String> {
+    let parts: Vec<&str> = s.split(',').map(str::trim).collect();
+    match parts.as_slice() {
+        [a, b] => match (a.parse::<f64>(), b.parse::<f64>()) {
+            (Ok(x), Ok(y)) if x.is_finite() && y.is_finite() => Ok([x, y]),
+            _ => Err(format!("{s:?}: expected two numbers X,Y in metres")),
+        },
+        _ => Err(format!("{s:?}: expected two numbers X,Y in metres")),
+    }
 }
 
 #[derive(Args, Debug)]
@@ -121,10 +225,7 @@ impl ReadArgs {
                 });
             }
         }
-        Ok(ReadOptions {
-            rate_hz: self.rate_hz,
-            units: self.units,
-        })
+        Ok(ReadOptions { rate_hz: self.rate_hz, units: self.units })
     }
 }
 
@@ -172,10 +273,7 @@ fn expand_inputs(inputs: &[PathBuf]) -> Result<Vec<PathBuf>> {
 }
 
 fn stem(path: &Path) -> String {
-    path.file_stem()
-        .and_then(|s| s.to_str())
-        .unwrap_or("trial")
-        .to_string()
+    path.file_stem().and_then(|s| s.to_str()).unwrap_or("trial").to_string()
 }
 
 fn write_json(path: &Path, value: &impl serde::Serialize) -> Result<()> {
@@ -189,32 +287,24 @@ fn analyze(args: AnalyzeArgs) -> Result<()> {
     let settings = AnalyzeSettings {
         read: args.read.options()?,
         model: Model::load(&args.model)?,
-        kinematics: Options {
-            plane: args.plane,
-            flip_x: args.flip_x,
-        },
+        kinematics: Options { plane: args.plane, flip_x: args.flip_x },
+        cleaning: args.clean.cleaning(),
+        release: args.release.settings(),
     };
     let files = expand_inputs(&args.inputs)?;
     // Everything is computed before anything is written: a bad file leaves no partial output.
-    let analyses: Vec<Analysis> = files
-        .iter()
-        .map(|f| analyze_file(f, &settings))
-        .collect::<Result<_, _>>()?;
+    let analyses: Vec<Analysis> = files.iter().map(|f| analyze_file(f, &settings)).collect::<Result<_, _>>()?;
     for a in &analyses {
         for w in a.warnings() {
             eprintln!("kinanim: warning: {}: {w}", a.path.display());
         }
     }
     if let Some(out) = &args.out {
-        std::fs::create_dir_all(out)
-            .with_context(|| format!("{}: cannot create folder", out.display()))?;
+        std::fs::create_dir_all(out).with_context(|| format!("{}: cannot create folder", out.display()))?;
         for a in &analyses {
             let s = stem(&a.path);
             write_json(&out.join(format!("{s}.json")), &a.report())?;
-            kinanim_io::write_atomic(
-                &out.join(format!("{s}.angles.csv")),
-                a.angles_csv().as_bytes(),
-            )?;
+            kinanim_io::write_atomic(&out.join(format!("{s}.angles.csv")), a.angles_csv().as_bytes())?;
         }
     }
     if args.json {
@@ -230,11 +320,7 @@ fn analyze(args: AnalyzeArgs) -> Result<()> {
             print_summary(a);
         }
         if let Some(out) = &args.out {
-            println!(
-                "wrote {} trial analyses to {}",
-                analyses.len(),
-                out.display()
-            );
+            println!("wrote {} trial analyses to {}", analyses.len(), out.display());
         }
     }
     Ok(())
@@ -259,9 +345,7 @@ fn print_summary(a: &Analysis) {
             .theta_rad
             .iter()
             .filter(|t| t.is_finite())
-            .fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), &t| {
-                (lo.min(t), hi.max(t))
-            });
+            .fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), &t| (lo.min(t), hi.max(t)));
         let missing = j.alpha_rad.iter().filter(|a| a.is_nan()).count();
         println!(
             "  joint   {:<10} θ from {:>8.2}° to {:>8.2}°  ({} frames missing)",
@@ -271,17 +355,8 @@ fn print_summary(a: &Analysis) {
             missing
         );
     }
-    let worst = a
-        .reconstruction
-        .rms_m
-        .iter()
-        .copied()
-        .filter(|e| e.is_finite())
-        .fold(0.0, f64::max);
-    println!(
-        "  reconstruction with mean segment lengths: worst marker RMS {:.4} mm",
-        worst * 1e3
-    );
+    let worst = a.reconstruction.rms_m.iter().copied().filter(|e| e.is_finite()).fold(0.0, f64::max);
+    println!("  reconstruction with mean segment lengths: worst marker RMS {:.4} mm", worst * 1e3);
 }
 
 fn convert(args: ConvertArgs) -> Result<()> {
@@ -290,22 +365,13 @@ fn convert(args: ConvertArgs) -> Result<()> {
         eprintln!("kinanim: warning: {}: {w}", args.input.display());
     }
     kinanim_io::write_trial(&args.output, &trial)?;
-    println!(
-        "wrote {} ({} markers × {} frames)",
-        args.output.display(),
-        trial.markers.len(),
-        trial.n_frames()
-    );
+    println!("wrote {} ({} markers × {} frames)", args.output.display(), trial.markers.len(), trial.n_frames());
     Ok(())
 }
 
 /// Writes the session's trials and truth into `out`; returns the trial paths.
-fn write_session(
-    spec: &SessionSpec,
-    out: &Path,
-) -> Result<(Vec<kinanim_synth::Throw>, Vec<PathBuf>)> {
-    std::fs::create_dir_all(out)
-        .with_context(|| format!("{}: cannot create folder", out.display()))?;
+fn write_session(spec: &SessionSpec, out: &Path) -> Result<(Vec<kinanim_synth::Throw>, Vec<PathBuf>)> {
+    std::fs::create_dir_all(out).with_context(|| format!("{}: cannot create folder", out.display()))?;
     let (throws, truth) = kinanim_synth::session(spec);
     let mut paths = Vec::with_capacity(throws.len());
     for t in &throws {
@@ -324,92 +390,131 @@ fn synth(args: SynthArgs) -> Result<()> {
             message: format!("{} is not a non-negative number", args.noise_mm)
         });
     }
-    let spec = SessionSpec {
-        trials: args.trials,
-        seed: args.seed,
-        noise_mm: args.noise_mm,
-        ..SessionSpec::default()
-    };
+    let spec = SessionSpec { trials: args.trials, seed: args.seed, noise_mm: args.noise_mm, ..SessionSpec::default() };
     let (_, paths) = write_session(&spec, &args.out)?;
-    println!(
-        "wrote {} throws and truth.json to {}",
-        paths.len(),
-        args.out.display()
-    );
+    println!("wrote {} throws and truth.json to {}", paths.len(), args.out.display());
     Ok(())
+}
+
+/// Accumulates squared errors.
+#[derive(Default, Clone, Copy)]
+struct Rms {
+    sum: f64,
+    n: usize,
+}
+
+impl Rms {
+    fn add(&mut self, e: f64) {
+        if e.is_finite() {
+            self.sum += e * e;
+            self.n += 1;
+        }
+    }
+    fn value(&self) -> f64 {
+        if self.n == 0 {
+            f64::NAN
+        } else {
+            (self.sum / self.n as f64).sqrt()
+        }
+    }
+}
+
+fn angle_error_deg(got_rad: f64, want_deg: f64) -> f64 {
+    let d = (got_rad.to_degrees() - want_deg).rem_euclid(360.0);
+    d.min(360.0 - d)
 }
 
 fn demo(args: DemoArgs) -> Result<()> {
     let start = Instant::now();
-    let spec = SessionSpec {
-        seed: args.seed,
-        ..SessionSpec::default()
-    };
+    let spec = SessionSpec { seed: args.seed, ..SessionSpec::default() };
     let session_dir = args.out.join("session");
     let (throws, paths) = write_session(&spec, &session_dir)?;
     let settings = AnalyzeSettings {
         read: ReadOptions::default(),
         model: Model::arm5(),
         kinematics: Options::default(),
+        cleaning: Cleaning { cutoff: Cutoff::Auto, max_gap_frames: 5, ..Cleaning::default() },
+        release: ReleaseSettings::default(),
     };
     let kin_dir = args.out.join("kinematics");
-    std::fs::create_dir_all(&kin_dir)?;
-    let mut summary = String::from("trial,block,frames,trunk_m,upper_arm_m,forearm_m,hand_m,shoulder_alpha_rmse_deg,elbow_alpha_rmse_deg,wrist_alpha_rmse_deg,worst_reconstruction_rms_m\n");
-    let mut alpha_sq = [0.0f64; 3];
-    let mut alpha_n = 0usize;
+    std::fs::create_dir_all(&kin_dir).with_context(|| format!("{}: cannot create folder", kin_dir.display()))?;
+    let mut summary = String::from(
+        "trial,block,release_frame,true_release_frame,speed_m_per_s,true_speed_m_per_s,angle_deg,true_angle_deg,height_m,true_height_m,miss_m,true_miss_m,g_fit_m_per_s2,trunk_m,upper_arm_m,forearm_m,hand_m,worst_reconstruction_rms_m\n",
+    );
+    let mut alpha = [Rms::default(); 3];
     let mut worst_rec: f64 = 0.0;
     let mut length_sum = [0.0f64; 4];
+    // Per estimator: speed, angle, height errors.
+    let mut est = [[Rms::default(); 3]; 3];
+    let mut frame_hits = 0usize;
+    let mut cutoffs: Vec<f64> = Vec::new();
+    let blocks = throws.len().div_ceil(30);
+    let mut block_miss: Vec<Vec<f64>> = vec![Vec::new(); blocks];
     for (t, p) in throws.iter().zip(&paths) {
         // Analyze what was written, as a user would.
         let trial = kinanim_io::read_trial(p, &settings.read)?;
         let a = analyze_trial(p, trial, &settings)?;
         let s = stem(p);
         write_json(&kin_dir.join(format!("{s}.json")), &a.report())?;
-        kinanim_io::write_atomic(
-            &kin_dir.join(format!("{s}.angles.csv")),
-            a.angles_csv().as_bytes(),
-        )?;
-        let mut rmse = [0.0; 3];
-        for (j, (joint, truth)) in a.kinematics.joints.iter().zip(&t.truth.joints).enumerate() {
-            let mut sq = 0.0;
-            for (got, want) in joint.alpha_rad.iter().zip(&truth.alpha_deg) {
-                let d = (got.to_degrees() - want).rem_euclid(360.0);
-                let d = d.min(360.0 - d);
-                sq += d * d;
-            }
-            alpha_sq[j] += sq;
-            rmse[j] = (sq / joint.alpha_rad.len() as f64).sqrt();
+        kinanim_io::write_atomic(&kin_dir.join(format!("{s}.angles.csv")), a.angles_csv().as_bytes())?;
+        for c in &a.cleaning.cutoffs {
+            cutoffs.extend(c.cutoff_hz.iter().flatten());
         }
-        alpha_n += a.trial.n_frames();
+        for (j, (joint, truth)) in a.kinematics.joints.iter().zip(&t.truth.joints).enumerate() {
+            for (got, want) in joint.alpha_rad.iter().zip(&truth.alpha_deg) {
+                alpha[j].add(angle_error_deg(*got, *want));
+            }
+        }
         let rec = a.reconstruction.rms_m.iter().copied().fold(0.0, f64::max);
         worst_rec = worst_rec.max(rec);
-        let lengths: Vec<f64> = a
-            .kinematics
-            .segments
-            .iter()
-            .map(|s| s.length_stats_m().0)
-            .collect();
+        let lengths: Vec<f64> = a.kinematics.segments.iter().map(|s| s.length_stats_m().0).collect();
         for (sum, l) in length_sum.iter_mut().zip(&lengths) {
             *sum += l;
         }
+        let tt = &t.truth;
+        let r = a.release.as_ref().context("the demo session always has a release")?;
+        let frame = a.trial.frame_numbers[r.index];
+        if frame == tt.release_frame {
+            frame_hits += 1;
+        }
+        let states = [r.paper.map(|p| p.0), r.fit.map(|f| f.state), r.finger];
+        for (k, st) in states.iter().enumerate() {
+            if let Some(st) = st {
+                est[k][0].add(st.speed_m_per_s() - tt.release_speed_m_per_s);
+                est[k][1].add(st.angle_rad().to_degrees() - tt.release_angle_deg);
+                est[k][2].add(st.position_m[1] - tt.release_height_m);
+            }
+        }
+        let miss = r.outcome.map_or(f64::NAN, |o| o.miss_m);
+        block_miss[(tt.block - 1).min(blocks - 1)].push(miss);
+        let g = r.gravity.as_ref().map_or(f64::NAN, |g| g.g_fit_m_per_s2);
+        let f = kinanim_io::fmt_f64;
         summary.push_str(&format!(
-            "{},{},{},{},{},{},{},{},{},{},{}\n",
-            t.truth.trial,
-            t.truth.block,
-            a.trial.n_frames(),
-            lengths[0],
-            lengths[1],
-            lengths[2],
-            lengths[3],
-            rmse[0],
-            rmse[1],
-            rmse[2],
-            rec
+            "{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{}\n",
+            tt.trial,
+            tt.block,
+            frame,
+            tt.release_frame,
+            f(r.state.speed_m_per_s()),
+            f(tt.release_speed_m_per_s),
+            f(r.state.angle_rad().to_degrees()),
+            f(tt.release_angle_deg),
+            f(r.state.position_m[1]),
+            f(tt.release_height_m),
+            f(miss),
+            f(tt.miss_m),
+            f(g),
+            f(lengths[0]),
+            f(lengths[1]),
+            f(lengths[2]),
+            f(lengths[3]),
+            f(rec)
         ));
     }
     kinanim_io::write_atomic(&args.out.join("summary.csv"), summary.as_bytes())?;
     let n = throws.len() as f64;
     let truth_lengths = throws[0].truth.segment_lengths_m;
+    cutoffs.sort_by(f64::total_cmp);
     println!(
         "kinanim demo: {} underhand throws at {} frames/s, {} mm digitizing noise (seed {})",
         throws.len(),
@@ -417,33 +522,45 @@ fn demo(args: DemoArgs) -> Result<()> {
         spec.noise_mm,
         spec.seed
     );
-    println!(
-        "  segment lengths (mean over throws; truth from Winter's proportions, H = {} m):",
-        spec.body_height_m
-    );
+    if let (Some(lo), Some(hi)) = (cutoffs.first(), cutoffs.last()) {
+        println!(
+            "  filter: Winter's residual analysis per coordinate, cutoffs {:.2}–{:.2} Hz (median {:.2} Hz); gaps up to 5 frames filled",
+            lo,
+            hi,
+            cutoffs[cutoffs.len() / 2]
+        );
+    }
+    println!("  segment lengths (mean over throws; truth from Winter's proportions, H = {} m):", spec.body_height_m);
     for (k, name) in ["trunk", "upper arm", "forearm", "hand"].iter().enumerate() {
-        println!(
-            "    {:<10} {:.4} m   (truth {:.4} m)",
-            name,
-            length_sum[k] / n,
-            truth_lengths[k]
-        );
+        println!("    {:<10} {:.4} m   (truth {:.4} m)", name, length_sum[k] / n, truth_lengths[k]);
     }
-    println!("  joint angle α error against ground truth (RMS over all frames, unfiltered):");
+    println!("  joint angle α error against ground truth (RMS over all frames, filtered):");
     for (j, name) in ["shoulder", "elbow", "wrist"].iter().enumerate() {
+        println!("    {:<10} {:.3}°", name, alpha[j].value());
+    }
+    println!(
+        "  reconstruction from mean segment lengths: worst marker RMS {:.2} mm (the error the paper ignored)",
+        worst_rec * 1e3
+    );
+    println!("  release frame from the ball's separation: exact in {frame_hits} of {} throws", throws.len());
+    println!("  release estimators against truth (RMS):   speed       angle     height");
+    for (k, name) in ["paper", "fit", "finger"].iter().enumerate() {
         println!(
-            "    {:<10} {:.3}°",
+            "    {:<8} {:>28.3} m/s {:>7.2}° {:>8.1} mm",
             name,
-            (alpha_sq[j] / alpha_n as f64).sqrt()
+            est[k][0].value(),
+            est[k][1].value(),
+            est[k][2].value() * 1e3
         );
     }
-    println!("  reconstruction from mean segment lengths: worst marker RMS {:.2} mm (the error the paper ignored)", worst_rec * 1e3);
+    println!("  miss at the wall (fit estimator), per block of 30 throws:");
+    for (b, m) in block_miss.iter().enumerate() {
+        let (mean, sd) = kinanim_kinematics::mean_sd(m.iter().copied());
+        let abs = m.iter().map(|x| x.abs()).sum::<f64>() / m.len().max(1) as f64;
+        println!("    block {}: mean {:+.3} m, SD {:.3} m, mean |miss| {:.3} m", b + 1, mean, sd, abs);
+    }
     println!("wrote:");
-    println!(
-        "  {}  ({} trials as CSV, truth.json)",
-        session_dir.display(),
-        throws.len()
-    );
+    println!("  {}  ({} trials as CSV, truth.json)", session_dir.display(), throws.len());
     println!("  {}  (per-trial .json and .angles.csv)", kin_dir.display());
     println!("  {}", args.out.join("summary.csv").display());
     println!("done in {:.2} s", start.elapsed().as_secs_f64());

@@ -6,10 +6,7 @@ use std::process::{Command, Output};
 use serde_json::Value;
 
 fn kinanim(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_kinanim"))
-        .args(args)
-        .output()
-        .expect("run kinanim")
+    Command::new(env!("CARGO_BIN_EXE_kinanim")).args(args).output().expect("run kinanim")
 }
 
 fn scratch(name: &str) -> PathBuf {
@@ -49,48 +46,23 @@ fn synth_is_byte_identical_for_the_same_seed() {
     let dir = scratch("synth_seed");
     let (a, b) = (dir.join("a"), dir.join("b"));
     for d in [&a, &b] {
-        let o = kinanim(&[
-            "synth",
-            "--trials",
-            "3",
-            "--seed",
-            "7",
-            "--out",
-            d.to_str().unwrap(),
-        ]);
+        let o = kinanim(&["synth", "--trials", "3", "--seed", "7", "--out", d.to_str().unwrap()]);
         assert!(o.status.success(), "{}", stderr(&o));
     }
     for f in ["trial_001.csv", "trial_003.csv", "truth.json"] {
-        assert_eq!(
-            std::fs::read(a.join(f)).unwrap(),
-            std::fs::read(b.join(f)).unwrap(),
-            "{f}"
-        );
+        assert_eq!(std::fs::read(a.join(f)).unwrap(), std::fs::read(b.join(f)).unwrap(), "{f}");
     }
 }
 
 #[test]
 fn analyze_json_has_the_documented_fields_and_matches_truth_on_noiseless_data() {
     let dir = scratch("analyze_json");
-    let o = kinanim(&[
-        "synth",
-        "--trials",
-        "2",
-        "--noise-mm",
-        "0",
-        "--out",
-        dir.to_str().unwrap(),
-    ]);
+    let o = kinanim(&["synth", "--trials", "2", "--noise-mm", "0", "--out", dir.to_str().unwrap()]);
     assert!(o.status.success(), "{}", stderr(&o));
-    let o = kinanim(&[
-        "analyze",
-        "--json",
-        dir.join("trial_002.csv").to_str().unwrap(),
-    ]);
+    let o = kinanim(&["analyze", "--json", dir.join("trial_002.csv").to_str().unwrap()]);
     assert!(o.status.success(), "{}", stderr(&o));
     let v: Value = serde_json::from_slice(&o.stdout).unwrap();
-    let truth: Value =
-        serde_json::from_slice(&std::fs::read(dir.join("truth.json")).unwrap()).unwrap();
+    let truth: Value = serde_json::from_slice(&std::fs::read(dir.join("truth.json")).unwrap()).unwrap();
     let t = &truth["trials"][1];
     assert_eq!(v["frames"], 72);
     assert_eq!(v["sample_rate_hz"], 30.0);
@@ -103,20 +75,9 @@ fn analyze_json_has_the_documented_fields_and_matches_truth_on_noiseless_data() 
     assert!((len - t["segment_lengths_m"][1].as_f64().unwrap()).abs() < 1e-12);
     assert!(v["segments"][1]["length_sd_m"].as_f64().unwrap() < 1e-12);
     let joints = v["joints"].as_array().unwrap();
-    assert_eq!(
-        joints
-            .iter()
-            .map(|j| j["name"].as_str().unwrap())
-            .collect::<Vec<_>>(),
-        ["shoulder", "elbow", "wrist"]
-    );
+    assert_eq!(joints.iter().map(|j| j["name"].as_str().unwrap()).collect::<Vec<_>>(), ["shoulder", "elbow", "wrist"]);
     for (j, jt) in joints.iter().zip(t["joints"].as_array().unwrap()) {
-        for (a, b) in j["theta_deg"]
-            .as_array()
-            .unwrap()
-            .iter()
-            .zip(jt["theta_deg"].as_array().unwrap())
-        {
+        for (a, b) in j["theta_deg"].as_array().unwrap().iter().zip(jt["theta_deg"].as_array().unwrap()) {
             // 1e-9°: see the synth crate's noiseless test; JSON keeps every digit.
             assert!((a.as_f64().unwrap() - b.as_f64().unwrap()).abs() < 1e-9);
         }
@@ -139,12 +100,7 @@ fn analyze_out_writes_json_and_angles_csv() {
     let o = kinanim(&["synth", "--trials", "1", "--out", dir.to_str().unwrap()]);
     assert!(o.status.success());
     let out = dir.join("k");
-    let o = kinanim(&[
-        "analyze",
-        dir.join("trial_001.csv").to_str().unwrap(),
-        "--out",
-        out.to_str().unwrap(),
-    ]);
+    let o = kinanim(&["analyze", dir.join("trial_001.csv").to_str().unwrap(), "--out", out.to_str().unwrap()]);
     assert!(o.status.success(), "{}", stderr(&o));
     let csv = std::fs::read_to_string(out.join("trial_001.angles.csv")).unwrap();
     assert!(csv.starts_with("frame,time_s,shoulder_alpha_deg,shoulder_theta_deg,"));
@@ -163,13 +119,7 @@ fn winter_leg_with_a_toml_model_and_c3d_convert() {
     )
     .unwrap();
     let winter = shared.join("data/text/WinterTableA1.txt");
-    let o = kinanim(&[
-        "analyze",
-        "--json",
-        "--model",
-        model.to_str().unwrap(),
-        winter.to_str().unwrap(),
-    ]);
+    let o = kinanim(&["analyze", "--json", "--model", model.to_str().unwrap(), winter.to_str().unwrap()]);
     assert!(o.status.success(), "{}", stderr(&o));
     let v: Value = serde_json::from_slice(&o.stdout).unwrap();
     assert_eq!(v["frames"], 106);
@@ -193,12 +143,7 @@ fn assert_rejected(name: &str, file_name: &str, contents: &[u8], extra: &[&str],
     let file = dir.join(file_name);
     std::fs::write(&file, contents).unwrap();
     let out = dir.join("out");
-    let mut args = vec![
-        "analyze",
-        file.to_str().unwrap(),
-        "--out",
-        out.to_str().unwrap(),
-    ];
+    let mut args = vec!["analyze", file.to_str().unwrap(), "--out", out.to_str().unwrap()];
     args.extend_from_slice(extra);
     let o = kinanim(&args);
     let err = stderr(&o);
@@ -206,14 +151,8 @@ fn assert_rejected(name: &str, file_name: &str, contents: &[u8], extra: &[&str],
     let lines: Vec<&str> = err.lines().filter(|l| !l.contains("warning")).collect();
     assert_eq!(lines.len(), 1, "{name}: {err}");
     assert!(lines[0].contains(file_name), "{name}: {err}");
-    assert!(
-        lines[0].contains(expect),
-        "{name}: expected {expect:?} in {err}"
-    );
-    assert!(
-        !out.exists() || std::fs::read_dir(&out).unwrap().next().is_none(),
-        "{name}: output written"
-    );
+    assert!(lines[0].contains(expect), "{name}: expected {expect:?} in {err}");
+    assert!(!out.exists() || std::fs::read_dir(&out).unwrap().next().is_none(), "{name}: output written");
 }
 
 #[test]
@@ -229,50 +168,19 @@ fn bad_input_catalogue() {
     let dup = format!("frame,time_s,hip_x,hip_y,hip_x,hip_y\n0,0,1,1,1,1\n");
     assert_rejected("repeated_name", "dup.csv", dup.as_bytes(), &[], "hip");
     let missing = "frame,time_s,hip_x,hip_y,knee_x,knee_y\n0,0,1,1,1,0.5\n1,0.1,1,1,1,0.5\n";
-    assert_rejected(
-        "missing_marker",
-        "nomarker.csv",
-        missing.as_bytes(),
-        &[],
-        "shoulder",
-    );
+    assert_rejected("missing_marker", "nomarker.csv", missing.as_bytes(), &[], "shoulder");
     let back = format!("{hdr}{}{}{}", row(0, 0.0), row(1, 0.1), row(2, 0.05));
-    assert_rejected(
-        "time_backwards",
-        "back.csv",
-        back.as_bytes(),
-        &[],
-        "backwards",
-    );
-    assert_rejected(
-        "corrupt_c3d",
-        "bad.c3d",
-        &[0x02, 0x50, 1, 2, 3],
-        &[],
-        "byte",
-    );
-    let coincident =
-        format!("{hdr}0,0,0,1,0,1,0.1,1.2,0.2,1,0.3,0.9\n1,0.1,0,1,0,1,0.1,1.2,0.2,1,0.3,0.9\n");
-    assert_rejected(
-        "coincident_everywhere",
-        "coincident.csv",
-        coincident.as_bytes(),
-        &[],
-        "coincident",
-    );
+    assert_rejected("time_backwards", "back.csv", back.as_bytes(), &[], "backwards");
+    assert_rejected("corrupt_c3d", "bad.c3d", &[0x02, 0x50, 1, 2, 3], &[], "byte");
+    let coincident = format!("{hdr}0,0,0,1,0,1,0.1,1.2,0.2,1,0.3,0.9\n1,0.1,0,1,0,1,0.1,1.2,0.2,1,0.3,0.9\n");
+    assert_rejected("coincident_everywhere", "coincident.csv", coincident.as_bytes(), &[], "coincident");
 }
 
 #[test]
 fn truncated_real_c3d_is_rejected_with_an_offset() {
     let Some(shared) = shared() else { return };
     let bytes = std::fs::read(shared.join("data/c3d/c3dorg_sample_03_gait-raw.c3d")).unwrap();
-    assert_rejected(
-        "truncated_c3d",
-        "cut.c3d",
-        &bytes[..bytes.len() / 2],
-        &[],
-        "byte",
-    );
+    assert_rejected("truncated_c3d", "cut.c3d", &bytes[..bytes.len() / 2], &[], "byte");
 }
 
 #[test]

@@ -31,10 +31,7 @@ impl ReleaseState {
     pub fn from_polar(position_m: [f64; 2], speed_m_per_s: f64, angle_rad: f64) -> ReleaseState {
         ReleaseState {
             position_m,
-            velocity_m_per_s: [
-                speed_m_per_s * angle_rad.cos(),
-                speed_m_per_s * angle_rad.sin(),
-            ],
+            velocity_m_per_s: [speed_m_per_s * angle_rad.cos(), speed_m_per_s * angle_rad.sin()],
         }
     }
     /// Where a projectile from this state is `t_s` later.
@@ -111,11 +108,7 @@ fn polyfit<const D: usize>(tau: &[f64], y: &[f64]) -> Option<[f64; D]> {
 /// Fits x linear and y quadratic in time (or y + ½gτ² linear, g fixed) through samples
 /// `(t_s, position)`, returning the state at `t_ref_s`. Needs two samples with g fixed, three
 /// with g free.
-pub fn fit_projectile(
-    samples: &[(f64, [f64; 2])],
-    t_ref_s: f64,
-    gravity: Gravity,
-) -> Option<ProjectileFit> {
+pub fn fit_projectile(samples: &[(f64, [f64; 2])], t_ref_s: f64, gravity: Gravity) -> Option<ProjectileFit> {
     let need = if gravity == Gravity::Free { 3 } else { 2 };
     if samples.len() < need {
         return None;
@@ -125,11 +118,7 @@ pub fn fit_projectile(
     let [x0, vx] = polyfit::<2>(&tau, &xs)?;
     let (y0, vy, g) = match gravity {
         Gravity::Fixed(g) => {
-            let ys: Vec<f64> = samples
-                .iter()
-                .zip(&tau)
-                .map(|(s, t)| s.1[1] + 0.5 * g * t * t)
-                .collect();
+            let ys: Vec<f64> = samples.iter().zip(&tau).map(|(s, t)| s.1[1] + 0.5 * g * t * t).collect();
             let [y0, vy] = polyfit::<2>(&tau, &ys)?;
             (y0, vy, g)
         }
@@ -139,10 +128,7 @@ pub fn fit_projectile(
             (y0, vy, -2.0 * c2)
         }
     };
-    let state = ReleaseState {
-        position_m: [x0, y0],
-        velocity_m_per_s: [vx, vy],
-    };
+    let state = ReleaseState { position_m: [x0, y0], velocity_m_per_s: [vx, vy] };
     let sq: f64 = samples
         .iter()
         .zip(&tau)
@@ -164,21 +150,27 @@ fn present(p: &[f64; 2]) -> bool {
 }
 
 /// The release frame from a tracked ball: the first frame after which the ball separates from
-/// the finger and keeps separating. Rule: take the frame where the ball–finger distance is
-/// largest (the first such), walk back while the distance falls frame by frame, and return
-/// where that run of growing separation starts. `None` when the ball never gets 10 cm from
-/// the finger or the two are never present together.
-pub fn release_from_ball(ball: &[[f64; 2]], finger: &[[f64; 2]]) -> Option<usize> {
+/// the finger and keeps separating.
+///
+/// Rule, robust to digitizing noise:
+/// 1. The flight is the contiguous run of ball samples that holds the largest ball–finger
+///    distance (which must reach 10 cm, else there is no release).
+/// 2. The noise level σ is the RMS residual of a projectile (g = 9.81 m/s²) through the last
+///    third of that run (at least six samples), surely in flight.
+/// 3. Walking back from the end of the run, each earlier sample is predicted by a projectile
+///    fitted to the (up to 13) samples after it; the first that misses its prediction by more
+///    than 4σ (and 1 mm) is still carried by the hand. F is the earliest sample on the projectile.
+/// 4. At F the ball is either still at the finger (release on the frame: R = F) or already
+///    separated (release between frames: R = F − 1). "At the finger" means within 4σ, and at
+///    least 1 cm, of the median distance the ball kept from the finger over the five frames
+///    before F.
+///
+/// `None` when the ball never gets 10 cm from the finger or the two are never present together.
+pub fn release_from_ball(ball: &[[f64; 2]], finger: &[[f64; 2]], sample_rate_hz: f64) -> Option<usize> {
     let d: Vec<f64> = ball
         .iter()
         .zip(finger)
-        .map(|(b, f)| {
-            if present(b) && present(f) {
-                (b[0] - f[0]).hypot(b[1] - f[1])
-            } else {
-                f64::NAN
-            }
-        })
+        .map(|(b, f)| if present(b) && present(f) { (b[0] - f[0]).hypot(b[1] - f[1]) } else { f64::NAN })
         .collect();
     let mut m = None;
     for (i, v) in d.iter().enumerate() {
@@ -190,11 +182,45 @@ pub fn release_from_ball(ball: &[[f64; 2]], finger: &[[f64; 2]]) -> Option<usize
     if d[m] < 0.10 {
         return None;
     }
-    let mut i = m;
-    while i > 0 && d[i - 1].is_finite() && d[i - 1] < d[i] {
-        i -= 1;
+    // The contiguous run of ball samples around m.
+    let mut start = m;
+    while start > 0 && present(&ball[start - 1]) {
+        start -= 1;
     }
-    Some(i)
+    let mut end = m;
+    while end + 1 < ball.len() && present(&ball[end + 1]) {
+        end += 1;
+    }
+    let t = |i: usize| i as f64 / sample_rate_hz;
+    // The noise level, from a projectile through the last third of the run (surely in flight).
+    let run = end - start + 1;
+    let tail = run.min((run / 3).max(6));
+    let tail_samples: Vec<(f64, [f64; 2])> = (end + 1 - tail..=end).map(|i| (t(i), ball[i])).collect();
+    let noise = fit_projectile(&tail_samples, t(end), Gravity::Fixed(G_M_PER_S2)).map_or(0.0, |f| f.rms_residual_m);
+    let threshold = (4.0 * noise).max(0.001);
+    // Walk back from the last four samples of the flight.
+    let mut first = end.saturating_sub(3).max(start);
+    while first > start {
+        let later: Vec<(f64, [f64; 2])> = (first..=end.min(first + 12)).map(|i| (t(i), ball[i])).collect();
+        let Some(fit) = fit_projectile(&later, t(first - 1), Gravity::Fixed(G_M_PER_S2)) else { break };
+        let p = fit.state.position_m;
+        let q = ball[first - 1];
+        if (p[0] - q[0]).hypot(p[1] - q[1]) > threshold {
+            break;
+        }
+        first -= 1;
+    }
+    // In hand before F: the typical ball–finger distance there.
+    let before: Vec<f64> = (first.saturating_sub(5)..first).map(|i| d[i]).filter(|v| v.is_finite()).collect();
+    let carried = if before.is_empty() {
+        0.0
+    } else {
+        let mut b = before.clone();
+        b.sort_by(f64::total_cmp);
+        b[b.len() / 2]
+    };
+    let at_finger = d[first].is_finite() && d[first] - carried <= threshold.max(0.01);
+    Some(if at_finger || first == 0 { first } else { first - 1 })
 }
 
 /// The release frame from the finger's kinematics alone: the frame of the finger's greatest
@@ -217,23 +243,14 @@ pub fn release_from_finger(finger_velocity: &[[f64; 2]]) -> Option<usize> {
 /// R+2→R+3, differences times the frame rate, plus g·t at the intervals' midpoints
 /// (t₁ = 0.5/fs, t₃ = 2.5/fs) to undo gravity's slowing. Exact for a noiseless projectile
 /// released at frame R. Position: the sample at R.
-pub fn paper_estimate(
-    positions: &[[f64; 2]],
-    r: usize,
-    sample_rate_hz: f64,
-    g_m_per_s2: f64,
-) -> Option<ReleaseState> {
+pub fn paper_estimate(positions: &[[f64; 2]], r: usize, sample_rate_hz: f64, g_m_per_s2: f64) -> Option<ReleaseState> {
     let p = |k: usize| positions.get(r + k).copied().filter(present);
     let (p0, p1, p2, p3) = (p(0)?, p(1)?, p(2)?, p(3)?);
     let fs = sample_rate_hz;
     let (t1, t3) = (0.5 / fs, 2.5 / fs);
     let vx = ((p1[0] - p0[0]) * fs + (p3[0] - p2[0]) * fs) / 2.0;
-    let vy =
-        ((p1[1] - p0[1]) * fs + g_m_per_s2 * t1 + (p3[1] - p2[1]) * fs + g_m_per_s2 * t3) / 2.0;
-    Some(ReleaseState {
-        position_m: p0,
-        velocity_m_per_s: [vx, vy],
-    })
+    let vy = ((p1[1] - p0[1]) * fs + g_m_per_s2 * t1 + (p3[1] - p2[1]) * fs + g_m_per_s2 * t3) / 2.0;
+    Some(ReleaseState { position_m: p0, velocity_m_per_s: [vx, vy] })
 }
 
 /// A least-squares projectile through the present samples of frames R..=R+K, state at R.
@@ -245,21 +262,15 @@ pub fn fit_estimate(
     gravity: Gravity,
 ) -> Option<ProjectileFit> {
     let end = (r + k + 1).min(positions.len());
-    let samples: Vec<(f64, [f64; 2])> = (r..end)
-        .filter(|&i| present(&positions[i]))
-        .map(|i| ((i - r) as f64 / sample_rate_hz, positions[i]))
-        .collect();
+    let samples: Vec<(f64, [f64; 2])> =
+        (r..end).filter(|&i| present(&positions[i])).map(|i| ((i - r) as f64 / sample_rate_hz, positions[i])).collect();
     fit_projectile(&samples, 0.0, gravity)
 }
 
 /// The finger's central-difference velocity at R (one-sided at a run's end), position at R.
 pub fn finger_estimate(finger: &[[f64; 2]], r: usize, sample_rate_hz: f64) -> Option<ReleaseState> {
     let p0 = finger.get(r).copied().filter(present)?;
-    let prev = r
-        .checked_sub(1)
-        .and_then(|i| finger.get(i))
-        .copied()
-        .filter(present);
+    let prev = r.checked_sub(1).and_then(|i| finger.get(i)).copied().filter(present);
     let next = finger.get(r + 1).copied().filter(present);
     let fs = sample_rate_hz;
     let v = match (prev, next) {
@@ -268,10 +279,7 @@ pub fn finger_estimate(finger: &[[f64; 2]], r: usize, sample_rate_hz: f64) -> Op
         (Some(a), None) => [(p0[0] - a[0]) * fs, (p0[1] - a[1]) * fs],
         (None, None) => return None,
     };
-    Some(ReleaseState {
-        position_m: p0,
-        velocity_m_per_s: v,
-    })
+    Some(ReleaseState { position_m: p0, velocity_m_per_s: v })
 }
 
 /// The target's plane.
@@ -290,9 +298,7 @@ impl std::str::FromStr for TargetPlane {
         match s.to_ascii_lowercase().as_str() {
             "vertical" | "wall" => Ok(TargetPlane::Vertical),
             "horizontal" | "floor" => Ok(TargetPlane::Horizontal),
-            _ => Err(format!(
-                "target plane {s:?}: expected vertical or horizontal"
-            )),
+            _ => Err(format!("target plane {s:?}: expected vertical or horizontal")),
         }
     }
 }
@@ -308,11 +314,7 @@ pub struct Target {
 impl Default for Target {
     /// The synthetic session's wall target: plane x = 5 m, centre 1 m high.
     fn default() -> Self {
-        Target {
-            x_m: 5.0,
-            y_m: 1.0,
-            plane: TargetPlane::Vertical,
-        }
+        Target { x_m: 5.0, y_m: 1.0, plane: TargetPlane::Vertical }
     }
 }
 
@@ -355,11 +357,7 @@ pub fn outcome(release: &ReleaseState, target: &Target, g_m_per_s2: f64) -> Opti
         TargetPlane::Vertical => p[1] - target.y_m,
         TargetPlane::Horizontal => p[0] - target.x_m,
     };
-    Some(Outcome {
-        miss_m,
-        flight_time_s: t,
-        crossing_m: p,
-    })
+    Some(Outcome { miss_m, flight_time_s: t, crossing_m: p })
 }
 
 /// A free-g fit of the tracked flight.
@@ -390,11 +388,7 @@ pub fn gravity_check(ball: &[[f64; 2]], r: usize, sample_rate_hz: f64) -> Option
             GRAVITY_TOLERANCE * 100.0
         )
     });
-    Some(GravityCheck {
-        g_fit_m_per_s2: g,
-        samples: samples.len(),
-        warning,
-    })
+    Some(GravityCheck { g_fit_m_per_s2: g, samples: samples.len(), warning })
 }
 
 #[cfg(test)]

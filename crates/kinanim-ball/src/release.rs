@@ -2,9 +2,8 @@
 //! the gravity check.
 
 use crate::{
-    finger_estimate, fit_estimate, gravity_check, outcome, paper_estimate, release_from_ball,
-    release_from_finger, Gravity, GravityCheck, Outcome, ProjectileFit, ReleaseState, Target,
-    G_M_PER_S2,
+    finger_estimate, fit_estimate, gravity_check, outcome, paper_estimate, release_from_ball, release_from_finger,
+    Gravity, GravityCheck, Outcome, ProjectileFit, ReleaseState, Target, G_M_PER_S2,
 };
 
 /// How the release state is estimated.
@@ -35,9 +34,7 @@ impl std::str::FromStr for Method {
             "paper" => Ok(Method::Paper),
             "fit" => Ok(Method::Fit),
             "finger" => Ok(Method::Finger),
-            _ => Err(format!(
-                "release method {s:?}: expected paper, fit or finger"
-            )),
+            _ => Err(format!("release method {s:?}: expected paper, fit or finger")),
         }
     }
 }
@@ -108,11 +105,7 @@ pub enum ReleaseError {
     #[error("no release found: {why}")]
     NotFound { why: String },
     #[error("release method {method} cannot be computed at frame index {index}: {why}")]
-    Estimator {
-        method: &'static str,
-        index: usize,
-        why: String,
-    },
+    Estimator { method: &'static str, index: usize, why: String },
 }
 
 /// The release analysis of one trial.
@@ -134,45 +127,28 @@ pub struct ReleaseAnalysis {
 }
 
 /// Runs detection, every estimator that the data allow, the outcome and the gravity check.
-pub fn analyze_release(
-    input: &ReleaseInput,
-    options: &ReleaseOptions,
-) -> Result<ReleaseAnalysis, ReleaseError> {
+pub fn analyze_release(input: &ReleaseInput, options: &ReleaseOptions) -> Result<ReleaseAnalysis, ReleaseError> {
     let n = input.finger.len();
     let fs = input.sample_rate_hz;
     let (index, detection) = match (options.release_index, input.ball) {
-        (Some(i), _) if i >= n => {
-            return Err(ReleaseError::FrameOutOfRange {
-                index: i,
-                frames: n,
-            })
-        }
+        (Some(i), _) if i >= n => return Err(ReleaseError::FrameOutOfRange { index: i, frames: n }),
         (Some(i), _) => (i, Detection::Given),
-        (None, Some(ball)) => match release_from_ball(ball, input.finger) {
+        (None, Some(ball)) => match release_from_ball(ball, input.finger, fs) {
             Some(i) => (i, Detection::Ball),
             None => {
-                return Err(ReleaseError::NotFound {
-                    why: "the ball never separates 10 cm from the finger".into(),
-                })
+                return Err(ReleaseError::NotFound { why: "the ball never separates 10 cm from the finger".into() })
             }
         },
         (None, None) => {
             let v: Vec<[f64; 2]> = {
                 let xs: Vec<f64> = input.finger.iter().map(|p| p[0]).collect();
                 let ys: Vec<f64> = input.finger.iter().map(|p| p[1]).collect();
-                let (vx, vy) = (
-                    kinanim_signal::derivative(&xs, fs),
-                    kinanim_signal::derivative(&ys, fs),
-                );
+                let (vx, vy) = (kinanim_signal::derivative(&xs, fs), kinanim_signal::derivative(&ys, fs));
                 vx.into_iter().zip(vy).map(|(a, b)| [a, b]).collect()
             };
             match release_from_finger(&v) {
                 Some(i) => (i, Detection::Finger),
-                None => {
-                    return Err(ReleaseError::NotFound {
-                        why: "the finger has no velocity anywhere".into(),
-                    })
-                }
+                None => return Err(ReleaseError::NotFound { why: "the finger has no velocity anywhere".into() }),
             }
         }
     };
@@ -181,34 +157,19 @@ pub fn analyze_release(
         Some(ball) => paper_estimate(ball, index, fs, G_M_PER_S2).map(|s| (s, "ball")),
         None => paper_estimate(input.finger, index, fs, G_M_PER_S2).map(|s| (s, "finger")),
     };
-    let fit = input
-        .ball
-        .and_then(|ball| fit_estimate(ball, index, options.fit_frames, fs, options.gravity));
+    let fit = input.ball.and_then(|ball| fit_estimate(ball, index, options.fit_frames, fs, options.gravity));
     let finger = finger_estimate(input.finger, index, fs);
-    let method = options.method.unwrap_or(if input.ball.is_some() {
-        Method::Fit
-    } else {
-        Method::Finger
-    });
-    let missing = |why: &str| ReleaseError::Estimator {
-        method: method.name(),
-        index,
-        why: why.into(),
-    };
+    let method = options.method.unwrap_or(if input.ball.is_some() { Method::Fit } else { Method::Finger });
+    let missing = |why: &str| ReleaseError::Estimator { method: method.name(), index, why: why.into() };
     let state = match method {
-        Method::Paper => paper
-            .map(|p| p.0)
-            .ok_or_else(|| missing("it needs samples at frames R to R+3"))?,
+        Method::Paper => paper.map(|p| p.0).ok_or_else(|| missing("it needs samples at frames R to R+3"))?,
         Method::Fit => {
             if input.ball.is_none() {
                 return Err(ReleaseError::NeedsBall { method: "fit" });
             }
-            fit.map(|f| f.state)
-                .ok_or_else(|| missing("too few ball samples from frame R on"))?
+            fit.map(|f| f.state).ok_or_else(|| missing("too few ball samples from frame R on"))?
         }
-        Method::Finger => {
-            finger.ok_or_else(|| missing("the finger is missing at R or around it"))?
-        }
+        Method::Finger => finger.ok_or_else(|| missing("the finger is missing at R or around it"))?,
     };
     let outcome = outcome(&state, &options.target, G_M_PER_S2);
     if outcome.is_none() {
@@ -218,16 +179,5 @@ pub fn analyze_release(
     if let Some(w) = gravity.as_ref().and_then(|g| g.warning.clone()) {
         warnings.push(w);
     }
-    Ok(ReleaseAnalysis {
-        index,
-        detection,
-        method,
-        state,
-        paper,
-        fit,
-        finger,
-        outcome,
-        gravity,
-        warnings,
-    })
+    Ok(ReleaseAnalysis { index, detection, method, state, paper, fit, finger, outcome, gravity, warnings })
 }

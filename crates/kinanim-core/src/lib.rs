@@ -44,12 +44,8 @@ impl LengthUnit {
     /// The unit named by `s` (`mm`, `cm`, `m`, and spelled-out forms), case-insensitively.
     pub fn parse(s: &str) -> Option<LengthUnit> {
         match s.trim().to_ascii_lowercase().as_str() {
-            "mm" | "millimeter" | "millimeters" | "millimetre" | "millimetres" => {
-                Some(LengthUnit::Millimetre)
-            }
-            "cm" | "centimeter" | "centimeters" | "centimetre" | "centimetres" => {
-                Some(LengthUnit::Centimetre)
-            }
+            "mm" | "millimeter" | "millimeters" | "millimetre" | "millimetres" => Some(LengthUnit::Millimetre),
+            "cm" | "centimeter" | "centimeters" | "centimetre" | "centimetres" => Some(LengthUnit::Centimetre),
             "m" | "meter" | "meters" | "metre" | "metres" => Some(LengthUnit::Metre),
             _ => None,
         }
@@ -87,11 +83,7 @@ pub struct Marker {
 impl Marker {
     /// A marker whose provenance is derived from the samples: `Raw` where present, `Missing`
     /// where any coordinate is NaN (and then all coordinates are set to NaN).
-    pub fn from_raw(
-        name: impl Into<String>,
-        label: impl Into<String>,
-        mut positions_m: Vec<[f64; 3]>,
-    ) -> Marker {
+    pub fn from_raw(name: impl Into<String>, label: impl Into<String>, mut positions_m: Vec<[f64; 3]>) -> Marker {
         let provenance = positions_m
             .iter_mut()
             .map(|p| {
@@ -103,27 +95,17 @@ impl Marker {
                 }
             })
             .collect();
-        Marker {
-            name: name.into(),
-            label: label.into(),
-            positions_m,
-            provenance,
-        }
+        Marker { name: name.into(), label: label.into(), positions_m, provenance }
     }
 
     /// Whether frame `i` has a sample.
     pub fn is_present(&self, i: usize) -> bool {
-        self.provenance
-            .get(i)
-            .is_some_and(|p| *p != Provenance::Missing)
+        self.provenance.get(i).is_some_and(|p| *p != Provenance::Missing)
     }
 
     /// Number of frames with a sample.
     pub fn present_count(&self) -> usize {
-        self.provenance
-            .iter()
-            .filter(|p| **p != Provenance::Missing)
-            .count()
+        self.provenance.iter().filter(|p| **p != Provenance::Missing).count()
     }
 }
 
@@ -177,28 +159,20 @@ impl Trial {
     pub fn check(&self) -> Result<(), InvariantError> {
         let n = self.n_frames();
         if !(self.sample_rate_hz.is_finite() && self.sample_rate_hz > 0.0) {
-            return Err(InvariantError::SampleRate {
-                sample_rate_hz: self.sample_rate_hz,
-            });
+            return Err(InvariantError::SampleRate { sample_rate_hz: self.sample_rate_hz });
         }
         if self.dims != 2 && self.dims != 3 {
             return Err(InvariantError::Dims { dims: self.dims });
         }
         for m in &self.markers {
             if m.positions_m.len() != n || m.provenance.len() != n {
-                return Err(InvariantError::Length {
-                    marker: m.name.clone(),
-                    samples: m.positions_m.len(),
-                    frames: n,
-                });
+                return Err(InvariantError::Length { marker: m.name.clone(), samples: m.positions_m.len(), frames: n });
             }
         }
         let mut names: Vec<&str> = self.marker_names();
         names.sort_unstable();
         if let Some(w) = names.windows(2).find(|w| w[0] == w[1]) {
-            return Err(InvariantError::DuplicateName {
-                name: w[0].to_string(),
-            });
+            return Err(InvariantError::DuplicateName { name: w[0].to_string() });
         }
         Ok(())
     }
@@ -212,11 +186,7 @@ pub enum InvariantError {
     #[error("dims is {dims}; expected 2 or 3")]
     Dims { dims: usize },
     #[error("marker {marker:?} has {samples} samples for {frames} frames")]
-    Length {
-        marker: String,
-        samples: usize,
-        frames: usize,
-    },
+    Length { marker: String, samples: usize, frames: usize },
     #[error("marker name {name:?} appears twice")]
     DuplicateName { name: String },
 }
@@ -250,10 +220,7 @@ pub fn unique_names(labels: &[String]) -> (Vec<String>, Vec<String>) {
                 n += 1;
             }
             taken.insert(name.clone());
-            warnings.push(format!(
-                "marker {} has an empty label; named it {name:?}",
-                k + 1
-            ));
+            warnings.push(format!("marker {} has an empty label; named it {name:?}", k + 1));
             names.push(name);
         } else if seen.insert(l.as_str()) {
             names.push(l.clone());
@@ -282,10 +249,7 @@ mod tests {
 
     #[test]
     fn unique_names_suffixes_repeats_and_names_empty_labels() {
-        let labels: Vec<String> = ["RKNE", "RKNE_2", "RKNE", "", "A", "A"]
-            .iter()
-            .map(|s| s.to_string())
-            .collect();
+        let labels: Vec<String> = ["RKNE", "RKNE_2", "RKNE", "", "A", "A"].iter().map(|s| s.to_string()).collect();
         let (names, warnings) = unique_names(&labels);
         assert_eq!(names, ["RKNE", "RKNE_2", "RKNE_3", "unnamed_4", "A", "A_2"]);
         assert_eq!(warnings.len(), 3);
@@ -302,10 +266,7 @@ mod tests {
     #[test]
     fn units_convert_to_metres() {
         assert_eq!(LengthUnit::parse("MM"), Some(LengthUnit::Millimetre));
-        assert_eq!(
-            LengthUnit::parse("cm").map(|u| u.metres_per_unit()),
-            Some(1e-2)
-        );
+        assert_eq!(LengthUnit::parse("cm").map(|u| u.metres_per_unit()), Some(1e-2));
         assert_eq!(LengthUnit::parse("furlong"), None);
     }
 }

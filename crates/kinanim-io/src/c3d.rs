@@ -184,10 +184,7 @@ impl Parameter {
             ParamValue::Char(_) => None,
             ParamValue::Byte(v) => v.first().map(|&x| x as u64),
             ParamValue::Int(v) => v.first().map(|&x| x as u16 as u64),
-            ParamValue::Float(v) => v
-                .first()
-                .filter(|x| x.is_finite() && **x >= 0.0 && **x < 1e18)
-                .map(|&x| x as u64),
+            ParamValue::Float(v) => v.first().filter(|x| x.is_finite() && **x >= 0.0 && **x < 1e18).map(|&x| x as u64),
         }
     }
 
@@ -234,31 +231,21 @@ pub struct C3dInfo {
 impl C3dInfo {
     /// The parameter `GROUP:NAME` (case-insensitive; the first when repeated).
     pub fn parameter(&self, group: &str, name: &str) -> Option<&Parameter> {
-        self.parameters
-            .iter()
-            .find(|p| p.group.eq_ignore_ascii_case(group) && p.name.eq_ignore_ascii_case(name))
+        self.parameters.iter().find(|p| p.group.eq_ignore_ascii_case(group) && p.name.eq_ignore_ascii_case(name))
     }
 
     /// `GROUP:NAME` continued by `NAME2`, `NAME3` … (how C3D holds more than 255 labels):
     /// the strings of each in turn.
     pub fn strings_continued(&self, group: &str, name: &str) -> Vec<String> {
-        self.continued(group, name)
-            .flat_map(|p| p.strings())
-            .collect()
+        self.continued(group, name).flat_map(|p| p.strings()).collect()
     }
 
     /// As [`C3dInfo::strings_continued`], for numbers.
     pub fn numbers_continued(&self, group: &str, name: &str) -> Vec<f64> {
-        self.continued(group, name)
-            .flat_map(|p| p.numbers())
-            .collect()
+        self.continued(group, name).flat_map(|p| p.numbers()).collect()
     }
 
-    fn continued<'a>(
-        &'a self,
-        group: &'a str,
-        name: &'a str,
-    ) -> impl Iterator<Item = &'a Parameter> + 'a {
+    fn continued<'a>(&'a self, group: &'a str, name: &'a str) -> impl Iterator<Item = &'a Parameter> + 'a {
         let first = self.parameter(group, name);
         let rest = (2..).map_while(move |k| self.parameter(group, &format!("{name}{k}")));
         first.into_iter().chain(rest)
@@ -282,13 +269,7 @@ impl<'a> Reader<'a> {
     }
 
     /// `len` bytes at `offset`, or an error at the first byte past the end of `limit`.
-    fn slice_within(
-        &self,
-        offset: u64,
-        len: u64,
-        limit: u64,
-        what: &str,
-    ) -> Result<&'a [u8], ReadError> {
+    fn slice_within(&self, offset: u64, len: u64, limit: u64, what: &str) -> Result<&'a [u8], ReadError> {
         let limit = limit.min(self.len());
         match offset.checked_add(len) {
             Some(end) if end <= limit => Ok(&self.bytes[offset as usize..end as usize]),
@@ -299,20 +280,12 @@ impl<'a> Reader<'a> {
                 } else {
                     format!("before the end of the file ({} bytes)", self.len())
                 };
-                Err(self.err(
-                    at,
-                    format!("{what} ({len} bytes from byte {offset}) {region}"),
-                ))
+                Err(self.err(at, format!("{what} ({len} bytes from byte {offset}) {region}")))
             }
         }
     }
 
-    fn array<const N: usize>(
-        &self,
-        offset: u64,
-        limit: u64,
-        what: &str,
-    ) -> Result<[u8; N], ReadError> {
+    fn array<const N: usize>(&self, offset: u64, limit: u64, what: &str) -> Result<[u8; N], ReadError> {
         let s = self.slice_within(offset, N as u64, limit, what)?;
         let mut a = [0u8; N];
         a.copy_from_slice(s);
@@ -337,42 +310,24 @@ impl<'a> Reader<'a> {
 }
 
 fn binary(path: &Path, offset: u64, expected: impl Into<String>) -> ReadError {
-    ReadError::Binary {
-        path: path.to_path_buf(),
-        offset,
-        expected: expected.into(),
-    }
+    ReadError::Binary { path: path.to_path_buf(), offset, expected: expected.into() }
 }
 
 /// Reads the header and the parameter section.
 pub fn read_info(path: &Path, bytes: &[u8]) -> Result<C3dInfo, ReadError> {
     if bytes.is_empty() {
-        return Err(ReadError::Empty {
-            path: path.to_path_buf(),
-        });
+        return Err(ReadError::Empty { path: path.to_path_buf() });
     }
     let len = bytes.len() as u64;
     if len < BLOCK {
-        return Err(binary(
-            path,
-            len,
-            format!("a 512-byte C3D header block; the file has {len} bytes"),
-        ));
+        return Err(binary(path, len, format!("a 512-byte C3D header block; the file has {len} bytes")));
     }
     if bytes[1] != KEY {
-        return Err(binary(
-            path,
-            1,
-            format!("0x50, the C3D key byte; found 0x{:02x}", bytes[1]),
-        ));
+        return Err(binary(path, 1, format!("0x50, the C3D key byte; found 0x{:02x}", bytes[1])));
     }
     let parameter_block = bytes[0];
     if parameter_block == 0 {
-        return Err(binary(
-            path,
-            0,
-            "the parameter section's block number (1-based), found 0",
-        ));
+        return Err(binary(path, 0, "the parameter section's block number (1-based), found 0"));
     }
     let parameter_offset = (parameter_block as u64 - 1) * BLOCK;
     if parameter_offset + 4 > len {
@@ -388,17 +343,9 @@ pub fn read_info(path: &Path, bytes: &[u8]) -> Result<C3dInfo, ReadError> {
     let proc_at = parameter_offset + 3;
     let proc_byte = bytes[proc_at as usize];
     let processor = Processor::from_byte(proc_byte).ok_or_else(|| {
-        binary(
-            path,
-            proc_at,
-            format!("processor type 84 (Intel), 85 (DEC) or 86 (SGI/MIPS); found {proc_byte}"),
-        )
+        binary(path, proc_at, format!("processor type 84 (Intel), 85 (DEC) or 86 (SGI/MIPS); found {proc_byte}"))
     })?;
-    let r = Reader {
-        path,
-        bytes,
-        processor,
-    };
+    let r = Reader { path, bytes, processor };
     let word = |k: u64| r.u16(2 * k, BLOCK, "a header word");
     let header = Header {
         parameter_block,
@@ -413,29 +360,14 @@ pub fn read_info(path: &Path, bytes: &[u8]) -> Result<C3dInfo, ReadError> {
         frame_rate_hz: r.f32(20, BLOCK, "the header's frame rate")?,
     };
     let n_blocks = bytes[(parameter_offset + 2) as usize] as u64;
-    let section_end = if n_blocks > 0 {
-        (parameter_offset + n_blocks * BLOCK).min(len)
-    } else {
-        len
-    };
+    let section_end = if n_blocks > 0 { (parameter_offset + n_blocks * BLOCK).min(len) } else { len };
     let mut warnings = Vec::new();
     let parameters = read_parameters(&r, parameter_offset + 4, section_end, &mut warnings)?;
-    Ok(C3dInfo {
-        processor,
-        header,
-        parameters,
-        parameter_offset,
-        warnings,
-    })
+    Ok(C3dInfo { processor, header, parameters, parameter_offset, warnings })
 }
 
 /// Walks the chain of group and parameter records from `start` to `end`.
-fn read_parameters(
-    r: &Reader,
-    start: u64,
-    end: u64,
-    warnings: &mut Vec<String>,
-) -> Result<Vec<Parameter>, ReadError> {
+fn read_parameters(r: &Reader, start: u64, end: u64, warnings: &mut Vec<String>) -> Result<Vec<Parameter>, ReadError> {
     let mut groups: HashMap<u8, String> = HashMap::new();
     let mut params = Vec::new();
     let mut pos = start;
@@ -469,34 +401,24 @@ fn read_parameters(
                 .collect();
             // Up to 255 dimensions of up to 255 each: the product can overflow; anything
             // that big cannot be in the file anyway.
-            let count = dims
-                .iter()
-                .try_fold(1u64, |acc, &d| acc.checked_mul(d as u64))
-                .filter(|&c| c <= r.len());
+            let count = dims.iter().try_fold(1u64, |acc, &d| acc.checked_mul(d as u64)).filter(|&c| c <= r.len());
             let data_at = body + 2 + n_dims;
             let elem = match kind {
                 -1 | 1 => 1u64,
                 2 => 2,
                 4 => 4,
                 _ => {
-                    let skip_to = next_at
-                        .checked_add_signed(next as i64)
-                        .filter(|&n| n >= body);
+                    let skip_to = next_at.checked_add_signed(next as i64).filter(|&n| n >= body);
                     match skip_to {
                         Some(n) if next != 0 && n < end => {
-                            warnings.push(format!(
-                                "parameter {name} (byte {pos}) has unknown type {kind}; skipped"
-                            ));
+                            warnings.push(format!("parameter {name} (byte {pos}) has unknown type {kind}; skipped"));
                             pos = n;
                             continue;
                         }
                         _ => {
-                            return Err(r.err(
-                                body,
-                                format!(
-                                "parameter type -1, 1, 2 or 4 for parameter {name}; found {kind}"
-                            ),
-                            ))
+                            return Err(
+                                r.err(body, format!("parameter type -1, 1, 2 or 4 for parameter {name}; found {kind}"))
+                            )
                         }
                     }
                 }
@@ -506,25 +428,14 @@ fn read_parameters(
             let value = match kind {
                 -1 => ParamValue::Char(data.to_vec()),
                 1 => ParamValue::Byte(data.to_vec()),
-                2 => ParamValue::Int(
-                    data.chunks_exact(2)
-                        .map(|c| r.processor.i16([c[0], c[1]]))
-                        .collect(),
-                ),
-                _ => ParamValue::Float(
-                    data.chunks_exact(4)
-                        .map(|c| r.processor.f32([c[0], c[1], c[2], c[3]]))
-                        .collect(),
-                ),
+                2 => ParamValue::Int(data.chunks_exact(2).map(|c| r.processor.i16([c[0], c[1]])).collect()),
+                _ => {
+                    ParamValue::Float(data.chunks_exact(4).map(|c| r.processor.f32([c[0], c[1], c[2], c[3]])).collect())
+                }
             };
             let desc_at = data_at + size;
             let desc_len = r.u8(desc_at, end, "a parameter description length")? as u64;
-            let description = decode_text(r.slice_within(
-                desc_at + 1,
-                desc_len,
-                end,
-                "a parameter description",
-            )?);
+            let description = decode_text(r.slice_within(desc_at + 1, desc_len, end, "a parameter description")?);
             content_end = desc_at + 1 + desc_len;
             params.push(Parameter {
                 group: String::new(),
@@ -580,10 +491,7 @@ struct Located {
 
 fn number(info: &C3dInfo, group: &str, name: &str) -> Option<Located> {
     let p = info.parameter(group, name)?;
-    Some(Located {
-        value: p.first_number()?,
-        offset: p.data_offset,
-    })
+    Some(Located { value: p.first_number()?, offset: p.data_offset })
 }
 
 fn count(info: &C3dInfo, group: &str, name: &str) -> Option<(u64, u64)> {
@@ -608,42 +516,26 @@ fn trial_field(info: &C3dInfo, name: &str) -> Option<u64> {
 /// Parses a trial from the bytes of `path`.
 pub fn parse(path: &Path, bytes: &[u8], options: &ReadOptions) -> Result<Trial, ReadError> {
     let info = read_info(path, bytes)?;
-    let r = Reader {
-        path,
-        bytes,
-        processor: info.processor,
-    };
+    let r = Reader { path, bytes, processor: info.processor };
     let h = &info.header;
     let mut warnings = info.warnings.clone();
 
     // Storage: POINT:SCALE > 0 integers × scale, < 0 floats.
-    let scale = number(&info, "POINT", "SCALE").unwrap_or(Located {
-        value: h.scale,
-        offset: 12,
-    });
+    let scale = number(&info, "POINT", "SCALE").unwrap_or(Located { value: h.scale, offset: 12 });
     let (points, points_at) = count(&info, "POINT", "USED").unwrap_or((h.point_count as u64, 2));
     // C3D counts are 16-bit; a larger (float) count is corrupt, and with 0 frames nothing else
     // would bound what it makes us allocate.
     if points > 65535 {
-        return Err(r.err(
-            points_at,
-            format!("at most 65535 points (POINT:USED); found {points}"),
-        ));
+        return Err(r.err(points_at, format!("at most 65535 points (POINT:USED); found {points}")));
     }
     if !scale.value.is_finite() || (scale.value == 0.0 && points > 0) {
-        return Err(r.err(
-            scale.offset,
-            format!("a finite nonzero POINT:SCALE; found {}", scale.value),
-        ));
+        return Err(r.err(scale.offset, format!("a finite nonzero POINT:SCALE; found {}", scale.value)));
     }
     let float = scale.value < 0.0;
     let word: u64 = if float { 4 } else { 2 };
 
     // Rates.
-    let file_rate = number(&info, "POINT", "RATE").unwrap_or(Located {
-        value: h.frame_rate_hz,
-        offset: 20,
-    });
+    let file_rate = number(&info, "POINT", "RATE").unwrap_or(Located { value: h.frame_rate_hz, offset: 20 });
     let rate = match options.rate_hz {
         Some(r) => r,
         None => file_rate.value,
@@ -653,24 +545,16 @@ pub fn parse(path: &Path, bytes: &[u8], options: &ReadOptions) -> Result<Trial, 
             Some(given) => format!("the rate given is {given}"),
             None => format!("found {} (give the rate to override it)", file_rate.value),
         };
-        return Err(r.err(
-            file_rate.offset,
-            format!("a positive frame rate (POINT:RATE); {found}"),
-        ));
+        return Err(r.err(file_rate.offset, format!("a positive frame rate (POINT:RATE); {found}")));
     }
 
     // Analog channels and samples per frame.
     let analog_used = match count(&info, "ANALOG", "USED") {
         Some((n, at)) if n > 65535 => {
-            return Err(r.err(
-                at,
-                format!("at most 65535 analog channels (ANALOG:USED); found {n}"),
-            ))
+            return Err(r.err(at, format!("at most 65535 analog channels (ANALOG:USED); found {n}")))
         }
         Some((n, _)) => n,
-        None if h.analog_samples_per_frame > 0 => {
-            (h.analog_values_per_frame / h.analog_samples_per_frame) as u64
-        }
+        None if h.analog_samples_per_frame > 0 => (h.analog_values_per_frame / h.analog_samples_per_frame) as u64,
         None => 0,
     };
     let file_analog_rate = number(&info, "ANALOG", "RATE").map(|l| l.value);
@@ -681,8 +565,7 @@ pub fn parse(path: &Path, bytes: &[u8], options: &ReadOptions) -> Result<Trial, 
             Some(a) if a.is_finite() && a > 0.0 && file_rate.value > 0.0 => {
                 let ratio = a / file_rate.value;
                 let k = ratio.round();
-                ((ratio - k).abs() <= 1e-6 * ratio && (1.0..=65535.0).contains(&k))
-                    .then_some(k as u64)
+                ((ratio - k).abs() <= 1e-6 * ratio && (1.0..=65535.0).contains(&k)).then_some(k as u64)
             }
             _ => None,
         };
@@ -726,21 +609,14 @@ pub fn parse(path: &Path, bytes: &[u8], options: &ReadOptions) -> Result<Trial, 
 
     // Frames.
     let mut first_frame = h.first_frame as u64;
-    let header_frames = if h.last_frame >= h.first_frame {
-        (h.last_frame - h.first_frame) as u64 + 1
-    } else {
-        0
-    };
+    let header_frames = if h.last_frame >= h.first_frame { (h.last_frame - h.first_frame) as u64 + 1 } else { 0 };
     let mut frames = count(&info, "POINT", "FRAMES").map_or(header_frames, |c| c.0);
     if let Some((n, _)) = count(&info, "POINT", "LONG_FRAMES") {
         if n > frames {
             frames = n;
         }
     }
-    if let (Some(s), Some(e)) = (
-        trial_field(&info, "ACTUAL_START_FIELD"),
-        trial_field(&info, "ACTUAL_END_FIELD"),
-    ) {
+    if let (Some(s), Some(e)) = (trial_field(&info, "ACTUAL_START_FIELD"), trial_field(&info, "ACTUAL_END_FIELD")) {
         // Only needed (and only trusted) past what 16 bits can count.
         if e >= s && e - s + 1 > 65535 {
             first_frame = s;
@@ -767,22 +643,13 @@ pub fn parse(path: &Path, bytes: &[u8], options: &ReadOptions) -> Result<Trial, 
     let frame_bytes = point_bytes + analog_values * word;
     let storage = if float { "float" } else { "integer" };
     if frames > 0 && frame_bytes == 0 {
-        return Err(r.err(
-            info.parameter_offset,
-            format!("at least one point or analog channel for {frames} frames"),
-        ));
+        return Err(r.err(info.parameter_offset, format!("at least one point or analog channel for {frames} frames")));
     }
     let len = r.len();
     let available = len.saturating_sub(data_offset);
-    let fits = frames
-        .checked_mul(frame_bytes)
-        .is_some_and(|need| need <= available);
+    let fits = frames.checked_mul(frame_bytes).is_some_and(|need| need <= available);
     if !fits {
-        let whole = if frame_bytes == 0 {
-            0
-        } else {
-            available / frame_bytes
-        };
+        let whole = if frame_bytes == 0 { 0 } else { available / frame_bytes };
         return Err(r.err(
             data_offset.min(len) + whole * frame_bytes,
             format!(
@@ -797,22 +664,16 @@ pub fn parse(path: &Path, bytes: &[u8], options: &ReadOptions) -> Result<Trial, 
     let data: &[u8] = if frames == 0 {
         &[]
     } else {
-        let (start, end) = (
-            data_offset as usize,
-            (data_offset + frames * frame_bytes) as usize,
-        );
-        bytes
-            .get(start..end)
-            .ok_or_else(|| r.err(data_offset, "the data section inside the file"))?
+        let (start, end) = (data_offset as usize, (data_offset + frames * frame_bytes) as usize);
+        bytes.get(start..end).ok_or_else(|| r.err(data_offset, "the data section inside the file"))?
     };
 
     // Units.
     let unit = match options.units {
         Some(u) => u,
         None => {
-            let text = info
-                .parameter("POINT", "UNITS")
-                .and_then(|p| p.strings().into_iter().find(|s| !s.trim().is_empty()));
+            let text =
+                info.parameter("POINT", "UNITS").and_then(|p| p.strings().into_iter().find(|s| !s.trim().is_empty()));
             match text {
                 None => LengthUnit::Millimetre,
                 Some(s) => LengthUnit::parse(&s).unwrap_or_else(|| {
@@ -828,10 +689,7 @@ pub fn parse(path: &Path, bytes: &[u8], options: &ReadOptions) -> Result<Trial, 
     let points_n = points as usize;
     let mut labels = info.strings_continued("POINT", "LABELS");
     if labels.len() < points_n {
-        warnings.push(format!(
-            "POINT:LABELS has {} labels for {points_n} points; the rest are unnamed",
-            labels.len()
-        ));
+        warnings.push(format!("POINT:LABELS has {} labels for {points_n} points; the rest are unnamed", labels.len()));
     }
     labels.resize(points_n, String::new());
     let (names, name_warnings) = unique_names(&labels);
@@ -857,11 +715,7 @@ pub fn parse(path: &Path, bytes: &[u8], options: &ReadOptions) -> Result<Trial, 
             for (i, w) in frame[..pb].chunks_exact(4 * word as usize).enumerate() {
                 let [x, y, z, residual] = sample_words(w);
                 // The 4th word: high byte camera mask, low byte residual; negative = invalid.
-                let pos = if residual < 0.0 {
-                    [f64::NAN; 3]
-                } else {
-                    [x * to_m, y * to_m, z * to_m]
-                };
+                let pos = if residual < 0.0 { [f64::NAN; 3] } else { [x * to_m, y * to_m, z * to_m] };
                 positions[i].push(pos);
             }
         }
@@ -892,12 +746,7 @@ pub fn parse(path: &Path, bytes: &[u8], options: &ReadOptions) -> Result<Trial, 
             .collect();
         let gen_scale = number(&info, "ANALOG", "GEN_SCALE").map_or(1.0, |l| l.value);
         let factor: Vec<(f64, f64)> = (0..channels)
-            .map(|c| {
-                (
-                    offsets.get(c).copied().unwrap_or(0.0),
-                    scales.get(c).copied().unwrap_or(1.0) * gen_scale,
-                )
-            })
+            .map(|c| (offsets.get(c).copied().unwrap_or(0.0), scales.get(c).copied().unwrap_or(1.0) * gen_scale))
             .collect();
         let spf_n = spf as usize;
         let mut values: Vec<Vec<f64>> = vec![Vec::with_capacity(n * spf_n); channels];
@@ -925,12 +774,7 @@ pub fn parse(path: &Path, bytes: &[u8], options: &ReadOptions) -> Result<Trial, 
             (None, Some(a)) if a.is_finite() && a > 0.0 => a,
             _ => rate * spf as f64,
         };
-        Some(Analog {
-            sample_rate_hz,
-            labels,
-            units,
-            channels: values,
-        })
+        Some(Analog { sample_rate_hz, labels, units, channels: values })
     };
 
     let first = first_frame as i64;
@@ -1034,21 +878,13 @@ mod tests {
                 V::I(v) => {
                     let mut b = Vec::new();
                     v.iter().for_each(|&x| put_i16(&mut b, proc, x));
-                    let dims = if v.len() == 1 {
-                        vec![]
-                    } else {
-                        vec![v.len() as u8]
-                    };
+                    let dims = if v.len() == 1 { vec![] } else { vec![v.len() as u8] };
                     (2, dims, b)
                 }
                 V::F(v) => {
                     let mut b = Vec::new();
                     v.iter().for_each(|&x| put_f32(&mut b, proc, x));
-                    let dims = if v.len() == 1 {
-                        vec![]
-                    } else {
-                        vec![v.len() as u8]
-                    };
+                    let dims = if v.len() == 1 { vec![] } else { vec![v.len() as u8] };
                     (4, dims, b)
                 }
                 V::S(s) => (-1, vec![s.len() as u8], s.as_bytes().to_vec()),
@@ -1141,25 +977,15 @@ mod tests {
             params.retain(|q| !(q.group == e.group && q.name == e.name));
             params.push(e);
         }
-        let h = H {
-            points: points as u16,
-            analog_values: 0,
-            first: 1,
-            last: frames as u16,
-            scale,
-            spf: 0,
-            rate: 100.0,
-        };
+        let h =
+            H { points: points as u16, analog_values: 0, first: 1, last: frames as u16, scale, spf: 0, rate: 100.0 };
         build(proc, &h, &params, &point_data(proc, scale, &samples))
     }
 
     /// Equal within rounding of the unit conversion.
     #[track_caller]
     fn close(a: [f64; 3], b: [f64; 3]) {
-        assert!(
-            (0..3).all(|k| (a[k] - b[k]).abs() < 1e-15),
-            "{a:?} vs {b:?}"
-        );
+        assert!((0..3).all(|k| (a[k] - b[k]).abs() < 1e-15), "{a:?} vs {b:?}");
     }
 
     fn path() -> PathBuf {
@@ -1173,9 +999,7 @@ mod tests {
     /// The offset and message of a `Binary` error (panics on success or another error).
     fn binary_err(r: Result<Trial, ReadError>) -> (u64, String) {
         match r {
-            Err(ReadError::Binary {
-                offset, expected, ..
-            }) => (offset, expected),
+            Err(ReadError::Binary { offset, expected, .. }) => (offset, expected),
             Err(e) => panic!("expected a Binary error, got {e}"),
             Ok(t) => panic!("expected an error, got a trial of {} frames", t.n_frames()),
         }
@@ -1215,11 +1039,7 @@ mod tests {
             for scale in [-0.25f32, 0.25] {
                 let b = simple(proc, scale, 3, 5, |f, i| f == i, vec![]);
                 let t = read(&b).unwrap_or_else(|e| panic!("{proc:?} {scale}: {e}"));
-                assert_eq!(
-                    t.markers[2].positions_m[4],
-                    [0.024, 0.008, -0.006],
-                    "{proc:?}"
-                );
+                assert_eq!(t.markers[2].positions_m[4], [0.024, 0.008, -0.006], "{proc:?}");
                 assert_eq!(t.markers[0].present_count(), 4, "{proc:?}");
                 match &first {
                     None => first = Some(t),
@@ -1267,46 +1087,18 @@ mod tests {
 
     #[test]
     fn c3d_units_cm_and_m_convert_and_unknown_units_warn_and_assume_mm() {
-        let b = simple(
-            Processor::Intel,
-            1.0,
-            2,
-            2,
-            |_, _| false,
-            vec![p("POINT", "UNITS", V::S("cm"))],
-        );
+        let b = simple(Processor::Intel, 1.0, 2, 2, |_, _| false, vec![p("POINT", "UNITS", V::S("cm"))]);
         let t = read(&b).expect("parse");
         assert_eq!(t.source_unit, LengthUnit::Centimetre);
         close(t.markers[1].positions_m[1], [0.11, 0.02, -0.03]);
-        let b = simple(
-            Processor::Intel,
-            1.0,
-            1,
-            2,
-            |_, _| false,
-            vec![p("POINT", "UNITS", V::S("m "))],
-        );
+        let b = simple(Processor::Intel, 1.0, 1, 2, |_, _| false, vec![p("POINT", "UNITS", V::S("m "))]);
         assert_eq!(read(&b).expect("parse").source_unit, LengthUnit::Metre);
-        let b = simple(
-            Processor::Intel,
-            1.0,
-            1,
-            2,
-            |_, _| false,
-            vec![p("POINT", "UNITS", V::S("in"))],
-        );
+        let b = simple(Processor::Intel, 1.0, 1, 2, |_, _| false, vec![p("POINT", "UNITS", V::S("in"))]);
         let t = read(&b).expect("parse");
         assert_eq!(t.source_unit, LengthUnit::Millimetre);
-        assert!(
-            t.warnings.iter().any(|w| w.contains("\"in\"")),
-            "{:?}",
-            t.warnings
-        );
+        assert!(t.warnings.iter().any(|w| w.contains("\"in\"")), "{:?}", t.warnings);
         // The option wins, without a warning.
-        let options = ReadOptions {
-            rate_hz: None,
-            units: Some(LengthUnit::Metre),
-        };
+        let options = ReadOptions { rate_hz: None, units: Some(LengthUnit::Metre) };
         let t = parse(&path(), &b, &options).expect("parse");
         assert_eq!(t.source_unit, LengthUnit::Metre);
         assert_eq!(t.markers[0].positions_m[1], [1.0, 2.0, 0.0]);
@@ -1316,14 +1108,7 @@ mod tests {
     #[test]
     fn c3d_repeated_and_empty_labels_are_made_unique_with_warnings() {
         let labels = vec!["RKNE".to_string(), String::new(), "RKNE".to_string()];
-        let b = simple(
-            Processor::Intel,
-            1.0,
-            3,
-            1,
-            |_, _| false,
-            vec![p("POINT", "LABELS", V::L(labels))],
-        );
+        let b = simple(Processor::Intel, 1.0, 3, 1, |_, _| false, vec![p("POINT", "LABELS", V::L(labels))]);
         let t = read(&b).expect("parse");
         t.check().expect("invariants");
         let labels: Vec<&str> = t.markers.iter().map(|m| m.label.as_str()).collect();
@@ -1342,30 +1127,17 @@ mod tests {
             n,
             1,
             |_, _| false,
-            vec![
-                p("POINT", "LABELS", V::L(all[..255].to_vec())),
-                p("POINT", "LABELS2", V::L(all[255..].to_vec())),
-            ],
+            vec![p("POINT", "LABELS", V::L(all[..255].to_vec())), p("POINT", "LABELS2", V::L(all[255..].to_vec()))],
         );
         let t = read(&b).expect("parse");
         assert_eq!(t.markers.len(), n);
         assert_eq!(t.markers[255].label, "P255");
         assert_eq!(t.markers[n - 1].label, format!("P{}", n - 1));
         // Fewer labels than points: the rest are unnamed, with a warning.
-        let b = simple(
-            Processor::Intel,
-            1.0,
-            3,
-            1,
-            |_, _| false,
-            vec![p("POINT", "LABELS", V::L(vec!["A".into()]))],
-        );
+        let b = simple(Processor::Intel, 1.0, 3, 1, |_, _| false, vec![p("POINT", "LABELS", V::L(vec!["A".into()]))]);
         let t = read(&b).expect("parse");
         assert_eq!(t.marker_names(), ["A", "unnamed_2", "unnamed_3"]);
-        assert!(t
-            .warnings
-            .iter()
-            .any(|w| w.contains("1 labels for 3 points")));
+        assert!(t.warnings.iter().any(|w| w.contains("1 labels for 3 points")));
     }
 
     #[test]
@@ -1429,11 +1201,7 @@ mod tests {
             vec![
                 p("POINT", "FRAMES", V::I(vec![-1])), // 65535, saturated
                 p("TRIAL", "ACTUAL_START_FIELD", V::I(vec![3, 0])),
-                p(
-                    "TRIAL",
-                    "ACTUAL_END_FIELD",
-                    V::I(vec![(70_002u32 & 0xffff) as u16 as i16, 1]),
-                ),
+                p("TRIAL", "ACTUAL_END_FIELD", V::I(vec![(70_002u32 & 0xffff) as u16 as i16, 1])),
             ],
         );
         let t = read(&b).expect("parse");
@@ -1447,14 +1215,8 @@ mod tests {
     #[test]
     fn c3d_rate_option_wins_over_the_file() {
         let b = simple(Processor::Intel, 1.0, 1, 2, |_, _| false, vec![]);
-        let options = ReadOptions {
-            rate_hz: Some(60.0),
-            units: None,
-        };
-        assert_eq!(
-            parse(&path(), &b, &options).expect("parse").sample_rate_hz,
-            60.0
-        );
+        let options = ReadOptions { rate_hz: Some(60.0), units: None };
+        assert_eq!(parse(&path(), &b, &options).expect("parse").sample_rate_hz, 60.0);
     }
 
     #[test]
@@ -1547,14 +1309,7 @@ mod tests {
     #[test]
     fn c3d_frames_claimed_as_a_billion_is_an_error_before_allocating() {
         // 1 point, 2 frames of data, but POINT:FRAMES (a float here) says 10^9.
-        let b = simple(
-            Processor::Intel,
-            1.0,
-            1,
-            2,
-            |_, _| false,
-            vec![p("POINT", "FRAMES", V::F(vec![1e9]))],
-        );
+        let b = simple(Processor::Intel, 1.0, 1, 2, |_, _| false, vec![p("POINT", "FRAMES", V::F(vec![1e9]))]);
         let (offset, expected) = binary_err(read(&b));
         // The file is padded to a whole block: 512 bytes of data section, 64 whole frames.
         assert_eq!(offset, data_offset(&b) + 64 * 8, "{expected}");
@@ -1568,36 +1323,18 @@ mod tests {
             |_, _| false,
             vec![
                 p("TRIAL", "ACTUAL_START_FIELD", V::I(vec![1, 0])),
-                p(
-                    "TRIAL",
-                    "ACTUAL_END_FIELD",
-                    V::I(vec![0xca00u16 as i16, 0x3b9a]),
-                ),
+                p("TRIAL", "ACTUAL_END_FIELD", V::I(vec![0xca00u16 as i16, 0x3b9a])),
             ],
         );
         let (_, expected) = binary_err(read(&b));
         assert!(expected.contains("of 1000000000"), "{expected}");
         // And many points: POINT:USED = 65535 (written -1).
-        let b = simple(
-            Processor::Intel,
-            1.0,
-            1,
-            2,
-            |_, _| false,
-            vec![p("POINT", "USED", V::I(vec![-1]))],
-        );
+        let b = simple(Processor::Intel, 1.0, 1, 2, |_, _| false, vec![p("POINT", "USED", V::I(vec![-1]))]);
         let (offset, expected) = binary_err(read(&b));
         assert_eq!(offset, data_offset(&b), "{expected}");
         assert!(expected.contains("65535 points"), "{expected}");
         // A float POINT:USED of 10^9 with no frames: bounded before any marker is made.
-        let b = simple(
-            Processor::Intel,
-            1.0,
-            1,
-            0,
-            |_, _| false,
-            vec![p("POINT", "USED", V::F(vec![1e9]))],
-        );
+        let b = simple(Processor::Intel, 1.0, 1, 0, |_, _| false, vec![p("POINT", "USED", V::F(vec![1e9]))]);
         let info = read_info(&path(), &b).expect("info");
         let at = info.parameter("POINT", "USED").expect("USED").data_offset;
         let (offset, expected) = binary_err(read(&b));
@@ -1606,76 +1343,35 @@ mod tests {
 
     #[test]
     fn c3d_data_start_past_the_end_is_an_error() {
-        let b = simple(
-            Processor::Intel,
-            1.0,
-            1,
-            2,
-            |_, _| false,
-            vec![p("POINT", "DATA_START", V::I(vec![30000]))],
-        );
+        let b = simple(Processor::Intel, 1.0, 1, 2, |_, _| false, vec![p("POINT", "DATA_START", V::I(vec![30000]))]);
         let (offset, expected) = binary_err(read(&b));
         assert_eq!(offset, b.len() as u64, "{expected}");
-        let b = simple(
-            Processor::Intel,
-            1.0,
-            1,
-            2,
-            |_, _| false,
-            vec![p("POINT", "DATA_START", V::I(vec![0]))],
-        );
+        let b = simple(Processor::Intel, 1.0, 1, 2, |_, _| false, vec![p("POINT", "DATA_START", V::I(vec![0]))]);
         assert_eq!(binary_err(read(&b)).0, 16);
     }
 
     #[test]
     fn c3d_zero_or_negative_rate_is_an_error_at_the_rate() {
         for rate in [0.0f32, -50.0, f32::NAN] {
-            let b = simple(
-                Processor::Intel,
-                1.0,
-                1,
-                2,
-                |_, _| false,
-                vec![p("POINT", "RATE", V::F(vec![rate]))],
-            );
+            let b = simple(Processor::Intel, 1.0, 1, 2, |_, _| false, vec![p("POINT", "RATE", V::F(vec![rate]))]);
             let info = read_info(&path(), &b).expect("info");
             let at = info.parameter("POINT", "RATE").expect("rate").data_offset;
             let (offset, expected) = binary_err(read(&b));
             assert_eq!(offset, at, "{expected}");
             assert!(expected.contains("positive frame rate"), "{expected}");
             // Given from outside, the rate rescues the file.
-            let options = ReadOptions {
-                rate_hz: Some(120.0),
-                units: None,
-            };
-            assert_eq!(
-                parse(&path(), &b, &options).expect("parse").sample_rate_hz,
-                120.0
-            );
+            let options = ReadOptions { rate_hz: Some(120.0), units: None };
+            assert_eq!(parse(&path(), &b, &options).expect("parse").sample_rate_hz, 120.0);
         }
         // No POINT:RATE and a zero header rate: an error at the header's rate, byte 20.
-        let mut b = simple(
-            Processor::Intel,
-            1.0,
-            1,
-            2,
-            |_, _| false,
-            vec![p("POINT", "RATE", V::S("x"))],
-        );
+        let mut b = simple(Processor::Intel, 1.0, 1, 2, |_, _| false, vec![p("POINT", "RATE", V::S("x"))]);
         b[20..24].copy_from_slice(&0f32.to_le_bytes());
         assert_eq!(binary_err(read(&b)).0, 20);
     }
 
     #[test]
     fn c3d_zero_scale_with_points_is_an_error() {
-        let b = simple(
-            Processor::Intel,
-            1.0,
-            1,
-            2,
-            |_, _| false,
-            vec![p("POINT", "SCALE", V::F(vec![0.0]))],
-        );
+        let b = simple(Processor::Intel, 1.0, 1, 2, |_, _| false, vec![p("POINT", "SCALE", V::F(vec![0.0]))]);
         let (_, expected) = binary_err(read(&b));
         assert!(expected.contains("POINT:SCALE"), "{expected}");
     }
@@ -1684,26 +1380,12 @@ mod tests {
     fn c3d_parameter_with_huge_dimensions_is_an_error_not_an_allocation() {
         // 7 dimensions of 255: 255^7 ≈ 7e16 values claimed.
         let raw = V::Raw(4, vec![255; 7], vec![0; 8]);
-        let b = simple(
-            Processor::Intel,
-            1.0,
-            1,
-            2,
-            |_, _| false,
-            vec![p("POINT", "HUGE", raw)],
-        );
+        let b = simple(Processor::Intel, 1.0, 1, 2, |_, _| false, vec![p("POINT", "HUGE", raw)]);
         let (_, expected) = binary_err(read(&b));
         assert!(expected.contains("parameter's values"), "{expected}");
         // 255 dimensions of 255: the product overflows u64.
         let raw = V::Raw(2, vec![255; 255], vec![]);
-        let b = simple(
-            Processor::Intel,
-            1.0,
-            1,
-            2,
-            |_, _| false,
-            vec![p("POINT", "HUGE", raw)],
-        );
+        let b = simple(Processor::Intel, 1.0, 1, 2, |_, _| false, vec![p("POINT", "HUGE", raw)]);
         binary_err(read(&b));
     }
 
@@ -1747,23 +1429,12 @@ mod tests {
         );
         let t = read(&b).expect("parse");
         assert_eq!(t.source_unit, LengthUnit::Centimetre);
-        assert!(
-            t.warnings.iter().any(|w| w.contains("ODD")),
-            "{:?}",
-            t.warnings
-        );
+        assert!(t.warnings.iter().any(|w| w.contains("ODD")), "{:?}", t.warnings);
     }
 
     #[test]
     fn c3d_neither_points_nor_analog_with_frames_is_an_error() {
-        let b = simple(
-            Processor::Intel,
-            1.0,
-            0,
-            0,
-            |_, _| false,
-            vec![p("POINT", "FRAMES", V::I(vec![30000]))],
-        );
+        let b = simple(Processor::Intel, 1.0, 0, 0, |_, _| false, vec![p("POINT", "FRAMES", V::I(vec![30000]))]);
         let (_, expected) = binary_err(read(&b));
         assert!(expected.contains("at least one point"), "{expected}");
     }

@@ -41,9 +41,7 @@ enum Role {
 /// Parses a wide CSV trial from the bytes of `path`.
 pub fn parse(path: &Path, bytes: &[u8], options: &ReadOptions) -> Result<Trial, ReadError> {
     if bytes.is_empty() {
-        return Err(ReadError::Empty {
-            path: path.to_path_buf(),
-        });
+        return Err(ReadError::Empty { path: path.to_path_buf() });
     }
     let text = lines::decode(path, bytes)?;
     let mut warnings = Vec::new();
@@ -92,11 +90,7 @@ pub fn parse(path: &Path, bytes: &[u8], options: &ReadOptions) -> Result<Trial, 
         };
         let kind = match role {
             Some(r) => {
-                let slot = if r == Role::Frame {
-                    &mut frame_col
-                } else {
-                    &mut time_col
-                };
+                let slot = if r == Role::Frame { &mut frame_col } else { &mut time_col };
                 if slot.is_some() {
                     return Err(ReadError::DuplicateName {
                         path: path.to_path_buf(),
@@ -121,26 +115,13 @@ pub fn parse(path: &Path, bytes: &[u8], options: &ReadOptions) -> Result<Trial, 
                 }
             },
         };
-        header_cols.push(HeaderCol {
-            kind,
-            col: c.col,
-            text: c.text.to_string(),
-        });
+        header_cols.push(HeaderCol { kind, col: c.col, text: c.text.to_string() });
     }
     let groups = lines::group_axes(path, header_no, lines::end_col(header), &header_cols, true)?;
     let Some(dims) = groups.first().map(|g| g.dims) else {
-        return Err(lines::syntax(
-            path,
-            header_no,
-            1,
-            "marker coordinate columns NAME_x,NAME_y[,NAME_z]",
-            header,
-        ));
+        return Err(lines::syntax(path, header_no, 1, "marker coordinate columns NAME_x,NAME_y[,NAME_z]", header));
     };
-    let labels: Vec<String> = groups
-        .iter()
-        .map(|g| g.name.clone().unwrap_or_default())
-        .collect();
+    let labels: Vec<String> = groups.iter().map(|g| g.name.clone().unwrap_or_default()).collect();
     let (names, rename_warnings) = unique_names(&labels);
     warnings.extend(rename_warnings);
 
@@ -203,10 +184,7 @@ pub fn parse(path: &Path, bytes: &[u8], options: &ReadOptions) -> Result<Trial, 
     }
     let n_frames = row_lines.len();
     if n_frames == 0 {
-        return Err(ReadError::NoData {
-            path: path.to_path_buf(),
-            line: header_no,
-        });
+        return Err(ReadError::NoData { path: path.to_path_buf(), line: header_no });
     }
     if time_col.is_some() {
         lines::check_increasing(path, &times, &row_lines)?;
@@ -222,11 +200,7 @@ pub fn parse(path: &Path, bytes: &[u8], options: &ReadOptions) -> Result<Trial, 
         }
         None => match lines::rate_from_times(&times, &mut warnings) {
             Some(r) => r,
-            None => {
-                return Err(ReadError::NoRate {
-                    path: path.to_path_buf(),
-                })
-            }
+            None => return Err(ReadError::NoRate { path: path.to_path_buf() }),
         },
     };
     if frame_col.is_none() {
@@ -262,11 +236,7 @@ fn read_meta(
     let mut ignored: Vec<String> = Vec::new();
     for word in lines::split_blanks(line) {
         let w: &str = &word.text;
-        let w = if word.col == first_non_blank_col(line) {
-            w.trim_start_matches('#')
-        } else {
-            w
-        };
+        let w = if word.col == first_non_blank_col(line) { w.trim_start_matches('#') } else { w };
         if w.is_empty() {
             continue;
         }
@@ -278,27 +248,17 @@ fn read_meta(
         let value_col = word.col + (word.text.chars().count() - value.chars().count());
         match key.trim().to_ascii_lowercase().as_str() {
             "units" => {
-                *units = Some(LengthUnit::parse(value).ok_or_else(|| {
-                    lines::syntax(
-                        path,
-                        line_no,
-                        value_col,
-                        "a length unit (mm, cm or m)",
-                        value,
-                    )
-                })?);
+                *units =
+                    Some(LengthUnit::parse(value).ok_or_else(|| {
+                        lines::syntax(path, line_no, value_col, "a length unit (mm, cm or m)", value)
+                    })?);
             }
             "sample_rate_hz" => {
                 let r = lines::parse_finite(value).filter(|r| *r > 0.0);
-                *rate = Some(r.ok_or_else(|| {
-                    lines::syntax(
-                        path,
-                        line_no,
-                        value_col,
-                        "a positive sample rate in Hz",
-                        value,
-                    )
-                })?);
+                *rate =
+                    Some(r.ok_or_else(|| {
+                        lines::syntax(path, line_no, value_col, "a positive sample rate in Hz", value)
+                    })?);
             }
             _ => ignored.push(w.to_string()),
         }
@@ -306,11 +266,7 @@ fn read_meta(
     if !ignored.is_empty() {
         warnings.push(format!(
             "line {line_no}: ignored {} in the # line (known keys: units=, sample_rate_hz=)",
-            ignored
-                .iter()
-                .map(|w| format!("{w:?}"))
-                .collect::<Vec<_>>()
-                .join(", ")
+            ignored.iter().map(|w| format!("{w:?}")).collect::<Vec<_>>().join(", ")
         ));
     }
     Ok(())
@@ -339,11 +295,7 @@ pub fn to_bytes(trial: &Trial) -> Vec<u8> {
     let dims = if trial.dims == 2 { 2 } else { 3 };
     let axes = &["x", "y", "z"][..dims];
     let mut out = String::new();
-    let _ = writeln!(
-        out,
-        "# units=m sample_rate_hz={}",
-        fmt_f64(trial.sample_rate_hz)
-    );
+    let _ = writeln!(out, "# units=m sample_rate_hz={}", fmt_f64(trial.sample_rate_hz));
     out.push_str("frame,time_s");
     for m in &trial.markers {
         for a in axes {
@@ -353,12 +305,7 @@ pub fn to_bytes(trial: &Trial) -> Vec<u8> {
     }
     out.push('\n');
     for i in 0..trial.n_frames() {
-        let _ = write!(
-            out,
-            "{},{}",
-            trial.frame_numbers[i],
-            fmt_f64(trial.time_s(i))
-        );
+        let _ = write!(out, "{},{}", trial.frame_numbers[i], fmt_f64(trial.time_s(i)));
         for m in &trial.markers {
             let p = match m.positions_m.get(i) {
                 Some(p) if m.is_present(i) => *p,
@@ -385,13 +332,7 @@ mod tests {
 
     fn syntax_at(r: Result<Trial, ReadError>) -> (usize, usize, String, String) {
         match r {
-            Err(ReadError::Syntax {
-                line,
-                column,
-                expected,
-                found,
-                ..
-            }) => (line, column, expected, found),
+            Err(ReadError::Syntax { line, column, expected, found, .. }) => (line, column, expected, found),
             other => panic!("expected a syntax error, got {other:?}"),
         }
     }
@@ -437,16 +378,8 @@ mod tests {
 
     #[test]
     fn options_win() {
-        let opts = ReadOptions {
-            rate_hz: Some(100.0),
-            units: Some(LengthUnit::Millimetre),
-        };
-        let t = parse(
-            Path::new("t.csv"),
-            b"# units=cm sample_rate_hz=10\nA_x,A_y\n1000,2000\n",
-            &opts,
-        )
-        .unwrap();
+        let opts = ReadOptions { rate_hz: Some(100.0), units: Some(LengthUnit::Millimetre) };
+        let t = parse(Path::new("t.csv"), b"# units=cm sample_rate_hz=10\nA_x,A_y\n1000,2000\n", &opts).unwrap();
         assert_eq!(t.sample_rate_hz, 100.0);
         assert_eq!(t.source_unit, LengthUnit::Millimetre);
         assert_eq!(t.markers[0].positions_m[0], [1.0, 2.0, 0.0]);

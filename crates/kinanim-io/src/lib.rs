@@ -28,10 +28,7 @@ pub struct ReadOptions {
 #[derive(Debug, thiserror::Error)]
 pub enum ReadError {
     #[error("{}: cannot read: {source}", path.display())]
-    Io {
-        path: PathBuf,
-        source: std::io::Error,
-    },
+    Io { path: PathBuf, source: std::io::Error },
     #[error("{}: unknown format {extension:?}; expected .csv, .txt, .tsv, .trc or .c3d", path.display())]
     UnknownFormat { path: PathBuf, extension: String },
     #[error("{}: the file is empty", path.display())]
@@ -40,54 +37,27 @@ pub enum ReadError {
     NoData { path: PathBuf, line: usize },
     /// A text file does not say what it must at a place.
     #[error("{}:{line}:{column}: expected {expected}, found {found:?}", path.display())]
-    Syntax {
-        path: PathBuf,
-        line: usize,
-        column: usize,
-        expected: String,
-        found: String,
-    },
+    Syntax { path: PathBuf, line: usize, column: usize, expected: String, found: String },
     #[error("{}:{line}:{column}: marker name {name:?} appears twice in the header", path.display())]
-    DuplicateName {
-        path: PathBuf,
-        line: usize,
-        column: usize,
-        name: String,
-    },
+    DuplicateName { path: PathBuf, line: usize, column: usize, name: String },
     #[error("{}:{line}: time goes backwards ({time_s} s after {previous_s} s)", path.display())]
-    TimeBackwards {
-        path: PathBuf,
-        line: usize,
-        time_s: f64,
-        previous_s: f64,
-    },
+    TimeBackwards { path: PathBuf, line: usize, time_s: f64, previous_s: f64 },
     #[error("{}: no sample rate: give --rate-hz or a time column", path.display())]
     NoRate { path: PathBuf },
     /// A binary file holds something other than what the format allows at an offset.
     #[error("{}: byte {offset}: expected {expected}", path.display())]
-    Binary {
-        path: PathBuf,
-        offset: u64,
-        expected: String,
-    },
+    Binary { path: PathBuf, offset: u64, expected: String },
 }
 
 /// Everything that can go wrong writing a trial.
 #[derive(Debug, thiserror::Error)]
 pub enum WriteError {
     #[error("{}: cannot write: {source}", path.display())]
-    Io {
-        path: PathBuf,
-        source: std::io::Error,
-    },
+    Io { path: PathBuf, source: std::io::Error },
     #[error("{}: unknown output format {extension:?}; expected .csv or .trc", path.display())]
     UnknownFormat { path: PathBuf, extension: String },
     #[error("{}: {format} cannot hold {what}", path.display())]
-    Unsupported {
-        path: PathBuf,
-        format: &'static str,
-        what: String,
-    },
+    Unsupported { path: PathBuf, format: &'static str, what: String },
 }
 
 /// The formats kinanim reads, chosen from a file's extension.
@@ -117,26 +87,16 @@ impl Format {
 }
 
 fn extension_of(path: &Path) -> String {
-    path.extension()
-        .and_then(|e| e.to_str())
-        .unwrap_or("")
-        .to_string()
+    path.extension().and_then(|e| e.to_str()).unwrap_or("").to_string()
 }
 
 /// Reads a trial, the format chosen by extension.
 pub fn read_trial(path: &Path, options: &ReadOptions) -> Result<Trial, ReadError> {
-    let format = Format::from_path(path).ok_or_else(|| ReadError::UnknownFormat {
-        path: path.to_path_buf(),
-        extension: extension_of(path),
-    })?;
-    let bytes = std::fs::read(path).map_err(|source| ReadError::Io {
-        path: path.to_path_buf(),
-        source,
-    })?;
+    let format = Format::from_path(path)
+        .ok_or_else(|| ReadError::UnknownFormat { path: path.to_path_buf(), extension: extension_of(path) })?;
+    let bytes = std::fs::read(path).map_err(|source| ReadError::Io { path: path.to_path_buf(), source })?;
     if bytes.is_empty() {
-        return Err(ReadError::Empty {
-            path: path.to_path_buf(),
-        });
+        return Err(ReadError::Empty { path: path.to_path_buf() });
     }
     match format {
         Format::Csv => csv::parse(path, &bytes, options),
@@ -151,18 +111,10 @@ pub fn write_trial(path: &Path, trial: &Trial) -> Result<(), WriteError> {
     let bytes = match Format::from_path(path) {
         Some(Format::Csv) => csv::to_bytes(trial),
         Some(Format::Trc) => {
-            let name = path
-                .file_name()
-                .and_then(|n| n.to_str())
-                .unwrap_or(trc::DEFAULT_FILE_NAME);
+            let name = path.file_name().and_then(|n| n.to_str()).unwrap_or(trc::DEFAULT_FILE_NAME);
             trc::to_bytes_named(trial, LengthUnit::Metre, name)
         }
-        _ => {
-            return Err(WriteError::UnknownFormat {
-                path: path.to_path_buf(),
-                extension: extension_of(path),
-            })
-        }
+        _ => return Err(WriteError::UnknownFormat { path: path.to_path_buf(), extension: extension_of(path) }),
     };
     write_atomic(path, &bytes)
 }
@@ -170,10 +122,7 @@ pub fn write_trial(path: &Path, trial: &Trial) -> Result<(), WriteError> {
 /// Writes `bytes` to a temporary file beside `path`, then renames it over `path`.
 pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<(), WriteError> {
     use std::io::Write;
-    let err = |source| WriteError::Io {
-        path: path.to_path_buf(),
-        source,
-    };
+    let err = |source| WriteError::Io { path: path.to_path_buf(), source };
     let dir = match path.parent() {
         Some(d) if !d.as_os_str().is_empty() => d.to_path_buf(),
         _ => PathBuf::from("."),

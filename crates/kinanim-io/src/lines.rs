@@ -69,20 +69,12 @@ pub(crate) fn decode<'a>(path: &Path, bytes: &'a [u8]) -> Result<&'a str, ReadEr
             let line_start = good.rfind('\n').map_or(0, |i| i + 1);
             let column = good[line_start..].chars().count() + 1;
             let bad = bytes.get(e.valid_up_to()).copied().unwrap_or(0);
-            return Err(syntax(
-                path,
-                line,
-                column,
-                "UTF-8 text",
-                format!("byte 0x{bad:02X}"),
-            ));
+            return Err(syntax(path, line, column, "UTF-8 text", format!("byte 0x{bad:02X}")));
         }
     };
     let text = text.strip_prefix('\u{feff}').unwrap_or(text);
     if text.trim().is_empty() {
-        return Err(ReadError::Empty {
-            path: path.to_path_buf(),
-        });
+        return Err(ReadError::Empty { path: path.to_path_buf() });
     }
     Ok(text)
 }
@@ -91,9 +83,7 @@ pub(crate) fn decode<'a>(path: &Path, bytes: &'a [u8]) -> Result<&'a str, ReadEr
 /// files read the same). A final newline does not start another line.
 pub(crate) fn numbered_lines(text: &str) -> impl Iterator<Item = (usize, &str)> {
     let body = text.strip_suffix('\n').unwrap_or(text);
-    body.split('\n')
-        .enumerate()
-        .map(|(i, l)| (i + 1, l.strip_suffix('\r').unwrap_or(l)))
+    body.split('\n').enumerate().map(|(i, l)| (i + 1, l.strip_suffix('\r').unwrap_or(l)))
 }
 
 pub(crate) fn is_blank(line: &str) -> bool {
@@ -114,21 +104,14 @@ struct Columns<'a> {
 
 impl<'a> Columns<'a> {
     fn new(line: &'a str) -> Self {
-        Columns {
-            line,
-            byte: 0,
-            col: 1,
-        }
+        Columns { line, byte: 0, col: 1 }
     }
 
     /// The column of byte offset `at` (offsets must be asked in increasing order).
     fn at(&mut self, at: usize) -> usize {
         if at > self.byte {
             let stop = at.min(self.line.len());
-            self.col += self
-                .line
-                .get(self.byte..stop)
-                .map_or(0, |s| s.chars().count());
+            self.col += self.line.get(self.byte..stop).map_or(0, |s| s.chars().count());
             self.byte = stop;
         }
         self.col
@@ -138,11 +121,7 @@ impl<'a> Columns<'a> {
 /// Splits a CSV line at commas. A cell whose first non-blank character is `"` is quoted: it
 /// runs to the closing quote, `""` inside standing for one `"`, and only blanks may follow it
 /// before the next comma. Unquoted cells are trimmed of blanks. Quoted cells may not span lines.
-pub(crate) fn split_csv<'a>(
-    path: &Path,
-    line_no: usize,
-    line: &'a str,
-) -> Result<Vec<Cell<'a>>, ReadError> {
+pub(crate) fn split_csv<'a>(path: &Path, line_no: usize, line: &'a str) -> Result<Vec<Cell<'a>>, ReadError> {
     let mut cells = Vec::new();
     let mut cols = Columns::new(line);
     let bytes = line.as_bytes();
@@ -186,24 +165,14 @@ pub(crate) fn split_csv<'a>(
             while j < bytes.len() && (bytes[j] == b' ' || bytes[j] == b'\t') {
                 j += 1;
             }
-            cells.push(Cell {
-                text: Cow::Owned(text),
-                col,
-                quoted: true,
-            });
+            cells.push(Cell { text: Cow::Owned(text), col, quoted: true });
             if j >= bytes.len() {
                 break;
             }
             if bytes[j] != b',' {
                 let c = cols.at(j);
                 let rest: String = line[j..].chars().take(1).collect();
-                return Err(syntax(
-                    path,
-                    line_no,
-                    c,
-                    "a comma after the closing quote",
-                    rest,
-                ));
+                return Err(syntax(path, line_no, c, "a comma after the closing quote", rest));
             }
             start = j + 1;
         } else {
@@ -211,16 +180,8 @@ pub(crate) fn split_csv<'a>(
             let raw = &line[start..end];
             let trimmed_start = raw.len() - raw.trim_start().len();
             let text = raw.trim();
-            let col = if text.is_empty() {
-                cols.at(start)
-            } else {
-                cols.at(start + trimmed_start)
-            };
-            cells.push(Cell {
-                text: Cow::Borrowed(text),
-                col,
-                quoted: false,
-            });
+            let col = if text.is_empty() { cols.at(start) } else { cols.at(start + trimmed_start) };
+            cells.push(Cell { text: Cow::Borrowed(text), col, quoted: false });
             if end >= line.len() {
                 break;
             }
@@ -239,17 +200,9 @@ pub(crate) fn split_tabs(line: &str) -> Vec<Cell<'_>> {
     for piece in line.split('\t') {
         let lead = piece.len() - piece.trim_start().len();
         let text = piece.trim();
-        let col = if text.is_empty() {
-            cols.at(start)
-        } else {
-            cols.at(start + lead)
-        };
+        let col = if text.is_empty() { cols.at(start) } else { cols.at(start + lead) };
         let (text, quoted) = unquote(text);
-        cells.push(Cell {
-            text: Cow::Borrowed(text),
-            col,
-            quoted,
-        });
+        cells.push(Cell { text: Cow::Borrowed(text), col, quoted });
         start += piece.len() + 1;
     }
     cells
@@ -303,19 +256,11 @@ pub(crate) fn split_blanks(line: &str) -> Vec<Cell<'_>> {
                 tail_end = j + d.len_utf8();
             }
             let text = if tail_end > after {
-                Cow::Owned(format!(
-                    "{}{}",
-                    &line[content_start..content_end],
-                    &line[after..tail_end]
-                ))
+                Cow::Owned(format!("{}{}", &line[content_start..content_end], &line[after..tail_end]))
             } else {
                 Cow::Borrowed(&line[content_start..content_end])
             };
-            cells.push(Cell {
-                text,
-                col: start_col,
-                quoted: true,
-            });
+            cells.push(Cell { text, col: start_col, quoted: true });
         } else {
             let mut end = line.len();
             while let Some(&(j, d)) = chars.peek() {
@@ -326,11 +271,7 @@ pub(crate) fn split_blanks(line: &str) -> Vec<Cell<'_>> {
                 chars.next();
                 col += 1;
             }
-            cells.push(Cell {
-                text: Cow::Borrowed(&line[i..end]),
-                col: start_col,
-                quoted: false,
-            });
+            cells.push(Cell { text: Cow::Borrowed(&line[i..end]), col: start_col, quoted: false });
         }
     }
     cells
@@ -350,10 +291,7 @@ pub(crate) fn parse_value(s: &str) -> Option<f64> {
 pub(crate) fn parse_finite(s: &str) -> Option<f64> {
     let s = s.trim();
     // Keep to plain decimal notation: digits, sign, point, exponent.
-    if !s
-        .bytes()
-        .all(|b| b.is_ascii_digit() || matches!(b, b'+' | b'-' | b'.' | b'e' | b'E'))
-    {
+    if !s.bytes().all(|b| b.is_ascii_digit() || matches!(b, b'+' | b'-' | b'.' | b'e' | b'E')) {
         return None;
     }
     s.parse::<f64>().ok().filter(|x| x.is_finite())
@@ -366,14 +304,12 @@ pub(crate) fn value_cell(path: &Path, line: usize, cell: &Cell) -> Result<f64, R
 
 /// A time cell (seconds, required), or a `Syntax` error naming it.
 pub(crate) fn time_cell(path: &Path, line: usize, cell: &Cell) -> Result<f64, ReadError> {
-    parse_finite(&cell.text)
-        .ok_or_else(|| syntax(path, line, cell.col, "a time in seconds", &cell.text))
+    parse_finite(&cell.text).ok_or_else(|| syntax(path, line, cell.col, "a time in seconds", &cell.text))
 }
 
 /// A frame number cell: an integer (`12` or `12.0`), or a `Syntax` error naming it.
 pub(crate) fn frame_cell(path: &Path, line: usize, cell: &Cell) -> Result<i64, ReadError> {
-    frame_number(&cell.text)
-        .ok_or_else(|| syntax(path, line, cell.col, "a whole frame number", &cell.text))
+    frame_number(&cell.text).ok_or_else(|| syntax(path, line, cell.col, "a whole frame number", &cell.text))
 }
 
 pub(crate) fn frame_number(s: &str) -> Option<i64> {
@@ -402,9 +338,7 @@ pub(crate) fn option_rate(rate: Option<f64>, warnings: &mut Vec<String>) -> Opti
     match rate {
         Some(r) if r.is_finite() && r > 0.0 => Some(r),
         Some(r) => {
-            warnings.push(format!(
-                "ignored the given sample rate {r} Hz: not a positive number"
-            ));
+            warnings.push(format!("ignored the given sample rate {r} Hz: not a positive number"));
             None
         }
         None => None,
@@ -412,11 +346,7 @@ pub(crate) fn option_rate(rate: Option<f64>, warnings: &mut Vec<String>) -> Opti
 }
 
 /// `TimeBackwards` at the first time that does not increase on the one before.
-pub(crate) fn check_increasing(
-    path: &Path,
-    times: &[f64],
-    lines: &[usize],
-) -> Result<(), ReadError> {
+pub(crate) fn check_increasing(path: &Path, times: &[f64], lines: &[usize]) -> Result<(), ReadError> {
     for (k, w) in times.windows(2).enumerate() {
         if w[1] <= w[0] {
             return Err(ReadError::TimeBackwards {
@@ -440,20 +370,12 @@ pub(crate) fn rate_from_times(times: &[f64], warnings: &mut Vec<String>) -> Opti
     let original = steps.clone();
     steps.sort_by(f64::total_cmp);
     let n = steps.len();
-    let median = if n % 2 == 1 {
-        steps[n / 2]
-    } else {
-        (steps[n / 2 - 1] + steps[n / 2]) / 2.0
-    };
+    let median = if n % 2 == 1 { steps[n / 2] } else { (steps[n / 2 - 1] + steps[n / 2]) / 2.0 };
     if !(median.is_finite() && median > 0.0) {
         return None;
     }
     let tolerance = 0.01 * median;
-    let off: Vec<f64> = original
-        .iter()
-        .map(|s| (s - median).abs())
-        .filter(|d| *d > tolerance)
-        .collect();
+    let off: Vec<f64> = original.iter().map(|s| (s - median).abs()).filter(|d| *d > tolerance).collect();
     if !off.is_empty() {
         let worst = off.iter().copied().fold(0.0, f64::max);
         warnings.push(format!(
@@ -471,12 +393,8 @@ pub(crate) fn span_warning(times: &[f64], rate_hz: f64) -> Option<String> {
     let (first, last) = (*times.first()?, *times.last()?);
     let expected = (times.len() - 1) as f64 / rate_hz;
     let span = last - first;
-    ((span - expected).abs() > 0.5 / rate_hz).then(|| {
-        format!(
-            "the time column spans {span} s but {} frames at {rate_hz} Hz span {expected} s",
-            times.len()
-        )
-    })
+    ((span - expected).abs() > 0.5 / rate_hz)
+        .then(|| format!("the time column spans {span} s but {} frames at {rate_hz} Hz span {expected} s", times.len()))
 }
 
 /// What one header column holds, for grouping marker coordinates.
@@ -551,36 +469,29 @@ pub(crate) fn group_axes(
     let mut groups: Vec<Group> = Vec::new();
     let mut seen: HashSet<String> = HashSet::new();
     let mut open: Option<Group> = None;
-    let close =
-        |open: &mut Option<Group>, next: usize, groups: &mut Vec<Group>| -> Result<(), ReadError> {
-            let Some(g) = open.take() else {
-                return Ok(());
-            };
-            if g.dims < 2 {
+    let close = |open: &mut Option<Group>, next: usize, groups: &mut Vec<Group>| -> Result<(), ReadError> {
+        let Some(g) = open.take() else {
+            return Ok(());
+        };
+        if g.dims < 2 {
+            let (c, found) = at(next);
+            return Err(syntax(path, line_no, c, format!("{} after {}", label(&g.name, 1), label(&g.name, 0)), found));
+        }
+        if let Some(first) = groups.first() {
+            if g.dims == 2 && first.dims == 3 {
                 let (c, found) = at(next);
                 return Err(syntax(
                     path,
                     line_no,
                     c,
-                    format!("{} after {}", label(&g.name, 1), label(&g.name, 0)),
+                    format!("{} (the first marker has 3 coordinates)", label(&g.name, 2)),
                     found,
                 ));
             }
-            if let Some(first) = groups.first() {
-                if g.dims == 2 && first.dims == 3 {
-                    let (c, found) = at(next);
-                    return Err(syntax(
-                        path,
-                        line_no,
-                        c,
-                        format!("{} (the first marker has 3 coordinates)", label(&g.name, 2)),
-                        found,
-                    ));
-                }
-            }
-            groups.push(g);
-            Ok(())
-        };
+        }
+        groups.push(g);
+        Ok(())
+    };
     for (i, hc) in cols.iter().enumerate() {
         match &hc.kind {
             ColKind::Other => close(&mut open, i, &mut groups)?,
@@ -588,8 +499,7 @@ pub(crate) fn group_axes(
                 let is_dup = |seen: &HashSet<String>, open: &Option<Group>| {
                     duplicates_are_errors
                         && name.as_ref().is_some_and(|n| {
-                            seen.contains(n)
-                                || open.as_ref().is_some_and(|g| g.name.as_ref() == Some(n))
+                            seen.contains(n) || open.as_ref().is_some_and(|g| g.name.as_ref() == Some(n))
                         })
                 };
                 let dup_err = || ReadError::DuplicateName {
@@ -607,17 +517,10 @@ pub(crate) fn group_axes(
                         if let Some(n) = name {
                             seen.insert(n.clone());
                         }
-                        open = Some(Group {
-                            name: name.clone(),
-                            first: i,
-                            dims: 1,
-                            col: hc.col,
-                        });
+                        open = Some(Group { name: name.clone(), first: i, dims: 1, col: hc.col });
                     }
                     _ => {
-                        let fits = open
-                            .as_ref()
-                            .is_some_and(|g| g.name == *name && g.dims == *axis);
+                        let fits = open.as_ref().is_some_and(|g| g.name == *name && g.dims == *axis);
                         if !fits {
                             if is_dup(&seen, &open) {
                                 return Err(dup_err());
@@ -705,10 +608,7 @@ mod tests {
             Err(ReadError::Syntax { line, column, .. }) => assert_eq!((line, column), (2, 3)),
             other => panic!("{other:?}"),
         }
-        assert!(matches!(
-            decode(Path::new("a"), b" \r\n\t\n"),
-            Err(ReadError::Empty { .. })
-        ));
+        assert!(matches!(decode(Path::new("a"), b" \r\n\t\n"), Err(ReadError::Empty { .. })));
     }
 
     #[test]

@@ -59,20 +59,13 @@ pub struct Table {
 impl Table {
     /// The index of the column named `name` (case-insensitive).
     pub fn column_index(&self, name: &str) -> Option<usize> {
-        self.columns
-            .iter()
-            .position(|c| c.trim().eq_ignore_ascii_case(name.trim()))
+        self.columns.iter().position(|c| c.trim().eq_ignore_ascii_case(name.trim()))
     }
 
     /// The values of the column named `name` (case-insensitive).
     pub fn column(&self, name: &str) -> Option<Vec<f64>> {
         let k = self.column_index(name)?;
-        Some(
-            self.rows
-                .iter()
-                .map(|r| r.get(k).copied().unwrap_or(f64::NAN))
-                .collect(),
-        )
+        Some(self.rows.iter().map(|r| r.get(k).copied().unwrap_or(f64::NAN)).collect())
     }
 }
 
@@ -101,9 +94,7 @@ fn is_dash_line(line: &str) -> bool {
 fn is_numeric_line(line: &str) -> bool {
     let words = lines::split_blanks(line);
     !words.is_empty()
-        && words
-            .iter()
-            .all(|w| !w.quoted && lines::parse_value(&w.text).is_some())
+        && words.iter().all(|w| !w.quoted && lines::parse_value(&w.text).is_some())
         && words.iter().any(|w| lines::parse_finite(&w.text).is_some())
 }
 
@@ -126,28 +117,16 @@ fn is_clean_tab_line(line: &str) -> bool {
 
 fn scan<'a>(path: &Path, bytes: &'a [u8]) -> Result<Scanned<'a>, ReadError> {
     if bytes.is_empty() {
-        return Err(ReadError::Empty {
-            path: path.to_path_buf(),
-        });
+        return Err(ReadError::Empty { path: path.to_path_buf() });
     }
     let text = lines::decode(path, bytes)?;
     let all: Vec<(usize, &str)> = lines::numbered_lines(text).collect();
     let Some(data_start) = all.iter().position(|(_, l)| is_numeric_line(l)) else {
-        let last = all
-            .iter()
-            .rev()
-            .find(|(_, l)| !lines::is_blank(l))
-            .map_or(1, |(n, _)| *n);
-        return Err(ReadError::NoData {
-            path: path.to_path_buf(),
-            line: last,
-        });
+        let last = all.iter().rev().find(|(_, l)| !lines::is_blank(l)).map_or(1, |(n, _)| *n);
+        return Err(ReadError::NoData { path: path.to_path_buf(), line: last });
     };
-    let above: Vec<(usize, &str)> = all[..data_start]
-        .iter()
-        .filter(|(_, l)| !lines::is_blank(l) && !is_dash_line(l))
-        .copied()
-        .collect();
+    let above: Vec<(usize, &str)> =
+        all[..data_start].iter().filter(|(_, l)| !lines::is_blank(l) && !is_dash_line(l)).copied().collect();
     let header = above.last().copied();
     let first_data = all[data_start].1;
     let tab_mode = match header {
@@ -168,20 +147,11 @@ fn scan<'a>(path: &Path, bytes: &'a [u8]) -> Result<Scanned<'a>, ReadError> {
     let columns: Vec<String> = if header.is_some() {
         header_cells.iter().map(|c| c.text.to_string()).collect()
     } else {
-        (1..=split(first_data).len())
-            .map(|k| format!("col{k}"))
-            .collect()
+        (1..=split(first_data).len()).map(|k| format!("col{k}")).collect()
     };
-    let names = above
-        .len()
-        .checked_sub(2)
-        .map(|k| above[k])
-        .filter(|(n, _)| *n + 1 == header_line)
-        .map(|(n, l)| (n, split(l)));
-    let preamble = above[..above.len().saturating_sub(1)]
-        .iter()
-        .map(|(n, l)| (*n, l.trim().to_string()))
-        .collect();
+    let names =
+        above.len().checked_sub(2).map(|k| above[k]).filter(|(n, _)| *n + 1 == header_line).map(|(n, l)| (n, split(l)));
+    let preamble = above[..above.len().saturating_sub(1)].iter().map(|(n, l)| (*n, l.trim().to_string())).collect();
 
     let ncols = columns.len();
     let mut rows = Vec::new();
@@ -196,11 +166,7 @@ fn scan<'a>(path: &Path, bytes: &'a [u8]) -> Result<Scanned<'a>, ReadError> {
         if let Some(b) = blank_at {
             return Err(lines::syntax(path, b, 1, "a data row", "a blank line"));
         }
-        let mut cells = if tab_mode {
-            lines::split_tabs(l)
-        } else {
-            lines::split_blanks(l)
-        };
+        let mut cells = if tab_mode { lines::split_tabs(l) } else { lines::split_blanks(l) };
         while cells.len() > ncols && cells.last().is_some_and(|c| c.text.is_empty()) {
             cells.pop();
         }
@@ -211,13 +177,7 @@ fn scan<'a>(path: &Path, bytes: &'a [u8]) -> Result<Scanned<'a>, ReadError> {
             } else {
                 format!("{ncols} cells, as in the first row")
             };
-            return Err(lines::syntax(
-                path,
-                n,
-                column,
-                expected,
-                format!("{} cells", cells.len()),
-            ));
+            return Err(lines::syntax(path, n, column, expected, format!("{} cells", cells.len())));
         }
         let mut row = Vec::with_capacity(ncols);
         for c in &cells {
@@ -231,13 +191,7 @@ fn scan<'a>(path: &Path, bytes: &'a [u8]) -> Result<Scanned<'a>, ReadError> {
         cell_cols.push(cells.iter().map(|c| c.col).collect());
     }
     Ok(Scanned {
-        table: Table {
-            columns,
-            rows,
-            preamble,
-            header_line,
-            row_lines,
-        },
+        table: Table { columns, rows, preamble, header_line, row_lines },
         header_cells,
         header_text,
         names,
@@ -253,11 +207,10 @@ enum Role {
 
 fn role_of(word: &str) -> Option<Role> {
     match word.trim().to_ascii_lowercase().as_str() {
-        "frame" | "frames" | "frame#" | "frame #" | "frame_no" | "n" | "#" | "no" | "nr" => {
-            Some(Role::Frame)
+        "frame" | "frames" | "frame#" | "frame #" | "frame_no" | "n" | "#" | "no" | "nr" => Some(Role::Frame),
+        "t" | "time" | "time_s" | "time(s)" | "time (s)" | "t(s)" | "t (s)" | "s" | "sec" | "secs" | "seconds" => {
+            Some(Role::Time)
         }
-        "t" | "time" | "time_s" | "time(s)" | "time (s)" | "t(s)" | "t (s)" | "s" | "sec"
-        | "secs" | "seconds" => Some(Role::Time),
         _ => None,
     }
 }
@@ -280,11 +233,8 @@ pub fn parse(path: &Path, bytes: &[u8], options: &ReadOptions) -> Result<Trial, 
     let mut warnings = Vec::new();
 
     // Leading columns, then coordinates.
-    let lead = s
-        .header_cells
-        .iter()
-        .position(|c| lines::axis_of(&c.text, true).is_some())
-        .unwrap_or(s.header_cells.len());
+    let lead =
+        s.header_cells.iter().position(|c| lines::axis_of(&c.text, true).is_some()).unwrap_or(s.header_cells.len());
     let mut header_cols = Vec::with_capacity(s.header_cells.len());
     for (i, c) in s.header_cells.iter().enumerate() {
         let kind = match lines::axis_of(&c.text, true) {
@@ -300,11 +250,7 @@ pub fn parse(path: &Path, bytes: &[u8], options: &ReadOptions) -> Result<Trial, 
                 ))
             }
         };
-        header_cols.push(HeaderCol {
-            kind,
-            col: c.col,
-            text: c.text.to_string(),
-        });
+        header_cols.push(HeaderCol { kind, col: c.col, text: c.text.to_string() });
     }
     let groups = lines::group_axes(path, hl, lines::end_col(s.header_text), &header_cols, false)?;
     let Some(dims) = groups.first().map(|g| g.dims) else {
@@ -332,11 +278,7 @@ pub fn parse(path: &Path, bytes: &[u8], options: &ReadOptions) -> Result<Trial, 
     let mut frame_col = None;
     let mut time_col = None;
     for (i, c) in s.header_cells.iter().enumerate().take(lead) {
-        let role = role_of(&c.text).or_else(|| {
-            aligned
-                .then(|| names_words.get(i).and_then(|w| role_of(w)))
-                .flatten()
-        });
+        let role = role_of(&c.text).or_else(|| aligned.then(|| names_words.get(i).and_then(|w| role_of(w))).flatten());
         let slot = match role {
             Some(Role::Frame) => &mut frame_col,
             Some(Role::Time) => &mut time_col,
@@ -355,14 +297,7 @@ pub fn parse(path: &Path, bytes: &[u8], options: &ReadOptions) -> Result<Trial, 
                 path,
                 hl,
                 c.col,
-                format!(
-                    "one {} column",
-                    if role == Some(Role::Frame) {
-                        "frame"
-                    } else {
-                        "time"
-                    }
-                ),
+                format!("one {} column", if role == Some(Role::Frame) { "frame" } else { "time" }),
                 &c.text,
             ));
         }
@@ -411,10 +346,7 @@ pub fn parse(path: &Path, bytes: &[u8], options: &ReadOptions) -> Result<Trial, 
             LengthUnit::Centimetre
         }
         None => {
-            warnings.push(
-                "the file does not state its length unit; assumed metres (give --units)"
-                    .to_string(),
-            );
+            warnings.push("the file does not state its length unit; assumed metres (give --units)".to_string());
             LengthUnit::Metre
         }
     };
@@ -428,13 +360,7 @@ pub fn parse(path: &Path, bytes: &[u8], options: &ReadOptions) -> Result<Trial, 
         for r in 0..n {
             let (x, col) = cell(r, k);
             if x.is_nan() {
-                return Err(lines::syntax(
-                    path,
-                    t.row_lines[r],
-                    col,
-                    "a time in seconds",
-                    shown(x),
-                ));
+                return Err(lines::syntax(path, t.row_lines[r], col, "a time in seconds", shown(x)));
             }
             times.push(x);
         }
@@ -445,19 +371,10 @@ pub fn parse(path: &Path, bytes: &[u8], options: &ReadOptions) -> Result<Trial, 
         Some(k) => {
             for r in 0..n {
                 let (x, col) = cell(r, k);
-                let f =
-                    (x.fract() == 0.0 && x.abs() < 9.223_372_036_854_776e18).then_some(x as i64);
+                let f = (x.fract() == 0.0 && x.abs() < 9.223_372_036_854_776e18).then_some(x as i64);
                 match f {
                     Some(f) => frames.push(f),
-                    None => {
-                        return Err(lines::syntax(
-                            path,
-                            t.row_lines[r],
-                            col,
-                            "a whole frame number",
-                            shown(x),
-                        ))
-                    }
+                    None => return Err(lines::syntax(path, t.row_lines[r], col, "a whole frame number", shown(x))),
                 }
             }
         }
@@ -479,9 +396,8 @@ pub fn parse(path: &Path, bytes: &[u8], options: &ReadOptions) -> Result<Trial, 
             }
             r
         }
-        None => lines::rate_from_times(&times, &mut warnings).ok_or_else(|| ReadError::NoRate {
-            path: path.to_path_buf(),
-        })?,
+        None => lines::rate_from_times(&times, &mut warnings)
+            .ok_or_else(|| ReadError::NoRate { path: path.to_path_buf() })?,
     };
     if !assumed.is_empty() {
         warnings.push(format!(
@@ -501,8 +417,7 @@ pub fn parse(path: &Path, bytes: &[u8], options: &ReadOptions) -> Result<Trial, 
                 .rows
                 .iter()
                 .map(|row| {
-                    let c =
-                        |a: usize| row.get(g.first + a).copied().unwrap_or(f64::NAN) / per_metre;
+                    let c = |a: usize| row.get(g.first + a).copied().unwrap_or(f64::NAN) / per_metre;
                     [c(0), c(1), if dims == 3 { c(2) } else { 0.0 }]
                 })
                 .collect();
@@ -550,10 +465,7 @@ mod tests {
         assert_eq!(t.source_unit, LengthUnit::Centimetre);
         assert_eq!(t.markers[0].positions_m[0], [1.0, 2.0, 0.0]);
         assert!(t.warnings.iter().any(|w| w.contains("Winter")));
-        let opts = ReadOptions {
-            rate_hz: Some(70.0),
-            units: Some(LengthUnit::Millimetre),
-        };
+        let opts = ReadOptions { rate_hz: Some(70.0), units: Some(LengthUnit::Millimetre) };
         let t = parse(Path::new("w.txt"), s.as_bytes(), &opts).unwrap();
         assert_eq!(t.sample_rate_hz, 70.0);
         assert_eq!(t.source_unit, LengthUnit::Millimetre);
@@ -581,12 +493,7 @@ mod tests {
         assert_eq!(t.column("raw"), Some(vec![1.0, 3.0]));
         // Not marker data.
         match parse(Path::new("p.txt"), s.as_bytes(), &ReadOptions::default()) {
-            Err(ReadError::Syntax {
-                line,
-                column,
-                found,
-                ..
-            }) => {
+            Err(ReadError::Syntax { line, column, found, .. }) => {
                 assert_eq!((line, column, found.as_str()), (3, 7, "Raw"))
             }
             other => panic!("{other:?}"),
@@ -598,9 +505,6 @@ mod tests {
         let t = read_table(Path::new("p.txt"), b"1 2\n3 4\n").unwrap();
         assert_eq!(t.columns, ["col1", "col2"]);
         assert_eq!(t.header_line, 0);
-        assert!(matches!(
-            read("1 2\n3 4\n"),
-            Err(ReadError::Syntax { line: 1, .. })
-        ));
+        assert!(matches!(read("1 2\n3 4\n"), Err(ReadError::Syntax { line: 1, .. })));
     }
 }

@@ -51,9 +51,7 @@ fn cells_of(line: &str) -> Vec<Cell<'_>> {
 /// Parses a TRC trial from the bytes of `path`.
 pub fn parse(path: &Path, bytes: &[u8], options: &ReadOptions) -> Result<Trial, ReadError> {
     if bytes.is_empty() {
-        return Err(ReadError::Empty {
-            path: path.to_path_buf(),
-        });
+        return Err(ReadError::Empty { path: path.to_path_buf() });
     }
     let text = lines::decode(path, bytes)?;
     let mut it = lines::numbered_lines(text);
@@ -102,15 +100,7 @@ pub fn parse(path: &Path, bytes: &[u8], options: &ReadOptions) -> Result<Trial, 
                 warnings.push(format!("ignored the header's unknown Units {:?}", c.text));
                 None
             }
-            None => {
-                return Err(lines::syntax(
-                    path,
-                    n3,
-                    c.col,
-                    "a length unit (mm, cm or m)",
-                    &c.text,
-                ))
-            }
+            None => return Err(lines::syntax(path, n3, c.col, "a length unit (mm, cm or m)", &c.text)),
         },
         None => None,
     };
@@ -135,15 +125,7 @@ pub fn parse(path: &Path, bytes: &[u8], options: &ReadOptions) -> Result<Trial, 
             Some(r) if r > 0.0 => Some(r),
             Some(_) => None,
             None if given.is_some() => None,
-            None => {
-                return Err(lines::syntax(
-                    path,
-                    n3,
-                    c.col,
-                    "a sample rate in Hz (DataRate)",
-                    &c.text,
-                ))
-            }
+            None => return Err(lines::syntax(path, n3, c.col, "a sample rate in Hz (DataRate)", &c.text)),
         },
         None => None,
     };
@@ -154,18 +136,13 @@ pub fn parse(path: &Path, bytes: &[u8], options: &ReadOptions) -> Result<Trial, 
         }
         (Some(g), _) => g,
         (None, Some(f)) => f,
-        (None, None) => {
-            return Err(ReadError::NoRate {
-                path: path.to_path_buf(),
-            })
-        }
+        (None, None) => return Err(ReadError::NoRate { path: path.to_path_buf() }),
     };
 
     // Labels.
     let c4 = cells_of(l4);
     match c4.first() {
-        Some(c)
-            if c.text.eq_ignore_ascii_case("Frame#") || c.text.eq_ignore_ascii_case("Frame") => {}
+        Some(c) if c.text.eq_ignore_ascii_case("Frame#") || c.text.eq_ignore_ascii_case("Frame") => {}
         other => {
             return Err(lines::syntax(
                 path,
@@ -190,20 +167,10 @@ pub fn parse(path: &Path, bytes: &[u8], options: &ReadOptions) -> Result<Trial, 
     }
     let n_markers = c4.len().saturating_sub(2).div_ceil(3);
     if n_markers == 0 {
-        return Err(lines::syntax(
-            path,
-            n4,
-            lines::end_col(l4),
-            "marker labels after Frame# and Time",
-            "end of line",
-        ));
+        return Err(lines::syntax(path, n4, lines::end_col(l4), "marker labels after Frame# and Time", "end of line"));
     }
-    let labels: Vec<String> = (0..n_markers)
-        .map(|k| {
-            c4.get(2 + 3 * k)
-                .map_or(String::new(), |c| c.text.to_string())
-        })
-        .collect();
+    let labels: Vec<String> =
+        (0..n_markers).map(|k| c4.get(2 + 3 * k).map_or(String::new(), |c| c.text.to_string())).collect();
     let stray: Vec<&str> = c4
         .iter()
         .enumerate()
@@ -224,9 +191,9 @@ pub fn parse(path: &Path, bytes: &[u8], options: &ReadOptions) -> Result<Trial, 
             "the header's NumMarkers says {k} but line {n4} labels {n_markers} markers; kept all \
              {n_markers}"
         )),
-        Some(Err(_)) => warnings.push(format!(
-            "the header's NumMarkers is not a count; line {n4} labels {n_markers} markers"
-        )),
+        Some(Err(_)) => {
+            warnings.push(format!("the header's NumMarkers is not a count; line {n4} labels {n_markers} markers"))
+        }
         None => {}
     }
     let (names, rename_warnings) = unique_names(&labels);
@@ -245,9 +212,7 @@ pub fn parse(path: &Path, bytes: &[u8], options: &ReadOptions) -> Result<Trial, 
     }
     let coord_groups = c5.len().saturating_sub(2).div_ceil(3);
     if coord_groups != n_markers {
-        warnings.push(format!(
-            "line {n5} names coordinates for {coord_groups} markers, line {n4} labels {n_markers}"
-        ));
+        warnings.push(format!("line {n5} names coordinates for {coord_groups} markers, line {n4} labels {n_markers}"));
     }
 
     // Data rows.
@@ -283,15 +248,7 @@ pub fn parse(path: &Path, bytes: &[u8], options: &ReadOptions) -> Result<Trial, 
         };
         let time = match cells.get(1) {
             Some(c) => lines::time_cell(path, n, c)?,
-            None => {
-                return Err(lines::syntax(
-                    path,
-                    n,
-                    lines::end_col(l),
-                    "a time in seconds",
-                    "end of line",
-                ))
-            }
+            None => return Err(lines::syntax(path, n, lines::end_col(l), "a time in seconds", "end of line")),
         };
         for (k, out) in positions.iter_mut().enumerate() {
             let mut p = [f64::NAN; 3];
@@ -307,18 +264,14 @@ pub fn parse(path: &Path, bytes: &[u8], options: &ReadOptions) -> Result<Trial, 
         row_lines.push(n);
     }
     if row_lines.is_empty() {
-        return Err(ReadError::NoData {
-            path: path.to_path_buf(),
-            line: n5,
-        });
+        return Err(ReadError::NoData { path: path.to_path_buf(), line: n5 });
     }
     lines::check_increasing(path, &times, &row_lines)?;
     match value_of("NumFrames").map(|c| c.text.parse::<u64>()) {
         Some(Ok(k)) if k == row_lines.len() as u64 => {}
-        Some(Ok(k)) => warnings.push(format!(
-            "the header's NumFrames says {k} but the file has {} rows",
-            row_lines.len()
-        )),
+        Some(Ok(k)) => {
+            warnings.push(format!("the header's NumFrames says {k} but the file has {} rows", row_lines.len()))
+        }
         Some(Err(_)) => warnings.push("the header's NumFrames is not a count".to_string()),
         None => {}
     }
@@ -368,11 +321,7 @@ pub fn to_bytes_named(trial: &Trial, unit: LengthUnit, file_name: &str) -> Vec<u
     out.push_str(
         "DataRate\tCameraRate\tNumFrames\tNumMarkers\tUnits\tOrigDataRate\tOrigDataStartFrame\tOrigNumFrames\n",
     );
-    let _ = writeln!(
-        out,
-        "{rate}\t{rate}\t{n}\t{m}\t{}\t{rate}\t{first_frame}\t{n}",
-        unit.symbol()
-    );
+    let _ = writeln!(out, "{rate}\t{rate}\t{n}\t{m}\t{}\t{rate}\t{first_frame}\t{n}", unit.symbol());
     out.push_str("Frame#\tTime\t");
     for mk in &trial.markers {
         let _ = write!(out, "{}\t\t\t", clean(&mk.name));
@@ -385,12 +334,7 @@ pub fn to_bytes_named(trial: &Trial, unit: LengthUnit, file_name: &str) -> Vec<u
     out.push('\n');
     out.push('\n');
     for i in 0..n {
-        let _ = write!(
-            out,
-            "{}\t{}\t",
-            trial.frame_numbers[i],
-            fmt_f64(trial.time_s(i))
-        );
+        let _ = write!(out, "{}\t{}\t", trial.frame_numbers[i], fmt_f64(trial.time_s(i)));
         for mk in &trial.markers {
             let p = match mk.positions_m.get(i) {
                 Some(p) if mk.is_present(i) => {
@@ -426,12 +370,7 @@ mod tests {
 
     #[test]
     fn reads_a_small_file() {
-        let t = parse(
-            Path::new("x.trc"),
-            SMALL.as_bytes(),
-            &ReadOptions::default(),
-        )
-        .unwrap();
+        let t = parse(Path::new("x.trc"), SMALL.as_bytes(), &ReadOptions::default()).unwrap();
         assert_eq!(t.sample_rate_hz, 100.0);
         assert_eq!(t.source_unit, LengthUnit::Millimetre);
         assert_eq!(t.marker_names(), ["A", "A_2"]);
@@ -442,10 +381,7 @@ mod tests {
         assert_eq!(t.markers[1].provenance[2], Provenance::Missing);
         assert_eq!(t.frame_numbers, [1, 2, 3]);
         assert!(t.warnings.iter().any(|w| w.contains("NumMarkers")));
-        assert!(t
-            .warnings
-            .iter()
-            .any(|w| w.contains("\"A\" appears 2 times")));
+        assert!(t.warnings.iter().any(|w| w.contains("\"A\" appears 2 times")));
         t.check().unwrap();
     }
 
@@ -456,11 +392,7 @@ mod tests {
             sample_rate_hz: 10.0,
             frame_numbers: vec![1, 2],
             start_time_s: 0.0,
-            markers: vec![Marker::from_raw(
-                "p",
-                "p",
-                vec![[1.0, 2.0, 0.0], [f64::NAN, 0.0, 0.0]],
-            )],
+            markers: vec![Marker::from_raw("p", "p", vec![[1.0, 2.0, 0.0], [f64::NAN, 0.0, 0.0]])],
             source_unit: LengthUnit::Metre,
             analog: None,
             warnings: vec![],

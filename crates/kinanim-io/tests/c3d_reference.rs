@@ -13,8 +13,7 @@ fn c3d_dir(shared: &Path) -> PathBuf {
 fn read(shared: &Path, file: &str) -> Trial {
     let path = c3d_dir(shared).join(file);
     let bytes = std::fs::read(&path).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
-    c3d::parse(&path, &bytes, &ReadOptions::default())
-        .unwrap_or_else(|e| panic!("{}: {e}", path.display()))
+    c3d::parse(&path, &bytes, &ReadOptions::default()).unwrap_or_else(|e| panic!("{}: {e}", path.display()))
 }
 
 fn summary(shared: &Path) -> serde_json::Map<String, serde_json::Value> {
@@ -29,10 +28,7 @@ fn summary(shared: &Path) -> serde_json::Map<String, serde_json::Value> {
 /// `NAME.points.csv`: one row per frame, 3 columns per used point, file units, `nan` invalid.
 fn reference_points(shared: &Path, file: &str) -> Vec<Vec<f64>> {
     let stem = file.trim_end_matches(".c3d");
-    let path = shared
-        .join("reference")
-        .join("c3d")
-        .join(format!("{stem}.points.csv"));
+    let path = shared.join("reference").join("c3d").join(format!("{stem}.points.csv"));
     let text = std::fs::read_to_string(&path).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
     text.lines()
         .skip(1)
@@ -44,8 +40,7 @@ fn reference_points(shared: &Path, file: &str) -> Vec<Vec<f64>> {
                     if c.eq_ignore_ascii_case("nan") {
                         f64::NAN
                     } else {
-                        c.parse()
-                            .unwrap_or_else(|e| panic!("{}: {c:?}: {e}", path.display()))
+                        c.parse().unwrap_or_else(|e| panic!("{}: {c:?}: {e}", path.display()))
                     }
                 })
                 .collect()
@@ -54,28 +49,20 @@ fn reference_points(shared: &Path, file: &str) -> Vec<Vec<f64>> {
 }
 
 fn invalid_samples(t: &Trial) -> usize {
-    t.markers
-        .iter()
-        .map(|m| t.n_frames() - m.present_count())
-        .sum()
+    t.markers.iter().map(|m| t.n_frames() - m.present_count()).sum()
 }
 
 /// Every file in summary.json: counts, labels, frames, rates, units, analog and every point
 /// sample as the reference readers read them.
 #[test]
 fn c3d_every_reference_file_matches_the_reference_readers() {
-    let Some(shared) = testdata::shared_or_skip(
-        env!("CARGO_MANIFEST_DIR"),
-        "c3d_every_reference_file_matches_the_reference_readers",
-    ) else {
+    let Some(shared) =
+        testdata::shared_or_skip(env!("CARGO_MANIFEST_DIR"), "c3d_every_reference_file_matches_the_reference_readers")
+    else {
         return;
     };
     let summary = summary(&shared);
-    assert!(
-        summary.len() >= 8,
-        "summary.json lists {} files",
-        summary.len()
-    );
+    assert!(summary.len() >= 8, "summary.json lists {} files", summary.len());
     let mut failures: Vec<String> = Vec::new();
     for (file, s) in &summary {
         let t = read(&shared, file);
@@ -95,67 +82,35 @@ fn c3d_every_reference_file_matches_the_reference_readers() {
             fail(format!("labels {ours:?}, reference {labels:?}"));
         }
         if t.markers.len() != int("point_count") {
-            fail(format!(
-                "{} points, reference {}",
-                t.markers.len(),
-                int("point_count")
-            ));
+            fail(format!("{} points, reference {}", t.markers.len(), int("point_count")));
         }
         if t.n_frames() != int("frame_count") {
-            fail(format!(
-                "{} frames, reference {}",
-                t.n_frames(),
-                int("frame_count")
-            ));
+            fail(format!("{} frames, reference {}", t.n_frames(), int("frame_count")));
         }
         let first = t.frame_numbers.first().copied().unwrap_or(-1);
         let last = t.frame_numbers.last().copied().unwrap_or(-1);
         if first != int("first_frame") as i64 || last != int("last_frame") as i64 {
-            fail(format!(
-                "frames {first}..={last}, reference {}..={}",
-                int("first_frame"),
-                int("last_frame")
-            ));
+            fail(format!("frames {first}..={last}, reference {}..={}", int("first_frame"), int("last_frame")));
         }
         // Rates are f32 in the file; both sides read the same f32.
         if (t.sample_rate_hz - num("point_rate_hz")).abs() > 1e-9 {
-            fail(format!(
-                "rate {}, reference {}",
-                t.sample_rate_hz,
-                num("point_rate_hz")
-            ));
+            fail(format!("rate {}, reference {}", t.sample_rate_hz, num("point_rate_hz")));
         }
         if t.source_unit.symbol() != s["point_units"].as_str().unwrap_or("?") {
-            fail(format!(
-                "units {}, reference {}",
-                t.source_unit, s["point_units"]
-            ));
+            fail(format!("units {}, reference {}", t.source_unit, s["point_units"]));
         }
         let (a_count, a_rate, a_samples) = match &t.analog {
-            Some(a) => (
-                a.channels.len(),
-                a.sample_rate_hz,
-                a.channels.first().map_or(0, |c| c.len()),
-            ),
+            Some(a) => (a.channels.len(), a.sample_rate_hz, a.channels.first().map_or(0, |c| c.len())),
             None => (0, 0.0, 0),
         };
         if a_count != int("analog_count") {
-            fail(format!(
-                "{a_count} analog channels, reference {}",
-                int("analog_count")
-            ));
+            fail(format!("{a_count} analog channels, reference {}", int("analog_count")));
         }
         if (a_rate - num("analog_rate_hz")).abs() > 1e-9 {
-            fail(format!(
-                "analog rate {a_rate}, reference {}",
-                num("analog_rate_hz")
-            ));
+            fail(format!("analog rate {a_rate}, reference {}", num("analog_rate_hz")));
         }
         if a_samples != int("analog_samples") {
-            fail(format!(
-                "{a_samples} analog samples, reference {}",
-                int("analog_samples")
-            ));
+            fail(format!("{a_samples} analog samples, reference {}", int("analog_samples")));
         }
         if let Some(a) = &t.analog {
             if a.channels.iter().any(|c| c.len() != a_samples) {
@@ -163,11 +118,7 @@ fn c3d_every_reference_file_matches_the_reference_readers() {
             }
         }
         if invalid_samples(&t) != int("invalid_point_samples") {
-            fail(format!(
-                "{} invalid samples, reference {}",
-                invalid_samples(&t),
-                int("invalid_point_samples")
-            ));
+            fail(format!("{} invalid samples, reference {}", invalid_samples(&t), int("invalid_point_samples")));
         }
 
         // Every sample, back in file units. The bound is 1e-3 file units (1 µm for these mm
@@ -178,19 +129,11 @@ fn c3d_every_reference_file_matches_the_reference_readers() {
         // Seen: 5e-7 (rounding only) for the ezc3d files, which compute in double, and 1.2e-4
         // for py-c3d's sample 02 SGI integer file (float32 half-ulp at 2048–4096 mm). So the
         // ezc3d files are held to 1e-6 as well: the CSV's rounding, nothing more.
-        let bound = if s["reader"].as_str().is_some_and(|r| r.starts_with("ezc3d")) {
-            1e-6
-        } else {
-            1e-3
-        };
+        let bound = if s["reader"].as_str().is_some_and(|r| r.starts_with("ezc3d")) { 1e-6 } else { 1e-3 };
         let reference = reference_points(&shared, file);
         let per_unit = t.source_unit.metres_per_unit();
         if reference.len() != t.n_frames() {
-            fail(format!(
-                "CSV has {} rows for {} frames",
-                reference.len(),
-                t.n_frames()
-            ));
+            fail(format!("CSV has {} rows for {} frames", reference.len(), t.n_frames()));
             continue;
         }
         let mut worst = (0.0f64, String::new());
@@ -208,10 +151,7 @@ fn c3d_every_reference_file_matches_the_reference_readers() {
                         if want.is_nan() != got.is_nan() {
                             mismatched_missing += 1;
                             if mismatched_missing <= 3 {
-                                fail(format!(
-                                    "frame {f} point {i} ({}) axis {k}: {got}, reference {want}",
-                                    m.label
-                                ));
+                                fail(format!("frame {f} point {i} ({}) axis {k}: {got}, reference {want}", m.label));
                             }
                         }
                         continue;
@@ -224,20 +164,12 @@ fn c3d_every_reference_file_matches_the_reference_readers() {
             }
         }
         if mismatched_missing > 0 {
-            fail(format!(
-                "{mismatched_missing} samples missing on one side only"
-            ));
+            fail(format!("{mismatched_missing} samples missing on one side only"));
         }
         if worst.0 > bound {
-            fail(format!(
-                "largest difference {} (bound {bound}) at {}",
-                worst.0, worst.1
-            ));
+            fail(format!("largest difference {} (bound {bound}) at {}", worst.0, worst.1));
         }
-        eprintln!(
-            "{file}: largest difference from the reference {:.2e}; warnings {:?}",
-            worst.0, t.warnings
-        );
+        eprintln!("{file}: largest difference from the reference {:.2e}; warnings {:?}", worst.0, t.warnings);
     }
     assert!(failures.is_empty(), "{}", failures.join("\n"));
 }
@@ -246,10 +178,9 @@ fn c3d_every_reference_file_matches_the_reference_readers() {
 /// load alike, sample for sample, with the same missing samples.
 #[test]
 fn c3d_eb015_intel_int_dec_float_and_sgi_float_agree() {
-    let Some(shared) = testdata::shared_or_skip(
-        env!("CARGO_MANIFEST_DIR"),
-        "c3d_eb015_intel_int_dec_float_and_sgi_float_agree",
-    ) else {
+    let Some(shared) =
+        testdata::shared_or_skip(env!("CARGO_MANIFEST_DIR"), "c3d_eb015_intel_int_dec_float_and_sgi_float_agree")
+    else {
         return;
     };
     let pi = read(&shared, "c3dorg_sample_01_Eb015pi.c3d");
@@ -261,11 +192,7 @@ fn c3d_eb015_intel_int_dec_float_and_sgi_float_agree() {
         assert_eq!(pi.sample_rate_hz, other.sample_rate_hz, "{name}");
         let mut worst = 0.0f64;
         for (a, b) in pi.markers.iter().zip(&other.markers) {
-            assert_eq!(
-                a.provenance, b.provenance,
-                "{name} {}: missing samples",
-                a.name
-            );
+            assert_eq!(a.provenance, b.provenance, "{name} {}: missing samples", a.name);
             for (p, q) in a.positions_m.iter().zip(&b.positions_m) {
                 for k in 0..3 {
                     if p[k].is_nan() {
@@ -288,21 +215,14 @@ fn c3d_eb015_intel_int_dec_float_and_sgi_float_agree() {
     // missing, compared as NaN).
     let same = |a: f64, b: f64| a.to_bits() == b.to_bits() || (a.is_nan() && b.is_nan());
     for (a, b) in vr.markers.iter().zip(&sr.markers) {
-        let differ = a
-            .positions_m
-            .iter()
-            .zip(&b.positions_m)
-            .filter(|(p, q)| (0..3).any(|k| !same(p[k], q[k])))
-            .count();
+        let differ =
+            a.positions_m.iter().zip(&b.positions_m).filter(|(p, q)| (0..3).any(|k| !same(p[k], q[k]))).count();
         assert_eq!(differ, 0, "vr vs sr {}: {differ} samples differ", a.name);
     }
     let (a, b) = (vr.analog.expect("vr analog"), sr.analog.expect("sr analog"));
     for (c, (x, y)) in a.channels.iter().zip(&b.channels).enumerate() {
         let differ = x.iter().zip(y).filter(|(p, q)| !same(**p, **q)).count();
-        assert_eq!(
-            differ, 0,
-            "vr vs sr analog channel {c}: {differ} samples differ"
-        );
+        assert_eq!(differ, 0, "vr vs sr analog channel {c}: {differ} samples differ");
     }
 }
 
@@ -318,15 +238,8 @@ fn c3d_sample02_sgi_bad_parameter_offset_still_reads_later_parameters() {
     };
     let sgi = read(&shared, "c3dorg_sample_02_sgi_int.c3d");
     let pc = read(&shared, "c3dorg_sample_02_pc_real.c3d");
-    assert!(
-        sgi.warnings.iter().any(|w| w.contains("POINT:LABELS")),
-        "{:?}",
-        sgi.warnings
-    );
-    let (a, b) = (
-        sgi.analog.expect("sgi analog"),
-        pc.analog.expect("pc analog"),
-    );
+    assert!(sgi.warnings.iter().any(|w| w.contains("POINT:LABELS")), "{:?}", sgi.warnings);
+    let (a, b) = (sgi.analog.expect("sgi analog"), pc.analog.expect("pc analog"));
     assert_eq!(a.labels, b.labels);
     assert_eq!(a.labels[0], "FX1");
     let path = c3d_dir(&shared).join("c3dorg_sample_02_sgi_int.c3d");
@@ -339,26 +252,19 @@ fn c3d_sample02_sgi_bad_parameter_offset_still_reads_later_parameters() {
 /// Options: the rate and unit given from outside win over the file's.
 #[test]
 fn c3d_options_override_rate_and_units() {
-    let Some(shared) = testdata::shared_or_skip(
-        env!("CARGO_MANIFEST_DIR"),
-        "c3d_options_override_rate_and_units",
-    ) else {
+    let Some(shared) = testdata::shared_or_skip(env!("CARGO_MANIFEST_DIR"), "c3d_options_override_rate_and_units")
+    else {
         return;
     };
     let path = c3d_dir(&shared).join("c3dorg_sample_03_gait-raw.c3d");
     let bytes = std::fs::read(&path).expect("read");
     let plain = c3d::parse(&path, &bytes, &ReadOptions::default()).expect("parse");
-    let options = ReadOptions {
-        rate_hz: Some(100.0),
-        units: Some(kinanim_core::LengthUnit::Centimetre),
-    };
+    let options = ReadOptions { rate_hz: Some(100.0), units: Some(kinanim_core::LengthUnit::Centimetre) };
     let t = c3d::parse(&path, &bytes, &options).expect("parse");
     assert_eq!(t.sample_rate_hz, 100.0);
     assert_eq!(t.source_unit, kinanim_core::LengthUnit::Centimetre);
     let (a, b) = (&plain.markers[0], &t.markers[0]);
-    let f = (0..plain.n_frames())
-        .find(|&f| a.is_present(f))
-        .expect("a sample");
+    let f = (0..plain.n_frames()).find(|&f| a.is_present(f)).expect("a sample");
     assert!((b.positions_m[f][0] - 10.0 * a.positions_m[f][0]).abs() < 1e-12);
     // Samples per frame stay 16: the analog rate follows the point rate.
     assert_eq!(t.analog.expect("analog").sample_rate_hz, 1600.0);
@@ -377,9 +283,7 @@ fn c3d_truncated_data_section_is_an_error_at_the_first_incomplete_frame() {
     let bytes = std::fs::read(&path).expect("read");
     let half = &bytes[..bytes.len() / 2];
     match c3d::parse(&path, half, &ReadOptions::default()) {
-        Err(ReadError::Binary {
-            offset, expected, ..
-        }) => {
+        Err(ReadError::Binary { offset, expected, .. }) => {
             // Data from block 11 (byte 5120), frames of 26×4×2 + 64×2 = 336 bytes.
             let whole = (half.len() as u64 - 5120) / 336;
             assert_eq!(offset, 5120 + whole * 336, "{expected}");
@@ -396,17 +300,13 @@ fn c3d_truncated_data_section_is_an_error_at_the_first_incomplete_frame() {
 /// Flipping bytes of real files anywhere gives a trial or an error, never a panic or hang.
 #[test]
 fn c3d_corrupted_real_files_never_panic() {
-    let Some(shared) = testdata::shared_or_skip(
-        env!("CARGO_MANIFEST_DIR"),
-        "c3d_corrupted_real_files_never_panic",
-    ) else {
+    let Some(shared) = testdata::shared_or_skip(env!("CARGO_MANIFEST_DIR"), "c3d_corrupted_real_files_never_panic")
+    else {
         return;
     };
-    for file in [
-        "c3dorg_sample_01_Eb015vr.c3d",
-        "c3dorg_sample_02_sgi_int.c3d",
-        "c3dorg_sample_34_Basketball_xsens.c3d",
-    ] {
+    for file in
+        ["c3dorg_sample_01_Eb015vr.c3d", "c3dorg_sample_02_sgi_int.c3d", "c3dorg_sample_34_Basketball_xsens.c3d"]
+    {
         let path = c3d_dir(&shared).join(file);
         let bytes = std::fs::read(&path).expect("read");
         // A small deterministic generator (xorshift) picks positions and values in the header

@@ -29,24 +29,14 @@ fn assert_same(a: &Trial, b: &Trial) {
         b.sample_rate_hz
     );
     assert_eq!(a.frame_numbers, b.frame_numbers, "frames");
-    assert_eq!(
-        a.start_time_s.to_bits(),
-        b.start_time_s.to_bits(),
-        "start {} vs {}",
-        a.start_time_s,
-        b.start_time_s
-    );
+    assert_eq!(a.start_time_s.to_bits(), b.start_time_s.to_bits(), "start {} vs {}", a.start_time_s, b.start_time_s);
     assert_eq!(a.marker_names(), b.marker_names(), "names");
     for (ma, mb) in a.markers.iter().zip(&b.markers) {
         assert_eq!(ma.provenance, mb.provenance, "provenance of {}", ma.name);
         for (i, (pa, pb)) in ma.positions_m.iter().zip(&mb.positions_m).enumerate() {
             for k in 0..3 {
                 let same = (pa[k].is_nan() && pb[k].is_nan()) || pa[k].to_bits() == pb[k].to_bits();
-                assert!(
-                    same,
-                    "{} frame {i} axis {k}: {} vs {}",
-                    ma.name, pa[k], pb[k]
-                );
+                assert!(same, "{} frame {i} axis {k}: {} vs {}", ma.name, pa[k], pb[k]);
             }
         }
     }
@@ -54,13 +44,7 @@ fn assert_same(a: &Trial, b: &Trial) {
 
 fn syntax(r: Result<Trial, ReadError>) -> (usize, usize, String, String) {
     match r {
-        Err(ReadError::Syntax {
-            line,
-            column,
-            expected,
-            found,
-            ..
-        }) => (line, column, expected, found),
+        Err(ReadError::Syntax { line, column, expected, found, .. }) => (line, column, expected, found),
         other => panic!("expected a syntax error, got {other:?}"),
     }
 }
@@ -83,16 +67,7 @@ fn winter_table_a1_reads_as_cm_at_69_9_hz() {
     assert_eq!(t.source_unit, LengthUnit::Centimetre);
     assert_eq!(
         t.marker_names(),
-        [
-            "RIB CAGE",
-            "RIGHT HIP",
-            "RIGHT KNEE",
-            "RIGHT FIBULA",
-            "RIGHT ANKLE",
-            "RIGHT HEEL",
-            "RIGHT MT5",
-            "RIGHT TOE"
-        ]
+        ["RIB CAGE", "RIGHT HIP", "RIGHT KNEE", "RIGHT FIBULA", "RIGHT ANKLE", "RIGHT HEEL", "RIGHT MT5", "RIGHT TOE"]
     );
     assert_eq!(t.frame_numbers.first(), Some(&1));
     assert_eq!(t.frame_numbers.last(), Some(&106));
@@ -101,19 +76,10 @@ fn winter_table_a1_reads_as_cm_at_69_9_hz() {
     assert_eq!(t.markers[0].positions_m[0], [0.4698, 1.0441, 0.0]);
     assert_eq!(t.markers[7].positions_m[0], [0.1173, 0.0363, 0.0]);
     assert!(t.markers.iter().all(|m| m.present_count() == 106));
-    assert!(
-        t.warnings
-            .iter()
-            .any(|w| w.contains("Winter") && w.contains("69.9 Hz")),
-        "{:?}",
-        t.warnings
-    );
+    assert!(t.warnings.iter().any(|w| w.contains("Winter") && w.contains("69.9 Hz")), "{:?}", t.warnings);
 
     // Options override the layout's defaults, and then no note is needed.
-    let opts = ReadOptions {
-        rate_hz: Some(69.9),
-        units: Some(LengthUnit::Centimetre),
-    };
+    let opts = ReadOptions { rate_hz: Some(69.9), units: Some(LengthUnit::Centimetre) };
     let t2 = text::parse(&path, &read_file(&path), &opts).unwrap();
     assert!(!t2.warnings.iter().any(|w| w.contains("Winter")));
     assert_same(&t, &t2);
@@ -130,21 +96,11 @@ fn tracker_balltoss_reads_one_marker_at_30_hz() {
     assert_eq!(t.marker_names(), ["mass_A"]);
     assert_eq!(t.dims, 2);
     assert_eq!(t.n_frames(), 22);
-    assert!(
-        (t.sample_rate_hz - 30.0).abs() < 1e-6,
-        "{}",
-        t.sample_rate_hz
-    );
+    assert!((t.sample_rate_hz - 30.0).abs() < 1e-6, "{}", t.sample_rate_hz);
     assert_eq!(t.start_time_s, 0.0);
     assert_eq!(t.frame_numbers, (1..=22).collect::<Vec<i64>>());
-    assert_eq!(
-        t.markers[0].positions_m[0],
-        [-5.261958998E-1, -2.277904328E-3, 0.0]
-    );
-    assert_eq!(
-        t.markers[0].positions_m[21],
-        [6.844543425E-1, -5.731189029E-1, 0.0]
-    );
+    assert_eq!(t.markers[0].positions_m[0], [-5.261958998E-1, -2.277904328E-3, 0.0]);
+    assert_eq!(t.markers[0].positions_m[21], [6.844543425E-1, -5.731189029E-1, 0.0]);
     assert_eq!(t.source_unit, LengthUnit::Metre);
     assert!(!t.warnings.iter().any(|w| w.contains("irregular")));
 }
@@ -188,14 +144,7 @@ fn trc_gait2354_reads_41_markers_151_frames() {
     assert_eq!(t.frame_numbers[0], 1);
     assert_eq!(t.frame_numbers[150], 151);
     assert_eq!(t.start_time_s, 0.0);
-    assert_eq!(
-        t.markers[0].positions_m[0],
-        [
-            617.247620 / 1000.0,
-            1055.275020 / 1000.0,
-            170.781980 / 1000.0
-        ]
-    );
+    assert_eq!(t.markers[0].positions_m[0], [617.247620 / 1000.0, 1055.275020 / 1000.0, 170.781980 / 1000.0]);
     assert!(t.warnings.is_empty(), "{:?}", t.warnings);
 }
 
@@ -212,9 +161,7 @@ fn trc_bmclab_keeps_55_labels_and_warns() {
     assert_eq!(t.sample_rate_hz, 150.0);
     assert_eq!(t.source_unit, LengthUnit::Millimetre);
     assert!(
-        t.warnings
-            .iter()
-            .any(|w| w.contains("NumMarkers") && w.contains("28") && w.contains("55")),
+        t.warnings.iter().any(|w| w.contains("NumMarkers") && w.contains("28") && w.contains("55")),
         "{:?}",
         t.warnings
     );
@@ -238,10 +185,7 @@ fn trc_real_files_round_trip_bit_exact_in_metres() {
     let Some(s) = shared("trc_real_files_round_trip_bit_exact_in_metres") else {
         return;
     };
-    for name in [
-        "opensim-models_Gait2354_subject01_walk1.trc",
-        "BMClab_walk.trc",
-    ] {
+    for name in ["opensim-models_Gait2354_subject01_walk1.trc", "BMClab_walk.trc"] {
         let path = s.join("data/trc").join(name);
         let t = trc::parse(&path, &read_file(&path), &no_options()).unwrap();
         let bytes = trc::to_bytes(&t);
@@ -261,12 +205,7 @@ fn trc_written_in_mm_keeps_opensim_layout() {
     let path = s.join("data/trc/opensim-models_Gait2354_subject01_walk1.trc");
     let original = String::from_utf8(read_file(&path)).unwrap();
     let t = trc::parse(&path, original.as_bytes(), &no_options()).unwrap();
-    let written = String::from_utf8(trc::to_bytes_named(
-        &t,
-        LengthUnit::Millimetre,
-        "subject01_walk1.trc",
-    ))
-    .unwrap();
+    let written = String::from_utf8(trc::to_bytes_named(&t, LengthUnit::Millimetre, "subject01_walk1.trc")).unwrap();
     let a: Vec<&str> = original.lines().collect();
     let b: Vec<&str> = written.lines().collect();
     assert_eq!(a.len(), b.len(), "line count");
@@ -312,10 +251,7 @@ fn awkward_trial(dims: usize) -> Trial {
         sample_rate_hz: 69.9,
         frame_numbers: vec![7, 8, 9, 10],
         start_time_s: 0.1 + 0.2,
-        markers: vec![
-            Marker::from_raw("RKNE_2", "RKNE_2", a),
-            Marker::from_raw("odd, \"name\"", "odd", b),
-        ],
+        markers: vec![Marker::from_raw("RKNE_2", "RKNE_2", a), Marker::from_raw("odd, \"name\"", "odd", b)],
         source_unit: LengthUnit::Metre,
         analog: None,
         warnings: vec![],
@@ -342,10 +278,7 @@ fn csv_round_trip_is_bit_exact_2d_and_3d() {
         let tb = trc::to_bytes(&t);
         let back = trc::parse(Path::new("t.trc"), &tb, &no_options()).unwrap();
         assert_eq!(back.dims, 3);
-        assert_eq!(
-            back.markers[1].positions_m[3][1].to_bits(),
-            9007199254740993.0f64.to_bits()
-        );
+        assert_eq!(back.markers[1].positions_m[3][1].to_bits(), 9007199254740993.0f64.to_bits());
         if dims == 3 {
             assert_same(&t, &back);
         }
@@ -378,11 +311,7 @@ fn csv_round_trip_of_real_files() {
 
 type Parse = fn(&Path, &[u8], &ReadOptions) -> Result<Trial, ReadError>;
 
-const READERS: [(&str, Parse); 3] = [
-    ("bad.csv", csv::parse),
-    ("bad.txt", text::parse),
-    ("bad.trc", trc::parse),
-];
+const READERS: [(&str, Parse); 3] = [("bad.csv", csv::parse), ("bad.txt", text::parse), ("bad.trc", trc::parse)];
 
 fn run(reader: usize, s: &[u8]) -> Result<Trial, ReadError> {
     let (name, f) = READERS[reader];
@@ -400,10 +329,7 @@ const TRC_HEAD: &str = "PathFileType\t4\t(X/Y/Z)\tbad.trc\n\
 fn bad_empty_and_whitespace_only() {
     for (r, (name, _)) in READERS.iter().enumerate() {
         for s in ["", "  \n\t\r\n\n"] {
-            assert!(
-                matches!(run(r, s.as_bytes()), Err(ReadError::Empty { .. })),
-                "{name} {s:?}"
-            );
+            assert!(matches!(run(r, s.as_bytes()), Err(ReadError::Empty { .. })), "{name} {s:?}");
         }
     }
 }
@@ -464,13 +390,10 @@ fn bad_text_in_a_number_cell() {
 
 #[test]
 fn bad_repeated_name_in_csv_header() {
-    match run(
-        0,
-        b"frame,time_s,A_x,A_y,B_x,B_y,A_x,A_y\n1,0,1,2,3,4,5,6\n",
-    ) {
-        Err(ReadError::DuplicateName {
-            line, column, name, ..
-        }) => assert_eq!((line, column, name.as_str()), (1, 30, "A")),
+    match run(0, b"frame,time_s,A_x,A_y,B_x,B_y,A_x,A_y\n1,0,1,2,3,4,5,6\n") {
+        Err(ReadError::DuplicateName { line, column, name, .. }) => {
+            assert_eq!((line, column, name.as_str()), (1, 30, "A"))
+        }
         other => panic!("{other:?}"),
     }
     // The text reader and TRC keep repeats, renamed, with a warning.
@@ -482,18 +405,10 @@ fn bad_repeated_name_in_csv_header() {
 #[test]
 fn bad_time_going_backwards() {
     for (r, s, want) in [
-        (
-            0,
-            "time_s,A_x,A_y\n0,1,2\n0.1,1,2\n0.05,1,2\n".to_string(),
-            4,
-        ),
+        (0, "time_s,A_x,A_y\n0,1,2\n0.1,1,2\n0.05,1,2\n".to_string(), 4),
         (0, "time_s,A_x,A_y\n0,1,2\n0,1,2\n".to_string(), 3),
         (1, "t x y\n0 1 2\n0.1 1 2\n0.1 1 2\n".to_string(), 4),
-        (
-            2,
-            format!("{TRC_HEAD}1\t0.02\t1\t2\t3\n2\t0.01\t1\t2\t3\n"),
-            8,
-        ),
+        (2, format!("{TRC_HEAD}1\t0.02\t1\t2\t3\n2\t0.01\t1\t2\t3\n"), 8),
     ] {
         match run(r, s.as_bytes()) {
             Err(ReadError::TimeBackwards { line, .. }) => assert_eq!(line, want, "{s:?}"),
@@ -510,11 +425,7 @@ fn bad_non_utf8_byte() {
     let mut txt = b"t x y\n0 1 2\n0.1 1 \xe9t\n".to_vec();
     let mut trc = TRC_HEAD.as_bytes().to_vec();
     trc.extend_from_slice(b"1\t0\t1\t\xc0\t3\n");
-    for (r, bytes, want) in [
-        (0, &mut csv, (3, 5)),
-        (1, &mut txt, (3, 7)),
-        (2, &mut trc, (7, 7)),
-    ] {
+    for (r, bytes, want) in [(0, &mut csv, (3, 5)), (1, &mut txt, (3, 7)), (2, &mut trc, (7, 7))] {
         let (l, c, e, f) = syntax(run(r, bytes));
         assert_eq!((l, c), want, "{}", READERS[r].0);
         assert_eq!(e, "UTF-8 text");
@@ -528,22 +439,12 @@ fn bad_no_rate() {
         (0, "frame,A_x,A_y\n1,1,2\n2,1,2\n".to_string()),
         (0, "time_s,A_x,A_y\n0,1,2\n".to_string()),
         (1, "x y\n1 2\n3 4\n".to_string()),
-        (
-            2,
-            TRC_HEAD.replace("100\t100\t2", "\t\t2") + "1\t0\t1\t2\t3\n",
-        ),
+        (2, TRC_HEAD.replace("100\t100\t2", "\t\t2") + "1\t0\t1\t2\t3\n"),
     ] {
-        assert!(
-            matches!(run(r, s.as_bytes()), Err(ReadError::NoRate { .. })),
-            "{s:?}: {:?}",
-            run(r, s.as_bytes())
-        );
+        assert!(matches!(run(r, s.as_bytes()), Err(ReadError::NoRate { .. })), "{s:?}: {:?}", run(r, s.as_bytes()));
         // With a rate given it reads.
         let (name, f) = READERS[r];
-        let opts = ReadOptions {
-            rate_hz: Some(50.0),
-            units: None,
-        };
+        let opts = ReadOptions { rate_hz: Some(50.0), units: None };
         let t = f(Path::new(name), s.as_bytes(), &opts).unwrap();
         assert_eq!(t.sample_rate_hz, 50.0);
     }
@@ -551,8 +452,7 @@ fn bad_no_rate() {
 
 #[test]
 fn huge_header_counts_do_not_allocate() {
-    let s = TRC_HEAD.replace("100\t100\t2\t1", "100\t100\t1000000000000\t1000000000000")
-        + "1\t0\t1\t2\t3\n";
+    let s = TRC_HEAD.replace("100\t100\t2\t1", "100\t100\t1000000000000\t1000000000000") + "1\t0\t1\t2\t3\n";
     let t = run(2, s.as_bytes()).unwrap();
     assert_eq!(t.n_frames(), 1);
     assert!(t.warnings.iter().any(|w| w.contains("NumFrames")));
@@ -585,11 +485,7 @@ fn mangled_input_never_panics() {
     let mut inputs: Vec<Vec<u8>> = Vec::new();
     for _ in 0..3000 {
         let len = (next() % 80) as usize;
-        inputs.push(
-            (0..len)
-                .map(|_| alphabet[(next() % alphabet.len() as u64) as usize])
-                .collect(),
-        );
+        inputs.push((0..len).map(|_| alphabet[(next() % alphabet.len() as u64) as usize]).collect());
     }
     let t = awkward_trial(3);
     for valid in [csv::to_bytes(&t), trc::to_bytes(&t)] {
@@ -600,18 +496,11 @@ fn mangled_input_never_panics() {
             inputs.push(flipped);
         }
     }
-    let opts = ReadOptions {
-        rate_hz: None,
-        units: None,
-    };
+    let opts = ReadOptions { rate_hz: None, units: None };
     for bytes in &inputs {
         for (name, f) in READERS {
             if let Ok(t) = f(Path::new(name), bytes, &opts) {
-                assert!(
-                    t.check().is_ok(),
-                    "{name}: {:?}",
-                    String::from_utf8_lossy(bytes)
-                );
+                assert!(t.check().is_ok(), "{name}: {:?}", String::from_utf8_lossy(bytes));
             }
         }
         let _ = text::read_table(Path::new("m.txt"), bytes);

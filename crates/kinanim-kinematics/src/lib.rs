@@ -40,11 +40,7 @@ pub enum KinematicsError {
     #[error("cannot fit a plane: fewer than three present, non-collinear samples of the chain's markers")]
     DegeneratePlane,
     #[error("segment {segment:?} ({from} → {to}) is shorter than 1e-9 m in every frame: coincident markers")]
-    CoincidentEverywhere {
-        segment: String,
-        from: String,
-        to: String,
-    },
+    CoincidentEverywhere { segment: String, from: String, to: String },
 }
 
 /// One segment's vectors over the trial.
@@ -141,11 +137,7 @@ pub fn unwrap_paper(alpha: &[f64]) -> Vec<f64> {
             None => 0.0,
             Some((prev, theta_prev)) => {
                 let d = a - prev;
-                let step = if d.abs() > PI {
-                    prev.signum() * (2.0 * PI - a.abs() - prev.abs())
-                } else {
-                    d
-                };
+                let step = if d.abs() > PI { prev.signum() * (2.0 * PI - a.abs() - prev.abs()) } else { d };
                 theta_prev + step
             }
         };
@@ -166,11 +158,7 @@ pub fn mean_sd(values: impl Iterator<Item = f64> + Clone) -> (f64, f64) {
         return (f64::NAN, f64::NAN);
     }
     let mean = sum / n as f64;
-    let var = values
-        .filter(|v| v.is_finite())
-        .map(|v| (v - mean) * (v - mean))
-        .sum::<f64>()
-        / n as f64;
+    let var = values.filter(|v| v.is_finite()).map(|v| (v - mean) * (v - mean)).sum::<f64>() / n as f64;
     (mean, var.sqrt())
 }
 
@@ -190,38 +178,21 @@ pub fn project(
             }
             plane::axes_orientation(h, v)
         }
-        PlaneSpec::Fit if trial.dims == 2 => plane::axes_orientation(
-            SignedAxis {
-                axis: 0,
-                negate: false,
-            },
-            SignedAxis {
-                axis: 1,
-                negate: false,
-            },
-        ),
+        PlaneSpec::Fit if trial.dims == 2 => {
+            plane::axes_orientation(SignedAxis { axis: 0, negate: false }, SignedAxis { axis: 1, negate: false })
+        }
         PlaneSpec::Fit => plane::fit_plane(trial, chain).ok_or(KinematicsError::DegeneratePlane)?,
     };
     orientation.flip_x = options.flip_x;
     let points = chain
         .iter()
-        .map(|&k| {
-            trial.markers[k]
-                .positions_m
-                .iter()
-                .map(|&p| plane::project_point(&orientation, p))
-                .collect()
-        })
+        .map(|&k| trial.markers[k].positions_m.iter().map(|&p| plane::project_point(&orientation, p)).collect())
         .collect();
     Ok((orientation, points))
 }
 
 /// The kinematics of `trial` under `model`.
-pub fn analyze(
-    trial: &Trial,
-    model: &Model,
-    options: &Options,
-) -> Result<Kinematics, KinematicsError> {
+pub fn analyze(trial: &Trial, model: &Model, options: &Options) -> Result<Kinematics, KinematicsError> {
     let chain = model.resolve(trial)?;
     let (orientation, points) = project(trial, &chain, options)?;
     let n = trial.n_frames();
@@ -229,25 +200,13 @@ pub fn analyze(
     let mut segments = Vec::with_capacity(chain.len() - 1);
     for s in 0..chain.len() - 1 {
         let (a, b) = (&points[s], &points[s + 1]);
-        let vectors_m: Vec<[f64; 2]> = (0..n)
-            .map(|i| [b[i][0] - a[i][0], b[i][1] - a[i][1]])
-            .collect();
+        let vectors_m: Vec<[f64; 2]> = (0..n).map(|i| [b[i][0] - a[i][0], b[i][1] - a[i][1]]).collect();
         let mut lengths_m: Vec<f64> = vectors_m.iter().map(|&v| len(v)).collect();
-        let (from, to) = (
-            trial.markers[chain[s]].name.clone(),
-            trial.markers[chain[s + 1]].name.clone(),
-        );
-        let coincident = lengths_m
-            .iter()
-            .filter(|l| **l < MIN_SEGMENT_LENGTH_M)
-            .count();
+        let (from, to) = (trial.markers[chain[s]].name.clone(), trial.markers[chain[s + 1]].name.clone());
+        let coincident = lengths_m.iter().filter(|l| **l < MIN_SEGMENT_LENGTH_M).count();
         let present = lengths_m.iter().filter(|l| !l.is_nan()).count();
         if present > 0 && coincident == present {
-            return Err(KinematicsError::CoincidentEverywhere {
-                segment: model.segments[s].clone(),
-                from,
-                to,
-            });
+            return Err(KinematicsError::CoincidentEverywhere { segment: model.segments[s].clone(), from, to });
         }
         if coincident > 0 {
             warnings.push(format!(
@@ -258,25 +217,14 @@ pub fn analyze(
                 *l = f64::NAN;
             }
         }
-        segments.push(SegmentSeries {
-            name: model.segments[s].clone(),
-            from,
-            to,
-            vectors_m,
-            lengths_m,
-        });
+        segments.push(SegmentSeries { name: model.segments[s].clone(), from, to, vectors_m, lengths_m });
     }
     let joints = (0..chain.len() - 2)
         .map(|j| {
-            let alpha_rad: Vec<f64> = (0..n)
-                .map(|i| joint_angle(segments[j].vectors_m[i], segments[j + 1].vectors_m[i]))
-                .collect();
+            let alpha_rad: Vec<f64> =
+                (0..n).map(|i| joint_angle(segments[j].vectors_m[i], segments[j + 1].vectors_m[i])).collect();
             let theta_rad = unwrap_paper(&alpha_rad);
-            JointSeries {
-                name: model.chain[j + 1].clone(),
-                alpha_rad,
-                theta_rad,
-            }
+            JointSeries { name: model.chain[j + 1].clone(), alpha_rad, theta_rad }
         })
         .collect();
     let root_pos = points[0].clone();
@@ -289,12 +237,7 @@ pub fn analyze(
         })
         .collect();
     let trunk = &segments[0];
-    let first_trunk = trunk
-        .vectors_m
-        .iter()
-        .zip(&trunk.lengths_m)
-        .find(|(_, l)| l.is_finite())
-        .map(|(v, _)| *v);
+    let first_trunk = trunk.vectors_m.iter().zip(&trunk.lengths_m).find(|(_, l)| l.is_finite()).map(|(v, _)| *v);
     let phi_raw: Vec<f64> = trunk
         .vectors_m
         .iter()
@@ -308,12 +251,7 @@ pub fn analyze(
     Ok(Kinematics {
         model: model.name.clone(),
         orientation,
-        root: RootSeries {
-            marker: model.chain[0].clone(),
-            position_m: root_pos,
-            translation_m,
-            rotation_rad,
-        },
+        root: RootSeries { marker: model.chain[0].clone(), position_m: root_pos, translation_m, rotation_rad },
         points_m: points,
         segments,
         joints,
@@ -335,12 +273,7 @@ pub struct Reconstruction {
 
 /// Forward kinematics: marker positions from a root position, the first segment's absolute
 /// direction, the joint angles α (paper's convention) and segment lengths.
-pub fn forward(
-    root_m: [f64; 2],
-    trunk_direction_rad: f64,
-    alpha_rad: &[f64],
-    lengths_m: &[f64],
-) -> Vec<[f64; 2]> {
+pub fn forward(root_m: [f64; 2], trunk_direction_rad: f64, alpha_rad: &[f64], lengths_m: &[f64]) -> Vec<[f64; 2]> {
     let mut out = Vec::with_capacity(lengths_m.len() + 1);
     out.push(root_m);
     let mut dir = trunk_direction_rad;
@@ -362,19 +295,9 @@ pub fn reconstruct(kin: &Kinematics) -> Reconstruction {
     let lengths_m: Vec<f64> = kin.segments.iter().map(|s| s.length_stats_m().0).collect();
     let n = kin.root.position_m.len();
     let m = kin.points_m.len();
-    let trunk0 = kin.segments[0]
-        .vectors_m
-        .iter()
-        .zip(&kin.segments[0].lengths_m)
-        .find(|(_, l)| l.is_finite());
+    let trunk0 = kin.segments[0].vectors_m.iter().zip(&kin.segments[0].lengths_m).find(|(_, l)| l.is_finite());
     let base_dir = trunk0.map(|(v, _)| v[1].atan2(v[0])).unwrap_or(f64::NAN);
-    let first_root = kin
-        .root
-        .position_m
-        .iter()
-        .find(|p| p[0].is_finite())
-        .copied()
-        .unwrap_or([f64::NAN; 2]);
+    let first_root = kin.root.position_m.iter().find(|p| p[0].is_finite()).copied().unwrap_or([f64::NAN; 2]);
     let mut points_m = vec![Vec::with_capacity(n); m];
     let mut alpha = vec![0.0; kin.joints.len()];
     for i in 0..n {
@@ -383,12 +306,7 @@ pub fn reconstruct(kin: &Kinematics) -> Reconstruction {
         for (a, j) in alpha.iter_mut().zip(&kin.joints) {
             *a = j.alpha_rad[i];
         }
-        let pts = forward(
-            root,
-            base_dir + kin.root.rotation_rad[i],
-            &alpha,
-            &lengths_m,
-        );
+        let pts = forward(root, base_dir + kin.root.rotation_rad[i], &alpha, &lengths_m);
         for (col, p) in points_m.iter_mut().zip(pts) {
             col.push(p);
         }
@@ -411,11 +329,7 @@ pub fn reconstruct(kin: &Kinematics) -> Reconstruction {
             }
         })
         .collect();
-    Reconstruction {
-        lengths_m,
-        points_m,
-        rms_m,
-    }
+    Reconstruction { lengths_m, points_m, rms_m }
 }
 
 #[cfg(test)]

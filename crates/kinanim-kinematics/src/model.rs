@@ -22,27 +22,15 @@ pub struct Model {
 #[derive(Debug, thiserror::Error)]
 pub enum ModelError {
     #[error("{}: cannot read model: {source}", path.display())]
-    Io {
-        path: PathBuf,
-        source: std::io::Error,
-    },
+    Io { path: PathBuf, source: std::io::Error },
     #[error("{}: {message}", path.display())]
     Toml { path: PathBuf, message: String },
     #[error("{}: {message}", path.display())]
     Invalid { path: PathBuf, message: String },
     #[error("model {model:?} needs marker {marker:?} (or one of {aliases:?}); the file has {available:?}")]
-    MissingMarker {
-        model: String,
-        marker: String,
-        aliases: Vec<String>,
-        available: Vec<String>,
-    },
+    MissingMarker { model: String, marker: String, aliases: Vec<String>, available: Vec<String> },
     #[error("model {model:?} marker {marker:?} is ambiguous: the file has {candidates:?} (name one exactly in a model file)")]
-    AmbiguousMarker {
-        model: String,
-        marker: String,
-        candidates: Vec<String>,
-    },
+    AmbiguousMarker { model: String, marker: String, candidates: Vec<String> },
 }
 
 #[derive(Deserialize)]
@@ -57,10 +45,7 @@ struct ModelFile {
 
 /// Lowercase with everything but letters and digits removed: `"RIGHT HIP"` → `"righthip"`.
 pub fn normalize_name(s: &str) -> String {
-    s.chars()
-        .filter(|c| c.is_alphanumeric())
-        .flat_map(|c| c.to_lowercase())
-        .collect()
+    s.chars().filter(|c| c.is_alphanumeric()).flat_map(|c| c.to_lowercase()).collect()
 }
 
 impl Model {
@@ -72,15 +57,7 @@ impl Model {
             chain: al(&["hip", "shoulder", "elbow", "wrist", "finger"]),
             segments: al(&["trunk", "upper_arm", "forearm", "hand"]),
             aliases: vec![
-                al(&[
-                    "waist",
-                    "pelvis",
-                    "hip_marker",
-                    "lhip",
-                    "rhip",
-                    "gtr",
-                    "trochanter",
-                ]),
+                al(&["waist", "pelvis", "hip_marker", "lhip", "rhip", "gtr", "trochanter"]),
                 al(&["sho", "lsho", "rsho", "acromion", "shoulder_marker"]),
                 al(&["elb", "lelb", "relb", "elbow_marker"]),
                 al(&["wri", "lwri", "rwri", "wrist_marker"]),
@@ -105,10 +82,7 @@ impl Model {
             return Ok(Model::arm5());
         }
         let path = Path::new(spec);
-        let text = std::fs::read_to_string(path).map_err(|source| ModelError::Io {
-            path: path.into(),
-            source,
-        })?;
+        let text = std::fs::read_to_string(path).map_err(|source| ModelError::Io { path: path.into(), source })?;
         Model::from_toml(path, &text)
     }
 
@@ -123,33 +97,19 @@ impl Model {
     /// hip = ["right hip"]
     /// ```
     pub fn from_toml(path: &Path, text: &str) -> Result<Model, ModelError> {
-        let file: ModelFile = toml::from_str(text).map_err(|e| ModelError::Toml {
-            path: path.into(),
-            message: e.to_string().replace('\n', " "),
-        })?;
-        let invalid = |message: String| ModelError::Invalid {
-            path: path.into(),
-            message,
-        };
+        let file: ModelFile = toml::from_str(text)
+            .map_err(|e| ModelError::Toml { path: path.into(), message: e.to_string().replace('\n', " ") })?;
+        let invalid = |message: String| ModelError::Invalid { path: path.into(), message };
         if file.chain.len() < 2 {
-            return Err(invalid(format!(
-                "chain has {} markers; expected at least 2",
-                file.chain.len()
-            )));
+            return Err(invalid(format!("chain has {} markers; expected at least 2", file.chain.len())));
         }
         let norm: Vec<String> = file.chain.iter().map(|s| normalize_name(s)).collect();
         for (i, n) in norm.iter().enumerate() {
             if n.is_empty() {
-                return Err(invalid(format!(
-                    "chain marker {} has no letters or digits",
-                    i + 1
-                )));
+                return Err(invalid(format!("chain marker {} has no letters or digits", i + 1)));
             }
             if norm[..i].contains(n) {
-                return Err(invalid(format!(
-                    "chain names marker {:?} twice",
-                    file.chain[i]
-                )));
+                return Err(invalid(format!("chain names marker {:?} twice", file.chain[i])));
             }
         }
         let segments = match file.segments {
@@ -162,27 +122,16 @@ impl Model {
                 )))
             }
             Some(s) => s,
-            None => file
-                .chain
-                .windows(2)
-                .map(|w| format!("{}_{}", w[0], w[1]))
-                .collect(),
+            None => file.chain.windows(2).map(|w| format!("{}_{}", w[0], w[1])).collect(),
         };
         let mut aliases = vec![Vec::new(); file.chain.len()];
         for (key, list) in file.aliases {
             let Some(i) = norm.iter().position(|n| *n == normalize_name(&key)) else {
-                return Err(invalid(format!(
-                    "aliases given for {key:?}, which is not in the chain"
-                )));
+                return Err(invalid(format!("aliases given for {key:?}, which is not in the chain")));
             };
             aliases[i] = list;
         }
-        Ok(Model {
-            name: file.name.unwrap_or_else(|| "custom".into()),
-            chain: file.chain,
-            segments,
-            aliases,
-        })
+        Ok(Model { name: file.name.unwrap_or_else(|| "custom".into()), chain: file.chain, segments, aliases })
     }
 
     /// The joint names: the inner markers of the chain.
@@ -221,10 +170,7 @@ impl Model {
                             return Err(ModelError::AmbiguousMarker {
                                 model: self.name.clone(),
                                 marker: wanted.clone(),
-                                candidates: hits
-                                    .iter()
-                                    .map(|&k| trial.markers[k].name.clone())
-                                    .collect(),
+                                candidates: hits.iter().map(|&k| trial.markers[k].name.clone()).collect(),
                             })
                         }
                     }

@@ -18,16 +18,7 @@ pub enum PlaneSpec {
 
 impl Default for PlaneSpec {
     fn default() -> Self {
-        PlaneSpec::Axes {
-            h: SignedAxis {
-                axis: 0,
-                negate: false,
-            },
-            v: SignedAxis {
-                axis: 1,
-                negate: false,
-            },
-        }
+        PlaneSpec::Axes { h: SignedAxis { axis: 0, negate: false }, v: SignedAxis { axis: 1, negate: false } }
     }
 }
 
@@ -56,9 +47,7 @@ pub struct PlaneParseError {
 impl FromStr for PlaneSpec {
     type Err = PlaneParseError;
     fn from_str(s: &str) -> Result<Self, Self::Err> {
-        let err = || PlaneParseError {
-            given: s.to_string(),
-        };
+        let err = || PlaneParseError { given: s.to_string() };
         if s.trim().eq_ignore_ascii_case("fit") {
             return Ok(PlaneSpec::Fit);
         }
@@ -105,11 +94,7 @@ pub(crate) fn dot(a: [f64; 3], b: [f64; 3]) -> f64 {
 }
 
 fn cross(a: [f64; 3], b: [f64; 3]) -> [f64; 3] {
-    [
-        a[1] * b[2] - a[2] * b[1],
-        a[2] * b[0] - a[0] * b[2],
-        a[0] * b[1] - a[1] * b[0],
-    ]
+    [a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]]
 }
 
 fn normalized(a: [f64; 3]) -> [f64; 3] {
@@ -171,11 +156,7 @@ pub fn fit_plane(trial: &Trial, markers: &[usize]) -> Option<PlaneOrientation> {
     let mut n = 0usize;
     let mut mean = [0.0; 3];
     for &k in markers {
-        for p in trial.markers[k]
-            .positions_m
-            .iter()
-            .filter(|p| p[0].is_finite())
-        {
+        for p in trial.markers[k].positions_m.iter().filter(|p| p[0].is_finite()) {
             n += 1;
             for d in 0..3 {
                 mean[d] += p[d];
@@ -190,11 +171,7 @@ pub fn fit_plane(trial: &Trial, markers: &[usize]) -> Option<PlaneOrientation> {
     }
     let mut cov = [[0.0; 3]; 3];
     for &k in markers {
-        for p in trial.markers[k]
-            .positions_m
-            .iter()
-            .filter(|p| p[0].is_finite())
-        {
+        for p in trial.markers[k].positions_m.iter().filter(|p| p[0].is_finite()) {
             let d = [p[0] - mean[0], p[1] - mean[1], p[2] - mean[2]];
             for i in 0..3 {
                 for j in 0..3 {
@@ -212,37 +189,19 @@ pub fn fit_plane(trial: &Trial, markers: &[usize]) -> Option<PlaneOrientation> {
     let col = |c: usize| [vecs[0][c], vecs[1][c], vecs[2][c]];
     let normal = normalized(col(order[0]));
     let (y, z) = ([0.0, 1.0, 0.0], [0.0, 0.0, 1.0]);
-    let up_lab = if dot(z, normal).abs() < dot(y, normal).abs() {
-        z
-    } else {
-        y
-    };
+    let up_lab = if dot(z, normal).abs() < dot(y, normal).abs() { z } else { y };
     let v = normalized(sub_scaled(up_lab, normal, dot(up_lab, normal)));
     let x = [1.0, 0.0, 0.0];
-    let h_lab = if dot(x, normal).abs() > 25f64.to_radians().cos() {
-        y
-    } else {
-        x
-    };
+    let h_lab = if dot(x, normal).abs() > 25f64.to_radians().cos() { y } else { x };
     let h0 = sub_scaled(h_lab, normal, dot(h_lab, normal));
     let h = normalized(sub_scaled(h0, v, dot(h0, v)));
-    Some(PlaneOrientation {
-        h,
-        v,
-        normal: cross(h, v),
-        flip_x: false,
-    })
+    Some(PlaneOrientation { h, v, normal: cross(h, v), flip_x: false })
 }
 
 /// The orientation for an axis pair.
 pub fn axes_orientation(h: SignedAxis, v: SignedAxis) -> PlaneOrientation {
     let (h, v) = (h.unit(), v.unit());
-    PlaneOrientation {
-        h,
-        v,
-        normal: cross(h, v),
-        flip_x: false,
-    }
+    PlaneOrientation { h, v, normal: cross(h, v), flip_x: false }
 }
 
 /// Projects lab point `p` into the picture plane.
@@ -260,16 +219,7 @@ mod tests {
         assert_eq!("x,y".parse::<PlaneSpec>(), Ok(PlaneSpec::default()));
         assert_eq!(
             "-y, z".parse::<PlaneSpec>(),
-            Ok(PlaneSpec::Axes {
-                h: SignedAxis {
-                    axis: 1,
-                    negate: true
-                },
-                v: SignedAxis {
-                    axis: 2,
-                    negate: false
-                }
-            })
+            Ok(PlaneSpec::Axes { h: SignedAxis { axis: 1, negate: true }, v: SignedAxis { axis: 2, negate: false } })
         );
         assert_eq!("FIT".parse::<PlaneSpec>(), Ok(PlaneSpec::Fit));
         assert!("x,x".parse::<PlaneSpec>().is_err());
@@ -279,16 +229,7 @@ mod tests {
 
     #[test]
     fn axes_orientation_normal_is_right_handed() {
-        let o = axes_orientation(
-            SignedAxis {
-                axis: 0,
-                negate: false,
-            },
-            SignedAxis {
-                axis: 2,
-                negate: false,
-            },
-        );
+        let o = axes_orientation(SignedAxis { axis: 0, negate: false }, SignedAxis { axis: 2, negate: false });
         // x right, z up: the viewer looks from -y.
         assert_eq!(o.normal, [0.0, -1.0, 0.0]);
     }

@@ -44,9 +44,7 @@ impl std::str::FromStr for Convention {
         match s.to_ascii_lowercase().as_str() {
             "winter" => Ok(Convention::Winter),
             "plain" => Ok(Convention::Plain),
-            _ => Err(format!(
-                "unknown filter convention {s:?}; expected winter or plain"
-            )),
+            _ => Err(format!("unknown filter convention {s:?}; expected winter or plain")),
         }
     }
 }
@@ -62,9 +60,7 @@ pub struct Lowpass {
 /// What can go wrong designing a filter.
 #[derive(Debug, thiserror::Error, PartialEq)]
 pub enum SignalError {
-    #[error(
-        "cutoff {cutoff_hz} Hz must be positive and below the Nyquist frequency {nyquist_hz} Hz"
-    )]
+    #[error("cutoff {cutoff_hz} Hz must be positive and below the Nyquist frequency {nyquist_hz} Hz")]
     Cutoff { cutoff_hz: f64, nyquist_hz: f64 },
     #[error("sample rate {sample_rate_hz} Hz is not a positive finite number")]
     SampleRate { sample_rate_hz: f64 },
@@ -84,9 +80,7 @@ impl Lowpass {
         match self.convention {
             Convention::Plain => self.cutoff_hz,
             Convention::Winter => {
-                ((PI * self.cutoff_hz / self.sample_rate_hz).tan() / winter_c()).atan()
-                    * self.sample_rate_hz
-                    / PI
+                ((PI * self.cutoff_hz / self.sample_rate_hz).tan() / winter_c()).atan() * self.sample_rate_hz / PI
             }
         }
     }
@@ -100,19 +94,13 @@ impl Lowpass {
         }
         let nyquist_hz = fs / 2.0;
         if !(self.cutoff_hz > 0.0 && self.cutoff_hz < nyquist_hz) {
-            return Err(SignalError::Cutoff {
-                cutoff_hz: self.cutoff_hz,
-                nyquist_hz,
-            });
+            return Err(SignalError::Cutoff { cutoff_hz: self.cutoff_hz, nyquist_hz });
         }
         let k = (PI * self.single_pass_cutoff_hz() / fs).tan();
         let k2 = k * k;
         let norm = 1.0 / (1.0 + SQRT_2 * k + k2);
         let b0 = k2 * norm;
-        Ok(Biquad {
-            b: [b0, 2.0 * b0, b0],
-            a: [1.0, 2.0 * (k2 - 1.0) * norm, (1.0 - SQRT_2 * k + k2) * norm],
-        })
+        Ok(Biquad { b: [b0, 2.0 * b0, b0], a: [1.0, 2.0 * (k2 - 1.0) * norm, (1.0 - SQRT_2 * k + k2) * norm] })
     }
 }
 
@@ -222,11 +210,7 @@ pub fn residual_curve_multi(
     cutoffs_hz
         .iter()
         .map(|&cutoff_hz| {
-            let filter = Lowpass {
-                cutoff_hz,
-                sample_rate_hz,
-                convention,
-            };
+            let filter = Lowpass { cutoff_hz, sample_rate_hz, convention };
             let (mut sum, mut n) = (0.0, 0usize);
             for x in xs {
                 let y = lowpass(x, &filter)?;
@@ -237,11 +221,7 @@ pub fn residual_curve_multi(
                     }
                 }
             }
-            Ok(if n == 0 {
-                f64::NAN
-            } else {
-                (sum / n as f64).sqrt()
-            })
+            Ok(if n == 0 { f64::NAN } else { (sum / n as f64).sqrt() })
         })
         .collect()
 }
@@ -262,13 +242,7 @@ impl ResidualAnalysis {
     /// Defaults: a grid of fs/200 steps; the line fitted between fs/4 and 0.45·fs, where a
     /// movement sampled fast enough for its content holds only noise.
     pub fn new(sample_rate_hz: f64, convention: Convention) -> ResidualAnalysis {
-        ResidualAnalysis {
-            sample_rate_hz,
-            convention,
-            step_hz: sample_rate_hz / 200.0,
-            fit_from: 0.25,
-            fit_to: 0.45,
-        }
+        ResidualAnalysis { sample_rate_hz, convention, step_hz: sample_rate_hz / 200.0, fit_from: 0.25, fit_to: 0.45 }
     }
 }
 
@@ -289,29 +263,19 @@ pub struct CutoffChoice {
 /// Winter's residual analysis: the RMS residual against cutoff, a line fitted to its
 /// high-frequency (noise) part, and the cutoff where the curve meets that line's intercept.
 /// `None` when there are too few samples or the curve never reaches the intercept.
-pub fn auto_cutoff(
-    xs: &[&[f64]],
-    settings: &ResidualAnalysis,
-) -> Result<Option<CutoffChoice>, SignalError> {
+pub fn auto_cutoff(xs: &[&[f64]], settings: &ResidualAnalysis) -> Result<Option<CutoffChoice>, SignalError> {
     let fs = settings.sample_rate_hz;
     let top = settings.fit_to * fs;
     let steps = (top / settings.step_hz).floor() as usize;
     let cutoffs_hz: Vec<f64> = (1..=steps).map(|k| k as f64 * settings.step_hz).collect();
-    let present: usize = xs
-        .iter()
-        .map(|x| x.iter().filter(|v| v.is_finite()).count())
-        .sum();
+    let present: usize = xs.iter().map(|x| x.iter().filter(|v| v.is_finite()).count()).sum();
     if cutoffs_hz.len() < 4 || present < 8 {
         return Ok(None);
     }
     let residuals = residual_curve_multi(xs, fs, settings.convention, &cutoffs_hz)?;
     let lo = settings.fit_from * fs;
-    let pts: Vec<(f64, f64)> = cutoffs_hz
-        .iter()
-        .zip(&residuals)
-        .filter(|(f, r)| **f >= lo && r.is_finite())
-        .map(|(f, r)| (*f, *r))
-        .collect();
+    let pts: Vec<(f64, f64)> =
+        cutoffs_hz.iter().zip(&residuals).filter(|(f, r)| **f >= lo && r.is_finite()).map(|(f, r)| (*f, *r)).collect();
     if pts.len() < 2 {
         return Ok(None);
     }
@@ -328,12 +292,7 @@ pub fn auto_cutoff(
             cutoff = Some(if k == 0 {
                 cutoffs_hz[0]
             } else {
-                let (f0, f1, r0, r1) = (
-                    cutoffs_hz[k - 1],
-                    cutoffs_hz[k],
-                    residuals[k - 1],
-                    residuals[k],
-                );
+                let (f0, f1, r0, r1) = (cutoffs_hz[k - 1], cutoffs_hz[k], residuals[k - 1], residuals[k]);
                 f0 + (r0 - intercept) / (r0 - r1) * (f1 - f0)
             });
             break;
@@ -367,12 +326,7 @@ impl Gap {
 /// The interior gaps of `x` (missing runs with present samples on both sides).
 pub fn interior_gaps(x: &[f64]) -> Vec<Gap> {
     let runs = present_runs(x);
-    runs.windows(2)
-        .map(|w| Gap {
-            start: w[0].end,
-            end: w[1].start,
-        })
-        .collect()
+    runs.windows(2).map(|w| Gap { start: w[0].end, end: w[1].start }).collect()
 }
 
 /// Fills interior gaps of at most `max_gap` samples with a natural cubic spline through the
@@ -386,15 +340,8 @@ pub fn fill_gaps(x: &[f64], max_gap: usize) -> (Vec<f64>, Vec<Gap>, Vec<Gap>) {
             left.push(gap);
             continue;
         }
-        let before: Vec<usize> = (0..gap.start)
-            .rev()
-            .filter(|&i| x[i].is_finite())
-            .take(SPLINE_NEIGHBOURS)
-            .collect();
-        let after: Vec<usize> = (gap.end..x.len())
-            .filter(|&i| x[i].is_finite())
-            .take(SPLINE_NEIGHBOURS)
-            .collect();
+        let before: Vec<usize> = (0..gap.start).rev().filter(|&i| x[i].is_finite()).take(SPLINE_NEIGHBOURS).collect();
+        let after: Vec<usize> = (gap.end..x.len()).filter(|&i| x[i].is_finite()).take(SPLINE_NEIGHBOURS).collect();
         let knots: Vec<usize> = before.into_iter().rev().chain(after).collect();
         let ts: Vec<f64> = knots.iter().map(|&i| i as f64).collect();
         let ys: Vec<f64> = knots.iter().map(|&i| x[i]).collect();
@@ -441,11 +388,7 @@ impl NaturalSpline {
                 m[i] = d_prime[i] - c_prime[i] * m[i + 1];
             }
         }
-        NaturalSpline {
-            t: t.to_vec(),
-            y: y.to_vec(),
-            m,
-        }
+        NaturalSpline { t: t.to_vec(), y: y.to_vec(), m }
     }
 
     pub fn at(&self, x: f64) -> f64 {

@@ -24,9 +24,7 @@ impl std::str::FromStr for Cutoff {
             "auto" => Ok(Cutoff::Auto),
             other => match other.parse::<f64>() {
                 Ok(hz) if hz.is_finite() && hz > 0.0 => Ok(Cutoff::Hz(hz)),
-                _ => Err(format!(
-                    "filter {s:?}: expected auto, none or a cutoff in Hz"
-                )),
+                _ => Err(format!("filter {s:?}: expected auto, none or a cutoff in Hz")),
             },
         }
     }
@@ -136,15 +134,10 @@ pub fn clean(trial: &mut Trial, cleaning: &Cleaning) -> Result<CleaningReport, S
     report.convention = Some(cleaning.convention);
     for m in trial.markers.iter_mut() {
         if cleaning.unfiltered.iter().any(|u| *u == m.name) {
-            report.cutoffs.push(MarkerCutoffs {
-                marker: m.name.clone(),
-                cutoff_hz: vec![None; dims],
-            });
+            report.cutoffs.push(MarkerCutoffs { marker: m.name.clone(), cutoff_hz: vec![None; dims] });
             continue;
         }
-        let columns: Vec<Vec<f64>> = (0..dims)
-            .map(|d| m.positions_m.iter().map(|p| p[d]).collect())
-            .collect();
+        let columns: Vec<Vec<f64>> = (0..dims).map(|d| m.positions_m.iter().map(|p| p[d]).collect()).collect();
         let cutoffs: Vec<Option<f64>> = match cleaning.cutoff {
             Cutoff::None => vec![None; dims],
             Cutoff::Hz(hz) => vec![Some(hz); dims],
@@ -153,9 +146,7 @@ pub fn clean(trial: &mut Trial, cleaning: &Cleaning) -> Result<CleaningReport, S
                 match cleaning.scope {
                     AutoScope::Coordinate => columns
                         .iter()
-                        .map(|c| {
-                            auto_cutoff(&[c.as_slice()], &settings).map(|o| o.map(|c| c.cutoff_hz))
-                        })
+                        .map(|c| auto_cutoff(&[c.as_slice()], &settings).map(|o| o.map(|c| c.cutoff_hz)))
                         .collect::<Result<_, _>>()?,
                     AutoScope::Marker => {
                         let refs: Vec<&[f64]> = columns.iter().map(|c| c.as_slice()).collect();
@@ -177,11 +168,7 @@ pub fn clean(trial: &mut Trial, cleaning: &Cleaning) -> Result<CleaningReport, S
             };
             let y = lowpass(
                 &columns[d],
-                &Lowpass {
-                    cutoff_hz: *cutoff_hz,
-                    sample_rate_hz: fs,
-                    convention: cleaning.convention,
-                },
+                &Lowpass { cutoff_hz: *cutoff_hz, sample_rate_hz: fs, convention: cleaning.convention },
             )?;
             for (p, v) in m.positions_m.iter_mut().zip(&y) {
                 if v.is_finite() {
@@ -194,10 +181,7 @@ pub fn clean(trial: &mut Trial, cleaning: &Cleaning) -> Result<CleaningReport, S
                 *p = Provenance::Filtered;
             }
         }
-        report.cutoffs.push(MarkerCutoffs {
-            marker: m.name.clone(),
-            cutoff_hz: cutoffs,
-        });
+        report.cutoffs.push(MarkerCutoffs { marker: m.name.clone(), cutoff_hz: cutoffs });
     }
     Ok(report)
 }

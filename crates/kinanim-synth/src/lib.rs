@@ -237,30 +237,20 @@ pub fn session(spec: &SessionSpec) -> (Vec<Throw>, SessionTruth) {
 
     // Sensitivities of the vertical miss at the nominal release, by central differences.
     let miss_of = |v: f64, a: f64, y: f64| {
-        let r = ReleaseState {
-            position_m: [x_nominal, y],
-            velocity_m_per_s: [v * a.cos(), v * a.sin()],
-        };
+        let r = ReleaseState { position_m: [x_nominal, y], velocity_m_per_s: [v * a.cos(), v * a.sin()] };
         wall_arrival(&r, target[0], G_M_PER_S2).map_or(f64::NAN, |(y, _)| y - target[1])
     };
     let (dv, da, dh) = (1e-4, 1e-5, 1e-4);
-    let m_v = (miss_of(v_nominal + dv, nominal_angle, h_nominal)
-        - miss_of(v_nominal - dv, nominal_angle, h_nominal))
+    let m_v = (miss_of(v_nominal + dv, nominal_angle, h_nominal) - miss_of(v_nominal - dv, nominal_angle, h_nominal))
         / (2.0 * dv);
-    let m_a = (miss_of(v_nominal, nominal_angle + da, h_nominal)
-        - miss_of(v_nominal, nominal_angle - da, h_nominal))
+    let m_a = (miss_of(v_nominal, nominal_angle + da, h_nominal) - miss_of(v_nominal, nominal_angle - da, h_nominal))
         / (2.0 * da);
-    let m_h = (miss_of(v_nominal, nominal_angle, h_nominal + dh)
-        - miss_of(v_nominal, nominal_angle, h_nominal - dh))
+    let m_h = (miss_of(v_nominal, nominal_angle, h_nominal + dh) - miss_of(v_nominal, nominal_angle, h_nominal - dh))
         / (2.0 * dh);
 
     let mut throws = Vec::with_capacity(spec.trials);
     for k in 0..spec.trials {
-        let p = if spec.trials > 1 {
-            k as f64 / (spec.trials - 1) as f64
-        } else {
-            0.0
-        };
+        let p = if spec.trials > 1 { k as f64 / (spec.trials - 1) as f64 } else { 0.0 };
         let shrink = 1.0 - 0.3 * p;
         let compensation = 0.85 * p;
         let e_v = 0.30 * shrink * rng.normal();
@@ -275,16 +265,7 @@ pub fn session(spec: &SessionSpec) -> (Vec<Throw>, SessionTruth) {
         let angle = nominal_angle + e_a;
         let release_pos = [x_nominal + e_x, h_nominal + e_h];
         let release_frame_index = 36 + (rng.next_u64() % 4) as usize;
-        let throw = throw(
-            spec,
-            k,
-            &lengths,
-            release_pos,
-            speed,
-            angle,
-            release_frame_index,
-            &mut noise_rng,
-        );
+        let throw = throw(spec, k, &lengths, release_pos, speed, angle, release_frame_index, &mut noise_rng);
         throws.push(throw);
     }
     let truth = SessionTruth {
@@ -340,9 +321,8 @@ fn throw(
 
     // Hip: a forward step centred just before release, lowest at release.
     let (step_m, step_tau_s, step_lead_s) = (0.12, 0.25, 0.1);
-    let hip_x_rel = |t: f64| {
-        step_m * (((t - t_r + step_lead_s) / step_tau_s).tanh() - (step_lead_s / step_tau_s).tanh())
-    };
+    let hip_x_rel =
+        |t: f64| step_m * (((t - t_r + step_lead_s) / step_tau_s).tanh() - (step_lead_s / step_tau_s).tanh());
     let hip_vx = step_m / step_tau_s * (1.0 - (step_lead_s / step_tau_s).tanh().powi(2));
     let hip_y_rel = |t: f64| 0.03 * (1.0 - (-((t - t_r) / 0.35).powi(2)).exp());
     let omega_trunk = -0.3;
@@ -354,12 +334,7 @@ fn throw(
     // exactly `velocity`.
     let finger_velocity = |delta: f64, omega: f64| -> [f64; 2] {
         let psi = posture(angle, delta);
-        let rates = [
-            omega_trunk,
-            omega,
-            omega + elbow_rate,
-            omega + elbow_rate + WRIST_SNAP_RATIO * omega,
-        ];
+        let rates = [omega_trunk, omega, omega + elbow_rate, omega + elbow_rate + WRIST_SNAP_RATIO * omega];
         let mut v = [hip_vx, 0.0];
         for ((a, w), l) in psi.iter().zip(rates).zip(lengths) {
             let nd = normal_dir(*a);
@@ -377,10 +352,7 @@ fn throw(
         let (hd, ho) = (1e-7, 1e-6);
         let fd = finger_velocity(delta + hd, omega);
         let fo = finger_velocity(delta, omega + ho);
-        let j = [
-            [(fd[0] - f[0]) / hd, (fo[0] - f[0]) / ho],
-            [(fd[1] - f[1]) / hd, (fo[1] - f[1]) / ho],
-        ];
+        let j = [[(fd[0] - f[0]) / hd, (fo[0] - f[0]) / ho], [(fd[1] - f[1]) / hd, (fo[1] - f[1]) / ho]];
         let det = j[0][0] * j[1][1] - j[0][1] * j[1][0];
         delta -= (res[0] * j[1][1] - res[1] * j[0][1]) / det;
         omega -= (j[0][0] * res[1] - j[1][0] * res[0]) / det;
@@ -393,10 +365,7 @@ fn throw(
 
     // Hip placed so the fingertip is at the release point.
     let finger_rel = finger_from([0.0, 0.0], &psi, lengths);
-    let hip_r = [
-        release_pos[0] - finger_rel[0],
-        release_pos[1] - finger_rel[1],
-    ];
+    let hip_r = [release_pos[0] - finger_rel[0], release_pos[1] - finger_rel[1]];
 
     // Keyframe times.
     let upper_back = -155f64.to_radians();
@@ -412,38 +381,17 @@ fn throw(
             (t_end.max(t_f + 0.01), follow, 0.0),
         ],
     };
-    let trunk = keys(
-        85f64.to_radians(),
-        80f64.to_radians(),
-        psi[0],
-        omega_trunk,
-        80f64.to_radians(),
-    );
-    let upper = keys(
-        -85f64.to_radians(),
-        upper_back,
-        psi[1],
-        omega_upper,
-        psi[1] + omega_upper * 0.35 / 2.0,
-    );
+    let trunk = keys(85f64.to_radians(), 80f64.to_radians(), psi[0], omega_trunk, 80f64.to_radians());
+    let upper = keys(-85f64.to_radians(), upper_back, psi[1], omega_upper, psi[1] + omega_upper * 0.35 / 2.0);
     // Elbow and wrist as relative angles (forearm − upper arm, hand − forearm).
     let elbow = keys(0.2, 0.15, psi[2] - psi[1], elbow_rate, -0.08);
-    let wrist = keys(
-        0.1,
-        -0.5,
-        psi[3] - psi[2],
-        snap,
-        psi[3] - psi[2] + snap * 0.35 / 2.0,
-    );
+    let wrist = keys(0.1, -0.5, psi[3] - psi[2], snap, psi[3] - psi[2] + snap * 0.35 / 2.0);
 
     let mut columns: Vec<Vec<[f64; 3]>> = vec![Vec::with_capacity(n); 6];
     let mut abs_angles: Vec<[f64; 4]> = Vec::with_capacity(n);
     let noise_m = spec.noise_mm * 1e-3;
     let flight_end = wall_arrival(
-        &ReleaseState {
-            position_m: release_pos,
-            velocity_m_per_s: velocity,
-        },
+        &ReleaseState { position_m: release_pos, velocity_m_per_s: velocity },
         spec.target_x_m,
         G_M_PER_S2,
     );
@@ -466,10 +414,7 @@ fn throw(
             Some(pts[4])
         } else {
             let dt = t - t_r;
-            let b = [
-                release_pos[0] + velocity[0] * dt,
-                release_pos[1] + velocity[1] * dt - 0.5 * G_M_PER_S2 * dt * dt,
-            ];
+            let b = [release_pos[0] + velocity[0] * dt, release_pos[1] + velocity[1] * dt - 0.5 * G_M_PER_S2 * dt * dt];
             match flight_end {
                 Some((_, tf)) if dt <= tf => Some(b),
                 _ => None,
@@ -477,21 +422,13 @@ fn throw(
         };
         pts.push(ball.unwrap_or([f64::NAN, f64::NAN]));
         for (col, p) in columns.iter_mut().zip(&pts) {
-            let (ex, ey) = if noise_m > 0.0 {
-                (noise_m * rng.normal(), noise_m * rng.normal())
-            } else {
-                (0.0, 0.0)
-            };
+            let (ex, ey) = if noise_m > 0.0 { (noise_m * rng.normal(), noise_m * rng.normal()) } else { (0.0, 0.0) };
             col.push([p[0] + ex, p[1] + ey, 0.0]);
         }
     }
 
     let names = ["hip", "shoulder", "elbow", "wrist", "finger", "ball"];
-    let markers = names
-        .iter()
-        .zip(columns)
-        .map(|(name, c)| Marker::from_raw(*name, *name, c))
-        .collect();
+    let markers = names.iter().zip(columns).map(|(name, c)| Marker::from_raw(*name, *name, c)).collect();
     let trial = Trial {
         dims: 2,
         sample_rate_hz: fs,
@@ -530,10 +467,7 @@ fn throw(
         flight_time_s: flight,
         segment_lengths_m: *lengths,
         joints,
-        root_rotation_deg: abs_angles
-            .iter()
-            .map(|a| (a[0] - abs_angles[0][0]).to_degrees())
-            .collect(),
+        root_rotation_deg: abs_angles.iter().map(|a| (a[0] - abs_angles[0][0]).to_degrees()).collect(),
     };
     Throw { trial, truth }
 }

@@ -12,13 +12,7 @@ fn trial_from_points(names: &[&str], points: Vec<Vec<[f64; 2]>>) -> Trial {
         markers: names
             .iter()
             .zip(points)
-            .map(|(name, pts)| {
-                Marker::from_raw(
-                    *name,
-                    *name,
-                    pts.into_iter().map(|p| [p[0], p[1], 0.0]).collect(),
-                )
-            })
+            .map(|(name, pts)| Marker::from_raw(*name, *name, pts.into_iter().map(|p| [p[0], p[1], 0.0]).collect()))
             .collect(),
         source_unit: LengthUnit::Metre,
         analog: None,
@@ -40,11 +34,7 @@ fn paper_alpha(v_in: [f64; 2], v_out: [f64; 2]) -> f64 {
 
 #[test]
 fn joint_angle_matches_papers_arccos_form_away_from_the_cut() {
-    for (a, b) in [
-        ([1.0, 0.0], [0.0, 1.0]),
-        ([0.3, -2.0], [1.5, 0.2]),
-        ([-1.0, -1.0], [-0.2, 0.9]),
-    ] {
+    for (a, b) in [([1.0, 0.0], [0.0, 1.0]), ([0.3, -2.0], [1.5, 0.2]), ([-1.0, -1.0], [-0.2, 0.9])] {
         // 1e-12 rad: arccos loses digits near 0 and π; these pairs are far from both.
         assert!((joint_angle(a, b) - paper_alpha(a, b)).abs() < 1e-12);
     }
@@ -92,11 +82,8 @@ fn missing_marker_gives_missing_angles_not_a_panic() {
     ];
     pts[3][1] = [0.45, 0.4];
     let trial = trial_from_points(&["hip", "shoulder", "elbow", "wrist"], pts);
-    let model = Model::from_toml(
-        std::path::Path::new("m.toml"),
-        r#"chain = ["hip", "shoulder", "elbow", "wrist"]"#,
-    )
-    .unwrap();
+    let model =
+        Model::from_toml(std::path::Path::new("m.toml"), r#"chain = ["hip", "shoulder", "elbow", "wrist"]"#).unwrap();
     let kin = analyze(&trial, &model, &Options::default()).unwrap();
     assert!(kin.joints[0].alpha_rad[1].is_nan() && kin.joints[1].alpha_rad[1].is_nan());
     assert!(kin.joints[0].theta_rad[2].is_finite());
@@ -104,75 +91,38 @@ fn missing_marker_gives_missing_angles_not_a_panic() {
 
 #[test]
 fn coincident_markers_in_some_frames_warn_and_in_all_frames_fail() {
-    let model =
-        Model::from_toml(std::path::Path::new("m.toml"), r#"chain = ["a", "b", "c"]"#).unwrap();
+    let model = Model::from_toml(std::path::Path::new("m.toml"), r#"chain = ["a", "b", "c"]"#).unwrap();
     let some = trial_from_points(
         &["a", "b", "c"],
-        vec![
-            vec![[0.0, 0.0]; 2],
-            vec![[0.0, 0.0], [0.0, 1.0]],
-            vec![[1.0, 1.0]; 2],
-        ],
+        vec![vec![[0.0, 0.0]; 2], vec![[0.0, 0.0], [0.0, 1.0]], vec![[1.0, 1.0]; 2]],
     );
     let kin = analyze(&some, &model, &Options::default()).unwrap();
     assert!(kin.joints[0].alpha_rad[0].is_nan());
     assert!(kin.joints[0].alpha_rad[1].is_finite());
     assert_eq!(kin.warnings.len(), 1);
-    let all = trial_from_points(
-        &["a", "b", "c"],
-        vec![
-            vec![[0.0, 0.0]; 2],
-            vec![[0.0, 0.0]; 2],
-            vec![[1.0, 1.0]; 2],
-        ],
-    );
-    assert!(matches!(
-        analyze(&all, &model, &Options::default()),
-        Err(KinematicsError::CoincidentEverywhere { .. })
-    ));
+    let all = trial_from_points(&["a", "b", "c"], vec![vec![[0.0, 0.0]; 2], vec![[0.0, 0.0]; 2], vec![[1.0, 1.0]; 2]]);
+    assert!(matches!(analyze(&all, &model, &Options::default()), Err(KinematicsError::CoincidentEverywhere { .. })));
 }
 
 #[test]
 fn arm5_matches_aliases_case_insensitively() {
-    let pts = vec![
-        vec![[0.0, 0.0]],
-        vec![[0.0, 0.5]],
-        vec![[0.1, 0.2]],
-        vec![[0.2, 0.0]],
-        vec![[0.3, -0.1]],
-    ];
+    let pts = vec![vec![[0.0, 0.0]], vec![[0.0, 0.5]], vec![[0.1, 0.2]], vec![[0.2, 0.0]], vec![[0.3, -0.1]]];
     let trial = trial_from_points(&["WAIST", "L.Shoulder", "Elbow", "wrist", "Index"], pts);
     // "L.Shoulder" normalizes to "lshoulder", not an alias; the resolver must say so.
     let err = Model::arm5().resolve(&trial).unwrap_err();
-    assert!(
-        matches!(err, ModelError::MissingMarker { ref marker, .. } if marker == "shoulder"),
-        "{err}"
-    );
-    let pts = vec![
-        vec![[0.0, 0.0]],
-        vec![[0.0, 0.5]],
-        vec![[0.1, 0.2]],
-        vec![[0.2, 0.0]],
-        vec![[0.3, -0.1]],
-    ];
+    assert!(matches!(err, ModelError::MissingMarker { ref marker, .. } if marker == "shoulder"), "{err}");
+    let pts = vec![vec![[0.0, 0.0]], vec![[0.0, 0.5]], vec![[0.1, 0.2]], vec![[0.2, 0.0]], vec![[0.3, -0.1]]];
     let trial = trial_from_points(&["WAIST", "LSHO", "Elbow", "wrist", "Index"], pts);
     assert_eq!(Model::arm5().resolve(&trial).unwrap(), [0, 1, 2, 3, 4]);
 }
 
 #[test]
 fn repeated_label_is_ambiguous_but_its_suffixed_name_resolves() {
-    let mut trial = trial_from_points(
-        &["a", "b", "b_2"],
-        vec![vec![[0.0, 0.0]], vec![[1.0, 0.0]], vec![[2.0, 0.0]]],
-    );
+    let mut trial = trial_from_points(&["a", "b", "b_2"], vec![vec![[0.0, 0.0]], vec![[1.0, 0.0]], vec![[2.0, 0.0]]]);
     trial.markers[2].label = "b".into();
     let model = Model::from_toml(std::path::Path::new("m.toml"), r#"chain = ["a", "b"]"#).unwrap();
-    assert!(matches!(
-        model.resolve(&trial),
-        Err(ModelError::AmbiguousMarker { .. })
-    ));
-    let model =
-        Model::from_toml(std::path::Path::new("m.toml"), r#"chain = ["a", "b_2"]"#).unwrap();
+    assert!(matches!(model.resolve(&trial), Err(ModelError::AmbiguousMarker { .. })));
+    let model = Model::from_toml(std::path::Path::new("m.toml"), r#"chain = ["a", "b_2"]"#).unwrap();
     assert_eq!(model.resolve(&trial).unwrap(), [0, 2]);
 }
 
@@ -184,11 +134,9 @@ fn model_toml_errors_name_the_problem() {
     assert!(Model::from_toml(p, "chain = [\"a\", \"b\"]\nsegments = [\"x\", \"y\"]").is_err());
     assert!(Model::from_toml(p, "chain = [\"a\", \"b\"]\n[aliases]\nq = [\"z\"]").is_err());
     assert!(Model::from_toml(p, "chain = [\"a\", \"b\"]\nbogus = 1").is_err());
-    let m = Model::from_toml(
-        p,
-        "name = \"leg\"\nchain = [\"rib\", \"hip\", \"knee\"]\n[aliases]\nrib = [\"rib cage\"]",
-    )
-    .unwrap();
+    let m =
+        Model::from_toml(p, "name = \"leg\"\nchain = [\"rib\", \"hip\", \"knee\"]\n[aliases]\nrib = [\"rib cage\"]")
+            .unwrap();
     assert_eq!(m.segments, ["rib_hip", "hip_knee"]);
     assert_eq!(m.joints(), ["hip"]);
 }
@@ -202,14 +150,7 @@ fn plane_fit_recovers_a_tilted_plane() {
     let mk = |a: f64, b: f64| [a, b * v[1], b * v[2]];
     let markers: Vec<Marker> = (0..3)
         .map(|k| {
-            let pts = (0..10)
-                .map(|i| {
-                    mk(
-                        i as f64 * 0.1 + k as f64,
-                        (i * i) as f64 * 0.01 - k as f64 * 0.3,
-                    )
-                })
-                .collect();
+            let pts = (0..10).map(|i| mk(i as f64 * 0.1 + k as f64, (i * i) as f64 * 0.01 - k as f64 * 0.3)).collect();
             Marker::from_raw(format!("m{k}"), format!("m{k}"), pts)
         })
         .collect();
@@ -232,25 +173,12 @@ fn plane_fit_recovers_a_tilted_plane() {
 }
 
 /// Builds a planar chain from absolute segment directions per frame.
-fn chain_from_directions(
-    root: &[[f64; 2]],
-    dirs: &[Vec<f64>],
-    lengths: &[f64],
-) -> Vec<Vec<[f64; 2]>> {
+fn chain_from_directions(root: &[[f64; 2]], dirs: &[Vec<f64>], lengths: &[f64]) -> Vec<Vec<[f64; 2]>> {
     let n = root.len();
     let mut pts = vec![root.to_vec()];
     for (k, l) in lengths.iter().enumerate() {
         let prev = pts[k].clone();
-        pts.push(
-            (0..n)
-                .map(|i| {
-                    [
-                        prev[i][0] + l * dirs[k][i].cos(),
-                        prev[i][1] + l * dirs[k][i].sin(),
-                    ]
-                })
-                .collect(),
-        );
+        pts.push((0..n).map(|i| [prev[i][0] + l * dirs[k][i].cos(), prev[i][1] + l * dirs[k][i].sin()]).collect());
     }
     pts
 }

@@ -9,12 +9,7 @@ fn shared(test: &str) -> Option<PathBuf> {
 fn read_csv(path: &Path) -> (Vec<String>, Vec<Vec<f64>>) {
     let text = std::fs::read_to_string(path).unwrap();
     let mut lines = text.lines();
-    let header: Vec<String> = lines
-        .next()
-        .unwrap()
-        .split(',')
-        .map(str::to_string)
-        .collect();
+    let header: Vec<String> = lines.next().unwrap().split(',').map(str::to_string).collect();
     let mut cols = vec![Vec::new(); header.len()];
     for l in lines.filter(|l| !l.is_empty()) {
         for (c, v) in cols.iter_mut().zip(l.split(',')) {
@@ -26,10 +21,7 @@ fn read_csv(path: &Path) -> (Vec<String>, Vec<Vec<f64>>) {
 
 /// Winter's Table A.1 raw columns in cm, in the reference files' column order.
 fn winter_raw(shared: &Path) -> Vec<Vec<f64>> {
-    let opts = kinanim_io::ReadOptions {
-        rate_hz: Some(69.9),
-        units: Some(kinanim_core::LengthUnit::Centimetre),
-    };
+    let opts = kinanim_io::ReadOptions { rate_hz: Some(69.9), units: Some(kinanim_core::LengthUnit::Centimetre) };
     let trial = kinanim_io::read_trial(&shared.join("data/text/WinterTableA1.txt"), &opts).unwrap();
     assert_eq!(trial.markers.len(), 8);
     let mut cols = Vec::new();
@@ -51,21 +43,13 @@ fn both_conventions_match_scipy_filtfilt_on_winters_table() {
     let raw = winter_raw(&shared);
     for (conv, name) in [(Convention::Winter, "winter"), (Convention::Plain, "plain")] {
         for hz in [3, 6, 10] {
-            let (_, want) =
-                read_csv(&shared.join(format!("reference/filter/winter_{name}_{hz}hz.csv")));
-            let f = Lowpass {
-                cutoff_hz: hz as f64,
-                sample_rate_hz: 69.9,
-                convention: conv,
-            };
+            let (_, want) = read_csv(&shared.join(format!("reference/filter/winter_{name}_{hz}hz.csv")));
+            let f = Lowpass { cutoff_hz: hz as f64, sample_rate_hz: 69.9, convention: conv };
             for (c, (x, w)) in raw.iter().zip(&want).enumerate() {
                 let y = lowpass(x, &f).unwrap();
                 for (i, (a, b)) in y.iter().zip(w).enumerate() {
                     // 1e-9 cm: the references carry 12 decimals; the filters agree to ~1e-13.
-                    assert!(
-                        (a - b).abs() < 1e-9,
-                        "{name} {hz} Hz column {c} sample {i}: {a} vs {b}"
-                    );
+                    assert!((a - b).abs() < 1e-9, "{name} {hz} Hz column {c} sample {i}: {a} vs {b}");
                 }
             }
         }
@@ -79,31 +63,15 @@ fn coefficients_match_scipy_butter() {
     };
     assert!(shared.join("reference/filter/README.json").is_file());
     // Values from README.json from README.json (scipy's butter), 6 Hz: 1e-15 is a few ulps of numbers ~1.
-    let w = Lowpass {
-        cutoff_hz: 6.0,
-        sample_rate_hz: 69.9,
-        convention: Convention::Winter,
-    }
-    .biquad()
-    .unwrap();
+    let w = Lowpass { cutoff_hz: 6.0, sample_rate_hz: 69.9, convention: Convention::Winter }.biquad().unwrap();
     assert!((w.b[0] - 0.0739137633495175).abs() < 1e-15);
     assert!((w.a[1] + 1.0975486404238246).abs() < 1e-15);
     assert!((w.a[2] - 0.3932036938218947).abs() < 1e-15);
-    let p = Lowpass {
-        cutoff_hz: 6.0,
-        sample_rate_hz: 69.9,
-        convention: Convention::Plain,
-    }
-    .biquad()
-    .unwrap();
+    let p = Lowpass { cutoff_hz: 6.0, sample_rate_hz: 69.9, convention: Convention::Plain }.biquad().unwrap();
     assert!((p.b[0] - 0.05206596987378175).abs() < 1e-15);
     assert!((p.a[1] + 1.2589345487187256).abs() < 1e-15);
-    let single = Lowpass {
-        cutoff_hz: 3.0,
-        sample_rate_hz: 69.9,
-        convention: Convention::Winter,
-    }
-    .single_pass_cutoff_hz();
+    let single =
+        Lowpass { cutoff_hz: 3.0, sample_rate_hz: 69.9, convention: Convention::Winter }.single_pass_cutoff_hz();
     assert!((single - 3.727085122071573).abs() < 1e-12);
     assert!((winter_c() - 0.8022432629231502).abs() < 1e-16);
 }
@@ -116,11 +84,7 @@ fn velocity_matches_numpy_gradient_of_the_6hz_series() {
     let (_, filtered) = read_csv(&shared.join("reference/filter/winter_winter_6hz.csv"));
     let (_, want) = read_csv(&shared.join("reference/filter/winter_winter_6hz_velocity.csv"));
     let raw = winter_raw(&shared);
-    let f = Lowpass {
-        cutoff_hz: 6.0,
-        sample_rate_hz: 69.9,
-        convention: Convention::Winter,
-    };
+    let f = Lowpass { cutoff_hz: 6.0, sample_rate_hz: 69.9, convention: Convention::Winter };
     for (c, x) in raw.iter().enumerate() {
         // From our own filtered series, so the check covers filter and derivative together.
         let v = derivative(&lowpass(x, &f).unwrap(), 69.9);
@@ -145,11 +109,7 @@ fn residual_curve_matches_the_reference() {
         let r = residual_curve(x, 69.9, Convention::Winter, cutoffs).unwrap();
         for (k, (a, b)) in r.iter().zip(&want[c + 1]).enumerate() {
             // 1e-9 cm: as for the filtered series.
-            assert!(
-                (a - b).abs() < 1e-9,
-                "column {c} cutoff {}: {a} vs {b}",
-                cutoffs[k]
-            );
+            assert!((a - b).abs() < 1e-9, "column {c} cutoff {}: {a} vs {b}", cutoffs[k]);
         }
     }
 }
@@ -172,11 +132,7 @@ fn auto_cutoff_on_winters_table_is_in_the_textbook_range() {
 
 #[test]
 fn short_runs_are_filtered_with_shorter_padding_and_single_samples_kept() {
-    let f = Lowpass {
-        cutoff_hz: 5.0,
-        sample_rate_hz: 100.0,
-        convention: Convention::Winter,
-    };
+    let f = Lowpass { cutoff_hz: 5.0, sample_rate_hz: 100.0, convention: Convention::Winter };
     let b = f.biquad().unwrap();
     // A constant passes unchanged whatever the padding (the step state makes it exact).
     for n in 1..12 {
@@ -189,25 +145,14 @@ fn short_runs_are_filtered_with_shorter_padding_and_single_samples_kept() {
 
 #[test]
 fn lowpass_keeps_gaps_and_filters_runs_separately() {
-    let f = Lowpass {
-        cutoff_hz: 5.0,
-        sample_rate_hz: 100.0,
-        convention: Convention::Plain,
-    };
+    let f = Lowpass { cutoff_hz: 5.0, sample_rate_hz: 100.0, convention: Convention::Plain };
     let mut x: Vec<f64> = (0..40).map(|i| (i as f64 * 0.3).sin()).collect();
     x[20] = f64::NAN;
     let y = lowpass(&x, &f).unwrap();
     assert!(y[20].is_nan());
     let first = lowpass(&x[..20], &f).unwrap();
     assert_eq!(&y[..20], first.as_slice());
-    assert!(matches!(
-        Lowpass {
-            cutoff_hz: 60.0,
-            ..f
-        }
-        .biquad(),
-        Err(SignalError::Cutoff { .. })
-    ));
+    assert!(matches!(Lowpass { cutoff_hz: 60.0, ..f }.biquad(), Err(SignalError::Cutoff { .. })));
 }
 
 #[test]
@@ -228,12 +173,7 @@ fn fill_gaps_is_exact_on_a_cubic_within_tolerance_and_leaves_long_gaps() {
     for i in 12..14 {
         // Natural end conditions bend a parabola (second derivative 0.02) by a few 1e-3 near
         // the knots' ends; the gap sits in the middle, where it is ~1e-3 of the value or less.
-        assert!(
-            (y[i] - x[i]).abs() < 2e-3 * x[i].abs().max(1.0),
-            "{i}: {} vs {}",
-            y[i],
-            x[i]
-        );
+        assert!((y[i] - x[i]).abs() < 2e-3 * x[i].abs().max(1.0), "{i}: {} vs {}", y[i], x[i]);
     }
     assert!(y[22].is_nan());
     // Leading and trailing missing samples are not gaps.
@@ -260,3 +200,38 @@ fn derivative_is_one_sided_at_run_ends() {
     assert_eq!(v[5], 10.0);
     assert!(v[7].is_nan());
 }
+
+/// Pezzack et al.'s bar: the noisy angle smoothed with the automatic cutoff and differentiated
+/// twice, against the measured angular acceleration. The RMS error is stated in README.md.
+#[test]
+fn pezzack_angular_acceleration_from_the_noisy_angle() {
+    let Some(shared) = shared("pezzack_angular_acceleration_from_the_noisy_angle") else { return };
+    let path = shared.join("data/text/Pezzack.txt");
+    let bytes = std::fs::read(&path).unwrap();
+    let table = kinanim_io::text::read_table(&path, &bytes).unwrap();
+    let (t, noisy, accel) =
+        (table.column("Time").unwrap(), table.column("Noisy").unwrap(), table.column("Accel").unwrap());
+    assert_eq!(t.len(), 142);
+    let fs = 1.0 / 0.0201;
+    let settings = ResidualAnalysis::new(fs, Convention::Winter);
+    let choice = auto_cutoff(&[noisy.as_slice()], &settings).unwrap().unwrap();
+    let smooth =
+        lowpass(&noisy, &Lowpass { cutoff_hz: choice.cutoff_hz, sample_rate_hz: fs, convention: Convention::Winter })
+            .unwrap();
+    let acc = derivative(&derivative(&smooth, fs), fs);
+    let rms = (acc.iter().zip(&accel).map(|(a, b)| (a - b).powi(2)).sum::<f64>() / acc.len() as f64).sqrt();
+    let raw_acc = derivative(&derivative(&noisy, fs), fs);
+    let raw_rms = (raw_acc.iter().zip(&accel).map(|(a, b)| (a - b).powi(2)).sum::<f64>() / acc.len() as f64).sqrt();
+    eprintln!(
+        "Pezzack: cutoff {:.3} Hz, acceleration RMS error {rms:.4} rad/s² (unsmoothed {raw_rms:.1})",
+        choice.cutoff_hz
+    );
+    // Pinned: the cutoff and the error as measured; 1e-9 absorbs only rounding.
+    assert!((choice.cutoff_hz - PEZZACK_CUTOFF_HZ).abs() < 1e-9, "{}", choice.cutoff_hz);
+    assert!((rms - PEZZACK_ACCEL_RMS).abs() < 1e-9, "{rms}");
+    // And it is a real improvement on differentiating the noise.
+    assert!(rms < raw_rms / 2.0);
+}
+
+const PEZZACK_CUTOFF_HZ: f64 = 4.211097341643249;
+const PEZZACK_ACCEL_RMS: f64 = 5.022284397037072;

@@ -2,38 +2,23 @@ use super::*;
 use kinanim_kinematics::{analyze, reconstruct, Model, Options};
 
 fn noiseless(trials: usize) -> (Vec<Throw>, SessionTruth) {
-    session(&SessionSpec {
-        trials,
-        noise_mm: 0.0,
-        ..SessionSpec::default()
-    })
+    session(&SessionSpec { trials, noise_mm: 0.0, ..SessionSpec::default() })
 }
 
 #[test]
 fn same_seed_gives_identical_trials_and_another_seed_does_not() {
-    let spec = SessionSpec {
-        trials: 5,
-        ..SessionSpec::default()
-    };
+    let spec = SessionSpec { trials: 5, ..SessionSpec::default() };
     let (a, _) = session(&spec);
     let (b, _) = session(&spec);
     for (x, y) in a.iter().zip(&b) {
         // Bitwise: PartialEq on f64 would accept 0.0 == -0.0 and reject NaN == NaN.
         for (mx, my) in x.trial.markers.iter().zip(&y.trial.markers) {
-            let bits = |m: &Marker| {
-                m.positions_m
-                    .iter()
-                    .flat_map(|p| p.map(f64::to_bits))
-                    .collect::<Vec<_>>()
-            };
+            let bits = |m: &Marker| m.positions_m.iter().flat_map(|p| p.map(f64::to_bits)).collect::<Vec<_>>();
             assert_eq!(bits(mx), bits(my));
         }
     }
     let (c, _) = session(&SessionSpec { seed: 2, ..spec });
-    assert_ne!(
-        a[0].trial.markers[0].positions_m,
-        c[0].trial.markers[0].positions_m
-    );
+    assert_ne!(a[0].trial.markers[0].positions_m, c[0].trial.markers[0].positions_m);
 }
 
 #[test]
@@ -48,12 +33,7 @@ fn noiseless_kinematics_equal_ground_truth() {
                 // α compared modulo 360° (a straight joint sits on the ±180° cut). 1e-9°:
                 // coordinates of order 1 m give atan2 of differences good to ~1e-15 rad.
                 let d = (j.alpha_rad[i].to_degrees() - jt.alpha_deg[i]).rem_euclid(360.0);
-                assert!(
-                    d.min(360.0 - d) < 1e-9,
-                    "trial {} {} frame {i}: {d}",
-                    tt.trial,
-                    jt.name
-                );
+                assert!(d.min(360.0 - d) < 1e-9, "trial {} {} frame {i}: {d}", tt.trial, jt.name);
                 assert!(
                     (j.theta_rad[i].to_degrees() - jt.theta_deg[i]).abs() < 1e-9,
                     "trial {} {} frame {i}",
@@ -81,10 +61,7 @@ fn ball_rides_the_fingertip_until_release_then_flies_under_g() {
     let (throws, truth) = noiseless(10);
     for (t, tt) in throws.iter().zip(&truth.trials) {
         let r = (tt.release_frame - 1) as usize;
-        let (ball, finger) = (
-            t.trial.marker("ball").unwrap(),
-            t.trial.marker("finger").unwrap(),
-        );
+        let (ball, finger) = (t.trial.marker("ball").unwrap(), t.trial.marker("finger").unwrap());
         for i in 0..=r {
             assert_eq!(ball.positions_m[i], finger.positions_m[i]);
         }
@@ -95,10 +72,8 @@ fn ball_rides_the_fingertip_until_release_then_flies_under_g() {
             if !(ball.is_present(i - 1) && ball.is_present(i + 1)) {
                 continue;
             }
-            let acc = (ball.positions_m[i + 1][1] - 2.0 * ball.positions_m[i][1]
-                + ball.positions_m[i - 1][1])
-                * fs
-                * fs;
+            let acc =
+                (ball.positions_m[i + 1][1] - 2.0 * ball.positions_m[i][1] + ball.positions_m[i - 1][1]) * fs * fs;
             // A parabola's second difference is exact; 1e-9 m/s² absorbs rounding of positions
             // (~1e-16 m) multiplied by fs² = 900.
             assert!((acc + G_M_PER_S2).abs() < 1e-9, "{acc}");
@@ -113,22 +88,14 @@ fn ball_rides_the_fingertip_until_release_then_flies_under_g() {
             (finger.positions_m[r + 1][1] - finger.positions_m[r - 1][1]) * fs / 2.0,
         ];
         assert!(
-            ((fd[0] - v[0]).powi(2) + (fd[1] - v[1]).powi(2)).sqrt()
-                < 0.05 * tt.release_speed_m_per_s,
+            ((fd[0] - v[0]).powi(2) + (fd[1] - v[1]).powi(2)).sqrt() < 0.05 * tt.release_speed_m_per_s,
             "{fd:?} {v:?}"
         );
         // The ball reaches the wall and is then out of the picture.
         let last = t.trial.n_frames() - 1;
-        assert!(
-            r as f64 + tt.flight_time_s * fs < last as f64,
-            "trial {} too short for the flight",
-            tt.trial
-        );
+        assert!(r as f64 + tt.flight_time_s * fs < last as f64, "trial {} too short for the flight", tt.trial);
         assert!(!ball.is_present(last));
-        let b = ReleaseState {
-            position_m: tt.release_position_m,
-            velocity_m_per_s: v,
-        };
+        let b = ReleaseState { position_m: tt.release_position_m, velocity_m_per_s: v };
         let (y, tf) = wall_arrival(&b, 5.0, G_M_PER_S2).unwrap();
         assert!((y - 1.0 - tt.miss_m).abs() < 1e-12 && (tf - tt.flight_time_s).abs() < 1e-12);
     }
@@ -138,21 +105,12 @@ fn ball_rides_the_fingertip_until_release_then_flies_under_g() {
 fn release_variables_are_realistic_and_learning_shrinks_the_miss() {
     let (_, truth) = noiseless(150);
     for t in &truth.trials {
-        assert!(
-            (5.5..8.5).contains(&t.release_speed_m_per_s),
-            "{}",
-            t.release_speed_m_per_s
-        );
+        assert!((5.5..8.5).contains(&t.release_speed_m_per_s), "{}", t.release_speed_m_per_s);
         assert!((25.0..52.0).contains(&t.release_angle_deg));
         assert!((0.5..1.1).contains(&t.release_height_m));
     }
     let sd = |b: usize| {
-        let m: Vec<f64> = truth
-            .trials
-            .iter()
-            .filter(|t| t.block == b)
-            .map(|t| t.miss_m)
-            .collect();
+        let m: Vec<f64> = truth.trials.iter().filter(|t| t.block == b).map(|t| t.miss_m).collect();
         let mean = m.iter().sum::<f64>() / m.len() as f64;
         (m.iter().map(|x| (x - mean).powi(2)).sum::<f64>() / m.len() as f64).sqrt()
     };
@@ -161,10 +119,7 @@ fn release_variables_are_realistic_and_learning_shrinks_the_miss() {
 
 #[test]
 fn noise_is_a_few_millimetres() {
-    let (noisy, _) = session(&SessionSpec {
-        trials: 3,
-        ..SessionSpec::default()
-    });
+    let (noisy, _) = session(&SessionSpec { trials: 3, ..SessionSpec::default() });
     let (clean, _) = noiseless(3);
     let mut sum = 0.0;
     let mut n = 0;
