@@ -191,3 +191,73 @@ fn internal_and_usage_errors_do_not_panic() {
     assert_eq!(o.status.code(), Some(2));
     assert!(!stderr(&o).contains("panicked"));
 }
+
+#[test]
+fn analyze_json_reports_filter_release_and_outcome() {
+    let dir = scratch("analyze_release");
+    let o = kinanim(&["synth", "--trials", "1", "--out", dir.to_str().unwrap()]);
+    assert!(o.status.success());
+    let file = dir.join("trial_001.csv");
+    let o = kinanim(&["analyze", "--json", "--filter", "auto", "--max-gap", "5", file.to_str().unwrap()]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let v: Value = serde_json::from_slice(&o.stdout).unwrap();
+    let truth: Value = serde_json::from_slice(&std::fs::read(dir.join("truth.json")).unwrap()).unwrap();
+    let t = &truth["trials"][0];
+    assert_eq!(v["filter"]["mode"], "auto");
+    assert_eq!(v["filter"]["convention"], "winter");
+    let fc = v["filter"]["cutoffs_hz"]["elbow"]["x"].as_f64().unwrap();
+    assert!(fc > 0.5 && fc < 15.0, "{fc}");
+    // The ball is never low-passed (its flight kinks at release).
+    assert!(v["filter"]["cutoffs_hz"]["ball"]["x"].is_null());
+    let r = &v["release"];
+    assert_eq!(r["frame"], t["release_frame"]);
+    assert_eq!(r["detection"], "ball");
+    assert_eq!(r["method"], "fit");
+    // 3 mm noise: the fit recovers speed to about 1 % (see the ball crate's session test).
+    let speed = r["speed_m_per_s"].as_f64().unwrap();
+    assert!((speed - t["release_speed_m_per_s"].as_f64().unwrap()).abs() < 0.1, "{speed}");
+    for k in ["paper", "fit", "finger"] {
+        assert!(r["estimators"][k]["speed_m_per_s"].is_number(), "{k}");
+    }
+    assert_eq!(r["estimators"]["finger"]["positions"], "filtered");
+    assert_eq!(r["estimators"]["paper"]["marker"], "ball");
+    let out = &v["outcome"];
+    assert!((out["miss_m"].as_f64().unwrap() - t["miss_m"].as_f64().unwrap()).abs() < 0.1);
+    assert!(out["flight_time_s"].as_f64().unwrap() > 0.3);
+    // g fitted freely to the tracked flight: 3 mm noise over ~20 samples, within a few %.
+    assert!((out["g_fit_m_per_s2"].as_f64().unwrap() - 9.81).abs() < 0.5);
+
+    // The paper's estimator on request, at a given frame.
+    let frame = t["release_frame"].as_i64().unwrap().to_string();
+    let o =
+        kinanim(&["analyze", "--json", "--release-method", "paper", "--release-frame", &frame, file.to_str().unwrap()]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let v: Value = serde_json::from_slice(&o.stdout).unwrap();
+    assert_eq!(v["release"]["method"], "paper");
+    assert_eq!(v["release"]["detection"], "given");
+    assert_eq!(v["filter"]["mode"], "none");
+    assert_eq!(v["release"]["estimators"]["finger"]["positions"], "raw");
+}
+
+#[test]
+fn wrong_rate_trips_the_gravity_warning() {
+    let dir = scratch("gravity_warning");
+    let o = kinanim(&["synth", "--trials", "1", "--out", dir.to_str().unwrap()]);
+    assert!(o.status.success());
+    let o = kinanim(&["analyze", "--rate-hz", "60", dir.join("trial_001.csv").to_str().unwrap()]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let err = stderr(&o);
+    assert!(err.contains("warning") && err.contains("g = 39."), "{err}");
+}
+
+#[test]
+fn release_frame_outside_the_trial_is_a_usage_error() {
+    let dir = scratch("release_frame_bad");
+    let o = kinanim(&["synth", "--trials", "1", "--out", dir.to_str().unwrap()]);
+    assert!(o.status.success());
+    let o = kinanim(&["analyze", "--release-frame", "500", dir.join("trial_001.csv").to_str().unwrap()]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(stderr(&o).contains("--release-frame 500"), "{}", stderr(&o));
+    let o = kinanim(&["analyze", "--filter", "abc", dir.join("trial_001.csv").to_str().unwrap()]);
+    assert_eq!(o.status.code(), Some(2));
+}

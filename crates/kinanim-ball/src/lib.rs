@@ -155,11 +155,14 @@ fn present(p: &[f64; 2]) -> bool {
 /// Rule, robust to digitizing noise:
 /// 1. The flight is the contiguous run of ball samples that holds the largest ball–finger
 ///    distance (which must reach 10 cm, else there is no release).
-/// 2. The noise level σ is the RMS residual of a projectile (g = 9.81 m/s²) through the last
-///    third of that run (at least six samples), surely in flight.
+/// 2. The noise level σ and a first g come from a free projectile fit through the last third of
+///    that run (at least six samples), surely in flight.
 /// 3. Walking back from the end of the run, each earlier sample is predicted by a projectile
-///    fitted to the (up to 13) samples after it; the first that misses its prediction by more
-///    than 4σ (and 1 mm) is still carried by the hand. F is the earliest sample on the projectile.
+///    with that g fitted to the (up to 13) samples after it; the first that misses its
+///    prediction by more than 4σ (and 1 mm) is still carried by the hand. F is the earliest
+///    sample on the projectile. The walk is done twice, the second time with g fitted to the
+///    whole flight the first walk found, so the rule does not depend on the units or the frame
+///    rate being right (the gravity check tells those).
 /// 4. At F the ball is either still at the finger (release on the frame: R = F) or already
 ///    separated (release between frames: R = F − 1). "At the finger" means within 4σ, and at
 ///    least 1 cm, of the median distance the ball kept from the finger over the five frames
@@ -192,24 +195,38 @@ pub fn release_from_ball(ball: &[[f64; 2]], finger: &[[f64; 2]], sample_rate_hz:
         end += 1;
     }
     let t = |i: usize| i as f64 / sample_rate_hz;
-    // The noise level, from a projectile through the last third of the run (surely in flight).
+    let fit_over = |from: usize| {
+        let samples: Vec<(f64, [f64; 2])> = (from..=end).map(|i| (t(i), ball[i])).collect();
+        fit_projectile(&samples, t(end), Gravity::Free)
+    };
+    // The noise level and a first g, from the last third of the run (surely in flight).
     let run = end - start + 1;
     let tail = run.min((run / 3).max(6));
-    let tail_samples: Vec<(f64, [f64; 2])> = (end + 1 - tail..=end).map(|i| (t(i), ball[i])).collect();
-    let noise = fit_projectile(&tail_samples, t(end), Gravity::Fixed(G_M_PER_S2)).map_or(0.0, |f| f.rms_residual_m);
+    let tail_fit = fit_over(end + 1 - tail);
+    let noise = tail_fit.map_or(0.0, |f| f.rms_residual_m);
     let threshold = (4.0 * noise).max(0.001);
-    // Walk back from the last four samples of the flight.
-    let mut first = end.saturating_sub(3).max(start);
-    while first > start {
-        let later: Vec<(f64, [f64; 2])> = (first..=end.min(first + 12)).map(|i| (t(i), ball[i])).collect();
-        let Some(fit) = fit_projectile(&later, t(first - 1), Gravity::Fixed(G_M_PER_S2)) else { break };
-        let p = fit.state.position_m;
-        let q = ball[first - 1];
-        if (p[0] - q[0]).hypot(p[1] - q[1]) > threshold {
-            break;
+    let plausible = |g: f64| if g.is_finite() && g > 0.0 { g } else { G_M_PER_S2 };
+    let walk = |g: f64| {
+        let mut first = end.saturating_sub(3).max(start);
+        while first > start {
+            let later: Vec<(f64, [f64; 2])> = (first..=end.min(first + 12)).map(|i| (t(i), ball[i])).collect();
+            let Some(fit) = fit_projectile(&later, t(first - 1), Gravity::Fixed(g)) else { break };
+            let p = fit.state.position_m;
+            let q = ball[first - 1];
+            if (p[0] - q[0]).hypot(p[1] - q[1]) > threshold {
+                break;
+            }
+            first -= 1;
         }
-        first -= 1;
-    }
+        first
+    };
+    // Two passes: g from the tail, then g from the whole flight the first pass found.
+    let first_pass = walk(plausible(tail_fit.map_or(G_M_PER_S2, |f| f.g_m_per_s2)));
+    let g_flight = if end + 1 - first_pass >= 6 { fit_over(first_pass).map(|f| f.g_m_per_s2) } else { None };
+    let first = match g_flight {
+        Some(g) => walk(plausible(g)),
+        None => first_pass,
+    };
     // In hand before F: the typical ball–finger distance there.
     let before: Vec<f64> = (first.saturating_sub(5)..first).map(|i| d[i]).filter(|v| v.is_finite()).collect();
     let carried = if before.is_empty() {

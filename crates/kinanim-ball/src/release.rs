@@ -136,7 +136,9 @@ pub fn analyze_release(input: &ReleaseInput, options: &ReleaseOptions) -> Result
         (None, Some(ball)) => match release_from_ball(ball, input.finger, fs) {
             Some(i) => (i, Detection::Ball),
             None => {
-                return Err(ReleaseError::NotFound { why: "the ball never separates 10 cm from the finger".into() })
+                return Err(ReleaseError::NotFound {
+                    why: "the ball never separates 10 cm from the finger (are the units right? see --units)".into(),
+                })
             }
         },
         (None, None) => {
