@@ -357,6 +357,32 @@ fn print_summary(a: &Analysis) {
     }
     let worst = a.reconstruction.rms_m.iter().copied().filter(|e| e.is_finite()).fold(0.0, f64::max);
     println!("  reconstruction with mean segment lengths: worst marker RMS {:.4} mm", worst * 1e3);
+    let cut: Vec<f64> = a.cleaning.cutoffs.iter().flat_map(|c| c.cutoff_hz.iter().flatten().copied()).collect();
+    if let Some(conv) = a.cleaning.convention {
+        let (lo, hi) = cut.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |(l, h), &c| (l.min(c), h.max(c)));
+        println!("  filter: {} convention, cutoffs {:.2}–{:.2} Hz", conv.name(), lo, hi);
+    }
+    if !a.cleaning.filled_gaps.is_empty() || !a.cleaning.unfilled_gaps.is_empty() {
+        println!("  gaps: {} filled, {} left missing", a.cleaning.filled_gaps.len(), a.cleaning.unfilled_gaps.len());
+    }
+    if let Some(r) = &a.release {
+        println!(
+            "  release: frame {} (from {}), {}: {:.3} m/s at {:.2}°, height {:.3} m, x {:.3} m",
+            a.trial.frame_numbers[r.index],
+            r.detection.name(),
+            r.method.name(),
+            r.state.speed_m_per_s(),
+            r.state.angle_rad().to_degrees(),
+            r.state.position_m[1],
+            r.state.position_m[0]
+        );
+        if let Some(o) = r.outcome {
+            println!("  outcome: miss {:+.3} m after {:.3} s of flight", o.miss_m, o.flight_time_s);
+        }
+        if let Some(g) = &r.gravity {
+            println!("  gravity check: the tracked flight implies g = {:.2} m/s²", g.g_fit_m_per_s2);
+        }
+    }
 }
 
 fn convert(args: ConvertArgs) -> Result<()> {
