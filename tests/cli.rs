@@ -261,3 +261,44 @@ fn release_frame_outside_the_trial_is_a_usage_error() {
     let o = kinanim(&["analyze", "--filter", "abc", dir.join("trial_001.csv").to_str().unwrap()]);
     assert_eq!(o.status.code(), Some(2));
 }
+
+#[test]
+fn short_gaps_are_filled_and_long_ones_reported() {
+    let dir = scratch("gaps");
+    let o = kinanim(&["synth", "--trials", "1", "--out", dir.to_str().unwrap()]);
+    assert!(o.status.success());
+    let file = dir.join("trial_001.csv");
+    let text = std::fs::read_to_string(&file).unwrap();
+    // Blank the elbow (columns 7 and 8) in frames 10–12 (a 3-frame gap) and 20–29 (10 frames).
+    let mut out = String::new();
+    for (k, line) in text.lines().enumerate() {
+        let frame = k as i64 - 1;
+        if (10..=12).contains(&frame) || (20..=29).contains(&frame) {
+            let mut cells: Vec<&str> = line.split(',').collect();
+            cells[6] = "";
+            cells[7] = "nan";
+            out.push_str(&cells.join(","));
+        } else {
+            out.push_str(line);
+        }
+        out.push('\n');
+    }
+    let gappy = dir.join("gappy.csv");
+    std::fs::write(&gappy, out).unwrap();
+    let o = kinanim(&["analyze", "--json", "--max-gap", "5", gappy.to_str().unwrap()]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let v: Value = serde_json::from_slice(&o.stdout).unwrap();
+    let filled = v["filter"]["filled_gaps"].as_array().unwrap();
+    assert_eq!(filled.len(), 1, "{filled:?}");
+    assert_eq!((filled[0]["marker"].as_str(), filled[0]["first_frame"].as_i64(), filled[0]["frames"].as_i64()), (Some("elbow"), Some(10), Some(3)));
+    let left = v["filter"]["unfilled_gaps"].as_array().unwrap();
+    assert_eq!((left[0]["first_frame"].as_i64(), left[0]["last_frame"].as_i64()), (Some(20), Some(29)));
+    // Filled frames have angles; the long gap's frames do not.
+    let alpha = v["joints"][1]["alpha_deg"].as_array().unwrap();
+    assert!(alpha[10].is_number() && alpha[20].is_null());
+    // Without --max-gap nothing is filled.
+    let o = kinanim(&["analyze", "--json", gappy.to_str().unwrap()]);
+    let v: Value = serde_json::from_slice(&o.stdout).unwrap();
+    assert_eq!(v["filter"]["filled_gaps"].as_array().unwrap().len(), 0);
+    assert_eq!(v["filter"]["unfilled_gaps"].as_array().unwrap().len(), 2);
+}
