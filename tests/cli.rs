@@ -290,7 +290,10 @@ fn short_gaps_are_filled_and_long_ones_reported() {
     let v: Value = serde_json::from_slice(&o.stdout).unwrap();
     let filled = v["filter"]["filled_gaps"].as_array().unwrap();
     assert_eq!(filled.len(), 1, "{filled:?}");
-    assert_eq!((filled[0]["marker"].as_str(), filled[0]["first_frame"].as_i64(), filled[0]["frames"].as_i64()), (Some("elbow"), Some(10), Some(3)));
+    assert_eq!(
+        (filled[0]["marker"].as_str(), filled[0]["first_frame"].as_i64(), filled[0]["frames"].as_i64()),
+        (Some("elbow"), Some(10), Some(3))
+    );
     let left = v["filter"]["unfilled_gaps"].as_array().unwrap();
     assert_eq!((left[0]["first_frame"].as_i64(), left[0]["last_frame"].as_i64()), (Some(20), Some(29)));
     // Filled frames have angles; the long gap's frames do not.

@@ -322,3 +322,26 @@ pub mod testdata {
         eprintln!("SKIP {test}: {reason}");
     }
 }
+
+/// External tools for tests: found on PATH, or a skip (a failure under `KINANIM_REQUIRE_TOOLS=1`).
+pub mod tools {
+    use std::path::PathBuf;
+
+    /// The full path of `program` on PATH, if any.
+    pub fn find(program: &str) -> Option<PathBuf> {
+        let path = std::env::var_os("PATH")?;
+        std::env::split_paths(&path).map(|d| d.join(program)).find(|p| p.is_file())
+    }
+
+    /// The tool, or `None` after printing why the calling test skips (panics when tools are
+    /// required).
+    pub fn find_or_skip(program: &str, test: &str) -> Option<PathBuf> {
+        match find(program) {
+            Some(p) => Some(p),
+            None => {
+                super::testdata::skip_or_fail(test, &format!("{program} is not on PATH"));
+                None
+            }
+        }
+    }
+}
