@@ -9,6 +9,8 @@
 //! Files are metres, Y up, right-handed, motion in the XY plane, viewer on +Z, at the trial's
 //! frame rate; the rest pose is frame 1 (the first complete frame).
 
+pub mod asf;
+pub mod bvh;
 pub mod skeleton;
 
 pub use skeleton::{ball_track, from_kinematics, Joint, Motion, Skeleton, SkeletonError};

@@ -1,0 +1,355 @@
+//! BVH: a HIERARCHY of joints with offsets and channels, then the MOTION, one line per frame.
+//!
+//! The writer puts the skeleton's root at OFFSET 0 with six channels (its positions are the
+//! root marker's, in metres) and three rotation channels on every other joint (planar motion
+//! needs only Z, but Blender's importer rejects a joint with one); the chain's last marker is
+//! the End Site. Numbers are written with the shortest representation that reads back to the
+//! same `f64`, so a file read and written again keeps every channel exactly. The reader
+//! handles what real files do: tabs or spaces, CRLF, any channel order, `End Site`, names with
+//! colons (Mixamo).
+
+use std::fmt::Write;
+use std::path::{Path, PathBuf};
+
+use crate::Character;
+
+/// One channel of a joint.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Channel {
+    Xposition,
+    Yposition,
+    Zposition,
+    Xrotation,
+    Yrotation,
+    Zrotation,
+}
+
+impl Channel {
+    fn parse(s: &str) -> Option<Channel> {
+        Some(match s.to_ascii_lowercase().as_str() {
+            "xposition" => Channel::Xposition,
+            "yposition" => Channel::Yposition,
+            "zposition" => Channel::Zposition,
+            "xrotation" => Channel::Xrotation,
+            "yrotation" => Channel::Yrotation,
+            "zrotation" => Channel::Zrotation,
+            _ => return None,
+        })
+    }
+    pub fn name(self) -> &'static str {
+        match self {
+            Channel::Xposition => "Xposition",
+            Channel::Yposition => "Yposition",
+            Channel::Zposition => "Zposition",
+            Channel::Xrotation => "Xrotation",
+            Channel::Yrotation => "Yrotation",
+            Channel::Zrotation => "Zrotation",
+        }
+    }
+}
+
+/// A joint of a BVH hierarchy.
+#[derive(Clone, Debug, PartialEq)]
+pub struct BvhJoint {
+    pub name: String,
+    pub parent: Option<usize>,
+    pub offset: [f64; 3],
+    pub channels: Vec<Channel>,
+    /// The End Site's offset, for a joint that has one.
+    pub end_site: Option<[f64; 3]>,
+}
+
+/// A whole BVH file.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Bvh {
+    /// Joints in file order (a parent before its children).
+    pub joints: Vec<BvhJoint>,
+    pub frame_time_s: f64,
+    /// One row per frame: every joint's channels in file order.
+    pub frames: Vec<Vec<f64>>,
+}
+
+/// What is wrong with a BVH file, and where.
+#[derive(Debug, thiserror::Error, PartialEq)]
+pub enum BvhError {
+    #[error("{}:{line}:{column}: expected {expected}, found {found:?}", path.display())]
+    Syntax { path: PathBuf, line: usize, column: usize, expected: String, found: String },
+    #[error("{}: the file ends inside the {section}", path.display())]
+    Truncated { path: PathBuf, section: &'static str },
+    #[error("{}:{line}: frame {frame} has {found} values; the hierarchy has {expected} channels", path.display())]
+    FrameWidth { path: PathBuf, line: usize, frame: usize, found: usize, expected: usize },
+}
+
+/// The shortest decimal that reads back to `x`.
+fn num(x: f64) -> String {
+    if x == 0.0 {
+        "0".into()
+    } else {
+        format!("{x}")
+    }
+}
+
+impl Bvh {
+    pub fn channel_count(&self) -> usize {
+        self.joints.iter().map(|j| j.channels.len()).sum()
+    }
+
+    /// The file's text.
+    pub fn to_text(&self) -> String {
+        let mut s = String::from("HIERARCHY\n");
+        let children =
+            |p: usize| self.joints.iter().enumerate().filter(move |(_, j)| j.parent == Some(p)).map(|(i, _)| i);
+        fn write_joint(bvh: &Bvh, i: usize, depth: usize, s: &mut String, children: &dyn Fn(usize) -> Vec<usize>) {
+            let tab = "\t".repeat(depth);
+            let j = &bvh.joints[i];
+            let kind = if j.parent.is_none() { "ROOT" } else { "JOINT" };
+            let _ = writeln!(s, "{tab}{kind} {}", j.name);
+            let _ = writeln!(s, "{tab}{{");
+            let o = j.offset;
+            let _ = writeln!(s, "{tab}\tOFFSET {} {} {}", num(o[0]), num(o[1]), num(o[2]));
+            let names: Vec<&str> = j.channels.iter().map(|c| c.name()).collect();
+            let _ = writeln!(s, "{tab}\tCHANNELS {} {}", names.len(), names.join(" "));
+            for c in children(i) {
+                write_joint(bvh, c, depth + 1, s, children);
+            }
+            if let Some(e) = j.end_site {
+                let _ = writeln!(s, "{tab}\tEnd Site");
+                let _ = writeln!(s, "{tab}\t{{");
+                let _ = writeln!(s, "{tab}\t\tOFFSET {} {} {}", num(e[0]), num(e[1]), num(e[2]));
+                let _ = writeln!(s, "{tab}\t}}");
+            }
+            let _ = writeln!(s, "{tab}}}");
+        }
+        let kids = |p: usize| children(p).collect::<Vec<_>>();
+        for (i, j) in self.joints.iter().enumerate() {
+            if j.parent.is_none() {
+                write_joint(self, i, 0, &mut s, &kids);
+            }
+        }
+        let _ = writeln!(s, "MOTION\nFrames: {}\nFrame Time: {}", self.frames.len(), num(self.frame_time_s));
+        for row in &self.frames {
+            let cells: Vec<String> = row.iter().map(|v| num(*v)).collect();
+            s.push_str(&cells.join(" "));
+            s.push('\n');
+        }
+        s
+    }
+
+    /// Parses a BVH file's text.
+    pub fn parse(path: &Path, text: &str) -> Result<Bvh, BvhError> {
+        let mut tokens = Tokens::new(path, text);
+        tokens.expect_word("HIERARCHY")?;
+        let mut joints: Vec<BvhJoint> = Vec::new();
+        let mut stack: Vec<usize> = Vec::new();
+        // The hierarchy: ROOT/JOINT name { OFFSET … CHANNELS n … (JOINT …)* (End Site { OFFSET … })? }
+        loop {
+            let (word, line, column) = tokens.next_or("the hierarchy")?;
+            match word.to_ascii_uppercase().as_str() {
+                "ROOT" | "JOINT" => {
+                    if (word.eq_ignore_ascii_case("ROOT")) != stack.is_empty() {
+                        return Err(tokens.syntax(line, column, "ROOT only at the top and JOINT inside a joint", word));
+                    }
+                    let name = tokens.rest_of_line();
+                    if name.is_empty() {
+                        return Err(tokens.syntax(line, column, "a joint name", ""));
+                    }
+                    tokens.expect_word("{")?;
+                    tokens.expect_word("OFFSET")?;
+                    let offset = [tokens.number()?, tokens.number()?, tokens.number()?];
+                    tokens.expect_word("CHANNELS")?;
+                    let (n_text, l, c) = tokens.next_or("the hierarchy")?;
+                    let n: usize = n_text
+                        .parse()
+                        .ok()
+                        .filter(|n| *n <= 6)
+                        .ok_or_else(|| tokens.syntax(l, c, "a channel count from 0 to 6", n_text))?;
+                    let mut channels = Vec::with_capacity(n);
+                    for _ in 0..n {
+                        let (ch, l, c) = tokens.next_or("the hierarchy")?;
+                        channels.push(
+                            Channel::parse(ch)
+                                .ok_or_else(|| tokens.syntax(l, c, "a channel name (Xposition … Zrotation)", ch))?,
+                        );
+                    }
+                    joints.push(BvhJoint { name, parent: stack.last().copied(), offset, channels, end_site: None });
+                    stack.push(joints.len() - 1);
+                }
+                "END" => {
+                    tokens.expect_word("Site")?;
+                    tokens.expect_word("{")?;
+                    tokens.expect_word("OFFSET")?;
+                    let offset = [tokens.number()?, tokens.number()?, tokens.number()?];
+                    tokens.expect_word("}")?;
+                    let Some(&j) = stack.last() else {
+                        return Err(tokens.syntax(line, column, "End Site inside a joint", word));
+                    };
+                    joints[j].end_site = Some(offset);
+                }
+                "}" => {
+                    if stack.pop().is_none() {
+                        return Err(tokens.syntax(line, column, "MOTION or a joint", word));
+                    }
+                }
+                "MOTION" if stack.is_empty() && !joints.is_empty() => break,
+                _ => return Err(tokens.syntax(line, column, "JOINT, End Site or }", word)),
+            }
+        }
+        tokens.expect_word("Frames:")?;
+        let (n_text, l, c) = tokens.next_or("the motion header")?;
+        let n_frames: usize = n_text.parse().map_err(|_| tokens.syntax(l, c, "a frame count", n_text))?;
+        tokens.expect_word("Frame")?;
+        tokens.expect_word("Time:")?;
+        let frame_time_s = tokens.number()?;
+        let width: usize = joints.iter().map(|j| j.channels.len()).sum();
+        // Frame lines: the rest of the text, one frame per non-empty line. Never trust the header
+        // count for memory: grow as lines come.
+        let mut frames = Vec::new();
+        for (k, (line_no, line)) in tokens.remaining_lines().into_iter().enumerate() {
+            let mut row = Vec::with_capacity(width);
+            for (col, cell) in cells(line) {
+                row.push(cell.parse::<f64>().ok().filter(|v| v.is_finite()).ok_or_else(|| BvhError::Syntax {
+                    path: path.to_path_buf(),
+                    line: line_no,
+                    column: col,
+                    expected: "a number".into(),
+                    found: cell.to_string(),
+                })?);
+            }
+            if row.len() != width {
+                return Err(BvhError::FrameWidth {
+                    path: path.to_path_buf(),
+                    line: line_no,
+                    frame: k + 1,
+                    found: row.len(),
+                    expected: width,
+                });
+            }
+            frames.push(row);
+        }
+        if frames.len() != n_frames {
+            return Err(BvhError::Truncated {
+                path: path.to_path_buf(),
+                section: "motion (fewer frames than Frames: says)",
+            });
+        }
+        Ok(Bvh { joints, frame_time_s, frames })
+    }
+}
+
+/// Whitespace-separated cells of a line with their 1-based character columns.
+fn cells(line: &str) -> Vec<(usize, &str)> {
+    let mut out = Vec::new();
+    let mut start: Option<usize> = None;
+    for (i, ch) in line.char_indices() {
+        if ch.is_whitespace() {
+            if let Some(s) = start.take() {
+                out.push((line[..s].chars().count() + 1, &line[s..i]));
+            }
+        } else if start.is_none() {
+            start = Some(i);
+        }
+    }
+    if let Some(s) = start {
+        out.push((line[..s].chars().count() + 1, &line[s..]));
+    }
+    out
+}
+
+/// A token stream over lines, remembering where each token is.
+struct Tokens<'a> {
+    path: &'a Path,
+    lines: Vec<(usize, &'a str)>,
+    line: usize,
+    cells: Vec<(usize, &'a str)>,
+    cell: usize,
+}
+
+impl<'a> Tokens<'a> {
+    fn new(path: &'a Path, text: &'a str) -> Tokens<'a> {
+        let lines = text.lines().enumerate().map(|(i, l)| (i + 1, l.trim_end_matches('\r'))).collect();
+        Tokens { path, lines, line: 0, cells: Vec::new(), cell: 0 }
+    }
+
+    fn syntax(&self, line: usize, column: usize, expected: &str, found: &str) -> BvhError {
+        BvhError::Syntax { path: self.path.to_path_buf(), line, column, expected: expected.into(), found: found.into() }
+    }
+
+    fn next(&mut self) -> Option<(&'a str, usize, usize)> {
+        while self.cell >= self.cells.len() {
+            let (_, l) = *self.lines.get(self.line)?;
+            self.cells = cells(l);
+            self.cell = 0;
+            self.line += 1;
+        }
+        let (col, tok) = self.cells[self.cell];
+        self.cell += 1;
+        Some((tok, self.lines[self.line - 1].0, col))
+    }
+
+    fn next_or(&mut self, section: &'static str) -> Result<(&'a str, usize, usize), BvhError> {
+        self.next().ok_or(BvhError::Truncated { path: self.path.to_path_buf(), section })
+    }
+
+    fn expect_word(&mut self, word: &str) -> Result<(), BvhError> {
+        let (tok, line, column) = self.next_or("the hierarchy")?;
+        if tok.eq_ignore_ascii_case(word) {
+            Ok(())
+        } else {
+            Err(self.syntax(line, column, word, tok))
+        }
+    }
+
+    fn number(&mut self) -> Result<f64, BvhError> {
+        let (tok, line, column) = self.next_or("the hierarchy")?;
+        tok.parse::<f64>().ok().filter(|v| v.is_finite()).ok_or_else(|| self.syntax(line, column, "a number", tok))
+    }
+
+    /// The rest of the current line as one string (a joint name may hold spaces).
+    fn rest_of_line(&mut self) -> String {
+        let rest: Vec<&str> = self.cells[self.cell..].iter().map(|c| c.1).collect();
+        self.cell = self.cells.len();
+        rest.join(" ")
+    }
+
+    /// The lines after the current one that hold anything, with their numbers.
+    fn remaining_lines(&mut self) -> Vec<(usize, &'a str)> {
+        let rest = self.lines[self.line..].iter().filter(|(_, l)| !l.trim().is_empty()).copied().collect();
+        self.line = self.lines.len();
+        rest
+    }
+}
+
+/// The BVH of one character: root with six channels, three rotations on each other joint, the
+/// last marker as End Site. Rotations in degrees about Z (X and Y are zero).
+pub fn from_character(c: &Character) -> Bvh {
+    let sk = &c.skeleton;
+    let m = &c.motion;
+    let last = sk.joints.len() - 1;
+    let rot = [Channel::Zrotation, Channel::Xrotation, Channel::Yrotation];
+    let joints = sk.joints[..last]
+        .iter()
+        .enumerate()
+        .map(|(k, j)| BvhJoint {
+            name: j.name.clone(),
+            parent: k.checked_sub(1),
+            offset: j.rest_offset_m,
+            channels: if k == 0 {
+                [Channel::Xposition, Channel::Yposition, Channel::Zposition].into_iter().chain(rot).collect()
+            } else {
+                rot.to_vec()
+            },
+            end_site: (k == last - 1).then(|| sk.joints[last].rest_offset_m),
+        })
+        .collect();
+    let frames = (0..m.n_frames())
+        .map(|i| {
+            let mut row = Vec::with_capacity(6 + 3 * (last - 1));
+            row.extend_from_slice(&m.root_m[i]);
+            for r in &m.rotation_rad {
+                row.extend_from_slice(&[r[i].to_degrees(), 0.0, 0.0]);
+            }
+            row
+        })
+        .collect();
+    Bvh { joints, frame_time_s: 1.0 / m.sample_rate_hz, frames }
+}
