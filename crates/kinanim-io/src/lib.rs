@@ -10,6 +10,7 @@ use std::path::{Path, PathBuf};
 use kinanim_core::{LengthUnit, Trial};
 
 pub mod c3d;
+pub mod c3d_write;
 pub mod csv;
 mod lines;
 pub mod text;
@@ -54,7 +55,7 @@ pub enum ReadError {
 pub enum WriteError {
     #[error("{}: cannot write: {source}", path.display())]
     Io { path: PathBuf, source: std::io::Error },
-    #[error("{}: unknown output format {extension:?}; expected .csv or .trc", path.display())]
+    #[error("{}: unknown output format {extension:?}; expected .csv, .trc or .c3d", path.display())]
     UnknownFormat { path: PathBuf, extension: String },
     #[error("{}: {format} cannot hold {what}", path.display())]
     Unsupported { path: PathBuf, format: &'static str, what: String },
@@ -106,10 +107,19 @@ pub fn read_trial(path: &Path, options: &ReadOptions) -> Result<Trial, ReadError
     }
 }
 
-/// Writes a trial, the format chosen by extension (`.csv` or `.trc`).
+/// Writes a trial, the format chosen by extension (`.csv`, `.trc` or `.c3d`). A trial C3D cannot
+/// hold ([`c3d_write::check`]) is [`WriteError::Unsupported`].
 pub fn write_trial(path: &Path, trial: &Trial) -> Result<(), WriteError> {
     let bytes = match Format::from_path(path) {
         Some(Format::Csv) => csv::to_bytes(trial),
+        Some(Format::C3d) => {
+            c3d_write::check(trial).map_err(|what| WriteError::Unsupported {
+                path: path.to_path_buf(),
+                format: "C3D",
+                what,
+            })?;
+            c3d_write::to_bytes(trial)
+        }
         Some(Format::Trc) => {
             let name = path.file_name().and_then(|n| n.to_str()).unwrap_or(trc::DEFAULT_FILE_NAME);
             trc::to_bytes_named(trial, LengthUnit::Metre, name)
