@@ -39,6 +39,8 @@ pub struct Analysis {
     pub kinematics: Kinematics,
     pub reconstruction: Reconstruction,
     pub release: Option<ReleaseAnalysis>,
+    /// The tracked ball in the picture plane, when the trial has one.
+    pub ball_m: Option<Vec<[f64; 2]>>,
     pub release_options: ReleaseOptions,
     pub release_warnings: Vec<String>,
 }
@@ -124,6 +126,7 @@ pub fn analyze_trial(path: &Path, mut trial: Trial, settings: &AnalyzeSettings) 
         kinematics,
         reconstruction,
         release,
+        ball_m,
         release_options: settings.release.options,
         release_warnings,
     })
@@ -416,6 +419,39 @@ impl Analysis {
             outcome,
             warnings: self.warnings(),
         }
+    }
+
+    /// The animation character of this trial: skeleton, motion, the ball's path, the markers.
+    pub fn character(&self) -> Result<kinanim_export::Character, InputError> {
+        let k = &self.kinematics;
+        let (skeleton, motion) = kinanim_export::from_kinematics(k, self.trial.sample_rate_hz)
+            .map_err(|e| InputError::Usage { path: self.path.clone(), message: e.to_string() })?;
+        let finger = k.points_m.last().map(Vec::as_slice).unwrap_or(&[]);
+        let ball_m = self.release.as_ref().map(|r| {
+            kinanim_export::ball_track(
+                finger,
+                self.ball_m.as_deref(),
+                r.index,
+                &r.state,
+                self.trial.sample_rate_hz,
+                &self.release_options.target,
+            )
+        });
+        let markers_m = k
+            .points_m
+            .iter()
+            .zip(&skeleton.joints)
+            .map(|(pts, j)| (j.name.clone(), pts.iter().map(|p| [p[0], p[1], 0.0]).collect()))
+            .collect();
+        let name = self.path.file_stem().and_then(|s| s.to_str()).unwrap_or("trial").to_string();
+        Ok(kinanim_export::Character {
+            name,
+            skeleton,
+            motion,
+            ball_m,
+            release_index: self.release.as_ref().map(|r| r.index),
+            markers_m,
+        })
     }
 
     /// Per-frame angles as CSV: `frame,time_s,<joint>_alpha_deg,<joint>_theta_deg,…,root_rotation_deg`.

@@ -29,7 +29,10 @@ pub struct Cli {
 pub enum Command {
     /// Planar kinematics of trials: segment lengths, signed joint angles, rotations, root motion.
     Analyze(AnalyzeArgs),
-    /// Convert a trial between formats (by extension: .csv .txt .trc .c3d in; .csv .trc out).
+    /// Animation files: BVH, ASF+AMC, glTF binary (skinned arm, ball, target), or the processed
+    /// markers as C3D or TRC.
+    Export(ExportArgs),
+    /// Convert a trial between formats (by extension: .csv .txt .trc .c3d in; .csv .trc .c3d out).
     Convert(ConvertArgs),
     /// Write a synthetic practice session of underhand throws, with ground truth.
     Synth(SynthArgs),
@@ -52,6 +55,72 @@ pub struct AnalyzeArgs {
     /// Trial files (.csv .txt .trc .c3d) or folders of them.
     #[arg(required = true, value_name = "FILE|DIR")]
     pub inputs: Vec<PathBuf>,
+    #[command(flatten)]
+    pub analysis: AnalysisArgs,
+    /// Write `<name>.json` and `<name>.angles.csv` per trial into this folder.
+    #[arg(long, value_name = "DIR")]
+    pub out: Option<PathBuf>,
+    /// Print the analysis as JSON (one object, or an array for several files).
+    #[arg(long)]
+    pub json: bool,
+}
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
+pub enum ExportFormat {
+    Bvh,
+    Asf,
+    Glb,
+    C3d,
+    Trc,
+}
+
+impl ExportFormat {
+    fn extension(self) -> &'static str {
+        match self {
+            ExportFormat::Bvh => "bvh",
+            ExportFormat::Asf => "asf",
+            ExportFormat::Glb => "glb",
+            ExportFormat::C3d => "c3d",
+            ExportFormat::Trc => "trc",
+        }
+    }
+}
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
+pub enum LayoutArg {
+    /// One character, one animation clip per trial.
+    Clips,
+    /// Every trial's character on one spot, playing together.
+    Overlay,
+    /// Every trial's character in its own lane, in a row along z.
+    SideBySide,
+}
+
+#[derive(Args, Debug)]
+pub struct ExportArgs {
+    /// Trial files (.csv .txt .trc .c3d) or folders of them.
+    #[arg(required = true, value_name = "FILE|DIR")]
+    pub inputs: Vec<PathBuf>,
+    /// What to write.
+    #[arg(long, value_enum)]
+    pub format: ExportFormat,
+    /// Output: a file (one input, or .glb holding every trial) or a folder (one file per trial).
+    /// Default: the current folder, files named after the inputs (`kinanim.glb` for several).
+    #[arg(long, value_name = "PATH")]
+    pub out: Option<PathBuf>,
+    /// How several trials share one .glb.
+    #[arg(long, value_enum, default_value = "overlay")]
+    pub layout: LayoutArg,
+    /// Also put a small sphere on every marker of the model (.glb).
+    #[arg(long)]
+    pub markers: bool,
+    #[command(flatten)]
+    pub analysis: AnalysisArgs,
+}
+
+/// The analysis options shared by `analyze` and `export`.
+#[derive(Args, Debug)]
+pub struct AnalysisArgs {
     /// Marker model: `arm5` (hip → shoulder → elbow → wrist → finger) or a TOML model file.
     #[arg(long, default_value = "arm5", value_name = "arm5|PATH")]
     pub model: String,
@@ -68,12 +137,18 @@ pub struct AnalyzeArgs {
     pub clean: CleanArgs,
     #[command(flatten)]
     pub release: ReleaseArgs,
-    /// Write `<name>.json` and `<name>.angles.csv` per trial into this folder.
-    #[arg(long, value_name = "DIR")]
-    pub out: Option<PathBuf>,
-    /// Print the analysis as JSON (one object, or an array for several files).
-    #[arg(long)]
-    pub json: bool,
+}
+
+impl AnalysisArgs {
+    fn settings(&self) -> Result<AnalyzeSettings> {
+        Ok(AnalyzeSettings {
+            read: self.read.options()?,
+            model: Model::load(&self.model)?,
+            kinematics: Options { plane: self.plane, flip_x: self.flip_x },
+            cleaning: self.clean.cleaning(),
+            release: self.release.settings(),
+        })
+    }
 }
 
 #[derive(Args, Debug, Clone)]
@@ -175,7 +250,7 @@ fn parse_xy(s: &str) -> Result<[f64; 2], String> {
 pub struct ConvertArgs {
     /// Input trial (.csv .txt .trc .c3d).
     pub input: PathBuf,
-    /// Output trial (.csv or .trc).
+    /// Output trial (.csv, .trc or .c3d).
     pub output: PathBuf,
     #[command(flatten)]
     pub read: ReadArgs,
@@ -241,6 +316,7 @@ pub fn is_input_error(e: &anyhow::Error) -> bool {
 pub fn run(cli: Cli) -> Result<()> {
     match cli.command {
         Command::Analyze(a) => analyze(a),
+        Command::Export(e) => export(e),
         Command::Convert(c) => convert(c),
         Command::Synth(s) => synth(s),
         Command::Demo(d) => demo(d),
@@ -284,13 +360,7 @@ fn write_json(path: &Path, value: &impl serde::Serialize) -> Result<()> {
 }
 
 fn analyze(args: AnalyzeArgs) -> Result<()> {
-    let settings = AnalyzeSettings {
-        read: args.read.options()?,
-        model: Model::load(&args.model)?,
-        kinematics: Options { plane: args.plane, flip_x: args.flip_x },
-        cleaning: args.clean.cleaning(),
-        release: args.release.settings(),
-    };
+    let settings = args.analysis.settings()?;
     let files = expand_inputs(&args.inputs)?;
     // Everything is computed before anything is written: a bad file leaves no partial output.
     let analyses: Vec<Analysis> = files.iter().map(|f| analyze_file(f, &settings)).collect::<Result<_, _>>()?;
@@ -385,6 +455,106 @@ fn print_summary(a: &Analysis) {
     }
 }
 
+fn glb_options(layout: LayoutArg, markers: bool, target: Target) -> kinanim_export::gltf::GlbOptions {
+    kinanim_export::gltf::GlbOptions {
+        layout: match layout {
+            LayoutArg::Clips => kinanim_export::gltf::Layout::Clips,
+            LayoutArg::Overlay => kinanim_export::gltf::Layout::Overlay,
+            LayoutArg::SideBySide => kinanim_export::gltf::Layout::SideBySide,
+        },
+        markers,
+        target: Some(target),
+        ..kinanim_export::gltf::GlbOptions::default()
+    }
+}
+
+fn export(args: ExportArgs) -> Result<()> {
+    let settings = args.analysis.settings()?;
+    let files = expand_inputs(&args.inputs)?;
+    let analyses: Vec<Analysis> = files.iter().map(|f| analyze_file(f, &settings)).collect::<Result<_, _>>()?;
+    for a in &analyses {
+        for w in a.warnings() {
+            eprintln!("kinanim: warning: {}: {w}", a.path.display());
+        }
+    }
+    let ext = args.format.extension();
+    // Where each output goes: a named file for one output, else a folder.
+    let single_output = args.format == ExportFormat::Glb || analyses.len() == 1;
+    let out_is_file = args.out.as_ref().is_some_and(|o| {
+        single_output && o.extension().and_then(|e| e.to_str()).is_some_and(|e| e.eq_ignore_ascii_case(ext))
+    });
+    let folder = match (&args.out, out_is_file) {
+        (Some(o), false) => o.clone(),
+        (Some(o), true) => o.parent().map(Path::to_path_buf).unwrap_or_default(),
+        (None, _) => PathBuf::from("."),
+    };
+    if !folder.as_os_str().is_empty() {
+        std::fs::create_dir_all(&folder).with_context(|| format!("{}: cannot create folder", folder.display()))?;
+    }
+    let named = |stem: &str, e: &str| -> PathBuf {
+        match (&args.out, out_is_file) {
+            (Some(o), true) if e == ext => o.clone(),
+            (Some(o), true) => o.with_extension(e),
+            _ => folder.join(format!("{stem}.{e}")),
+        }
+    };
+    // Everything is built before anything is written.
+    let mut outputs: Vec<(PathBuf, Vec<u8>)> = Vec::new();
+    match args.format {
+        ExportFormat::Glb => {
+            let characters: Vec<_> = analyses.iter().map(|a| a.character()).collect::<Result<_, _>>()?;
+            let target = settings.release.options.target;
+            let bytes = kinanim_export::gltf::to_glb(&characters, &glb_options(args.layout, args.markers, target))?;
+            let stem = if analyses.len() == 1 { stem(&analyses[0].path) } else { "kinanim".to_string() };
+            outputs.push((named(&stem, "glb"), bytes));
+        }
+        ExportFormat::Bvh => {
+            for a in &analyses {
+                outputs.push((
+                    named(&stem(&a.path), "bvh"),
+                    kinanim_export::bvh::from_character(&a.character()?).to_text().into_bytes(),
+                ));
+            }
+        }
+        ExportFormat::Asf => {
+            for a in &analyses {
+                let s = stem(&a.path);
+                let asf_path = named(&s, "asf");
+                let asf_name = asf_path.file_name().and_then(|n| n.to_str()).unwrap_or("trial.asf").to_string();
+                let (asf, amc) =
+                    kinanim_export::asf::from_character(&a.character()?, &asf_name, a.trial.sample_rate_hz);
+                outputs.push((asf_path.clone(), asf.into_bytes()));
+                outputs.push((asf_path.with_extension("amc"), amc.into_bytes()));
+            }
+        }
+        ExportFormat::C3d | ExportFormat::Trc => {
+            for a in &analyses {
+                let path = named(&stem(&a.path), ext);
+                let bytes =
+                    match args.format {
+                        ExportFormat::C3d => {
+                            kinanim_io::c3d_write::check(&a.trial).map_err(|what| {
+                                kinanim_io::WriteError::Unsupported { path: path.clone(), format: "C3D", what }
+                            })?;
+                            kinanim_io::c3d_write::to_bytes(&a.trial)
+                        }
+                        _ => kinanim_io::trc::to_bytes_named(
+                            &a.trial,
+                            LengthUnit::Metre,
+                            path.file_name().and_then(|n| n.to_str()).unwrap_or("kinanim.trc"),
+                        ),
+                    };
+                outputs.push((path, bytes));
+            }
+        }
+    }
+    for (path, bytes) in &outputs {
+        kinanim_io::write_atomic(path, bytes)?;
+        println!("wrote {}", path.display());
+    }
+    Ok(())
+}
+
 fn convert(args: ConvertArgs) -> Result<()> {
     let trial = kinanim_io::read_trial(&args.input, &args.read.options()?)?;
     for w in &trial.warnings {
@@ -475,6 +645,8 @@ fn demo(args: DemoArgs) -> Result<()> {
     let mut frame_hits = 0usize;
     let mut cutoffs: Vec<f64> = Vec::new();
     let blocks = throws.len().div_ceil(30);
+    // The first and the last throw go into an animation together.
+    let mut early_late: Vec<kinanim_export::Character> = Vec::new();
     let mut block_miss: Vec<Vec<f64>> = vec![Vec::new(); blocks];
     for (t, p) in throws.iter().zip(&paths) {
         // Analyze what was written, as a user would.
@@ -511,6 +683,9 @@ fn demo(args: DemoArgs) -> Result<()> {
                 est[k][2].add(st.position_m[1] - tt.release_height_m);
             }
         }
+        if tt.trial == 1 || tt.trial == throws.len() {
+            early_late.push(a.character()?);
+        }
         let miss = r.outcome.map_or(f64::NAN, |o| o.miss_m);
         block_miss[(tt.block - 1).min(blocks - 1)].push(miss);
         let g = r.gravity.as_ref().map_or(f64::NAN, |g| g.g_fit_m_per_s2);
@@ -538,6 +713,9 @@ fn demo(args: DemoArgs) -> Result<()> {
         ));
     }
     kinanim_io::write_atomic(&args.out.join("summary.csv"), summary.as_bytes())?;
+    let glb_path = args.out.join("early_late.glb");
+    let glb = kinanim_export::gltf::to_glb(&early_late, &glb_options(LayoutArg::Overlay, false, Target::default()))?;
+    kinanim_io::write_atomic(&glb_path, &glb)?;
     let n = throws.len() as f64;
     let truth_lengths = throws[0].truth.segment_lengths_m;
     cutoffs.sort_by(f64::total_cmp);
@@ -589,6 +767,11 @@ fn demo(args: DemoArgs) -> Result<()> {
     println!("  {}  ({} trials as CSV, truth.json)", session_dir.display(), throws.len());
     println!("  {}  (per-trial .json and .angles.csv)", kin_dir.display());
     println!("  {}", args.out.join("summary.csv").display());
+    println!(
+        "  {}  (throws 1 and {} overlaid: skinned arm, ball, target; open in Blender or any glTF viewer)",
+        glb_path.display(),
+        throws.len()
+    );
     println!("done in {:.2} s", start.elapsed().as_secs_f64());
     Ok(())
 }

@@ -305,3 +305,108 @@ fn short_gaps_are_filled_and_long_ones_reported() {
     assert_eq!(v["filter"]["filled_gaps"].as_array().unwrap().len(), 0);
     assert_eq!(v["filter"]["unfilled_gaps"].as_array().unwrap().len(), 2);
 }
+
+#[test]
+fn export_writes_every_format() {
+    let dir = scratch("export_formats");
+    let o = kinanim(&["synth", "--trials", "2", "--out", dir.to_str().unwrap()]);
+    assert!(o.status.success());
+    let t1 = dir.join("trial_001.csv");
+    let out = dir.join("out");
+    for format in ["bvh", "asf", "c3d", "trc"] {
+        let o = kinanim(&[
+            "export",
+            t1.to_str().unwrap(),
+            "--format",
+            format,
+            "--filter",
+            "auto",
+            "--out",
+            out.to_str().unwrap(),
+        ]);
+        assert!(o.status.success(), "{format}: {}", stderr(&o));
+        assert!(out.join(format!("trial_001.{format}")).is_file(), "{format}");
+    }
+    assert!(out.join("trial_001.amc").is_file());
+    let bvh = std::fs::read_to_string(out.join("trial_001.bvh")).unwrap();
+    assert!(bvh.starts_with("HIERARCHY\nROOT hip\n"));
+    // A named output file, and one .glb holding both trials.
+    let glb = dir.join("both.glb");
+    let o = kinanim(&[
+        "export",
+        dir.to_str().unwrap(),
+        "--format",
+        "glb",
+        "--layout",
+        "side-by-side",
+        "--markers",
+        "--out",
+        glb.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let bytes = std::fs::read(&glb).unwrap();
+    assert_eq!(&bytes[..4], b"glTF");
+    // The processed markers read back: C3D through our reader keeps names and frames.
+    let o = kinanim(&["analyze", "--json", out.join("trial_001.c3d").to_str().unwrap()]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let v: Value = serde_json::from_slice(&o.stdout).unwrap();
+    assert_eq!(v["frames"], 72);
+    assert_eq!(v["markers"].as_array().unwrap().len(), 6);
+}
+
+#[test]
+fn export_of_a_bad_file_writes_nothing() {
+    let dir = scratch("export_bad");
+    let bad = dir.join("bad.csv");
+    std::fs::write(&bad, "frame,time_s,hip_x,hip_y\n1,0,abc,1\n").unwrap();
+    let out = dir.join("out");
+    let o = kinanim(&["export", bad.to_str().unwrap(), "--format", "bvh", "--out", out.to_str().unwrap()]);
+    assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
+    assert!(!out.exists() || std::fs::read_dir(&out).unwrap().next().is_none());
+}
+
+/// Runs the Khronos glTF validator on files the binary wrote (0 errors, 0 warnings).
+fn validate_glb(test: &str, files: &[PathBuf]) {
+    let Some(node) = kinanim_core::tools::find_or_skip("node", test) else { return };
+    let js = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/js");
+    if !js.join("node_modules/gltf-validator").is_dir() {
+        kinanim_core::testdata::skip_or_fail(
+            test,
+            "tests/js/node_modules/gltf-validator is missing (npm ci in tests/js)",
+        );
+        return;
+    }
+    let o = Command::new(node).arg(js.join("validate.mjs")).args(files).output().unwrap();
+    assert!(o.status.success(), "validator: {}{}", String::from_utf8_lossy(&o.stdout), stderr(&o));
+}
+
+#[test]
+fn glb_files_the_binary_writes_pass_the_khronos_validator() {
+    let dir = scratch("glb_validate");
+    let o = kinanim(&["synth", "--trials", "3", "--out", dir.to_str().unwrap()]);
+    assert!(o.status.success());
+    let mut files = Vec::new();
+    for layout in ["clips", "overlay", "side-by-side"] {
+        let glb = dir.join(format!("{layout}.glb"));
+        let o = kinanim(&[
+            "export",
+            dir.to_str().unwrap(),
+            "--format",
+            "glb",
+            "--layout",
+            layout,
+            "--markers",
+            "--filter",
+            "auto",
+            "--out",
+            glb.to_str().unwrap(),
+        ]);
+        assert!(o.status.success(), "{layout}: {}", stderr(&o));
+        files.push(glb);
+    }
+    let demo = dir.join("demo");
+    let o = kinanim(&["demo", "--out", demo.to_str().unwrap()]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    files.push(demo.join("early_late.glb"));
+    validate_glb("glb_files_the_binary_writes_pass_the_khronos_validator", &files);
+}
