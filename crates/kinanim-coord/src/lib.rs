@@ -1,0 +1,417 @@
+//! Coordination of release variables across throws: how a thrower's release speed, angle and
+//! height are combined so that their errors cancel at the target.
+//!
+//! Kudo's ICRV (Index of Coordination for Release Variables) measures that compensation. Its
+//! published formula could not be found, so this crate implements the covariation-by-
+//! randomization index the ICRV belongs to (the randomization method of Müller & Sternad 2003,
+//! *Biol. Cybern.* 89:22–33): the miss variance that the same release values would give if they
+//! were combined at random, over the miss variance of the throws as they were. Next to it are
+//! the TNC costs and the UCM variance ratio, computed on the same execution space.
+//!
+//! # Definitions
+//!
+//! **Execution space.** x = (speed v m/s, angle θ rad, height h m) of each throw. The result
+//! function miss(x) is the signed miss of the ballistic projectile released at (x_R, h) with
+//! speed v at angle θ at the target ([`kinanim_ball::outcome`] with the [`Target`]; g = 9.81
+//! m/s²), with the release x_R held fixed at a given value (the block's or the session's mean
+//! release x): [`Ballistic`]`{ release_x_m, target }`, a [`ResultFunction`]. A throw that never
+//! reaches the target's plane has a NaN miss. [`Linear`] (miss = w·x + offset) is the test
+//! function with known answers.
+//!
+//! **ICRV of a block** ([`icrv`]). actual = population variance of miss(xᵢ) over the block's n
+//! trials. Surrogate: permute each variable independently across the block's trials (K
+//! permutations, default 1000; Fisher–Yates driven by xoshiro256++ seeded through SplitMix64, see
+//! [`rng`]), and compute the population variance of the miss of each surrogate block.
+//! - index = mean surrogate variance / actual variance (> 1: compensating covariation; ≈ 1: the
+//!   variables are combined as if independent; < 1: their errors add up);
+//! - p_value = (1 + #{surrogate variance ≤ actual variance}) / (K + 1): one-sided, small when
+//!   the actual variance is unusually small for the release values' random recombinations;
+//! - surrogate_ratio_quantiles = the 2.5 % and 97.5 % quantiles of (surrogate variance / actual
+//!   variance) over the K surrogates (linear interpolation between order statistics, R's type
+//!   7). Under the null of no covariation the actual block is one more draw from the surrogate
+//!   distribution, so the ratio 1 lies inside this interval with probability ≈ 95 %; a lower
+//!   quantile above 1 means compensation at the 2.5 % level.
+//!
+//! **TNC** ([`tnc`]; Müller & Sternad 2004, costs as in Cohen & Sternad 2009). Performance
+//! P = mean |miss| over the block (metres).
+//! - Tolerance cost T = P(actual) − min over rigid shifts of the cloud (add the same Δ to every
+//!   trial's x) of P(shifted). The search: a coarse grid of 41³ shifts over ±3 SD of each
+//!   variable around the data (step 0.15 SD, Δ = 0 included), plus one extra candidate, the
+//!   linearised shift that puts the block mean on the solution manifold (the minimum-norm Δ in
+//!   SD units, from the gradient at the mean); then, from the best of these, a pattern search
+//!   on ever finer grids: the 3³ stencil of ± one step in each variable, moving to the best
+//!   neighbour while one improves and halving the step when none does, down to 0.15·2⁻²⁰ SD
+//!   (≈ 1.4·10⁻⁷ SD), at most 10 000 moves. A candidate replaces the best so far only when it
+//!   lowers Σ|miss| by more than a relative 10⁻¹², so rounding cannot make the search drift
+//!   along the manifold. The stencil may walk outside the coarse box, so a
+//!   tight cloud far from the manifold still finds it. A shift whose throws do not all reach
+//!   the target's plane is not a candidate.
+//! - Noise cost N = P(actual) − min over shrink factors s ∈ [0, 1] (xᵢ → mean + s·(xᵢ − mean)) of
+//!   P(shrunk). The search: s on a grid of 101 values (step 0.01), then 101 values on
+//!   [s* − 0.01, s* + 0.01] ∩ [0, 1] around the best s* (step ≤ 0.0002), with the same
+//!   acceptance rule.
+//! - Covariation cost C = P(actual) − P(after pairwise swaps): repeatedly swap one variable's
+//!   values between two trials when it lowers the sum of |miss| (by more than a relative 10⁻¹²),
+//!   until no swap does. Deterministic order: sweeps over variable (v, θ, h), then trial i, then
+//!   trial j > i, a swap taking effect at once; at most 1000 sweeps. This is a greedy, local
+//!   optimum of the pairing.
+//! - All costs ≥ 0: each search starts from the actual cloud (Δ = 0, s = 1, no swap) and keeps
+//!   only improvements, so a cost could come out negative by rounding alone; any such tiny
+//!   negative is clamped to 0.
+//!
+//! **UCM** ([`ucm`]; Scholz & Schöner 1999) at the block mean. J = ∂miss/∂x by central
+//! differences with step 10⁻⁴ SD of each variable. With `standardize` (the default of
+//! [`CoordOptions`]) each variable is divided by its (population) SD across the block and J is
+//! scaled accordingly (J_j · SD_j); otherwise raw units. Deviations dᵢ = xᵢ − mean. The UCM is the
+//! null space of J (2-D here), ORT its 1-D complement (along J).
+//! V_UCM = Σ|proj_UCM dᵢ|² / (n·dim_UCM), V_ORT = Σ|proj_ORT dᵢ|² / (n·dim_ORT) (per degree of
+//! freedom, population), ΔV = (V_UCM − V_ORT) / V_TOT with V_TOT = Σ|dᵢ|² / (n·3); the
+//! [`Ucm::normalisation`] field says "per-dof, ΔV = (V_UCM − V_ORT)/V_TOT". ΔV lies in [−3, 1.5];
+//! > 0 means more variance along the manifold than across it. Standardized, V_TOT = 1.
+//!
+//! **Blocks** ([`blocks`], [`analyze_blocks`]). Consecutive blocks of `per_block` trials
+//! (default 30); the last block holds what is left and may be shorter. Each block's model is
+//! `Ballistic { release_x_m: the block's mean release x, target }`; block k (0-based) draws its
+//! permutations from the seed that is the (k + 1)-th output of `SplitMix64::new(options.seed)`.
+//!
+//! Errors ([`CoordError`]): a block with fewer than 3 trials, a release variable (or, for the
+//! ICRV, the miss) with zero variance across the block, non-finite values (a release variable,
+//! a miss at the actual data, a surrogate's miss), a zero or non-finite gradient (UCM).
+
+use std::ops::Range;
+
+use kinanim_ball::{outcome, ReleaseState, Target, G_M_PER_S2};
+
+mod icrv;
+pub mod rng;
+mod tnc;
+mod ucm;
+
+pub use icrv::{icrv, Icrv};
+pub use tnc::{tnc, Tnc};
+pub use ucm::{ucm, Ucm, UCM_NORMALISATION};
+
+/// Names of the execution variables, in order.
+pub const VARIABLES: [&str; 3] = ["release speed", "release angle", "release height"];
+
+/// One throw's release and result.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Throw {
+    pub speed_m_per_s: f64,
+    pub angle_rad: f64,
+    pub height_m: f64,
+    /// Release x (toward the target), metres.
+    pub x_m: f64,
+    /// Signed miss as recorded (measured or true), metres.
+    pub miss_m: f64,
+}
+
+impl Throw {
+    /// The throw's point in execution space: (speed, angle, height).
+    pub fn execution(&self) -> [f64; 3] {
+        [self.speed_m_per_s, self.angle_rad, self.height_m]
+    }
+}
+
+/// Consecutive blocks of `per_block` trials over `0..n_trials`; the last block holds what is
+/// left and may be shorter. Empty when `per_block` is 0 or there are no trials.
+pub fn blocks(n_trials: usize, per_block: usize) -> Vec<Range<usize>> {
+    if per_block == 0 {
+        return Vec::new();
+    }
+    (0..n_trials).step_by(per_block).map(|start| start..(start + per_block).min(n_trials)).collect()
+}
+
+/// The result of an execution: the signed miss, metres (NaN when undefined).
+pub trait ResultFunction {
+    fn miss(&self, x: [f64; 3]) -> f64;
+}
+
+impl<F: ResultFunction + ?Sized> ResultFunction for &F {
+    #[inline]
+    fn miss(&self, x: [f64; 3]) -> f64 {
+        (**self).miss(x)
+    }
+}
+
+/// The ballistic projectile from (release_x_m, h) with speed v at angle θ, g = 9.81 m/s²: the
+/// signed miss at the target ([`kinanim_ball::outcome`]); NaN when it never reaches the
+/// target's plane.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Ballistic {
+    pub release_x_m: f64,
+    pub target: Target,
+}
+
+impl ResultFunction for Ballistic {
+    #[inline]
+    fn miss(&self, [v, theta, h]: [f64; 3]) -> f64 {
+        let release = ReleaseState::from_polar([self.release_x_m, h], v, theta);
+        outcome(&release, &self.target, G_M_PER_S2).map_or(f64::NAN, |o| o.miss_m)
+    }
+}
+
+/// A linear result function, miss = weights · x + offset: the test case with known answers.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Linear {
+    pub weights: [f64; 3],
+    pub offset: f64,
+}
+
+impl ResultFunction for Linear {
+    #[inline]
+    fn miss(&self, x: [f64; 3]) -> f64 {
+        self.weights[0] * x[0] + self.weights[1] * x[1] + self.weights[2] * x[2] + self.offset
+    }
+}
+
+/// Why a block cannot be analysed.
+#[derive(Clone, Debug, PartialEq, thiserror::Error)]
+pub enum CoordError {
+    #[error("a block needs at least 3 trials, this one has {trials}")]
+    TooFewTrials { trials: usize },
+    /// `trial` counts from 0 within the slice given.
+    #[error("trial {trial}: the {what} is not finite")]
+    NonFinite { trial: usize, what: &'static str },
+    #[error("the {what} has zero variance across the block")]
+    ZeroVariance { what: &'static str },
+    #[error("a surrogate (permuted) block has a throw whose miss is not finite")]
+    NonFiniteSurrogate,
+    #[error("the result function's gradient at the block mean is zero or not finite: no UCM")]
+    BadGradient,
+    #[error("the ICRV needs at least one permutation")]
+    NoPermutations,
+    #[error("the block size must be at least 1")]
+    ZeroBlockSize,
+    /// Which block failed (1-based), its trials (0-based range) and why; the cause is part of
+    /// the message, not a separate `source`, so error chains print it once.
+    #[error("block {block} (trials {} to {}): {cause}", .trials.start + 1, .trials.end)]
+    Block { block: usize, trials: Range<usize>, cause: Box<CoordError> },
+}
+
+/// Mean and population SD of each execution variable, after the checks every analysis needs.
+#[derive(Clone, Copy, Debug)]
+pub(crate) struct Cloud {
+    pub mean: [f64; 3],
+    pub sd: [f64; 3],
+}
+
+pub(crate) fn cloud(xs: &[[f64; 3]]) -> Result<Cloud, CoordError> {
+    if xs.len() < 3 {
+        return Err(CoordError::TooFewTrials { trials: xs.len() });
+    }
+    for (trial, x) in xs.iter().enumerate() {
+        if let Some(j) = (0..3).find(|&j| !x[j].is_finite()) {
+            return Err(CoordError::NonFinite { trial, what: VARIABLES[j] });
+        }
+    }
+    let n = xs.len() as f64;
+    let mut mean = [0.0; 3];
+    for x in xs {
+        for j in 0..3 {
+            mean[j] += x[j];
+        }
+    }
+    mean = mean.map(|m| m / n);
+    let mut var = [0.0; 3];
+    for x in xs {
+        for j in 0..3 {
+            var[j] += (x[j] - mean[j]).powi(2);
+        }
+    }
+    let sd = var.map(|v| (v / n).sqrt());
+    if let Some(j) = (0..3).find(|&j| sd[j] <= 0.0 || !sd[j].is_finite()) {
+        return Err(CoordError::ZeroVariance { what: VARIABLES[j] });
+    }
+    Ok(Cloud { mean, sd })
+}
+
+/// The misses of the actual throws, each checked finite.
+pub(crate) fn actual_misses<F: ResultFunction + ?Sized>(xs: &[[f64; 3]], f: &F) -> Result<Vec<f64>, CoordError> {
+    xs.iter()
+        .enumerate()
+        .map(|(trial, x)| {
+            let m = f.miss(*x);
+            if m.is_finite() {
+                Ok(m)
+            } else {
+                Err(CoordError::NonFinite { trial, what: "miss" })
+            }
+        })
+        .collect()
+}
+
+/// Relative step of the central differences, in SDs of each variable.
+pub const GRADIENT_STEP_SD: f64 = 1e-4;
+
+/// ∂miss/∂x at `at` by central differences with step `GRADIENT_STEP_SD · sd_j`, raw units;
+/// `None` when not finite.
+pub(crate) fn gradient<F: ResultFunction + ?Sized>(f: &F, at: [f64; 3], sd: [f64; 3]) -> Option<[f64; 3]> {
+    let mut g = [0.0; 3];
+    for j in 0..3 {
+        let h = GRADIENT_STEP_SD * sd[j];
+        let (mut up, mut down) = (at, at);
+        up[j] += h;
+        down[j] -= h;
+        g[j] = (f.miss(up) - f.miss(down)) / (up[j] - down[j]);
+    }
+    g.iter().all(|v| v.is_finite()).then_some(g)
+}
+
+/// Settings of [`analyze_blocks`].
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct CoordOptions {
+    pub per_block: usize,
+    pub permutations: usize,
+    pub seed: u64,
+    pub target: Target,
+    pub standardize: bool,
+}
+
+impl Default for CoordOptions {
+    fn default() -> Self {
+        CoordOptions { per_block: 30, permutations: 1000, seed: 1, target: Target::default(), standardize: true }
+    }
+}
+
+/// One block's coordination.
+#[derive(Clone, Debug, PartialEq)]
+pub struct BlockResult {
+    /// 1-based.
+    pub block: usize,
+    pub trials: Range<usize>,
+    /// The release x the block's [`Ballistic`] model holds fixed: the block's mean, metres.
+    pub release_x_m: f64,
+    /// Mean and population SD of the recorded misses ([`Throw::miss_m`]), metres.
+    pub miss_mean_m: f64,
+    pub miss_sd_m: f64,
+    pub icrv: Icrv,
+    pub tnc: Tnc,
+    pub ucm: Ucm,
+}
+
+/// ICRV, TNC and UCM of each block of `options.per_block` consecutive throws (see the crate
+/// docs). Fails on the first block that cannot be analysed, saying which.
+pub fn analyze_blocks(throws: &[Throw], options: &CoordOptions) -> Result<Vec<BlockResult>, CoordError> {
+    if options.per_block == 0 {
+        return Err(CoordError::ZeroBlockSize);
+    }
+    let mut seeds = rng::SplitMix64::new(options.seed);
+    blocks(throws.len(), options.per_block)
+        .into_iter()
+        .enumerate()
+        .map(|(k, range)| {
+            let seed = seeds.next_u64();
+            analyze_block(&throws[range.clone()], options, seed).map_or_else(
+                |e| Err(CoordError::Block { block: k + 1, trials: range.clone(), cause: Box::new(e) }),
+                |r| Ok(BlockResult { block: k + 1, trials: range.clone(), ..r }),
+            )
+        })
+        .collect()
+}
+
+fn analyze_block(throws: &[Throw], options: &CoordOptions, seed: u64) -> Result<BlockResult, CoordError> {
+    if throws.len() < 3 {
+        return Err(CoordError::TooFewTrials { trials: throws.len() });
+    }
+    for (trial, t) in throws.iter().enumerate() {
+        if !t.x_m.is_finite() {
+            return Err(CoordError::NonFinite { trial, what: "release x" });
+        }
+        if !t.miss_m.is_finite() {
+            return Err(CoordError::NonFinite { trial, what: "recorded miss" });
+        }
+    }
+    let n = throws.len() as f64;
+    let release_x_m = throws.iter().map(|t| t.x_m).sum::<f64>() / n;
+    let miss_mean_m = throws.iter().map(|t| t.miss_m).sum::<f64>() / n;
+    let miss_sd_m = (throws.iter().map(|t| (t.miss_m - miss_mean_m).powi(2)).sum::<f64>() / n).sqrt();
+    let xs: Vec<[f64; 3]> = throws.iter().map(Throw::execution).collect();
+    let f = Ballistic { release_x_m, target: options.target };
+    Ok(BlockResult {
+        block: 0,
+        trials: 0..throws.len(),
+        release_x_m,
+        miss_mean_m,
+        miss_sd_m,
+        icrv: icrv(&xs, &f, options.permutations, seed)?,
+        tnc: tnc(&xs, &f)?,
+        ucm: ucm(&xs, &f, options.standardize)?,
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn blocks_cover_the_trials_last_one_shorter() {
+        assert_eq!(blocks(150, 30), vec![0..30, 30..60, 60..90, 90..120, 120..150]);
+        assert_eq!(blocks(65, 30), vec![0..30, 30..60, 60..65]);
+        assert_eq!(blocks(10, 30), vec![0..10]);
+        assert!(blocks(0, 30).is_empty());
+        assert!(blocks(10, 0).is_empty());
+    }
+
+    #[test]
+    fn ballistic_matches_the_closed_form() {
+        let f = Ballistic { release_x_m: 0.4, target: Target::default() };
+        let (v, a, h) = (8.0, 0.6f64, 0.7);
+        let t = (5.0 - 0.4) / (v * a.cos());
+        let y = h + v * a.sin() * t - 0.5 * 9.81 * t * t;
+        assert!((f.miss([v, a, h]) - (y - 1.0)).abs() < 1e-12);
+        // Thrown backwards: never reaches the wall.
+        assert!(f.miss([8.0, 2.0, 0.7]).is_nan());
+    }
+
+    #[test]
+    fn gradient_of_linear_is_exact() {
+        let f = Linear { weights: [1.5, -2.0, 0.25], offset: 3.0 };
+        let g = gradient(&f, [1.0, 2.0, 3.0], [0.1, 0.2, 0.3]).unwrap_or_default();
+        for (a, b) in g.iter().zip(f.weights) {
+            assert!((a - b).abs() < 1e-9, "{g:?}");
+        }
+    }
+
+    #[test]
+    fn cloud_checks() {
+        assert_eq!(cloud(&[[1.0; 3]; 2]).err(), Some(CoordError::TooFewTrials { trials: 2 }));
+        let mut xs = vec![[1.0, 2.0, 3.0], [2.0, 3.0, 4.0], [0.0, 1.0, 5.0]];
+        assert!(cloud(&xs).is_ok());
+        xs[1][2] = f64::NAN;
+        assert_eq!(cloud(&xs).err(), Some(CoordError::NonFinite { trial: 1, what: "release height" }));
+        xs[1][2] = 4.0;
+        for x in &mut xs {
+            x[1] = 7.0;
+        }
+        assert_eq!(cloud(&xs).err(), Some(CoordError::ZeroVariance { what: "release angle" }));
+    }
+
+    #[test]
+    fn analyze_blocks_reports_the_failing_block() {
+        let t = |k: usize| Throw {
+            speed_m_per_s: 7.0 + 0.1 * (k % 5) as f64,
+            angle_rad: 0.6 + 0.01 * (k % 3) as f64,
+            height_m: 0.8 + 0.01 * (k % 7) as f64,
+            x_m: 0.4,
+            miss_m: 0.0,
+        };
+        let throws: Vec<Throw> = (0..32).map(t).collect();
+        let options = CoordOptions { permutations: 50, ..CoordOptions::default() };
+        match analyze_blocks(&throws, &options) {
+            Err(e @ CoordError::Block { .. }) => {
+                assert_eq!(e.to_string(), "block 2 (trials 31 to 32): a block needs at least 3 trials, this one has 2");
+                let CoordError::Block { block, trials, cause } = e else { unreachable!() };
+                assert_eq!((block, trials), (2, 30..32));
+                assert_eq!(*cause, CoordError::TooFewTrials { trials: 2 });
+            }
+            other => panic!("{other:?}"),
+        }
+        let ok = analyze_blocks(&throws[..30], &options);
+        assert!(matches!(ok.as_deref(), Ok([b]) if b.block == 1 && b.trials == (0..30)), "{ok:?}");
+        assert_eq!(
+            analyze_blocks(&throws, &CoordOptions { per_block: 0, ..options }).err(),
+            Some(CoordError::ZeroBlockSize)
+        );
+    }
+}

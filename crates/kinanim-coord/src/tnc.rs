@@ -1,0 +1,265 @@
+//! TNC: the tolerance, noise and covariation costs of a block (Müller & Sternad 2004; the cost
+//! form of Cohen & Sternad 2009). Grids and rules are in the crate docs.
+
+use crate::{actual_misses, cloud, gradient, Cloud, CoordError, ResultFunction};
+
+/// Coarse shift grid: 2·20 + 1 = 41 values per variable ...
+const COARSE_HALF: i32 = 20;
+/// ... over ±3 SD.
+const COARSE_RANGE_SD: f64 = 3.0;
+/// The pattern search stops after this many halvings of the coarse step (0.15·2⁻²⁰ SD).
+const HALVINGS: u32 = 20;
+/// ... or after this many moves.
+const MAX_MOVES: usize = 10_000;
+/// Shrink grid: 101 values on [0, 1], then 101 on ± one step around the best.
+const SHRINK_STEPS: usize = 100;
+/// Swaps: at most this many sweeps, each swap lowering the pair's Σ|miss| by more than this
+/// relative amount.
+const MAX_SWEEPS: usize = 1000;
+const SWAP_TOLERANCE: f64 = 1e-12;
+/// A shift or shrink replaces the best so far only when it lowers Σ|miss| by more than this
+/// relative amount, so rounding cannot make the search drift along the manifold.
+const ACCEPT_TOLERANCE: f64 = 1e-12;
+
+/// The bound a candidate must beat to replace a best Σ|miss| of `best`.
+#[inline]
+fn to_beat(best: f64) -> f64 {
+    best * (1.0 - ACCEPT_TOLERANCE)
+}
+
+/// The TNC costs of a block, metres of mean |miss|.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Tnc {
+    /// P = mean |miss| of the actual throws.
+    pub performance_m: f64,
+    pub t_cost_m: f64,
+    pub n_cost_m: f64,
+    pub c_cost_m: f64,
+    /// The best rigid shift Δ found (speed m/s, angle rad, height m) and P there.
+    pub best_shift: [f64; 3],
+    pub shifted_performance_m: f64,
+    /// The best shrink factor s found and P there.
+    pub best_shrink: f64,
+    pub shrunk_performance_m: f64,
+    /// P after the pairwise swaps, and how many swaps were made.
+    pub swapped_performance_m: f64,
+    pub swaps: usize,
+}
+
+/// Σ|miss(xᵢ + Δ)|, or ∞ once the running sum reaches `bound` or a miss is not finite.
+#[inline]
+fn shifted_sum<F: ResultFunction + ?Sized>(xs: &[[f64; 3]], f: &F, d: [f64; 3], bound: f64) -> f64 {
+    let mut s = 0.0;
+    for x in xs {
+        let m = f.miss([x[0] + d[0], x[1] + d[1], x[2] + d[2]]);
+        if !m.is_finite() {
+            return f64::INFINITY;
+        }
+        s += m.abs();
+        if s >= bound {
+            return f64::INFINITY;
+        }
+    }
+    s
+}
+
+/// Σ|miss(mean + s·(xᵢ − mean))|, or ∞ as for [`shifted_sum`].
+#[inline]
+fn shrunk_sum<F: ResultFunction + ?Sized>(xs: &[[f64; 3]], f: &F, mean: [f64; 3], k: f64, bound: f64) -> f64 {
+    let mut s = 0.0;
+    for x in xs {
+        let y = [mean[0] + k * (x[0] - mean[0]), mean[1] + k * (x[1] - mean[1]), mean[2] + k * (x[2] - mean[2])];
+        let m = f.miss(y);
+        if !m.is_finite() {
+            return f64::INFINITY;
+        }
+        s += m.abs();
+        if s >= bound {
+            return f64::INFINITY;
+        }
+    }
+    s
+}
+
+/// The best rigid shift and its Σ|miss|: coarse grid, linearised candidate, pattern search.
+fn best_shift<F: ResultFunction + ?Sized>(xs: &[[f64; 3]], f: &F, c: &Cloud, actual_sum: f64) -> ([f64; 3], f64) {
+    let step = c.sd.map(|s| s * COARSE_RANGE_SD / f64::from(COARSE_HALF));
+    let (mut best, mut best_sum) = ([0.0; 3], actual_sum);
+    for a in -COARSE_HALF..=COARSE_HALF {
+        for b in -COARSE_HALF..=COARSE_HALF {
+            for k in -COARSE_HALF..=COARSE_HALF {
+                let d = [f64::from(a) * step[0], f64::from(b) * step[1], f64::from(k) * step[2]];
+                let s = shifted_sum(xs, f, d, to_beat(best_sum));
+                if s < to_beat(best_sum) {
+                    (best, best_sum) = (d, s);
+                }
+            }
+        }
+    }
+    // The minimum-norm shift (in SD units) that puts the mean on the linearised manifold.
+    let m0 = f.miss(c.mean);
+    if let (Some(g), true) = (gradient(f, c.mean, c.sd), m0.is_finite()) {
+        let gz = [g[0] * c.sd[0], g[1] * c.sd[1], g[2] * c.sd[2]];
+        let norm2 = gz[0] * gz[0] + gz[1] * gz[1] + gz[2] * gz[2];
+        if norm2 > 0.0 {
+            let d = [0, 1, 2].map(|j| -m0 * gz[j] * c.sd[j] / norm2);
+            let s = shifted_sum(xs, f, d, to_beat(best_sum));
+            if s < to_beat(best_sum) {
+                (best, best_sum) = (d, s);
+            }
+        }
+    }
+    // Pattern search on ever finer 3³ stencils.
+    let mut h = step;
+    let (mut halvings, mut moves) = (0, 0);
+    while halvings < HALVINGS && moves < MAX_MOVES {
+        let centre = best;
+        let mut improved = false;
+        for a in -1..=1 {
+            for b in -1..=1 {
+                for k in -1..=1 {
+                    if a == 0 && b == 0 && k == 0 {
+                        continue;
+                    }
+                    let d = [
+                        centre[0] + f64::from(a) * h[0],
+                        centre[1] + f64::from(b) * h[1],
+                        centre[2] + f64::from(k) * h[2],
+                    ];
+                    let s = shifted_sum(xs, f, d, to_beat(best_sum));
+                    if s < to_beat(best_sum) {
+                        (best, best_sum, improved) = (d, s, true);
+                    }
+                }
+            }
+        }
+        if improved {
+            moves += 1;
+        } else {
+            h = h.map(|v| v / 2.0);
+            halvings += 1;
+        }
+    }
+    (best, best_sum)
+}
+
+/// The best shrink factor and its Σ|miss|: 101 values on [0, 1], then 101 around the best.
+fn best_shrink<F: ResultFunction + ?Sized>(xs: &[[f64; 3]], f: &F, mean: [f64; 3], actual_sum: f64) -> (f64, f64) {
+    let (mut best, mut best_sum) = (1.0, actual_sum);
+    let steps = SHRINK_STEPS as f64;
+    for k in (0..=SHRINK_STEPS).rev() {
+        let s = k as f64 / steps;
+        let v = shrunk_sum(xs, f, mean, s, to_beat(best_sum));
+        if v < to_beat(best_sum) {
+            (best, best_sum) = (s, v);
+        }
+    }
+    let (lo, hi) = ((best - 1.0 / steps).max(0.0), (best + 1.0 / steps).min(1.0));
+    for k in 0..=SHRINK_STEPS {
+        let s = lo + (hi - lo) * k as f64 / steps;
+        let v = shrunk_sum(xs, f, mean, s, to_beat(best_sum));
+        if v < to_beat(best_sum) {
+            (best, best_sum) = (s, v);
+        }
+    }
+    (best, best_sum)
+}
+
+/// Greedy pairwise swaps of one variable's values between two trials; returns Σ|miss| after
+/// and the number of swaps.
+fn swapped<F: ResultFunction + ?Sized>(xs: &[[f64; 3]], f: &F, misses: &[f64]) -> (f64, usize) {
+    let mut ys = xs.to_vec();
+    let mut abs: Vec<f64> = misses.iter().map(|m| m.abs()).collect();
+    let n = ys.len();
+    let mut swaps = 0;
+    for _ in 0..MAX_SWEEPS {
+        let mut any = false;
+        for var in 0..3 {
+            for i in 0..n {
+                for j in i + 1..n {
+                    let (vi, vj) = (ys[i][var], ys[j][var]);
+                    if vi == vj {
+                        continue;
+                    }
+                    let limit = (abs[i] + abs[j]) * (1.0 - SWAP_TOLERANCE);
+                    let mut xi = ys[i];
+                    xi[var] = vj;
+                    let mi = f.miss(xi).abs();
+                    // An undefined throw (NaN) is never swapped in.
+                    if mi.is_nan() || mi >= limit {
+                        continue;
+                    }
+                    let mut xj = ys[j];
+                    xj[var] = vi;
+                    let mj = f.miss(xj).abs();
+                    if mi + mj < limit {
+                        ys[i] = xi;
+                        ys[j] = xj;
+                        abs[i] = mi;
+                        abs[j] = mj;
+                        swaps += 1;
+                        any = true;
+                    }
+                }
+            }
+        }
+        if !any {
+            break;
+        }
+    }
+    (abs.iter().sum(), swaps)
+}
+
+/// The TNC costs of the block `xs` under `f` (see the crate docs). The search loops allocate
+/// nothing; the swaps work on one copy of the block made up front.
+pub fn tnc<F: ResultFunction + ?Sized>(xs: &[[f64; 3]], f: &F) -> Result<Tnc, CoordError> {
+    let c = cloud(xs)?;
+    let misses = actual_misses(xs, f)?;
+    let n = xs.len() as f64;
+    let actual_sum: f64 = misses.iter().map(|m| m.abs()).sum();
+    let p = actual_sum / n;
+    let (shift, shift_sum) = best_shift(xs, f, &c, actual_sum);
+    let (shrink, shrink_sum) = best_shrink(xs, f, c.mean, actual_sum);
+    let (swap_sum, swaps) = swapped(xs, f, &misses);
+    let cost = |sum: f64| (p - sum / n).max(0.0);
+    Ok(Tnc {
+        performance_m: p,
+        t_cost_m: cost(shift_sum),
+        n_cost_m: cost(shrink_sum),
+        c_cost_m: cost(swap_sum),
+        best_shift: shift,
+        shifted_performance_m: shift_sum / n,
+        best_shrink: shrink,
+        shrunk_performance_m: shrink_sum / n,
+        swapped_performance_m: swap_sum / n,
+        swaps,
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::Linear;
+
+    #[test]
+    fn bounded_sums_stop_early_and_reject_undefined_throws() {
+        let xs = [[1.0, 0.0, 0.0], [2.0, 0.0, 0.0], [3.0, 0.0, 0.0]];
+        let f = Linear { weights: [1.0, 0.0, 0.0], offset: 0.0 };
+        assert_eq!(shifted_sum(&xs, &f, [0.0; 3], f64::INFINITY), 6.0);
+        assert_eq!(shifted_sum(&xs, &f, [0.0; 3], 2.5), f64::INFINITY);
+        assert_eq!(shrunk_sum(&xs, &f, [2.0, 0.0, 0.0], 0.0, f64::INFINITY), 6.0);
+        let nan = Linear { weights: [f64::NAN, 0.0, 0.0], offset: 0.0 };
+        assert_eq!(shifted_sum(&xs, &nan, [0.0; 3], f64::INFINITY), f64::INFINITY);
+    }
+
+    #[test]
+    fn swaps_pair_up_compensating_values() {
+        // miss = x1 + x2: pairing each x1 with its negative in x2 gives zero miss everywhere.
+        let xs = [[1.0, 2.0, 0.0], [2.0, -3.0, 1.0], [3.0, 1.0, 2.0], [-1.0, -2.0, 0.5], [-2.0, -1.0, 0.1]];
+        let f = Linear { weights: [1.0, 1.0, 0.0], offset: 0.0 };
+        let misses: Vec<f64> = xs.iter().map(|x| f.miss(*x)).collect();
+        let (sum, swaps) = swapped(&xs, &f, &misses);
+        assert!(swaps > 0);
+        assert!(sum < 1e-12, "{sum}");
+    }
+}

@@ -1,0 +1,253 @@
+//! Known answers for the ICRV, TNC and UCM, and the synthetic session's learning.
+//!
+//! Every random draw comes from the crate's seeded xoshiro256++, so every test is
+//! deterministic; the failure rates quoted are those of a correct implementation over seeds.
+
+use kinanim_ball::Target;
+use kinanim_coord::rng::Rng;
+use kinanim_coord::{analyze_blocks, icrv, tnc, ucm, Ballistic, CoordOptions, Linear, ResultFunction, Throw};
+use kinanim_synth::{session, SessionSpec};
+
+/// A release that hits the default target's centre from x = 0.4 m, h = 0.9 m at 38°.
+const X0: f64 = 0.4;
+const H0: f64 = 0.9;
+fn theta0() -> f64 {
+    38f64.to_radians()
+}
+fn v0() -> f64 {
+    let (d, th) = (Target::default().x_m - X0, theta0());
+    (9.81 * d * d / (2.0 * th.cos().powi(2) * (H0 + d * th.tan() - Target::default().y_m))).sqrt()
+}
+fn ballistic() -> Ballistic {
+    Ballistic { release_x_m: X0, target: Target::default() }
+}
+
+/// Release variables drawn independently: speed SD 0.3 m/s, angle SD 3°, height SD 3 cm.
+fn independent_block(rng: &mut Rng, n: usize) -> Vec<[f64; 3]> {
+    (0..n)
+        .map(|_| [v0() + 0.3 * rng.normal(), theta0() + 3f64.to_radians() * rng.normal(), H0 + 0.03 * rng.normal()])
+        .collect()
+}
+
+#[test]
+fn nominal_release_hits_the_target() {
+    assert!(ballistic().miss([v0(), theta0(), H0]).abs() < 1e-12);
+}
+
+/// Under the null (independent variables) the actual block is exchangeable with its
+/// surrogates: p is uniform and the ratio 1 lies inside the 95 % surrogate interval with
+/// probability 0.95. Twenty independent blocks of 30 (K = 1000 each):
+/// - at most 5 of 20 with p < 0.05 (Binomial(20, 0.05): P(≥ 6) ≈ 3·10⁻⁴);
+/// - at least 15 of 20 with 1 inside [q₂.₅, q₉₇.₅] (P(≤ 14) ≈ 3·10⁻⁴);
+/// - the mean of ln(index) within ±0.2 of 0: a sample variance of 30 has a relative SD of
+///   √(2/29) ≈ 0.26, so ln(index) has SD ≈ 0.26 and its mean over 20 an SE ≈ 0.06; ±0.2 is
+///   3.4 SE (P ≈ 7·10⁻⁴).
+///
+/// Altogether the test fails for fewer than 2 in 1000 seeds.
+#[test]
+fn independent_release_variables_give_an_icrv_near_one() {
+    let mut rng = Rng::new(20240601);
+    let f = ballistic();
+    let (mut significant, mut inside, mut log_sum) = (0, 0, 0.0);
+    for b in 0..20 {
+        let xs = independent_block(&mut rng, 30);
+        let r = icrv(&xs, &f, 1000, 100 + b).unwrap_or_else(|e| panic!("{e}"));
+        assert!(r.p_value > 0.0 && r.p_value <= 1.0);
+        if r.p_value < 0.05 {
+            significant += 1;
+        }
+        let [lo, hi] = r.surrogate_ratio_quantiles;
+        assert!(lo <= r.index && r.index <= hi, "{r:?}");
+        if lo <= 1.0 && 1.0 <= hi {
+            inside += 1;
+        }
+        log_sum += r.index.ln();
+    }
+    assert!(significant <= 5, "{significant} of 20 blocks had p < 0.05");
+    assert!(inside >= 15, "1 inside the surrogate interval in only {inside} of 20 blocks");
+    assert!((log_sum / 20.0).abs() < 0.2, "mean ln(index) = {}", log_sum / 20.0);
+}
+
+/// Height chosen to cancel the linearised miss of the speed and angle errors, plus 2 mm of
+/// noise: the actual miss SD is a few mm (noise plus curvature), the surrogates' tens of cm.
+#[test]
+fn compensating_height_gives_icrv_much_greater_than_one() {
+    let f = ballistic();
+    let c = [v0(), theta0(), H0];
+    let diff = |j: usize, h: f64| {
+        let (mut up, mut down) = (c, c);
+        up[j] += h;
+        down[j] -= h;
+        (f.miss(up) - f.miss(down)) / (2.0 * h)
+    };
+    let (jv, ja, jh) = (diff(0, 1e-5), diff(1, 1e-6), diff(2, 1e-5));
+    let mut rng = Rng::new(7);
+    let xs: Vec<[f64; 3]> = (0..30)
+        .map(|_| {
+            let dv = 0.3 * rng.normal();
+            let da = 3f64.to_radians() * rng.normal();
+            let dh = -(jv * dv + ja * da) / jh + 0.002 * rng.normal();
+            [c[0] + dv, c[1] + da, c[2] + dh]
+        })
+        .collect();
+    let r = icrv(&xs, &f, 1000, 1).unwrap_or_else(|e| panic!("{e}"));
+    assert!(r.index > 5.0, "{r:?}");
+    assert!(r.p_value < 0.01, "{r:?}");
+    assert!(r.surrogate_ratio_quantiles[0] > 1.0, "{r:?}");
+}
+
+/// The solution manifold e = x₁ + x₂ − 1 = 0 (x₃ has no effect).
+fn manifold() -> Linear {
+    Linear { weights: [1.0, 1.0, 0.0], offset: -1.0 }
+}
+
+/// 2·half points p ± dᵢ with dᵢ ~ N(0, σ²I): symmetric about p, so the mean is p (up to
+/// rounding) and the misses are symmetric about e(p).
+fn symmetric_cloud(rng: &mut Rng, p: [f64; 3], sigma: f64, half: usize) -> Vec<[f64; 3]> {
+    let mut xs = Vec::with_capacity(2 * half);
+    for _ in 0..half {
+        let d = [sigma * rng.normal(), sigma * rng.normal(), sigma * rng.normal()];
+        xs.push([p[0] + d[0], p[1] + d[1], p[2] + d[2]]);
+        xs.push([p[0] - d[0], p[1] - d[1], p[2] - d[2]]);
+    }
+    xs
+}
+
+/// Centred on the manifold and symmetric: mean |e + δ| is convex and even in δ, so no shift
+/// helps (T = 0 exactly), while shrinking to the mean (on the manifold) removes every miss
+/// (N = P > 0). Tolerances 1e-12 m are rounding only.
+#[test]
+fn tnc_centred_cloud_has_no_tolerance_cost_and_all_noise_cost() {
+    let mut rng = Rng::new(11);
+    let xs = symmetric_cloud(&mut rng, [0.5, 0.5, 0.0], 0.1, 15);
+    let r = tnc(&xs, &manifold()).unwrap_or_else(|e| panic!("{e}"));
+    assert!(r.performance_m > 0.05, "{r:?}");
+    assert!(r.t_cost_m < 1e-12, "{r:?}");
+    assert!(r.n_cost_m > 0.0 && (r.n_cost_m - r.performance_m).abs() < 1e-12, "{r:?}");
+    assert!(r.best_shrink < 1e-9, "{r:?}");
+    assert!(r.c_cost_m >= 0.0 && r.c_cost_m <= r.performance_m);
+}
+
+/// A tight cloud (σ = 1 cm) centred 0.5 m off the manifold: every miss is positive, P = 0.5 m;
+/// the best shift moves it onto the manifold, leaving M = mean |eᵢ − 0.5| (≈ σ√2·√(2/π) ≈
+/// 11 mm), so T = 0.5 − M, to within the pattern search's resolution (checked to 1 µm). The
+/// shift needed (0.25 m per variable, 25 SD) lies far outside the coarse ±3 SD box: the
+/// linearised candidate and the walking stencil find it.
+#[test]
+fn tnc_tolerance_cost_of_a_shifted_tight_cloud_is_its_offset() {
+    let mut rng = Rng::new(12);
+    let xs = symmetric_cloud(&mut rng, [0.75, 0.75, 0.0], 0.01, 15);
+    let f = manifold();
+    let m = xs.iter().map(|x| (f.miss(*x) - 0.5).abs()).sum::<f64>() / xs.len() as f64;
+    let r = tnc(&xs, &f).unwrap_or_else(|e| panic!("{e}"));
+    assert!((r.performance_m - 0.5).abs() < 1e-12, "{r:?}");
+    assert!(m < 0.02);
+    assert!((r.t_cost_m - (0.5 - m)).abs() < 1e-6, "T = {}, expected {}: {r:?}", r.t_cost_m, 0.5 - m);
+    assert!((r.t_cost_m - 0.5).abs() < 0.02, "{r:?}");
+}
+
+/// A cloud lying along the manifold (x₂ = 1 − x₁ plus 5 mm of noise, x₁ and x₃ spread 0.3):
+/// P is the noise's ≈ 4 mm, and swapping a variable between two trials breaks their pairing
+/// (the new misses are ≈ x₁ᵢ − x₁ⱼ, typically centimetres), so almost no swap helps: C < 10 %
+/// of P. The same marginals paired at random (x₂ shuffled) are far from the manifold and swaps
+/// recover most of P: C > 50 % of P there.
+#[test]
+fn tnc_covariation_cost_is_near_zero_along_the_manifold() {
+    let mut rng = Rng::new(13);
+    let f = manifold();
+    let along: Vec<[f64; 3]> = (0..30)
+        .map(|_| {
+            let a = 0.5 + 0.3 * rng.normal();
+            [a, 1.0 - a + 0.005 * rng.normal(), 0.3 * rng.normal()]
+        })
+        .collect();
+    let r = tnc(&along, &f).unwrap_or_else(|e| panic!("{e}"));
+    assert!(r.performance_m < 0.01, "{r:?}");
+    assert!(r.c_cost_m < 0.1 * r.performance_m, "{r:?}");
+
+    let mut second: Vec<f64> = along.iter().map(|x| x[1]).collect();
+    rng.shuffle(&mut second);
+    let random: Vec<[f64; 3]> = along.iter().zip(&second).map(|(x, &b)| [x[0], b, x[2]]).collect();
+    let q = tnc(&random, &f).unwrap_or_else(|e| panic!("{e}"));
+    assert!(q.performance_m > 0.1, "{q:?}");
+    assert!(q.c_cost_m > 0.5 * q.performance_m, "{q:?}");
+}
+
+/// Raw units, e = x₁ + x₂ + 0·x₃: UCM spanned by (1, −1, 0)/√2 and (0, 0, 1), ORT by
+/// (1, 1, 0)/√2. Planted: σ_u = 0.2 along each UCM direction, σ_o = 0.05 along ORT, n = 20 000.
+/// A variance estimated from m·n squared normals has a relative SE of √(2/(m·n)): 1.0 % for
+/// V_ORT (m = 1), 0.71 % for V_UCM (m = 2); the 3 % tolerance is 3 and 4.2 SE (a correct
+/// implementation fails for < 0.3 % of seeds).
+#[test]
+fn ucm_recovers_planted_variances() {
+    let (su, so) = (0.2, 0.05);
+    let r2 = std::f64::consts::FRAC_1_SQRT_2;
+    let mut rng = Rng::new(14);
+    let xs: Vec<[f64; 3]> = (0..20_000)
+        .map(|_| {
+            let (a, b, c) = (su * rng.normal(), su * rng.normal(), so * rng.normal());
+            [0.3 + r2 * a + r2 * c, 0.7 - r2 * a + r2 * c, 2.0 + b]
+        })
+        .collect();
+    let f = Linear { weights: [1.0, 1.0, 0.0], offset: 0.0 };
+    let r = ucm(&xs, &f, false).unwrap_or_else(|e| panic!("{e}"));
+    assert!(!r.standardized);
+    assert_eq!(r.normalisation, "per-dof, ΔV = (V_UCM − V_ORT)/V_TOT");
+    assert!((r.v_ucm / (su * su) - 1.0).abs() < 0.03, "{r:?}");
+    assert!((r.v_ort / (so * so) - 1.0).abs() < 0.03, "{r:?}");
+    let expected_dv = (su * su - so * so) / ((2.0 * su * su + so * so) / 3.0);
+    assert!((r.delta_v - expected_dv).abs() < 0.03 * expected_dv, "{r:?} vs {expected_dv}");
+}
+
+fn session_throws() -> Vec<Throw> {
+    let (_, truth) = session(&SessionSpec::default());
+    truth
+        .trials
+        .iter()
+        .map(|t| Throw {
+            speed_m_per_s: t.release_speed_m_per_s,
+            angle_rad: t.release_angle_deg.to_radians(),
+            height_m: t.release_height_m,
+            x_m: t.release_position_m[0],
+            miss_m: t.miss_m,
+        })
+        .collect()
+}
+
+/// The model reproduces the synthetic truth when given each trial's own release x.
+#[test]
+fn ballistic_model_reproduces_the_synthetic_misses() {
+    for t in session_throws() {
+        let f = Ballistic { release_x_m: t.x_m, target: Target::default() };
+        assert!((f.miss(t.execution()) - t.miss_m).abs() < 1e-9, "{t:?}");
+    }
+}
+
+/// From block 1 to block 5 of the synthetic session (true release variables, defaults): the
+/// miss SD falls, the ICRV rises, ΔV rises and the C-cost falls.
+#[test]
+fn synthetic_session_learns_to_compensate() {
+    let throws = session_throws();
+    let blocks = analyze_blocks(&throws, &CoordOptions::default()).unwrap_or_else(|e| panic!("{e}"));
+    assert_eq!(blocks.len(), 5);
+    eprintln!("block  miss SD m   ICRV      p      ΔV      T m     N m     C m     P m");
+    for b in &blocks {
+        eprintln!(
+            "{:>5}  {:>9.4}  {:>6.2}  {:>6.4}  {:>6.3}  {:>6.4}  {:>6.4}  {:>6.4}  {:>6.4}",
+            b.block,
+            b.miss_sd_m,
+            b.icrv.index,
+            b.icrv.p_value,
+            b.ucm.delta_v,
+            b.tnc.t_cost_m,
+            b.tnc.n_cost_m,
+            b.tnc.c_cost_m,
+            b.tnc.performance_m
+        );
+    }
+    let (first, last) = (&blocks[0], &blocks[4]);
+    assert!(last.miss_sd_m < first.miss_sd_m);
+    assert!(last.icrv.index > first.icrv.index);
+    assert!(last.ucm.delta_v > first.ucm.delta_v);
+    assert!(last.tnc.c_cost_m < first.tnc.c_cost_m);
+}
