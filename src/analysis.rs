@@ -482,3 +482,28 @@ impl Analysis {
         s
     }
 }
+
+impl Analysis {
+    /// What pictures need of this trial; `block` is its practice block (1-based).
+    pub fn view(&self, block: usize) -> Result<kinanim_render::TrialView, InputError> {
+        let k = &self.kinematics;
+        Ok(kinanim_render::TrialView {
+            character: self.character()?,
+            block,
+            sample_rate_hz: self.trial.sample_rate_hz,
+            joint_names: k.joints.iter().map(|j| j.name.clone()).collect(),
+            theta_deg: k.joints.iter().map(|j| j.theta_rad.iter().map(|v| v.to_degrees()).collect()).collect(),
+            segment_names: k.segments.iter().map(|s| s.name.clone()).collect(),
+            segment_lengths_m: k.segments.iter().map(|s| s.lengths_m.clone()).collect(),
+            release: self.release.as_ref().map(|r| kinanim_render::ReleaseView {
+                index: r.index,
+                speed_m_per_s: r.state.speed_m_per_s(),
+                angle_deg: r.state.angle_rad().to_degrees(),
+                height_m: r.state.position_m[1],
+                x_m: r.state.position_m[0],
+                miss_m: r.outcome.map_or(f64::NAN, |o| o.miss_m),
+                flight_time_s: r.outcome.map_or(f64::NAN, |o| o.flight_time_s),
+            }),
+        })
+    }
+}

@@ -32,6 +32,8 @@ pub enum Command {
     /// Animation files: BVH, ASF+AMC, glTF binary (skinned arm, ball, target), or the processed
     /// markers as C3D or TRC.
     Export(ExportArgs),
+    /// Coordination of release variables across throws, per practice block: ICRV, TNC, UCM.
+    Coord(CoordArgs),
     /// Convert a trial between formats (by extension: .csv .txt .trc .c3d in; .csv .trc .c3d out).
     Convert(ConvertArgs),
     /// Write a synthetic practice session of underhand throws, with ground truth.
@@ -247,6 +249,33 @@ fn parse_xy(s: &str) -> Result<[f64; 2], String> {
 }
 
 #[derive(Args, Debug)]
+pub struct CoordArgs {
+    /// Trial files (.csv .txt .trc .c3d) or folders of them, in trial order.
+    #[arg(required = true, value_name = "FILE|DIR")]
+    pub inputs: Vec<PathBuf>,
+    /// Trials per practice block.
+    #[arg(long, default_value_t = 30, value_name = "N")]
+    pub block: usize,
+    /// Permutations for ICRV's surrogates.
+    #[arg(long, default_value_t = 1000, value_name = "K")]
+    pub permutations: usize,
+    /// Seed of the permutations: the same seed, the same numbers.
+    #[arg(long, default_value_t = 1)]
+    pub seed: u64,
+    /// UCM in raw units (m/s, rad, m) instead of standardized variables.
+    #[arg(long)]
+    pub raw_units: bool,
+    /// Write session.csv, session.json and coord.json into this folder.
+    #[arg(long, value_name = "DIR")]
+    pub out: Option<PathBuf>,
+    /// Print the result as one JSON object.
+    #[arg(long)]
+    pub json: bool,
+    #[command(flatten)]
+    pub analysis: AnalysisArgs,
+}
+
+#[derive(Args, Debug)]
 pub struct ConvertArgs {
     /// Input trial (.csv .txt .trc .c3d).
     pub input: PathBuf,
@@ -317,6 +346,7 @@ pub fn run(cli: Cli) -> Result<()> {
     match cli.command {
         Command::Analyze(a) => analyze(a),
         Command::Export(e) => export(e),
+        Command::Coord(c) => coord(c),
         Command::Convert(c) => convert(c),
         Command::Synth(s) => synth(s),
         Command::Demo(d) => demo(d),
@@ -555,6 +585,46 @@ fn export(args: ExportArgs) -> Result<()> {
     Ok(())
 }
 
+fn coord(args: CoordArgs) -> Result<()> {
+    if args.block < 3 {
+        anyhow::bail!(InputError::Usage { path: "--block".into(), message: format!("{} trials per block; need at least 3", args.block) });
+    }
+    let settings = args.analysis.settings()?;
+    let files = expand_inputs(&args.inputs)?;
+    let analyses: Vec<Analysis> = files.iter().map(|f| analyze_file(f, &settings)).collect::<Result<_, _>>()?;
+    for a in &analyses {
+        for w in a.warnings() {
+            eprintln!("kinanim: warning: {}: {w}", a.path.display());
+        }
+    }
+    let rows = crate::coord::session_rows(&analyses, args.block)?;
+    let options = kinanim_coord::CoordOptions {
+        per_block: args.block,
+        permutations: args.permutations,
+        seed: args.seed,
+        target: settings.release.options.target,
+        standardize: !args.raw_units,
+    };
+    let blocks = crate::coord::coordinate(&rows, &options)?;
+    let json = crate::coord::coord_json(&rows, &blocks, &options);
+    if let Some(out) = &args.out {
+        std::fs::create_dir_all(out).with_context(|| format!("{}: cannot create folder", out.display()))?;
+        kinanim_io::write_atomic(&out.join("session.csv"), crate::coord::session_csv(&rows).as_bytes())?;
+        write_json(&out.join("session.json"), &rows)?;
+        write_json(&out.join("coord.json"), &json)?;
+    }
+    if args.json {
+        println!("{}", serde_json::to_string_pretty(&json)?);
+    } else {
+        println!("{} throws, {} per block; ICRV with {} permutations (seed {}); UCM on {}", rows.len(), args.block, args.permutations, args.seed, json.ucm_variables);
+        print!("{}", crate::coord::block_table(&blocks));
+        if let Some(out) = &args.out {
+            println!("wrote session.csv, session.json and coord.json to {}", out.display());
+        }
+    }
+    Ok(())
+}
+
 fn convert(args: ConvertArgs) -> Result<()> {
     let trial = kinanim_io::read_trial(&args.input, &args.read.options()?)?;
     for w in &trial.warnings {
@@ -647,6 +717,7 @@ fn demo(args: DemoArgs) -> Result<()> {
     let blocks = throws.len().div_ceil(30);
     // The first and the last throw go into an animation together.
     let mut early_late: Vec<kinanim_export::Character> = Vec::new();
+    let mut analyses: Vec<Analysis> = Vec::with_capacity(throws.len());
     let mut block_miss: Vec<Vec<f64>> = vec![Vec::new(); blocks];
     for (t, p) in throws.iter().zip(&paths) {
         // Analyze what was written, as a user would.
@@ -690,7 +761,7 @@ fn demo(args: DemoArgs) -> Result<()> {
         block_miss[(tt.block - 1).min(blocks - 1)].push(miss);
         let g = r.gravity.as_ref().map_or(f64::NAN, |g| g.g_fit_m_per_s2);
         let f = kinanim_io::fmt_f64;
-        summary.push_str(&format!(
+        let row = format!(
             "{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{}\n",
             tt.trial,
             tt.block,
@@ -710,8 +781,15 @@ fn demo(args: DemoArgs) -> Result<()> {
             f(lengths[2]),
             f(lengths[3]),
             f(rec)
-        ));
+        );
+        summary.push_str(&row);
+        analyses.push(a);
     }
+    let rows = crate::coord::session_rows(&analyses, 30)?;
+    let coord_options = kinanim_coord::CoordOptions::default();
+    let blocks = crate::coord::coordinate(&rows, &coord_options)?;
+    kinanim_io::write_atomic(&args.out.join("session.csv"), crate::coord::session_csv(&rows).as_bytes())?;
+    write_json(&args.out.join("coord.json"), &crate::coord::coord_json(&rows, &blocks, &coord_options))?;
     kinanim_io::write_atomic(&args.out.join("summary.csv"), summary.as_bytes())?;
     let glb_path = args.out.join("early_late.glb");
     let glb = kinanim_export::gltf::to_glb(&early_late, &glb_options(LayoutArg::Overlay, false, Target::default()))?;
@@ -763,10 +841,13 @@ fn demo(args: DemoArgs) -> Result<()> {
         let abs = m.iter().map(|x| x.abs()).sum::<f64>() / m.len().max(1) as f64;
         println!("    block {}: mean {:+.3} m, SD {:.3} m, mean |miss| {:.3} m", b + 1, mean, sd, abs);
     }
+    println!("  coordination of release variables (fit estimator; ICRV 1000 permutations, UCM standardized):");
+    print!("{}", crate::coord::block_table(&blocks).lines().map(|l| format!("  {l}\n")).collect::<String>());
     println!("wrote:");
     println!("  {}  ({} trials as CSV, truth.json)", session_dir.display(), throws.len());
     println!("  {}  (per-trial .json and .angles.csv)", kin_dir.display());
     println!("  {}", args.out.join("summary.csv").display());
+    println!("  {}  and coord.json (release variables per trial; indices per block)", args.out.join("session.csv").display());
     println!(
         "  {}  (throws 1 and {} overlaid: skinned arm, ball, target; open in Blender or any glTF viewer)",
         glb_path.display(),

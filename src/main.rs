@@ -2,6 +2,7 @@
 
 mod analysis;
 mod cli;
+mod coord;
 
 use std::process::ExitCode;
 

@@ -410,3 +410,58 @@ fn glb_files_the_binary_writes_pass_the_khronos_validator() {
     files.push(demo.join("early_late.glb"));
     validate_glb("glb_files_the_binary_writes_pass_the_khronos_validator", &files);
 }
+
+#[test]
+fn coord_json_has_blocks_with_every_index() {
+    let dir = scratch("coord_json");
+    let o = kinanim(&["synth", "--trials", "12", "--out", dir.to_str().unwrap()]);
+    assert!(o.status.success());
+    let out = dir.join("out");
+    let o = kinanim(&["coord", dir.to_str().unwrap(), "--block", "6", "--permutations", "200", "--json", "--out", out.to_str().unwrap()]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let v: Value = serde_json::from_slice(&o.stdout).unwrap();
+    let blocks = v["blocks"].as_array().unwrap();
+    assert_eq!(blocks.len(), 2);
+    let b = &blocks[0];
+    assert_eq!(b["block"], 1);
+    assert_eq!(b["trials"].as_array().unwrap().len(), 6);
+    assert_eq!(b["trials"][0], "trial_001.csv");
+    assert!(b["miss_sd_m"].as_f64().unwrap() > 0.0);
+    assert_eq!(b["icrv"]["permutations"], 200);
+    for k in ["index", "p_value"] {
+        assert!(b["icrv"][k].is_number(), "{k}");
+    }
+    for k in ["t_cost_m", "n_cost_m", "c_cost_m"] {
+        assert!(b["tnc"][k].as_f64().unwrap() >= 0.0, "{k}");
+    }
+    for k in ["v_ucm", "v_ort", "delta_v"] {
+        assert!(b["ucm"][k].is_number(), "{k}");
+    }
+    assert!(b["ucm"]["normalisation"].as_str().unwrap().contains("V_TOT"));
+    assert_eq!(b["ucm"]["standardized"], true);
+    let csv = std::fs::read_to_string(out.join("session.csv")).unwrap();
+    assert_eq!(csv.lines().count(), 13);
+    assert!(csv.starts_with("trial,file,block,release_frame,speed_m_per_s,angle_deg,height_m,x_m,miss_m\n"));
+    // The same seed gives the same numbers.
+    let again = kinanim(&["coord", dir.to_str().unwrap(), "--block", "6", "--permutations", "200", "--json"]);
+    assert_eq!(again.stdout, o.stdout);
+}
+
+/// The paper's finding on the built-in session, from what `demo` writes: from the first block
+/// to the last the miss falls, ICRV and ΔV rise and the TNC covariation cost falls.
+#[test]
+fn demo_session_shows_the_papers_finding() {
+    let dir = scratch("demo_finding");
+    let o = kinanim(&["demo", "--out", dir.to_str().unwrap()]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let v: Value = serde_json::from_slice(&std::fs::read(dir.join("coord.json")).unwrap()).unwrap();
+    let b = v["blocks"].as_array().unwrap();
+    let (first, last) = (&b[0], &b[b.len() - 1]);
+    let f = |x: &Value, a: &str, k: &str| x[a][k].as_f64().unwrap();
+    assert!(last["miss_sd_m"].as_f64().unwrap() < first["miss_sd_m"].as_f64().unwrap());
+    assert!(f(last, "icrv", "index") > 2.0 * f(first, "icrv", "index"));
+    assert!(f(last, "ucm", "delta_v") > f(first, "ucm", "delta_v"));
+    assert!(f(last, "tnc", "c_cost_m") < f(first, "tnc", "c_cost_m"));
+    let text = String::from_utf8(o.stdout).unwrap();
+    assert!(text.contains("ICRV"), "{text}");
+}

@@ -1,0 +1,343 @@
+//! The animation as PNG frames, an animated GIF or an MP4 (through ffmpeg).
+//!
+//! Every writer renders the frames of [`crate::raster`] one after the other (one pixmap reused)
+//! at the trials' frame rate ([`crate::raster::fps`]) and calls `progress(done, total)` after each
+//! frame, for a progress bar.
+//!
+//! GIF: frame delays are whole hundredths of a second, so a frame rate that does not divide 100
+//! cannot be kept frame by frame; [`gif_delays_cs`] rounds the running total instead, so the
+//! error never builds up (30 frames at 30 frames/s last exactly 1.00 s). Colours: by default a
+//! fixed palette ([`GifQuantizer::FixedPalette`]: every colour the renderer draws exactly, the
+//! silhouettes over the sky, and a 6×6×6 colour cube for the anti-aliased edges; one
+//! global table, no per-frame palette, no flicker), looked up through a 32×32×32 table; or
+//! NeuQuant per frame ([`GifQuantizer::NeuQuant`], the gif crate's `Frame::from_rgba_speed`),
+//! closer colours but about 10× slower and with palettes changing between frames.
+
+use std::io::{Read, Write};
+use std::path::{Path, PathBuf};
+use std::process::{Command, Stdio};
+use std::sync::OnceLock;
+
+use tiny_skia::Pixmap;
+
+use crate::raster::{self, RenderOptions, Renderer, Rgb};
+use crate::view::SessionView;
+
+/// Why a picture could not be made or written.
+#[derive(Debug, thiserror::Error)]
+pub enum RenderError {
+    #[error("cannot make a {width}×{height} px picture: {reason}")]
+    Size { width: u32, height: u32, reason: &'static str },
+    #[error("nothing to animate: the session has no trial with frames")]
+    NoFrames,
+    #[error("{path}: {source}")]
+    Io { path: PathBuf, source: std::io::Error },
+    #[error("encoding PNG {path}: {message}")]
+    Png { path: PathBuf, message: String },
+    #[error("encoding GIF: {0}")]
+    Gif(#[from] gif::EncodingError),
+    #[error("cannot run ffmpeg ({path}): {source}")]
+    FfmpegSpawn { path: PathBuf, source: std::io::Error },
+    #[error("ffmpeg failed ({status}) writing {path}: {stderr}")]
+    Ffmpeg { path: PathBuf, status: String, stderr: String },
+}
+
+/// How a GIF frame's colours are reduced to 256.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum GifQuantizer {
+    /// One fixed global palette (the renderer's colours and a colour cube), fast.
+    #[default]
+    FixedPalette,
+    /// NeuQuant per frame at `speed` 1 (best) … 30 (fastest); 10 is the gif crate's compromise.
+    NeuQuant { speed: i32 },
+}
+
+/// Renders every frame into one reused pixmap and hands it to `each(index, total, pixmap)`.
+/// Returns the number of frames.
+pub fn render_frames<F>(session: &SessionView, opts: &RenderOptions, mut each: F) -> Result<usize, RenderError>
+where
+    F: FnMut(usize, usize, &mut Pixmap) -> Result<(), RenderError>,
+{
+    let renderer = Renderer::new(session, opts)?;
+    let n = renderer.frame_count();
+    if n == 0 {
+        return Err(RenderError::NoFrames);
+    }
+    let mut pm = renderer.render(0)?;
+    for k in 0..n {
+        renderer.render_into(k, &mut pm);
+        each(k, n, &mut pm)?;
+    }
+    Ok(n)
+}
+
+/// Writes `dir/frame_0001.png` … (created as needed; at least four digits) and returns the paths.
+pub fn write_png_frames(
+    session: &SessionView,
+    opts: &RenderOptions,
+    dir: &Path,
+    mut progress: impl FnMut(usize, usize),
+) -> Result<Vec<PathBuf>, RenderError> {
+    std::fs::create_dir_all(dir).map_err(|source| RenderError::Io { path: dir.to_path_buf(), source })?;
+    let mut paths = Vec::new();
+    render_frames(session, opts, |k, n, pm| {
+        let digits = n.to_string().len().max(4);
+        let path = dir.join(format!("frame_{:0digits$}.png", k + 1));
+        let bytes = pm.encode_png().map_err(|e| RenderError::Png { path: path.clone(), message: e.to_string() })?;
+        std::fs::write(&path, bytes).map_err(|source| RenderError::Io { path: path.clone(), source })?;
+        paths.push(path);
+        progress(k + 1, n);
+        Ok(())
+    })?;
+    Ok(paths)
+}
+
+/// The GIF delay of each of `n_frames` frames at `fps`, hundredths of a second: frame i lasts
+/// `round(100·(i+1)/fps) − round(100·i/fps)`, so the running total is always the true time
+/// rounded (never more than 0.5 cs off) and the delays add up to `round(100·n/fps)`. At 30
+/// frames/s: 3, 4, 3, 3, 4, 3, … (30 frames: 100 cs); at 25 frames/s: 4, 4, …; at 24: 4, 4, 5, 4,
+/// 4, 4, 4, 5, …. Above 100 frames/s some delays are 0 (which many viewers show slower). A
+/// frame rate that is not a positive number is taken as 30.
+pub fn gif_delays_cs(n_frames: usize, fps: f64) -> Vec<u16> {
+    let fps = if fps.is_finite() && fps > 0.0 { fps } else { 30.0 };
+    let at = |i: usize| (100.0 * i as f64 / fps).round();
+    (0..n_frames).map(|i| (at(i + 1) - at(i)).clamp(0.0, u16::MAX as f64) as u16).collect()
+}
+
+/// The session as an animated GIF that loops forever.
+pub fn encode_gif(
+    session: &SessionView,
+    opts: &RenderOptions,
+    mut progress: impl FnMut(usize, usize),
+) -> Result<Vec<u8>, RenderError> {
+    let (w, h) = gif_size(opts)?;
+    let fixed = fixed_palette();
+    let global: &[u8] = match opts.gif_quantizer {
+        GifQuantizer::FixedPalette => &fixed.palette,
+        GifQuantizer::NeuQuant { .. } => &[],
+    };
+    let mut out = Vec::new();
+    {
+        let mut enc = gif::Encoder::new(&mut out, w, h, global)?;
+        enc.set_repeat(gif::Repeat::Infinite)?;
+        let fps = raster::fps(session);
+        let mut delays: Vec<u16> = Vec::new();
+        render_frames(session, opts, |k, n, pm| {
+            if delays.is_empty() {
+                delays = gif_delays_cs(n, fps);
+            }
+            let mut frame = gif_frame(pm, w, h, opts.gif_quantizer);
+            frame.delay = delays.get(k).copied().unwrap_or(3);
+            enc.write_frame(&frame)?;
+            progress(k + 1, n);
+            Ok(())
+        })?;
+    }
+    Ok(out)
+}
+
+fn gif_size(opts: &RenderOptions) -> Result<(u16, u16), RenderError> {
+    let (w, h) = (opts.width_px, opts.height_px);
+    match (u16::try_from(w), u16::try_from(h)) {
+        (Ok(a), Ok(b)) if a > 0 && b > 0 => Ok((a, b)),
+        _ => Err(RenderError::Size { width: w, height: h, reason: "a GIF is 1 to 65535 px each way" }),
+    }
+}
+
+/// One frame's GIF frame (no delay set). The pixmap is opaque, so its premultiplied bytes are
+/// plain RGBA; NeuQuant may rewrite them.
+pub fn gif_frame(pm: &mut Pixmap, w: u16, h: u16, q: GifQuantizer) -> gif::Frame<'static> {
+    match q {
+        GifQuantizer::FixedPalette => gif::Frame::from_indexed_pixels(w, h, quantize_fixed(pm.data()), None),
+        GifQuantizer::NeuQuant { speed } => gif::Frame::from_rgba_speed(w, h, pm.data_mut(), speed.clamp(1, 30)),
+    }
+}
+
+/// The fixed GIF palette: 256 RGB triples.
+pub fn fixed_palette_rgb() -> &'static [u8] {
+    &fixed_palette().palette
+}
+
+/// Indices into [`fixed_palette_rgb`] of RGBA pixels (alpha ignored).
+pub fn quantize_fixed(rgba: &[u8]) -> Vec<u8> {
+    let lut = &fixed_palette().lut;
+    rgba.chunks_exact(4)
+        .map(|p| lut[((p[0] as usize >> 3) << 10) | ((p[1] as usize >> 3) << 5) | (p[2] as usize >> 3)])
+        .collect()
+}
+
+struct FixedPalette {
+    palette: Vec<u8>,
+    lut: Vec<u8>,
+}
+
+fn fixed_palette() -> &'static FixedPalette {
+    static P: OnceLock<FixedPalette> = OnceLock::new();
+    P.get_or_init(build_fixed_palette)
+}
+
+fn mix(a: Rgb, b: Rgb, alpha: f32) -> Rgb {
+    [0, 1, 2].map(|i| (a[i] as f32 * alpha + b[i] as f32 * (1.0 - alpha)).round() as u8)
+}
+
+fn build_fixed_palette() -> FixedPalette {
+    // The renderer's own colours first, each kept exactly.
+    let mut keys: Vec<Rgb> = vec![
+        raster::SKY_COLOR,
+        raster::GROUND_COLOR,
+        raster::FLOOR_COLOR,
+        raster::WALL_COLOR,
+        raster::WALL_EDGE_COLOR,
+        raster::TARGET_COLOR,
+        raster::TEXT_COLOR,
+        raster::BALL_COLOR,
+        raster::BALL_EDGE_COLOR,
+        raster::MARKER_COLOR,
+    ];
+    for c in raster::PALETTE {
+        keys.push(c);
+        keys.push(mix(c, raster::SKY_COLOR, 0.42));
+        keys.push(mix(c, raster::SKY_COLOR, 0.22));
+    }
+    let mut colors = keys.clone();
+    for r in 0..6u8 {
+        for g in 0..6u8 {
+            for b in 0..6u8 {
+                colors.push([r * 51, g * 51, b * 51]);
+            }
+        }
+    }
+    colors.truncate(256);
+    let d2 = |a: Rgb, b: [i32; 3]| -> i32 {
+        let (dr, dg, db) = (a[0] as i32 - b[0], a[1] as i32 - b[1], a[2] as i32 - b[2]);
+        // Weighted toward green, as the eye is.
+        2 * dr * dr + 4 * dg * dg + 3 * db * db
+    };
+    let mut lut = vec![0u8; 32 * 32 * 32];
+    for (i, slot) in lut.iter_mut().enumerate() {
+        let c = [((i >> 10) & 31) as i32 * 8 + 4, ((i >> 5) & 31) as i32 * 8 + 4, (i & 31) as i32 * 8 + 4];
+        let mut best = (0usize, i32::MAX);
+        for (k, p) in colors.iter().enumerate() {
+            let d = d2(*p, c);
+            if d < best.1 {
+                best = (k, d);
+            }
+        }
+        *slot = best.0 as u8;
+    }
+    // Each key colour's cell maps to the key itself (the first key wins a shared cell).
+    for (k, c) in keys.iter().enumerate().rev() {
+        lut[((c[0] as usize >> 3) << 10) | ((c[1] as usize >> 3) << 5) | (c[2] as usize >> 3)] = k as u8;
+    }
+    let mut palette: Vec<u8> = colors.iter().flatten().copied().collect();
+    palette.resize(256 * 3, 0);
+    FixedPalette { palette, lut }
+}
+
+/// Encodes the session as H.264 MP4 at `path` by piping raw RGBA frames to `ffmpeg` (`-f
+/// rawvideo -pix_fmt rgba -s WxH -r FPS -i - -c:v libx264 -pix_fmt yuv420p -y path`). yuv420p
+/// needs an even width and height.
+pub fn encode_mp4(
+    session: &SessionView,
+    opts: &RenderOptions,
+    path: &Path,
+    ffmpeg: &Path,
+    mut progress: impl FnMut(usize, usize),
+) -> Result<(), RenderError> {
+    let (w, h) = (opts.width_px, opts.height_px);
+    if w == 0 || h == 0 || w % 2 == 1 || h % 2 == 1 {
+        return Err(RenderError::Size { width: w, height: h, reason: "H.264 (yuv420p) needs an even width and height" });
+    }
+    let fps = raster::fps(session);
+    let mut child = Command::new(ffmpeg)
+        .args(["-hide_banner", "-loglevel", "error", "-f", "rawvideo", "-pix_fmt", "rgba", "-s"])
+        .arg(format!("{w}x{h}"))
+        .arg("-r")
+        .arg(format!("{fps}"))
+        .args(["-i", "-", "-c:v", "libx264", "-pix_fmt", "yuv420p", "-y"])
+        .arg(path)
+        .stdin(Stdio::piped())
+        .stdout(Stdio::null())
+        .stderr(Stdio::piped())
+        .spawn()
+        .map_err(|source| RenderError::FfmpegSpawn { path: ffmpeg.to_path_buf(), source })?;
+    // Read stderr on the side so a chatty ffmpeg never blocks on a full pipe.
+    let stderr = child.stderr.take().map(|mut e| {
+        std::thread::spawn(move || {
+            let mut s = String::new();
+            let _ = e.read_to_string(&mut s);
+            s
+        })
+    });
+    let mut stdin = child.stdin.take();
+    let written = render_frames(session, opts, |k, n, pm| {
+        if let Some(pipe) = stdin.as_mut() {
+            // A failed write means ffmpeg has quit: its exit status and message tell why.
+            pipe.write_all(pm.data()).map_err(|source| RenderError::Io { path: ffmpeg.to_path_buf(), source })?;
+        }
+        progress(k + 1, n);
+        Ok(())
+    });
+    drop(stdin);
+    let status = child.wait().map_err(|source| RenderError::FfmpegSpawn { path: ffmpeg.to_path_buf(), source })?;
+    let message = stderr.and_then(|t| t.join().ok()).unwrap_or_default();
+    if !status.success() {
+        return Err(RenderError::Ffmpeg {
+            path: path.to_path_buf(),
+            status: status.to_string(),
+            stderr: last_lines(&message, 8),
+        });
+    }
+    written.map(|_| ())
+}
+
+fn last_lines(s: &str, n: usize) -> String {
+    let lines: Vec<&str> = s.lines().filter(|l| !l.trim().is_empty()).collect();
+    let t = lines[lines.len().saturating_sub(n)..].join("\n");
+    if t.is_empty() {
+        "(no message)".into()
+    } else {
+        t
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn delays_at_30_fps_keep_the_running_total() {
+        let d = gif_delays_cs(30, 30.0);
+        assert_eq!(&d[..6], &[3, 4, 3, 3, 4, 3]);
+        assert_eq!(d.iter().map(|&v| v as u32).sum::<u32>(), 100);
+        let d = gif_delays_cs(72, 30.0);
+        assert_eq!(d.iter().map(|&v| v as u32).sum::<u32>(), 240);
+        // Every prefix is the true time rounded.
+        let mut total = 0u32;
+        for (i, v) in d.iter().enumerate() {
+            total += *v as u32;
+            assert_eq!(total as f64, (100.0 * (i + 1) as f64 / 30.0).round());
+        }
+    }
+
+    #[test]
+    fn delays_at_other_rates() {
+        assert!(gif_delays_cs(10, 25.0).iter().all(|&v| v == 4));
+        assert!(gif_delays_cs(10, 50.0).iter().all(|&v| v == 2));
+        let d = gif_delays_cs(24, 24.0);
+        assert_eq!(d.iter().map(|&v| v as u32).sum::<u32>(), 100);
+        assert!(d.iter().all(|&v| v == 4 || v == 5));
+        assert_eq!(gif_delays_cs(3, f64::NAN), gif_delays_cs(3, 30.0));
+        assert!(gif_delays_cs(0, 30.0).is_empty());
+    }
+
+    #[test]
+    fn fixed_palette_keeps_the_renderer_colours() {
+        let pal = fixed_palette_rgb();
+        assert_eq!(pal.len(), 768);
+        for c in [raster::BALL_COLOR, raster::SKY_COLOR, raster::FLOOR_COLOR, raster::PALETTE[0]] {
+            let i = quantize_fixed(&[c[0], c[1], c[2], 255])[0] as usize;
+            assert_eq!(&pal[3 * i..3 * i + 3], &c);
+        }
+    }
+}

@@ -1,0 +1,16 @@
+//! Seeing the numbers: the paper's two conclusions are that an animation makes analysis much
+//! easier and that several motions can be compared at once.
+//!
+//! - [`view`]: what a picture needs of a trial and of a session (built by the binary from the
+//!   analysis), in lab coordinates (metres, x toward the target, y up; pictures look from +z).
+//! - [`raster`], [`anim`]: anti-aliased frames (tiny-skia), written as PNG frames, GIF or MP4.
+//! - [`plot`]: angle, release and learning-curve plots as SVG and PNG.
+//! - [`report`]: one self-contained HTML file with a canvas viewer, plots and tables.
+
+pub mod anim;
+pub mod plot;
+pub mod raster;
+pub mod report;
+pub mod view;
+
+pub use view::{ReleaseView, SessionView, TrialView};

@@ -1,0 +1,768 @@
+// kinanim's interactive report: the viewer, the trial picker, the angle and miss plots.
+// Reads the JSON in #kinanim-data (see report.rs for its schema); needs no network and no
+// library. Exposes window.kinanimViewer for tests and for the curious.
+(function () {
+  'use strict';
+
+  const SVGNS = 'http://www.w3.org/2000/svg';
+  const MINUS = '\u2212';
+  const $ = (id) => document.getElementById(id);
+  const clamp = (v, lo, hi) => Math.min(hi, Math.max(lo, v));
+  const finite = (v) => typeof v === 'number' && Number.isFinite(v);
+
+  let data;
+  try {
+    data = JSON.parse($('kinanim-data').textContent);
+  } catch (e) {
+    const p = document.createElement('p');
+    p.className = 'error';
+    p.textContent = 'The report\u2019s data cannot be read: ' + e;
+    document.body.prepend(p);
+    return;
+  }
+  const trials = Array.isArray(data.trials) ? data.trials : [];
+  const target = data.target || { x_m: NaN, y_m: NaN, plane: 'vertical' };
+
+  // A number with a real minus sign, and no sign on a rounded zero.
+  function fmt(v, d) {
+    if (!finite(v)) return '\u2013';
+    const s = Math.abs(v).toFixed(d);
+    return (v < 0 && Number(s) !== 0 ? MINUS : '') + s;
+  }
+  const safeId = (s) => String(s).replace(/[^A-Za-z0-9_-]/g, '_');
+
+  // ---- The timeline: every trial aligned at its release frame (t = 0). ----
+  const relIndex = (t) => (t.release && finite(t.release.index) ? t.release.index : 0);
+  const rateOf = (t) => (finite(t.rate_hz) && t.rate_hz > 0 ? t.rate_hz : 30);
+  const rate = trials.length ? Math.max(...trials.map(rateOf)) : 30;
+  let tMin = 0;
+  let tMax = 0;
+  for (const t of trials) {
+    const r = rateOf(t);
+    tMin = Math.min(tMin, -relIndex(t) / r);
+    tMax = Math.max(tMax, (Math.max(1, t.n_frames) - 1 - relIndex(t)) / r);
+  }
+  const kMin = Math.round(tMin * rate);
+  const kMax = Math.round(tMax * rate);
+  const N = Math.max(1, kMax - kMin + 1);
+  const timeOf = (g) => (g + kMin) / rate;
+  // The trial's frame at timeline frame g, and whether the trial holds a first or last frame.
+  function frameIn(t, g) {
+    const i = relIndex(t) + Math.round(timeOf(g) * rateOf(t));
+    const n = Math.max(1, t.n_frames);
+    return { i: clamp(i, 0, n - 1), held: i < 0 || i > n - 1 };
+  }
+
+  // ---- State ----
+  const selected = new Set();
+  let frame = 0;
+  let playing = false;
+  let speed = 1;
+
+  // ---- The scene's extent, from every trial so that the view does not jump: the whole throw
+  // (thrower, flight, target) or the thrower alone. ----
+  function extent(withFlight) {
+    let x0 = Infinity;
+    let x1 = -Infinity;
+    let y1 = -Infinity;
+    const grow = (x, y) => {
+      if (!finite(x) || !finite(y)) return;
+      x0 = Math.min(x0, x);
+      x1 = Math.max(x1, x);
+      y1 = Math.max(y1, y);
+    };
+    const growFlat = (a) => {
+      if (!Array.isArray(a)) return;
+      for (let k = 0; k + 1 < a.length; k += 2) grow(a[k], a[k + 1]);
+    };
+    for (const t of trials) {
+      (t.pose_m || []).forEach(growFlat);
+      (t.markers_m || []).forEach(growFlat);
+      if (withFlight) (t.ball_m || []).forEach(growFlat);
+    }
+    if (withFlight && finite(target.x_m) && finite(target.y_m)) {
+      grow(target.x_m + (target.plane === 'horizontal' ? 0.3 : 0), target.y_m + 0.3);
+      grow(target.x_m, 0);
+    }
+    if (!finite(x0)) {
+      x0 = 0;
+      x1 = 6;
+      y1 = 2;
+    }
+    const pad = withFlight ? 0.35 : 0.12;
+    return { x0: x0 - pad, x1: x1 + pad, y0: -0.05, y1: Math.max(y1, withFlight ? 1 : 0.5) + pad };
+  }
+  const scenes = { scene: extent(true), thrower: extent(false) };
+  let world = scenes.scene;
+
+  // ---- The viewer ----
+  const canvas = $('viewer');
+  const ctx = canvas && canvas.getContext ? canvas.getContext('2d') : null;
+  const view = { w: 960, h: 420, dpr: 1, s: 100, ox: 0, oy: 0 };
+  const X = (x) => view.ox + (x - world.x0) * view.s;
+  const Y = (y) => view.oy - (y - world.y0) * view.s;
+  const FONT = 'system-ui, -apple-system, "Segoe UI", Roboto, "DejaVu Sans", sans-serif';
+
+  function layout() {
+    if (!canvas) return;
+    const w = Math.max(320, Math.round(canvas.clientWidth || 960));
+    // The canvas keeps the whole throw's shape; a zoomed view is fitted into it.
+    const whole = scenes.scene;
+    const aspect = clamp((whole.y1 - whole.y0) / (whole.x1 - whole.x0), 0.32, 0.75);
+    const m = { l: 16, r: 16, t: 40, b: 34 };
+    const h = Math.round(w * aspect) + m.t + m.b;
+    view.dpr = window.devicePixelRatio || 1;
+    view.w = w;
+    view.h = h;
+    canvas.style.height = h + 'px';
+    canvas.width = Math.round(w * view.dpr);
+    canvas.height = Math.round(h * view.dpr);
+    const iw = w - m.l - m.r;
+    const ih = h - m.t - m.b;
+    view.s = Math.min(iw / (world.x1 - world.x0), ih / (world.y1 - world.y0));
+    // The whole throw is centred; the thrower stands at the left, the flight's start beside.
+    const spare = iw - (world.x1 - world.x0) * view.s;
+    view.ox = m.l + (world === scenes.thrower ? Math.min(spare, 0.6 * view.s) : spare / 2);
+    view.oy = h - m.b;
+  }
+
+  function visible() {
+    return trials.map((t, k) => k).filter((k) => selected.has(k));
+  }
+
+  function polyline(points) {
+    // points: [x, y] pairs (null breaks the line).
+    let pen = false;
+    ctx.beginPath();
+    for (const p of points) {
+      if (!p || !finite(p[0]) || !finite(p[1])) {
+        pen = false;
+        continue;
+      }
+      if (pen) ctx.lineTo(X(p[0]), Y(p[1]));
+      else ctx.moveTo(X(p[0]), Y(p[1]));
+      pen = true;
+    }
+    ctx.stroke();
+  }
+
+  const pairs = (flat) => {
+    const out = [];
+    if (Array.isArray(flat)) for (let k = 0; k + 1 < flat.length; k += 2) out.push([flat[k], flat[k + 1]]);
+    return out;
+  };
+
+  function drawFloorAndTarget() {
+    const fy = Y(0);
+    // The floor: a band below y = 0 and a line.
+    ctx.fillStyle = '#eceff3';
+    ctx.fillRect(0, fy, view.w, view.h - fy);
+    ctx.strokeStyle = '#9aa3ad';
+    ctx.lineWidth = 1.5;
+    ctx.beginPath();
+    ctx.moveTo(0, fy);
+    ctx.lineTo(view.w, fy);
+    ctx.stroke();
+    // Metre ticks along the floor.
+    ctx.fillStyle = '#66707a';
+    ctx.font = '11px ' + FONT;
+    ctx.textAlign = 'center';
+    ctx.textBaseline = 'top';
+    ctx.lineWidth = 1;
+    const step = [0.1, 0.25, 0.5, 1, 2, 5].find((d) => d * view.s >= 70) || 10;
+    const left = world.x0 - view.ox / view.s; // what the canvas shows, beyond the fitted box
+    const right = world.x0 + (view.w - view.ox) / view.s;
+    const dd = step < 1 ? (step < 0.5 ? 2 : 1) : 0;
+    for (let x = Math.ceil(left / step) * step; x <= right + 1e-9; x += step) {
+      ctx.beginPath();
+      ctx.moveTo(X(x), fy);
+      ctx.lineTo(X(x), fy + 5);
+      ctx.stroke();
+      ctx.fillText(Math.abs(x) < 1e-9 ? '0' : fmt(x, dd) + ' m', X(x), fy + 8);
+    }
+    if (!finite(target.x_m) || !finite(target.y_m)) return;
+    if (X(target.x_m) > view.w - 4) {
+      // Zoomed in: say where the target is.
+      ctx.fillStyle = '#c0392b';
+      ctx.textAlign = 'right';
+      ctx.textBaseline = 'middle';
+      ctx.font = '12px ' + FONT;
+      ctx.fillText('target at x = ' + fmt(target.x_m, 2) + ' m \u2192', view.w - 10, clamp(Y(target.y_m), 50, fy - 14));
+      return;
+    }
+    ctx.lineCap = 'round';
+    if (target.plane === 'horizontal') {
+      ctx.strokeStyle = '#c0392b';
+      ctx.lineWidth = 5;
+      ctx.beginPath();
+      ctx.moveTo(X(target.x_m - 0.1), Y(target.y_m));
+      ctx.lineTo(X(target.x_m + 0.1), Y(target.y_m));
+      ctx.stroke();
+      ctx.fillStyle = '#c0392b';
+      ctx.textBaseline = 'bottom';
+      ctx.fillText('target', X(target.x_m), Y(target.y_m) - 6);
+    } else {
+      // The wall, and the target on it.
+      ctx.fillStyle = '#dde2e8';
+      ctx.fillRect(X(target.x_m), Y(world.y1), Math.max(4, 0.06 * view.s), fy - Y(world.y1));
+      ctx.strokeStyle = '#9aa3ad';
+      ctx.lineWidth = 1.5;
+      ctx.beginPath();
+      ctx.moveTo(X(target.x_m), fy);
+      ctx.lineTo(X(target.x_m), Y(world.y1));
+      ctx.stroke();
+      ctx.strokeStyle = '#c0392b';
+      ctx.lineWidth = 5;
+      ctx.beginPath();
+      ctx.moveTo(X(target.x_m), Y(target.y_m - 0.1));
+      ctx.lineTo(X(target.x_m), Y(target.y_m + 0.1));
+      ctx.stroke();
+      ctx.lineWidth = 1.5;
+      ctx.beginPath();
+      ctx.moveTo(X(target.x_m) - 10, Y(target.y_m));
+      ctx.lineTo(X(target.x_m), Y(target.y_m));
+      ctx.stroke();
+      ctx.fillStyle = '#c0392b';
+      ctx.textAlign = 'right';
+      ctx.textBaseline = 'middle';
+      ctx.fillText('target', X(target.x_m) - 14, Y(target.y_m));
+    }
+    ctx.lineCap = 'butt';
+  }
+
+  function drawTrial(t, g) {
+    const { i, held } = frameIn(t, g);
+    const c = t.colour || '#333';
+    ctx.save();
+    ctx.globalAlpha = held ? 0.35 : 1;
+    // The ball's flight: from release on, dashed.
+    if (Array.isArray(t.ball_m)) {
+      const r = relIndex(t);
+      ctx.strokeStyle = c;
+      ctx.lineWidth = 1.4;
+      ctx.setLineDash([5, 4]);
+      ctx.globalAlpha = (held ? 0.25 : 0.7);
+      polyline(t.ball_m.slice(t.release ? r : 0));
+      ctx.setLineDash([]);
+      ctx.globalAlpha = held ? 0.35 : 1;
+    }
+    // The stick figure: the skeleton's joints (mean segment lengths), and the markers.
+    const pose = t.pose_m && t.pose_m[i] ? pairs(t.pose_m[i]) : pairs(t.markers_m && t.markers_m[i]);
+    ctx.strokeStyle = c;
+    ctx.lineWidth = 3.5;
+    ctx.lineCap = 'round';
+    ctx.lineJoin = 'round';
+    polyline(pose);
+    ctx.fillStyle = '#ffffff';
+    ctx.lineWidth = 1.5;
+    for (const p of pose) {
+      if (!finite(p[0]) || !finite(p[1])) continue;
+      ctx.beginPath();
+      ctx.arc(X(p[0]), Y(p[1]), 3.6, 0, 2 * Math.PI);
+      ctx.fill();
+      ctx.stroke();
+    }
+    ctx.fillStyle = '#1d2228';
+    for (const p of pairs(t.markers_m && t.markers_m[i])) {
+      if (!finite(p[0]) || !finite(p[1])) continue;
+      ctx.beginPath();
+      ctx.arc(X(p[0]), Y(p[1]), 1.8, 0, 2 * Math.PI);
+      ctx.fill();
+    }
+    // The ball.
+    const b = Array.isArray(t.ball_m) ? t.ball_m[i] : null;
+    if (b && finite(b[0]) && finite(b[1])) {
+      ctx.beginPath();
+      ctx.arc(X(b[0]), Y(b[1]), Math.max(4.5, 0.04 * view.s), 0, 2 * Math.PI);
+      ctx.fillStyle = c;
+      ctx.fill();
+      ctx.strokeStyle = '#1d2228';
+      ctx.lineWidth = 1;
+      ctx.stroke();
+    }
+    ctx.restore();
+  }
+
+  function draw() {
+    if (!ctx) return;
+    ctx.setTransform(view.dpr, 0, 0, view.dpr, 0, 0);
+    ctx.fillStyle = '#fbfcfd';
+    ctx.fillRect(0, 0, view.w, view.h);
+    drawFloorAndTarget();
+    const vis = visible();
+    for (const k of vis) drawTrial(trials[k], frame);
+    // The frame and time, top left.
+    ctx.fillStyle = '#1d2228';
+    ctx.font = '600 14px ' + FONT;
+    ctx.textAlign = 'left';
+    ctx.textBaseline = 'top';
+    ctx.fillText(frameText(), 12, 10);
+    // Which throws, top right.
+    ctx.font = '12px ' + FONT;
+    ctx.textAlign = 'right';
+    if (vis.length === 0) {
+      ctx.fillStyle = '#66707a';
+      ctx.fillText('no throw selected: pick some on the right', view.w - 12, 11);
+    } else {
+      const shown = vis.slice(0, 6);
+      let x = view.w - 12;
+      const more = vis.length - shown.length;
+      if (more > 0) {
+        ctx.fillStyle = '#66707a';
+        ctx.fillText('+' + more + ' more', x, 11);
+        x -= ctx.measureText('+' + more + ' more').width + 14;
+      }
+      for (let k = shown.length - 1; k >= 0; k--) {
+        const t = trials[shown[k]];
+        ctx.fillStyle = '#1d2228';
+        ctx.fillText(t.name, x, 11);
+        x -= ctx.measureText(t.name).width + 5;
+        ctx.fillStyle = t.colour;
+        ctx.fillRect(x - 14, 16, 14, 4);
+        x -= 14 + 12;
+      }
+    }
+  }
+
+  function frameText() {
+    const t = timeOf(frame);
+    return 'frame ' + (frame + 1) + ' / ' + N + ' \u00b7 t = ' + fmt(t, 3) + ' s';
+  }
+
+  // ---- SVG helpers ----
+  function svg(tag, attrs, parent) {
+    const e = document.createElementNS(SVGNS, tag);
+    for (const k in attrs) e.setAttribute(k, attrs[k]);
+    if (parent) parent.appendChild(e);
+    return e;
+  }
+  function text(content, attrs, parent) {
+    const e = svg('text', attrs, parent);
+    e.textContent = content;
+    return e;
+  }
+  function niceTicks(lo, hi, count) {
+    if (!(hi > lo)) return [lo];
+    const raw = (hi - lo) / count;
+    const mag = Math.pow(10, Math.floor(Math.log10(raw)));
+    const step = [1, 2, 2.5, 5, 10].map((m) => m * mag).find((s) => s >= raw) || 10 * mag;
+    const out = [];
+    for (let v = Math.ceil(lo / step - 1e-9) * step; v <= hi + 1e-9 * step; v += step) out.push(Math.abs(v) < step * 1e-9 ? 0 : v);
+    return out;
+  }
+  const decimalsFor = (ticks) => {
+    if (ticks.length < 2) return 0;
+    const step = Math.abs(ticks[1] - ticks[0]);
+    return step >= 1 ? 0 : Math.min(3, Math.ceil(-Math.log10(step) - 1e-9));
+  };
+
+  // ---- The angle plots ----
+  const angleNames = [];
+  for (const t of trials) for (const a of t.angles || []) if (!angleNames.includes(a)) angleNames.push(a);
+  const plots = [];
+  const PW = 380;
+  const PH = 230;
+  const PM = { l: 46, r: 12, t: 28, b: 34 };
+
+  function buildAnglePlots() {
+    const host = $('angle-plots');
+    if (!host) return;
+    for (const name of angleNames) {
+      let lo = Infinity;
+      let hi = -Infinity;
+      for (const t of trials) {
+        const k = (t.angles || []).indexOf(name);
+        if (k < 0) continue;
+        for (const v of t.theta_deg[k] || []) {
+          if (finite(v)) {
+            lo = Math.min(lo, v);
+            hi = Math.max(hi, v);
+          }
+        }
+      }
+      if (!finite(lo)) {
+        lo = -1;
+        hi = 1;
+      }
+      const pad = Math.max(1, (hi - lo) * 0.06);
+      lo -= pad;
+      hi += pad;
+      const px = (t) => PM.l + ((t - tMin) / (tMax - tMin || 1)) * (PW - PM.l - PM.r);
+      const py = (v) => PH - PM.b - ((v - lo) / (hi - lo)) * (PH - PM.t - PM.b);
+      const box = document.createElement('figure');
+      box.className = 'plot';
+      const root = svg('svg', { viewBox: '0 0 ' + PW + ' ' + PH, role: 'img', 'aria-label': name + ' angle against time', id: 'plot-' + safeId(name) });
+      box.appendChild(root);
+      host.appendChild(box);
+      svg('rect', { x: PM.l, y: PM.t, width: PW - PM.l - PM.r, height: PH - PM.t - PM.b, class: 'plot-bg' }, root);
+      const yt = niceTicks(lo, hi, 5);
+      const yd = decimalsFor(yt);
+      for (const v of yt) {
+        svg('line', { x1: PM.l, x2: PW - PM.r, y1: py(v), y2: py(v), class: 'grid' }, root);
+        text(fmt(v, yd), { x: PM.l - 6, y: py(v), class: 'tick', 'text-anchor': 'end', 'dominant-baseline': 'middle' }, root);
+      }
+      const xt = niceTicks(tMin, tMax, 6);
+      const xd = decimalsFor(xt);
+      for (const v of xt) {
+        svg('line', { x1: px(v), x2: px(v), y1: PM.t, y2: PH - PM.b, class: 'grid' }, root);
+        text(fmt(v, xd), { x: px(v), y: PH - PM.b + 14, class: 'tick', 'text-anchor': 'middle' }, root);
+      }
+      if (tMin <= 0 && tMax >= 0) svg('line', { x1: px(0), x2: px(0), y1: PM.t, y2: PH - PM.b, class: 'release-line' }, root);
+      text('t \u2212 t_release (s)', { x: (PM.l + PW - PM.r) / 2, y: PH - 4, class: 'axis-label', 'text-anchor': 'middle' }, root);
+      const title = text('', { x: PM.l, y: 17, class: 'plot-title' }, root);
+      title.appendChild(document.createTextNode(name + ' '));
+      const th = svg('tspan', { class: 'unit' }, title);
+      th.textContent = '\u03b8 (\u00b0)';
+      const value = text('', { x: PW - PM.r, y: 17, class: 'plot-value', 'text-anchor': 'end' }, root);
+      const lines = svg('g', { class: 'lines' }, root);
+      const cursor = svg('line', { id: 'cursor-' + safeId(name), class: 'cursor', x1: px(0), x2: px(0), y1: PM.t - 4, y2: PH - PM.b }, root);
+      root.addEventListener('click', (e) => {
+        const r = root.getBoundingClientRect();
+        const x = ((e.clientX - r.left) / r.width) * PW;
+        const t = tMin + ((x - PM.l) / (PW - PM.l - PM.r)) * (tMax - tMin);
+        pause();
+        setFrame(Math.round(t * rate) - kMin);
+      });
+      plots.push({ name, px, py, lines, cursor, value });
+    }
+  }
+
+  function updateAngleLines() {
+    for (const p of plots) {
+      while (p.lines.firstChild) p.lines.removeChild(p.lines.firstChild);
+      for (const k of visible()) {
+        const t = trials[k];
+        const a = (t.angles || []).indexOf(p.name);
+        if (a < 0) continue;
+        const series = t.theta_deg[a] || [];
+        const r = relIndex(t);
+        const rt = rateOf(t);
+        let d = '';
+        let pen = false;
+        series.forEach((v, i) => {
+          if (!finite(v)) {
+            pen = false;
+            return;
+          }
+          d += (pen ? 'L' : 'M') + p.px((i - r) / rt).toFixed(1) + ' ' + p.py(v).toFixed(1);
+          pen = true;
+        });
+        if (d) svg('path', { d, stroke: t.colour, 'data-trial': t.name, class: 'trace' }, p.lines);
+      }
+    }
+  }
+
+  function updateCursors() {
+    const t = timeOf(frame);
+    const vis = visible();
+    for (const p of plots) {
+      const x = p.px(t).toFixed(1);
+      p.cursor.setAttribute('x1', x);
+      p.cursor.setAttribute('x2', x);
+      if (vis.length === 1) {
+        const tr = trials[vis[0]];
+        const a = (tr.angles || []).indexOf(p.name);
+        const v = a >= 0 ? (tr.theta_deg[a] || [])[frameIn(tr, frame).i] : NaN;
+        p.value.textContent = finite(v) ? fmt(v, 1) + '\u00b0' : '';
+      } else {
+        p.value.textContent = vis.length ? vis.length + ' throws' : '';
+      }
+    }
+  }
+
+  // ---- The miss plot ----
+  const missPlot = { points: [] };
+  function buildMissPlot() {
+    const host = $('miss-plot');
+    if (!host) return;
+    const W = 960;
+    const H = 210;
+    const M = { l: 56, r: 14, t: 14, b: 46 };
+    const misses = trials.map((t) => (t.release ? t.release.miss_m : null));
+    let lo = Math.min(0, ...misses.filter(finite));
+    let hi = Math.max(0, ...misses.filter(finite));
+    if (!(hi > lo)) {
+      lo = -0.1;
+      hi = 0.1;
+    }
+    const pad = (hi - lo) * 0.08;
+    lo -= pad;
+    hi += pad;
+    const n = Math.max(1, trials.length);
+    const px = (k) => M.l + ((k + 0.5) / n) * (W - M.l - M.r);
+    const py = (v) => H - M.b - ((v - lo) / (hi - lo)) * (H - M.t - M.b);
+    const root = svg('svg', { viewBox: '0 0 ' + W + ' ' + H, role: 'img', 'aria-label': 'miss per trial' });
+    host.appendChild(root);
+    svg('rect', { x: M.l, y: M.t, width: W - M.l - M.r, height: H - M.t - M.b, class: 'plot-bg' }, root);
+    const yt = niceTicks(lo, hi, 5);
+    const yd = decimalsFor(yt);
+    for (const v of yt) {
+      svg('line', { x1: M.l, x2: W - M.r, y1: py(v), y2: py(v), class: v === 0 ? 'zero' : 'grid' }, root);
+      text(fmt(v, yd), { x: M.l - 6, y: py(v), class: 'tick', 'text-anchor': 'end', 'dominant-baseline': 'middle' }, root);
+    }
+    text('miss (m)', { x: 14, y: (M.t + H - M.b) / 2, class: 'axis-label', 'text-anchor': 'middle', transform: 'rotate(-90 14 ' + (M.t + H - M.b) / 2 + ')' }, root);
+    // Trial numbers, and the blocks: a boundary line and a label.
+    const every = trials.length <= 40 ? 5 : trials.length <= 100 ? 10 : 25;
+    for (let k = 0; k < trials.length; k++) {
+      if (k !== 0 && (k + 1) % every !== 0) continue;
+      svg('line', { x1: px(k), x2: px(k), y1: H - M.b, y2: H - M.b + 4, class: 'zero' }, root);
+      text(String(k + 1), { x: px(k), y: H - M.b + 15, class: 'tick', 'text-anchor': 'middle' }, root);
+    }
+    text('trial', { x: M.l - 6, y: H - M.b + 15, class: 'axis-label', 'text-anchor': 'end' }, root);
+    let start = 0;
+    for (let k = 1; k <= trials.length; k++) {
+      if (k === trials.length || trials[k].block !== trials[start].block) {
+        if (start > 0) svg('line', { x1: px(start - 0.5), x2: px(start - 0.5), y1: M.t, y2: H - M.b + 36, class: 'block-line' }, root);
+        text('block ' + trials[start].block, { x: (px(start) + px(k - 1)) / 2, y: H - M.b + 33, class: 'block-label', 'text-anchor': 'middle' }, root);
+        start = k;
+      }
+    }
+    const g = svg('g', { class: 'points' }, root);
+    trials.forEach((t, k) => {
+      const v = misses[k];
+      if (!finite(v)) return;
+      const c = svg('circle', { cx: px(k).toFixed(1), cy: py(v).toFixed(1), r: 3.2, 'data-index': k, class: 'miss-point' }, g);
+      const tip = svg('title', {}, c);
+      tip.textContent = t.name + ': miss ' + fmt(v, 3) + ' m';
+      c.addEventListener('click', () => toggle(k));
+      missPlot.points.push({ k, c });
+    });
+  }
+  function updateMissPlot() {
+    for (const { k, c } of missPlot.points) {
+      const on = selected.has(k);
+      c.setAttribute('r', on ? 5 : 3.2);
+      c.setAttribute('fill', on ? trials[k].colour : '#b9c0c8');
+      c.classList.toggle('on', on);
+      if (on) c.parentNode.appendChild(c);
+    }
+  }
+
+  // ---- The readout of the current frame ----
+  function updateReadout() {
+    const host = $('readout');
+    if (!host) return;
+    const vis = visible();
+    host.textContent = '';
+    if (!vis.length) return;
+    const segs = [];
+    for (const k of vis) for (const s of trials[k].segments || []) if (!segs.includes(s)) segs.push(s);
+    const table = document.createElement('table');
+    table.className = 'data readout-table';
+    const head = table.createTHead().insertRow();
+    const th = (s, sub) => {
+      const c = document.createElement('th');
+      c.textContent = s;
+      if (sub) {
+        c.appendChild(document.createElement('br'));
+        const sm = document.createElement('small');
+        sm.textContent = sub;
+        c.appendChild(sm);
+      }
+      head.appendChild(c);
+    };
+    th('at this frame');
+    th('frame');
+    for (const a of angleNames) th(a, '\u03b8 \u00b0');
+    for (const s of segs) th(s, 'length m');
+    const body = table.createTBody();
+    const shown = vis.slice(0, 8);
+    for (const k of shown) {
+      const t = trials[k];
+      const { i, held } = frameIn(t, frame);
+      const row = body.insertRow();
+      row.style.setProperty('--c', t.colour);
+      const name = row.insertCell();
+      name.className = 'name';
+      const sw = document.createElement('span');
+      sw.className = 'swatch';
+      name.appendChild(sw);
+      name.appendChild(document.createTextNode(t.name));
+      row.insertCell().textContent = i + 1 + (held ? ' (held)' : '');
+      for (const a of angleNames) {
+        const idx = (t.angles || []).indexOf(a);
+        row.insertCell().textContent = idx >= 0 ? fmt((t.theta_deg[idx] || [])[i], 1) : '\u2013';
+      }
+      for (const s of segs) {
+        const idx = (t.segments || []).indexOf(s);
+        row.insertCell().textContent = idx >= 0 ? fmt((t.segment_lengths_m[idx] || [])[i], 3) : '\u2013';
+      }
+    }
+    host.appendChild(table);
+    if (vis.length > shown.length) {
+      const p = document.createElement('p');
+      p.className = 'note';
+      p.textContent = '\u2026 and ' + (vis.length - shown.length) + ' more throws';
+      host.appendChild(p);
+    }
+  }
+
+  // ---- Selection ----
+  const boxes = Array.from(document.querySelectorAll('#picker input[type=checkbox][data-index]'));
+  const rows = Array.from(document.querySelectorAll('#release-table tbody tr[data-index]'));
+
+  function setSelection(indices) {
+    selected.clear();
+    for (const k of indices) if (k >= 0 && k < trials.length) selected.add(k);
+    for (const b of boxes) b.checked = selected.has(Number(b.dataset.index));
+    for (const r of rows) r.classList.toggle('sel', selected.has(Number(r.dataset.index)));
+    const count = $('pick-count');
+    if (count) count.textContent = selected.size + ' of ' + trials.length + ' shown';
+    updateAngleLines();
+    updateMissPlot();
+    updateCursors();
+    updateReadout();
+    draw();
+  }
+  function toggle(k) {
+    const next = new Set(selected);
+    if (next.has(k)) next.delete(k);
+    else next.add(k);
+    setSelection(next);
+  }
+  const blockOf = (b) => trials.map((t, k) => k).filter((k) => trials[k].block === b);
+  const blocks = trials.map((t) => t.block);
+  for (const b of boxes) b.addEventListener('change', () => toggle(Number(b.dataset.index)));
+  for (const r of rows) r.addEventListener('click', () => toggle(Number(r.dataset.index)));
+  for (const btn of document.querySelectorAll('#picker [data-pick]')) {
+    btn.addEventListener('click', () => {
+      const what = btn.dataset.pick;
+      if (what === 'none') setSelection([]);
+      else if (what === 'all') setSelection(trials.map((t, k) => k));
+      else if (what === 'first-block') setSelection(blockOf(Math.min(...blocks)));
+      else if (what === 'last-block') setSelection(blockOf(Math.max(...blocks)));
+    });
+  }
+  for (const btn of document.querySelectorAll('#picker [data-block]')) {
+    btn.addEventListener('click', () => setSelection(blockOf(Number(btn.dataset.block))));
+  }
+
+  // ---- Frames and playing ----
+  const slider = $('frame');
+  const label = $('frame-label');
+  const playBtn = $('play');
+  const speedSel = $('speed');
+  if (slider) {
+    slider.max = String(N - 1);
+    slider.addEventListener('input', () => {
+      pause();
+      setFrame(Number(slider.value));
+    });
+  }
+
+  function setFrame(g) {
+    frame = clamp(Math.round(finite(g) ? g : 0), 0, N - 1);
+    if (slider) slider.value = String(frame);
+    if (label) label.textContent = frameText();
+    updateCursors();
+    updateReadout();
+    draw();
+  }
+
+  let last = null;
+  let acc = 0;
+  function tick(ts) {
+    if (!playing) return;
+    if (last !== null) {
+      acc += ((ts - last) / 1000) * rate * speed;
+      const steps = Math.floor(acc);
+      if (steps > 0) {
+        acc -= steps;
+        setFrame((frame + steps) % N);
+      }
+    }
+    last = ts;
+    requestAnimationFrame(tick);
+  }
+  function play() {
+    if (playing) return;
+    if (frame >= N - 1) setFrame(0);
+    playing = true;
+    last = null;
+    acc = 0;
+    if (playBtn) {
+      playBtn.textContent = '\u275a\u275a pause';
+      playBtn.classList.add('on');
+    }
+    requestAnimationFrame(tick);
+  }
+  function pause() {
+    playing = false;
+    if (playBtn) {
+      playBtn.textContent = '\u25b6 play';
+      playBtn.classList.remove('on');
+    }
+  }
+  if (playBtn) playBtn.addEventListener('click', () => (playing ? pause() : play()));
+  if (speedSel) {
+    speed = Number(speedSel.value) || 1;
+    speedSel.addEventListener('change', () => {
+      speed = Number(speedSel.value) || 1;
+    });
+  }
+
+  const zoomSel = $('zoom');
+  if (zoomSel) {
+    zoomSel.addEventListener('change', () => {
+      world = scenes[zoomSel.value] || scenes.scene;
+      layout();
+      draw();
+    });
+  }
+
+  document.addEventListener('keydown', (e) => {
+    if (e.altKey || e.ctrlKey || e.metaKey) return;
+    const el = e.target || {};
+    const tag = el.tagName;
+    if (tag === 'SELECT' || tag === 'TEXTAREA' || (tag === 'INPUT' && el.type !== 'checkbox' && el.type !== 'range')) return;
+    if (e.key === 'ArrowRight' || e.key === 'ArrowLeft') {
+      if (el === slider) {
+        pause();
+        return; // the slider steps itself and says so with an input event
+      }
+      e.preventDefault();
+      pause();
+      setFrame(frame + (e.key === 'ArrowRight' ? 1 : -1));
+    } else if (e.key === 'Home' || e.key === 'End') {
+      if (el === slider) return;
+      e.preventDefault();
+      pause();
+      setFrame(e.key === 'Home' ? 0 : N - 1);
+    } else if (e.key === ' ' || e.code === 'Space') {
+      if (tag === 'BUTTON' || (tag === 'INPUT' && el.type === 'checkbox')) return; // they click themselves
+      e.preventDefault();
+      if (playing) pause();
+      else play();
+    }
+  });
+
+  let resizing = false;
+  window.addEventListener('resize', () => {
+    if (resizing) return;
+    resizing = true;
+    requestAnimationFrame(() => {
+      resizing = false;
+      layout();
+      draw();
+    });
+  });
+
+  // ---- Start: the first and the last throw, at the first frame. ----
+  buildAnglePlots();
+  buildMissPlot();
+  layout();
+  setFrame(0);
+  setSelection(trials.length <= 2 ? trials.map((t, k) => k) : [0, trials.length - 1]);
+
+  window.kinanimViewer = {
+    nFrames: () => N,
+    frame: () => frame,
+    time: () => timeOf(frame),
+    setFrame,
+    play,
+    pause,
+    isPlaying: () => playing,
+    visibleTrials: () => visible().map((k) => trials[k].name),
+    select: (names) => setSelection(trials.map((t, k) => k).filter((k) => names.includes(trials[k].name))),
+  };
+})();

@@ -1,0 +1,562 @@
+//! One self-contained HTML report of a session: a canvas viewer that overlays any set of
+//! throws aligned at their release frames, the joint-angle plots with a cursor that follows the
+//! viewer, the misses per trial, and the release and block tables.
+//!
+//! The file needs nothing but a browser: no network, no framework. All data sit in one JSON
+//! object in `<script type="application/json" id="kinanim-data">` (schema below); the script
+//! and the style sheet (`report.js`, `report.css` beside this file) are inlined. The
+//! tables are written here as HTML, so they read without JavaScript too.
+//!
+//! The embedded JSON (`"format": "kinanim-report/1"`), lab metres (x toward the target, y up),
+//! degrees, seconds, `null` for missing values:
+//!
+//! ```text
+//! { "format", "title",
+//!   "target": { "x_m", "y_m", "plane": "vertical" | "horizontal" },
+//!   "trials": [ { "name", "block", "colour", "rate_hz", "n_frames",
+//!       "release": null | { "index" (0-based), "speed_m_per_s", "angle_deg", "height_m", "x_m",
+//!                           "miss_m", "flight_time_s" },
+//!       "joints": [names],   "pose_m": [per frame [x0, y0, x1, y1, …]] | null,
+//!       "markers": [names],  "markers_m": [per frame [x0, y0, …]],
+//!       "ball_m": [per frame [x, y]] | null,
+//!       "angles": [names],   "theta_deg": [per angle [per frame]],
+//!       "segments": [names], "segment_lengths_m": [per segment [per frame]] } ] }
+//! ```
+//!
+//! Positions are rounded to 0.1 mm, angles to 0.01°, speeds to 1 mm/s, times to 0.1 ms.
+
+use std::fmt::Write as _;
+
+use kinanim_ball::TargetPlane;
+
+use crate::view::{SessionView, TrialView};
+
+const JS: &str = include_str!("report.js");
+const CSS: &str = include_str!("report.css");
+
+/// What the report says besides the session.
+#[derive(Clone, Debug, PartialEq)]
+pub struct ReportOptions {
+    /// The page's title and heading.
+    pub title: String,
+    /// `(heading, HTML fragment)` sections appended after the tables, in order. The heading is
+    /// text (escaped); the fragment is HTML put in as it is.
+    pub extra_sections: Vec<(String, String)>,
+}
+
+impl Default for ReportOptions {
+    fn default() -> Self {
+        ReportOptions { title: "kinanim report".to_string(), extra_sections: Vec::new() }
+    }
+}
+
+/// The whole report as one HTML document.
+pub fn report_html(session: &SessionView, options: &ReportOptions) -> String {
+    let json = session_json(session, &options.title);
+    let mut h = String::with_capacity(json.len() + JS.len() + CSS.len() + 64 * 1024);
+    let title = html_escape(&options.title);
+    let n = session.trials.len();
+    let blocks = session.n_blocks();
+    let _ = write!(
+        h,
+        "<!DOCTYPE html>\n<html lang=\"en\">\n<head>\n<meta charset=\"utf-8\">\n\
+         <meta name=\"viewport\" content=\"width=device-width, initial-scale=1\">\n\
+         <meta name=\"generator\" content=\"kinanim {version}\">\n<title>{title}</title>\n\
+         <style>\n{CSS}</style>\n</head>\n<body>\n<header>\n<h1>{title}</h1>\n<p class=\"summary\">{summary}</p>\n</header>\n<main>\n",
+        version = env!("CARGO_PKG_VERSION"),
+        summary = html_escape(&summary_line(session, n, blocks)),
+    );
+
+    // The viewer and the picker.
+    h.push_str(
+        "<section id=\"viewer-section\" aria-label=\"viewer\">\n<div class=\"viewer\">\n\
+         <canvas id=\"viewer\" width=\"960\" height=\"420\" aria-label=\"stick figures of the selected throws, aligned at release\"></canvas>\n\
+         <div class=\"controls\">\n\
+         <button id=\"play\" type=\"button\" title=\"play / pause (space)\">\u{25b6} play</button>\n\
+         <input id=\"frame\" type=\"range\" min=\"0\" max=\"0\" value=\"0\" step=\"1\" aria-label=\"frame\">\n\
+         <label class=\"speed\">speed <select id=\"speed\">\
+         <option value=\"0.25\">0.25\u{d7}</option><option value=\"0.5\">0.5\u{d7}</option>\
+         <option value=\"1\" selected>1\u{d7}</option><option value=\"2\">2\u{d7}</option></select></label>\n\
+         <label class=\"speed\">view <select id=\"zoom\">\
+         <option value=\"scene\" selected>whole throw</option><option value=\"thrower\">thrower</option></select></label>\n\
+         <span id=\"frame-label\" class=\"frame-label\">frame \u{2013}</span>\n\
+         </div>\n<p class=\"hint\">\u{2190} \u{2192} step one frame \u{b7} space plays or pauses \u{b7} \
+         throws are aligned at their release frame (t = 0); a faded figure is holding its first or last frame</p>\n\
+         <div id=\"readout\" class=\"readout\"></div>\n</div>\n",
+    );
+    picker_html(&mut h, session);
+    h.push_str("</section>\n");
+
+    // The plots: filled in by the script.
+    h.push_str(
+        "<section id=\"plots-section\">\n<h2>Joint angles</h2>\n\
+         <p class=\"note\">\u{3b8} against time relative to release, one line per selected throw; \
+         the vertical line follows the viewer's frame. Click a plot to move there.</p>\n\
+         <div id=\"angle-plots\" class=\"plots\"></div>\n\
+         <h2>Miss per trial</h2>\n<p class=\"note\">",
+    );
+    h.push_str(match session.target.plane {
+        TargetPlane::Vertical => "Signed miss at the wall (arrival height \u{2212} target height)",
+        TargetPlane::Horizontal => "Signed miss on the floor (landing x \u{2212} target x)",
+    });
+    h.push_str(
+        "; coloured points are the selected throws. Click a point to add or remove it.</p>\n\
+         <div id=\"miss-plot\" class=\"plot wide\"></div>\n</section>\n",
+    );
+
+    // The tables.
+    h.push_str("<section id=\"tables-section\">\n<h2>Release and miss per trial</h2>\n");
+    release_table_html(&mut h, session);
+    h.push_str("<h2>Blocks</h2>\n");
+    block_table_html(&mut h, session);
+    h.push_str("</section>\n");
+
+    for (heading, fragment) in &options.extra_sections {
+        let _ = write!(h, "<section class=\"extra\">\n<h2>{}</h2>\n{fragment}\n</section>\n", html_escape(heading));
+    }
+
+    h.push_str("</main>\n<footer>written by kinanim ");
+    h.push_str(env!("CARGO_PKG_VERSION"));
+    h.push_str(" \u{b7} a self-contained file: it needs no network</footer>\n");
+    h.push_str("<script type=\"application/json\" id=\"kinanim-data\">");
+    h.push_str(&json);
+    h.push_str("</script>\n<script>\n");
+    h.push_str(JS);
+    h.push_str("</script>\n</body>\n</html>\n");
+    h
+}
+
+fn summary_line(session: &SessionView, n: usize, blocks: usize) -> String {
+    let t = &session.target;
+    let target = match t.plane {
+        TargetPlane::Vertical => format!("a wall target at x = {:.2} m, centre {:.2} m high", t.x_m, t.y_m),
+        TargetPlane::Horizontal => format!("a floor target at x = {:.2} m, {:.2} m high", t.x_m, t.y_m),
+    };
+    format!(
+        "{n} trial{} in {blocks} block{}, thrown at {target}. x toward the target, y up, seen from +z.",
+        if n == 1 { "" } else { "s" },
+        if blocks == 1 { "" } else { "s" }
+    )
+}
+
+/// The trial's colour: hues a golden angle apart, so neighbours differ.
+fn colour(i: usize) -> String {
+    let hue = (i as f64 * 137.508) % 360.0;
+    // Yellows and cyans are light at the same lightness: darken them a little.
+    let l = if (40.0..200.0).contains(&hue) { 36 } else { 46 };
+    format!("hsl({hue:.1}, 72%, {l}%)")
+}
+
+fn picker_html(h: &mut String, session: &SessionView) {
+    h.push_str(
+        "<aside id=\"picker\" class=\"picker\" aria-label=\"trial picker\">\n<h2>Throws</h2>\n\
+         <div class=\"pick-buttons\">\
+         <button type=\"button\" id=\"pick-first-block\" data-pick=\"first-block\">first block</button>\
+         <button type=\"button\" id=\"pick-last-block\" data-pick=\"last-block\">last block</button>\
+         <button type=\"button\" id=\"pick-all\" data-pick=\"all\">all</button>\
+         <button type=\"button\" id=\"pick-none\" data-pick=\"none\">none</button></div>\n\
+         <p id=\"pick-count\" class=\"note\"></p>\n<div class=\"pick-list\">\n",
+    );
+    let mut current: Option<usize> = None;
+    for (i, t) in session.trials.iter().enumerate() {
+        if current != Some(t.block) {
+            if current.is_some() {
+                h.push_str("</div>\n");
+            }
+            current = Some(t.block);
+            let _ = write!(
+                h,
+                "<button type=\"button\" class=\"block-head\" data-block=\"{b}\" title=\"show only block {b}\">block {b}</button>\n<div class=\"block-trials\">\n",
+                b = t.block
+            );
+        }
+        let name = html_escape(&t.character.name);
+        let _ = write!(
+            h,
+            "<label style=\"--c: {c}\" title=\"{name}\"><input type=\"checkbox\" data-trial=\"{name}\" data-index=\"{i}\">\
+             <span class=\"swatch\"></span>{short}</label>\n",
+            c = colour(i),
+            short = html_escape(&short_name(&t.character.name)),
+        );
+    }
+    if current.is_some() {
+        h.push_str("</div>\n");
+    }
+    h.push_str("</div>\n</aside>\n");
+}
+
+/// `trial_001` → `001`: the picker has little room.
+fn short_name(name: &str) -> String {
+    match name.rsplit_once('_') {
+        Some((_, tail)) if !tail.is_empty() && tail.chars().all(|c| c.is_ascii_digit()) => tail.to_string(),
+        _ => name.to_string(),
+    }
+}
+
+fn fixed(v: f64, decimals: usize) -> String {
+    if v.is_finite() {
+        format!("{v:.decimals$}").replace('-', "\u{2212}")
+    } else {
+        "\u{2013}".to_string()
+    }
+}
+
+fn signed(v: f64, decimals: usize) -> String {
+    if v.is_finite() && v > 0.0 {
+        format!("+{v:.decimals$}")
+    } else {
+        fixed(v, decimals)
+    }
+}
+
+fn release_table_html(h: &mut String, session: &SessionView) {
+    h.push_str(
+        "<div class=\"table-wrap\">\n<table id=\"release-table\" class=\"data\">\n<thead><tr>\
+         <th>trial</th><th>block</th><th title=\"release frame, numbered from 1 as in the file\">R</th>\
+         <th>speed<br><small>m/s</small></th><th>angle<br><small>\u{b0}</small></th>\
+         <th>height<br><small>m</small></th><th>x<br><small>m</small></th>\
+         <th>miss<br><small>m</small></th><th>|miss|<br><small>m</small></th>\
+         <th>flight<br><small>s</small></th></tr></thead>\n<tbody>\n",
+    );
+    for (i, t) in session.trials.iter().enumerate() {
+        let _ = write!(
+            h,
+            "<tr data-index=\"{i}\" data-trial=\"{name}\" style=\"--c: {c}\"><td class=\"name\"><span class=\"swatch\"></span>{name}</td><td>{b}</td>",
+            name = html_escape(&t.character.name),
+            c = colour(i),
+            b = t.block
+        );
+        match &t.release {
+            Some(r) => {
+                let _ = write!(
+                    h,
+                    "<td>{}</td><td>{}</td><td>{}</td><td>{}</td><td>{}</td><td>{}</td><td>{}</td><td>{}</td></tr>\n",
+                    r.index + 1,
+                    fixed(r.speed_m_per_s, 2),
+                    fixed(r.angle_deg, 1),
+                    fixed(r.height_m, 3),
+                    fixed(r.x_m, 3),
+                    signed(r.miss_m, 3),
+                    fixed(r.miss_m.abs(), 3),
+                    fixed(r.flight_time_s, 3),
+                );
+            }
+            None => h.push_str("<td colspan=\"8\" class=\"missing\">no release found</td></tr>\n"),
+        }
+    }
+    h.push_str("</tbody>\n</table>\n</div>\n");
+}
+
+/// Mean and sample standard deviation of the finite values, and how many there were.
+fn mean_sd(values: impl Iterator<Item = f64>) -> (f64, f64, usize) {
+    let v: Vec<f64> = values.filter(|v| v.is_finite()).collect();
+    let n = v.len();
+    if n == 0 {
+        return (f64::NAN, f64::NAN, 0);
+    }
+    let mean = v.iter().sum::<f64>() / n as f64;
+    let sd = if n > 1 { (v.iter().map(|x| (x - mean).powi(2)).sum::<f64>() / (n - 1) as f64).sqrt() } else { f64::NAN };
+    (mean, sd, n)
+}
+
+fn pm(ms: (f64, f64, usize), decimals: usize, sign: bool) -> String {
+    let (m, sd, n) = ms;
+    if n == 0 {
+        return "\u{2013}".to_string();
+    }
+    let m = if sign { signed(m, decimals) } else { fixed(m, decimals) };
+    if sd.is_finite() {
+        format!("{m} \u{b1} {}", fixed(sd, decimals))
+    } else {
+        m
+    }
+}
+
+fn block_table_html(h: &mut String, session: &SessionView) {
+    h.push_str(
+        "<table id=\"block-table\" class=\"data\">\n<thead><tr><th>block</th><th>trials</th>\
+         <th>with a miss</th><th>miss<br><small>m, mean \u{b1} SD</small></th>\
+         <th>|miss|<br><small>m, mean \u{b1} SD</small></th>\
+         <th>speed<br><small>m/s, mean \u{b1} SD</small></th>\
+         <th>angle<br><small>\u{b0}, mean \u{b1} SD</small></th></tr></thead>\n<tbody>\n",
+    );
+    let mut blocks: Vec<usize> = session.trials.iter().map(|t| t.block).collect();
+    blocks.sort_unstable();
+    blocks.dedup();
+    for b in blocks {
+        let ts: Vec<&TrialView> = session.trials.iter().filter(|t| t.block == b).collect();
+        let rel = || ts.iter().filter_map(|t| t.release.as_ref());
+        let miss = mean_sd(rel().map(|r| r.miss_m));
+        let _ = writeln!(
+            h,
+            "<tr data-block=\"{b}\"><td>{b}</td><td>{}</td><td>{}</td><td>{}</td><td>{}</td><td>{}</td><td>{}</td></tr>",
+            ts.len(),
+            miss.2,
+            pm(miss, 3, true),
+            pm(mean_sd(rel().map(|r| r.miss_m.abs())), 3, false),
+            pm(mean_sd(rel().map(|r| r.speed_m_per_s)), 2, false),
+            pm(mean_sd(rel().map(|r| r.angle_deg)), 1, false),
+        );
+    }
+    h.push_str("</tbody>\n</table>\n");
+}
+
+/// Text for HTML content and attribute values.
+fn html_escape(s: &str) -> String {
+    let mut out = String::with_capacity(s.len());
+    for c in s.chars() {
+        match c {
+            '&' => out.push_str("&amp;"),
+            '<' => out.push_str("&lt;"),
+            '>' => out.push_str("&gt;"),
+            '"' => out.push_str("&quot;"),
+            '\'' => out.push_str("&#39;"),
+            c => out.push(c),
+        }
+    }
+    out
+}
+
+// ---- JSON -------------------------------------------------------------------------------
+
+/// A JSON string, safe inside `<script>`: `<`, `>` and `&` are escaped as `\u00XX`, so no `</`
+/// can close the element.
+fn json_str(out: &mut String, s: &str) {
+    out.push('"');
+    for c in s.chars() {
+        match c {
+            '"' => out.push_str("\\\""),
+            '\\' => out.push_str("\\\\"),
+            '\n' => out.push_str("\\n"),
+            '\r' => out.push_str("\\r"),
+            '\t' => out.push_str("\\t"),
+            '<' | '>' | '&' | '\u{2028}' | '\u{2029}' => {
+                let _ = write!(out, "\\u{:04x}", c as u32);
+            }
+            c if (c as u32) < 0x20 => {
+                let _ = write!(out, "\\u{:04x}", c as u32);
+            }
+            c => out.push(c),
+        }
+    }
+    out.push('"');
+}
+
+/// A number with at most `decimals` decimals, trailing zeros dropped; `null` when not finite.
+fn json_num(out: &mut String, v: f64, decimals: usize) {
+    if !v.is_finite() {
+        out.push_str("null");
+        return;
+    }
+    let start = out.len();
+    let _ = write!(out, "{v:.decimals$}");
+    if out[start..].contains('.') {
+        let trimmed = out[start..].trim_end_matches('0').trim_end_matches('.').len();
+        out.truncate(start + trimmed);
+    }
+    if &out[start..] == "-0" {
+        out.truncate(start);
+        out.push('0');
+    }
+}
+
+fn json_strs<'a>(out: &mut String, items: impl Iterator<Item = &'a str>) {
+    out.push('[');
+    for (k, s) in items.enumerate() {
+        if k > 0 {
+            out.push(',');
+        }
+        json_str(out, s);
+    }
+    out.push(']');
+}
+
+fn json_nums(out: &mut String, items: impl Iterator<Item = f64>, decimals: usize) {
+    out.push('[');
+    for (k, v) in items.enumerate() {
+        if k > 0 {
+            out.push(',');
+        }
+        json_num(out, v, decimals);
+    }
+    out.push(']');
+}
+
+/// 0.1 mm in metres.
+const POS: usize = 4;
+/// 0.01°.
+const DEG: usize = 2;
+
+fn session_json(session: &SessionView, title: &str) -> String {
+    let frames: usize = session.trials.iter().map(|t| t.n_frames()).sum();
+    let mut o = String::with_capacity(1024 + frames * 220);
+    o.push_str("{\"format\":\"kinanim-report/1\",\"title\":");
+    json_str(&mut o, title);
+    let t = &session.target;
+    o.push_str(",\"target\":{\"x_m\":");
+    json_num(&mut o, t.x_m, POS);
+    o.push_str(",\"y_m\":");
+    json_num(&mut o, t.y_m, POS);
+    o.push_str(",\"plane\":");
+    o.push_str(match t.plane {
+        TargetPlane::Vertical => "\"vertical\"",
+        TargetPlane::Horizontal => "\"horizontal\"",
+    });
+    o.push_str("},\"trials\":[");
+    for (i, trial) in session.trials.iter().enumerate() {
+        if i > 0 {
+            o.push(',');
+        }
+        o.push('\n');
+        trial_json(&mut o, trial, i);
+    }
+    o.push_str("\n]}");
+    o
+}
+
+/// Whether [`TrialView::joints_at`] can run on every frame (the motion has a rotation series
+/// per non-end joint, each as long as the root's): it indexes without checking.
+fn pose_is_complete(t: &TrialView) -> bool {
+    let n = t.n_frames();
+    let joints = t.character.skeleton.joints.len();
+    let rot = &t.character.motion.rotation_rad;
+    joints > 0 && rot.len() + 1 >= joints && rot.iter().take(joints - 1).all(|r| r.len() >= n)
+}
+
+fn trial_json(o: &mut String, t: &TrialView, i: usize) {
+    let n = t.n_frames();
+    o.push_str("{\"name\":");
+    json_str(o, &t.character.name);
+    let _ = write!(o, ",\"block\":{},\"colour\":", t.block);
+    json_str(o, &colour(i));
+    o.push_str(",\"rate_hz\":");
+    json_num(o, t.sample_rate_hz, 6);
+    let _ = write!(o, ",\"n_frames\":{n},\"release\":");
+    match &t.release {
+        Some(r) => {
+            let _ = write!(o, "{{\"index\":{},\"speed_m_per_s\":", r.index);
+            json_num(o, r.speed_m_per_s, 3);
+            o.push_str(",\"angle_deg\":");
+            json_num(o, r.angle_deg, DEG);
+            o.push_str(",\"height_m\":");
+            json_num(o, r.height_m, POS);
+            o.push_str(",\"x_m\":");
+            json_num(o, r.x_m, POS);
+            o.push_str(",\"miss_m\":");
+            json_num(o, r.miss_m, POS);
+            o.push_str(",\"flight_time_s\":");
+            json_num(o, r.flight_time_s, 4);
+            o.push('}');
+        }
+        None => o.push_str("null"),
+    }
+
+    o.push_str(",\n\"joints\":");
+    json_strs(o, t.character.skeleton.joints.iter().map(|j| j.name.as_str()));
+    o.push_str(",\"pose_m\":");
+    if pose_is_complete(t) {
+        o.push('[');
+        for f in 0..n {
+            if f > 0 {
+                o.push(',');
+            }
+            json_nums(o, t.joints_at(f).iter().flatten().copied(), POS);
+        }
+        o.push(']');
+    } else {
+        o.push_str("null");
+    }
+
+    let markers = &t.character.markers_m;
+    o.push_str(",\n\"markers\":");
+    json_strs(o, markers.iter().map(|(name, _)| name.as_str()));
+    o.push_str(",\"markers_m\":[");
+    for f in 0..n {
+        if f > 0 {
+            o.push(',');
+        }
+        let xy = markers.iter().flat_map(|(_, ps)| {
+            let p = ps.get(f).copied().unwrap_or([f64::NAN; 3]);
+            [p[0], p[1]]
+        });
+        json_nums(o, xy, POS);
+    }
+    o.push(']');
+
+    o.push_str(",\n\"ball_m\":");
+    match &t.character.ball_m {
+        Some(ball) => {
+            o.push('[');
+            for f in 0..n {
+                if f > 0 {
+                    o.push(',');
+                }
+                let p = ball.get(f).copied().unwrap_or([f64::NAN; 3]);
+                json_nums(o, [p[0], p[1]].into_iter(), POS);
+            }
+            o.push(']');
+        }
+        None => o.push_str("null"),
+    }
+
+    o.push_str(",\n\"angles\":");
+    json_strs(o, t.joint_names.iter().map(String::as_str));
+    o.push_str(",\"theta_deg\":[");
+    for k in 0..t.joint_names.len() {
+        if k > 0 {
+            o.push(',');
+        }
+        let series = t.theta_deg.get(k).map(Vec::as_slice).unwrap_or(&[]);
+        json_nums(o, (0..n).map(|f| series.get(f).copied().unwrap_or(f64::NAN)), DEG);
+    }
+    o.push(']');
+
+    o.push_str(",\n\"segments\":");
+    json_strs(o, t.segment_names.iter().map(String::as_str));
+    o.push_str(",\"segment_lengths_m\":[");
+    for k in 0..t.segment_names.len() {
+        if k > 0 {
+            o.push(',');
+        }
+        let series = t.segment_lengths_m.get(k).map(Vec::as_slice).unwrap_or(&[]);
+        json_nums(o, (0..n).map(|f| series.get(f).copied().unwrap_or(f64::NAN)), POS);
+    }
+    o.push_str("]}");
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn num(v: f64, d: usize) -> String {
+        let mut s = String::new();
+        json_num(&mut s, v, d);
+        s
+    }
+
+    #[test]
+    fn numbers_are_rounded_and_trimmed() {
+        assert_eq!(num(1.23456, 4), "1.2346");
+        assert_eq!(num(1.5, 4), "1.5");
+        assert_eq!(num(2.0, 4), "2");
+        assert_eq!(num(-0.00001, 4), "0");
+        assert_eq!(num(-12.3456, 2), "-12.35");
+        assert_eq!(num(f64::NAN, 2), "null");
+        assert_eq!(num(f64::INFINITY, 2), "null");
+        assert_eq!(num(30.0, 6), "30");
+    }
+
+    #[test]
+    fn strings_cannot_close_the_script() {
+        let mut s = String::new();
+        json_str(&mut s, "a</script>\"\\\n\u{1}");
+        assert_eq!(s, "\"a\\u003c/script\\u003e\\\"\\\\\\n\\u0001\"");
+    }
+
+    #[test]
+    fn short_names() {
+        assert_eq!(short_name("trial_007"), "007");
+        assert_eq!(short_name("throw"), "throw");
+        assert_eq!(short_name("a_b"), "a_b");
+    }
+}

@@ -1,0 +1,68 @@
+//! What pictures need of trials, independent of how they were analysed.
+
+use kinanim_export::Character;
+
+/// The release of one throw, for tables and plots. Degrees here: this is an edge.
+#[derive(Clone, Debug, PartialEq)]
+pub struct ReleaseView {
+    /// The release frame index (0-based) in the trial.
+    pub index: usize,
+    pub speed_m_per_s: f64,
+    pub angle_deg: f64,
+    pub height_m: f64,
+    pub x_m: f64,
+    /// Signed miss at the target (NaN when the flight never reaches it).
+    pub miss_m: f64,
+    pub flight_time_s: f64,
+}
+
+/// One trial, ready to draw.
+#[derive(Clone, Debug)]
+pub struct TrialView {
+    /// Skeleton, motion, the ball's path and the model's markers (lab metres, XY plane).
+    /// Joint positions per frame: `character.skeleton.world_positions(&character.motion, i)`.
+    pub character: Character,
+    /// Practice block, 1-based (trials 1–30 are block 1 by default).
+    pub block: usize,
+    pub sample_rate_hz: f64,
+    /// The joints that have angles (the chain's inner markers), and θ per joint per frame,
+    /// degrees, NaN where missing.
+    pub joint_names: Vec<String>,
+    pub theta_deg: Vec<Vec<f64>>,
+    /// Segment names and the measured length per segment per frame, metres (NaN missing).
+    pub segment_names: Vec<String>,
+    pub segment_lengths_m: Vec<Vec<f64>>,
+    pub release: Option<ReleaseView>,
+}
+
+impl TrialView {
+    pub fn n_frames(&self) -> usize {
+        self.character.motion.n_frames()
+    }
+
+    /// Time of frame `i` relative to release (or to the first frame without one), seconds.
+    pub fn time_rel_release_s(&self, i: usize) -> f64 {
+        let r = self.release.as_ref().map_or(0, |r| r.index);
+        (i as f64 - r as f64) / self.sample_rate_hz
+    }
+
+    /// Joint world positions at frame `i` in the picture plane (x, y), metres.
+    pub fn joints_at(&self, i: usize) -> Vec<[f64; 2]> {
+        self.character.skeleton.world_positions(&self.character.motion, i).iter().map(|p| [p[0], p[1]]).collect()
+    }
+}
+
+/// A set of trials and the target they were thrown at.
+#[derive(Clone, Debug)]
+pub struct SessionView {
+    pub trials: Vec<TrialView>,
+    pub target: kinanim_ball::Target,
+}
+
+impl SessionView {
+    /// The number of blocks (the largest block number).
+    pub fn n_blocks(&self) -> usize {
+        self.trials.iter().map(|t| t.block).max().unwrap_or(0)
+    }
+}
+

@@ -1,0 +1,267 @@
+//! The rendered animation: the pictures' pixels, the GIF's frames and delays, the MP4's stream.
+
+mod common;
+
+use std::path::PathBuf;
+
+use kinanim_render::anim::{encode_gif, encode_mp4, gif_delays_cs, write_png_frames, GifQuantizer};
+use kinanim_render::raster::{
+    self, frame_count, render_frame, trial_frame, Camera, ColorBy, Layout, RenderOptions, Renderer, BALL_COLOR,
+    FLOOR_COLOR,
+};
+use tiny_skia::Pixmap;
+
+fn out_dir() -> PathBuf {
+    let d = PathBuf::from(env!("CARGO_TARGET_TMPDIR")).join("render");
+    std::fs::create_dir_all(&d).unwrap();
+    d
+}
+
+fn rgb_at(pm: &Pixmap, x: f32, y: f32) -> [u8; 3] {
+    let p = pm.pixel(x.floor() as u32, y.floor() as u32).unwrap();
+    assert_eq!(p.alpha(), 255, "frames are opaque");
+    [p.red(), p.green(), p.blue()]
+}
+
+fn close(a: [u8; 3], b: [u8; 3], tol: i32) -> bool {
+    a.iter().zip(&b).all(|(x, y)| (*x as i32 - *y as i32).abs() <= tol)
+}
+
+/// The output frame just after the first trial's release.
+fn frame_after_release(s: &kinanim_render::SessionView) -> usize {
+    let r = s.trials[0].release.as_ref().unwrap().index;
+    (0..frame_count(s, &RenderOptions::default())).find(|&k| trial_frame(s, 0, k) == r + 1).unwrap()
+}
+
+fn check_ball_and_floor(width: u32, height: u32) {
+    let s = common::session_view(1, 0.0);
+    let opts = RenderOptions { width_px: width, height_px: height, ..Default::default() };
+    let k = frame_after_release(&s);
+    let pm = render_frame(&s, k, &opts).unwrap();
+    assert_eq!((pm.width(), pm.height()), (width, height));
+    pm.save_png(out_dir().join(format!("frame_after_release_{width}x{height}.png"))).unwrap();
+    let cam = Camera::new(&s, &opts);
+    let f = trial_frame(&s, 0, k);
+    let b = s.trials[0].character.ball_m.as_ref().unwrap()[f];
+    let (x, y) = cam.project([b[0], b[1]]);
+    assert!(x > 0.0 && y > 0.0 && x < width as f32 && y < height as f32, "ball in view: {x} {y}");
+    let got = rgb_at(&pm, x, y);
+    assert!(close(got, BALL_COLOR, 6), "ball pixel {got:?} at ({x}, {y})");
+    // The floor line between the thrower and the wall.
+    let (fx, fy) = cam.project([0.55 * s.target.x_m, 0.0]);
+    let got = rgb_at(&pm, fx, fy.round());
+    assert!(close(got, FLOOR_COLOR, 6), "floor pixel {got:?} at ({fx}, {fy})");
+    // Well above the floor is sky, not floor.
+    let got = rgb_at(&pm, fx, fy - 0.05 * height as f32);
+    assert!(close(got, raster::SKY_COLOR, 6) || close(got, BALL_COLOR, 60), "sky pixel {got:?}");
+}
+
+#[test]
+fn ball_and_floor_pixels_at_640x360() {
+    check_ball_and_floor(640, 360);
+}
+
+#[test]
+fn ball_and_floor_pixels_at_1920x1080() {
+    check_ball_and_floor(1920, 1080);
+}
+
+#[test]
+fn frames_differ_and_the_ball_moves() {
+    let s = common::session_view(1, 0.0);
+    let opts = RenderOptions::default();
+    let k = frame_after_release(&s);
+    let a = render_frame(&s, k, &opts).unwrap();
+    let b = render_frame(&s, k + 5, &opts).unwrap();
+    let c = render_frame(&s, k.saturating_sub(20), &opts).unwrap();
+    let differing = a.data().chunks(4).zip(b.data().chunks(4)).filter(|(p, q)| p != q).count();
+    assert!(differing > 200, "{differing} pixels differ");
+    assert_ne!(a.data(), c.data());
+    c.save_png(out_dir().join("frame_before_release.png")).unwrap();
+    // The renderer reusing one pixmap draws the same as a fresh render.
+    let r = Renderer::new(&s, &opts).unwrap();
+    let mut pm = r.render(0).unwrap();
+    r.render_into(k, &mut pm);
+    assert_eq!(pm.data(), a.data());
+}
+
+#[test]
+fn overlay_aligns_trials_at_release() {
+    let s = common::session_view(4, 0.0);
+    let opts = RenderOptions::default();
+    let n = frame_count(&s, &opts);
+    let k0 = s.trials.iter().map(|t| t.release.as_ref().unwrap().index).max().unwrap();
+    for (i, t) in s.trials.iter().enumerate() {
+        assert_eq!(trial_frame(&s, i, k0), t.release.as_ref().unwrap().index);
+    }
+    assert!(n >= s.trials[0].n_frames());
+    assert_eq!(trial_frame(&s, 0, n + 10), s.trials[0].n_frames() - 1);
+}
+
+#[test]
+fn overlay_of_30_trials_has_a_colour_per_block() {
+    // Six trials from each of the five blocks.
+    let mut s = common::session_view(150, 0.0);
+    s.trials = s.trials.into_iter().enumerate().filter(|(i, _)| i % 30 < 6).map(|(_, t)| t).collect();
+    assert_eq!(s.trials.len(), 30);
+    let opts = RenderOptions { color_by: ColorBy::Block, ..Default::default() };
+    let k = frame_count(&s, &opts) / 2;
+    let pm = render_frame(&s, k, &opts).unwrap();
+    pm.save_png(out_dir().join("overlay_30_by_block.png")).unwrap();
+    let pixels: Vec<[u8; 3]> = pm.pixels().iter().map(|p| [p.red(), p.green(), p.blue()]).collect();
+    for b in 1..=5 {
+        let c = raster::block_color(b);
+        assert_eq!(raster::trial_color(&s, &opts, 6 * (b - 1)), c);
+        assert!(pixels.iter().any(|p| close(*p, c, 4)), "block {b}'s colour {c:?} is in the picture");
+    }
+    let distinct: std::collections::HashSet<_> = (1..=5).map(raster::block_color).collect();
+    assert_eq!(distinct.len(), 5);
+    // Coloured by trial it is a different picture.
+    let by_trial = render_frame(&s, k, &RenderOptions { color_by: ColorBy::Trial, ..Default::default() }).unwrap();
+    assert_ne!(by_trial.data(), pm.data());
+    by_trial.save_png(out_dir().join("overlay_30_by_trial.png")).unwrap();
+}
+
+#[test]
+fn side_by_side_panels() {
+    let s = common::session_view(4, 0.0);
+    let opts = RenderOptions { layout: Layout::SideBySide, ..Default::default() };
+    let cams = Camera::panels(&s, &opts);
+    assert_eq!(cams.len(), 4);
+    let k = frame_after_release(&s);
+    let pm = render_frame(&s, k, &opts).unwrap();
+    pm.save_png(out_dir().join("side_by_side_4.png")).unwrap();
+    for (i, cam) in cams.iter().enumerate() {
+        let f = trial_frame(&s, i, k);
+        let b = s.trials[i].character.ball_m.as_ref().unwrap()[f];
+        let (x, y) = cam.project([b[0], b[1]]);
+        let p = cam.panel;
+        assert!(x >= p.x && x < p.x + p.width && y >= p.y && y < p.y + p.height, "ball in its panel");
+        assert!(close(rgb_at(&pm, x, y), BALL_COLOR, 6));
+    }
+}
+
+#[test]
+fn png_frames_are_written() {
+    let s = common::session_view(1, 0.0);
+    let opts = RenderOptions { width_px: 320, height_px: 180, ..Default::default() };
+    let dir = out_dir().join("png_frames");
+    let _ = std::fs::remove_dir_all(&dir);
+    let mut calls = 0;
+    let paths = write_png_frames(&s, &opts, &dir, |i, n| {
+        calls += 1;
+        assert!(i <= n);
+    })
+    .unwrap();
+    assert_eq!(paths.len(), frame_count(&s, &opts));
+    assert_eq!(calls, paths.len());
+    assert!(paths[0].ends_with("frame_0001.png"));
+    let pm = Pixmap::load_png(&paths[paths.len() / 2]).unwrap();
+    assert_eq!((pm.width(), pm.height()), (320, 180));
+}
+
+fn decode_gif(bytes: &[u8]) -> (u16, u16, Vec<u16>, Vec<Vec<u8>>) {
+    let mut o = gif::DecodeOptions::new();
+    o.set_color_output(gif::ColorOutput::RGBA);
+    let mut d = o.read_info(bytes).unwrap();
+    let (w, h) = (d.width(), d.height());
+    let mut delays = Vec::new();
+    let mut frames = Vec::new();
+    while let Some(f) = d.read_next_frame().unwrap() {
+        assert_eq!((f.width, f.height), (w, h));
+        delays.push(f.delay);
+        frames.push(f.buffer.to_vec());
+    }
+    (w, h, delays, frames)
+}
+
+#[test]
+fn gif_frames_size_and_delays() {
+    let s = common::session_view(1, 0.0);
+    let opts = RenderOptions::default();
+    let bytes = encode_gif(&s, &opts, |_, _| {}).unwrap();
+    std::fs::write(out_dir().join("one_trial.gif"), &bytes).unwrap();
+    let (w, h, delays, frames) = decode_gif(&bytes);
+    let n = frame_count(&s, &opts);
+    assert_eq!((w, h), (640, 360));
+    assert_eq!(delays.len(), n);
+    assert_eq!(delays, gif_delays_cs(n, 30.0));
+    assert_eq!(&delays[..6], &[3, 4, 3, 3, 4, 3]);
+    let first30: u32 = delays[..30].iter().map(|&d| d as u32).sum();
+    assert_eq!(first30, 100, "30 frames at 30 frames/s last 1.00 s");
+    let total: u32 = delays.iter().map(|&d| d as u32).sum();
+    assert_eq!(total as f64, (n as f64 * 100.0 / 30.0).round());
+    // The ball keeps its colour through the fixed palette.
+    let k = frame_after_release(&s);
+    let cam = Camera::new(&s, &opts);
+    let b = s.trials[0].character.ball_m.as_ref().unwrap()[trial_frame(&s, 0, k)];
+    let (x, y) = cam.project([b[0], b[1]]);
+    let i = 4 * (y.floor() as usize * 640 + x.floor() as usize);
+    let got = [frames[k][i], frames[k][i + 1], frames[k][i + 2]];
+    assert!(close(got, BALL_COLOR, 6), "GIF ball pixel {got:?}");
+}
+
+#[test]
+fn gif_with_neuquant_decodes() {
+    let s = common::session_view(1, 0.0);
+    let opts = RenderOptions {
+        width_px: 320,
+        height_px: 180,
+        gif_quantizer: GifQuantizer::NeuQuant { speed: 20 },
+        ..Default::default()
+    };
+    let bytes = encode_gif(&s, &opts, |_, _| {}).unwrap();
+    let (w, h, delays, _) = decode_gif(&bytes);
+    assert_eq!((w, h), (320, 180));
+    assert_eq!(delays.len(), frame_count(&s, &opts));
+}
+
+#[test]
+fn bad_sizes_are_errors() {
+    let s = common::session_view(1, 0.0);
+    let zero = RenderOptions { width_px: 0, ..Default::default() };
+    assert!(render_frame(&s, 0, &zero).is_err());
+    let huge = RenderOptions { width_px: 70_000, height_px: 2, ..Default::default() };
+    assert!(encode_gif(&s, &huge, |_, _| {}).is_err());
+    let odd = RenderOptions { width_px: 641, ..Default::default() };
+    let e = encode_mp4(&s, &odd, &out_dir().join("odd.mp4"), std::path::Path::new("ffmpeg"), |_, _| {});
+    assert!(e.unwrap_err().to_string().contains("even"));
+}
+
+#[test]
+fn ffmpeg_failure_is_reported() {
+    let s = common::session_view(1, 0.0);
+    let opts = RenderOptions { width_px: 64, height_px: 36, ..Default::default() };
+    let missing = encode_mp4(&s, &opts, &out_dir().join("x.mp4"), std::path::Path::new("/nonexistent/ffmpeg"), |_, _| {});
+    assert!(missing.unwrap_err().to_string().contains("cannot run ffmpeg"));
+    let Some(ffmpeg) = kinanim_core::tools::find_or_skip("ffmpeg", "ffmpeg_failure_is_reported") else { return };
+    // A directory that does not exist: ffmpeg cannot open the output.
+    let e = encode_mp4(&s, &opts, &out_dir().join("no/such/dir/x.mp4"), &ffmpeg, |_, _| {}).unwrap_err();
+    assert!(e.to_string().contains("ffmpeg failed"), "{e}");
+}
+
+#[test]
+fn mp4_frames_size_and_rate() {
+    let Some(ffmpeg) = kinanim_core::tools::find_or_skip("ffmpeg", "mp4_frames_size_and_rate") else { return };
+    let Some(ffprobe) = kinanim_core::tools::find_or_skip("ffprobe", "mp4_frames_size_and_rate") else { return };
+    let s = common::session_view(2, 0.0);
+    let opts = RenderOptions::default();
+    let path = out_dir().join("two_trials.mp4");
+    let mut last = (0, 0);
+    encode_mp4(&s, &opts, &path, &ffmpeg, |i, n| last = (i, n)).unwrap();
+    let n = frame_count(&s, &opts);
+    assert_eq!(last, (n, n));
+    let out = std::process::Command::new(ffprobe)
+        .args(["-v", "error", "-select_streams", "v:0", "-count_frames", "-show_entries"])
+        .args(["stream=nb_read_frames,width,height,r_frame_rate", "-of", "json"])
+        .arg(&path)
+        .output()
+        .unwrap();
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    let st = &v["streams"][0];
+    assert_eq!(st["width"], 640);
+    assert_eq!(st["height"], 360);
+    assert_eq!(st["r_frame_rate"], "30/1");
+    assert_eq!(st["nb_read_frames"].as_str().unwrap().parse::<usize>().unwrap(), n);
+}

@@ -1,0 +1,203 @@
+//! `kinanim coord`: coordination of release variables across throws, per practice block.
+
+use std::path::Path;
+
+use anyhow::{Context, Result};
+use kinanim_coord::{analyze_blocks, BlockResult, CoordOptions, Throw};
+use serde::Serialize;
+
+use crate::analysis::{Analysis, InputError};
+
+/// One row of the per-session table.
+#[derive(Serialize)]
+pub struct SessionRow {
+    pub trial: usize,
+    pub file: String,
+    pub block: usize,
+    pub release_frame: i64,
+    pub speed_m_per_s: f64,
+    pub angle_deg: f64,
+    pub height_m: f64,
+    pub x_m: f64,
+    pub miss_m: Option<f64>,
+}
+
+/// The per-session table: release variables, miss and block of every trial.
+pub fn session_rows(analyses: &[Analysis], per_block: usize) -> Result<Vec<SessionRow>, InputError> {
+    analyses
+        .iter()
+        .enumerate()
+        .map(|(k, a)| {
+            let r = a.release.as_ref().ok_or_else(|| InputError::Usage {
+                path: a.path.clone(),
+                message: "no release: coordination needs a release per trial (a ball marker, --release-frame, or the arm5 model)".into(),
+            })?;
+            Ok(SessionRow {
+                trial: k + 1,
+                file: file_name(&a.path),
+                block: k / per_block.max(1) + 1,
+                release_frame: a.trial.frame_numbers[r.index],
+                speed_m_per_s: r.state.speed_m_per_s(),
+                angle_deg: r.state.angle_rad().to_degrees(),
+                height_m: r.state.position_m[1],
+                x_m: r.state.position_m[0],
+                miss_m: r.outcome.map(|o| o.miss_m),
+            })
+        })
+        .collect()
+}
+
+fn file_name(p: &Path) -> String {
+    p.file_name().and_then(|n| n.to_str()).unwrap_or("").to_string()
+}
+
+pub fn session_csv(rows: &[SessionRow]) -> String {
+    let f = kinanim_io::fmt_f64;
+    let mut s = String::from("trial,file,block,release_frame,speed_m_per_s,angle_deg,height_m,x_m,miss_m\n");
+    for r in rows {
+        s.push_str(&format!(
+            "{},{},{},{},{},{},{},{},{}\n",
+            r.trial,
+            r.file,
+            r.block,
+            r.release_frame,
+            f(r.speed_m_per_s),
+            f(r.angle_deg),
+            f(r.height_m),
+            f(r.x_m),
+            r.miss_m.map_or(String::new(), f)
+        ));
+    }
+    s
+}
+
+#[derive(Serialize)]
+pub struct CoordJson {
+    pub target: serde_json::Value,
+    pub per_block: usize,
+    pub permutations: usize,
+    pub seed: u64,
+    /// UCM works on standardized variables unless `--raw-units`: UCM depends on units.
+    pub ucm_variables: &'static str,
+    pub model: &'static str,
+    pub blocks: Vec<BlockJson>,
+}
+
+#[derive(Serialize)]
+pub struct BlockJson {
+    pub block: usize,
+    pub trials: Vec<String>,
+    pub release_x_m: f64,
+    pub miss_mean_m: f64,
+    pub miss_sd_m: f64,
+    pub icrv: IcrvJson,
+    pub tnc: TncJson,
+    pub ucm: UcmJson,
+}
+
+#[derive(Serialize)]
+pub struct IcrvJson {
+    pub index: f64,
+    pub p_value: f64,
+    pub permutations: usize,
+    pub surrogate_ratio_quantiles: [f64; 2],
+}
+
+#[derive(Serialize)]
+pub struct TncJson {
+    pub performance_m: f64,
+    pub t_cost_m: f64,
+    pub n_cost_m: f64,
+    pub c_cost_m: f64,
+}
+
+#[derive(Serialize)]
+pub struct UcmJson {
+    pub v_ucm: f64,
+    pub v_ort: f64,
+    pub delta_v: f64,
+    pub normalisation: &'static str,
+    pub standardized: bool,
+}
+
+/// Runs the block analyses on the table's trials.
+pub fn coordinate(rows: &[SessionRow], options: &CoordOptions) -> Result<Vec<BlockResult>> {
+    let throws: Vec<Throw> = rows
+        .iter()
+        .map(|r| Throw {
+            speed_m_per_s: r.speed_m_per_s,
+            angle_rad: r.angle_deg.to_radians(),
+            height_m: r.height_m,
+            x_m: r.x_m,
+            miss_m: r.miss_m.unwrap_or(f64::NAN),
+        })
+        .collect();
+    analyze_blocks(&throws, options).context("coordination analysis")
+}
+
+pub fn coord_json(rows: &[SessionRow], blocks: &[BlockResult], options: &CoordOptions) -> CoordJson {
+    let t = &options.target;
+    CoordJson {
+        target: serde_json::json!({
+            "x_m": t.x_m, "y_m": t.y_m,
+            "plane": match t.plane { kinanim_ball::TargetPlane::Vertical => "vertical", kinanim_ball::TargetPlane::Horizontal => "horizontal" }
+        }),
+        per_block: options.per_block,
+        permutations: options.permutations,
+        seed: options.seed,
+        ucm_variables: if options.standardize { "standardized (each divided by its SD in the block)" } else { "raw units (m/s, rad, m)" },
+        model: "ballistic miss of (speed, angle, height) with release x fixed at the block's mean",
+        blocks: blocks
+            .iter()
+            .map(|b| BlockJson {
+                block: b.block,
+                trials: rows[b.trials.clone()].iter().map(|r| r.file.clone()).collect(),
+                release_x_m: b.release_x_m,
+                miss_mean_m: b.miss_mean_m,
+                miss_sd_m: b.miss_sd_m,
+                icrv: IcrvJson {
+                    index: b.icrv.index,
+                    p_value: b.icrv.p_value,
+                    permutations: b.icrv.permutations,
+                    surrogate_ratio_quantiles: b.icrv.surrogate_ratio_quantiles,
+                },
+                tnc: TncJson {
+                    performance_m: b.tnc.performance_m,
+                    t_cost_m: b.tnc.t_cost_m,
+                    n_cost_m: b.tnc.n_cost_m,
+                    c_cost_m: b.tnc.c_cost_m,
+                },
+                ucm: UcmJson {
+                    v_ucm: b.ucm.v_ucm,
+                    v_ort: b.ucm.v_ort,
+                    delta_v: b.ucm.delta_v,
+                    normalisation: b.ucm.normalisation,
+                    standardized: b.ucm.standardized,
+                },
+            })
+            .collect(),
+    }
+}
+
+/// The per-block table as printed text.
+pub fn block_table(blocks: &[BlockResult]) -> String {
+    let mut s = String::from(
+        "  block  trials   miss SD    ICRV (p)          ΔV      T cost   N cost   C cost\n",
+    );
+    for b in blocks {
+        s.push_str(&format!(
+            "  {:>5}  {:>3}–{:<3} {:>7.3} m  {:>6.2} (p {:.3})  {:>6.3}  {:>6.3} m {:>6.3} m {:>6.3} m\n",
+            b.block,
+            b.trials.start + 1,
+            b.trials.end,
+            b.miss_sd_m,
+            b.icrv.index,
+            b.icrv.p_value,
+            b.ucm.delta_v,
+            b.tnc.t_cost_m,
+            b.tnc.n_cost_m,
+            b.tnc.c_cost_m
+        ));
+    }
+    s
+}
