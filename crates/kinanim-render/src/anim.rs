@@ -5,13 +5,15 @@
 //! frame, for a progress bar.
 //!
 //! GIF: frame delays are whole hundredths of a second, so a frame rate that does not divide 100
-//! cannot be kept frame by frame; [`gif_delays_cs`] rounds the running total instead, so the
+//! cannot be kept frame by frame; [`gif_delays_cs`] rounds the running total down instead, so the
 //! error never builds up (30 frames at 30 frames/s last exactly 1.00 s). Colours: by default a
 //! fixed palette ([`GifQuantizer::FixedPalette`]: every colour the renderer draws exactly, the
 //! silhouettes over the sky, and a 6×6×6 colour cube for the anti-aliased edges; one
 //! global table, no per-frame palette, no flicker), looked up through a 32×32×32 table; or
 //! NeuQuant per frame ([`GifQuantizer::NeuQuant`], the gif crate's `Frame::from_rgba_speed`),
-//! closer colours but about 10× slower and with palettes changing between frames.
+//! closer colours in the anti-aliased edges but a palette that changes from frame to frame and
+//! about 75× slower (a 640×360 frame: 0.2 ms fixed, 16 ms NeuQuant at speed 10; rendering it
+//! takes 0.4 ms, its LZW encoding 1.3 ms).
 
 use std::io::{Read, Write};
 use std::path::{Path, PathBuf};
@@ -92,15 +94,17 @@ pub fn write_png_frames(
     Ok(paths)
 }
 
-/// The GIF delay of each of `n_frames` frames at `fps`, hundredths of a second: frame i lasts
-/// `round(100·(i+1)/fps) − round(100·i/fps)`, so the running total is always the true time
-/// rounded (never more than 0.5 cs off) and the delays add up to `round(100·n/fps)`. At 30
-/// frames/s: 3, 4, 3, 3, 4, 3, … (30 frames: 100 cs); at 25 frames/s: 4, 4, …; at 24: 4, 4, 5, 4,
-/// 4, 4, 4, 5, …. Above 100 frames/s some delays are 0 (which many viewers show slower). A
-/// frame rate that is not a positive number is taken as 30.
+/// The GIF delay of each of `n_frames` frames at `fps`, hundredths of a second (GIF delays are
+/// whole hundredths): frame i lasts `⌊100·(i+1)/fps⌋ − ⌊100·i/fps⌋`, so the running total is
+/// always the true time rounded down to a whole hundredth (never more than 1 cs behind, never
+/// ahead) and the delays add up to `⌊100·n/fps⌋`. At 30 frames/s: 3, 3, 4, 3, 3, 4, … (30
+/// frames: exactly 100 cs); at 25 frames/s: 4, 4, …; at 24: 4, 4, 4, 4, 4, 5, …. Above 100
+/// frames/s some delays are 0 (which many viewers show slower). A frame rate that is not a
+/// positive number is taken as 30.
 pub fn gif_delays_cs(n_frames: usize, fps: f64) -> Vec<u16> {
     let fps = if fps.is_finite() && fps > 0.0 { fps } else { 30.0 };
-    let at = |i: usize| (100.0 * i as f64 / fps).round();
+    // The tiny nudge keeps exact multiples (300/30 = 10) from flooring to 9 after rounding.
+    let at = |i: usize| (100.0 * i as f64 / fps + 1e-9).floor();
     (0..n_frames).map(|i| (at(i + 1) - at(i)).clamp(0.0, u16::MAX as f64) as u16).collect()
 }
 
@@ -246,7 +250,11 @@ pub fn encode_mp4(
 ) -> Result<(), RenderError> {
     let (w, h) = (opts.width_px, opts.height_px);
     if w == 0 || h == 0 || w % 2 == 1 || h % 2 == 1 {
-        return Err(RenderError::Size { width: w, height: h, reason: "H.264 (yuv420p) needs an even width and height" });
+        return Err(RenderError::Size {
+            width: w,
+            height: h,
+            reason: "H.264 (yuv420p) needs an even width and height",
+        });
     }
     let fps = raster::fps(session);
     let mut child = Command::new(ffmpeg)
@@ -308,15 +316,15 @@ mod tests {
     #[test]
     fn delays_at_30_fps_keep_the_running_total() {
         let d = gif_delays_cs(30, 30.0);
-        assert_eq!(&d[..6], &[3, 4, 3, 3, 4, 3]);
+        assert_eq!(&d[..6], &[3, 3, 4, 3, 3, 4]);
         assert_eq!(d.iter().map(|&v| v as u32).sum::<u32>(), 100);
         let d = gif_delays_cs(72, 30.0);
         assert_eq!(d.iter().map(|&v| v as u32).sum::<u32>(), 240);
-        // Every prefix is the true time rounded.
+        // Every prefix is the true time rounded down to a whole hundredth.
         let mut total = 0u32;
         for (i, v) in d.iter().enumerate() {
             total += *v as u32;
-            assert_eq!(total as f64, (100.0 * (i + 1) as f64 / 30.0).round());
+            assert_eq!(total as f64, (100.0 * (i + 1) as f64 / 30.0 + 1e-9).floor());
         }
     }
 

@@ -197,7 +197,7 @@ pub fn theta_plots(session: &SessionView) -> Vec<Plot> {
 pub fn release_scatter(session: &SessionView) -> Plot {
     let releases: Vec<_> = session.trials.iter().filter_map(|t| t.release.as_ref()).collect();
     let limit = releases.iter().map(|r| r.miss_m.abs()).filter(|v| v.is_finite()).fold(0.0, f64::max);
-    let limit = if limit > 0.0 { nice_up(limit) } else { 1.0 };
+    let limit = if limit > 0.0 { round_up_to_tick(limit) } else { 1.0 };
     let bar = ColorBar { label: "miss (m)".into(), limit };
     let points = releases.iter().map(|r| [r.speed_m_per_s, r.angle_deg]).collect();
     let colors = releases.iter().map(|r| bar.color(r.miss_m)).collect();
@@ -288,7 +288,13 @@ pub fn segment_lengths(session: &SessionView) -> Plot {
     for (k, name) in names.iter().enumerate() {
         let stats = aligned_stats(
             &trials,
-            |t| t.segment_names.iter().position(|n| n == name).and_then(|i| t.segment_lengths_m.get(i)).map(|v| v.as_slice()),
+            |t| {
+                t.segment_names
+                    .iter()
+                    .position(|n| n == name)
+                    .and_then(|i| t.segment_lengths_m.get(i))
+                    .map(|v| v.as_slice())
+            },
             min_n,
         );
         // The spread of every sample around the segment's mean length.
@@ -325,10 +331,12 @@ pub fn segment_lengths(session: &SessionView) -> Plot {
 // ---------------------------------------------------------------------------------------------
 // Axes.
 
-/// The smallest 1, 2, 2.5 or 5 × 10ᵏ not below `v` (> 0).
-fn nice_up(v: f64) -> f64 {
-    let mag = 10f64.powf(v.log10().floor());
-    [1.0, 2.0, 2.5, 5.0, 10.0].into_iter().map(|m| m * mag).find(|c| *c >= v * (1.0 - 1e-12)).unwrap_or(10.0 * mag)
+/// `v` (> 0) rounded up to a multiple of the tick step of 0..v (0.73 → 0.8).
+fn round_up_to_tick(v: f64) -> f64 {
+    let raw = v / 4.0;
+    let mag = 10f64.powf(raw.log10().floor());
+    let step = [1.0, 2.0, 5.0, 10.0].into_iter().map(|m| m * mag).find(|c| *c >= raw).unwrap_or(10.0 * mag);
+    (v / step * (1.0 - 1e-12)).ceil() * step
 }
 
 /// Tick positions and the number of decimals for a range, about `target` ticks.
@@ -348,7 +356,11 @@ fn ticks(lo: f64, hi: f64, target: usize) -> (Vec<f64>, usize) {
 
 fn fmt_tick(v: f64, decimals: usize) -> String {
     let s = format!("{:.*}", decimals, v);
-    let s = if s.trim_start_matches('-').chars().all(|c| c == '0' || c == '.') { s.trim_start_matches('-').into() } else { s };
+    let s = if s.trim_start_matches('-').chars().all(|c| c == '0' || c == '.') {
+        s.trim_start_matches('-').into()
+    } else {
+        s
+    };
     s.replacen('-', "−", 1)
 }
 
@@ -659,7 +671,11 @@ impl Canvas for SvgCanvas {
         if pts.len() < 2 || !finite(pts) {
             return;
         }
-        let dash = if dashed { format!(r#" stroke-dasharray="{:.1} {:.1}""#, 3.0 * width, 2.0 * width) } else { String::new() };
+        let dash = if dashed {
+            format!(r#" stroke-dasharray="{:.1} {:.1}""#, 3.0 * width, 2.0 * width)
+        } else {
+            String::new()
+        };
         let _ = write!(
             self.out,
             r#"<path d="{}" fill="none" stroke="{}" stroke-opacity="{:.2}" stroke-width="{:.2}" stroke-linejoin="round" stroke-linecap="round"{dash}/>"#,
@@ -771,7 +787,13 @@ impl Canvas for PngCanvas {
             self.pm.fill_path(&path, &raster::paint(fill, alpha), FillRule::Winding, Transform::identity(), None);
             if let Some(s) = stroke {
                 let k = (self.pm.height() as f32 / 500.0).max(0.5);
-                self.pm.stroke_path(&path, &raster::paint(s, 1.0), &raster::stroke(0.8 * k), Transform::identity(), None);
+                self.pm.stroke_path(
+                    &path,
+                    &raster::paint(s, 1.0),
+                    &raster::stroke(0.8 * k),
+                    Transform::identity(),
+                    None,
+                );
             }
         }
     }
@@ -793,11 +815,11 @@ mod tests {
     fn ticks_are_round_numbers() {
         let (t, d) = ticks(-0.43, 1.27, 6);
         assert_eq!(d, 1);
-        assert!(t.contains(&0.0) && t.len() >= 5);
+        assert_eq!(t, [0.0, 0.5, 1.0]);
         assert_eq!(fmt_tick(-0.0, 1), "0.0");
         assert_eq!(fmt_tick(-0.5, 1), "−0.5");
-        assert_eq!(nice_up(0.37), 0.5);
-        assert_eq!(nice_up(2.0), 2.0);
+        assert!((round_up_to_tick(0.73) - 0.8).abs() < 1e-12);
+        assert!((round_up_to_tick(0.4) - 0.4).abs() < 1e-12);
     }
 
     #[test]

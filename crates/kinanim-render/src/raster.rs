@@ -174,7 +174,10 @@ impl Camera {
 
     /// The pixel (x right, y down) of a lab point (metres, y up).
     pub fn project(&self, p: [f64; 2]) -> (f32, f32) {
-        ((self.origin_px[0] + self.scale_px_per_m * p[0]) as f32, (self.origin_px[1] - self.scale_px_per_m * p[1]) as f32)
+        (
+            (self.origin_px[0] + self.scale_px_per_m * p[0]) as f32,
+            (self.origin_px[1] - self.scale_px_per_m * p[1]) as f32,
+        )
     }
 
     fn project_pt(&self, p: [f64; 2]) -> Option<(f32, f32)> {
@@ -323,8 +326,7 @@ fn release_of(trial: &TrialView) -> usize {
 /// K0, the output frame of the release, and the number of output frames.
 fn alignment(session: &SessionView) -> (usize, usize) {
     let k0 = session.trials.iter().map(release_of).max().unwrap_or(0);
-    let after =
-        session.trials.iter().filter(|t| t.n_frames() > 0).map(|t| t.n_frames() - 1 - release_of(t)).max();
+    let after = session.trials.iter().filter(|t| t.n_frames() > 0).map(|t| t.n_frames() - 1 - release_of(t)).max();
     match after {
         Some(a) => (k0, k0 + a + 1),
         None => (0, 0),
@@ -614,21 +616,29 @@ impl<'a> Renderer<'a> {
         let n = self.session.trials.len();
         let multi = self.multi();
         // An overlay: fainter skins, sticks in the trials' own colours, smaller markers.
-        let (skin_alpha, stick_alpha, stick_w, marker_r) = if multi { (0.16, 0.8, 1.3, 1.8) } else { (0.42, 0.95, 1.6, 2.6) };
+        let (skin_alpha, stick_alpha, stick_w, marker_r) =
+            if multi { (0.16, 0.8, 1.3, 1.8) } else { (0.42, 0.95, 1.6, 2.6) };
         let frames: Vec<usize> = (0..n).map(|t| self.trial_frame(t, k)).collect();
         for (p, cam) in self.cameras.iter().enumerate() {
             let u = cam.unit();
-            let range = self.panel_trials(p);
+            // A trial without frames has nothing to draw.
+            let range: Vec<usize> = self.panel_trials(p).filter(|&t| self.session.trials[t].n_frames() > 0).collect();
             if self.opts.show_skin {
-                for t in range.clone() {
+                for &t in &range {
                     let trial = &self.session.trials[t];
                     let joints = trial.joints_at(frames[t]);
                     if let Some(path) = skin_path(cam, trial, &joints) {
-                        pm.fill_path(&path, &paint(self.colors[t], skin_alpha), FillRule::Winding, Transform::identity(), None);
+                        pm.fill_path(
+                            &path,
+                            &paint(self.colors[t], skin_alpha),
+                            FillRule::Winding,
+                            Transform::identity(),
+                            None,
+                        );
                     }
                 }
             }
-            for t in range.clone() {
+            for &t in &range {
                 let trial = &self.session.trials[t];
                 let f = frames[t];
                 let dark = if multi { self.colors[t] } else { darker(self.colors[t], 0.55) };
@@ -644,7 +654,13 @@ impl<'a> Renderer<'a> {
                     for (_, m) in &trial.character.markers_m {
                         if let Some(c) = m.get(f).and_then(|q| cam.project_pt([q[0], q[1]])) {
                             if let Some(path) = circle_path(c, marker_r * u) {
-                                pm.fill_path(&path, &paint(MARKER_COLOR, 1.0), FillRule::Winding, Transform::identity(), None);
+                                pm.fill_path(
+                                    &path,
+                                    &paint(MARKER_COLOR, 1.0),
+                                    FillRule::Winding,
+                                    Transform::identity(),
+                                    None,
+                                );
                                 pm.stroke_path(&path, &paint(dark, stick_alpha), &st, Transform::identity(), None);
                             }
                         }
@@ -652,7 +668,7 @@ impl<'a> Renderer<'a> {
                 }
             }
             if self.opts.show_flight_path {
-                for t in range.clone() {
+                for &t in &range {
                     let trial = &self.session.trials[t];
                     let (Some(ball), Some(rel)) = (&trial.character.ball_m, &trial.release) else { continue };
                     let f = frames[t];
@@ -670,7 +686,7 @@ impl<'a> Renderer<'a> {
                     }
                 }
             }
-            for t in range.clone() {
+            for &t in &range {
                 let trial = &self.session.trials[t];
                 let Some(b) = trial.character.ball_m.as_ref().and_then(|b| b.get(frames[t])) else { continue };
                 if let Some(c) = cam.project_pt([b[0], b[1]]) {
@@ -717,7 +733,7 @@ fn head(trial: &TrialView, joints: &[[f64; 2]]) -> Option<([f64; 2], f64)> {
     let (a, b) = (joints.get(k)?, joints.get(k + 1)?);
     let (dx, dy) = (b[0] - a[0], b[1] - a[1]);
     let l = dx.hypot(dy);
-    if !(l > 1e-9) {
+    if l.is_nan() || l <= 1e-9 {
         return None;
     }
     Some(([b[0] + dx / l * HEAD_OFFSET_M, b[1] + dy / l * HEAD_OFFSET_M], HEAD_RADIUS_M))
@@ -965,7 +981,15 @@ pub(crate) fn text_path(s: &str, size_px: f32, at: (f32, f32), anchor: Anchor, v
 }
 
 /// Draws `s` and returns its width, pixels.
-pub(crate) fn draw_text(pm: &mut Pixmap, s: &str, size_px: f32, at: (f32, f32), anchor: Anchor, rgb: Rgb, alpha: f32) -> f32 {
+pub(crate) fn draw_text(
+    pm: &mut Pixmap,
+    s: &str,
+    size_px: f32,
+    at: (f32, f32),
+    anchor: Anchor,
+    rgb: Rgb,
+    alpha: f32,
+) -> f32 {
     draw_text_dir(pm, s, size_px, at, anchor, rgb, alpha, false)
 }
 

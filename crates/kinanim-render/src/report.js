@@ -304,12 +304,24 @@
       ctx.fillStyle = '#66707a';
       ctx.fillText('no throw selected: pick some on the right', view.w - 12, 11);
     } else {
-      const shown = vis.slice(0, 6);
+      // As many names as fit beside the frame label, then "+k more".
+      ctx.font = '600 14px ' + FONT;
+      const room = view.w - 12 - (12 + ctx.measureText(frameText()).width + 30);
+      ctx.font = '12px ' + FONT;
+      const item = (k) => ctx.measureText(trials[k].name).width + 5 + 14 + 12;
+      const moreW = (m) => (m > 0 ? ctx.measureText('+' + m + ' more').width + 14 : 0);
+      let count = 0;
+      let used = 0;
+      while (count < Math.min(vis.length, 8) && used + item(vis[count]) + moreW(vis.length - count - 1) <= room) {
+        used += item(vis[count]);
+        count++;
+      }
+      const shown = vis.slice(0, count);
       let x = view.w - 12;
       const more = vis.length - shown.length;
       if (more > 0) {
         ctx.fillStyle = '#66707a';
-        ctx.fillText('+' + more + ' more', x, 11);
+        ctx.fillText((count ? '+' : '') + more + (count ? ' more' : ' throws'), x, 11);
         x -= ctx.measureText('+' + more + ' more').width + 14;
       }
       for (let k = shown.length - 1; k >= 0; k--) {
@@ -353,7 +365,8 @@
   const decimalsFor = (ticks) => {
     if (ticks.length < 2) return 0;
     const step = Math.abs(ticks[1] - ticks[0]);
-    return step >= 1 ? 0 : Math.min(3, Math.ceil(-Math.log10(step) - 1e-9));
+    for (let d = 0; d < 4; d++) if (Math.abs(step * 10 ** d - Math.round(step * 10 ** d)) < 1e-6) return d;
+    return 4;
   };
 
   // ---- The angle plots ----

@@ -139,12 +139,27 @@ fn summary_line(session: &SessionView, n: usize, blocks: usize) -> String {
     )
 }
 
-/// The trial's colour: hues a golden angle apart, so neighbours differ.
+/// Ten distinct hues for neighbouring trials (blue first, orange tenth, so that the first and
+/// the last throw of a block of 30 contrast), each in three shades for the next tens.
+const PALETTE: [[u8; 3]; 10] = [
+    [0x1f, 0x77, 0xb4], // blue
+    [0xd6, 0x27, 0x28], // red
+    [0x2c, 0xa0, 0x2c], // green
+    [0x94, 0x67, 0xbd], // purple
+    [0x8c, 0x56, 0x4b], // brown
+    [0xe3, 0x77, 0xc2], // pink
+    [0xa5, 0xa5, 0x1a], // olive
+    [0x13, 0x9f, 0xae], // cyan
+    [0x39, 0x3b, 0x79], // navy
+    [0xff, 0x7f, 0x0e], // orange
+];
+
+/// The trial's colour, `#rrggbb`.
 fn colour(i: usize) -> String {
-    let hue = (i as f64 * 137.508) % 360.0;
-    // Yellows and cyans are light at the same lightness: darken them a little.
-    let l = if (40.0..200.0).contains(&hue) { 36 } else { 46 };
-    format!("hsl({hue:.1}, 72%, {l}%)")
+    let [r, g, b] = PALETTE[i % PALETTE.len()];
+    let shade = [1.0, 0.66, 0.83][(i / PALETTE.len()) % 3];
+    let f = |c: u8| (f64::from(c) * shade).round() as u8;
+    format!("#{:02x}{:02x}{:02x}", f(r), f(g), f(b))
 }
 
 fn picker_html(h: &mut String, session: &SessionView) {
@@ -171,10 +186,10 @@ fn picker_html(h: &mut String, session: &SessionView) {
             );
         }
         let name = html_escape(&t.character.name);
-        let _ = write!(
+        let _ = writeln!(
             h,
             "<label style=\"--c: {c}\" title=\"{name}\"><input type=\"checkbox\" data-trial=\"{name}\" data-index=\"{i}\">\
-             <span class=\"swatch\"></span>{short}</label>\n",
+             <span class=\"swatch\"></span>{short}</label>",
             c = colour(i),
             short = html_escape(&short_name(&t.character.name)),
         );
@@ -228,9 +243,9 @@ fn release_table_html(h: &mut String, session: &SessionView) {
         );
         match &t.release {
             Some(r) => {
-                let _ = write!(
+                let _ = writeln!(
                     h,
-                    "<td>{}</td><td>{}</td><td>{}</td><td>{}</td><td>{}</td><td>{}</td><td>{}</td><td>{}</td></tr>\n",
+                    "<td>{}</td><td>{}</td><td>{}</td><td>{}</td><td>{}</td><td>{}</td><td>{}</td><td>{}</td></tr>",
                     r.index + 1,
                     fixed(r.speed_m_per_s, 2),
                     fixed(r.angle_deg, 1),

@@ -186,7 +186,7 @@ fn gif_frames_size_and_delays() {
     assert_eq!((w, h), (640, 360));
     assert_eq!(delays.len(), n);
     assert_eq!(delays, gif_delays_cs(n, 30.0));
-    assert_eq!(&delays[..6], &[3, 4, 3, 3, 4, 3]);
+    assert_eq!(&delays[..6], &[3, 3, 4, 3, 3, 4]);
     let first30: u32 = delays[..30].iter().map(|&d| d as u32).sum();
     assert_eq!(first30, 100, "30 frames at 30 frames/s last 1.00 s");
     let total: u32 = delays.iter().map(|&d| d as u32).sum();
@@ -232,7 +232,8 @@ fn bad_sizes_are_errors() {
 fn ffmpeg_failure_is_reported() {
     let s = common::session_view(1, 0.0);
     let opts = RenderOptions { width_px: 64, height_px: 36, ..Default::default() };
-    let missing = encode_mp4(&s, &opts, &out_dir().join("x.mp4"), std::path::Path::new("/nonexistent/ffmpeg"), |_, _| {});
+    let missing =
+        encode_mp4(&s, &opts, &out_dir().join("x.mp4"), std::path::Path::new("/nonexistent/ffmpeg"), |_, _| {});
     assert!(missing.unwrap_err().to_string().contains("cannot run ffmpeg"));
     let Some(ffmpeg) = kinanim_core::tools::find_or_skip("ffmpeg", "ffmpeg_failure_is_reported") else { return };
     // A directory that does not exist: ffmpeg cannot open the output.
@@ -264,4 +265,53 @@ fn mp4_frames_size_and_rate() {
     assert_eq!(st["height"], 360);
     assert_eq!(st["r_frame_rate"], "30/1");
     assert_eq!(st["nb_read_frames"].as_str().unwrap().parse::<usize>().unwrap(), n);
+}
+
+#[test]
+fn target_is_drawn_on_the_wall_and_on_the_floor() {
+    let mut s = common::session_view(1, 0.0);
+    let opts = RenderOptions::default();
+    let cam = Camera::new(&s, &opts);
+    let pm = render_frame(&s, 0, &opts).unwrap();
+    let (x, y) = cam.project([s.target.x_m, s.target.y_m]);
+    // The target's bar on the wall's face, above its (white) centre dot.
+    let got = rgb_at(&pm, x, y - 6.0);
+    assert!(close(got, raster::TARGET_COLOR, 6), "wall target pixel {got:?}");
+    s.target = kinanim_ball::Target { x_m: 4.0, y_m: 0.0, plane: kinanim_ball::TargetPlane::Horizontal };
+    let cam = Camera::new(&s, &opts);
+    let pm = render_frame(&s, 0, &opts).unwrap();
+    pm.save_png(out_dir().join("floor_target.png")).unwrap();
+    let (x, y) = cam.project([4.0, 0.0]);
+    let got = rgb_at(&pm, x + 5.0, y.round() - 2.0);
+    assert!(close(got, raster::TARGET_COLOR, 6), "floor target pixel {got:?}");
+}
+
+#[test]
+fn empty_sessions_are_errors_not_panics() {
+    let mut s = common::session_view(1, 0.0);
+    s.trials.clear();
+    let opts = RenderOptions::default();
+    assert_eq!(frame_count(&s, &opts), 0);
+    assert!(render_frame(&s, 0, &opts).is_ok(), "the empty scene");
+    assert!(encode_gif(&s, &opts, |_, _| {}).is_err());
+}
+
+#[test]
+fn side_by_side_grid_at_1080p() {
+    let s = common::session_view(12, 0.0);
+    let opts = RenderOptions { width_px: 1920, height_px: 1080, layout: Layout::SideBySide, ..Default::default() };
+    let cams = Camera::panels(&s, &opts);
+    assert_eq!(cams.len(), 12);
+    // One common scale; panels tile the picture without overlapping.
+    assert!(cams.iter().all(|c| (c.scale_px_per_m - cams[0].scale_px_per_m).abs() < 1e-9));
+    for (i, a) in cams.iter().enumerate() {
+        for b in &cams[i + 1..] {
+            let (a, b) = (a.panel, b.panel);
+            let apart = a.x + a.width <= b.x + 0.01 || b.x + b.width <= a.x + 0.01;
+            let apart = apart || a.y + a.height <= b.y + 0.01 || b.y + b.height <= a.y + 0.01;
+            assert!(apart);
+        }
+    }
+    let pm = render_frame(&s, frame_after_release(&s) + 6, &opts).unwrap();
+    pm.save_png(out_dir().join("side_by_side_12_1920x1080.png")).unwrap();
 }

@@ -26,12 +26,17 @@ fn report_references_nothing_outside_the_file() {
     while let Some(k) = rest.find("http") {
         let tail = &rest[k..];
         if tail.starts_with("http://") || tail.starts_with("https://") {
-            assert!(tail.starts_with("http://www.w3.org/2000/svg"), "a URL in the report: {}", &tail[..60.min(tail.len())]);
+            assert!(
+                tail.starts_with("http://www.w3.org/2000/svg"),
+                "a URL in the report: {}",
+                &tail[..60.min(tail.len())]
+            );
         }
         rest = &rest[k + 4..];
     }
     let lower = html.to_ascii_lowercase();
-    for needle in ["src=", "href=", "<link", "@import", "url(", "//cdn", "fetch(", "xmlhttprequest", "<iframe", "<img"] {
+    for needle in ["src=", "href=", "<link", "@import", "url(", "//cdn", "fetch(", "xmlhttprequest", "<iframe", "<img"]
+    {
         assert!(!lower.contains(needle), "the report has `{needle}`");
     }
     // Every script and style is inline; the script and style sheet cannot close their elements.
@@ -40,7 +45,18 @@ fn report_references_nothing_outside_the_file() {
     assert!(!include_str!("../src/report.js").to_ascii_lowercase().contains("</script"));
     assert!(!include_str!("../src/report.css").to_ascii_lowercase().contains("</style"));
     // The page's parts and the ids the script and the tests use.
-    for id in ["viewer", "play", "frame", "speed", "frame-label", "picker", "angle-plots", "miss-plot", "release-table", "block-table"] {
+    for id in [
+        "viewer",
+        "play",
+        "frame",
+        "speed",
+        "frame-label",
+        "picker",
+        "angle-plots",
+        "miss-plot",
+        "release-table",
+        "block-table",
+    ] {
         assert!(html.contains(&format!("id=\"{id}\"")), "no element #{id}");
     }
     assert!(html.contains("data-trial=\"trial_001\""));
@@ -183,7 +199,10 @@ fn report_plays_in_headless_chromium() {
     let Some(chromium) = chromium.or_else(|| kinanim_core::tools::find_or_skip("chromium", test)) else { return };
     let js = js_dir();
     if !js.join("node_modules/playwright-core").is_dir() {
-        kinanim_core::testdata::skip_or_fail(test, "tests/js/node_modules/playwright-core is missing (npm ci in tests/js)");
+        kinanim_core::testdata::skip_or_fail(
+            test,
+            "tests/js/node_modules/playwright-core is missing (npm ci in tests/js)",
+        );
         return;
     }
     let dir = out_dir("chromium");

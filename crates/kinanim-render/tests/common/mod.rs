@@ -19,8 +19,12 @@ pub fn session_view(n: usize, noise_mm: f64) -> SessionView {
             let kin = analyze(trial, &Model::arm5(), &Options::default()).unwrap();
             let (skeleton, motion) = from_kinematics(&kin, trial.sample_rate_hz).unwrap();
             let r = (tt.release_frame - 1) as usize;
-            let state = kinanim_ball::ReleaseState { position_m: tt.release_position_m, velocity_m_per_s: tt.release_velocity_m_per_s };
-            let tracked: Vec<[f64; 2]> = trial.marker("ball").unwrap().positions_m.iter().map(|p| [p[0], p[1]]).collect();
+            let state = kinanim_ball::ReleaseState {
+                position_m: tt.release_position_m,
+                velocity_m_per_s: tt.release_velocity_m_per_s,
+            };
+            let tracked: Vec<[f64; 2]> =
+                trial.marker("ball").unwrap().positions_m.iter().map(|p| [p[0], p[1]]).collect();
             let finger = kin.points_m.last().unwrap();
             let ball = ball_track(finger, Some(&tracked), r, &state, trial.sample_rate_hz, &target);
             let markers_m = kin
