@@ -32,6 +32,10 @@ pub enum Command {
     /// Animation files: BVH, ASF+AMC, glTF binary (skinned arm, ball, target), or the processed
     /// markers as C3D or TRC.
     Export(ExportArgs),
+    /// Rendered animation: the body, the ball and its flight, the target; GIF, MP4 or PNG frames.
+    Render(RenderArgs),
+    /// One self-contained HTML page: a viewer, angle plots, release tables, coordination.
+    Report(ReportArgs),
     /// Coordination of release variables across throws, per practice block: ICRV, TNC, UCM.
     Coord(CoordArgs),
     /// Convert a trial between formats (by extension: .csv .txt .trc .c3d in; .csv .trc .c3d out).
@@ -248,6 +252,71 @@ fn parse_xy(s: &str) -> Result<[f64; 2], String> {
     }
 }
 
+#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
+pub enum RenderLayoutArg {
+    /// All trials in one picture, aligned at the release frame.
+    Overlay,
+    /// Each trial in its own panel.
+    SideBySide,
+}
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
+pub enum ColorByArg {
+    Trial,
+    Block,
+}
+
+#[derive(Args, Debug)]
+pub struct RenderArgs {
+    /// Trial files (.csv .txt .trc .c3d) or folders of them, in trial order.
+    #[arg(required = true, value_name = "FILE|DIR")]
+    pub inputs: Vec<PathBuf>,
+    /// `X.gif`, `X.mp4` (needs ffmpeg) or a folder for PNG frames.
+    #[arg(long, value_name = "X.gif|X.mp4|DIR")]
+    pub out: PathBuf,
+    #[arg(long, value_enum, default_value = "overlay")]
+    pub layout: RenderLayoutArg,
+    /// One colour per trial or per practice block.
+    #[arg(long, value_enum, default_value = "trial")]
+    pub color_by: ColorByArg,
+    /// Picture size, pixels.
+    #[arg(long, default_value = "640x360", value_parser = parse_size, value_name = "WxH")]
+    pub size: (u32, u32),
+    /// Trials per practice block (for --color-by block).
+    #[arg(long, default_value_t = 30, value_name = "N")]
+    pub block: usize,
+    #[command(flatten)]
+    pub analysis: AnalysisArgs,
+}
+
+#[derive(Args, Debug)]
+pub struct ReportArgs {
+    /// Trial files (.csv .txt .trc .c3d) or folders of them, in trial order.
+    #[arg(required = true, value_name = "FILE|DIR")]
+    pub inputs: Vec<PathBuf>,
+    /// The HTML file to write.
+    #[arg(long, default_value = "report.html", value_name = "FILE")]
+    pub out: PathBuf,
+    /// Trials per practice block.
+    #[arg(long, default_value_t = 30, value_name = "N")]
+    pub block: usize,
+    /// Permutations for the coordination section's ICRV.
+    #[arg(long, default_value_t = 1000, value_name = "K")]
+    pub permutations: usize,
+    #[command(flatten)]
+    pub analysis: AnalysisArgs,
+}
+
+fn parse_size(s: &str) -> Result<(u32, u32), String> {
+    let err = || format!("{s:?}: expected WIDTHxHEIGHT in pixels, like 640x360");
+    let (w, h) = s.split_once(['x', 'X']).ok_or_else(err)?;
+    let (w, h) = (w.trim().parse::<u32>().map_err(|_| err())?, h.trim().parse::<u32>().map_err(|_| err())?);
+    if !(16..=8192).contains(&w) || !(16..=8192).contains(&h) {
+        return Err(format!("{s:?}: width and height must be 16 to 8192 pixels"));
+    }
+    Ok((w, h))
+}
+
 #[derive(Args, Debug)]
 pub struct CoordArgs {
     /// Trial files (.csv .txt .trc .c3d) or folders of them, in trial order.
@@ -347,6 +416,8 @@ pub fn run(cli: Cli) -> Result<()> {
         Command::Analyze(a) => analyze(a),
         Command::Export(e) => export(e),
         Command::Coord(c) => coord(c),
+        Command::Render(r) => render(r),
+        Command::Report(r) => report(r),
         Command::Convert(c) => convert(c),
         Command::Synth(s) => synth(s),
         Command::Demo(d) => demo(d),
@@ -585,9 +656,101 @@ fn export(args: ExportArgs) -> Result<()> {
     Ok(())
 }
 
+/// Analyses every input (with a progress bar); warnings to stderr.
+fn analyze_all(inputs: &[PathBuf], settings: &AnalyzeSettings) -> Result<Vec<Analysis>> {
+    let files = expand_inputs(inputs)?;
+    let bar = crate::pictures::progress(files.len() as u64, "analyze");
+    let mut analyses = Vec::with_capacity(files.len());
+    for f in &files {
+        analyses.push(analyze_file(f, settings)?);
+        bar.inc(1);
+    }
+    bar.finish_and_clear();
+    for a in &analyses {
+        for w in a.warnings() {
+            eprintln!("kinanim: warning: {}: {w}", a.path.display());
+        }
+    }
+    Ok(analyses)
+}
+
+fn render_options(
+    size: (u32, u32),
+    layout: RenderLayoutArg,
+    color_by: ColorByArg,
+) -> kinanim_render::raster::RenderOptions {
+    kinanim_render::raster::RenderOptions {
+        width_px: size.0,
+        height_px: size.1,
+        layout: match layout {
+            RenderLayoutArg::Overlay => kinanim_render::raster::Layout::Overlay,
+            RenderLayoutArg::SideBySide => kinanim_render::raster::Layout::SideBySide,
+        },
+        color_by: match color_by {
+            ColorByArg::Trial => kinanim_render::raster::ColorBy::Trial,
+            ColorByArg::Block => kinanim_render::raster::ColorBy::Block,
+        },
+        ..kinanim_render::raster::RenderOptions::default()
+    }
+}
+
+fn render(args: RenderArgs) -> Result<()> {
+    let settings = args.analysis.settings()?;
+    let target = crate::pictures::RenderTarget::from_path(&args.out);
+    if let crate::pictures::RenderTarget::Mp4(_) = target {
+        if args.size.0 % 2 == 1 || args.size.1 % 2 == 1 {
+            anyhow::bail!(InputError::Usage {
+                path: "--size".into(),
+                message: "MP4 needs an even width and height".into()
+            });
+        }
+    }
+    let analyses = analyze_all(&args.inputs, &settings)?;
+    let session = crate::pictures::session_view(&analyses, args.block, settings.release.options.target)?;
+    let opts = render_options(args.size, args.layout, args.color_by);
+    let written = crate::pictures::render_to(&session, &opts, &target)?;
+    match written.as_slice() {
+        [one] => println!("wrote {}", one.display()),
+        many => println!("wrote {} frames to {}", many.len(), args.out.display()),
+    }
+    Ok(())
+}
+
+fn report(args: ReportArgs) -> Result<()> {
+    let settings = args.analysis.settings()?;
+    let analyses = analyze_all(&args.inputs, &settings)?;
+    let session = crate::pictures::session_view(&analyses, args.block, settings.release.options.target)?;
+    let mut options = kinanim_render::report::ReportOptions::default();
+    // The coordination section, when the trials allow it (a release each, blocks of ≥ 3).
+    if args.block >= 3 {
+        if let Ok(rows) = crate::coord::session_rows(&analyses, args.block) {
+            let coord_options = kinanim_coord::CoordOptions {
+                per_block: args.block,
+                permutations: args.permutations,
+                target: settings.release.options.target,
+                ..kinanim_coord::CoordOptions::default()
+            };
+            match crate::coord::coordinate(&rows, &coord_options) {
+                Ok(blocks) => {
+                    let plots = crate::pictures::coord_plots(&blocks);
+                    options.extra_sections.push(crate::pictures::coord_section(&blocks, &plots));
+                }
+                Err(e) => eprintln!("kinanim: warning: no coordination section: {e:#}"),
+            }
+        }
+    }
+    let html = kinanim_render::report::report_html(&session, &options);
+    kinanim_io::write_atomic(&args.out, html.as_bytes())?;
+    println!("wrote {} ({} trials); open it in a browser", args.out.display(), session.trials.len());
+    Ok(())
+}
+
 fn coord(args: CoordArgs) -> Result<()> {
     if args.block < 3 {
-        anyhow::bail!(InputError::Usage { path: "--block".into(), message: format!("{} trials per block; need at least 3", args.block) });
+        anyhow::bail!(InputError::Usage {
+            path: "--block".into(),
+            message: format!("{} trials per block; need at least 3", args.block)
+        });
     }
     let settings = args.analysis.settings()?;
     let files = expand_inputs(&args.inputs)?;
@@ -612,14 +775,29 @@ fn coord(args: CoordArgs) -> Result<()> {
         kinanim_io::write_atomic(&out.join("session.csv"), crate::coord::session_csv(&rows).as_bytes())?;
         write_json(&out.join("session.json"), &rows)?;
         write_json(&out.join("coord.json"), &json)?;
+        for (name, p) in crate::pictures::coord_plots(&blocks) {
+            kinanim_io::write_atomic(&out.join(format!("{name}.svg")), p.to_svg().as_bytes())?;
+            let (w, h) = kinanim_render::plot::SVG_SIZE;
+            kinanim_io::write_atomic(&out.join(format!("{name}.png")), &p.to_png(w, h))?;
+        }
     }
     if args.json {
         println!("{}", serde_json::to_string_pretty(&json)?);
     } else {
-        println!("{} throws, {} per block; ICRV with {} permutations (seed {}); UCM on {}", rows.len(), args.block, args.permutations, args.seed, json.ucm_variables);
+        println!(
+            "{} throws, {} per block; ICRV with {} permutations (seed {}); UCM on {}",
+            rows.len(),
+            args.block,
+            args.permutations,
+            args.seed,
+            json.ucm_variables
+        );
         print!("{}", crate::coord::block_table(&blocks));
         if let Some(out) = &args.out {
-            println!("wrote session.csv, session.json and coord.json to {}", out.display());
+            println!(
+                "wrote session.csv, session.json, coord.json and the index plots (coord_*.svg, .png) to {}",
+                out.display()
+            );
         }
     }
     Ok(())
@@ -719,7 +897,9 @@ fn demo(args: DemoArgs) -> Result<()> {
     let mut early_late: Vec<kinanim_export::Character> = Vec::new();
     let mut analyses: Vec<Analysis> = Vec::with_capacity(throws.len());
     let mut block_miss: Vec<Vec<f64>> = vec![Vec::new(); blocks];
+    let bar = crate::pictures::progress(throws.len() as u64, "analyze");
     for (t, p) in throws.iter().zip(&paths) {
+        bar.inc(1);
         // Analyze what was written, as a user would.
         let trial = kinanim_io::read_trial(p, &settings.read)?;
         let a = analyze_trial(p, trial, &settings)?;
@@ -785,9 +965,31 @@ fn demo(args: DemoArgs) -> Result<()> {
         summary.push_str(&row);
         analyses.push(a);
     }
+    bar.finish_and_clear();
     let rows = crate::coord::session_rows(&analyses, 30)?;
     let coord_options = kinanim_coord::CoordOptions::default();
     let blocks = crate::coord::coordinate(&rows, &coord_options)?;
+    // Pictures: early (first block) against late (last block) throws, plots, the report.
+    let session = crate::pictures::session_view(&analyses, 30, Target::default())?;
+    let n_trials = session.trials.len();
+    let pick: Vec<usize> = (0..n_trials.min(10)).chain(n_trials.saturating_sub(10).max(10)..n_trials).collect();
+    let early_late_view = kinanim_render::SessionView {
+        trials: pick.iter().map(|&k| session.trials[k].clone()).collect(),
+        target: session.target,
+    };
+    let gif_path = args.out.join("early_late.gif");
+    let render_opts = render_options((640, 360), RenderLayoutArg::Overlay, ColorByArg::Block);
+    crate::pictures::render_to(&early_late_view, &render_opts, &crate::pictures::RenderTarget::Gif(gif_path.clone()))?;
+    let plots_dir = args.out.join("plots");
+    let coord_plots = crate::pictures::coord_plots(&blocks);
+    let plot_files = crate::pictures::write_plots(&session, &coord_plots, &plots_dir)?;
+    let mut report_options = kinanim_render::report::ReportOptions {
+        title: "kinanim demo: 150 underhand throws".into(),
+        ..Default::default()
+    };
+    report_options.extra_sections.push(crate::pictures::coord_section(&blocks, &coord_plots));
+    let report_path = args.out.join("report.html");
+    kinanim_io::write_atomic(&report_path, kinanim_render::report::report_html(&session, &report_options).as_bytes())?;
     kinanim_io::write_atomic(&args.out.join("session.csv"), crate::coord::session_csv(&rows).as_bytes())?;
     write_json(&args.out.join("coord.json"), &crate::coord::coord_json(&rows, &blocks, &coord_options))?;
     kinanim_io::write_atomic(&args.out.join("summary.csv"), summary.as_bytes())?;
@@ -847,12 +1049,19 @@ fn demo(args: DemoArgs) -> Result<()> {
     println!("  {}  ({} trials as CSV, truth.json)", session_dir.display(), throws.len());
     println!("  {}  (per-trial .json and .angles.csv)", kin_dir.display());
     println!("  {}", args.out.join("summary.csv").display());
-    println!("  {}  and coord.json (release variables per trial; indices per block)", args.out.join("session.csv").display());
+    println!(
+        "  {}  and coord.json (release variables per trial; indices per block)",
+        args.out.join("session.csv").display()
+    );
     println!(
         "  {}  (throws 1 and {} overlaid: skinned arm, ball, target; open in Blender or any glTF viewer)",
         glb_path.display(),
         throws.len()
     );
+    println!("  {}  (the first and the last 10 throws overlaid at release, coloured by block)", gif_path.display());
+    println!("  {}  ({} plots as SVG and PNG: angles per block, release speed against angle, learning curve, segment lengths, coordination)", plots_dir.display(), plot_files.len() / 2);
+    println!("open:");
+    println!("  {}  (play the throws, pick any to overlay, angle plots, tables, coordination)", report_path.display());
     println!("done in {:.2} s", start.elapsed().as_secs_f64());
     Ok(())
 }

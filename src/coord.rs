@@ -145,7 +145,11 @@ pub fn coord_json(rows: &[SessionRow], blocks: &[BlockResult], options: &CoordOp
         per_block: options.per_block,
         permutations: options.permutations,
         seed: options.seed,
-        ucm_variables: if options.standardize { "standardized (each divided by its SD in the block)" } else { "raw units (m/s, rad, m)" },
+        ucm_variables: if options.standardize {
+            "standardized (each divided by its SD in the block)"
+        } else {
+            "raw units (m/s, rad, m)"
+        },
         model: "ballistic miss of (speed, angle, height) with release x fixed at the block's mean",
         blocks: blocks
             .iter()
@@ -181,9 +185,7 @@ pub fn coord_json(rows: &[SessionRow], blocks: &[BlockResult], options: &CoordOp
 
 /// The per-block table as printed text.
 pub fn block_table(blocks: &[BlockResult]) -> String {
-    let mut s = String::from(
-        "  block  trials   miss SD    ICRV (p)          ΔV      T cost   N cost   C cost\n",
-    );
+    let mut s = String::from("  block  trials   miss SD    ICRV (p)          ΔV      T cost   N cost   C cost\n");
     for b in blocks {
         s.push_str(&format!(
             "  {:>5}  {:>3}–{:<3} {:>7.3} m  {:>6.2} (p {:.3})  {:>6.3}  {:>6.3} m {:>6.3} m {:>6.3} m\n",

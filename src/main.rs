@@ -3,6 +3,7 @@
 mod analysis;
 mod cli;
 mod coord;
+mod pictures;
 
 use std::process::ExitCode;
 
