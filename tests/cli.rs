@@ -417,7 +417,17 @@ fn coord_json_has_blocks_with_every_index() {
     let o = kinanim(&["synth", "--trials", "12", "--out", dir.to_str().unwrap()]);
     assert!(o.status.success());
     let out = dir.join("out");
-    let o = kinanim(&["coord", dir.to_str().unwrap(), "--block", "6", "--permutations", "200", "--json", "--out", out.to_str().unwrap()]);
+    let o = kinanim(&[
+        "coord",
+        dir.to_str().unwrap(),
+        "--block",
+        "6",
+        "--permutations",
+        "200",
+        "--json",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
     assert!(o.status.success(), "{}", stderr(&o));
     let v: Value = serde_json::from_slice(&o.stdout).unwrap();
     let blocks = v["blocks"].as_array().unwrap();
@@ -464,4 +474,44 @@ fn demo_session_shows_the_papers_finding() {
     assert!(f(last, "tnc", "c_cost_m") < f(first, "tnc", "c_cost_m"));
     let text = String::from_utf8(o.stdout).unwrap();
     assert!(text.contains("ICRV"), "{text}");
+}
+
+#[test]
+fn render_writes_gif_png_frames_and_mp4() {
+    let dir = scratch("render_cli");
+    let o = kinanim(&["synth", "--trials", "2", "--out", dir.to_str().unwrap()]);
+    assert!(o.status.success());
+    let gif = dir.join("throws.gif");
+    let o = kinanim(&["render", dir.to_str().unwrap(), "--out", gif.to_str().unwrap(), "--color-by", "block"]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let bytes = std::fs::read(&gif).unwrap();
+    assert_eq!(&bytes[..6], b"GIF89a");
+    // Logical screen size in the header: 640×360, little-endian.
+    assert_eq!((u16::from_le_bytes([bytes[6], bytes[7]]), u16::from_le_bytes([bytes[8], bytes[9]])), (640, 360));
+    let frames = dir.join("frames");
+    let o = kinanim(&["render", dir.join("trial_001.csv").to_str().unwrap(), "--out", frames.to_str().unwrap(), "--size", "320x180"]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert_eq!(std::fs::read_dir(&frames).unwrap().count(), 72);
+    let o = kinanim(&["render", dir.to_str().unwrap(), "--out", dir.join("odd.mp4").to_str().unwrap(), "--size", "321x180"]);
+    assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
+    if kinanim_core::tools::find_or_skip("ffmpeg", "render_writes_gif_png_frames_and_mp4").is_some() {
+        let mp4 = dir.join("throws.mp4");
+        let o = kinanim(&["render", dir.to_str().unwrap(), "--out", mp4.to_str().unwrap(), "--layout", "side-by-side"]);
+        assert!(o.status.success(), "{}", stderr(&o));
+        assert!(std::fs::metadata(&mp4).unwrap().len() > 1000);
+    }
+}
+
+#[test]
+fn report_is_one_self_contained_file_with_a_coordination_section() {
+    let dir = scratch("report_cli");
+    let o = kinanim(&["synth", "--trials", "6", "--out", dir.to_str().unwrap()]);
+    assert!(o.status.success());
+    let html = dir.join("r.html");
+    let o = kinanim(&["report", dir.to_str().unwrap(), "--block", "3", "--permutations", "100", "--out", html.to_str().unwrap()]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let text = std::fs::read_to_string(&html).unwrap();
+    assert!(text.contains("id=\"kinanim-data\""));
+    assert!(text.contains("Coordination across throws"));
+    assert!(!text.contains("src=\"http") && !text.contains("href=\"http"));
 }
