@@ -60,6 +60,8 @@ pub enum InputError {
     Signal { path: PathBuf, source: kinanim_signal::SignalError },
     #[error("{}: {message}", path.display())]
     Usage { path: PathBuf, message: String },
+    #[error("{failed} of {total} files failed (listed above)")]
+    Batch { failed: usize, total: usize },
 }
 
 pub fn analyze_file(path: &Path, settings: &AnalyzeSettings) -> Result<Analysis, InputError> {

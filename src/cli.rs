@@ -462,21 +462,18 @@ fn write_json(path: &Path, value: &impl serde::Serialize) -> Result<()> {
 
 fn analyze(args: AnalyzeArgs) -> Result<()> {
     let settings = args.analysis.settings()?;
-    let files = expand_inputs(&args.inputs)?;
-    // Everything is computed before anything is written: a bad file leaves no partial output.
-    let analyses: Vec<Analysis> = files.iter().map(|f| analyze_file(f, &settings)).collect::<Result<_, _>>()?;
-    for a in &analyses {
-        for w in a.warnings() {
-            eprintln!("kinanim: warning: {}: {w}", a.path.display());
-        }
-    }
+    // Everything is computed before anything is written: a bad file alone leaves no output; in a
+    // batch the good files are written and the bad ones listed at the end.
+    let batch = analyze_batch(&args.inputs, &settings)?;
+    let analyses = &batch.analyses;
     if let Some(out) = &args.out {
         std::fs::create_dir_all(out).with_context(|| format!("{}: cannot create folder", out.display()))?;
-        for a in &analyses {
+        for a in analyses.iter() {
             let s = stem(&a.path);
             write_json(&out.join(format!("{s}.json")), &a.report())?;
             kinanim_io::write_atomic(&out.join(format!("{s}.angles.csv")), a.angles_csv().as_bytes())?;
         }
+        kinanim_io::write_atomic(&out.join("session_summary.csv"), session_summary_csv(&batch).as_bytes())?;
     }
     if args.json {
         let reports: Vec<_> = analyses.iter().map(|a| a.report()).collect();
@@ -487,14 +484,14 @@ fn analyze(args: AnalyzeArgs) -> Result<()> {
         };
         println!("{text}");
     } else {
-        for a in &analyses {
+        for a in analyses.iter() {
             print_summary(a);
         }
         if let Some(out) = &args.out {
             println!("wrote {} trial analyses to {}", analyses.len(), out.display());
         }
     }
-    Ok(())
+    batch.finish()
 }
 
 fn print_summary(a: &Analysis) {
@@ -571,13 +568,8 @@ fn glb_options(layout: LayoutArg, markers: bool, target: Target) -> kinanim_expo
 
 fn export(args: ExportArgs) -> Result<()> {
     let settings = args.analysis.settings()?;
-    let files = expand_inputs(&args.inputs)?;
-    let analyses: Vec<Analysis> = files.iter().map(|f| analyze_file(f, &settings)).collect::<Result<_, _>>()?;
-    for a in &analyses {
-        for w in a.warnings() {
-            eprintln!("kinanim: warning: {}: {w}", a.path.display());
-        }
-    }
+    let batch = analyze_batch(&args.inputs, &settings)?;
+    let analyses = &batch.analyses;
     let ext = args.format.extension();
     // Where each output goes: a named file for one output, else a folder.
     let single_output = args.format == ExportFormat::Glb || analyses.len() == 1;
@@ -610,7 +602,7 @@ fn export(args: ExportArgs) -> Result<()> {
             outputs.push((named(&stem, "glb"), bytes));
         }
         ExportFormat::Bvh => {
-            for a in &analyses {
+            for a in analyses.iter() {
                 outputs.push((
                     named(&stem(&a.path), "bvh"),
                     kinanim_export::bvh::from_character(&a.character()?).to_text().into_bytes(),
@@ -618,7 +610,7 @@ fn export(args: ExportArgs) -> Result<()> {
             }
         }
         ExportFormat::Asf => {
-            for a in &analyses {
+            for a in analyses.iter() {
                 let s = stem(&a.path);
                 let asf_path = named(&s, "asf");
                 let asf_name = asf_path.file_name().and_then(|n| n.to_str()).unwrap_or("trial.asf").to_string();
@@ -629,7 +621,7 @@ fn export(args: ExportArgs) -> Result<()> {
             }
         }
         ExportFormat::C3d | ExportFormat::Trc => {
-            for a in &analyses {
+            for a in analyses.iter() {
                 let path = named(&stem(&a.path), ext);
                 let bytes =
                     match args.format {
@@ -653,25 +645,117 @@ fn export(args: ExportArgs) -> Result<()> {
         kinanim_io::write_atomic(path, bytes)?;
         println!("wrote {}", path.display());
     }
-    Ok(())
+    batch.finish()
 }
 
-/// Analyses every input (with a progress bar); warnings to stderr.
-fn analyze_all(inputs: &[PathBuf], settings: &AnalyzeSettings) -> Result<Vec<Analysis>> {
+/// One row per input file, in input order: what was found, or why it failed.
+fn session_summary_csv(batch: &Batch) -> String {
+    let f = kinanim_io::fmt_f64;
+    let quote = |t: &str| format!("\"{}\"", t.replace('"', "\"\""));
+    let mut s = String::from("file,status,frames,sample_rate_hz,markers,worst_reconstruction_rms_m,release_frame,speed_m_per_s,angle_deg,height_m,miss_m,error\n");
+    let mut rows: Vec<(PathBuf, String)> = Vec::with_capacity(batch.total);
+    for a in &batch.analyses {
+        let worst = a.reconstruction.rms_m.iter().copied().filter(|e| e.is_finite()).fold(f64::NAN, f64::max);
+        let (frame, speed, angle, height, miss) = match &a.release {
+            Some(r) => (
+                a.trial.frame_numbers[r.index].to_string(),
+                f(r.state.speed_m_per_s()),
+                f(r.state.angle_rad().to_degrees()),
+                f(r.state.position_m[1]),
+                r.outcome.map_or(String::new(), |o| f(o.miss_m)),
+            ),
+            None => Default::default(),
+        };
+        rows.push((
+            a.path.clone(),
+            format!(
+                "{},ok,{},{},{},{},{frame},{speed},{angle},{height},{miss},\n",
+                quote(&a.path.display().to_string()),
+                a.trial.n_frames(),
+                f(a.trial.sample_rate_hz),
+                a.trial.markers.len(),
+                f(worst)
+            ),
+        ));
+    }
+    for (p, e) in &batch.failures {
+        rows.push((
+            p.clone(),
+            format!("{},error,,,,,,,,,,{}\n", quote(&p.display().to_string()), quote(&e.to_string())),
+        ));
+    }
+    // In input order (a file named twice appears twice).
+    let mut by_path: std::collections::HashMap<PathBuf, std::collections::VecDeque<String>> = Default::default();
+    for (p, r) in rows {
+        by_path.entry(p).or_default().push_back(r);
+    }
+    for p in &batch.files {
+        if let Some(r) = by_path.get_mut(p).and_then(|q| q.pop_front()) {
+            s.push_str(&r);
+        }
+    }
+    s
+}
+
+/// The analyses of a batch of files, in input order, and the files that failed.
+pub struct Batch {
+    pub analyses: Vec<Analysis>,
+    pub failures: Vec<(PathBuf, InputError)>,
+    pub total: usize,
+    /// Every input file, in input order.
+    pub files: Vec<PathBuf>,
+}
+
+impl Batch {
+    /// After the outputs are written: lists the failures and makes the exit code non-zero.
+    pub fn finish(self) -> Result<()> {
+        if self.failures.is_empty() {
+            return Ok(());
+        }
+        for (_, e) in &self.failures {
+            eprintln!("kinanim: error: {}", e.to_string().replace('\n', " "));
+        }
+        Err(InputError::Batch { failed: self.failures.len(), total: self.total }.into())
+    }
+}
+
+/// Analyses every input in parallel (rayon) with one progress bar; results keep the input
+/// order whatever the thread count. One file: its error is the command's error. Several: the
+/// bad ones are set aside (listed by [`Batch::finish`]) unless every file failed.
+fn analyze_batch(inputs: &[PathBuf], settings: &AnalyzeSettings) -> Result<Batch> {
+    use rayon::prelude::*;
     let files = expand_inputs(inputs)?;
     let bar = crate::pictures::progress(files.len() as u64, "analyze");
-    let mut analyses = Vec::with_capacity(files.len());
-    for f in &files {
-        analyses.push(analyze_file(f, settings)?);
-        bar.inc(1);
-    }
+    let results: Vec<(PathBuf, Result<Analysis, InputError>)> = files
+        .par_iter()
+        .map(|f| {
+            let r = analyze_file(f, settings);
+            bar.inc(1);
+            (f.clone(), r)
+        })
+        .collect();
     bar.finish_and_clear();
-    for a in &analyses {
+    let total = results.len();
+    let mut analyses = Vec::with_capacity(total);
+    let mut failures = Vec::new();
+    for (path, r) in results {
+        match r {
+            Ok(a) => analyses.push(a),
+            Err(e) if total == 1 => return Err(e.into()),
+            Err(e) => failures.push((path, e)),
+        }
+    }
+    for a in analyses.iter() {
         for w in a.warnings() {
             eprintln!("kinanim: warning: {}: {w}", a.path.display());
         }
     }
-    Ok(analyses)
+    if analyses.is_empty() {
+        // Every file failed: list them all and stop here.
+        Batch { analyses, failures, total, files }.finish()?;
+        anyhow::bail!("no trial files to analyse");
+    }
+    Ok(Batch { analyses, failures, total, files })
 }
 
 fn render_options(
@@ -705,7 +789,8 @@ fn render(args: RenderArgs) -> Result<()> {
             });
         }
     }
-    let analyses = analyze_all(&args.inputs, &settings)?;
+    let batch = analyze_batch(&args.inputs, &settings)?;
+    let analyses = &batch.analyses;
     let session = crate::pictures::session_view(&analyses, args.block, settings.release.options.target)?;
     let opts = render_options(args.size, args.layout, args.color_by);
     let written = crate::pictures::render_to(&session, &opts, &target)?;
@@ -713,12 +798,13 @@ fn render(args: RenderArgs) -> Result<()> {
         [one] => println!("wrote {}", one.display()),
         many => println!("wrote {} frames to {}", many.len(), args.out.display()),
     }
-    Ok(())
+    batch.finish()
 }
 
 fn report(args: ReportArgs) -> Result<()> {
     let settings = args.analysis.settings()?;
-    let analyses = analyze_all(&args.inputs, &settings)?;
+    let batch = analyze_batch(&args.inputs, &settings)?;
+    let analyses = &batch.analyses;
     let session = crate::pictures::session_view(&analyses, args.block, settings.release.options.target)?;
     let mut options = kinanim_render::report::ReportOptions::default();
     // The coordination section, when the trials allow it (a release each, blocks of ≥ 3).
@@ -742,7 +828,7 @@ fn report(args: ReportArgs) -> Result<()> {
     let html = kinanim_render::report::report_html(&session, &options);
     kinanim_io::write_atomic(&args.out, html.as_bytes())?;
     println!("wrote {} ({} trials); open it in a browser", args.out.display(), session.trials.len());
-    Ok(())
+    batch.finish()
 }
 
 fn coord(args: CoordArgs) -> Result<()> {
@@ -753,13 +839,8 @@ fn coord(args: CoordArgs) -> Result<()> {
         });
     }
     let settings = args.analysis.settings()?;
-    let files = expand_inputs(&args.inputs)?;
-    let analyses: Vec<Analysis> = files.iter().map(|f| analyze_file(f, &settings)).collect::<Result<_, _>>()?;
-    for a in &analyses {
-        for w in a.warnings() {
-            eprintln!("kinanim: warning: {}: {w}", a.path.display());
-        }
-    }
+    let batch = analyze_batch(&args.inputs, &settings)?;
+    let analyses = &batch.analyses;
     let rows = crate::coord::session_rows(&analyses, args.block)?;
     let options = kinanim_coord::CoordOptions {
         per_block: args.block,
@@ -800,7 +881,7 @@ fn coord(args: CoordArgs) -> Result<()> {
             );
         }
     }
-    Ok(())
+    batch.finish()
 }
 
 fn convert(args: ConvertArgs) -> Result<()> {

@@ -489,10 +489,24 @@ fn render_writes_gif_png_frames_and_mp4() {
     // Logical screen size in the header: 640×360, little-endian.
     assert_eq!((u16::from_le_bytes([bytes[6], bytes[7]]), u16::from_le_bytes([bytes[8], bytes[9]])), (640, 360));
     let frames = dir.join("frames");
-    let o = kinanim(&["render", dir.join("trial_001.csv").to_str().unwrap(), "--out", frames.to_str().unwrap(), "--size", "320x180"]);
+    let o = kinanim(&[
+        "render",
+        dir.join("trial_001.csv").to_str().unwrap(),
+        "--out",
+        frames.to_str().unwrap(),
+        "--size",
+        "320x180",
+    ]);
     assert!(o.status.success(), "{}", stderr(&o));
     assert_eq!(std::fs::read_dir(&frames).unwrap().count(), 72);
-    let o = kinanim(&["render", dir.to_str().unwrap(), "--out", dir.join("odd.mp4").to_str().unwrap(), "--size", "321x180"]);
+    let o = kinanim(&[
+        "render",
+        dir.to_str().unwrap(),
+        "--out",
+        dir.join("odd.mp4").to_str().unwrap(),
+        "--size",
+        "321x180",
+    ]);
     assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
     if kinanim_core::tools::find_or_skip("ffmpeg", "render_writes_gif_png_frames_and_mp4").is_some() {
         let mp4 = dir.join("throws.mp4");
@@ -508,10 +522,87 @@ fn report_is_one_self_contained_file_with_a_coordination_section() {
     let o = kinanim(&["synth", "--trials", "6", "--out", dir.to_str().unwrap()]);
     assert!(o.status.success());
     let html = dir.join("r.html");
-    let o = kinanim(&["report", dir.to_str().unwrap(), "--block", "3", "--permutations", "100", "--out", html.to_str().unwrap()]);
+    let o = kinanim(&[
+        "report",
+        dir.to_str().unwrap(),
+        "--block",
+        "3",
+        "--permutations",
+        "100",
+        "--out",
+        html.to_str().unwrap(),
+    ]);
     assert!(o.status.success(), "{}", stderr(&o));
     let text = std::fs::read_to_string(&html).unwrap();
     assert!(text.contains("id=\"kinanim-data\""));
     assert!(text.contains("Coordination across throws"));
     assert!(!text.contains("src=\"http") && !text.contains("href=\"http"));
+}
+
+fn kinanim_env(args: &[&str], env: &[(&str, &str)]) -> Output {
+    let mut c = Command::new(env!("CARGO_BIN_EXE_kinanim"));
+    c.args(args);
+    for (k, v) in env {
+        c.env(k, v);
+    }
+    c.output().expect("run kinanim")
+}
+
+#[test]
+fn batch_carries_on_past_a_bad_file_and_lists_it() {
+    let dir = scratch("batch_bad");
+    let o = kinanim(&["synth", "--trials", "4", "--out", dir.to_str().unwrap()]);
+    assert!(o.status.success());
+    std::fs::remove_file(dir.join("truth.json")).unwrap();
+    std::fs::write(dir.join("trial_002.csv"), "frame,time_s,hip_x,hip_y\n1,0,abc,1\n").unwrap();
+    let out = dir.join("out");
+    let o = kinanim(&["analyze", dir.to_str().unwrap(), "--out", out.to_str().unwrap()]);
+    let err = stderr(&o);
+    assert_eq!(o.status.code(), Some(2), "{err}");
+    assert!(err.contains("trial_002.csv:2:") && err.contains("1 of 4 files failed"), "{err}");
+    for k in [1, 3, 4] {
+        assert!(out.join(format!("trial_00{k}.json")).is_file(), "trial {k}");
+    }
+    assert!(!out.join("trial_002.json").exists());
+    let summary = std::fs::read_to_string(out.join("session_summary.csv")).unwrap();
+    let lines: Vec<&str> = summary.lines().collect();
+    assert_eq!(lines.len(), 5, "{summary}");
+    assert!(lines[2].contains("trial_002.csv") && lines[2].contains(",error,"), "{summary}");
+    assert!(lines[1].contains(",ok,72,30,6,"), "{summary}");
+}
+
+#[test]
+fn batch_output_is_identical_whatever_the_thread_count() {
+    let dir = scratch("batch_threads");
+    let o = kinanim(&["synth", "--trials", "8", "--out", dir.to_str().unwrap()]);
+    assert!(o.status.success());
+    std::fs::remove_file(dir.join("truth.json")).unwrap();
+    let mut outputs = Vec::new();
+    for threads in ["1", "4"] {
+        let out = dir.join(format!("out{threads}"));
+        let o = kinanim_env(
+            &["analyze", "--json", "--filter", "auto", dir.to_str().unwrap(), "--out", out.to_str().unwrap()],
+            &[("RAYON_NUM_THREADS", threads)],
+        );
+        assert!(o.status.success(), "{}", stderr(&o));
+        let files: Vec<Vec<u8>> = ["trial_003.json", "trial_008.angles.csv", "session_summary.csv"]
+            .iter()
+            .map(|f| std::fs::read(out.join(f)).unwrap())
+            .collect();
+        outputs.push((o.stdout, files));
+    }
+    assert!(outputs[0] == outputs[1], "output differs between 1 and 4 threads");
+}
+
+#[test]
+fn internal_failure_exits_1() {
+    let dir = scratch("internal_failure");
+    let o = kinanim(&["synth", "--trials", "1", "--out", dir.to_str().unwrap()]);
+    assert!(o.status.success());
+    // The output folder's path is an existing file: not the input's fault.
+    let blocker = dir.join("blocker");
+    std::fs::write(&blocker, "x").unwrap();
+    let o = kinanim(&["analyze", dir.join("trial_001.csv").to_str().unwrap(), "--out", blocker.to_str().unwrap()]);
+    assert_eq!(o.status.code(), Some(1), "{}", stderr(&o));
+    assert_eq!(stderr(&o).lines().count(), 1, "{}", stderr(&o));
 }
