@@ -118,8 +118,10 @@ pub fn joint_angle(v_in: [f64; 2], v_out: [f64; 2]) -> f64 {
     signed_angle([-v_in[0], -v_in[1]], v_out)
 }
 
+/// Euclidean length. `sqrt(x² + y²)` rather than `hypot`: several times faster, and marker
+/// coordinates (1e-9 m to 1e3 m) are far from where the squares could overflow or underflow.
 fn len(v: [f64; 2]) -> f64 {
-    v[0].hypot(v[1])
+    (v[0] * v[0] + v[1] * v[1]).sqrt()
 }
 
 /// The paper's rotation since the first frame: `θ_1 = 0`, `θ_n = θ_(n−1) + (α_n − α_(n−1))`, with

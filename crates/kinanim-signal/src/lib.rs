@@ -114,6 +114,20 @@ impl Biquad {
         [z0, c1 - a2 * z0]
     }
 
+    /// Runs the section over `x` from its last sample to its first, in place: the same as
+    /// reversing, filtering and reversing back.
+    fn run_backward(&self, x: &mut [f64], mut z: [f64; 2]) {
+        let [b0, b1, b2] = self.b;
+        let [_, a1, a2] = self.a;
+        for v in x.iter_mut().rev() {
+            let xn = *v;
+            let y = b0 * xn + z[0];
+            z[0] = b1 * xn - a1 * y + z[1];
+            z[1] = b2 * xn - a2 * y;
+            *v = y;
+        }
+    }
+
     /// Runs the section over `x` in place from state `z` (direct form II transposed, as
     /// scipy's `lfilter`).
     fn run(&self, x: &mut [f64], mut z: [f64; 2]) {
@@ -152,11 +166,12 @@ pub fn filtfilt(x: &[f64], biquad: &Biquad) -> Vec<f64> {
     let zi = biquad.step_state();
     let x0 = ext[0];
     biquad.run(&mut ext, [zi[0] * x0, zi[1] * x0]);
-    ext.reverse();
-    let y0 = ext[0];
-    biquad.run(&mut ext, [zi[0] * y0, zi[1] * y0]);
-    ext.reverse();
-    ext[pad..pad + n].to_vec()
+    // The backward pass runs over the same buffer from its end (no reversed copies).
+    let y0 = ext[ext.len() - 1];
+    biquad.run_backward(&mut ext, [zi[0] * y0, zi[1] * y0]);
+    ext.truncate(pad + n);
+    ext.drain(..pad);
+    ext
 }
 
 /// The contiguous runs of finite samples, as half-open index ranges.

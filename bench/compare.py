@@ -1,0 +1,98 @@
+#!/usr/bin/env python3
+"""kinanim against the obvious alternatives, in the same run, on the same machine.
+
+- filtering: scipy.signal.filtfilt(butter(2, 6 Hz at 100 Hz)) on N samples vs kinanim's
+  lowpass (the `plain` convention: the same filter);
+- angles: numpy arctan2 of the cross and dot products of consecutive segments of a 5-marker
+  chain, plus numpy.unwrap, vs kinanim_kinematics::analyze (which also does lengths, the
+  paper's unwrapping and the root);
+- C3D read: ezc3d.c3d(FILE) vs kinanim_io::read_trial(FILE).
+
+Each side reports the best of REPEAT runs. Run from the repository root:
+    python3 bench/compare.py [C3D_FILE]
+It builds `cargo build --release --example bench_ops` first. Needs numpy, scipy, ezc3d.
+"""
+import os
+import subprocess
+import sys
+import time
+
+import numpy as np
+import scipy.signal
+
+ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+EXE = os.path.join(ROOT, "target", "release", "examples", "bench_ops")
+
+
+def best(repeat, f):
+    out = float("inf")
+    for _ in range(repeat):
+        t = time.perf_counter()
+        f()
+        out = min(out, time.perf_counter() - t)
+    return out
+
+
+def kinanim(*args):
+    r = subprocess.run([EXE, *map(str, args)], check=True, capture_output=True, text=True)
+    return float(r.stdout.strip())
+
+
+def signal(n):
+    i = np.arange(n)
+    t = i / 100.0
+    return np.sin(t * 1.3) + 0.3 * np.cos(t * 7.1) + 0.01 * ((i * 7919) % 1000) / 1000.0
+
+
+def chain(frames):
+    t = np.arange(frames) / 100.0
+    s = np.sin(t * 2.0)
+    dirs = [np.full(frames, 1.45), -1.57 + 1.2 * s, -1.4 + 1.3 * s, -1.3 + 1.5 * s]
+    lengths = [0.49, 0.32, 0.25, 0.18]
+    p = np.zeros((frames, 2))
+    p[:, 1] = 0.95
+    pts = [p.copy()]
+    for d, l in zip(dirs, lengths):
+        p = p + l * np.stack([np.cos(d), np.sin(d)], axis=1)
+        pts.append(p.copy())
+    return pts
+
+
+def numpy_angles(pts):
+    v = [b - a for a, b in zip(pts[:-1], pts[1:])]
+    lengths = [np.hypot(s[:, 0], s[:, 1]) for s in v]
+    out = []
+    for a, b in zip(v[:-1], v[1:]):
+        cross = -a[:, 0] * b[:, 1] + a[:, 1] * b[:, 0]
+        dot = -(a[:, 0] * b[:, 0] + a[:, 1] * b[:, 1])
+        alpha = np.arctan2(cross, dot)
+        out.append(np.unwrap(alpha) - alpha[0])
+    return lengths, out
+
+
+def main():
+    subprocess.run(["cargo", "build", "--release", "--quiet", "--example", "bench_ops"], check=True, cwd=ROOT)
+    rows = []
+    n = 1_000_000
+    x = signal(n)
+    b, a = scipy.signal.butter(2, 6.0 / 50.0)
+    rows.append(("filter 1e6 samples (filtfilt, 2nd order)", best(5, lambda: scipy.signal.filtfilt(b, a, x)), kinanim("filter", n, 5), n, "samples"))
+    frames = 1_000_000
+    pts = chain(frames)
+    rows.append(("angles of a 5-marker chain, 1e6 frames", best(3, lambda: numpy_angles(pts)), kinanim("angles", frames, 3), frames, "frames"))
+    c3d = sys.argv[1] if len(sys.argv) > 1 else None
+    if c3d:
+        try:
+            import ezc3d
+
+            size = os.path.getsize(c3d)
+            rows.append((f"read {os.path.basename(c3d)} ({size / 1e6:.1f} MB)", best(5, lambda: ezc3d.c3d(c3d)), kinanim("c3d", c3d, 5), size / 1e6, "MB"))
+        except ImportError:
+            print("ezc3d missing: C3D comparison skipped", file=sys.stderr)
+    print(f"{'operation':48} {'alternative':>12} {'kinanim':>10} {'ratio':>7}  kinanim throughput")
+    for name, alt, ours, amount, unit in rows:
+        print(f"{name:48} {alt * 1e3:10.2f}ms {ours * 1e3:8.2f}ms {alt / ours:6.1f}×  {amount / ours:,.0f} {unit}/s")
+
+
+if __name__ == "__main__":
+    main()

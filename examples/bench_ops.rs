@@ -1,0 +1,94 @@
+//! Times one kinanim operation for bench/compare.py, which times numpy/scipy and ezc3d doing
+//! the same in the same run and prints the ratios. Prints the best of REPEAT runs in seconds.
+//!
+//! `bench_ops filter SAMPLES REPEAT` · `bench_ops angles FRAMES REPEAT` · `bench_ops c3d FILE REPEAT`
+
+use std::time::Instant;
+
+use kinanim_core::{LengthUnit, Marker, Trial};
+
+fn best<F: FnMut()>(repeat: usize, mut f: F) -> f64 {
+    (0..repeat.max(1))
+        .map(|_| {
+            let t = Instant::now();
+            f();
+            t.elapsed().as_secs_f64()
+        })
+        .fold(f64::INFINITY, f64::min)
+}
+
+/// The same signal bench/compare.py builds: a sum of two sines plus a deterministic ripple.
+fn signal(n: usize) -> Vec<f64> {
+    (0..n)
+        .map(|i| {
+            let t = i as f64 / 100.0;
+            (t * 1.3).sin() + 0.3 * (t * 7.1).cos() + 0.01 * ((i * 7919) % 1000) as f64 / 1000.0
+        })
+        .collect()
+}
+
+fn chain_trial(frames: usize) -> Trial {
+    let names = ["hip", "shoulder", "elbow", "wrist", "finger"];
+    let lengths = [0.49, 0.32, 0.25, 0.18];
+    let mut cols: Vec<Vec<[f64; 3]>> = vec![Vec::with_capacity(frames); 5];
+    for i in 0..frames {
+        let t = i as f64 / 100.0;
+        let s = (t * 2.0).sin();
+        let dirs = [1.45, -1.57 + 1.2 * s, -1.4 + 1.3 * s, -1.3 + 1.5 * s];
+        let mut p = [0.0, 0.95, 0.0];
+        cols[0].push(p);
+        for (k, (d, l)) in dirs.iter().zip(lengths).enumerate() {
+            p = [p[0] + l * d.cos(), p[1] + l * d.sin(), 0.0];
+            cols[k + 1].push(p);
+        }
+    }
+    Trial {
+        dims: 2,
+        sample_rate_hz: 100.0,
+        frame_numbers: (1..=frames as i64).collect(),
+        start_time_s: 0.0,
+        markers: cols.into_iter().zip(names).map(|(c, n)| Marker::from_raw(n, n, c)).collect(),
+        source_unit: LengthUnit::Metre,
+        analog: None,
+        warnings: vec![],
+    }
+}
+
+fn main() -> Result<(), Box<dyn std::error::Error>> {
+    let args: Vec<String> = std::env::args().collect();
+    let usage = "usage: bench_ops filter|angles|c3d N|FILE REPEAT";
+    let op = args.get(1).ok_or(usage)?;
+    let repeat: usize = args.get(3).ok_or(usage)?.parse()?;
+    let seconds = match op.as_str() {
+        "filter" => {
+            let x = signal(args[2].parse()?);
+            let f = kinanim_signal::Lowpass {
+                cutoff_hz: 6.0,
+                sample_rate_hz: 100.0,
+                convention: kinanim_signal::Convention::Plain,
+            };
+            best(repeat, || {
+                let y = kinanim_signal::lowpass(&x, &f).unwrap_or_default();
+                std::hint::black_box(y);
+            })
+        }
+        "angles" => {
+            let trial = chain_trial(args[2].parse()?);
+            let model = kinanim_kinematics::Model::arm5();
+            best(repeat, || {
+                let k = kinanim_kinematics::analyze(&trial, &model, &kinanim_kinematics::Options::default());
+                std::hint::black_box(k.is_ok());
+            })
+        }
+        "c3d" => {
+            let path = std::path::PathBuf::from(&args[2]);
+            best(repeat, || {
+                let t = kinanim_io::read_trial(&path, &kinanim_io::ReadOptions::default());
+                std::hint::black_box(t.is_ok());
+            })
+        }
+        _ => return Err(usage.into()),
+    };
+    println!("{seconds}");
+    Ok(())
+}
