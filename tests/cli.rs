@@ -606,3 +606,53 @@ fn internal_failure_exits_1() {
     assert_eq!(o.status.code(), Some(1), "{}", stderr(&o));
     assert_eq!(stderr(&o).lines().count(), 1, "{}", stderr(&o));
 }
+
+#[test]
+fn bad_input_catalogue_other_formats_and_options() {
+    // TRC whose header stops early.
+    assert_rejected(
+        "trc_truncated_header",
+        "short.trc",
+        b"PathFileType\t4\t(X/Y/Z)\tshort.trc\nDataRate\tCameraRate\n",
+        &[],
+        "short.trc:",
+    );
+    // Tracker-style text with a word among the numbers.
+    assert_rejected("text_word_in_numbers", "toss.txt", b"mass_A\nt\tx\ty\n0\t1\t2\n0.1\tabc\t3\n", &[], "abc");
+    // A model file that is not TOML, and one that names no chain.
+    let dir = scratch("bad_models");
+    let broken = dir.join("broken.toml");
+    std::fs::write(&broken, "chain = [\"a\", ").unwrap();
+    let csv = dir.join("t.csv");
+    std::fs::write(&csv, "frame,time_s,a_x,a_y\n1,0,0,0\n2,0.1,0,0\n").unwrap();
+    for model in [broken.to_str().unwrap(), "/nonexistent/model.toml"] {
+        let o = kinanim(&["analyze", "--model", model, csv.to_str().unwrap()]);
+        assert_eq!(o.status.code(), Some(2), "{model}: {}", stderr(&o));
+        assert_eq!(stderr(&o).lines().count(), 1, "{}", stderr(&o));
+    }
+    // Options out of range.
+    let o = kinanim(&["analyze", "--rate-hz", "-5", csv.to_str().unwrap()]);
+    assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
+    let o = kinanim(&["analyze", "--units", "furlong", csv.to_str().unwrap()]);
+    assert_eq!(o.status.code(), Some(2));
+    let o = kinanim(&["render", csv.to_str().unwrap(), "--out", "x.gif", "--size", "5x5"]);
+    assert_eq!(o.status.code(), Some(2));
+}
+
+#[test]
+fn c3d_claiming_a_billion_frames_is_an_error_not_an_allocation() {
+    let Some(shared) = shared() else { return };
+    let mut bytes = std::fs::read(shared.join("data/c3d/c3dorg_sample_01_Eb015pi.c3d")).unwrap();
+    // The header's last-frame word (bytes 8–9, Intel) and TRIAL:ACTUAL_END_FIELD are what a
+    // reader sizes the data by; claim 65535 frames in the header of a 450-frame file.
+    bytes[8] = 0xff;
+    bytes[9] = 0xff;
+    let dir = scratch("c3d_huge");
+    let file = dir.join("huge.c3d");
+    std::fs::write(&file, &bytes).unwrap();
+    let o = kinanim(&["analyze", file.to_str().unwrap()]);
+    // Either the parameters win (POINT:FRAMES says 450) and it reads, or it is a clean error:
+    // never a crash or an allocation the file cannot back.
+    assert!(matches!(o.status.code(), Some(0) | Some(2)), "{}", stderr(&o));
+    assert!(!stderr(&o).contains("panicked"));
+}
