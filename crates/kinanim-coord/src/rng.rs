@@ -4,22 +4,7 @@
 
 use std::f64::consts::PI;
 
-/// SplitMix64 (Steele, Lea & Flood 2014): used to expand a 64-bit seed into xoshiro's state.
-#[derive(Clone, Debug)]
-pub struct SplitMix64(u64);
-
-impl SplitMix64 {
-    pub fn new(seed: u64) -> Self {
-        SplitMix64(seed)
-    }
-    pub fn next_u64(&mut self) -> u64 {
-        self.0 = self.0.wrapping_add(0x9E37_79B9_7F4A_7C15);
-        let mut z = self.0;
-        z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
-        z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
-        z ^ (z >> 31)
-    }
-}
+pub use kinanim_core::rng::SplitMix64;
 
 /// xoshiro256++ (Blackman & Vigna 2019), its 256-bit state filled from the first four outputs
 /// of `SplitMix64::new(seed)`: same seed, same stream.
