@@ -65,4 +65,3 @@ impl SessionView {
         self.trials.iter().map(|t| t.block).max().unwrap_or(0)
     }
 }
-
