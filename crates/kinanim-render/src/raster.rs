@@ -713,7 +713,9 @@ impl<'a> Renderer<'a> {
     fn draw_label(&self, pm: &mut Pixmap, cam: &Camera, p: usize, k: usize, frames: &[usize]) {
         let font = font_px(cam.panel.height);
         let dt = (k as f64 - self.k0 as f64) / fps(self.session);
-        let time = format!("t = {:+.3} s from release", dt);
+        // Without a release (a gait trial, say) the clock runs from the first frame.
+        let any_release = self.session.trials.iter().any(|t| t.release.is_some());
+        let time = if any_release { format!("t = {:+.3} s from release", dt) } else { format!("t = {dt:.3} s") };
         let text = match (self.opts.layout, self.session.trials.len()) {
             (Layout::SideBySide, _) => match self.session.trials.get(p) {
                 Some(t) => format!("{}  frame {}  {}", t.character.name, frames[p] + 1, time),
