@@ -408,6 +408,7 @@ pub fn is_input_error(e: &anyhow::Error) -> bool {
         c.downcast_ref::<InputError>().is_some()
             || c.downcast_ref::<kinanim_io::ReadError>().is_some()
             || c.downcast_ref::<kinanim_kinematics::ModelError>().is_some()
+            || c.downcast_ref::<kinanim_coord::CoordError>().is_some()
     })
 }
 
