@@ -656,3 +656,14 @@ fn c3d_claiming_a_billion_frames_is_an_error_not_an_allocation() {
     assert!(matches!(o.status.code(), Some(0) | Some(2)), "{}", stderr(&o));
     assert!(!stderr(&o).contains("panicked"));
 }
+
+#[test]
+fn coordination_of_too_few_throws_is_an_input_error() {
+    let dir = scratch("coord_few");
+    let o = kinanim(&["synth", "--trials", "2", "--out", dir.to_str().unwrap()]);
+    assert!(o.status.success());
+    std::fs::remove_file(dir.join("truth.json")).unwrap();
+    let o = kinanim(&["coord", dir.to_str().unwrap(), "--block", "3"]);
+    assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
+    assert!(stderr(&o).contains("block 1"), "{}", stderr(&o));
+}
