@@ -30,7 +30,7 @@ fn signal(n: usize) -> Vec<f64> {
 fn chain_trial(frames: usize) -> Trial {
     let names = ["hip", "shoulder", "elbow", "wrist", "finger"];
     let lengths = [0.49, 0.32, 0.25, 0.18];
-    let mut cols: Vec<Vec<[f64; 3]>> = vec![Vec::with_capacity(frames); 5];
+    let mut cols: Vec<Vec<[f64; 3]>> = (0..5).map(|_| Vec::with_capacity(frames)).collect();
     for i in 0..frames {
         let t = i as f64 / 100.0;
         let s = (t * 2.0).sin();

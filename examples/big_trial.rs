@@ -14,7 +14,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let names = ["hip", "shoulder", "elbow", "wrist", "finger"];
     let lengths = [0.49, 0.32, 0.25, 0.18];
     let mut markers = Vec::with_capacity(n_markers);
-    let mut chain: Vec<Vec<[f64; 3]>> = vec![Vec::with_capacity(frames); 5];
+    let mut chain: Vec<Vec<[f64; 3]>> = (0..5).map(|_| Vec::with_capacity(frames)).collect();
     for i in 0..frames {
         let t = i as f64 / fs;
         let swing = (t * 2.0).sin();

@@ -792,7 +792,7 @@ fn render(args: RenderArgs) -> Result<()> {
     }
     let batch = analyze_batch(&args.inputs, &settings)?;
     let analyses = &batch.analyses;
-    let session = crate::pictures::session_view(&analyses, args.block, settings.release.options.target)?;
+    let session = crate::pictures::session_view(analyses, args.block, settings.release.options.target)?;
     let opts = render_options(args.size, args.layout, args.color_by);
     let written = crate::pictures::render_to(&session, &opts, &target)?;
     match written.as_slice() {
@@ -806,11 +806,11 @@ fn report(args: ReportArgs) -> Result<()> {
     let settings = args.analysis.settings()?;
     let batch = analyze_batch(&args.inputs, &settings)?;
     let analyses = &batch.analyses;
-    let session = crate::pictures::session_view(&analyses, args.block, settings.release.options.target)?;
+    let session = crate::pictures::session_view(analyses, args.block, settings.release.options.target)?;
     let mut options = kinanim_render::report::ReportOptions::default();
     // The coordination section, when the trials allow it (a release each, blocks of ≥ 3).
     if args.block >= 3 {
-        if let Ok(rows) = crate::coord::session_rows(&analyses, args.block) {
+        if let Ok(rows) = crate::coord::session_rows(analyses, args.block) {
             let coord_options = kinanim_coord::CoordOptions {
                 per_block: args.block,
                 permutations: args.permutations,
@@ -842,7 +842,7 @@ fn coord(args: CoordArgs) -> Result<()> {
     let settings = args.analysis.settings()?;
     let batch = analyze_batch(&args.inputs, &settings)?;
     let analyses = &batch.analyses;
-    let rows = crate::coord::session_rows(&analyses, args.block)?;
+    let rows = crate::coord::session_rows(analyses, args.block)?;
     let options = kinanim_coord::CoordOptions {
         per_block: args.block,
         permutations: args.permutations,

@@ -165,7 +165,7 @@ fn bad_input_catalogue() {
     assert_rejected("ragged", "ragged.csv", ragged.as_bytes(), &[], ":3");
     let text = format!("{hdr}{}", row(0, 0.0).replace("0.3", "abc"));
     assert_rejected("text_cell", "text.csv", text.as_bytes(), &[], "abc");
-    let dup = format!("frame,time_s,hip_x,hip_y,hip_x,hip_y\n0,0,1,1,1,1\n");
+    let dup = "frame,time_s,hip_x,hip_y,hip_x,hip_y\n0,0,1,1,1,1\n".to_string();
     assert_rejected("repeated_name", "dup.csv", dup.as_bytes(), &[], "hip");
     let missing = "frame,time_s,hip_x,hip_y,knee_x,knee_y\n0,0,1,1,1,0.5\n1,0.1,1,1,1,0.5\n";
     assert_rejected("missing_marker", "nomarker.csv", missing.as_bytes(), &[], "shoulder");

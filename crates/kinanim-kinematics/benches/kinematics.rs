@@ -10,7 +10,7 @@ fn main() {
 fn chain(frames: usize) -> Trial {
     let names = ["hip", "shoulder", "elbow", "wrist", "finger"];
     let lengths = [0.49, 0.32, 0.25, 0.18];
-    let mut cols: Vec<Vec<[f64; 3]>> = vec![Vec::with_capacity(frames); 5];
+    let mut cols: Vec<Vec<[f64; 3]>> = (0..5).map(|_| Vec::with_capacity(frames)).collect();
     for i in 0..frames {
         let s = (i as f64 / 50.0).sin();
         let dirs = [1.45, -1.57 + 1.2 * s, -1.4 + 1.3 * s, -1.3 + 1.5 * s];

@@ -300,7 +300,7 @@ pub fn reconstruct(kin: &Kinematics) -> Reconstruction {
     let trunk0 = kin.segments[0].vectors_m.iter().zip(&kin.segments[0].lengths_m).find(|(_, l)| l.is_finite());
     let base_dir = trunk0.map(|(v, _)| v[1].atan2(v[0])).unwrap_or(f64::NAN);
     let first_root = kin.root.position_m.iter().find(|p| p[0].is_finite()).copied().unwrap_or([f64::NAN; 2]);
-    let mut points_m = vec![Vec::with_capacity(n); m];
+    let mut points_m: Vec<Vec<[f64; 2]>> = (0..m).map(|_| Vec::with_capacity(n)).collect();
     let mut alpha = vec![0.0; kin.joints.len()];
     for i in 0..n {
         let t = kin.root.translation_m[i];

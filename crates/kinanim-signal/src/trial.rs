@@ -133,7 +133,7 @@ pub fn clean(trial: &mut Trial, cleaning: &Cleaning) -> Result<CleaningReport, S
     }
     report.convention = Some(cleaning.convention);
     for m in trial.markers.iter_mut() {
-        if cleaning.unfiltered.iter().any(|u| *u == m.name) {
+        if cleaning.unfiltered.contains(&m.name) {
             report.cutoffs.push(MarkerCutoffs { marker: m.name.clone(), cutoff_hz: vec![None; dims] });
             continue;
         }

@@ -362,7 +362,7 @@ fn throw(
     let elbow = keys(0.2, 0.15, psi[2] - psi[1], elbow_rate, -0.08);
     let wrist = keys(0.1, -0.5, psi[3] - psi[2], snap, psi[3] - psi[2] + snap * 0.35 / 2.0);
 
-    let mut columns: Vec<Vec<[f64; 3]>> = vec![Vec::with_capacity(n); 6];
+    let mut columns: Vec<Vec<[f64; 3]>> = (0..6).map(|_| Vec::with_capacity(n)).collect();
     let mut abs_angles: Vec<[f64; 4]> = Vec::with_capacity(n);
     let noise_m = spec.noise_mm * 1e-3;
     let flight_end = wall_arrival(

@@ -91,7 +91,7 @@ mod serde_like {
         let at = text.find(&format!("\"{key}\"")).unwrap();
         let rest = &text[at + key.len() + 2..];
         let rest = rest.trim_start().trim_start_matches(':').trim_start();
-        let end = rest.find(|c: char| c == ',' || c == '\n' || c == '}').unwrap();
+        let end = rest.find([',', '\n', '}']).unwrap();
         rest[..end].trim().parse().unwrap()
     }
     pub fn read(path: &std::path::Path) -> Ref {
