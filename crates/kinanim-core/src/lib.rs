@@ -209,6 +209,7 @@ pub fn unique_names(labels: &[String]) -> (Vec<String>, Vec<String>) {
         }
     }
     let mut seen: HashSet<&str> = HashSet::new();
+    let mut next_suffix = std::collections::HashMap::<&str, usize>::new();
     let mut names = Vec::with_capacity(labels.len());
     let mut warnings = Vec::new();
     for (k, l) in labels.iter().enumerate() {
@@ -225,12 +226,14 @@ pub fn unique_names(labels: &[String]) -> (Vec<String>, Vec<String>) {
         } else if seen.insert(l.as_str()) {
             names.push(l.clone());
         } else {
-            let mut n = 2;
+            // The next suffix to try for this label, so k repeats cost O(k), not O(k²).
+            let n = next_suffix.entry(l.as_str()).or_insert(2);
             let mut name = format!("{l}_{n}");
             while taken.contains(&name) {
-                n += 1;
+                *n += 1;
                 name = format!("{l}_{n}");
             }
+            *n += 1;
             taken.insert(name.clone());
             warnings.push(format!(
                 "label {l:?} appears {} times; marker {} renamed {name:?}",
