@@ -198,7 +198,9 @@ impl Parameter {
             return vec![decode_text(bytes)];
         }
         let width = self.dims[0];
-        let n: usize = self.dims[1..].iter().product();
+        // Up to 254 dimensions of up to 255 each: the product can overflow (saturate: only a
+        // zero width, below, can make it matter).
+        let n = self.dims[1..].iter().try_fold(1usize, |acc, &d| acc.checked_mul(d)).unwrap_or(usize::MAX);
         if width == 0 {
             // No bytes back these: cap what a hostile file can make us allocate.
             return vec![String::new(); n.min(65_536)];
@@ -246,8 +248,15 @@ impl C3dInfo {
     }
 
     fn continued<'a>(&'a self, group: &'a str, name: &'a str) -> impl Iterator<Item = &'a Parameter> + 'a {
-        let first = self.parameter(group, name);
-        let rest = (2..).map_while(move |k| self.parameter(group, &format!("{name}{k}")));
+        // One pass over the parameters, not a search per continuation: a file can hold tens of
+        // thousands of NAME2, NAME3 … records, and searching for each would be quadratic.
+        let mut by_name: HashMap<String, &'a Parameter> = HashMap::new();
+        for p in self.parameters.iter().filter(|p| p.group.eq_ignore_ascii_case(group)) {
+            by_name.entry(p.name.to_ascii_uppercase()).or_insert(p);
+        }
+        let name = name.to_ascii_uppercase();
+        let first = by_name.get(&name).copied();
+        let rest = (2..).map_while(move |k| by_name.get(&format!("{name}{k}")).copied());
         first.into_iter().chain(rest)
     }
 }
@@ -687,7 +696,9 @@ pub fn parse(path: &Path, bytes: &[u8], options: &ReadOptions) -> Result<Trial, 
 
     // Labels.
     let points_n = points as usize;
-    let mut labels = info.strings_continued("POINT", "LABELS");
+    // Only as many labels as points: the continuations' zero-width arrays could otherwise give
+    // 65536 strings each.
+    let mut labels: Vec<String> = info.continued("POINT", "LABELS").flat_map(|p| p.strings()).take(points_n).collect();
     if labels.len() < points_n {
         warnings.push(format!("POINT:LABELS has {} labels for {points_n} points; the rest are unnamed", labels.len()));
     }
@@ -766,9 +777,11 @@ pub fn parse(path: &Path, bytes: &[u8], options: &ReadOptions) -> Result<Trial, 
                 values[c].push((raw - offset) * s);
             }
         }
-        let mut labels = info.strings_continued("ANALOG", "LABELS");
+        let mut labels: Vec<String> =
+            info.continued("ANALOG", "LABELS").flat_map(|p| p.strings()).take(channels).collect();
         labels.resize(channels, String::new());
-        let mut units = info.strings_continued("ANALOG", "UNITS");
+        let mut units: Vec<String> =
+            info.continued("ANALOG", "UNITS").flat_map(|p| p.strings()).take(channels).collect();
         units.resize(channels, String::new());
         let sample_rate_hz = match (options.rate_hz, file_analog_rate) {
             (None, Some(a)) if a.is_finite() && a > 0.0 => a,
