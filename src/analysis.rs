@@ -439,12 +439,7 @@ impl Analysis {
                 &self.release_options.target,
             )
         });
-        let markers_m = k
-            .points_m
-            .iter()
-            .zip(&skeleton.joints)
-            .map(|(pts, j)| (j.name.clone(), pts.iter().map(|p| [p[0], p[1], 0.0]).collect()))
-            .collect();
+        let markers_m = kinanim_export::chain_markers(k, &skeleton);
         let name = self.path.file_stem().and_then(|s| s.to_str()).unwrap_or("trial").to_string();
         Ok(kinanim_export::Character {
             name,

@@ -15,7 +15,7 @@ pub mod gltf;
 pub mod skeleton;
 
 pub use gltf::{to_glb, GlbOptions, GltfError, Layout};
-pub use skeleton::{ball_track, from_kinematics, Joint, Motion, Skeleton, SkeletonError};
+pub use skeleton::{ball_track, chain_markers, from_kinematics, Joint, Motion, Skeleton, SkeletonError};
 
 /// One character to export: a skeleton, its motion, and what goes with it.
 #[derive(Clone, Debug)]

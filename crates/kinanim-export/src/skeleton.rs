@@ -108,6 +108,16 @@ pub fn from_kinematics(kin: &Kinematics, sample_rate_hz: f64) -> Result<(Skeleto
     Ok((skeleton, motion))
 }
 
+/// The chain's markers as analysed, per marker `(joint name, positions per frame)` in the XY
+/// plane (z = 0, NaN where missing): what [`crate::Character::markers_m`] holds.
+pub fn chain_markers(kin: &Kinematics, skeleton: &Skeleton) -> Vec<(String, Vec<[f64; 3]>)> {
+    kin.points_m
+        .iter()
+        .zip(&skeleton.joints)
+        .map(|(pts, j)| (j.name.clone(), pts.iter().map(|p| [p[0], p[1], 0.0]).collect()))
+        .collect()
+}
+
 /// The chain's marker names as the model names them: the root, each segment's far end.
 fn chain_names(kin: &Kinematics) -> Vec<String> {
     let mut names = vec![kin.root.marker.clone()];

@@ -19,12 +19,7 @@ pub fn noiseless_character(k: usize) -> (Character, kinanim_synth::TrialTruth) {
     let tracked: Vec<[f64; 2]> = trial.marker("ball").unwrap().positions_m.iter().map(|p| [p[0], p[1]]).collect();
     let finger = kin.points_m.last().unwrap();
     let ball = ball_track(finger, Some(&tracked), r, &release, trial.sample_rate_hz, &kinanim_ball::Target::default());
-    let markers_m = kin
-        .points_m
-        .iter()
-        .zip(&skeleton.joints)
-        .map(|(pts, j)| (j.name.clone(), pts.iter().map(|p| [p[0], p[1], 0.0]).collect()))
-        .collect();
+    let markers_m = kinanim_export::chain_markers(&kin, &skeleton);
     let character = Character {
         name: format!("trial_{:03}", k + 1),
         skeleton,

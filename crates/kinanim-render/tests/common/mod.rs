@@ -27,12 +27,7 @@ pub fn session_view(n: usize, noise_mm: f64) -> SessionView {
                 trial.marker("ball").unwrap().positions_m.iter().map(|p| [p[0], p[1]]).collect();
             let finger = kin.points_m.last().unwrap();
             let ball = ball_track(finger, Some(&tracked), r, &state, trial.sample_rate_hz, &target);
-            let markers_m = kin
-                .points_m
-                .iter()
-                .zip(&skeleton.joints)
-                .map(|(pts, j)| (j.name.clone(), pts.iter().map(|p| [p[0], p[1], 0.0]).collect()))
-                .collect();
+            let markers_m = kinanim_export::chain_markers(&kin, &skeleton);
             let character = Character {
                 name: tt.file.trim_end_matches(".csv").to_string(),
                 skeleton,
