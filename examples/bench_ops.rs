@@ -51,6 +51,8 @@ fn chain_trial(frames: usize) -> Trial {
         source_unit: LengthUnit::Metre,
         analog: None,
         warnings: vec![],
+        up_axis: None,
+        target_m: None,
     }
 }
 

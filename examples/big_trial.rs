@@ -45,6 +45,8 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         source_unit: LengthUnit::Millimetre,
         analog: None,
         warnings: vec![],
+        up_axis: None,
+        target_m: None,
     };
     kinanim_io::write_trial(std::path::Path::new(out), &trial)?;
     let decoded = frames * n_markers * (24 + 1);

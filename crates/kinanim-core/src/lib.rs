@@ -67,6 +67,52 @@ impl fmt::Display for LengthUnit {
     }
 }
 
+/// A lab axis (0 = x, 1 = y, 2 = z), possibly negated.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+pub struct SignedAxis {
+    pub axis: usize,
+    pub negate: bool,
+}
+
+impl SignedAxis {
+    pub const X: SignedAxis = SignedAxis { axis: 0, negate: false };
+    pub const Y: SignedAxis = SignedAxis { axis: 1, negate: false };
+    pub const Z: SignedAxis = SignedAxis { axis: 2, negate: false };
+
+    /// The unit vector of this axis in lab coordinates (an axis past z gives the zero vector).
+    pub fn unit(self) -> [f64; 3] {
+        let mut u = [0.0; 3];
+        if let Some(c) = u.get_mut(self.axis) {
+            *c = if self.negate { -1.0 } else { 1.0 };
+        }
+        u
+    }
+
+    /// Reads `x`, `+Y`, `-z` … (case-insensitive, blanks ignored).
+    pub fn parse(s: &str) -> Option<SignedAxis> {
+        let t = s.trim();
+        let (negate, name) = match t.strip_prefix('-') {
+            Some(rest) => (true, rest.trim()),
+            None => (false, t.strip_prefix('+').unwrap_or(t).trim()),
+        };
+        let axis = match name {
+            "x" | "X" => 0,
+            "y" | "Y" => 1,
+            "z" | "Z" => 2,
+            _ => return None,
+        };
+        Some(SignedAxis { axis, negate })
+    }
+}
+
+impl fmt::Display for SignedAxis {
+    /// `+x`, `-z` …
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        let name = ["x", "y", "z"].get(self.axis).copied().unwrap_or("?");
+        write!(f, "{}{name}", if self.negate { "-" } else { "+" })
+    }
+}
+
 /// One marker's samples over a trial.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Marker {
@@ -135,9 +181,42 @@ pub struct Trial {
     pub analog: Option<Analog>,
     /// Things the reader noticed and the user should hear about (never errors).
     pub warnings: Vec<String>,
+    /// The lab axis the file says points up, and where it says so (C3D's `POINT:Y_SCREEN`, a
+    /// CSV's `# up=`, TRC's Y by OpenSim's convention); `None` where the file does not say (2-D
+    /// files are read as they are: y up).
+    pub up_axis: Option<(SignedAxis, String)>,
+    /// A target the file names (a CSV's `# target_m=X,Y`), metres in the lab frame: read as if
+    /// the user had given it.
+    pub target_m: Option<[f64; 2]>,
 }
 
 impl Trial {
+    /// A trial from its parts, checked ([`Trial::check`]): no analog channels, no warnings, no
+    /// stated up axis or target (set those fields afterwards).
+    pub fn new(
+        dims: usize,
+        sample_rate_hz: f64,
+        frame_numbers: Vec<i64>,
+        start_time_s: f64,
+        markers: Vec<Marker>,
+        source_unit: LengthUnit,
+    ) -> Result<Trial, InvariantError> {
+        let t = Trial {
+            dims,
+            sample_rate_hz,
+            frame_numbers,
+            start_time_s,
+            markers,
+            source_unit,
+            analog: None,
+            warnings: Vec::new(),
+            up_axis: None,
+            target_m: None,
+        };
+        t.check()?;
+        Ok(t)
+    }
+
     pub fn n_frames(&self) -> usize {
         self.frame_numbers.len()
     }
@@ -164,6 +243,9 @@ impl Trial {
         if self.dims != 2 && self.dims != 3 {
             return Err(InvariantError::Dims { dims: self.dims });
         }
+        if !self.start_time_s.is_finite() {
+            return Err(InvariantError::StartTime { start_time_s: self.start_time_s });
+        }
         for m in &self.markers {
             if m.positions_m.len() != n || m.provenance.len() != n {
                 return Err(InvariantError::Length { marker: m.name.clone(), samples: m.positions_m.len(), frames: n });
@@ -189,6 +271,8 @@ pub enum InvariantError {
     Length { marker: String, samples: usize, frames: usize },
     #[error("marker name {name:?} appears twice")]
     DuplicateName { name: String },
+    #[error("start time {start_time_s} s is not a finite number")]
+    StartTime { start_time_s: f64 },
 }
 
 /// Makes labels unique: an empty label becomes `unnamed_K` (K its 1-based position), a repeated

@@ -21,7 +21,7 @@
 use std::collections::HashMap;
 use std::path::Path;
 
-use kinanim_core::{unique_names, Analog, LengthUnit, Marker, Trial};
+use kinanim_core::{unique_names, Analog, LengthUnit, Marker, SignedAxis, Trial};
 
 use crate::{ReadError, ReadOptions};
 
@@ -522,6 +522,22 @@ fn trial_field(info: &C3dInfo, name: &str) -> Option<u64> {
     }
 }
 
+/// The lab axis the file says points up: `POINT:Y_SCREEN` (`+Z`, `-Y` …), else Z (the C3D
+/// convention of Vicon, Qualisys and most systems).
+fn up_axis(info: &C3dInfo, warnings: &mut Vec<String>) -> Option<(SignedAxis, String)> {
+    let said = info.parameter("POINT", "Y_SCREEN").and_then(|p| p.strings().into_iter().next());
+    match said {
+        Some(s) if !s.trim().is_empty() => match SignedAxis::parse(&s) {
+            Some(a) => Some((a, format!("POINT:Y_SCREEN = {}", s.trim()))),
+            None => {
+                warnings.push(format!("POINT:Y_SCREEN {:?} is not an axis like +Z; took Z as up", s));
+                Some((SignedAxis::Z, "C3D convention (Z up; POINT:Y_SCREEN unreadable)".into()))
+            }
+        },
+        _ => Some((SignedAxis::Z, "C3D convention (Z up; no POINT:Y_SCREEN)".into())),
+    }
+}
+
 /// Parses a trial from the bytes of `path`.
 pub fn parse(path: &Path, bytes: &[u8], options: &ReadOptions) -> Result<Trial, ReadError> {
     let info = read_info(path, bytes)?;
@@ -692,7 +708,8 @@ pub fn parse(path: &Path, bytes: &[u8], options: &ReadOptions) -> Result<Trial, 
             }
         }
     };
-    let to_m = unit.metres_per_unit();
+    // Divided by a whole number of units per metre: the correctly rounded metre value.
+    let per_m = crate::lines::units_per_metre(unit);
 
     // Labels.
     let points_n = points as usize;
@@ -726,7 +743,7 @@ pub fn parse(path: &Path, bytes: &[u8], options: &ReadOptions) -> Result<Trial, 
             for (i, w) in frame[..pb].chunks_exact(4 * word as usize).enumerate() {
                 let [x, y, z, residual] = sample_words(w);
                 // The 4th word: high byte camera mask, low byte residual; negative = invalid.
-                let pos = if residual < 0.0 { [f64::NAN; 3] } else { [x * to_m, y * to_m, z * to_m] };
+                let pos = if residual < 0.0 { [f64::NAN; 3] } else { [x / per_m, y / per_m, z / per_m] };
                 positions[i].push(pos);
             }
         }
@@ -790,6 +807,7 @@ pub fn parse(path: &Path, bytes: &[u8], options: &ReadOptions) -> Result<Trial, 
         Some(Analog { sample_rate_hz, labels, units, channels: values })
     };
 
+    let up_axis = up_axis(&info, &mut warnings);
     let first = first_frame as i64;
     Ok(Trial {
         dims: 3,
@@ -800,6 +818,8 @@ pub fn parse(path: &Path, bytes: &[u8], options: &ReadOptions) -> Result<Trial, 
         source_unit: unit,
         analog,
         warnings,
+        up_axis,
+        target_m: None,
     })
 }
 

@@ -572,6 +572,8 @@ mod tests {
             source_unit: LengthUnit::Millimetre,
             analog: None,
             warnings: vec![],
+            up_axis: None,
+            target_m: None,
         }
     }
 

@@ -44,9 +44,7 @@ pub fn parse(path: &Path, bytes: &[u8], options: &ReadOptions) -> Result<Trial, 
         return Err(ReadError::Empty { path: path.to_path_buf() });
     }
     let text = lines::decode(path, bytes)?;
-    let mut warnings = Vec::new();
-    let mut file_units: Option<LengthUnit> = None;
-    let mut file_rate: Option<f64> = None;
+    let mut meta = Meta::default();
     let mut it = lines::numbered_lines(text);
     let mut last_line = 0;
 
@@ -68,13 +66,16 @@ pub fn parse(path: &Path, bytes: &[u8], options: &ReadOptions) -> Result<Trial, 
                     continue;
                 }
                 if l.trim_start().starts_with('#') {
-                    read_meta(path, n, l, &mut file_units, &mut file_rate, &mut warnings)?;
+                    read_meta(path, n, l, &mut meta)?;
                     continue;
                 }
                 break (n, l);
             }
         }
     };
+
+    let Meta { units: file_units, rate: file_rate, up, target: target_m, mut warnings } = meta;
+    let up_axis = up.map(|a| (a, format!("the file's # up={a}")));
 
     // Header.
     let cells = lines::split_csv(path, header_no, header)?;
@@ -221,18 +222,25 @@ pub fn parse(path: &Path, bytes: &[u8], options: &ReadOptions) -> Result<Trial, 
         source_unit: units,
         analog: None,
         warnings,
+        up_axis,
+        target_m,
     })
 }
 
-/// Reads the `key=value` words of a leading `#` line.
-fn read_meta(
-    path: &Path,
-    line_no: usize,
-    line: &str,
-    units: &mut Option<LengthUnit>,
-    rate: &mut Option<f64>,
-    warnings: &mut Vec<String>,
-) -> Result<(), ReadError> {
+/// What the leading `#` lines say.
+#[derive(Default)]
+struct Meta {
+    units: Option<LengthUnit>,
+    rate: Option<f64>,
+    up: Option<kinanim_core::SignedAxis>,
+    target: Option<[f64; 2]>,
+    warnings: Vec<String>,
+}
+
+/// Reads the `key=value` words of a leading `#` line (a bare word `kinanim`, which kinanim's
+/// own files carry, is passed over).
+fn read_meta(path: &Path, line_no: usize, line: &str, meta: &mut Meta) -> Result<(), ReadError> {
+    let Meta { units, rate, up, target, warnings } = meta;
     let mut ignored: Vec<String> = Vec::new();
     for word in lines::split_blanks(line) {
         let w: &str = &word.text;
@@ -241,7 +249,9 @@ fn read_meta(
             continue;
         }
         let Some((key, value)) = w.split_once('=') else {
-            ignored.push(w.to_string());
+            if w != "kinanim" {
+                ignored.push(w.to_string());
+            }
             continue;
         };
         // Column of the value: the word's column plus the key, the `=` and any `#` cut off.
@@ -260,12 +270,26 @@ fn read_meta(
                         lines::syntax(path, line_no, value_col, "a positive sample rate in Hz", value)
                     })?);
             }
+            "up" => {
+                let a = kinanim_core::SignedAxis::parse(value);
+                *up = Some(a.ok_or_else(|| lines::syntax(path, line_no, value_col, "an axis like +z or -y", value))?);
+            }
+            "target_m" => {
+                let xy: Vec<Option<f64>> = value.split(',').map(lines::parse_finite).collect();
+                let t = match xy.as_slice() {
+                    [Some(x), Some(y)] => Some([*x, *y]),
+                    _ => None,
+                };
+                *target = Some(t.ok_or_else(|| {
+                    lines::syntax(path, line_no, value_col, "a target X,Y in metres like 5,1", value)
+                })?);
+            }
             _ => ignored.push(w.to_string()),
         }
     }
     if !ignored.is_empty() {
         warnings.push(format!(
-            "line {line_no}: ignored {} in the # line (known keys: units=, sample_rate_hz=)",
+            "line {line_no}: ignored {} in the # line (known keys: units=, sample_rate_hz=, up=, target_m=)",
             ignored.iter().map(|w| format!("{w:?}")).collect::<Vec<_>>().join(", ")
         ));
     }
@@ -287,15 +311,25 @@ fn csv_cell(s: &str) -> String {
     }
 }
 
-/// The file's bytes for `trial`: `# units=m sample_rate_hz=<rate>`, then
+/// The file's bytes for `trial`: `# kinanim units=m sample_rate_hz=<rate>` (with `up=` and
+/// `target_m=` where the trial has them), then
 /// `frame,time_s,NAME_x,NAME_y[,NAME_z],…` (z only for 3-D trials), then one row per frame,
-/// numbers in shortest round-trip form, missing samples as empty cells, LF line endings.
+/// numbers in shortest round-trip form (rounded to 1e-9 m where the trial was converted from
+/// another unit, see [`crate::fmt_converted`]), missing samples as empty cells, LF line endings.
 pub fn to_bytes(trial: &Trial) -> Vec<u8> {
     use std::fmt::Write;
     let dims = if trial.dims == 2 { 2 } else { 3 };
     let axes = &["x", "y", "z"][..dims];
     let mut out = String::new();
-    let _ = writeln!(out, "# units=m sample_rate_hz={}", fmt_f64(trial.sample_rate_hz));
+    let _ = write!(out, "# kinanim units=m sample_rate_hz={}", fmt_f64(trial.sample_rate_hz));
+    if let Some((a, _)) = trial.up_axis {
+        let _ = write!(out, " up={a}");
+    }
+    if let Some([x, y]) = trial.target_m {
+        let _ = write!(out, " target_m={},{}", fmt_f64(x), fmt_f64(y));
+    }
+    out.push('\n');
+    let converted = trial.source_unit != LengthUnit::Metre;
     out.push_str("frame,time_s");
     for m in &trial.markers {
         for a in axes {
@@ -313,7 +347,7 @@ pub fn to_bytes(trial: &Trial) -> Vec<u8> {
             };
             for c in &p[..dims] {
                 out.push(',');
-                out.push_str(&fmt_f64(*c));
+                out.push_str(&if converted { crate::fmt_converted(*c) } else { fmt_f64(*c) });
             }
         }
         out.push('\n');

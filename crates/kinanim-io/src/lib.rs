@@ -151,6 +151,30 @@ pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<(), WriteError> {
     result.map_err(err)
 }
 
+/// Formats a coordinate converted from another unit: rounded to 1e-9 of the output unit (the
+/// conversion's last-bit noise, as in `0.44939999999999997` for 44.94 cm, goes), then the
+/// shortest form that reads back to that rounded value. NaN becomes the empty string.
+pub fn fmt_converted(x: f64) -> String {
+    if !x.is_finite() || x.abs() >= 1e9 {
+        return fmt_f64(x);
+    }
+    let r = (x * 1e9).round() / 1e9;
+    // `round` then divide can itself land one ulp off the nearest double of the decimal; going
+    // through the decimal string gives that nearest double.
+    let s = format!("{r:.9}");
+    let v: f64 = s.parse().unwrap_or(r);
+    fmt_f64(if v == 0.0 { 0.0 * x.signum() } else { v })
+}
+
+/// A rate found from a time column, rounded to 9 significant digits: a column written at
+/// microsecond precision gives `30`, not `30.000000029999985`.
+pub fn round_rate_hz(rate_hz: f64) -> f64 {
+    if !(rate_hz.is_finite() && rate_hz > 0.0) {
+        return rate_hz;
+    }
+    format!("{rate_hz:.8e}").parse().unwrap_or(rate_hz)
+}
+
 /// Formats a float with the shortest representation that reads back to the same value; NaN
 /// (a missing sample) becomes the empty string.
 pub fn fmt_f64(x: f64) -> String {

@@ -382,10 +382,10 @@ pub(crate) fn rate_from_times(times: &[f64], warnings: &mut Vec<String>) -> Opti
             "the time column is irregular: {} of {n} steps differ from the median step {median} s \
              by more than 1 % (at most by {worst} s); used {} Hz",
             off.len(),
-            1.0 / median
+            crate::round_rate_hz(1.0 / median)
         ));
     }
-    Some(1.0 / median)
+    Some(crate::round_rate_hz(1.0 / median))
 }
 
 /// A warning when a time column's span disagrees with `rate_hz` by more than half a step.

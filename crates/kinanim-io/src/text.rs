@@ -433,6 +433,8 @@ pub fn parse(path: &Path, bytes: &[u8], options: &ReadOptions) -> Result<Trial, 
         source_unit: units,
         analog: None,
         warnings,
+        up_axis: None,
+        target_m: None,
     })
 }
 

@@ -294,6 +294,8 @@ pub fn parse(path: &Path, bytes: &[u8], options: &ReadOptions) -> Result<Trial, 
         source_unit: units,
         analog: None,
         warnings,
+        up_axis: Some((kinanim_core::SignedAxis::Y, "TRC (OpenSim's convention: Y up)".into())),
+        target_m: None,
     })
 }
 
@@ -333,6 +335,8 @@ pub fn to_bytes_named(trial: &Trial, unit: LengthUnit, file_name: &str) -> Vec<u
     }
     out.push('\n');
     out.push('\n');
+    // Exact where nothing was converted; else rounded to 1e-9 of the unit written.
+    let exact = scale == 1.0 && trial.source_unit == LengthUnit::Metre;
     for i in 0..n {
         let _ = write!(out, "{}\t{}\t", trial.frame_numbers[i], fmt_f64(trial.time_s(i)));
         for mk in &trial.markers {
@@ -344,7 +348,7 @@ pub fn to_bytes_named(trial: &Trial, unit: LengthUnit, file_name: &str) -> Vec<u
                 _ => [f64::NAN; 3],
             };
             for c in p {
-                out.push_str(&fmt_f64(c * scale));
+                out.push_str(&if exact { fmt_f64(c) } else { crate::fmt_converted(c * scale) });
                 out.push('\t');
             }
         }
@@ -396,6 +400,8 @@ mod tests {
             source_unit: LengthUnit::Metre,
             analog: None,
             warnings: vec![],
+            up_axis: None,
+            target_m: None,
         };
         let s = String::from_utf8(to_bytes(&t)).unwrap();
         let lines: Vec<&str> = s.lines().collect();

@@ -73,6 +73,8 @@ fn synthetic(dims: usize, n: usize, frames: usize, missing: impl Fn(usize, usize
         source_unit: LengthUnit::Metre,
         analog: None,
         warnings: vec![],
+        up_axis: None,
+        target_m: None,
     }
 }
 
@@ -290,6 +292,8 @@ fn empty_trial() -> Trial {
         source_unit: LengthUnit::Millimetre,
         analog: None,
         warnings: vec![],
+        up_axis: None,
+        target_m: None,
     }
 }
 

@@ -255,6 +255,8 @@ fn awkward_trial(dims: usize) -> Trial {
         source_unit: LengthUnit::Metre,
         analog: None,
         warnings: vec![],
+        up_axis: None,
+        target_m: None,
     }
 }
 

@@ -30,6 +30,8 @@ fn chain(frames: usize) -> Trial {
         source_unit: LengthUnit::Metre,
         analog: None,
         warnings: vec![],
+        up_axis: None,
+        target_m: None,
     }
 }
 

@@ -16,7 +16,7 @@ pub mod plane;
 use std::f64::consts::PI;
 
 use kinanim_core::Trial;
-pub use model::{Model, ModelError};
+pub use model::{Clinical, Model, ModelError, Neutral, Resolved, Side, Turn};
 pub use plane::{PlaneOrientation, PlaneSpec, SignedAxis};
 
 /// How a trial is turned into planar kinematics.
@@ -25,7 +25,12 @@ pub struct Options {
     pub plane: PlaneSpec,
     /// Negate the picture's horizontal (data filmed from the thrower's left).
     pub flip_x: bool,
+    /// The body side to take the chain from where the file has both.
+    pub side: Option<Side>,
 }
+
+/// A segment whose length varies more than this (SD / mean) gets a warning.
+pub const LENGTH_VARIATION_WARNING: f64 = 0.10;
 
 /// Segments shorter than this (metres) in a frame are coincident markers: no angle there.
 pub const MIN_SEGMENT_LENGTH_M: f64 = 1e-9;
@@ -41,6 +46,12 @@ pub enum KinematicsError {
     DegeneratePlane,
     #[error("segment {segment:?} ({from} → {to}) is shorter than 1e-9 m in every frame: coincident markers")]
     CoincidentEverywhere { segment: String, from: String, to: String },
+    #[error("the trial is not valid: {0}")]
+    Trial(#[from] kinanim_core::InvariantError),
+    #[error("model {model:?} has {markers} chain marker(s); kinematics needs at least 2")]
+    ShortChain { model: String, markers: usize },
+    #[error("no frame has both markers of any segment of the chain ({markers}): nothing to analyse")]
+    NothingPresent { markers: String },
 }
 
 /// One segment's vectors over the trial.
@@ -52,6 +63,9 @@ pub struct SegmentSeries {
     /// `p_to − p_from` per frame, metres, NaN where either marker is missing.
     pub vectors_m: Vec<[f64; 2]>,
     pub lengths_m: Vec<f64>,
+    /// The direction of `vectors_m`, counterclockwise from the picture's right (seen from the
+    /// viewer), unwrapped over time from its first present value in (−π, π]; NaN where missing.
+    pub angle_rad: Vec<f64>,
 }
 
 impl SegmentSeries {
@@ -70,6 +84,10 @@ pub struct JointSeries {
     pub alpha_rad: Vec<f64>,
     /// Rotation since the first frame with an angle, continuous, NaN where missing.
     pub theta_rad: Vec<f64>,
+    /// The clinical angle (see [`Clinical`]): zero at the joint's neutral posture, positive in
+    /// its flexion sense; in (−π, π] at its first present frame, then continuous. NaN where
+    /// missing.
+    pub flexion_rad: Vec<f64>,
 }
 
 /// The root's motion.
@@ -89,6 +107,12 @@ pub struct RootSeries {
 pub struct Kinematics {
     pub model: String,
     pub orientation: PlaneOrientation,
+    /// How the plane was chosen, in words.
+    pub plane_rule: String,
+    /// The side the chain was taken from, if its labels carry one.
+    pub side: Option<Side>,
+    /// The file labels of the chain's markers, chain order.
+    pub labels: Vec<String>,
     /// Chain marker positions in the picture plane, chain order.
     pub points_m: Vec<Vec<[f64; 2]>>,
     pub segments: Vec<SegmentSeries>,
@@ -149,6 +173,25 @@ pub fn unwrap_paper(alpha: &[f64]) -> Vec<f64> {
     out
 }
 
+/// Continues an angle series without jumps: the first present value as it is, then each
+/// present value moved by whole turns to lie within π of the previous present one. NaN stays.
+pub fn unwrap_continuous(angles: &[f64]) -> Vec<f64> {
+    let mut out = vec![f64::NAN; angles.len()];
+    let mut last: Option<f64> = None;
+    for (o, &a) in out.iter_mut().zip(angles) {
+        if a.is_nan() {
+            continue;
+        }
+        let v = match last {
+            None => a,
+            Some(prev) => prev + model::wrap_pi(a - prev),
+        };
+        *o = v;
+        last = Some(v);
+    }
+    out
+}
+
 /// Mean and population SD of the finite values (NaN, NaN when there are none).
 pub fn mean_sd(values: impl Iterator<Item = f64> + Clone) -> (f64, f64) {
     let (mut n, mut sum) = (0usize, 0.0);
@@ -170,22 +213,7 @@ pub fn project(
     chain: &[usize],
     options: &Options,
 ) -> Result<(PlaneOrientation, Vec<Vec<[f64; 2]>>), KinematicsError> {
-    let mut orientation = match options.plane {
-        PlaneSpec::Axes { h, v } => {
-            if trial.dims == 2 {
-                if let Some(a) = [h, v].iter().find(|a| a.axis == 2) {
-                    let _ = a;
-                    return Err(KinematicsError::PlaneOnPlanarData { axis: 'z' });
-                }
-            }
-            plane::axes_orientation(h, v)
-        }
-        PlaneSpec::Fit if trial.dims == 2 => {
-            plane::axes_orientation(SignedAxis { axis: 0, negate: false }, SignedAxis { axis: 1, negate: false })
-        }
-        PlaneSpec::Fit => plane::fit_plane(trial, chain).ok_or(KinematicsError::DegeneratePlane)?,
-    };
-    orientation.flip_x = options.flip_x;
+    let (orientation, _) = project_with_rule(trial, chain, options)?;
     let points = chain
         .iter()
         .map(|&k| trial.markers[k].positions_m.iter().map(|&p| plane::project_point(&orientation, p)).collect())
@@ -193,11 +221,62 @@ pub fn project(
     Ok((orientation, points))
 }
 
+/// The picture plane for the chain, and how it was chosen in words.
+pub fn project_with_rule(
+    trial: &Trial,
+    chain: &[usize],
+    options: &Options,
+) -> Result<(PlaneOrientation, String), KinematicsError> {
+    let xy = || plane::axes_orientation(SignedAxis::X, SignedAxis::Y);
+    let (mut orientation, rule) = match options.plane {
+        PlaneSpec::Auto if trial.dims == 2 => (xy(), "x,y: planar data, as they are".to_string()),
+        PlaneSpec::Auto => plane::auto_plane(trial, chain),
+        PlaneSpec::Axes { h, v } => {
+            if trial.dims == 2 {
+                if let Some(a) = [h, v].iter().find(|a| a.axis == 2) {
+                    let _ = a;
+                    return Err(KinematicsError::PlaneOnPlanarData { axis: 'z' });
+                }
+            }
+            let o = plane::axes_orientation(h, v);
+            let name = plane::axes_name(&o).unwrap_or_default();
+            (o, format!("{name}: as given (--plane)"))
+        }
+        PlaneSpec::Fit if trial.dims == 2 => (xy(), "x,y: planar data, as they are".to_string()),
+        PlaneSpec::Fit => (
+            plane::fit_plane(trial, chain).ok_or(KinematicsError::DegeneratePlane)?,
+            "the least-squares plane of the chain's markers (--plane fit)".to_string(),
+        ),
+    };
+    orientation.flip_x = options.flip_x;
+    Ok((orientation, rule))
+}
+
 /// The kinematics of `trial` under `model`.
 pub fn analyze(trial: &Trial, model: &Model, options: &Options) -> Result<Kinematics, KinematicsError> {
-    let chain = model.resolve(trial)?;
-    let (orientation, points) = project(trial, &chain, options)?;
+    trial.check()?;
+    if model.chain.len() < 2
+        || model.segments.len() + 1 != model.chain.len()
+        || model.clinical.len() + 2 != model.chain.len()
+    {
+        return Err(KinematicsError::ShortChain { model: model.name.clone(), markers: model.chain.len() });
+    }
+    let resolved = model.resolve_side(trial, options.side)?;
+    let chain = resolved.indices;
+    let (orientation, plane_rule) = project_with_rule(trial, &chain, options)?;
+    let points: Vec<Vec<[f64; 2]>> = chain
+        .iter()
+        .map(|&k| trial.markers[k].positions_m.iter().map(|&p| plane::project_point(&orientation, p)).collect())
+        .collect();
     let n = trial.n_frames();
+    let segment_somewhere = chain
+        .windows(2)
+        .any(|w| (0..n).any(|i| trial.markers[w[0]].is_present(i) && trial.markers[w[1]].is_present(i)));
+    if !segment_somewhere {
+        return Err(KinematicsError::NothingPresent {
+            markers: chain.iter().map(|&k| trial.markers[k].name.as_str()).collect::<Vec<_>>().join(", "),
+        });
+    }
     let mut warnings = Vec::new();
     let mut segments = Vec::with_capacity(chain.len() - 1);
     for s in 0..chain.len() - 1 {
@@ -219,14 +298,35 @@ pub fn analyze(trial: &Trial, model: &Model, options: &Options) -> Result<Kinema
                 *l = f64::NAN;
             }
         }
-        segments.push(SegmentSeries { name: model.segments[s].clone(), from, to, vectors_m, lengths_m });
+        let (mean, sd) = mean_sd(lengths_m.iter().copied());
+        if mean > 0.0 && sd / mean > LENGTH_VARIATION_WARNING {
+            warnings.push(format!(
+                "segment {} ({from} → {to}) varies in length by {:.0} % (SD/mean {:.4} m / {:.4} m): a wrong plane \
+                 (see --plane), movement out of the plane, or a swapped or mislabelled marker",
+                model.segments[s],
+                100.0 * sd / mean,
+                sd,
+                mean
+            ));
+        }
+        let raw_angle: Vec<f64> = vectors_m
+            .iter()
+            .zip(&lengths_m)
+            .map(|(v, l)| if l.is_finite() { v[1].atan2(v[0]) } else { f64::NAN })
+            .collect();
+        let angle_rad = unwrap_continuous(&raw_angle);
+        segments.push(SegmentSeries { name: model.segments[s].clone(), from, to, vectors_m, lengths_m, angle_rad });
     }
     let joints = (0..chain.len() - 2)
         .map(|j| {
             let alpha_rad: Vec<f64> =
                 (0..n).map(|i| joint_angle(segments[j].vectors_m[i], segments[j + 1].vectors_m[i])).collect();
             let theta_rad = unwrap_paper(&alpha_rad);
-            JointSeries { name: model.chain[j + 1].clone(), alpha_rad, theta_rad }
+            let rule = model.clinical[j];
+            let clinical: Vec<f64> =
+                alpha_rad.iter().map(|&a| if a.is_nan() { a } else { rule.angle_rad(a) }).collect();
+            let flexion_rad = unwrap_continuous(&clinical);
+            JointSeries { name: model.chain[j + 1].clone(), alpha_rad, theta_rad, flexion_rad }
         })
         .collect();
     let root_pos = points[0].clone();
@@ -253,6 +353,9 @@ pub fn analyze(trial: &Trial, model: &Model, options: &Options) -> Result<Kinema
     Ok(Kinematics {
         model: model.name.clone(),
         orientation,
+        plane_rule,
+        side: resolved.side,
+        labels: chain.iter().map(|&k| trial.markers[k].label.clone()).collect(),
         root: RootSeries { marker: model.chain[0].clone(), position_m: root_pos, translation_m, rotation_rad },
         points_m: points,
         segments,

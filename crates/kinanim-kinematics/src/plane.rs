@@ -5,41 +5,25 @@
 
 use std::str::FromStr;
 
+pub use kinanim_core::SignedAxis;
 use kinanim_core::Trial;
 
 /// How 3-D data become planar.
-#[derive(Clone, Copy, Debug, PartialEq)]
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub enum PlaneSpec {
+    /// From the data (see [`auto_plane`]): up as the file says, right along the root's travel
+    /// or the chain's widest horizontal motion. Planar data stay as they are.
+    #[default]
+    Auto,
     /// Two lab axes, each possibly negated: the picture's right and up.
     Axes { h: SignedAxis, v: SignedAxis },
     /// The least-squares plane of the chain's markers (see [`fit_plane`]).
     Fit,
 }
 
-impl Default for PlaneSpec {
-    fn default() -> Self {
-        PlaneSpec::Axes { h: SignedAxis { axis: 0, negate: false }, v: SignedAxis { axis: 1, negate: false } }
-    }
-}
-
-/// A lab axis (0 = x, 1 = y, 2 = z), possibly negated.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub struct SignedAxis {
-    pub axis: usize,
-    pub negate: bool,
-}
-
-impl SignedAxis {
-    fn unit(self) -> [f64; 3] {
-        let mut u = [0.0; 3];
-        u[self.axis] = if self.negate { -1.0 } else { 1.0 };
-        u
-    }
-}
-
 /// An unreadable `--plane` value.
 #[derive(Debug, thiserror::Error, PartialEq)]
-#[error("plane {given:?}: expected two different lab axes like `x,y`, `x,z` or `-y,z`, or `fit`")]
+#[error("plane {given:?}: expected two different lab axes like `x,y`, `x,z` or `-y,z`, or `fit` or `auto`")]
 pub struct PlaneParseError {
     pub given: String,
 }
@@ -51,24 +35,14 @@ impl FromStr for PlaneSpec {
         if s.trim().eq_ignore_ascii_case("fit") {
             return Ok(PlaneSpec::Fit);
         }
+        if s.trim().eq_ignore_ascii_case("auto") {
+            return Ok(PlaneSpec::Auto);
+        }
         let parts: Vec<&str> = s.split(',').map(str::trim).collect();
         let [a, b] = parts.as_slice() else {
             return Err(err());
         };
-        let axis = |t: &str| -> Option<SignedAxis> {
-            let (negate, name) = match t.strip_prefix('-') {
-                Some(rest) => (true, rest),
-                None => (false, t.strip_prefix('+').unwrap_or(t)),
-            };
-            let axis = match name.to_ascii_lowercase().as_str() {
-                "x" => 0,
-                "y" => 1,
-                "z" => 2,
-                _ => return None,
-            };
-            Some(SignedAxis { axis, negate })
-        };
-        let (h, v) = (axis(a).ok_or_else(err)?, axis(b).ok_or_else(err)?);
+        let (h, v) = (SignedAxis::parse(a).ok_or_else(err)?, SignedAxis::parse(b).ok_or_else(err)?);
         if h.axis == v.axis {
             return Err(err());
         }
@@ -198,6 +172,113 @@ pub fn fit_plane(trial: &Trial, markers: &[usize]) -> Option<PlaneOrientation> {
     Some(PlaneOrientation { h, v, normal: cross(h, v), flip_x: false })
 }
 
+/// How far the root must travel horizontally, as a fraction of the chain's length, for its
+/// direction to be the picture's right.
+pub const TRAVEL_FRACTION: f64 = 0.5;
+/// A travel direction within this angle (degrees) of a lab axis is taken as that axis.
+pub const SNAP_DEG: f64 = 15.0;
+
+/// The picture plane of 3-D data, from the data.
+///
+/// Rule: up is the axis the file states ([`Trial::up_axis`]: C3D `POINT:Y_SCREEN`, else Z; TRC
+/// Y; a CSV's `# up=`), else lab y. Right is horizontal (perpendicular to up): the direction the
+/// root marker travels between its first and last present samples when that is at least half
+/// the chain's length (a walk; within 15° of a lab axis it is that axis); otherwise, for a
+/// movement in place, the horizontal lab axis along which the chain's markers move most (their
+/// summed variance), positive. Returns the orientation and a sentence saying how it was chosen.
+pub fn auto_plane(trial: &Trial, chain: &[usize]) -> (PlaneOrientation, String) {
+    let (up, up_said) = match &trial.up_axis {
+        Some((a, said)) => (*a, format!("up {a} ({said})")),
+        None => (SignedAxis::Y, "up +y (the file states no up axis; lab y)".to_string()),
+    };
+    let v = up.unit();
+    let others: Vec<usize> = (0..3).filter(|&a| a != up.axis).collect();
+    // The chain's length: the sum over segments of the mean 3-D distance.
+    let mut chain_len = 0.0;
+    for w in chain.windows(2) {
+        let (a, b) = (&trial.markers[w[0]].positions_m, &trial.markers[w[1]].positions_m);
+        let (mut sum, mut n) = (0.0, 0usize);
+        for (p, q) in a.iter().zip(b) {
+            let d = ((q[0] - p[0]).powi(2) + (q[1] - p[1]).powi(2) + (q[2] - p[2]).powi(2)).sqrt();
+            if d.is_finite() {
+                sum += d;
+                n += 1;
+            }
+        }
+        if n > 0 {
+            chain_len += sum / n as f64;
+        }
+    }
+    let root = chain.first().map(|&k| &trial.markers[k].positions_m);
+    let first = root.and_then(|r| r.iter().find(|p| p[0].is_finite()).copied());
+    let last = root.and_then(|r| r.iter().rev().find(|p| p[0].is_finite()).copied());
+    let travel = match (first, last) {
+        (Some(f), Some(l)) => {
+            let d = [l[0] - f[0], l[1] - f[1], l[2] - f[2]];
+            sub_scaled(d, v, dot(d, v))
+        }
+        _ => [0.0; 3],
+    };
+    let travel_len = dot(travel, travel).sqrt();
+    let (h, h_said) = if chain_len > 0.0 && travel_len >= TRAVEL_FRACTION * chain_len {
+        let dir = normalized(travel);
+        let best = others
+            .iter()
+            .map(|&a| SignedAxis { axis: a, negate: dir[a] < 0.0 })
+            .max_by(|a, b| dir[a.axis].abs().total_cmp(&dir[b.axis].abs()))
+            .unwrap_or(SignedAxis::X);
+        if dir[best.axis].abs() >= SNAP_DEG.to_radians().cos() {
+            (best.unit(), format!("right {best} (the root travels {travel_len:.2} m along {best})"))
+        } else {
+            (
+                dir,
+                format!(
+                    "right ({:.3}, {:.3}, {:.3}) (the root travels {travel_len:.2} m in that direction)",
+                    dir[0], dir[1], dir[2]
+                ),
+            )
+        }
+    } else {
+        let spread = |axis: usize| -> f64 {
+            chain
+                .iter()
+                .map(|&k| {
+                    let vals: Vec<f64> =
+                        trial.markers[k].positions_m.iter().map(|p| p[axis]).filter(|c| c.is_finite()).collect();
+                    if vals.len() < 2 {
+                        return 0.0;
+                    }
+                    let mean = vals.iter().sum::<f64>() / vals.len() as f64;
+                    vals.iter().map(|c| (c - mean).powi(2)).sum::<f64>() / vals.len() as f64
+                })
+                .sum()
+        };
+        // Ties go to the first (x before y before z).
+        let mut best = others[0];
+        if spread(others[1]) > spread(best) {
+            best = others[1];
+        }
+        let a = SignedAxis { axis: best, negate: false };
+        (a.unit(), format!("right {a} (the horizontal axis along which the chain moves most)"))
+    };
+    let o = PlaneOrientation { h, v, normal: cross(h, v), flip_x: false };
+    (o, format!("{up_said}; {h_said}"))
+}
+
+/// The axis pair `H,V` of an orientation whose vectors are both lab axes (`x,z`, `-y,z` …).
+pub fn axes_name(o: &PlaneOrientation) -> Option<String> {
+    let axis = |u: [f64; 3]| -> Option<SignedAxis> {
+        let a = (0..3).find(|&a| u[a].abs() == 1.0)?;
+        Some(SignedAxis { axis: a, negate: u[a] < 0.0 })
+    };
+    let (h, v) = (axis(o.h)?, axis(o.v)?);
+    let name = |a: SignedAxis| {
+        let s = a.to_string();
+        s.strip_prefix('+').map(str::to_string).unwrap_or(s)
+    };
+    Some(format!("{},{}", name(h), name(v)))
+}
+
 /// The orientation for an axis pair.
 pub fn axes_orientation(h: SignedAxis, v: SignedAxis) -> PlaneOrientation {
     let (h, v) = (h.unit(), v.unit());
@@ -216,7 +297,12 @@ mod tests {
 
     #[test]
     fn plane_spec_parses_axes_signs_and_fit() {
-        assert_eq!("x,y".parse::<PlaneSpec>(), Ok(PlaneSpec::default()));
+        assert_eq!("x,y".parse::<PlaneSpec>(), Ok(PlaneSpec::Axes { h: SignedAxis::X, v: SignedAxis::Y }));
+        assert_eq!("auto".parse::<PlaneSpec>(), Ok(PlaneSpec::Auto));
+        assert_eq!(
+            "-x,y".parse::<PlaneSpec>(),
+            Ok(PlaneSpec::Axes { h: SignedAxis { axis: 0, negate: true }, v: SignedAxis::Y })
+        );
         assert_eq!(
             "-y, z".parse::<PlaneSpec>(),
             Ok(PlaneSpec::Axes { h: SignedAxis { axis: 1, negate: true }, v: SignedAxis { axis: 2, negate: false } })

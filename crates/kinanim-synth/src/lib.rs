@@ -413,6 +413,8 @@ fn throw(
         source_unit: LengthUnit::Metre,
         analog: None,
         warnings: vec![],
+        up_axis: None,
+        target_m: Some([spec.target_x_m, spec.target_y_m]),
     };
 
     let joint_names = ["shoulder", "elbow", "wrist"];

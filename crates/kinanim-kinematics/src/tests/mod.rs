@@ -17,6 +17,8 @@ fn trial_from_points(names: &[&str], points: Vec<Vec<[f64; 2]>>) -> Trial {
         source_unit: LengthUnit::Metre,
         analog: None,
         warnings: vec![],
+        up_axis: None,
+        target_m: None,
     }
 }
 
@@ -99,7 +101,7 @@ fn coincident_markers_in_some_frames_warn_and_in_all_frames_fail() {
     let kin = analyze(&some, &model, &Options::default()).unwrap();
     assert!(kin.joints[0].alpha_rad[0].is_nan());
     assert!(kin.joints[0].alpha_rad[1].is_finite());
-    assert_eq!(kin.warnings.len(), 1);
+    assert_eq!(kin.warnings.iter().filter(|w| w.contains("shorter than 1e-9 m")).count(), 1, "{:?}", kin.warnings);
     let all = trial_from_points(&["a", "b", "c"], vec![vec![[0.0, 0.0]; 2], vec![[0.0, 0.0]; 2], vec![[1.0, 1.0]; 2]]);
     assert!(matches!(analyze(&all, &model, &Options::default()), Err(KinematicsError::CoincidentEverywhere { .. })));
 }
@@ -108,7 +110,12 @@ fn coincident_markers_in_some_frames_warn_and_in_all_frames_fail() {
 fn arm5_matches_aliases_case_insensitively() {
     let pts = vec![vec![[0.0, 0.0]], vec![[0.0, 0.5]], vec![[0.1, 0.2]], vec![[0.2, 0.0]], vec![[0.3, -0.1]]];
     let trial = trial_from_points(&["WAIST", "L.Shoulder", "Elbow", "wrist", "Index"], pts);
-    // "L.Shoulder" normalizes to "lshoulder", not an alias; the resolver must say so.
+    // "L.Shoulder" is the left shoulder: the chain is the left one, midline markers beside it.
+    let r = Model::arm5().resolve_side(&trial, None).unwrap();
+    assert_eq!(r.indices, [0, 1, 2, 3, 4]);
+    assert_eq!(r.side, Some(Side::Left));
+    let pts = vec![vec![[0.0, 0.0]], vec![[0.0, 0.5]], vec![[0.1, 0.2]], vec![[0.2, 0.0]], vec![[0.3, -0.1]]];
+    let trial = trial_from_points(&["WAIST", "Schulter", "Elbow", "wrist", "Index"], pts);
     let err = Model::arm5().resolve(&trial).unwrap_err();
     assert!(matches!(err, ModelError::MissingMarker { ref marker, .. } if marker == "shoulder"), "{err}");
     let pts = vec![vec![[0.0, 0.0]], vec![[0.0, 0.5]], vec![[0.1, 0.2]], vec![[0.2, 0.0]], vec![[0.3, -0.1]]];
@@ -121,9 +128,18 @@ fn repeated_label_is_ambiguous_but_its_suffixed_name_resolves() {
     let mut trial = trial_from_points(&["a", "b", "b_2"], vec![vec![[0.0, 0.0]], vec![[1.0, 0.0]], vec![[2.0, 0.0]]]);
     trial.markers[2].label = "b".into();
     let model = Model::from_toml(std::path::Path::new("m.toml"), r#"chain = ["a", "b"]"#).unwrap();
-    assert!(matches!(model.resolve(&trial), Err(ModelError::AmbiguousMarker { .. })));
+    let err = model.resolve(&trial).unwrap_err();
+    assert!(matches!(err, ModelError::AmbiguousMarker { .. }));
+    // The message says which is which by position and what to write; not "name it exactly".
+    let msg = err.to_string();
+    assert!(msg.contains("marker 2 (named \"b\")") && msg.contains("marker 3 (named \"b_2\")"), "{msg}");
+    assert!(msg.contains("\"b_1\" or \"b_2\""), "{msg}");
+    assert!(!msg.contains("exactly"), "{msg}");
     let model = Model::from_toml(std::path::Path::new("m.toml"), r#"chain = ["a", "b_2"]"#).unwrap();
     assert_eq!(model.resolve(&trial).unwrap(), [0, 2]);
+    // The k-th marker with a repeated label, as the error suggests.
+    let model = Model::from_toml(std::path::Path::new("m.toml"), r#"chain = ["a", "b_1"]"#).unwrap();
+    assert_eq!(model.resolve(&trial).unwrap(), [0, 1]);
 }
 
 #[test]
@@ -163,6 +179,8 @@ fn plane_fit_recovers_a_tilted_plane() {
         source_unit: LengthUnit::Metre,
         analog: None,
         warnings: vec![],
+        up_axis: None,
+        target_m: None,
     };
     let o = plane::fit_plane(&trial, &[0, 1, 2]).unwrap();
     // The data lie exactly in the plane; 1e-9 allows the Jacobi iteration's rounding.
@@ -235,4 +253,199 @@ proptest! {
             prop_assert!(e < 1e-9, "rms {e}");
         }
     }
+}
+
+fn one_frame(names: &[&str]) -> Trial {
+    let pts = names.iter().enumerate().map(|(k, _)| vec![[k as f64 * 0.1, k as f64 * 0.2]]).collect();
+    trial_from_points(names, pts)
+}
+
+#[test]
+fn both_sides_in_the_file_never_mix() {
+    // The case that was analysed as LHIP → LSHO → LELB → RWRI → RFIN.
+    let trial = one_frame(&["LHIP", "RHIP", "LSHO", "RSHO", "LELB", "RELB", "RWRI", "RFIN"]);
+    let r = Model::arm5().resolve_side(&trial, None).unwrap();
+    assert_eq!(r.side, Some(Side::Right));
+    let labels: Vec<&str> = r.indices.iter().map(|&k| trial.markers[k].label.as_str()).collect();
+    assert_eq!(labels, ["RHIP", "RSHO", "RELB", "RWRI", "RFIN"]);
+    // Asking for the left side, which lacks a wrist, says so.
+    let err = Model::arm5().resolve_side(&trial, Some(Side::Left)).unwrap_err();
+    assert!(matches!(err, ModelError::SideIncomplete { ref marker, .. } if marker == "wrist"), "{err}");
+
+    // Both sides complete: an error listing both chains, with the hint.
+    let trial = one_frame(&[
+        "L_Hip",
+        "R_Hip",
+        "l_shoulder",
+        "r_shoulder",
+        "LeftElbow",
+        "RightElbow",
+        "wrist.L",
+        "wrist.R",
+        "LFIN",
+        "RFIN",
+    ]);
+    let err = Model::arm5().resolve_side(&trial, None).unwrap_err();
+    let msg = err.to_string();
+    assert!(matches!(err, ModelError::BothSides { .. }), "{msg}");
+    assert!(msg.contains("L_Hip → l_shoulder → LeftElbow → wrist.L → LFIN"), "{msg}");
+    assert!(msg.contains("R_Hip → r_shoulder → RightElbow → wrist.R → RFIN"), "{msg}");
+    assert!(msg.contains("--side left|right"), "{msg}");
+    let r = Model::arm5().resolve_side(&trial, Some(Side::Left)).unwrap();
+    let labels: Vec<&str> = r.indices.iter().map(|&k| trial.markers[k].label.as_str()).collect();
+    assert_eq!(labels, ["L_Hip", "l_shoulder", "LeftElbow", "wrist.L", "LFIN"]);
+
+    // A midline root with one side's arm.
+    let trial = one_frame(&["Sacrum", "RSHO", "RELB", "RWRI", "RFIN"]);
+    let model = Model::from_toml(
+        std::path::Path::new("m.toml"),
+        "chain = [\"hip\", \"shoulder\", \"elbow\", \"wrist\", \"finger\"]\n[aliases]\nhip = [\"sacrum\"]\nshoulder = [\"sho\"]\nelbow = [\"elb\"]\nwrist = [\"wri\"]\nfinger = [\"fin\"]",
+    )
+    .unwrap();
+    let r = model.resolve_side(&trial, None).unwrap();
+    assert_eq!((r.indices.as_slice(), r.side), (&[0, 1, 2, 3, 4][..], Some(Side::Right)));
+}
+
+/// An independent statement of the clinical angle from the paper's α, in degrees: the issue's
+/// `180° − α` for a straight joint flexing clockwise, wrapped into (−180°, 180°].
+fn clinical_reference_deg(alpha_deg: f64, straight: bool, clockwise: bool) -> f64 {
+    let ccw = if straight { alpha_deg - 180.0 } else { alpha_deg };
+    let v = if clockwise { -ccw } else { ccw };
+    let mut w = v % 360.0;
+    if w <= -180.0 {
+        w += 360.0;
+    }
+    if w > 180.0 {
+        w -= 360.0;
+    }
+    w
+}
+
+#[test]
+fn clinical_angle_matches_the_stated_rule() {
+    let rules = [
+        (Clinical { neutral: Neutral::Straight, flexion: Turn::Clockwise }, true, true),
+        (Clinical { neutral: Neutral::Straight, flexion: Turn::Counterclockwise }, true, false),
+        (Clinical { neutral: Neutral::Aligned, flexion: Turn::Counterclockwise }, false, false),
+        (Clinical { neutral: Neutral::Aligned, flexion: Turn::Clockwise }, false, true),
+    ];
+    for k in 0..=3600 {
+        let a = -180.0 + 0.1 * k as f64 + 1e-7;
+        if a > 180.0 {
+            continue;
+        }
+        for (rule, straight, cw) in rules {
+            let got = rule.angle_rad(a.to_radians()).to_degrees();
+            let want = clinical_reference_deg(a, straight, cw);
+            // Degrees ↔ radians round trips lose a few ulps of 180°: 1e-9° is far above that.
+            let d = (got - want + 540.0) % 360.0 - 180.0;
+            assert!(d.abs() < 1e-9, "α {a}: {got} vs {want} ({rule:?})");
+        }
+    }
+}
+
+#[test]
+fn clinical_angle_is_continuous_through_full_extension_and_alpha_is_not() {
+    // A knee (thigh straight down, shank swinging through straight) seen with the walk to the
+    // right: the shank turns clockwise as the knee flexes.
+    let n = 41;
+    let mut hip = Vec::new();
+    let mut knee = Vec::new();
+    let mut ankle = Vec::new();
+    for i in 0..n {
+        let flex = (-10.0 + i as f64) * 1f64.to_radians(); // −10° (hyperextended) … 30°
+        hip.push([0.0, 1.0]);
+        knee.push([0.0, 0.5]);
+        // Down is −90°; flexion turns the shank clockwise (toward −x).
+        let dir = -std::f64::consts::FRAC_PI_2 - flex;
+        ankle.push([0.4 * dir.cos(), 0.5 + 0.4 * dir.sin()]);
+    }
+    let trial = trial_from_points(&["hip", "knee", "ankle"], vec![hip, knee, ankle]);
+    let model = Model::from_toml(std::path::Path::new("leg.toml"), r#"chain = ["hip", "knee", "ankle"]"#).unwrap();
+    let kin = analyze(&trial, &model, &Options::default()).unwrap();
+    let j = &kin.joints[0];
+    let alpha_jump = j.alpha_rad.windows(2).map(|w| (w[1] - w[0]).abs()).fold(0.0, f64::max);
+    assert!(alpha_jump > 6.0, "α should wrap through ±180° here: {alpha_jump}");
+    for (i, f) in j.flexion_rad.iter().enumerate() {
+        let want = (-10.0 + i as f64).to_radians();
+        // Built from cos/sin of the angle: 1e-12 rad is far above their rounding.
+        assert!((f - want).abs() < 1e-12, "frame {i}: {f} vs {want}");
+    }
+    // The shank's absolute angle: −90° − flexion, continuous.
+    for (i, a) in kin.segments[1].angle_rad.iter().enumerate() {
+        let want = (-90.0 - (-10.0 + i as f64)).to_radians();
+        assert!((a - want).abs() < 1e-12, "frame {i}: {a} vs {want}");
+    }
+}
+
+#[test]
+fn segment_angle_is_unwrapped_counterclockwise_from_plus_x() {
+    // A segment spinning counterclockwise through two turns in 100 frames.
+    let n = 100;
+    let a: Vec<[f64; 2]> = vec![[0.0, 0.0]; n];
+    let b: Vec<[f64; 2]> = (0..n)
+        .map(|i| {
+            let t = 4.0 * std::f64::consts::PI * i as f64 / n as f64 + 0.1;
+            [t.cos(), t.sin()]
+        })
+        .collect();
+    let trial = trial_from_points(&["a", "b"], vec![a, b]);
+    let model = Model::from_toml(std::path::Path::new("m.toml"), r#"chain = ["a", "b"]"#).unwrap();
+    let kin = analyze(&trial, &model, &Options::default()).unwrap();
+    for (i, got) in kin.segments[0].angle_rad.iter().enumerate() {
+        let want = 4.0 * std::f64::consts::PI * i as f64 / n as f64 + 0.1;
+        // atan2 of cos/sin: a few ulps; 1e-12 rad is generous.
+        assert!((got - want).abs() < 1e-12, "frame {i}: {got} vs {want}");
+    }
+}
+
+/// A 3-D trial: a walker along −x (Z up) whose leg lies in the x,z plane, with sway in y.
+fn walker(up: Option<SignedAxis>) -> Trial {
+    let n = 100;
+    let mut hip = Vec::new();
+    let mut knee = Vec::new();
+    let mut ankle = Vec::new();
+    for i in 0..n {
+        let x = 2.0 - 0.03 * i as f64; // 3 m along −x
+        let y = 0.02 * (i as f64 * 0.3).sin();
+        let swing = 0.4 * (i as f64 * 0.2).sin();
+        hip.push([x, y, 0.9]);
+        knee.push([x + 0.45 * swing.sin(), y, 0.9 - 0.45 * swing.cos()]);
+        ankle.push([
+            x + 0.45 * swing.sin() + 0.4 * (swing * 0.5).sin(),
+            y,
+            0.9 - 0.45 * swing.cos() - 0.4 * (swing * 0.5).cos(),
+        ]);
+    }
+    let markers = ["hip", "knee", "ankle"]
+        .iter()
+        .zip([hip, knee, ankle])
+        .map(|(name, p)| Marker::from_raw(*name, *name, p))
+        .collect();
+    let mut t = Trial::new(3, 100.0, (1..=n as i64).collect(), 0.0, markers, LengthUnit::Metre).unwrap();
+    t.up_axis = up.map(|a| (a, "test".to_string()));
+    t
+}
+
+#[test]
+fn auto_plane_takes_up_from_the_file_and_right_from_the_walk() {
+    let trial = walker(Some(SignedAxis::Z));
+    let model = Model::from_toml(std::path::Path::new("leg.toml"), r#"chain = ["hip", "knee", "ankle"]"#).unwrap();
+    let kin = analyze(&trial, &model, &Options::default()).unwrap();
+    assert_eq!(kin.orientation.v, [0.0, 0.0, 1.0]);
+    assert_eq!(kin.orientation.h, [-1.0, 0.0, 0.0]);
+    assert!(kin.plane_rule.contains("travels 2.97 m along -x"), "{}", kin.plane_rule);
+    for s in &kin.segments {
+        let (mean, sd) = s.length_stats_m();
+        assert!(sd / mean < 1e-12, "{}: {mean} ± {sd}", s.name);
+    }
+    assert!(kin.warnings.is_empty(), "{:?}", kin.warnings);
+    // x,y on these Z-up data: the thigh's length is not constant, and a warning says so.
+    let xy = Options { plane: PlaneSpec::Axes { h: SignedAxis::X, v: SignedAxis::Y }, ..Options::default() };
+    let kin = analyze(&trial, &model, &xy).unwrap();
+    assert!(
+        kin.warnings.iter().any(|w| w.contains("segment hip_knee") && w.contains("wrong plane")),
+        "{:?}",
+        kin.warnings
+    );
 }
