@@ -25,6 +25,10 @@ pub struct AnalyzeSettings {
 pub struct ReleaseSettings {
     /// The release frame as numbered in the file.
     pub frame: Option<i64>,
+    /// Find the release from the finger's peak speed where no ball is tracked.
+    pub from_finger: bool,
+    /// The plane of a target the file names.
+    pub target_plane: kinanim_ball::TargetPlane,
     /// `options.release_index` is set per trial from `frame`.
     pub options: ReleaseOptions,
 }
@@ -43,6 +47,8 @@ pub struct Analysis {
     pub ball_m: Option<Vec<[f64; 2]>>,
     pub release_options: ReleaseOptions,
     pub release_warnings: Vec<String>,
+    /// The model's clinical rule per joint.
+    pub settings_clinical: Vec<kinanim_kinematics::Clinical>,
 }
 
 /// An input problem (exit code 2) with the file it concerns.
@@ -84,8 +90,11 @@ pub fn analyze_trial(path: &Path, mut trial: Trial, settings: &AnalyzeSettings) 
     }
     let report =
         clean(&mut trial, &cleaning).map_err(|source| InputError::Signal { path: path.to_path_buf(), source })?;
-    let kinematics = kinanim_kinematics::analyze(&trial, &settings.model, &settings.kinematics)
-        .map_err(|source| InputError::Kinematics { path: path.to_path_buf(), source })?;
+    let kin_err = |source| InputError::Kinematics { path: path.to_path_buf(), source };
+    if settings.model.is_ball() {
+        return analyze_ball(path, trial, report, settings);
+    }
+    let kinematics = kinanim_kinematics::analyze(&trial, &settings.model, &settings.kinematics).map_err(kin_err)?;
     let reconstruction = kinanim_kinematics::reconstruct(&kinematics);
     let ball_m: Option<Vec<[f64; 2]>> = ball.map(|b| {
         trial.markers[b]
@@ -94,23 +103,19 @@ pub fn analyze_trial(path: &Path, mut trial: Trial, settings: &AnalyzeSettings) 
             .map(|&p| kinanim_kinematics::plane::project_point(&kinematics.orientation, p))
             .collect()
     });
-    let wants_release = ball.is_some()
-        || settings.release.frame.is_some()
-        || settings.release.options.method.is_some()
-        || settings.model.name == "arm5";
+    // The target: as given, else as the file names it.
+    let target = settings.release.options.target.or_else(|| {
+        trial.target_m.map(|t| kinanim_ball::Target { x_m: t[0], y_m: t[1], plane: settings.release.target_plane })
+    });
+    // A trial is a throw only when the data hold a ball or the user says so.
+    let wants_release =
+        ball.is_some() || settings.release.frame.is_some() || settings.release.from_finger || target.is_some();
     let mut release = None;
+    let mut options = settings.release.options;
+    options.target = target;
     if wants_release {
-        let mut options = settings.release.options;
         if let Some(f) = settings.release.frame {
-            let index = trial.frame_numbers.iter().position(|&n| n == f).ok_or_else(|| InputError::Usage {
-                path: path.to_path_buf(),
-                message: format!(
-                    "--release-frame {f} is not a frame of this trial (frames {} to {})",
-                    trial.frame_numbers.first().copied().unwrap_or(0),
-                    trial.frame_numbers.last().copied().unwrap_or(0)
-                ),
-            })?;
-            options.release_index = Some(index);
+            options.release_index = Some(frame_index(path, &trial, f)?);
         }
         let finger = kinematics.points_m.last().map(Vec::as_slice).unwrap_or(&[]);
         let input = ReleaseInput { sample_rate_hz: trial.sample_rate_hz, ball: ball_m.as_deref(), finger };
@@ -129,8 +134,96 @@ pub fn analyze_trial(path: &Path, mut trial: Trial, settings: &AnalyzeSettings) 
         reconstruction,
         release,
         ball_m,
-        release_options: settings.release.options,
+        release_options: options,
         release_warnings,
+        settings_clinical: settings.model.clinical.clone(),
+    })
+}
+
+/// The `ball` model: one marker whose whole track is flight unless a release frame is given.
+fn analyze_ball(
+    path: &Path,
+    trial: Trial,
+    cleaning: CleaningReport,
+    settings: &AnalyzeSettings,
+) -> Result<Analysis, InputError> {
+    let kin_err = |source| InputError::Kinematics { path: path.to_path_buf(), source };
+    trial.check().map_err(|e| kin_err(e.into()))?;
+    let resolved = settings.model.resolve_side(&trial, None).map_err(|e| kin_err(e.into()))?;
+    let k = resolved.indices[0];
+    let (orientation, plane_rule) =
+        kinanim_kinematics::project_with_rule(&trial, &[k], &settings.kinematics).map_err(kin_err)?;
+    let ball: Vec<[f64; 2]> = trial.markers[k]
+        .positions_m
+        .iter()
+        .map(|&p| kinanim_kinematics::plane::project_point(&orientation, p))
+        .collect();
+    let first = ball.iter().position(|p| p[0].is_finite()).ok_or_else(|| InputError::Usage {
+        path: path.to_path_buf(),
+        message: format!("marker {:?} has no samples", trial.markers[k].name),
+    })?;
+    let mut options = settings.release.options;
+    options.target = settings.release.options.target.or_else(|| {
+        trial.target_m.map(|t| kinanim_ball::Target { x_m: t[0], y_m: t[1], plane: settings.release.target_plane })
+    });
+    options.release_index = Some(first);
+    if let Some(f) = settings.release.frame {
+        options.release_index = Some(frame_index(path, &trial, f)?);
+    }
+    // The whole track from the release on is flight.
+    options.fit_frames = ball.len();
+    let input = ReleaseInput { sample_rate_hz: trial.sample_rate_hz, ball: Some(&ball), finger: &ball };
+    let mut release =
+        analyze_release(&input, &options).map_err(|source| InputError::Release { path: path.to_path_buf(), source })?;
+    release.finger = None;
+    let mut release_warnings = release.warnings.clone();
+    if release.gravity.as_ref().is_some_and(|g| g.g_fit_m_per_s2 < 0.0) {
+        release_warnings.push("y points down (the flight curves upward, as in image coordinates): use --flip-y".into());
+    }
+    let name = trial.markers[k].name.clone();
+    let kinematics = kinanim_kinematics::Kinematics {
+        model: settings.model.name.clone(),
+        orientation,
+        plane_rule,
+        side: None,
+        labels: vec![trial.markers[k].label.clone()],
+        points_m: vec![ball.clone()],
+        segments: Vec::new(),
+        joints: Vec::new(),
+        root: kinanim_kinematics::RootSeries {
+            marker: name,
+            position_m: ball.clone(),
+            translation_m: ball.iter().map(|p| [p[0] - ball[first][0], p[1] - ball[first][1]]).collect(),
+            rotation_rad: vec![f64::NAN; ball.len()],
+        },
+        warnings: Vec::new(),
+    };
+    let reconstruction =
+        kinanim_kinematics::Reconstruction { lengths_m: Vec::new(), points_m: vec![ball.clone()], rms_m: vec![0.0] };
+    Ok(Analysis {
+        path: path.to_path_buf(),
+        trial,
+        cleaning,
+        cutoff: settings.cleaning.cutoff,
+        kinematics,
+        reconstruction,
+        release: Some(release),
+        ball_m: Some(ball),
+        release_options: options,
+        release_warnings,
+        settings_clinical: Vec::new(),
+    })
+}
+
+/// The index of the frame the file numbers `f`.
+fn frame_index(path: &Path, trial: &Trial, f: i64) -> Result<usize, InputError> {
+    trial.frame_numbers.iter().position(|&n| n == f).ok_or_else(|| InputError::Usage {
+        path: path.to_path_buf(),
+        message: format!(
+            "--release-frame {f} is not a frame of this trial (frames {} to {})",
+            trial.frame_numbers.first().copied().unwrap_or(0),
+            trial.frame_numbers.last().copied().unwrap_or(0)
+        ),
     })
 }
 
@@ -150,6 +243,10 @@ pub struct Report {
     pub source_unit: String,
     pub markers: Vec<String>,
     pub model: String,
+    /// The body side the chain was taken from (`left`, `right`), null for unsided labels.
+    pub side: Option<&'static str>,
+    /// The file labels of the chain's markers, root first.
+    pub chain_labels: Vec<String>,
     pub plane: PlaneJson,
     pub segments: Vec<SegmentJson>,
     pub joints: Vec<JointJson>,
@@ -216,6 +313,8 @@ pub struct ReleaseJson {
     /// How the frame was found: `ball`, `given` or `finger`.
     pub detection: &'static str,
     pub method: &'static str,
+    /// g fitted freely to the tracked flight after release (the gravity check), when there is one.
+    pub g_fit_m_per_s2: Option<f64>,
     #[serde(flatten)]
     pub chosen: EstimateJson,
     pub estimators: EstimatorsJson,
@@ -245,6 +344,11 @@ pub struct TargetJson {
 
 #[derive(Serialize)]
 pub struct PlaneJson {
+    /// The lab axes `H,V` of the picture's right and up (`x,z`, `-x,z` …), null when the plane
+    /// is not axis-aligned.
+    pub axes: Option<String>,
+    /// How the plane was chosen.
+    pub rule: String,
     /// The picture's right, in lab coordinates.
     pub h: [f64; 3],
     /// The picture's up.
@@ -260,13 +364,22 @@ pub struct SegmentJson {
     pub to: String,
     pub length_mean_m: Option<f64>,
     pub length_sd_m: Option<f64>,
+    /// Per frame: the direction of the segment vector (proximal → distal marker),
+    /// counterclockwise from the picture's right, unwrapped.
+    pub angle_deg: Vec<Option<f64>>,
 }
 
 #[derive(Serialize)]
 pub struct JointJson {
     pub name: String,
+    /// The clinical angle's zero: `straight` or `aligned`.
+    pub neutral: &'static str,
+    /// Its positive sense in the picture: `clockwise` or `counterclockwise`.
+    pub flexion_sense: &'static str,
     pub alpha_deg: Vec<Option<f64>>,
     pub theta_deg: Vec<Option<f64>>,
+    /// The clinical angle per frame: zero at the neutral posture, positive in flexion.
+    pub flexion_deg: Vec<Option<f64>>,
 }
 
 #[derive(Serialize)]
@@ -321,7 +434,7 @@ impl Analysis {
         }
     }
 
-    fn release_json(&self) -> Option<(ReleaseJson, OutcomeJson)> {
+    fn release_json(&self) -> Option<(ReleaseJson, Option<OutcomeJson>)> {
         let r = self.release.as_ref()?;
         let filtered = self.cutoff != Cutoff::None;
         let gravity = if self.release_options.gravity == Gravity::Free { "free" } else { "fixed" };
@@ -330,6 +443,7 @@ impl Analysis {
             time_s: self.trial.time_s(r.index),
             detection: r.detection.name(),
             method: r.method.name(),
+            g_fit_m_per_s2: r.gravity.as_ref().map(|g| g.g_fit_m_per_s2),
             chosen: EstimateJson::new(&r.state),
             estimators: EstimatorsJson {
                 paper: r.paper.map(|(s, marker)| EstimateJson::new(&s).with("marker", marker)),
@@ -345,8 +459,7 @@ impl Analysis {
                     .map(|s| EstimateJson::new(&s).with("positions", if filtered { "filtered" } else { "raw" })),
             },
         };
-        let t = &self.release_options.target;
-        let outcome = OutcomeJson {
+        let outcome = self.release_options.target.map(|t| OutcomeJson {
             miss_m: r.outcome.map(|o| o.miss_m),
             flight_time_s: r.outcome.map(|o| o.flight_time_s),
             g_fit_m_per_s2: r.gravity.as_ref().map(|g| g.g_fit_m_per_s2),
@@ -358,7 +471,7 @@ impl Analysis {
                     kinanim_ball::TargetPlane::Horizontal => "horizontal",
                 },
             },
-        };
+        });
         Some((release, outcome))
     }
 
@@ -366,12 +479,16 @@ impl Analysis {
         let k = &self.kinematics;
         let o = &k.orientation;
         let (release, outcome) = match self.release_json() {
-            Some((r, o)) => (Some(r), Some(o)),
+            Some((r, o)) => (Some(r), o),
             None => (None, None),
         };
         let mut rms = serde_json::Map::new();
         for (i, e) in self.reconstruction.rms_m.iter().enumerate() {
-            let name = k.segments.get(i).map(|s| s.from.clone()).unwrap_or_else(|| k.segments[i - 1].to.clone());
+            let name = match (k.segments.get(i), i.checked_sub(1).and_then(|p| k.segments.get(p))) {
+                (Some(s), _) => s.from.clone(),
+                (None, Some(s)) => s.to.clone(),
+                (None, None) => k.root.marker.clone(),
+            };
             rms.insert(name, opt(*e).map_or(serde_json::Value::Null, serde_json::Value::from));
         }
         Report {
@@ -381,7 +498,16 @@ impl Analysis {
             source_unit: self.trial.source_unit.symbol().to_string(),
             markers: self.trial.markers.iter().map(|m| m.name.clone()).collect(),
             model: k.model.clone(),
-            plane: PlaneJson { h: o.h, v: o.v, normal: o.normal, flip_x: o.flip_x },
+            side: k.side.map(|s| s.name()),
+            chain_labels: k.labels.clone(),
+            plane: PlaneJson {
+                axes: kinanim_kinematics::plane::axes_name(o),
+                rule: k.plane_rule.clone(),
+                h: o.h,
+                v: o.v,
+                normal: o.normal,
+                flip_x: o.flip_x,
+            },
             segments: k
                 .segments
                 .iter()
@@ -393,16 +519,27 @@ impl Analysis {
                         to: s.to.clone(),
                         length_mean_m: opt(mean),
                         length_sd_m: opt(sd),
+                        angle_deg: s.angle_rad.iter().map(|a| deg(*a)).collect(),
                     }
                 })
                 .collect(),
             joints: k
                 .joints
                 .iter()
-                .map(|j| JointJson {
+                .zip(&self.settings_clinical)
+                .map(|(j, c)| JointJson {
                     name: j.name.clone(),
+                    neutral: match c.neutral {
+                        kinanim_kinematics::Neutral::Straight => "straight",
+                        kinanim_kinematics::Neutral::Aligned => "aligned",
+                    },
+                    flexion_sense: match c.flexion {
+                        kinanim_kinematics::Turn::Clockwise => "clockwise",
+                        kinanim_kinematics::Turn::Counterclockwise => "counterclockwise",
+                    },
                     alpha_deg: j.alpha_rad.iter().map(|a| deg(*a)).collect(),
                     theta_deg: j.theta_rad.iter().map(|a| deg(*a)).collect(),
+                    flexion_deg: j.flexion_rad.iter().map(|a| deg(*a)).collect(),
                 })
                 .collect(),
             root: RootJson {
@@ -426,6 +563,12 @@ impl Analysis {
     /// The animation character of this trial: skeleton, motion, the ball's path, the markers.
     pub fn character(&self) -> Result<kinanim_export::Character, InputError> {
         let k = &self.kinematics;
+        if k.segments.is_empty() {
+            return Err(InputError::Usage {
+                path: self.path.clone(),
+                message: format!("model {:?} has no segments: nothing to animate (analyze it instead)", k.model),
+            });
+        }
         let (skeleton, motion) = kinanim_export::from_kinematics(k, self.trial.sample_rate_hz)
             .map_err(|e| InputError::Usage { path: self.path.clone(), message: e.to_string() })?;
         let finger = k.points_m.last().map(Vec::as_slice).unwrap_or(&[]);
@@ -436,7 +579,7 @@ impl Analysis {
                 r.index,
                 &r.state,
                 self.trial.sample_rate_hz,
-                &self.release_options.target,
+                self.release_options.target.as_ref(),
             )
         });
         let markers_m = kinanim_export::chain_markers(k, &skeleton);
@@ -451,22 +594,30 @@ impl Analysis {
         })
     }
 
-    /// Per-frame angles as CSV: `frame,time_s,<joint>_alpha_deg,<joint>_theta_deg,…,root_rotation_deg`.
+    /// Per-frame angles as CSV, after a `# kinanim angles` line:
+    /// `frame,time_s,<joint>_alpha_deg,<joint>_theta_deg,<joint>_flexion_deg,…,<segment>_angle_deg,…,root_dx_m,root_dy_m,root_rotation_deg`.
     pub fn angles_csv(&self) -> String {
         let k = &self.kinematics;
-        let mut s = String::from("frame,time_s");
+        let mut s = String::from("# kinanim angles\nframe,time_s");
         for j in &k.joints {
-            s.push_str(&format!(",{0}_alpha_deg,{0}_theta_deg", j.name));
+            s.push_str(&format!(",{0}_alpha_deg,{0}_theta_deg,{0}_flexion_deg", j.name));
+        }
+        for g in &k.segments {
+            s.push_str(&format!(",{}_angle_deg", g.name));
         }
         s.push_str(",root_dx_m,root_dy_m,root_rotation_deg\n");
         for i in 0..self.trial.n_frames() {
             s.push_str(&format!("{},{}", self.trial.frame_numbers[i], kinanim_io::fmt_f64(self.trial.time_s(i))));
             for j in &k.joints {
                 s.push_str(&format!(
-                    ",{},{}",
+                    ",{},{},{}",
                     kinanim_io::fmt_f64(j.alpha_rad[i].to_degrees()),
-                    kinanim_io::fmt_f64(j.theta_rad[i].to_degrees())
+                    kinanim_io::fmt_f64(j.theta_rad[i].to_degrees()),
+                    kinanim_io::fmt_f64(j.flexion_rad[i].to_degrees())
                 ));
+            }
+            for g in &k.segments {
+                s.push_str(&format!(",{}", kinanim_io::fmt_f64(g.angle_rad[i].to_degrees())));
             }
             let t = k.root.translation_m[i];
             s.push_str(&format!(
@@ -480,7 +631,25 @@ impl Analysis {
     }
 }
 
+/// The target of a set of trials: the first one's that has one.
+pub fn session_target(analyses: &[Analysis]) -> Option<kinanim_ball::Target> {
+    analyses.iter().find_map(|a| a.release_options.target)
+}
+
 impl Analysis {
+    /// The picture's axes in the lab, in words: `right = -x, up = +z, seen from +y`.
+    pub fn plane_words(&self) -> String {
+        let o = &self.kinematics.orientation;
+        let axis = |u: [f64; 3]| -> String {
+            match (0..3).find(|&a| u[a].abs() == 1.0) {
+                Some(a) => format!("{}{}", if u[a] < 0.0 { "-" } else { "+" }, ["x", "y", "z"][a]),
+                None => format!("({:.3}, {:.3}, {:.3})", u[0], u[1], u[2]),
+            }
+        };
+        let h = if o.flip_x { o.h.map(|c| -c) } else { o.h };
+        format!("right = {}, up = {}, seen from {}", axis(h), axis(o.v), axis(o.normal))
+    }
+
     /// What pictures need of this trial; `block` is its practice block (1-based).
     pub fn view(&self, block: usize) -> Result<kinanim_render::TrialView, InputError> {
         let k = &self.kinematics;
@@ -490,10 +659,13 @@ impl Analysis {
             sample_rate_hz: self.trial.sample_rate_hz,
             joint_names: k.joints.iter().map(|j| j.name.clone()).collect(),
             theta_deg: k.joints.iter().map(|j| j.theta_rad.iter().map(|v| v.to_degrees()).collect()).collect(),
+            alpha_deg: k.joints.iter().map(|j| j.alpha_rad.iter().map(|v| v.to_degrees()).collect()).collect(),
+            flexion_deg: k.joints.iter().map(|j| j.flexion_rad.iter().map(|v| v.to_degrees()).collect()).collect(),
             segment_names: k.segments.iter().map(|s| s.name.clone()).collect(),
             segment_lengths_m: k.segments.iter().map(|s| s.lengths_m.clone()).collect(),
             release: self.release.as_ref().map(|r| kinanim_render::ReleaseView {
                 index: r.index,
+                frame: self.trial.frame_numbers[r.index],
                 speed_m_per_s: r.state.speed_m_per_s(),
                 angle_deg: r.state.angle_rad().to_degrees(),
                 height_m: r.state.position_m[1],

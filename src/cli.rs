@@ -38,6 +38,9 @@ pub enum Command {
     Report(ReportArgs),
     /// Coordination of release variables across throws, per practice block: ICRV, TNC, UCM.
     Coord(CoordArgs),
+    /// What a file holds: markers, frames, rate, units, the plane, analog channels, and what each
+    /// built-in model would match.
+    Info(InfoArgs),
     /// Convert a trial between formats (by extension: .csv .txt .trc .c3d in; .csv .trc .c3d out).
     Convert(ConvertArgs),
     /// Write a synthetic practice session of underhand throws, with ground truth.
@@ -127,18 +130,29 @@ pub struct ExportArgs {
 /// The analysis options shared by `analyze` and `export`.
 #[derive(Args, Debug)]
 pub struct AnalysisArgs {
-    /// Marker model: `arm5` (hip → shoulder → elbow → wrist → finger) or a TOML model file.
-    #[arg(long, default_value = "arm5", value_name = "arm5|PATH")]
+    /// Marker model: `arm5` (hip → shoulder → elbow → wrist → finger), `ball` (one marker: the
+    /// one named ball, or the file's only marker; its track is the flight) or a TOML model file.
+    #[arg(long, default_value = "arm5", value_name = "arm5|ball|PATH")]
     pub model: String,
     #[command(flatten)]
     pub read: ReadArgs,
     /// Negate the horizontal: for data filmed from the thrower's left (target to the image's left).
     #[arg(long)]
     pub flip_x: bool,
-    /// Plane of 3-D data: two lab axes `H,V` for the picture's right and up (`x,y`, `x,z`,
-    /// `-y,z` …), or `fit` for the least-squares plane of the chain's markers.
-    #[arg(long, default_value = "x,y", value_parser = parse_plane, value_name = "H,V|fit")]
+    /// Negate the vertical: for image coordinates, whose y points down.
+    #[arg(long)]
+    pub flip_y: bool,
+    /// Plane of the picture: `auto` (up as the file says — C3D POINT:Y_SCREEN or Z, TRC Y, a
+    /// CSV's `# up=` — and right along the root's travel, or the chain's widest horizontal
+    /// motion for a movement in place; planar data as they are), two lab axes `H,V` for the
+    /// picture's right and up (`x,z`, `-y,z`, and on planar data `x,y` or `-x,y`), or `fit`
+    /// for the least-squares plane of the chain's markers.
+    #[arg(long, default_value = "auto", value_parser = parse_plane, value_name = "auto|H,V|fit", allow_hyphen_values = true)]
     pub plane: PlaneSpec,
+    /// The body side to take the chain from when the file has both (labels with L/R, left/right
+    /// prefixes or suffixes).
+    #[arg(long, value_parser = parse_side, value_name = "left|right")]
+    pub side: Option<kinanim_kinematics::Side>,
     #[command(flatten)]
     pub clean: CleanArgs,
     #[command(flatten)]
@@ -150,7 +164,7 @@ impl AnalysisArgs {
         Ok(AnalyzeSettings {
             read: self.read.options()?,
             model: Model::load(&self.model)?,
-            kinematics: Options { plane: self.plane, flip_x: self.flip_x },
+            kinematics: Options { plane: self.plane, flip_x: self.flip_x, side: self.side, flip_y: self.flip_y },
             cleaning: self.clean.cleaning(),
             release: self.release.settings(),
         })
@@ -178,8 +192,11 @@ pub struct CleanArgs {
 #[derive(Args, Debug, Clone)]
 pub struct ReleaseArgs {
     /// The release frame (the last frame with the ball in hand), as numbered in the file.
-    #[arg(long, value_name = "N")]
+    #[arg(long, value_name = "N", allow_hyphen_values = true)]
     pub release_frame: Option<i64>,
+    /// Find the release without a tracked ball: `finger`, the frame of the finger's peak speed.
+    #[arg(long, value_parser = parse_release_from, value_name = "finger")]
+    pub release_from: Option<ReleaseFrom>,
     /// Release estimator: `paper` (eqs. 4–5, corrected), `fit` (least-squares projectile through
     /// the ball) or `finger` (the finger's velocity). Default: fit with a tracked ball, else finger.
     #[arg(long, value_name = "paper|fit|finger")]
@@ -190,9 +207,11 @@ pub struct ReleaseArgs {
     /// Gravity in the fit: fixed at 9.81 m/s² or free.
     #[arg(long, default_value = "fixed", value_parser = parse_gravity, value_name = "fixed|free")]
     pub gravity: Gravity,
-    /// The target's centre `X,Y` in metres (lab frame).
-    #[arg(long, default_value = "5,1", value_parser = parse_xy, value_name = "X,Y")]
-    pub target: [f64; 2],
+    /// The target's centre `X,Y` in metres (lab frame): the outcome (miss) is measured there.
+    /// Default: the target the file names (the built-in session's CSVs say `# target_m=5,1`),
+    /// else none. Giving one makes the trial a throw (a release is searched for).
+    #[arg(long, value_parser = parse_xy, value_name = "X,Y", allow_hyphen_values = true)]
+    pub target: Option<[f64; 2]>,
     /// `vertical` (a wall at x = X; vertical miss) or `horizontal` (a floor at y = Y; horizontal miss).
     #[arg(long, default_value = "vertical", value_name = "vertical|horizontal")]
     pub target_plane: TargetPlane,
@@ -214,14 +233,29 @@ impl ReleaseArgs {
     fn settings(&self) -> ReleaseSettings {
         ReleaseSettings {
             frame: self.release_frame,
+            from_finger: self.release_from == Some(ReleaseFrom::Finger),
+            target_plane: self.target_plane,
             options: ReleaseOptions {
                 method: self.release_method,
                 release_index: None,
                 fit_frames: self.fit_frames,
                 gravity: self.gravity,
-                target: Target { x_m: self.target[0], y_m: self.target[1], plane: self.target_plane },
+                target: self.target.map(|t| Target { x_m: t[0], y_m: t[1], plane: self.target_plane }),
             },
         }
+    }
+}
+
+/// Where a release is found when the trial tracks no ball.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum ReleaseFrom {
+    Finger,
+}
+
+fn parse_release_from(s: &str) -> Result<ReleaseFrom, String> {
+    match s.to_ascii_lowercase().as_str() {
+        "finger" => Ok(ReleaseFrom::Finger),
+        _ => Err(format!("{s:?}: expected finger")),
     }
 }
 
@@ -303,6 +337,9 @@ pub struct ReportArgs {
     /// Permutations for the coordination section's ICRV.
     #[arg(long, default_value_t = 1000, value_name = "K")]
     pub permutations: usize,
+    /// The page's title and heading.
+    #[arg(long, value_name = "TEXT")]
+    pub title: Option<String>,
     #[command(flatten)]
     pub analysis: AnalysisArgs,
 }
@@ -345,6 +382,18 @@ pub struct CoordArgs {
 }
 
 #[derive(Args, Debug)]
+pub struct InfoArgs {
+    /// Trial files (.csv .txt .trc .c3d).
+    #[arg(required = true, value_name = "FILE")]
+    pub inputs: Vec<PathBuf>,
+    #[command(flatten)]
+    pub read: ReadArgs,
+    /// Print JSON (one object, or an array for several files).
+    #[arg(long)]
+    pub json: bool,
+}
+
+#[derive(Args, Debug)]
 pub struct ConvertArgs {
     /// Input trial (.csv .txt .trc .c3d).
     pub input: PathBuf,
@@ -384,6 +433,14 @@ fn parse_unit(s: &str) -> Result<LengthUnit, String> {
     LengthUnit::parse(s).ok_or_else(|| format!("unknown unit {s:?}; expected mm, cm or m"))
 }
 
+fn parse_side(s: &str) -> Result<kinanim_kinematics::Side, String> {
+    match s.to_ascii_lowercase().as_str() {
+        "left" | "l" => Ok(kinanim_kinematics::Side::Left),
+        "right" | "r" => Ok(kinanim_kinematics::Side::Right),
+        _ => Err(format!("{s:?}: expected left or right")),
+    }
+}
+
 fn parse_plane(s: &str) -> Result<PlaneSpec, String> {
     s.parse::<PlaneSpec>().map_err(|e| e.to_string())
 }
@@ -420,6 +477,7 @@ pub fn run(cli: Cli) -> Result<()> {
         Command::Render(r) => render(r),
         Command::Report(r) => report(r),
         Command::Convert(c) => convert(c),
+        Command::Info(i) => info(i),
         Command::Synth(s) => synth(s),
         Command::Demo(d) => demo(d),
     }
@@ -505,27 +563,43 @@ fn print_summary(a: &Analysis) {
         k.model,
         a.trial.markers.len()
     );
+    let side = k.side.map(|s| format!(" ({} side)", s.name())).unwrap_or_default();
+    println!("  chain{side}: {}", k.labels.join(" → "));
+    let axes = kinanim_kinematics::plane::axes_name(&k.orientation);
+    println!("  plane {}: {}", axes.as_deref().unwrap_or("oblique"), k.plane_rule);
     for s in &k.segments {
         let (mean, sd) = s.length_stats_m();
-        println!("  segment {:<10} {:>8.4} m  (SD {:.4} m)", s.name, mean, sd);
+        if mean.is_finite() {
+            println!("  segment {:<10} {:>8.4} m  (SD {:.4} m)", s.name, mean, sd);
+        } else {
+            println!("  segment {:<10}  no frame has both markers", s.name);
+        }
     }
+    let range = |v: &[f64]| {
+        v.iter().filter(|t| t.is_finite()).fold(None, |acc: Option<(f64, f64)>, &t| match acc {
+            None => Some((t, t)),
+            Some((lo, hi)) => Some((lo.min(t), hi.max(t))),
+        })
+    };
     for j in &k.joints {
-        let (lo, hi) = j
-            .theta_rad
-            .iter()
-            .filter(|t| t.is_finite())
-            .fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), &t| (lo.min(t), hi.max(t)));
         let missing = j.alpha_rad.iter().filter(|a| a.is_nan()).count();
-        println!(
-            "  joint   {:<10} θ from {:>8.2}° to {:>8.2}°  ({} frames missing)",
-            j.name,
-            lo.to_degrees(),
-            hi.to_degrees(),
-            missing
-        );
+        match (range(&j.flexion_rad), range(&j.theta_rad)) {
+            (Some((flo, fhi)), Some((lo, hi))) => println!(
+                "  joint   {:<10} flexion {:>7.2}° to {:>7.2}°, θ {:>8.2}° to {:>8.2}°  ({} frames missing)",
+                j.name,
+                flo.to_degrees(),
+                fhi.to_degrees(),
+                lo.to_degrees(),
+                hi.to_degrees(),
+                missing
+            ),
+            _ => println!("  joint   {:<10} no frame has the angle", j.name),
+        }
     }
-    let worst = a.reconstruction.rms_m.iter().copied().filter(|e| e.is_finite()).fold(0.0, f64::max);
-    println!("  reconstruction with mean segment lengths: worst marker RMS {:.4} mm", worst * 1e3);
+    if !k.segments.is_empty() {
+        let worst = a.reconstruction.rms_m.iter().copied().filter(|e| e.is_finite()).fold(0.0, f64::max);
+        println!("  reconstruction with mean segment lengths: worst marker RMS {:.4} mm", worst * 1e3);
+    }
     let cut: Vec<f64> = a.cleaning.cutoffs.iter().flat_map(|c| c.cutoff_hz.iter().flatten().copied()).collect();
     if let Some(conv) = a.cleaning.convention {
         let (lo, hi) = cut.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |(l, h), &c| (l.min(c), h.max(c)));
@@ -554,7 +628,7 @@ fn print_summary(a: &Analysis) {
     }
 }
 
-fn glb_options(layout: LayoutArg, markers: bool, target: Target) -> kinanim_export::gltf::GlbOptions {
+fn glb_options(layout: LayoutArg, markers: bool, target: Option<Target>) -> kinanim_export::gltf::GlbOptions {
     kinanim_export::gltf::GlbOptions {
         layout: match layout {
             LayoutArg::Clips => kinanim_export::gltf::Layout::Clips,
@@ -562,7 +636,7 @@ fn glb_options(layout: LayoutArg, markers: bool, target: Target) -> kinanim_expo
             LayoutArg::SideBySide => kinanim_export::gltf::Layout::SideBySide,
         },
         markers,
-        target: Some(target),
+        target,
         ..kinanim_export::gltf::GlbOptions::default()
     }
 }
@@ -597,7 +671,7 @@ fn export(args: ExportArgs) -> Result<()> {
     match args.format {
         ExportFormat::Glb => {
             let characters: Vec<_> = analyses.iter().map(|a| a.character()).collect::<Result<_, _>>()?;
-            let target = settings.release.options.target;
+            let target = crate::analysis::session_target(analyses);
             let bytes = kinanim_export::gltf::to_glb(&characters, &glb_options(args.layout, args.markers, target))?;
             let stem = if analyses.len() == 1 { stem(&analyses[0].path) } else { "kinanim".to_string() };
             outputs.push((named(&stem, "glb"), bytes));
@@ -792,7 +866,7 @@ fn render(args: RenderArgs) -> Result<()> {
     }
     let batch = analyze_batch(&args.inputs, &settings)?;
     let analyses = &batch.analyses;
-    let session = crate::pictures::session_view(analyses, args.block, settings.release.options.target)?;
+    let session = crate::pictures::session_view(analyses, args.block)?;
     let opts = render_options(args.size, args.layout, args.color_by);
     let written = crate::pictures::render_to(&session, &opts, &target)?;
     match written.as_slice() {
@@ -806,15 +880,18 @@ fn report(args: ReportArgs) -> Result<()> {
     let settings = args.analysis.settings()?;
     let batch = analyze_batch(&args.inputs, &settings)?;
     let analyses = &batch.analyses;
-    let session = crate::pictures::session_view(analyses, args.block, settings.release.options.target)?;
+    let session = crate::pictures::session_view(analyses, args.block)?;
     let mut options = kinanim_render::report::ReportOptions::default();
-    // The coordination section, when the trials allow it (a release each, blocks of ≥ 3).
-    if args.block >= 3 {
+    if let Some(title) = &args.title {
+        options.title = title.clone();
+    }
+    // The coordination section, when the trials allow it (a target, a release each, blocks of ≥ 3).
+    if let (true, Some(target)) = (args.block >= 3, session.target) {
         if let Ok(rows) = crate::coord::session_rows(analyses, args.block) {
             let coord_options = kinanim_coord::CoordOptions {
                 per_block: args.block,
                 permutations: args.permutations,
-                target: settings.release.options.target,
+                target,
                 ..kinanim_coord::CoordOptions::default()
             };
             match crate::coord::coordinate(&rows, &coord_options) {
@@ -843,11 +920,17 @@ fn coord(args: CoordArgs) -> Result<()> {
     let batch = analyze_batch(&args.inputs, &settings)?;
     let analyses = &batch.analyses;
     let rows = crate::coord::session_rows(analyses, args.block)?;
+    let Some(target) = crate::analysis::session_target(analyses) else {
+        anyhow::bail!(InputError::Usage {
+            path: "--target".into(),
+            message: "coordination needs a target to measure the miss at: give --target X,Y (the built-in session's files name theirs)".into()
+        });
+    };
     let options = kinanim_coord::CoordOptions {
         per_block: args.block,
         permutations: args.permutations,
         seed: args.seed,
-        target: settings.release.options.target,
+        target,
         standardize: !args.raw_units,
     };
     let blocks = crate::coord::coordinate(&rows, &options)?;
@@ -883,6 +966,147 @@ fn coord(args: CoordArgs) -> Result<()> {
         }
     }
     batch.finish()
+}
+
+#[derive(serde::Serialize)]
+struct InfoMarker {
+    name: String,
+    label: String,
+    present: usize,
+}
+
+#[derive(serde::Serialize)]
+struct InfoPlane {
+    axes: Option<String>,
+    rule: String,
+    up: Option<String>,
+}
+
+#[derive(serde::Serialize)]
+struct InfoJson {
+    file: String,
+    frames: usize,
+    first_frame: Option<i64>,
+    sample_rate_hz: f64,
+    dims: usize,
+    units: &'static str,
+    markers: Vec<InfoMarker>,
+    plane: InfoPlane,
+    analog_channels: Vec<String>,
+    analog_rate_hz: Option<f64>,
+    target_m: Option<[f64; 2]>,
+    /// Per built-in model: the file labels it would use, root first, or null.
+    models: std::collections::BTreeMap<String, Option<Vec<String>>>,
+    /// Why a model does not match, per model that does not.
+    model_errors: std::collections::BTreeMap<String, String>,
+    warnings: Vec<String>,
+}
+
+fn info_of(path: &Path, read: &ReadOptions) -> Result<InfoJson> {
+    let trial = kinanim_io::read_trial(path, read)?;
+    let mut models = std::collections::BTreeMap::new();
+    let mut model_errors = std::collections::BTreeMap::new();
+    let mut plane_chain: Option<Vec<usize>> = None;
+    for m in [Model::arm5(), Model::ball()] {
+        match m.resolve_side(&trial, None) {
+            Ok(r) => {
+                let labels = r.indices.iter().map(|&k| trial.markers[k].label.clone()).collect();
+                if m.name == "arm5" {
+                    plane_chain = Some(r.indices.clone());
+                }
+                models.insert(m.name.clone(), Some(labels));
+            }
+            Err(e) => {
+                models.insert(m.name.clone(), None);
+                model_errors.insert(m.name.clone(), e.to_string());
+            }
+        }
+    }
+    // Without a model's chain: the marker with the most samples, alone.
+    let most = (0..trial.markers.len()).max_by_key(|&k| trial.markers[k].present_count());
+    let chain = plane_chain.unwrap_or_else(|| most.into_iter().collect());
+    let (axes, rule) = if chain.is_empty() {
+        (None, "no markers".to_string())
+    } else {
+        match kinanim_kinematics::project_with_rule(&trial, &chain, &Options::default()) {
+            Ok((o, rule)) => (kinanim_kinematics::plane::axes_name(&o), rule),
+            Err(e) => (None, e.to_string()),
+        }
+    };
+    Ok(InfoJson {
+        file: path.display().to_string(),
+        frames: trial.n_frames(),
+        first_frame: trial.frame_numbers.first().copied(),
+        sample_rate_hz: trial.sample_rate_hz,
+        dims: trial.dims,
+        units: trial.source_unit.symbol(),
+        markers: trial
+            .markers
+            .iter()
+            .map(|m| InfoMarker { name: m.name.clone(), label: m.label.clone(), present: m.present_count() })
+            .collect(),
+        plane: InfoPlane { axes, rule, up: trial.up_axis.as_ref().map(|(a, said)| format!("{a} ({said})")) },
+        analog_channels: trial.analog.as_ref().map(|a| a.labels.clone()).unwrap_or_default(),
+        analog_rate_hz: trial.analog.as_ref().map(|a| a.sample_rate_hz),
+        target_m: trial.target_m,
+        models,
+        model_errors,
+        warnings: trial.warnings.clone(),
+    })
+}
+
+fn info(args: InfoArgs) -> Result<()> {
+    let read = args.read.options()?;
+    let infos: Vec<InfoJson> = args.inputs.iter().map(|p| info_of(p, &read)).collect::<Result<_>>()?;
+    if args.json {
+        let text = if infos.len() == 1 {
+            serde_json::to_string_pretty(&infos[0])?
+        } else {
+            serde_json::to_string_pretty(&infos)?
+        };
+        println!("{text}");
+        return Ok(());
+    }
+    for i in &infos {
+        println!(
+            "{}: {} frames at {} Hz ({}-D, {}), {} markers",
+            i.file,
+            i.frames,
+            i.sample_rate_hz,
+            i.dims,
+            i.units,
+            i.markers.len()
+        );
+        println!("  plane {}: {}", i.plane.axes.as_deref().unwrap_or("oblique"), i.plane.rule);
+        for (k, m) in i.markers.iter().enumerate() {
+            let label = if m.label == m.name { String::new() } else { format!("  (label {:?})", m.label) };
+            println!("  {:>4}  {:<24} {:>7} of {} frames{label}", k + 1, format!("{:?}", m.name), m.present, i.frames);
+        }
+        if !i.analog_channels.is_empty() {
+            println!(
+                "  analog: {} channels at {} Hz: {}",
+                i.analog_channels.len(),
+                i.analog_rate_hz.unwrap_or(f64::NAN),
+                i.analog_channels.iter().map(|l| format!("{l:?}")).collect::<Vec<_>>().join(", ")
+            );
+        }
+        if let Some([x, y]) = i.target_m {
+            println!("  target: x {x} m, y {y} m (named by the file)");
+        }
+        for (name, labels) in &i.models {
+            match labels {
+                Some(l) => println!("  model {name}: {}", l.join(" → ")),
+                None => println!(
+                    "  model {name}: no match ({})",
+                    i.model_errors.get(name).map(String::as_str).unwrap_or("")
+                ),
+            }
+        }
+        for w in &i.warnings {
+            println!("  note: {w}");
+        }
+    }
+    Ok(())
 }
 
 fn convert(args: ConvertArgs) -> Result<()> {
@@ -1052,12 +1276,13 @@ fn demo(args: DemoArgs) -> Result<()> {
     let coord_options = kinanim_coord::CoordOptions::default();
     let blocks = crate::coord::coordinate(&rows, &coord_options)?;
     // Pictures: early (first block) against late (last block) throws, plots, the report.
-    let session = crate::pictures::session_view(&analyses, 30, Target::default())?;
+    let session = crate::pictures::session_view(&analyses, 30)?;
     let n_trials = session.trials.len();
     let pick: Vec<usize> = (0..n_trials.min(10)).chain(n_trials.saturating_sub(10).max(10)..n_trials).collect();
     let early_late_view = kinanim_render::SessionView {
         trials: pick.iter().map(|&k| session.trials[k].clone()).collect(),
         target: session.target,
+        plane: session.plane.clone(),
     };
     let gif_path = args.out.join("early_late.gif");
     let render_opts = render_options((640, 360), RenderLayoutArg::Overlay, ColorByArg::Block);
@@ -1076,7 +1301,8 @@ fn demo(args: DemoArgs) -> Result<()> {
     write_json(&args.out.join("coord.json"), &crate::coord::coord_json(&rows, &blocks, &coord_options))?;
     kinanim_io::write_atomic(&args.out.join("summary.csv"), summary.as_bytes())?;
     let glb_path = args.out.join("early_late.glb");
-    let glb = kinanim_export::gltf::to_glb(&early_late, &glb_options(LayoutArg::Overlay, false, Target::default()))?;
+    let glb =
+        kinanim_export::gltf::to_glb(&early_late, &glb_options(LayoutArg::Overlay, false, Some(Target::default())))?;
     kinanim_io::write_atomic(&glb_path, &glb)?;
     let n = throws.len() as f64;
     let truth_lengths = throws[0].truth.segment_lengths_m;

@@ -22,14 +22,12 @@ pub fn progress(len: u64, what: &str) -> ProgressBar {
 }
 
 /// The session view of analysed trials, trial k in block `k / per_block + 1`.
-pub fn session_view(
-    analyses: &[Analysis],
-    per_block: usize,
-    target: kinanim_ball::Target,
-) -> Result<SessionView, InputError> {
+pub fn session_view(analyses: &[Analysis], per_block: usize) -> Result<SessionView, InputError> {
     let trials =
         analyses.iter().enumerate().map(|(k, a)| a.view(k / per_block.max(1) + 1)).collect::<Result<Vec<_>, _>>()?;
-    Ok(SessionView { trials, target })
+    let target = crate::analysis::session_target(analyses);
+    let plane = analyses.first().map(|a| a.plane_words()).unwrap_or_default();
+    Ok(SessionView { trials, target, plane })
 }
 
 /// Where `kinanim render` writes: a .gif or .mp4 file, or a folder of PNG frames.

@@ -70,7 +70,8 @@ pub struct ReleaseOptions {
     /// K: the fit uses frames R..=R+K.
     pub fit_frames: usize,
     pub gravity: Gravity,
-    pub target: Target,
+    /// The target the outcome is measured at; no outcome without one.
+    pub target: Option<Target>,
 }
 
 impl Default for ReleaseOptions {
@@ -80,7 +81,7 @@ impl Default for ReleaseOptions {
             release_index: None,
             fit_frames: 10,
             gravity: Gravity::Fixed(G_M_PER_S2),
-            target: Target::default(),
+            target: None,
         }
     }
 }
@@ -173,10 +174,13 @@ pub fn analyze_release(input: &ReleaseInput, options: &ReleaseOptions) -> Result
         }
         Method::Finger => finger.ok_or_else(|| missing("the finger is missing at R or around it"))?,
     };
-    let outcome = outcome(&state, &options.target, G_M_PER_S2);
-    if outcome.is_none() {
-        warnings.push("the release state never reaches the target's plane".into());
-    }
+    let outcome = options.target.as_ref().and_then(|target| {
+        let o = outcome(&state, target, G_M_PER_S2);
+        if o.is_none() {
+            warnings.push("the release state never reaches the target's plane".into());
+        }
+        o
+    });
     let gravity = input.ball.and_then(|ball| gravity_check(ball, index, fs));
     if let Some(w) = gravity.as_ref().and_then(|g| g.warning.clone()) {
         warnings.push(w);

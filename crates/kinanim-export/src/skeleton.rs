@@ -147,17 +147,18 @@ impl Skeleton {
 
 /// The ball's path for an animation: at the finger up to and including the release frame; then
 /// the tracked ball where it is tracked, else the projectile from the release state (g =
-/// 9.81 m/s²) up to the target's plane, where it stays.
+/// 9.81 m/s²) up to the target's plane (without a target, the floor y = 0), where it stays.
 pub fn ball_track(
     finger_m: &[[f64; 2]],
     tracked_m: Option<&[[f64; 2]]>,
     release_index: usize,
     release: &kinanim_ball::ReleaseState,
     sample_rate_hz: f64,
-    target: &kinanim_ball::Target,
+    target: Option<&kinanim_ball::Target>,
 ) -> Vec<[f64; 3]> {
     let finger = hold_points(finger_m);
-    let crossing = kinanim_ball::outcome(release, target, kinanim_ball::G_M_PER_S2);
+    let floor = kinanim_ball::Target { x_m: 0.0, y_m: 0.0, plane: kinanim_ball::TargetPlane::Horizontal };
+    let crossing = kinanim_ball::outcome(release, target.unwrap_or(&floor), kinanim_ball::G_M_PER_S2);
     (0..finger.len())
         .map(|i| {
             if i <= release_index {

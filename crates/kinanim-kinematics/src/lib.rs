@@ -27,6 +27,8 @@ pub struct Options {
     pub flip_x: bool,
     /// The body side to take the chain from where the file has both.
     pub side: Option<Side>,
+    /// Negate the picture's vertical (image coordinates, whose y points down).
+    pub flip_y: bool,
 }
 
 /// A segment whose length varies more than this (SD / mean) gets a warning.
@@ -229,7 +231,7 @@ pub fn project_with_rule(
 ) -> Result<(PlaneOrientation, String), KinematicsError> {
     let xy = || plane::axes_orientation(SignedAxis::X, SignedAxis::Y);
     let (mut orientation, rule) = match options.plane {
-        PlaneSpec::Auto if trial.dims == 2 => (xy(), "x,y: planar data, as they are".to_string()),
+        PlaneSpec::Auto if trial.dims == 2 => (xy(), "planar data, as they are".to_string()),
         PlaneSpec::Auto => plane::auto_plane(trial, chain),
         PlaneSpec::Axes { h, v } => {
             if trial.dims == 2 {
@@ -242,13 +244,17 @@ pub fn project_with_rule(
             let name = plane::axes_name(&o).unwrap_or_default();
             (o, format!("{name}: as given (--plane)"))
         }
-        PlaneSpec::Fit if trial.dims == 2 => (xy(), "x,y: planar data, as they are".to_string()),
+        PlaneSpec::Fit if trial.dims == 2 => (xy(), "planar data, as they are".to_string()),
         PlaneSpec::Fit => (
             plane::fit_plane(trial, chain).ok_or(KinematicsError::DegeneratePlane)?,
             "the least-squares plane of the chain's markers (--plane fit)".to_string(),
         ),
     };
     orientation.flip_x = options.flip_x;
+    if options.flip_y {
+        orientation.v = orientation.v.map(|c| -c);
+        orientation.normal = orientation.normal.map(|c| -c);
+    }
     Ok((orientation, rule))
 }
 
@@ -377,7 +383,8 @@ pub struct Reconstruction {
 }
 
 /// Forward kinematics: marker positions from a root position, the first segment's absolute
-/// direction, the joint angles α (paper's convention) and segment lengths.
+/// direction, the joint angles α (paper's convention) and segment lengths. A joint angle
+/// missing from `alpha_rad` (fewer than `lengths_m.len() − 1`) gives NaN positions beyond it.
 pub fn forward(root_m: [f64; 2], trunk_direction_rad: f64, alpha_rad: &[f64], lengths_m: &[f64]) -> Vec<[f64; 2]> {
     let mut out = Vec::with_capacity(lengths_m.len() + 1);
     out.push(root_m);
@@ -386,7 +393,7 @@ pub fn forward(root_m: [f64; 2], trunk_direction_rad: f64, alpha_rad: &[f64], le
     for (k, &l) in lengths_m.iter().enumerate() {
         if k > 0 {
             // α is the angle from the reversed incoming segment to the outgoing one.
-            dir += PI + alpha_rad[k - 1];
+            dir += PI + alpha_rad.get(k - 1).copied().unwrap_or(f64::NAN);
         }
         p = [p[0] + l * dir.cos(), p[1] + l * dir.sin()];
         out.push(p);
@@ -400,7 +407,7 @@ pub fn reconstruct(kin: &Kinematics) -> Reconstruction {
     let lengths_m: Vec<f64> = kin.segments.iter().map(|s| s.length_stats_m().0).collect();
     let n = kin.root.position_m.len();
     let m = kin.points_m.len();
-    let trunk0 = kin.segments[0].vectors_m.iter().zip(&kin.segments[0].lengths_m).find(|(_, l)| l.is_finite());
+    let trunk0 = kin.segments.first().and_then(|s| s.vectors_m.iter().zip(&s.lengths_m).find(|(_, l)| l.is_finite()));
     let base_dir = trunk0.map(|(v, _)| v[1].atan2(v[0])).unwrap_or(f64::NAN);
     let first_root = kin.root.position_m.iter().find(|p| p[0].is_finite()).copied().unwrap_or([f64::NAN; 2]);
     let mut points_m: Vec<Vec<[f64; 2]>> = (0..m).map(|_| Vec::with_capacity(n)).collect();

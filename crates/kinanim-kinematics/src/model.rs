@@ -523,6 +523,22 @@ impl Model {
                     (true, false) => (left, Some(Side::Left)),
                     (false, true) => (right, Some(Side::Right)),
                     (false, false) => {
+                        // Say what the most nearly complete chain lacks.
+                        let found = |h: &[Hit]| h.iter().filter(|h| **h != Hit::None).count();
+                        let best_side = [(Side::Left, &left, used_left), (Side::Right, &right, used_right)]
+                            .into_iter()
+                            .filter(|(_, h, used)| *used && found(h) > found(&exact_hits))
+                            .max_by_key(|(_, h, _)| found(h));
+                        if let Some((s, h, _)) = best_side {
+                            if let Some(i) = h.iter().position(|h| *h == Hit::None) {
+                                return Err(ModelError::SideIncomplete {
+                                    model: self.name.clone(),
+                                    side: s.name(),
+                                    marker: self.chain[i].clone(),
+                                    found: describe(h).into_iter().filter(|d| d != "?").collect(),
+                                });
+                            }
+                        }
                         if let Some(i) = exact_hits.iter().position(|h| *h == Hit::None) {
                             return Err(ModelError::MissingMarker {
                                 model: self.name.clone(),

@@ -183,7 +183,7 @@ pub const SNAP_DEG: f64 = 15.0;
 /// Rule: up is the axis the file states ([`Trial::up_axis`]: C3D `POINT:Y_SCREEN`, else Z; TRC
 /// Y; a CSV's `# up=`), else lab y. Right is horizontal (perpendicular to up): the direction the
 /// root marker travels between its first and last present samples when that is at least half
-/// the chain's length (a walk; within 15° of a lab axis it is that axis); otherwise, for a
+/// the chain's length, or 0.5 m for a one-marker chain (a walk; within 15° of a lab axis it is that axis); otherwise, for a
 /// movement in place, the horizontal lab axis along which the chain's markers move most (their
 /// summed variance), positive. Returns the orientation and a sentence saying how it was chosen.
 pub fn auto_plane(trial: &Trial, chain: &[usize]) -> (PlaneOrientation, String) {
@@ -220,7 +220,9 @@ pub fn auto_plane(trial: &Trial, chain: &[usize]) -> (PlaneOrientation, String) 
         _ => [0.0; 3],
     };
     let travel_len = dot(travel, travel).sqrt();
-    let (h, h_said) = if chain_len > 0.0 && travel_len >= TRAVEL_FRACTION * chain_len {
+    // A lone marker has no length: half a metre stands in.
+    let needed = if chain.len() < 2 { 0.5 } else { TRAVEL_FRACTION * chain_len };
+    let (h, h_said) = if needed > 0.0 && travel_len >= needed {
         let dir = normalized(travel);
         let best = others
             .iter()

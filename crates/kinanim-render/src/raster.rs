@@ -241,16 +241,16 @@ const HEAD_RADIUS_M: f64 = 0.11;
 /// Everything any frame may draw, over all trials and frames, plus the target and the floor.
 fn scene_bounds(session: &SessionView) -> Bounds {
     let mut b = Bounds([f64::INFINITY, f64::NEG_INFINITY, f64::INFINITY, f64::NEG_INFINITY]);
-    let t = &session.target;
-    match t.plane {
-        kinanim_ball::TargetPlane::Vertical => {
+    match &session.target {
+        Some(t) if t.plane == kinanim_ball::TargetPlane::Vertical => {
             b.add([t.x_m, t.y_m + 0.3]);
             b.add([t.x_m + 0.1, 0.0]);
         }
-        kinanim_ball::TargetPlane::Horizontal => {
+        Some(t) => {
             b.add([t.x_m - 0.3, t.y_m]);
             b.add([t.x_m + 0.3, t.y_m + 0.1]);
         }
+        None => {}
     }
     for trial in &session.trials {
         for f in 0..trial.n_frames() {
@@ -490,7 +490,7 @@ impl<'a> Renderer<'a> {
     }
 
     fn draw_target(&self, pm: &mut Pixmap, cam: &Camera) {
-        let t = &self.session.target;
+        let Some(t) = &self.session.target else { return };
         let u = cam.unit();
         let s = cam.scale_px_per_m as f32;
         let panel = cam.panel;

@@ -31,6 +31,14 @@
   }
   const safeId = (s) => String(s).replace(/[^A-Za-z0-9_-]/g, '_');
 
+  // A session of throws (a target or a release) or of other movements: the words follow.
+  const THROWS = !!data.target || trials.some((t) => t.release);
+  const NOUN = THROWS ? 'throws' : 'trials';
+  // Which angle the plots show: the clinical angle, the paper's θ or its α.
+  const ANGLE_KINDS = { flexion: ['flexion_deg', 'flexion (\u00b0)'], theta: ['theta_deg', '\u03b8 (\u00b0)'], alpha: ['alpha_deg', '\u03b1 (\u00b0)'] };
+  let angleKind = 'flexion';
+  const series = (t, k) => ((t[ANGLE_KINDS[angleKind][0]] || [])[k] || []);
+
   // ---- The timeline: every trial aligned at its release frame (t = 0). ----
   const relIndex = (t) => (t.release && finite(t.release.index) ? t.release.index : 0);
   const rateOf = (t) => (finite(t.rate_hz) && t.rate_hz > 0 ? t.rate_hz : 30);
@@ -302,7 +310,7 @@
     ctx.textAlign = 'right';
     if (vis.length === 0) {
       ctx.fillStyle = '#66707a';
-      ctx.fillText('no throw selected: pick some on the right', view.w - 12, 11);
+      ctx.fillText('no ' + NOUN.slice(0, -1) + ' selected: pick some on the right', view.w - 12, 11);
     } else {
       // As many names as fit beside the frame label, then "+k more".
       ctx.font = '600 14px ' + FONT;
@@ -321,7 +329,7 @@
       const more = vis.length - shown.length;
       if (more > 0) {
         ctx.fillStyle = '#66707a';
-        ctx.fillText((count ? '+' : '') + more + (count ? ' more' : ' throws'), x, 11);
+        ctx.fillText((count ? '+' : '') + more + (count ? ' more' : ' ' + NOUN), x, 11);
         x -= ctx.measureText('+' + more + ' more').width + 14;
       }
       for (let k = shown.length - 1; k >= 0; k--) {
@@ -386,7 +394,7 @@
       for (const t of trials) {
         const k = (t.angles || []).indexOf(name);
         if (k < 0) continue;
-        for (const v of t.theta_deg[k] || []) {
+        for (const v of series(t, k)) {
           if (finite(v)) {
             lo = Math.min(lo, v);
             hi = Math.max(hi, v);
@@ -421,11 +429,11 @@
         text(fmt(v, xd), { x: px(v), y: PH - PM.b + 14, class: 'tick', 'text-anchor': 'middle' }, root);
       }
       if (tMin <= 0 && tMax >= 0) svg('line', { x1: px(0), x2: px(0), y1: PM.t, y2: PH - PM.b, class: 'release-line' }, root);
-      text('t \u2212 t_release (s)', { x: (PM.l + PW - PM.r) / 2, y: PH - 4, class: 'axis-label', 'text-anchor': 'middle' }, root);
+      text(THROWS ? 't \u2212 t_release (s)' : 't (s)', { x: (PM.l + PW - PM.r) / 2, y: PH - 4, class: 'axis-label', 'text-anchor': 'middle' }, root);
       const title = text('', { x: PM.l, y: 17, class: 'plot-title' }, root);
       title.appendChild(document.createTextNode(name + ' '));
       const th = svg('tspan', { class: 'unit' }, title);
-      th.textContent = '\u03b8 (\u00b0)';
+      th.textContent = ANGLE_KINDS[angleKind][1];
       const value = text('', { x: PW - PM.r, y: 17, class: 'plot-value', 'text-anchor': 'end' }, root);
       const lines = svg('g', { class: 'lines' }, root);
       const cursor = svg('line', { id: 'cursor-' + safeId(name), class: 'cursor', x1: px(0), x2: px(0), y1: PM.t - 4, y2: PH - PM.b }, root);
@@ -447,12 +455,12 @@
         const t = trials[k];
         const a = (t.angles || []).indexOf(p.name);
         if (a < 0) continue;
-        const series = t.theta_deg[a] || [];
+        const values = series(t, a);
         const r = relIndex(t);
         const rt = rateOf(t);
         let d = '';
         let pen = false;
-        series.forEach((v, i) => {
+        values.forEach((v, i) => {
           if (!finite(v)) {
             pen = false;
             return;
@@ -475,10 +483,10 @@
       if (vis.length === 1) {
         const tr = trials[vis[0]];
         const a = (tr.angles || []).indexOf(p.name);
-        const v = a >= 0 ? (tr.theta_deg[a] || [])[frameIn(tr, frame).i] : NaN;
+        const v = a >= 0 ? series(tr, a)[frameIn(tr, frame).i] : NaN;
         p.value.textContent = finite(v) ? fmt(v, 1) + '\u00b0' : '';
       } else {
-        p.value.textContent = vis.length ? vis.length + ' throws' : '';
+        p.value.textContent = vis.length ? vis.length + ' ' + NOUN : '';
       }
     }
   }
@@ -605,7 +613,7 @@
     if (vis.length > shown.length) {
       const p = document.createElement('p');
       p.className = 'note';
-      p.textContent = '\u2026 and ' + (vis.length - shown.length) + ' more throws';
+      p.textContent = '\u2026 and ' + (vis.length - shown.length) + ' more ' + NOUN;
       host.appendChild(p);
     }
   }
@@ -763,6 +771,18 @@
   // ---- Start: the first and the last throw, at the first frame. ----
   buildAnglePlots();
   buildMissPlot();
+  const kindSelect = $('angle-kind');
+  if (kindSelect) {
+    kindSelect.addEventListener('change', () => {
+      angleKind = ANGLE_KINDS[kindSelect.value] ? kindSelect.value : 'flexion';
+      const host = $('angle-plots');
+      while (host.firstChild) host.removeChild(host.firstChild);
+      plots.length = 0;
+      buildAnglePlots();
+      updateAngleLines();
+      updateCursors();
+    });
+  }
   layout();
   setFrame(0);
   setSelection(trials.length <= 2 ? trials.map((t, k) => k) : [0, trials.length - 1]);

@@ -11,15 +11,15 @@
 //! degrees, seconds, `null` for missing values:
 //!
 //! ```text
-//! { "format", "title",
-//!   "target": { "x_m", "y_m", "plane": "vertical" | "horizontal" },
+//! { "format", "title", "plane" (the picture's axes in the lab, in words),
+//!   "target": null | { "x_m", "y_m", "plane": "vertical" | "horizontal" },
 //!   "trials": [ { "name", "block", "colour", "rate_hz", "n_frames",
-//!       "release": null | { "index" (0-based), "speed_m_per_s", "angle_deg", "height_m", "x_m",
+//!       "release": null | { "index" (0-based), "frame" (as the file numbers it), "speed_m_per_s", "angle_deg", "height_m", "x_m",
 //!                           "miss_m", "flight_time_s" },
 //!       "joints": [names],   "pose_m": [per frame [x0, y0, x1, y1, …]] | null,
 //!       "markers": [names],  "markers_m": [per frame [x0, y0, …]],
 //!       "ball_m": [per frame [x, y]] | null,
-//!       "angles": [names],   "theta_deg": [per angle [per frame]],
+//!       "angles": [names],   "theta_deg", "alpha_deg", "flexion_deg": [per angle [per frame]],
 //!       "segments": [names], "segment_lengths_m": [per segment [per frame]] } ] }
 //! ```
 //!
@@ -67,10 +67,12 @@ pub fn report_html(session: &SessionView, options: &ReportOptions) -> String {
         summary = html_escape(&summary_line(session, n, blocks)),
     );
 
+    let throws = is_throwing(session);
+    let noun = if throws { "throws" } else { "trials" };
     // The viewer and the picker.
-    h.push_str(
+    h.push_str(&format!(
         "<section id=\"viewer-section\" aria-label=\"viewer\">\n<div class=\"viewer\">\n\
-         <canvas id=\"viewer\" width=\"960\" height=\"420\" aria-label=\"stick figures of the selected throws, aligned at release\"></canvas>\n\
+         <canvas id=\"viewer\" width=\"960\" height=\"420\" aria-label=\"stick figures of the selected {noun}{aligned}\"></canvas>\n\
          <div class=\"controls\">\n\
          <button id=\"play\" type=\"button\" title=\"play / pause (space)\">\u{25b6} play</button>\n\
          <input id=\"frame\" type=\"range\" min=\"0\" max=\"0\" value=\"0\" step=\"1\" aria-label=\"frame\">\n\
@@ -78,38 +80,56 @@ pub fn report_html(session: &SessionView, options: &ReportOptions) -> String {
          <option value=\"0.25\">0.25\u{d7}</option><option value=\"0.5\">0.5\u{d7}</option>\
          <option value=\"1\" selected>1\u{d7}</option><option value=\"2\">2\u{d7}</option></select></label>\n\
          <label class=\"speed\">view <select id=\"zoom\">\
-         <option value=\"scene\" selected>whole throw</option><option value=\"thrower\">thrower</option></select></label>\n\
+         <option value=\"scene\" selected>{whole}</option><option value=\"thrower\">{subject}</option></select></label>\n\
          <span id=\"frame-label\" class=\"frame-label\">frame \u{2013}</span>\n\
          </div>\n<p class=\"hint\">\u{2190} \u{2192} step one frame \u{b7} space plays or pauses \u{b7} \
-         throws are aligned at their release frame (t = 0); a faded figure is holding its first or last frame</p>\n\
+         {hint}; a faded figure is holding its first or last frame</p>\n\
          <div id=\"readout\" class=\"readout\"></div>\n</div>\n",
-    );
-    picker_html(&mut h, session);
+        aligned = if throws { ", aligned at release" } else { "" },
+        whole = if throws { "whole throw" } else { "whole scene" },
+        subject = if throws { "thrower" } else { "subject" },
+        hint = if throws { "throws are aligned at their release frame (t = 0)" } else { "trials start together (t = 0 at each trial's first frame)" },
+    ));
+    picker_html(&mut h, session, throws);
     h.push_str("</section>\n");
 
     // The plots: filled in by the script.
-    h.push_str(
+    let _ = write!(
+        h,
         "<section id=\"plots-section\">\n<h2>Joint angles</h2>\n\
-         <p class=\"note\">\u{3b8} against time relative to release, one line per selected throw; \
-         the vertical line follows the viewer's frame. Click a plot to move there.</p>\n\
-         <div id=\"angle-plots\" class=\"plots\"></div>\n\
-         <h2>Miss per trial</h2>\n<p class=\"note\">",
+         <p class=\"note\"><label>show <select id=\"angle-kind\">\
+         <option value=\"flexion\" selected>flexion (clinical: 0\u{b0} at the neutral posture)</option>\
+         <option value=\"theta\">\u{3b8} (the paper's rotation since the first frame)</option>\
+         <option value=\"alpha\">\u{3b1} (the paper's signed joint angle)</option></select></label> \
+         against time{}, one line per selected {}; the vertical line follows the viewer's frame. \
+         Click a plot to move there.</p>\n\
+         <div id=\"angle-plots\" class=\"plots\"></div>\n",
+        if throws { " relative to release" } else { "" },
+        &noun[..noun.len() - 1]
     );
-    h.push_str(match session.target.plane {
-        TargetPlane::Vertical => "Signed miss at the wall (arrival height \u{2212} target height)",
-        TargetPlane::Horizontal => "Signed miss on the floor (landing x \u{2212} target x)",
-    });
-    h.push_str(
-        "; coloured points are the selected throws. Click a point to add or remove it.</p>\n\
-         <div id=\"miss-plot\" class=\"plot wide\"></div>\n</section>\n",
-    );
-
-    // The tables.
-    h.push_str("<section id=\"tables-section\">\n<h2>Release and miss per trial</h2>\n");
-    release_table_html(&mut h, session);
-    h.push_str("<h2>Blocks</h2>\n");
-    block_table_html(&mut h, session);
+    let has_outcome = session.target.is_some()
+        && session.trials.iter().any(|t| t.release.as_ref().is_some_and(|r| r.miss_m.is_finite()));
+    if let (true, Some(target)) = (has_outcome, &session.target) {
+        h.push_str("<h2>Miss per trial</h2>\n<p class=\"note\">");
+        h.push_str(match target.plane {
+            TargetPlane::Vertical => "Signed miss at the wall (arrival height \u{2212} target height)",
+            TargetPlane::Horizontal => "Signed miss on the floor (landing x \u{2212} target x)",
+        });
+        h.push_str(
+            "; coloured points are the selected throws. Click a point to add or remove it.</p>\n\
+             <div id=\"miss-plot\" class=\"plot wide\"></div>\n",
+        );
+    }
     h.push_str("</section>\n");
+
+    // The tables, for trials with a release.
+    if session.trials.iter().any(|t| t.release.is_some()) {
+        h.push_str("<section id=\"tables-section\">\n<h2>Release and miss per trial</h2>\n");
+        release_table_html(&mut h, session);
+        h.push_str("<h2>Blocks</h2>\n<p class=\"note\">SD: the sample standard deviation (n \u{2212} 1).</p>\n");
+        block_table_html(&mut h, session);
+        h.push_str("</section>\n");
+    }
 
     for (heading, fragment) in &options.extra_sections {
         let _ = write!(h, "<section class=\"extra\">\n<h2>{}</h2>\n{fragment}\n</section>\n", html_escape(heading));
@@ -126,16 +146,28 @@ pub fn report_html(session: &SessionView, options: &ReportOptions) -> String {
     h
 }
 
+/// Whether the session is one of throws: a target, or a trial with a release.
+fn is_throwing(session: &SessionView) -> bool {
+    session.target.is_some() || session.trials.iter().any(|t| t.release.is_some())
+}
+
 fn summary_line(session: &SessionView, n: usize, blocks: usize) -> String {
-    let t = &session.target;
-    let target = match t.plane {
-        TargetPlane::Vertical => format!("a wall target at x = {:.2} m, centre {:.2} m high", t.x_m, t.y_m),
-        TargetPlane::Horizontal => format!("a floor target at x = {:.2} m, {:.2} m high", t.x_m, t.y_m),
+    let target = match &session.target {
+        Some(t) => match t.plane {
+            TargetPlane::Vertical => {
+                format!(", thrown at a wall target at x = {:.2} m, centre {:.2} m high", t.x_m, t.y_m)
+            }
+            TargetPlane::Horizontal => {
+                format!(", thrown at a floor target at x = {:.2} m, {:.2} m high", t.x_m, t.y_m)
+            }
+        },
+        None => String::new(),
     };
     format!(
-        "{n} trial{} in {blocks} block{}, thrown at {target}. x toward the target, y up, seen from +z.",
+        "{n} trial{} in {blocks} block{}{target}. The picture: {}.",
         if n == 1 { "" } else { "s" },
-        if blocks == 1 { "" } else { "s" }
+        if blocks == 1 { "" } else { "s" },
+        session.plane
     )
 }
 
@@ -162,9 +194,14 @@ fn colour(i: usize) -> String {
     format!("#{:02x}{:02x}{:02x}", f(r), f(g), f(b))
 }
 
-fn picker_html(h: &mut String, session: &SessionView) {
+fn picker_html(h: &mut String, session: &SessionView, throws: bool) {
+    h.push_str(if throws {
+        "<aside id=\"picker\" class=\"picker\" aria-label=\"trial picker\">\n<h2>Throws</h2>\n"
+    } else {
+        "<aside id=\"picker\" class=\"picker\" aria-label=\"trial picker\">\n<h2>Trials</h2>\n"
+    });
     h.push_str(
-        "<aside id=\"picker\" class=\"picker\" aria-label=\"trial picker\">\n<h2>Throws</h2>\n\
+        "\
          <div class=\"pick-buttons\">\
          <button type=\"button\" id=\"pick-first-block\" data-pick=\"first-block\">first block</button>\
          <button type=\"button\" id=\"pick-last-block\" data-pick=\"last-block\">last block</button>\
@@ -227,7 +264,7 @@ fn signed(v: f64, decimals: usize) -> String {
 fn release_table_html(h: &mut String, session: &SessionView) {
     h.push_str(
         "<div class=\"table-wrap\">\n<table id=\"release-table\" class=\"data\">\n<thead><tr>\
-         <th>trial</th><th>block</th><th title=\"release frame, numbered from 1 as in the file\">R</th>\
+         <th>trial</th><th>block</th><th title=\"release frame, numbered as in the file\">R</th>\
          <th>speed<br><small>m/s</small></th><th>angle<br><small>\u{b0}</small></th>\
          <th>height<br><small>m</small></th><th>x<br><small>m</small></th>\
          <th>miss<br><small>m</small></th><th>|miss|<br><small>m</small></th>\
@@ -246,7 +283,7 @@ fn release_table_html(h: &mut String, session: &SessionView) {
                 let _ = writeln!(
                     h,
                     "<td>{}</td><td>{}</td><td>{}</td><td>{}</td><td>{}</td><td>{}</td><td>{}</td><td>{}</td></tr>",
-                    r.index + 1,
+                    r.frame,
                     fixed(r.speed_m_per_s, 2),
                     fixed(r.angle_deg, 1),
                     fixed(r.height_m, 3),
@@ -407,17 +444,24 @@ fn session_json(session: &SessionView, title: &str) -> String {
     let mut o = String::with_capacity(1024 + frames * 220);
     o.push_str("{\"format\":\"kinanim-report/1\",\"title\":");
     json_str(&mut o, title);
-    let t = &session.target;
-    o.push_str(",\"target\":{\"x_m\":");
-    json_num(&mut o, t.x_m, POS);
-    o.push_str(",\"y_m\":");
-    json_num(&mut o, t.y_m, POS);
     o.push_str(",\"plane\":");
-    o.push_str(match t.plane {
-        TargetPlane::Vertical => "\"vertical\"",
-        TargetPlane::Horizontal => "\"horizontal\"",
-    });
-    o.push_str("},\"trials\":[");
+    json_str(&mut o, &session.plane);
+    match &session.target {
+        Some(t) => {
+            o.push_str(",\"target\":{\"x_m\":");
+            json_num(&mut o, t.x_m, POS);
+            o.push_str(",\"y_m\":");
+            json_num(&mut o, t.y_m, POS);
+            o.push_str(",\"plane\":");
+            o.push_str(match t.plane {
+                TargetPlane::Vertical => "\"vertical\"",
+                TargetPlane::Horizontal => "\"horizontal\"",
+            });
+            o.push('}');
+        }
+        None => o.push_str(",\"target\":null"),
+    }
+    o.push_str(",\"trials\":[");
     for (i, trial) in session.trials.iter().enumerate() {
         if i > 0 {
             o.push(',');
@@ -449,7 +493,7 @@ fn trial_json(o: &mut String, t: &TrialView, i: usize) {
     let _ = write!(o, ",\"n_frames\":{n},\"release\":");
     match &t.release {
         Some(r) => {
-            let _ = write!(o, "{{\"index\":{},\"speed_m_per_s\":", r.index);
+            let _ = write!(o, "{{\"index\":{},\"frame\":{},\"speed_m_per_s\":", r.index, r.frame);
             json_num(o, r.speed_m_per_s, 3);
             o.push_str(",\"angle_deg\":");
             json_num(o, r.angle_deg, DEG);
@@ -516,15 +560,17 @@ fn trial_json(o: &mut String, t: &TrialView, i: usize) {
 
     o.push_str(",\n\"angles\":");
     json_strs(o, t.joint_names.iter().map(String::as_str));
-    o.push_str(",\"theta_deg\":[");
-    for k in 0..t.joint_names.len() {
-        if k > 0 {
-            o.push(',');
+    for (key, values) in [("theta_deg", &t.theta_deg), ("alpha_deg", &t.alpha_deg), ("flexion_deg", &t.flexion_deg)] {
+        let _ = write!(o, ",\"{key}\":[");
+        for k in 0..t.joint_names.len() {
+            if k > 0 {
+                o.push(',');
+            }
+            let series = values.get(k).map(Vec::as_slice).unwrap_or(&[]);
+            json_nums(o, (0..n).map(|f| series.get(f).copied().unwrap_or(f64::NAN)), DEG);
         }
-        let series = t.theta_deg.get(k).map(Vec::as_slice).unwrap_or(&[]);
-        json_nums(o, (0..n).map(|f| series.get(f).copied().unwrap_or(f64::NAN)), DEG);
+        o.push(']');
     }
-    o.push(']');
 
     o.push_str(",\n\"segments\":");
     json_strs(o, t.segment_names.iter().map(String::as_str));

@@ -7,6 +7,8 @@ use kinanim_export::Character;
 pub struct ReleaseView {
     /// The release frame index (0-based) in the trial.
     pub index: usize,
+    /// The release frame as the file numbers it.
+    pub frame: i64,
     pub speed_m_per_s: f64,
     pub angle_deg: f64,
     pub height_m: f64,
@@ -29,6 +31,10 @@ pub struct TrialView {
     /// degrees, NaN where missing.
     pub joint_names: Vec<String>,
     pub theta_deg: Vec<Vec<f64>>,
+    /// The paper's α and the clinical angle (zero at the joint's neutral posture, positive in
+    /// flexion) per joint per frame, degrees, NaN where missing.
+    pub alpha_deg: Vec<Vec<f64>>,
+    pub flexion_deg: Vec<Vec<f64>>,
     /// Segment names and the measured length per segment per frame, metres (NaN missing).
     pub segment_names: Vec<String>,
     pub segment_lengths_m: Vec<Vec<f64>>,
@@ -56,7 +62,10 @@ impl TrialView {
 #[derive(Clone, Debug)]
 pub struct SessionView {
     pub trials: Vec<TrialView>,
-    pub target: kinanim_ball::Target,
+    /// The target, when the trials were thrown at one.
+    pub target: Option<kinanim_ball::Target>,
+    /// What the picture's axes are in the lab, in words (`right = +x, up = +y, seen from +z`).
+    pub plane: String,
 }
 
 impl SessionView {

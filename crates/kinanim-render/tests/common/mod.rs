@@ -42,10 +42,17 @@ pub fn session_view(n: usize, noise_mm: f64) -> SessionView {
                 sample_rate_hz: trial.sample_rate_hz,
                 joint_names: kin.joints.iter().map(|j| j.name.clone()).collect(),
                 theta_deg: kin.joints.iter().map(|j| j.theta_rad.iter().map(|v| v.to_degrees()).collect()).collect(),
+                alpha_deg: kin.joints.iter().map(|j| j.alpha_rad.iter().map(|v| v.to_degrees()).collect()).collect(),
+                flexion_deg: kin
+                    .joints
+                    .iter()
+                    .map(|j| j.flexion_rad.iter().map(|v| v.to_degrees()).collect())
+                    .collect(),
                 segment_names: kin.segments.iter().map(|s| s.name.clone()).collect(),
                 segment_lengths_m: kin.segments.iter().map(|s| s.lengths_m.clone()).collect(),
                 release: Some(ReleaseView {
                     index: r,
+                    frame: r as i64 + 1,
                     speed_m_per_s: tt.release_speed_m_per_s,
                     angle_deg: tt.release_angle_deg,
                     height_m: tt.release_height_m,
@@ -56,5 +63,5 @@ pub fn session_view(n: usize, noise_mm: f64) -> SessionView {
             }
         })
         .collect();
-    SessionView { trials, target }
+    SessionView { trials, target: Some(target), plane: "right = +x, up = +y, seen from +z".into() }
 }
