@@ -21,7 +21,7 @@ fn characters(n: usize) -> Vec<Character> {
                 position_m: tt.release_position_m,
                 velocity_m_per_s: tt.release_velocity_m_per_s,
             };
-            let ball = ball_track(kin.points_m.last()?, None, r, &state, 30.0, &kinanim_ball::Target::default());
+            let ball = ball_track(kin.points_m.last()?, None, r, &state, 30.0, Some(&kinanim_ball::Target::default()));
             Some(Character {
                 name: tt.file.clone(),
                 skeleton,

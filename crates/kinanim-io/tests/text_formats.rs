@@ -42,6 +42,26 @@ fn assert_same(a: &Trial, b: &Trial) {
     }
 }
 
+/// Like [`assert_same`], but positions within half of the 1e-9 m that a writer rounds converted
+/// coordinates to (the conversion noise `0.49219999999999997` for 49.22 cm goes), and the
+/// rewritten trial must write the same bytes again.
+fn assert_same_at_writer_precision(a: &Trial, b: &Trial, rewrite: impl Fn(&Trial) -> Vec<u8>) {
+    assert_eq!(a.dims, b.dims, "dims");
+    assert_eq!(a.frame_numbers, b.frame_numbers, "frames");
+    assert_eq!(a.marker_names(), b.marker_names(), "names");
+    for (ma, mb) in a.markers.iter().zip(&b.markers) {
+        assert_eq!(ma.provenance, mb.provenance, "provenance of {}", ma.name);
+        for (i, (pa, pb)) in ma.positions_m.iter().zip(&mb.positions_m).enumerate() {
+            for k in 0..3 {
+                // 5e-10 m: half the rounding step; the conversion's own error is ~1e-16 m.
+                let same = (pa[k].is_nan() && pb[k].is_nan()) || (pa[k] - pb[k]).abs() <= 5e-10;
+                assert!(same, "{} frame {i} axis {k}: {} vs {}", ma.name, pa[k], pb[k]);
+            }
+        }
+    }
+    assert_eq!(rewrite(a), rewrite(b), "a second round trip writes the same bytes");
+}
+
 fn syntax(r: Result<Trial, ReadError>) -> (usize, usize, String, String) {
     match r {
         Err(ReadError::Syntax { line, column, expected, found, .. }) => (line, column, expected, found),
@@ -181,8 +201,8 @@ fn trc_bmclab_keeps_55_labels_and_warns() {
 // Round trips.
 
 #[test]
-fn trc_real_files_round_trip_bit_exact_in_metres() {
-    let Some(s) = shared("trc_real_files_round_trip_bit_exact_in_metres") else {
+fn trc_real_files_round_trip_in_metres_at_the_files_precision() {
+    let Some(s) = shared("trc_real_files_round_trip_in_metres_at_the_files_precision") else {
         return;
     };
     for name in ["opensim-models_Gait2354_subject01_walk1.trc", "BMClab_walk.trc"] {
@@ -191,7 +211,7 @@ fn trc_real_files_round_trip_bit_exact_in_metres() {
         let bytes = trc::to_bytes(&t);
         assert_eq!(bytes, trc::to_bytes(&t), "deterministic");
         let back = trc::parse(Path::new("back.trc"), &bytes, &no_options()).unwrap();
-        assert_same(&t, &back);
+        assert_same_at_writer_precision(&t, &back, trc::to_bytes);
         assert_eq!(back.source_unit, LengthUnit::Metre);
         assert!(back.warnings.is_empty(), "{name}: {:?}", back.warnings);
     }
@@ -266,7 +286,7 @@ fn csv_round_trip_is_bit_exact_2d_and_3d() {
         let t = awkward_trial(dims);
         let bytes = csv::to_bytes(&t);
         let text = String::from_utf8(bytes.clone()).unwrap();
-        assert!(text.starts_with("# units=m sample_rate_hz=69.9\nframe,time_s,RKNE_2_x,RKNE_2_y"));
+        assert!(text.starts_with("# kinanim units=m sample_rate_hz=69.9\nframe,time_s,RKNE_2_x,RKNE_2_y"));
         assert!(!text.contains('\r'));
         assert_eq!(dims == 3, text.lines().nth(1).unwrap().contains("RKNE_2_z"));
         let back = csv::parse(Path::new("t.csv"), &bytes, &no_options()).unwrap();
@@ -303,9 +323,29 @@ fn csv_round_trip_of_real_files() {
     for t in &trials {
         let bytes = csv::to_bytes(t);
         let back = csv::parse(Path::new("r.csv"), &bytes, &no_options()).unwrap();
-        assert_same(t, &back);
+        assert_same_at_writer_precision(t, &back, csv::to_bytes);
         assert!(back.warnings.is_empty(), "{:?}", back.warnings);
     }
+}
+
+/// Regression: cm → m wrote `0.44939999999999997` for Winter's 44.94 cm, and mm → m
+/// `0.6202922399999999` for OpenSim's 620.29224 mm.
+#[test]
+fn converted_coordinates_are_written_at_the_precision_the_input_carries() {
+    let Some(s) = shared("converted_coordinates_are_written_at_the_precision_the_input_carries") else {
+        return;
+    };
+    let winter = s.join("data/text/WinterTableA1.txt");
+    let t = text::parse(&winter, &read_file(&winter), &no_options()).unwrap();
+    let out = String::from_utf8(csv::to_bytes(&t)).unwrap();
+    let row = out.lines().nth(2).unwrap();
+    assert!(row.contains(",0.4494,"), "{row}");
+    assert!(!out.contains("99999999"), "conversion noise in the CSV");
+    let gait = s.join("data/trc/opensim-models_Gait2354_subject01_walk1.trc");
+    let t = trc::parse(&gait, &read_file(&gait), &no_options()).unwrap();
+    let out = String::from_utf8(trc::to_bytes(&t)).unwrap();
+    assert!(out.contains("\t0.61724762\t"), "{}", &out[..600]);
+    assert!(!out.contains("99999999"), "conversion noise in the TRC");
 }
 
 // ---------------------------------------------------------------------------------------------

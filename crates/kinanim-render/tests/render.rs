@@ -48,7 +48,7 @@ fn check_ball_and_floor(width: u32, height: u32) {
     let got = rgb_at(&pm, x, y);
     assert!(close(got, BALL_COLOR, 6), "ball pixel {got:?} at ({x}, {y})");
     // The floor line between the thrower and the wall.
-    let (fx, fy) = cam.project([0.55 * s.target.x_m, 0.0]);
+    let (fx, fy) = cam.project([0.55 * s.target.expect("the test session has a target").x_m, 0.0]);
     let got = rgb_at(&pm, fx, fy.round());
     assert!(close(got, FLOOR_COLOR, 6), "floor pixel {got:?} at ({fx}, {fy})");
     // Well above the floor is sky, not floor.
@@ -273,11 +273,12 @@ fn target_is_drawn_on_the_wall_and_on_the_floor() {
     let opts = RenderOptions::default();
     let cam = Camera::new(&s, &opts);
     let pm = render_frame(&s, 0, &opts).unwrap();
-    let (x, y) = cam.project([s.target.x_m, s.target.y_m]);
+    let t = s.target.expect("the test session has a target");
+    let (x, y) = cam.project([t.x_m, t.y_m]);
     // The target's bar on the wall's face, above its (white) centre dot.
     let got = rgb_at(&pm, x, y - 6.0);
     assert!(close(got, raster::TARGET_COLOR, 6), "wall target pixel {got:?}");
-    s.target = kinanim_ball::Target { x_m: 4.0, y_m: 0.0, plane: kinanim_ball::TargetPlane::Horizontal };
+    s.target = Some(kinanim_ball::Target { x_m: 4.0, y_m: 0.0, plane: kinanim_ball::TargetPlane::Horizontal });
     let cam = Camera::new(&s, &opts);
     let pm = render_frame(&s, 0, &opts).unwrap();
     pm.save_png(out_dir().join("floor_target.png")).unwrap();

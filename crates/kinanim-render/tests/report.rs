@@ -68,7 +68,7 @@ fn embedded_json_has_every_trial_with_its_frames() {
     let html = report_html(&s, &ReportOptions::default());
     let d = data_of(&html);
     assert_eq!(d["format"], "kinanim-report/1");
-    assert_eq!(d["target"]["x_m"].as_f64(), Some(s.target.x_m));
+    assert_eq!(d["target"]["x_m"].as_f64(), s.target.map(|t| t.x_m));
     assert_eq!(d["target"]["plane"], "vertical");
     let trials = d["trials"].as_array().unwrap();
     assert_eq!(trials.len(), s.trials.len());

@@ -26,7 +26,7 @@ pub fn session_view(n: usize, noise_mm: f64) -> SessionView {
             let tracked: Vec<[f64; 2]> =
                 trial.marker("ball").unwrap().positions_m.iter().map(|p| [p[0], p[1]]).collect();
             let finger = kin.points_m.last().unwrap();
-            let ball = ball_track(finger, Some(&tracked), r, &state, trial.sample_rate_hz, &target);
+            let ball = ball_track(finger, Some(&tracked), r, &state, trial.sample_rate_hz, Some(&target));
             let markers_m = kinanim_export::chain_markers(&kin, &skeleton);
             let character = Character {
                 name: tt.file.trim_end_matches(".csv").to_string(),
