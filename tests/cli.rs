@@ -103,8 +103,14 @@ fn analyze_out_writes_json_and_angles_csv() {
     let o = kinanim(&["analyze", dir.join("trial_001.csv").to_str().unwrap(), "--out", out.to_str().unwrap()]);
     assert!(o.status.success(), "{}", stderr(&o));
     let csv = std::fs::read_to_string(out.join("trial_001.angles.csv")).unwrap();
-    assert!(csv.starts_with("# kinanim angles\nframe,time_s,shoulder_alpha_deg,shoulder_theta_deg,shoulder_flexion_deg,"));
-    assert!(csv.lines().nth(1).unwrap().contains(",trunk_angle_deg,upper_arm_angle_deg,forearm_angle_deg,hand_angle_deg,root_dx_m"));
+    assert!(
+        csv.starts_with("# kinanim angles\nframe,time_s,shoulder_alpha_deg,shoulder_theta_deg,shoulder_flexion_deg,")
+    );
+    assert!(csv
+        .lines()
+        .nth(1)
+        .unwrap()
+        .contains(",trunk_angle_deg,upper_arm_angle_deg,forearm_angle_deg,hand_angle_deg,root_dx_m"));
     assert_eq!(csv.lines().count(), 74);
     assert!(out.join("trial_001.json").is_file());
 }

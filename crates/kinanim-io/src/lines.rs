@@ -360,8 +360,9 @@ pub(crate) fn check_increasing(path: &Path, times: &[f64], lines: &[usize]) -> R
     Ok(())
 }
 
-/// The sample rate from increasing times: one over the median step. Warns when a step differs
-/// from the median by more than 1 % of it. `None` with fewer than two times.
+/// The sample rate from increasing times: (n − 1) over the span when every step is within 1 %
+/// of the median step, else one over the median step with a warning; rounded to 9 significant
+/// digits. `None` with fewer than two times.
 pub(crate) fn rate_from_times(times: &[f64], warnings: &mut Vec<String>) -> Option<f64> {
     let mut steps: Vec<f64> = times.windows(2).map(|w| w[1] - w[0]).collect();
     if steps.is_empty() {
@@ -384,6 +385,12 @@ pub(crate) fn rate_from_times(times: &[f64], warnings: &mut Vec<String>) -> Opti
             off.len(),
             crate::round_rate_hz(1.0 / median)
         ));
+    }
+    // Regular steps: the whole span, which averages the rounding of each written time (7
+    // digits in Tracker's 3.333333E-2, whole ms in Kinovea's), over the median step.
+    let span = times[times.len() - 1] - times[0];
+    if off.is_empty() && span.is_finite() && span > 0.0 {
+        return Some(crate::round_rate_hz((times.len() - 1) as f64 / span));
     }
     Some(crate::round_rate_hz(1.0 / median))
 }

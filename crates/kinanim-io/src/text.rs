@@ -272,7 +272,19 @@ pub fn parse(path: &Path, bytes: &[u8], options: &ReadOptions) -> Result<Trial, 
         .map(|(_, cells)| cells.iter().map(|c| c.text.trim().to_string()).collect())
         .unwrap_or_default();
     let aligned = !names_words.is_empty() && names_words.len() == lead + groups.len();
-    let per_marker = !names_words.is_empty() && names_words.len() == groups.len();
+    // Tracker's multi-track export puts each name over its track's x column, leaving the time
+    // column's and the y columns' cells empty (`\thip\t\tknee\t\t`): the non-empty words.
+    let names_words: Vec<String> = if aligned || names_words.len() == groups.len() {
+        names_words
+    } else {
+        let filled: Vec<String> = names_words.iter().filter(|w| !w.is_empty()).cloned().collect();
+        if filled.len() == groups.len() {
+            filled
+        } else {
+            names_words
+        }
+    };
+    let per_marker = !aligned && !names_words.is_empty() && names_words.len() == groups.len();
 
     // Roles of the leading columns.
     let mut frame_col = None;

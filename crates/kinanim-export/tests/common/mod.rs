@@ -18,7 +18,8 @@ pub fn noiseless_character(k: usize) -> (Character, kinanim_synth::TrialTruth) {
         kinanim_ball::ReleaseState { position_m: tt.release_position_m, velocity_m_per_s: tt.release_velocity_m_per_s };
     let tracked: Vec<[f64; 2]> = trial.marker("ball").unwrap().positions_m.iter().map(|p| [p[0], p[1]]).collect();
     let finger = kin.points_m.last().unwrap();
-    let ball = ball_track(finger, Some(&tracked), r, &release, trial.sample_rate_hz, Some(&kinanim_ball::Target::default()));
+    let ball =
+        ball_track(finger, Some(&tracked), r, &release, trial.sample_rate_hz, Some(&kinanim_ball::Target::default()));
     let markers_m = kinanim_export::chain_markers(&kin, &skeleton);
     let character = Character {
         name: format!("trial_{:03}", k + 1),

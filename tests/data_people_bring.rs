@@ -1,0 +1,411 @@
+//! The binary on the data people bring (issue "Right answers on the data people bring"): real
+//! gait files, both body sides, clinical angles, non-throw trials, Tracker files, `info`.
+
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
+
+use serde_json::Value;
+
+fn kinanim(args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_kinanim")).args(args).output().expect("run kinanim")
+}
+
+fn scratch(name: &str) -> PathBuf {
+    let d = Path::new(env!("CARGO_TARGET_TMPDIR")).join(name);
+    let _ = std::fs::remove_dir_all(&d);
+    std::fs::create_dir_all(&d).unwrap();
+    d
+}
+
+fn stderr(o: &Output) -> String {
+    String::from_utf8_lossy(&o.stderr).into_owned()
+}
+
+fn shared(test: &str) -> Option<PathBuf> {
+    kinanim_core::testdata::shared_or_skip(env!("CARGO_MANIFEST_DIR"), test)
+}
+
+fn json(o: &Output) -> Value {
+    assert!(o.status.success(), "{}", stderr(o));
+    serde_json::from_slice(&o.stdout).expect("JSON on stdout")
+}
+
+fn write(dir: &Path, name: &str, text: &str) -> PathBuf {
+    let p = dir.join(name);
+    std::fs::write(&p, text).unwrap();
+    p
+}
+
+/// SD/mean of every segment's length.
+fn length_variation(report: &Value) -> Vec<(String, f64)> {
+    report["segments"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|s| {
+            let mean = s["length_mean_m"].as_f64().unwrap();
+            let sd = s["length_sd_m"].as_f64().unwrap();
+            (s["name"].as_str().unwrap().to_string(), sd / mean)
+        })
+        .collect()
+}
+
+/// Regression: `--model leg.toml` on Z-up gait C3D files used the x,y plane (thigh 0.087 m,
+/// SD 0.051 m, knee θ −430°) with exit 0 and no word.
+#[test]
+fn gait_c3d_files_get_their_plane_from_the_data() {
+    let Some(s) = shared("gait_c3d_files_get_their_plane_from_the_data") else { return };
+    let dir = scratch("gait_plane");
+    // sample 03 has both sides: a side-free model with --side; BMClab_Gait repeats RKNE and
+    // RANK: its labels named by position, as the ambiguity error explains.
+    let generic = write(
+        &dir,
+        "leg.toml",
+        "name = \"leg\"\nchain = [\"asi\", \"kne\", \"ank\", \"toe\"]\nsegments = [\"thigh\", \"shank\", \"foot\"]\n",
+    );
+    let bmc = write(&dir, "bmc.toml", "name = \"leg\"\nchain = [\"RASI\", \"RKNE_1\", \"RANK_1\", \"RTOE\"]\nsegments = [\"thigh\", \"shank\", \"foot\"]\n");
+    let cases = [
+        ("c3dorg_sample_03_gait-raw.c3d", &generic, Some("right"), "x,z"),
+        ("c3dorg_sample_03_gait-raw.c3d", &generic, Some("left"), "x,z"),
+        // The subject walks 2.8 m along −x although POINT:X_SCREEN says +Y.
+        ("BMClab_Gait.c3d", &bmc, None, "-x,z"),
+    ];
+    for (file, model, side, axes) in cases {
+        let path = s.join("data/c3d").join(file);
+        let mut args = vec!["analyze", "--json", "--model", model.to_str().unwrap(), path.to_str().unwrap()];
+        if let Some(side) = side {
+            args.extend(["--side", side]);
+        }
+        let r = json(&kinanim(&args));
+        assert_eq!(r["plane"]["axes"], axes, "{file}: {}", r["plane"]);
+        assert!(r["plane"]["rule"].as_str().unwrap().contains("POINT:Y_SCREEN = +Z"), "{}", r["plane"]);
+        for (name, v) in length_variation(&r) {
+            // The issue's bar: every segment within 5 % (SD/mean); x,y gave 58 %.
+            assert!(v < 0.05, "{file} {side:?}: {name} varies {:.1} %", 100.0 * v);
+        }
+        assert!(!r["warnings"].as_array().unwrap().iter().any(|w| w.as_str().unwrap().contains("varies in length")));
+    }
+    // The old default on these data now warns, naming the segment and the causes.
+    let path = s.join("data/c3d/c3dorg_sample_03_gait-raw.c3d");
+    let o = kinanim(&[
+        "analyze",
+        "--plane",
+        "x,y",
+        "--side",
+        "right",
+        "--model",
+        generic.to_str().unwrap(),
+        path.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let err = stderr(&o);
+    assert!(err.contains("segment thigh") && err.contains("wrong plane"), "{err}");
+    // Both sides without --side: an error listing both chains.
+    let o = kinanim(&["analyze", "--model", generic.to_str().unwrap(), path.to_str().unwrap()]);
+    assert_eq!(o.status.code(), Some(2));
+    let err = stderr(&o);
+    assert!(err.contains("LASI → LKNE → LANK → LTOE") && err.contains("RASI → RKNE → RANK → RTOE"), "{err}");
+    assert!(err.contains("--side left|right"), "{err}");
+    assert_eq!(err.lines().count(), 1, "{err}");
+}
+
+/// Regression: the ambiguity error told the user to name the label exactly, which still failed.
+#[test]
+fn a_repeated_label_is_explained_by_position() {
+    let Some(s) = shared("a_repeated_label_is_explained_by_position") else { return };
+    let dir = scratch("repeated_label");
+    let m = write(&dir, "m.toml", "chain = [\"RASI\", \"RKNE\", \"RANK\"]\n");
+    let path = s.join("data/c3d/BMClab_Gait.c3d");
+    let o = kinanim(&["analyze", "--model", m.to_str().unwrap(), path.to_str().unwrap()]);
+    assert_eq!(o.status.code(), Some(2));
+    let err = stderr(&o);
+    let last = err.lines().last().unwrap();
+    assert!(last.contains("marker 12 (named \"RKNE\") and marker 23 (named \"RKNE_2\")"), "{last}");
+    assert!(last.contains("\"RKNE_1\" or \"RKNE_2\""), "{last}");
+    assert!(!last.contains("exactly"), "{last}");
+}
+
+/// A hand-made file with LHIP/RHIP, LSHO/RSHO, LELB/RELB, RWRI, RFIN (analysed as
+/// LHIP → LSHO → LELB → RWRI → RFIN before), and one with both sides complete.
+#[test]
+fn arm5_takes_one_side() {
+    let dir = scratch("one_side");
+    let mut header = String::from("frame,time_s");
+    let names = ["LHIP", "RHIP", "LSHO", "RSHO", "LELB", "RELB", "RWRI", "RFIN"];
+    for n in names {
+        header.push_str(&format!(",{n}_x,{n}_y"));
+    }
+    // The right arm hangs at x = 0.1, the left at x = −0.1 (different numbers, so a mix shows).
+    let row = |f: usize| {
+        let mut r = format!("{f},{}", (f - 1) as f64 / 30.0);
+        for n in names {
+            let x = if n.starts_with('R') { 0.1 } else { -0.1 } + 0.001 * f as f64;
+            let y = match &n[1..] {
+                "HIP" => 1.0,
+                "SHO" => 1.5,
+                "ELB" => 1.2,
+                "WRI" => 0.95,
+                _ => 0.8,
+            };
+            r.push_str(&format!(",{x},{y}"));
+        }
+        r
+    };
+    let text = format!("{header}\n{}\n{}\n{}\n", row(1), row(2), row(3));
+    let p = write(&dir, "sides.csv", &text);
+    let r = json(&kinanim(&["analyze", "--json", p.to_str().unwrap()]));
+    assert_eq!(r["side"], "right");
+    assert_eq!(r["chain_labels"], serde_json::json!(["RHIP", "RSHO", "RELB", "RWRI", "RFIN"]));
+    let o = kinanim(&["analyze", "--side", "left", p.to_str().unwrap()]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(stderr(&o).contains("left side needs marker \"wrist\""), "{}", stderr(&o));
+
+    // Now only the left side is whole; an unsided finger marker serves it.
+    let left = text.replace("LHIP", "L_Hip").replace("RWRI", "LWRI").replace("RFIN", "FIN");
+    let p = write(&dir, "left.csv", &left);
+    let r = json(&kinanim(&["analyze", "--json", p.to_str().unwrap()]));
+    assert_eq!(r["chain_labels"], serde_json::json!(["L_Hip", "LSHO", "LELB", "LWRI", "FIN"]));
+    assert_eq!(r["side"], "left");
+    for v in r["chain_labels"].as_array().unwrap() {
+        assert!(!v.as_str().unwrap().starts_with('R'), "mixed sides: {}", r["chain_labels"]);
+    }
+}
+
+/// The clinical angle from the paper's α, computed here independently: `180° − α` for a
+/// straight joint flexing clockwise, `α − 180°` counterclockwise, α itself for an aligned one.
+fn flexion_from_alpha(alpha: f64, neutral: &str, sense: &str) -> f64 {
+    let ccw = if neutral == "straight" { alpha - 180.0 } else { alpha };
+    let v = if sense == "clockwise" { -ccw } else { ccw };
+    let w = (v + 180.0).rem_euclid(360.0) - 180.0;
+    if w == -180.0 {
+        180.0
+    } else {
+        w
+    }
+}
+
+fn check_flexion(r: &Value, what: &str) {
+    for j in r["joints"].as_array().unwrap() {
+        let (neutral, sense) = (j["neutral"].as_str().unwrap(), j["flexion_sense"].as_str().unwrap());
+        let alpha = j["alpha_deg"].as_array().unwrap();
+        let flex = j["flexion_deg"].as_array().unwrap();
+        let mut prev: Option<f64> = None;
+        for (a, f) in alpha.iter().zip(flex) {
+            let (Some(a), Some(f)) = (a.as_f64(), f.as_f64()) else {
+                assert!(a.is_null() && f.is_null(), "{what}: α and flexion missing together");
+                continue;
+            };
+            let want = flexion_from_alpha(a, neutral, sense);
+            // Continuous, so possibly whole turns away from the wrapped value; 1e-9° covers the
+            // degree/radian round trips.
+            let turns = ((f - want) / 360.0).round();
+            assert!((f - want - 360.0 * turns).abs() < 1e-9, "{what} {}: {f} vs {want}", j["name"]);
+            if let Some(p) = prev {
+                // A wrap would be ~360°; the fastest swing at 30 Hz moves ~25° a frame.
+                assert!((f - p).abs() < 90.0, "{what} {}: step {p} → {f}", j["name"]);
+            }
+            prev = Some(f);
+        }
+    }
+}
+
+/// Regression: α jumps by ~360° at a straight elbow in every demo throw and at Winter's knee.
+#[test]
+fn clinical_angles_are_continuous_on_the_session_and_winters_leg() {
+    let dir = scratch("clinical");
+    let o = kinanim(&["synth", "--trials", "150", "--out", dir.to_str().unwrap()]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let o = kinanim(&["analyze", "--json", dir.to_str().unwrap()]);
+    let all = json(&o);
+    let mut elbow_jumps = 0;
+    for r in all.as_array().unwrap() {
+        check_flexion(r, r["file"].as_str().unwrap());
+        let elbow = r["joints"].as_array().unwrap().iter().find(|j| j["name"] == "elbow").unwrap();
+        let a: Vec<f64> = elbow["alpha_deg"].as_array().unwrap().iter().filter_map(Value::as_f64).collect();
+        if a.windows(2).any(|w| (w[1] - w[0]).abs() > 180.0) {
+            elbow_jumps += 1;
+        }
+    }
+    assert!(elbow_jumps > 100, "the α of most throws should wrap at the elbow ({elbow_jumps})");
+    let Some(s) = shared("clinical_angles_are_continuous_on_the_session_and_winters_leg") else { return };
+    let leg = write(
+        &dir,
+        "winter_leg.toml",
+        "name = \"winter_leg\"\nchain = [\"rib cage\", \"right hip\", \"right knee\", \"right ankle\", \"right mt5\"]\n\
+         segments = [\"trunk\", \"thigh\", \"shank\", \"foot\"]\n[joints.\"right hip\"]\nneutral = \"aligned\"\n",
+    );
+    let path = s.join("data/text/WinterTableA1.txt");
+    let r = json(&kinanim(&["analyze", "--json", "--model", leg.to_str().unwrap(), path.to_str().unwrap()]));
+    check_flexion(&r, "Winter");
+    let knee = r["joints"].as_array().unwrap().iter().find(|j| j["name"] == "right knee").unwrap();
+    let f: Vec<f64> = knee["flexion_deg"].as_array().unwrap().iter().filter_map(Value::as_f64).collect();
+    let (lo, hi) = f.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |(l, h), &v| (l.min(v), h.max(v)));
+    // Winter's walk (to the right) flexes the knee to about 60–70° in swing and near 0 at
+    // heel strike: flexion positive, clockwise.
+    assert!(lo > -15.0 && hi > 50.0 && hi < 80.0, "knee flexion {lo}..{hi}");
+}
+
+/// Regression: a gait trial was rendered with a wall and target, its .glb had a `target` node
+/// and its report said "thrown at a wall target" with "Throws" and "t − t_release".
+#[test]
+fn a_gait_trial_is_not_a_throw() {
+    let Some(s) = shared("a_gait_trial_is_not_a_throw") else { return };
+    let dir = scratch("gait_not_throw");
+    let leg = write(
+        &dir,
+        "leg.toml",
+        "name = \"leg\"\nchain = [\"right hip\", \"right knee\", \"right ankle\", \"right mt5\"]\nsegments = [\"thigh\", \"shank\", \"foot\"]\n",
+    );
+    let c3d_leg = write(&dir, "c3d_leg.toml", "name = \"leg\"\nchain = [\"RASI\", \"RKNE\", \"RANK\", \"RTOE\"]\n");
+    let inputs = [
+        (s.join("data/text/WinterTableA1.txt"), leg.clone()),
+        (s.join("data/c3d/c3dorg_sample_03_gait-raw.c3d"), c3d_leg.clone()),
+    ];
+    for (k, (path, model)) in inputs.iter().enumerate() {
+        let (p, m) = (path.to_str().unwrap(), model.to_str().unwrap());
+        let r = json(&kinanim(&["analyze", "--json", "--model", m, p]));
+        assert!(r["release"].is_null() && r["outcome"].is_null(), "{p}: {}", r["release"]);
+        let glb = dir.join(format!("g{k}.glb"));
+        let o = kinanim(&["export", "--format", "glb", "--model", m, "--out", glb.to_str().unwrap(), p]);
+        assert!(o.status.success(), "{}", stderr(&o));
+        let bytes = std::fs::read(&glb).unwrap();
+        let json_len = u32::from_le_bytes(bytes[12..16].try_into().unwrap()) as usize;
+        let gltf: Value = serde_json::from_slice(&bytes[20..20 + json_len]).unwrap();
+        let names: Vec<&str> = gltf["nodes"].as_array().unwrap().iter().filter_map(|n| n["name"].as_str()).collect();
+        assert!(!names.contains(&"target"), "{p}: {names:?}");
+        let html = dir.join(format!("r{k}.html"));
+        let o = kinanim(&["report", "--model", m, "--title", "Gait", "--out", html.to_str().unwrap(), p]);
+        assert!(o.status.success(), "{}", stderr(&o));
+        let page = std::fs::read_to_string(&html).unwrap();
+        // The page's own words (the script's text strings aside).
+        let body = &page[..page.find("<script type=\"application/json\"").unwrap()];
+        for word in ["thrown", "Throws", "throws", "Miss per trial", "no release found", "t \u{2212} t_release"] {
+            assert!(!body.contains(word), "{p}: the report says {word:?}");
+        }
+        assert!(body.contains("<h1>Gait</h1>"), "--title names the report");
+        assert!(body.contains("<h2>Trials</h2>"));
+        let gif = dir.join(format!("v{k}.gif"));
+        let o = kinanim(&["render", "--model", m, "--out", gif.to_str().unwrap(), p]);
+        assert!(o.status.success(), "{}", stderr(&o));
+    }
+}
+
+/// Regression: `balltoss_tracker.txt` could not be analysed; the `ball` model fits its flight.
+#[test]
+fn the_tracker_ball_toss_fits_like_the_reference() {
+    let Some(s) = shared("the_tracker_ball_toss_fits_like_the_reference") else { return };
+    let path = s.join("data/text/balltoss_tracker.txt");
+    let reference: Value =
+        serde_json::from_slice(&std::fs::read(s.join("reference/balltoss_fit.json")).unwrap()).unwrap();
+    let r = json(&kinanim(&["analyze", "--json", "--model", "ball", "--gravity", "free", path.to_str().unwrap()]));
+    let fit = &r["release"]["estimators"]["fit"];
+    let free = &reference["free_fit"];
+    // The issue's bar: 1e-6. The rate from the time column is 30 Hz after rounding to 9
+    // digits where the file's steps are 0.0333333333 s: a 1e-9 relative change.
+    let close = |a: &Value, b: &Value| (a.as_f64().unwrap() - b.as_f64().unwrap()).abs() < 1e-6;
+    assert!(close(&fit["g_m_per_s2"], &free["g_m_per_s2"]), "{fit}");
+    assert!(close(&fit["velocity_m_per_s"][0], &free["vx0_m_per_s"]), "{fit}");
+    assert!(close(&fit["velocity_m_per_s"][1], &free["vy0_m_per_s"]), "{fit}");
+    assert!(close(&fit["x_m"], &free["x0_m"]) && close(&fit["height_m"], &free["y0_m"]), "{fit}");
+    assert!(r["outcome"].is_null(), "no target, no outcome");
+    // Regression: the rate printed as 30.000000029999985.
+    assert_eq!(r["sample_rate_hz"].as_f64(), Some(30.0));
+    // Image coordinates (y down): the flight curves up; the user is told to flip.
+    let dir = scratch("balltoss_down");
+    let text = std::fs::read_to_string(&path).unwrap();
+    let mut flipped = String::new();
+    for (k, line) in text.lines().enumerate() {
+        if k < 2 {
+            flipped.push_str(line);
+        } else {
+            let c: Vec<&str> = line.split('\t').collect();
+            let y: f64 = c[2].parse().unwrap();
+            flipped.push_str(&format!("{}\t{}\t{}", c[0], c[1], -y));
+        }
+        flipped.push('\n');
+    }
+    let down = write(&dir, "down.txt", &flipped);
+    let o = kinanim(&["analyze", "--model", "ball", "--gravity", "free", down.to_str().unwrap()]);
+    assert!(stderr(&o).contains("y points down") && stderr(&o).contains("--flip-y"), "{}", stderr(&o));
+    let r = json(&kinanim(&[
+        "analyze",
+        "--json",
+        "--flip-y",
+        "--model",
+        "ball",
+        "--gravity",
+        "free",
+        down.to_str().unwrap(),
+    ]));
+    assert!(close(&r["release"]["estimators"]["fit"]["g_m_per_s2"], &free["g_m_per_s2"]));
+}
+
+/// Tracker's multi-track export (`#multi:`, track names over their x columns, trailing tabs),
+/// in the layout its ExportDataDialog writes (fixture and expected values made apart from the
+/// readers, see tests/data/anchors/README.md in kinanim-io).
+#[test]
+fn tracker_multi_track_files_name_their_markers() {
+    let anchors = Path::new(env!("CARGO_MANIFEST_DIR")).join("crates/kinanim-io/tests/data/anchors");
+    let expected: Value = serde_json::from_slice(&std::fs::read(anchors.join("expected.json")).unwrap()).unwrap();
+    for file in ["tracker_multi_hip_knee_ankle.txt", "tracker_single_mass_B.txt"] {
+        let e = &expected[file];
+        let path = anchors.join(file);
+        let info = json(&kinanim(&["info", "--json", "--units", "m", path.to_str().unwrap()]));
+        let names: Vec<&str> =
+            info["markers"].as_array().unwrap().iter().map(|m| m["name"].as_str().unwrap()).collect();
+        let want: Vec<&str> = e["markers"].as_array().unwrap().iter().map(|m| m.as_str().unwrap()).collect();
+        assert_eq!(names, want, "{file}");
+        assert_eq!(info["frames"].as_u64(), e["n_frames"].as_u64(), "{file}");
+        assert!((info["sample_rate_hz"].as_f64().unwrap() - e["sample_rate_hz"].as_f64().unwrap()).abs() < 1e-6);
+        // Missing samples: present = frames − the rows the fixture leaves empty.
+        if let Some(missing) = e["missing"].as_array() {
+            for m in missing {
+                let name = m["marker"].as_str().unwrap();
+                let got = info["markers"].as_array().unwrap().iter().find(|x| x["name"] == name).unwrap();
+                let want = e["n_frames"].as_u64().unwrap() - m["rows"].as_array().unwrap().len() as u64;
+                assert_eq!(got["present"].as_u64(), Some(want), "{file} {name}");
+            }
+        }
+        // Samples, through a CSV conversion (the values in metres).
+        let dir = scratch(&format!("tracker_{file}"));
+        let csv = dir.join("t.csv");
+        let o = kinanim(&["convert", "--units", "m", path.to_str().unwrap(), csv.to_str().unwrap()]);
+        assert!(o.status.success(), "{}", stderr(&o));
+        let text = std::fs::read_to_string(&csv).unwrap();
+        let rows: Vec<Vec<&str>> = text.lines().skip(2).map(|l| l.split(',').collect()).collect();
+        let header: Vec<&str> = text.lines().nth(1).unwrap().split(',').collect();
+        for sample in e["samples"].as_array().unwrap() {
+            let (name, row) = (sample["marker"].as_str().unwrap(), sample["row"].as_u64().unwrap() as usize);
+            let col = header.iter().position(|h| *h == format!("{name}_x")).unwrap();
+            let x: f64 = rows[row][col].parse().unwrap();
+            let y: f64 = rows[row][col + 1].parse().unwrap();
+            let tol = e["tolerance_m"].as_f64().unwrap_or(1e-6);
+            assert!((x - sample["x_m"].as_f64().unwrap()).abs() <= tol, "{file} {name} row {row}: x {x}");
+            assert!((y - sample["y_m"].as_f64().unwrap()).abs() <= tol, "{file} {name} row {row}: y {y}");
+        }
+    }
+}
+
+/// `info` says what a file holds, as text and JSON.
+#[test]
+fn info_lists_markers_plane_and_models() {
+    let Some(s) = shared("info_lists_markers_plane_and_models") else { return };
+    let path = s.join("data/c3d/BMClab_Gait.c3d");
+    let r = json(&kinanim(&["info", "--json", path.to_str().unwrap()]));
+    assert_eq!(r["frames"], 487);
+    assert_eq!(r["sample_rate_hz"], 100.0);
+    assert_eq!(r["units"], "mm");
+    assert_eq!(r["markers"].as_array().unwrap().len(), 33);
+    assert_eq!(r["markers"][22]["name"], "RKNE_2");
+    assert_eq!(r["markers"][22]["label"], "RKNE");
+    assert_eq!(r["analog_channels"].as_array().unwrap().len(), 28);
+    assert_eq!(r["plane"]["axes"], "-x,z");
+    assert!(r["models"]["arm5"].is_null() && r["models"]["ball"].is_null());
+    let o = kinanim(&["info", path.to_str().unwrap()]);
+    assert!(o.status.success());
+    let text = String::from_utf8(o.stdout).unwrap();
+    assert!(text.contains("\"RKNE_2\"") && text.contains("(label \"RKNE\")"), "{text}");
+    let balltoss = s.join("data/text/balltoss_tracker.txt");
+    let r = json(&kinanim(&["info", "--json", balltoss.to_str().unwrap()]));
+    assert_eq!(r["models"]["ball"], serde_json::json!(["mass_A"]));
+}
