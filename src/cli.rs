@@ -680,7 +680,10 @@ fn export(args: ExportArgs) -> Result<()> {
             for a in analyses.iter() {
                 outputs.push((
                     named(&stem(&a.path), "bvh"),
-                    kinanim_export::bvh::from_character(&a.character()?).to_text().into_bytes(),
+                    kinanim_export::bvh::from_character(&a.character()?)
+                        .map_err(|e| InputError::Usage { path: a.path.clone(), message: e.to_string() })?
+                        .to_text()
+                        .into_bytes(),
                 ));
             }
         }
@@ -690,7 +693,8 @@ fn export(args: ExportArgs) -> Result<()> {
                 let asf_path = named(&s, "asf");
                 let asf_name = asf_path.file_name().and_then(|n| n.to_str()).unwrap_or("trial.asf").to_string();
                 let (asf, amc) =
-                    kinanim_export::asf::from_character(&a.character()?, &asf_name, a.trial.sample_rate_hz);
+                    kinanim_export::asf::from_character(&a.character()?, &asf_name, a.trial.sample_rate_hz)
+                        .map_err(|e| InputError::Usage { path: a.path.clone(), message: e.to_string() })?;
                 outputs.push((asf_path.clone(), asf.into_bytes()));
                 outputs.push((asf_path.with_extension("amc"), amc.into_bytes()));
             }
@@ -1114,6 +1118,16 @@ fn convert(args: ConvertArgs) -> Result<()> {
     for w in &trial.warnings {
         eprintln!("kinanim: warning: {}: {w}", args.input.display());
     }
+    let to_trc = kinanim_io::Format::from_path(&args.output) == Some(kinanim_io::Format::Trc);
+    if let (true, Some((up, _))) = (to_trc, &trial.up_axis) {
+        if *up != kinanim_core::SignedAxis::Y {
+            eprintln!(
+                "kinanim: warning: {}: the trial's up axis is {up}, but TRC files are read as Y up (OpenSim): \
+                 analyse the TRC with --plane, or convert to .csv or .c3d, which keep the up axis",
+                args.output.display()
+            );
+        }
+    }
     kinanim_io::write_trial(&args.output, &trial)?;
     println!("wrote {} ({} markers × {} frames)", args.output.display(), trial.markers.len(), trial.n_frames());
     Ok(())
@@ -1347,7 +1361,10 @@ fn demo(args: DemoArgs) -> Result<()> {
     }
     println!("  miss at the wall (fit estimator), per block of 30 throws:");
     for (b, m) in block_miss.iter().enumerate() {
-        let (mean, sd) = kinanim_kinematics::mean_sd(m.iter().copied());
+        let (mean, sd_pop) = kinanim_kinematics::mean_sd(m.iter().copied());
+        // Sample SD (n − 1): the one convention of every miss SD kinanim reports.
+        let k = m.iter().filter(|v| v.is_finite()).count() as f64;
+        let sd = if k > 1.0 { sd_pop * (k / (k - 1.0)).sqrt() } else { f64::NAN };
         let abs = m.iter().map(|x| x.abs()).sum::<f64>() / m.len().max(1) as f64;
         println!("    block {}: mean {:+.3} m, SD {:.3} m, mean |miss| {:.3} m", b + 1, mean, sd, abs);
     }

@@ -138,7 +138,12 @@ pub fn coord_plots(blocks: &[kinanim_coord::BlockResult]) -> Vec<(String, Plot)>
     icrv.series.push(line("ICRV", [0x1f, 0x77, 0xb4], per(&|b| b.icrv.index), false));
     icrv.h_lines.push(1.0);
     let mut ucm = base("UCM per block", "ΔV = (V_UCM − V_ORT) / V_TOT");
-    ucm.subtitle = "standardized variables, per degree of freedom".into();
+    let standardized = blocks.first().is_none_or(|b| b.ucm.standardized);
+    ucm.subtitle = if standardized {
+        "standardized variables, per degree of freedom".into()
+    } else {
+        "raw units (m/s, rad, m), per degree of freedom".into()
+    };
     ucm.series.push(line("ΔV", [0x2c, 0xa0, 0x2c], per(&|b| b.ucm.delta_v), false));
     ucm.h_lines.push(0.0);
     let mut tnc = base("TNC costs per block", "cost (m of mean |miss|)");

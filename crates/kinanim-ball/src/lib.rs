@@ -278,7 +278,7 @@ pub fn fit_estimate(
     sample_rate_hz: f64,
     gravity: Gravity,
 ) -> Option<ProjectileFit> {
-    let end = (r + k + 1).min(positions.len());
+    let end = r.saturating_add(k).saturating_add(1).min(positions.len());
     let samples: Vec<(f64, [f64; 2])> =
         (r..end).filter(|&i| present(&positions[i])).map(|i| ((i - r) as f64 / sample_rate_hz, positions[i])).collect();
     fit_projectile(&samples, 0.0, gravity)

@@ -282,7 +282,8 @@ pub struct BlockResult {
     pub trials: Range<usize>,
     /// The release x the block's [`Ballistic`] model holds fixed: the block's mean, metres.
     pub release_x_m: f64,
-    /// Mean and population SD of the recorded misses ([`Throw::miss_m`]), metres.
+    /// Mean and sample SD (n − 1, the convention of every miss SD kinanim reports) of the
+    /// recorded misses ([`Throw::miss_m`]), metres.
     pub miss_mean_m: f64,
     pub miss_sd_m: f64,
     pub icrv: Icrv,
@@ -325,7 +326,7 @@ fn analyze_block(throws: &[Throw], options: &CoordOptions, seed: u64) -> Result<
     let n = throws.len() as f64;
     let release_x_m = throws.iter().map(|t| t.x_m).sum::<f64>() / n;
     let miss_mean_m = throws.iter().map(|t| t.miss_m).sum::<f64>() / n;
-    let miss_sd_m = (throws.iter().map(|t| (t.miss_m - miss_mean_m).powi(2)).sum::<f64>() / n).sqrt();
+    let miss_sd_m = (throws.iter().map(|t| (t.miss_m - miss_mean_m).powi(2)).sum::<f64>() / (n - 1.0)).sqrt();
     let xs: Vec<[f64; 3]> = throws.iter().map(Throw::execution).collect();
     let f = Ballistic { release_x_m, target: options.target };
     Ok(BlockResult {

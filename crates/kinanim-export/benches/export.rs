@@ -44,5 +44,5 @@ fn glb(bencher: Bencher, n: usize) {
 #[divan::bench]
 fn bvh(bencher: Bencher) {
     let cs = characters(1);
-    bencher.bench(|| kinanim_export::bvh::from_character(&cs[0]).to_text().len());
+    bencher.bench(|| kinanim_export::bvh::from_character(&cs[0]).map(|b| b.to_text().len()));
 }

@@ -55,7 +55,12 @@ pub struct Amc {
 }
 
 /// The ASF and AMC texts of a character. `asf_file_name` is what the AMC's header names.
-pub fn from_character(c: &Character, asf_file_name: &str, sample_rate_hz: f64) -> (String, String) {
+pub fn from_character(
+    c: &Character,
+    asf_file_name: &str,
+    sample_rate_hz: f64,
+) -> Result<(String, String), crate::CharacterError> {
+    c.check()?;
     let sk = &c.skeleton;
     let bones: Vec<&crate::Joint> = sk.joints.iter().filter(|j| j.segment.is_some()).collect();
     let mut asf = String::new();
@@ -105,7 +110,7 @@ pub fn from_character(c: &Character, asf_file_name: &str, sample_rate_hz: f64) -
             let _ = writeln!(amc, "{name} 0 0 {}", num(rz));
         }
     }
-    (asf, amc)
+    Ok((asf, amc))
 }
 
 fn parse_numbers(path: &Path, line: usize, words: &[&str]) -> Result<Vec<f64>, AsfError> {

@@ -321,7 +321,8 @@ impl<'a> Tokens<'a> {
 
 /// The BVH of one character: root with six channels, three rotations on each other joint, the
 /// last marker as End Site. Rotations in degrees about Z (X and Y are zero).
-pub fn from_character(c: &Character) -> Bvh {
+pub fn from_character(c: &Character) -> Result<Bvh, crate::CharacterError> {
+    c.check()?;
     let sk = &c.skeleton;
     let m = &c.motion;
     let last = sk.joints.len() - 1;
@@ -351,5 +352,5 @@ pub fn from_character(c: &Character) -> Bvh {
             row
         })
         .collect();
-    Bvh { joints, frame_time_s: 1.0 / m.sample_rate_hz, frames }
+    Ok(Bvh { joints, frame_time_s: 1.0 / m.sample_rate_hz, frames })
 }

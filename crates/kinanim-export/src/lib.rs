@@ -31,3 +31,41 @@ pub struct Character {
     /// The model's markers as analysed, per frame (NaN where missing), for marker spheres.
     pub markers_m: Vec<(String, Vec<[f64; 3]>)>,
 }
+
+/// A [`Character`] the writers cannot use (built by hand with parts that disagree).
+#[derive(Debug, thiserror::Error, PartialEq)]
+pub enum CharacterError {
+    #[error("character {name:?} has {joints} joint(s); a skeleton needs at least 2")]
+    TooFewJoints { name: String, joints: usize },
+    #[error("character {name:?}: {rotations} rotation series for {joints} joints (expected {expected})")]
+    Rotations { name: String, rotations: usize, joints: usize, expected: usize },
+    #[error("character {name:?}: a rotation series has {found} frames, the root {frames}")]
+    Frames { name: String, found: usize, frames: usize },
+    #[error("character {name:?}: sample rate {sample_rate_hz} Hz is not a positive number")]
+    SampleRate { name: String, sample_rate_hz: f64 },
+}
+
+impl Character {
+    /// Checks what every writer relies on: at least two joints, one rotation series per joint
+    /// but the last, every series as long as the root's, a positive rate.
+    pub fn check(&self) -> Result<(), CharacterError> {
+        let name = self.name.clone();
+        let joints = self.skeleton.joints.len();
+        if joints < 2 {
+            return Err(CharacterError::TooFewJoints { name, joints });
+        }
+        let rotations = self.motion.rotation_rad.len();
+        if rotations != joints - 1 {
+            return Err(CharacterError::Rotations { name, rotations, joints, expected: joints - 1 });
+        }
+        let frames = self.motion.n_frames();
+        if let Some(r) = self.motion.rotation_rad.iter().find(|r| r.len() != frames) {
+            return Err(CharacterError::Frames { name, found: r.len(), frames });
+        }
+        let rate = self.motion.sample_rate_hz;
+        if !(rate.is_finite() && rate > 0.0) {
+            return Err(CharacterError::SampleRate { name, sample_rate_hz: rate });
+        }
+        Ok(())
+    }
+}

@@ -53,7 +53,7 @@ fn mocapbank_facts_from_its_readme() {
 #[test]
 fn character_bvh_has_three_rotation_channels_everywhere_and_replays_forward_kinematics() {
     let (c, _) = common::noiseless_character(2);
-    let b = from_character(&c);
+    let b = from_character(&c).unwrap();
     assert_eq!(b.joints.len(), 4);
     assert_eq!(b.joints[0].channels.len(), 6);
     assert!(b.joints[1..].iter().all(|j| j.channels.len() == 3));
@@ -105,7 +105,7 @@ fn bad_bvh_is_located() {
 fn asf_amc_round_trip_replays_forward_kinematics() {
     use kinanim_export::asf::{from_character, Amc, Asf};
     let (c, _) = common::noiseless_character(1);
-    let (asf_text, amc_text) = from_character(&c, "trial.asf", 30.0);
+    let (asf_text, amc_text) = from_character(&c, "trial.asf", 30.0).unwrap();
     let asf = Asf::parse(Path::new("trial.asf"), &asf_text).unwrap();
     let amc = Amc::parse(Path::new("trial.amc"), &amc_text).unwrap();
     assert_eq!(
@@ -151,7 +151,7 @@ fn blender_imports_the_bvh_and_its_joints_match_forward_kinematics() {
     let dir = Path::new(env!("CARGO_TARGET_TMPDIR")).join("blender_bvh");
     std::fs::create_dir_all(&dir).unwrap();
     let bvh = dir.join("throw.bvh");
-    std::fs::write(&bvh, from_character(&c).to_text()).unwrap();
+    std::fs::write(&bvh, from_character(&c).unwrap().to_text()).unwrap();
     let names: Vec<String> = c.skeleton.joints.iter().map(|j| j.name.clone()).collect();
     let expected = write_expected(&dir, &c, &names);
     let script = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/blender/check_bvh.py");

@@ -377,6 +377,9 @@ fn parameters(plan: &Plan, data_start: u16) -> Vec<Param> {
     let blank = vec![""; plan.points];
     ps.extend(strings(POINT, "DESCRIPTIONS", &blank, 1, "Point descriptions"));
     ps.push(text(POINT, "UNITS", plan.unit.symbol(), "Length unit"));
+    if let Some((up, _)) = t.up_axis {
+        ps.push(text(POINT, "Y_SCREEN", &up.to_string().to_ascii_uppercase(), "The lab axis pointing up"));
+    }
 
     let empty = Analog::default();
     let (a, channels) = match &plan.analog {

@@ -50,8 +50,11 @@ pub enum KinematicsError {
     CoincidentEverywhere { segment: String, from: String, to: String },
     #[error("the trial is not valid: {0}")]
     Trial(#[from] kinanim_core::InvariantError),
-    #[error("model {model:?} has {markers} chain marker(s); kinematics needs at least 2")]
-    ShortChain { model: String, markers: usize },
+    #[error(
+        "model {model:?} has {markers} chain marker(s), {segments} segment name(s) and {rules} joint rule(s); \
+         kinematics needs at least 2 markers, one segment name fewer and a rule per inner marker"
+    )]
+    ShortChain { model: String, markers: usize, segments: usize, rules: usize },
     #[error("no frame has both markers of any segment of the chain ({markers}): nothing to analyse")]
     NothingPresent { markers: String },
 }
@@ -265,7 +268,12 @@ pub fn analyze(trial: &Trial, model: &Model, options: &Options) -> Result<Kinema
         || model.segments.len() + 1 != model.chain.len()
         || model.clinical.len() + 2 != model.chain.len()
     {
-        return Err(KinematicsError::ShortChain { model: model.name.clone(), markers: model.chain.len() });
+        return Err(KinematicsError::ShortChain {
+            model: model.name.clone(),
+            markers: model.chain.len(),
+            segments: model.segments.len(),
+            rules: model.clinical.len(),
+        });
     }
     let resolved = model.resolve_side(trial, options.side)?;
     let chain = resolved.indices;

@@ -422,8 +422,10 @@ impl Model {
         }
         let labels: Vec<String> = trial.markers.iter().map(|m| normalize_name(&m.label)).collect();
         let names: Vec<String> = trial.markers.iter().map(|m| normalize_name(&m.name)).collect();
+        // `aliases` may be shorter than the chain in a hand-built model: no aliases there.
+        let aliases = |i: usize| -> &[String] { self.aliases.get(i).map(Vec::as_slice).unwrap_or(&[]) };
         let candidates = |i: usize| -> Vec<String> {
-            std::iter::once(&self.chain[i]).chain(self.aliases[i].iter()).map(|c| normalize_name(c)).collect()
+            std::iter::once(&self.chain[i]).chain(aliases(i).iter()).map(|c| normalize_name(c)).collect()
         };
         let by_label = |wanted: &str| -> Vec<usize> { (0..labels.len()).filter(|&k| labels[k] == wanted).collect() };
         let exact = |i: usize| -> Hit {
@@ -442,7 +444,7 @@ impl Model {
                     return Hit::One(hits[0]);
                 }
                 // `LABEL_k`: the k-th marker labelled LABEL.
-                let raw = if ci == 0 { &self.chain[i] } else { &self.aliases[i][ci - 1] };
+                let raw = if ci == 0 { &self.chain[i] } else { &aliases(i)[ci - 1] };
                 if let Some((base, k)) = raw.rsplit_once('_') {
                     if let Ok(k) = k.parse::<usize>() {
                         let hits = by_label(&normalize_name(base));
@@ -543,7 +545,7 @@ impl Model {
                             return Err(ModelError::MissingMarker {
                                 model: self.name.clone(),
                                 marker: self.chain[i].clone(),
-                                aliases: self.aliases[i].clone(),
+                                aliases: aliases(i).to_vec(),
                                 available: trial.marker_names().iter().map(|s| s.to_string()).collect(),
                             });
                         }
@@ -568,7 +570,7 @@ impl Model {
                     return Err(ModelError::MissingMarker {
                         model: self.name.clone(),
                         marker: self.chain[i].clone(),
-                        aliases: self.aliases[i].clone(),
+                        aliases: aliases(i).to_vec(),
                         available: trial.marker_names().iter().map(|s| s.to_string()).collect(),
                     })
                 }

@@ -86,7 +86,11 @@ pub fn write_png_frames(
         let digits = n.to_string().len().max(4);
         let path = dir.join(format!("frame_{:0digits$}.png", k + 1));
         let bytes = pm.encode_png().map_err(|e| RenderError::Png { path: path.clone(), message: e.to_string() })?;
-        std::fs::write(&path, bytes).map_err(|source| RenderError::Io { path: path.clone(), source })?;
+        // Through a temporary file and a rename, like every output: never a half-written frame.
+        kinanim_io::write_atomic(&path, &bytes).map_err(|e| match e {
+            kinanim_io::WriteError::Io { source, .. } => RenderError::Io { path: path.clone(), source },
+            other => RenderError::Io { path: path.clone(), source: std::io::Error::other(other.to_string()) },
+        })?;
         paths.push(path);
         progress(k + 1, n);
         Ok(())

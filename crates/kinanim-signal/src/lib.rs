@@ -360,7 +360,10 @@ pub fn fill_gaps(x: &[f64], max_gap: usize) -> (Vec<f64>, Vec<Gap>, Vec<Gap>) {
         let knots: Vec<usize> = before.into_iter().rev().chain(after).collect();
         let ts: Vec<f64> = knots.iter().map(|&i| i as f64).collect();
         let ys: Vec<f64> = knots.iter().map(|&i| x[i]).collect();
-        let spline = NaturalSpline::new(&ts, &ys);
+        let Some(spline) = NaturalSpline::new(&ts, &ys) else {
+            left.push(gap);
+            continue;
+        };
         for (i, slot) in out.iter_mut().enumerate().take(gap.end).skip(gap.start) {
             *slot = spline.at(i as f64);
         }
@@ -381,8 +384,13 @@ pub struct NaturalSpline {
 }
 
 impl NaturalSpline {
-    pub fn new(t: &[f64], y: &[f64]) -> NaturalSpline {
+    /// The spline through the knots; `None` unless there is at least one knot, `t` and `y` have
+    /// the same length, every value is finite and `t` strictly increases.
+    pub fn new(t: &[f64], y: &[f64]) -> Option<NaturalSpline> {
         let n = t.len();
+        if n == 0 || y.len() != n || t.iter().chain(y).any(|v| !v.is_finite()) || t.windows(2).any(|w| w[1] <= w[0]) {
+            return None;
+        }
         let mut m = vec![0.0; n];
         if n > 2 {
             // Tridiagonal system for the interior second derivatives (Thomas algorithm).
@@ -403,7 +411,7 @@ impl NaturalSpline {
                 m[i] = d_prime[i] - c_prime[i] * m[i + 1];
             }
         }
-        NaturalSpline { t: t.to_vec(), y: y.to_vec(), m }
+        Some(NaturalSpline { t: t.to_vec(), y: y.to_vec(), m })
     }
 
     pub fn at(&self, x: f64) -> f64 {

@@ -183,7 +183,7 @@ fn fill_gaps_is_exact_on_a_cubic_within_tolerance_and_leaves_long_gaps() {
 
 #[test]
 fn natural_spline_interpolates_a_straight_line_exactly() {
-    let s = NaturalSpline::new(&[0.0, 1.0, 3.0, 4.0], &[1.0, 3.0, 7.0, 9.0]);
+    let s = NaturalSpline::new(&[0.0, 1.0, 3.0, 4.0], &[1.0, 3.0, 7.0, 9.0]).unwrap();
     // A line has zero second derivative everywhere: the natural spline is that line.
     assert!((s.at(2.0) - 5.0).abs() < 1e-12);
 }
@@ -235,3 +235,13 @@ fn pezzack_angular_acceleration_from_the_noisy_angle() {
 
 const PEZZACK_CUTOFF_HZ: f64 = 4.211097341643249;
 const PEZZACK_ACCEL_RMS: f64 = 5.022284397037072;
+
+/// Regression: `NaturalSpline::new` on empty input panicked (in `at`); bad knots are refused.
+#[test]
+fn natural_spline_refuses_what_it_cannot_interpolate() {
+    assert!(NaturalSpline::new(&[], &[]).is_none());
+    assert!(NaturalSpline::new(&[0.0, 1.0], &[1.0]).is_none());
+    assert!(NaturalSpline::new(&[0.0, 0.0], &[1.0, 2.0]).is_none());
+    assert!(NaturalSpline::new(&[0.0, f64::NAN], &[1.0, 2.0]).is_none());
+    assert_eq!(NaturalSpline::new(&[2.0], &[5.0]).map(|s| s.at(7.0)), Some(5.0));
+}
