@@ -44,6 +44,11 @@ pub fn parse(path: &Path, bytes: &[u8], options: &ReadOptions) -> Result<Trial, 
         return Err(ReadError::Empty { path: path.to_path_buf() });
     }
     let text = lines::decode(path, bytes)?;
+    // Kinovea's exports are CSV of another layout.
+    let first = lines::numbered_lines(text).map(|(_, l)| l).find(|l| !lines::is_blank(l)).unwrap_or("");
+    if crate::kinovea::is_kinovea_csv(first) {
+        return crate::kinovea::parse_csv(path, bytes, options);
+    }
     let mut meta = Meta::default();
     let mut it = lines::numbered_lines(text);
     let mut last_line = 0;

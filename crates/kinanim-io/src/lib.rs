@@ -12,6 +12,7 @@ use kinanim_core::{LengthUnit, Trial};
 pub mod c3d;
 pub mod c3d_write;
 pub mod csv;
+pub mod kinovea;
 mod lines;
 pub mod text;
 pub mod trc;
@@ -30,7 +31,7 @@ pub struct ReadOptions {
 pub enum ReadError {
     #[error("{}: cannot read: {source}", path.display())]
     Io { path: PathBuf, source: std::io::Error },
-    #[error("{}: unknown format {extension:?}; expected .csv, .txt, .tsv, .trc or .c3d", path.display())]
+    #[error("{}: unknown format {extension:?}; expected .csv, .txt, .tsv, .trc, .c3d or .kva", path.display())]
     UnknownFormat { path: PathBuf, extension: String },
     #[error("{}: the file is empty", path.display())]
     Empty { path: PathBuf },
@@ -72,6 +73,8 @@ pub enum Format {
     Trc,
     /// C3D.
     C3d,
+    /// Kinovea's `.kva` annotation file (calibrated tracks).
+    Kva,
 }
 
 impl Format {
@@ -82,6 +85,7 @@ impl Format {
             "txt" | "tsv" | "dat" => Some(Format::Text),
             "trc" => Some(Format::Trc),
             "c3d" => Some(Format::C3d),
+            "kva" => Some(Format::Kva),
             _ => None,
         }
     }
@@ -104,6 +108,7 @@ pub fn read_trial(path: &Path, options: &ReadOptions) -> Result<Trial, ReadError
         Format::Text => text::parse(path, &bytes, options),
         Format::Trc => trc::parse(path, &bytes, options),
         Format::C3d => c3d::parse(path, &bytes, options),
+        Format::Kva => kinovea::parse_kva(path, &bytes, options),
     }
 }
 

@@ -122,6 +122,17 @@ impl<'a> Columns<'a> {
 /// runs to the closing quote, `""` inside standing for one `"`, and only blanks may follow it
 /// before the next comma. Unquoted cells are trimmed of blanks. Quoted cells may not span lines.
 pub(crate) fn split_csv<'a>(path: &Path, line_no: usize, line: &'a str) -> Result<Vec<Cell<'a>>, ReadError> {
+    split_separated(path, line_no, line, b',')
+}
+
+/// [`split_csv`] with another separator byte (`;` in Kinovea's exports under a decimal-comma
+/// locale).
+pub(crate) fn split_separated<'a>(
+    path: &Path,
+    line_no: usize,
+    line: &'a str,
+    sep: u8,
+) -> Result<Vec<Cell<'a>>, ReadError> {
     let mut cells = Vec::new();
     let mut cols = Columns::new(line);
     let bytes = line.as_bytes();
@@ -169,14 +180,15 @@ pub(crate) fn split_csv<'a>(path: &Path, line_no: usize, line: &'a str) -> Resul
             if j >= bytes.len() {
                 break;
             }
-            if bytes[j] != b',' {
+            if bytes[j] != sep {
                 let c = cols.at(j);
                 let rest: String = line[j..].chars().take(1).collect();
-                return Err(syntax(path, line_no, c, "a comma after the closing quote", rest));
+                let what = format!("a {:?} after the closing quote", sep as char);
+                return Err(syntax(path, line_no, c, what, rest));
             }
             start = j + 1;
         } else {
-            let end = line[start..].find(',').map_or(line.len(), |k| start + k);
+            let end = line[start..].find(sep as char).map_or(line.len(), |k| start + k);
             let raw = &line[start..end];
             let trimmed_start = raw.len() - raw.trim_start().len();
             let text = raw.trim();
@@ -360,8 +372,29 @@ pub(crate) fn check_increasing(path: &Path, times: &[f64], lines: &[usize]) -> R
     Ok(())
 }
 
+/// Frame rates cameras record at, for times written too coarsely to give the rate exactly.
+const CAMERA_RATES_HZ: [f64; 22] = [
+    23.976, 24.0, 25.0, 29.97, 30.0, 48.0, 50.0, 59.94, 60.0, 90.0, 100.0, 119.88, 120.0, 150.0, 180.0, 200.0, 240.0,
+    250.0, 300.0, 480.0, 500.0, 1000.0,
+];
+
+/// The finest decimal step the times are written at (1e-3 for whole milliseconds), 0 when they
+/// use more than 9 decimals.
+fn written_resolution_s(times: &[f64]) -> f64 {
+    for d in 0..=9 {
+        let scale = 10f64.powi(d);
+        if times.iter().all(|t| {
+            let v = t * scale;
+            (v - v.round()).abs() <= 1e-6 * v.abs().max(1.0)
+        }) {
+            return 1.0 / scale;
+        }
+    }
+    0.0
+}
+
 /// The sample rate from increasing times: (n − 1) over the span when every step is within 1 %
-/// of the median step, else one over the median step with a warning; rounded to 9 significant
+/// of the median step (or within the resolution the times are written at), else one over the median step with a warning; rounded to 9 significant
 /// digits. `None` with fewer than two times.
 pub(crate) fn rate_from_times(times: &[f64], warnings: &mut Vec<String>) -> Option<f64> {
     let mut steps: Vec<f64> = times.windows(2).map(|w| w[1] - w[0]).collect();
@@ -375,7 +408,9 @@ pub(crate) fn rate_from_times(times: &[f64], warnings: &mut Vec<String>) -> Opti
     if !(median.is_finite() && median > 0.0) {
         return None;
     }
-    let tolerance = 0.01 * median;
+    // A step may differ from the median by 1 %, or by the resolution the times are written at
+    // (Kinovea's whole milliseconds make 1/30 s steps of 33 and 34 ms).
+    let tolerance = (0.01 * median).max(1.01 * written_resolution_s(times));
     let off: Vec<f64> = original.iter().map(|s| (s - median).abs()).filter(|d| *d > tolerance).collect();
     if !off.is_empty() {
         let worst = off.iter().copied().fold(0.0, f64::max);
@@ -390,7 +425,28 @@ pub(crate) fn rate_from_times(times: &[f64], warnings: &mut Vec<String>) -> Opti
     // digits in Tracker's 3.333333E-2, whole ms in Kinovea's), over the median step.
     let span = times[times.len() - 1] - times[0];
     if off.is_empty() && span.is_finite() && span > 0.0 {
-        return Some(crate::round_rate_hz((times.len() - 1) as f64 / span));
+        let from_span = (times.len() - 1) as f64 / span;
+        // Times written coarsely (whole ms): a common camera rate that reproduces every
+        // written time within its rounding is the rate they were written from.
+        let r = written_resolution_s(times);
+        if r >= 1e-4 {
+            let fits = |rate: f64| {
+                let (lo, hi) = times.iter().enumerate().fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), (i, t)| {
+                    let e = t - i as f64 / rate;
+                    (lo.min(e), hi.max(e))
+                });
+                hi - lo <= r * (1.0 + 1e-6)
+            };
+            let best = CAMERA_RATES_HZ
+                .iter()
+                .copied()
+                .filter(|&c| (c - from_span).abs() <= 0.01 * c && fits(c))
+                .min_by(|a, b| (a - from_span).abs().total_cmp(&(b - from_span).abs()));
+            if let Some(c) = best {
+                return Some(c);
+            }
+        }
+        return Some(crate::round_rate_hz(from_span));
     }
     Some(crate::round_rate_hz(1.0 / median))
 }
