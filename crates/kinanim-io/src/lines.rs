@@ -410,7 +410,9 @@ pub(crate) fn rate_from_times(times: &[f64], warnings: &mut Vec<String>) -> Opti
     }
     // A step may differ from the median by 1 %, or by the resolution the times are written at
     // (Kinovea's whole milliseconds make 1/30 s steps of 33 and 34 ms).
-    let tolerance = (0.01 * median).max(1.01 * written_resolution_s(times));
+    // Only a resolution well below the step counts: 0.1 s steps written to 0.1 s say nothing.
+    let resolution = written_resolution_s(times);
+    let tolerance = if resolution < 0.25 * median { (0.01 * median).max(1.01 * resolution) } else { 0.01 * median };
     let off: Vec<f64> = original.iter().map(|s| (s - median).abs()).filter(|d| *d > tolerance).collect();
     if !off.is_empty() {
         let worst = off.iter().copied().fold(0.0, f64::max);
@@ -428,8 +430,8 @@ pub(crate) fn rate_from_times(times: &[f64], warnings: &mut Vec<String>) -> Opti
         let from_span = (times.len() - 1) as f64 / span;
         // Times written coarsely (whole ms): a common camera rate that reproduces every
         // written time within its rounding is the rate they were written from.
-        let r = written_resolution_s(times);
-        if r >= 1e-4 {
+        let r = resolution;
+        if r >= 1e-4 && r < 0.25 * median {
             let fits = |rate: f64| {
                 let (lo, hi) = times.iter().enumerate().fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), (i, t)| {
                     let e = t - i as f64 / rate;
