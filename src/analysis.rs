@@ -183,6 +183,7 @@ fn analyze_ball(
     let name = trial.markers[k].name.clone();
     let kinematics = kinanim_kinematics::Kinematics {
         model: settings.model.name.clone(),
+        chain: vec![name.clone()],
         orientation,
         plane_rule,
         side: None,

@@ -193,7 +193,10 @@ pub fn to_glb(characters: &[Character], options: &GlbOptions) -> Result<Vec<u8>,
 
     let rates: Vec<f64> = characters.iter().map(|c| c.motion.sample_rate_hz).collect();
     let names: Vec<&str> = characters.iter().map(|c| c.name.as_str()).collect();
+    // glTF has no frame rate and importers use their scene's: say it (one rate when all agree).
+    let sample_rate_hz = rates.first().copied().filter(|r| rates.iter().all(|x| x == r));
     let extras = serde_json::json!({
+        "sample_rate_hz": sample_rate_hz,
         "units": "metres",
         "up": "+Y",
         "viewer": "+Z",
@@ -359,6 +362,8 @@ struct Rig {
 #[derive(Clone, Copy, PartialEq, Eq)]
 enum MaterialKind {
     Skin,
+    /// Character k's skin, in its trial colour (several characters in one file).
+    TrialSkin(usize),
     Ball,
     Target,
     Marker,
@@ -366,8 +371,26 @@ enum MaterialKind {
 
 impl MaterialKind {
     fn material(self) -> json::Material {
+        if let MaterialKind::TrialSkin(k) = self {
+            // sRGB to the linear factors glTF wants.
+            let lin = |c: u8| {
+                let v = f64::from(c) / 255.0;
+                (if v <= 0.04045 { v / 12.92 } else { ((v + 0.055) / 1.055).powf(2.4) }) as f32
+            };
+            let [r, g, b] = crate::palette::trial_rgb(k);
+            return json::Material {
+                name: Some(format!("skin_{}", k + 1)),
+                pbr_metallic_roughness: json::material::PbrMetallicRoughness {
+                    base_color_factor: json::material::PbrBaseColorFactor([lin(r), lin(g), lin(b), 1.0]),
+                    metallic_factor: json::material::StrengthFactor(0.0),
+                    roughness_factor: json::material::StrengthFactor(0.6),
+                    ..Default::default()
+                },
+                ..Default::default()
+            };
+        }
         let (name, color, roughness, double_sided) = match self {
-            MaterialKind::Skin => ("skin", [0.80, 0.56, 0.43, 1.0], 0.6, false),
+            MaterialKind::Skin | MaterialKind::TrialSkin(_) => ("skin", [0.80, 0.56, 0.43, 1.0], 0.6, false),
             MaterialKind::Ball => ("ball", [1.0, 0.40, 0.04, 1.0], 0.5, false),
             // Flat: seen from both sides.
             MaterialKind::Target => ("target", [0.15, 0.45, 0.85, 1.0], 0.8, true),
@@ -400,10 +423,13 @@ fn add_character(
 ) -> Rig {
     let c = &characters[k];
     let skeleton = &c.skeleton;
-    let lane_node = if options.layout == Layout::SideBySide {
+    let several = characters.len() > 1 && options.layout != Layout::Clips;
+    // Each character of several under a node of its own (side by side: its lane), so importers
+    // make one armature per trial, not one for all.
+    let lane_node = if options.layout == Layout::SideBySide || several {
         let node = b.root.push(Node {
-            name: Some(format!("{prefix}lane")),
-            translation: Some(f32x3(lane)),
+            name: Some(if options.layout == Layout::SideBySide { format!("{prefix}lane") } else { c.name.clone() }),
+            translation: (options.layout == Layout::SideBySide).then(|| f32x3(lane)),
             ..Default::default()
         });
         scene_nodes.push(node);
@@ -456,9 +482,12 @@ fn add_character(
         skeleton: Some(joints[0]),
     });
     let arm = arm_mesh(c, &rest);
-    let mesh = b.mesh(&format!("{prefix}arm"), &arm, MaterialKind::Skin, joints.len());
+    let material = if several { MaterialKind::TrialSkin(k) } else { MaterialKind::Skin };
+    // The body mesh is named after the model (`arm5`, `leg` …).
+    let body = if skeleton.name.is_empty() { "body".to_string() } else { skeleton.name.clone() };
+    let mesh = b.mesh(&format!("{prefix}{body}"), &arm, material, joints.len());
     let arm_node = b.root.push(Node {
-        name: Some(format!("{prefix}arm")),
+        name: Some(format!("{prefix}{body}")),
         mesh: Some(mesh),
         skin: Some(skin),
         ..Default::default()
@@ -688,18 +717,24 @@ fn sphere(radius: f64) -> MeshData {
     m
 }
 
-/// The proximal and distal radius of a segment's capsule, metres: by the segment's name for the
-/// arm's segments, else from its length; at most 0.3 of the length.
+/// The proximal and distal radius of a segment's capsule, metres: by the segment's name (arm,
+/// leg and trunk segments), else a limb's; at most 0.3 of the length.
 fn capsule_radii(segment: Option<&str>, length: f64) -> (f64, f64) {
-    let (r0, r1) = match segment.map(|s| s.to_ascii_lowercase()).as_deref() {
-        Some("trunk") => (0.07, 0.06),
-        Some("upper_arm") => (0.045, 0.035),
-        Some("forearm") => (0.035, 0.028),
-        Some("hand") => (0.028, 0.015),
-        _ => {
-            let r0 = (0.14 * length).clamp(0.01, 0.08);
-            (r0, 0.8 * r0)
-        }
+    // Body proportions of an adult of about 1.7 m (segment girths after Winter's and de Leva's
+    // tables, rounded): a thigh is thicker than a shank whatever their lengths.
+    let name = segment.map(kinanim_kinematics::model::normalize_name).unwrap_or_default();
+    let (r0, r1): (f64, f64) = match name.as_str() {
+        "trunk" | "torso" | "thorax" | "pelvis" | "ribhip" => (0.07, 0.06),
+        "upperarm" | "arm" | "humerus" => (0.045, 0.035),
+        "forearm" | "lowerarm" => (0.035, 0.028),
+        "hand" => (0.028, 0.015),
+        "thigh" | "upperleg" | "femur" => (0.075, 0.05),
+        "shank" | "leg" | "lowerleg" | "shin" | "calf" | "tibia" => (0.05, 0.035),
+        "foot" => (0.035, 0.022),
+        "neck" => (0.05, 0.05),
+        "head" => (0.09, 0.08),
+        // Unknown segments: one limb-like girth, not a share of the length.
+        _ => (0.04, 0.032),
     };
     let cap = 0.3 * length;
     (r0.min(cap), r1.min(cap))

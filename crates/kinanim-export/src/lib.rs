@@ -12,6 +12,7 @@
 pub mod asf;
 pub mod bvh;
 pub mod gltf;
+pub mod palette;
 pub mod skeleton;
 
 pub use gltf::{to_glb, GlbOptions, GltfError, Layout};

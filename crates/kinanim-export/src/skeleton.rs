@@ -119,10 +119,13 @@ pub fn chain_markers(kin: &Kinematics, skeleton: &Skeleton) -> Vec<(String, Vec<
 }
 
 /// The chain's marker names as the model names them: the root, each segment's far end.
+/// The model's names of the chain's markers (not the file's labels: `RIGHT TOE`, `RKNE_2`).
 fn chain_names(kin: &Kinematics) -> Vec<String> {
+    if kin.chain.len() == kin.segments.len() + 1 {
+        return kin.chain.clone();
+    }
     let mut names = vec![kin.root.marker.clone()];
     names.extend(kin.joints.iter().map(|j| j.name.clone()));
-    // The end marker: the model names it only as the last segment's end; use the trial's name.
     names.push(kin.segments.last().map(|s| s.to.clone()).unwrap_or_default());
     names
 }

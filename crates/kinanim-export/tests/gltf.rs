@@ -252,7 +252,7 @@ fn glb_container_and_document_structure() {
 
     let names = g.node_names();
     let mut expected: Vec<String> = joint_names(&c, "");
-    expected.extend(["arm", "ball"].map(String::from));
+    expected.extend(["arm5", "ball"].map(String::from));
     expected.extend(c.markers_m.iter().map(|(m, _)| format!("marker_{m}")));
     expected.push("target".into());
     let mut sorted = names.clone();
@@ -285,12 +285,12 @@ fn glb_container_and_document_structure() {
     let ibm = g.floats(skins[0]["inverseBindMatrices"].as_u64().unwrap() as usize);
     assert_eq!(ibm.len(), 5);
     // The skinned mesh node: a root of the scene, no transform.
-    let arm = &g.json["nodes"][g.node("arm")];
+    let arm = &g.json["nodes"][g.node("arm5")];
     assert_eq!(arm["skin"], 0);
     assert!(arm.get("translation").is_none() && arm.get("rotation").is_none() && arm.get("matrix").is_none());
     let roots: Vec<u64> =
         g.json["scenes"][0]["nodes"].as_array().unwrap().iter().map(|v| v.as_u64().unwrap()).collect();
-    assert!(roots.contains(&(g.node("arm") as u64)));
+    assert!(roots.contains(&(g.node("arm5") as u64)));
     assert!(roots.contains(&(joints[0] as u64)));
 
     // One clip named after the trial: root translation, 4 rotations, the ball, 5 markers.
@@ -343,8 +343,25 @@ fn glb_names_per_layout() {
             overlay.node(&n);
         }
         overlay.node(&format!("{}/ball", c.name));
-        overlay.node(&format!("{}/arm", c.name));
+        overlay.node(&format!("{}/arm5", c.name));
     }
+    // Regression: an overlay imported in Blender as one armature with one material. Each trial
+    // has a root node of its own over its joints, and a material in its trial colour.
+    let mut materials = std::collections::HashSet::new();
+    for c in &cs {
+        let root = &overlay.json["nodes"][overlay.node(&c.name)];
+        let children: Vec<usize> =
+            root["children"].as_array().unwrap().iter().map(|v| v.as_u64().unwrap() as usize).collect();
+        assert!(children.contains(&overlay.node(&format!("{}/hip", c.name))), "{}", c.name);
+        let mesh = overlay.json["nodes"][overlay.node(&format!("{}/arm5", c.name))]["mesh"].as_u64().unwrap() as usize;
+        let material = overlay.json["meshes"][mesh]["primitives"][0]["material"].as_u64().unwrap();
+        let colour =
+            overlay.json["materials"][material as usize]["pbrMetallicRoughness"]["baseColorFactor"].to_string();
+        materials.insert(colour);
+    }
+    assert_eq!(materials.len(), cs.len(), "one colour per trial");
+    // Regression: glTF has no frame rate; the file says it.
+    assert_eq!(overlay.json["asset"]["extras"]["sample_rate_hz"], 30.0);
 
     let lanes = parse(&to_glb(&cs, &options(Layout::SideBySide, true, true)).unwrap());
     for (k, c) in cs.iter().enumerate() {
@@ -356,7 +373,7 @@ fn glb_names_per_layout() {
         assert!(children.contains(&lanes.node(&format!("{}/hip", c.name))));
         assert!(children.contains(&lanes.node(&format!("{}/ball", c.name))));
         assert!(children.contains(&lanes.node(&format!("{}/marker_finger", c.name))));
-        assert!(!children.contains(&lanes.node(&format!("{}/arm", c.name))), "the skinned mesh stays a root");
+        assert!(!children.contains(&lanes.node(&format!("{}/arm5", c.name))), "the skinned mesh stays a root");
     }
 }
 
@@ -484,7 +501,7 @@ fn ball_and_marker_nodes_follow_their_tracks() {
 fn skinned_arm_mesh_is_well_formed_and_follows_the_bones() {
     let (c, _) = common::noiseless_character(0);
     let g = parse(&to_glb(std::slice::from_ref(&c), &options(Layout::Clips, false, false)).unwrap());
-    let mesh = &g.json["meshes"][g.json["nodes"][g.node("arm")]["mesh"].as_u64().unwrap() as usize];
+    let mesh = &g.json["meshes"][g.json["nodes"][g.node("arm5")]["mesh"].as_u64().unwrap() as usize];
     let prim = &mesh["primitives"][0];
     let attr = |name: &str| prim["attributes"][name].as_u64().unwrap() as usize;
     let positions = g.floats(attr("POSITION"));
@@ -728,4 +745,68 @@ fn blender_import_puts_bones_and_ball_on_the_tracks() {
     eprintln!("{}", report.join("\n"));
     assert!(out.status.success(), "blender exit {:?}\n{stdout}\n{}", out.status, String::from_utf8_lossy(&out.stderr));
     assert!(report.iter().any(|l| l.contains("OK")), "{stdout}");
+}
+
+/// Regression: `--layout overlay` imported in Blender as one armature with one material.
+#[test]
+fn blender_imports_an_overlay_as_one_armature_and_colour_per_trial() {
+    let test = "blender_imports_an_overlay_as_one_armature_and_colour_per_trial";
+    let Some(blender) = kinanim_core::tools::find_or_skip("blender", test) else { return };
+    let cs = characters(3);
+    let glb = write("blender_overlay.glb", &to_glb(&cs, &options(Layout::Overlay, false, false)).unwrap());
+    let script = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/blender/count_glb.py");
+    let out = Command::new(blender)
+        .args(["-b", "--factory-startup", "--python-exit-code", "3", "--python"])
+        .arg(&script)
+        .arg("--")
+        .arg(&glb)
+        .output()
+        .unwrap();
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    assert!(out.status.success(), "blender exit {:?}\n{stdout}\n{}", out.status, String::from_utf8_lossy(&out.stderr));
+    let line = stdout.lines().find_map(|l| l.strip_prefix("count_glb ")).unwrap_or_else(|| panic!("{stdout}"));
+    let r: Value = serde_json::from_str(line).unwrap();
+    assert_eq!(r["armatures"], 3, "{r}");
+    let skins: Vec<&str> = r["materials"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .filter_map(|m| m.as_str())
+        .filter(|m| m.starts_with("skin"))
+        .collect();
+    assert_eq!(skins.len(), 3, "{r}");
+}
+
+/// Regression: the thigh's capsule was thinner than the shank's (radius ∝ segment length).
+#[test]
+fn capsules_follow_body_proportions_not_segment_length() {
+    let (mut c, _) = common::noiseless_character(0);
+    // Rename the arm's segments as a leg's, the thigh (the forearm, 0.25 m) shorter than the
+    // shank (the upper arm, 0.32 m): length-proportional radii made the thigh the thinner.
+    for (j, name) in c.skeleton.joints.iter_mut().zip(["trunk", "shank", "thigh", "foot"]) {
+        j.segment = Some(name.to_string());
+    }
+    let g = parse(&to_glb(std::slice::from_ref(&c), &options(Layout::Clips, false, false)).unwrap());
+    let mesh = &g.json["meshes"][g.json["nodes"][g.node("arm5")]["mesh"].as_u64().unwrap() as usize];
+    let positions = g.floats(mesh["primitives"][0]["attributes"]["POSITION"].as_u64().unwrap() as usize);
+    let rest = common::forward_kinematics(&c)[c.skeleton.rest_frame].clone();
+    // The widest distance of a vertex from each segment's axis, over vertices nearest to it.
+    let mut widest = [0.0f64; 4];
+    for p in &positions {
+        let p = [f64::from(p[0]), f64::from(p[1]), f64::from(p[2])];
+        let (k, d) = (0..4)
+            .map(|k| {
+                let (a, b) = (rest[k], rest[k + 1]);
+                let ab = [b[0] - a[0], b[1] - a[1], b[2] - a[2]];
+                let t = (((p[0] - a[0]) * ab[0] + (p[1] - a[1]) * ab[1] + (p[2] - a[2]) * ab[2])
+                    / (ab[0] * ab[0] + ab[1] * ab[1] + ab[2] * ab[2]))
+                    .clamp(0.0, 1.0);
+                let q = [a[0] + t * ab[0], a[1] + t * ab[1], a[2] + t * ab[2]];
+                (k, ((p[0] - q[0]).powi(2) + (p[1] - q[1]).powi(2) + (p[2] - q[2]).powi(2)).sqrt())
+            })
+            .min_by(|x, y| x.1.total_cmp(&y.1))
+            .unwrap();
+        widest[k] = widest[k].max(d);
+    }
+    assert!(widest[2] > widest[1], "thigh {} m, shank {} m", widest[2], widest[1]);
 }

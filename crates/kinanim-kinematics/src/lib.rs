@@ -111,6 +111,8 @@ pub struct RootSeries {
 #[derive(Clone, Debug)]
 pub struct Kinematics {
     pub model: String,
+    /// The model's names of the chain's markers, root first (the file's labels are `labels`).
+    pub chain: Vec<String>,
     pub orientation: PlaneOrientation,
     /// How the plane was chosen, in words.
     pub plane_rule: String,
@@ -366,6 +368,7 @@ pub fn analyze(trial: &Trial, model: &Model, options: &Options) -> Result<Kinema
     let rotation_rad = unwrap_paper(&phi_raw);
     Ok(Kinematics {
         model: model.name.clone(),
+        chain: model.chain.clone(),
         orientation,
         plane_rule,
         side: resolved.side,

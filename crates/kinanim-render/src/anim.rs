@@ -202,16 +202,17 @@ fn build_fixed_palette() -> FixedPalette {
         raster::BALL_EDGE_COLOR,
         raster::MARKER_COLOR,
     ];
-    for c in raster::PALETTE {
+    for c in kinanim_export::palette::all_trial_colours() {
         keys.push(c);
         keys.push(mix(c, raster::SKY_COLOR, 0.42));
         keys.push(mix(c, raster::SKY_COLOR, 0.22));
     }
     let mut colors = keys.clone();
-    for r in 0..6u8 {
-        for g in 0..6u8 {
-            for b in 0..6u8 {
-                colors.push([r * 51, g * 51, b * 51]);
+    // 9 scene colours and 27 trial colours with two tints each (90 keys), then a 5×5×5 cube.
+    for r in 0..5u8 {
+        for g in 0..5u8 {
+            for b in 0..5u8 {
+                colors.push([r * 63 + r / 4 * 3, g * 63 + g / 4 * 3, b * 63 + b / 4 * 3]);
             }
         }
     }

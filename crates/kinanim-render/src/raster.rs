@@ -50,18 +50,9 @@ pub const TEXT_COLOR: Rgb = [0x22, 0x22, 0x22];
 /// Marker dots' fill.
 pub const MARKER_COLOR: Rgb = [0xff, 0xff, 0xff];
 
-/// One colour per trial or block: Tableau 10 without its orange (the ball's).
-pub const PALETTE: [Rgb; 9] = [
-    [0x1f, 0x77, 0xb4],
-    [0x2c, 0xa0, 0x2c],
-    [0xd6, 0x27, 0x28],
-    [0x94, 0x67, 0xbd],
-    [0x8c, 0x56, 0x4b],
-    [0xe3, 0x77, 0xc2],
-    [0x7f, 0x7f, 0x7f],
-    [0xbc, 0xbd, 0x22],
-    [0x17, 0xbe, 0xcf],
-];
+/// The hues trials and blocks take (see [`kinanim_export::palette`]: one palette for every
+/// picture and file).
+pub const PALETTE: [Rgb; 9] = kinanim_export::palette::HUES;
 
 /// The ball's radius in the picture, metres (at least 4 px at 360 px high).
 pub const BALL_RADIUS_M: f64 = 0.035;
@@ -79,7 +70,7 @@ pub enum Layout {
 /// What picks a trial's colour.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
 pub enum ColorBy {
-    /// Trial k gets `PALETTE[k % 9]`.
+    /// Trial k gets `kinanim_export::palette::trial_rgb(k)` (27 distinct colours).
     #[default]
     Trial,
     /// A trial of block b gets `PALETTE[(b − 1) % 9]`.
@@ -356,7 +347,7 @@ pub fn fps(session: &SessionView) -> f64 {
 /// The colour of trial `i` under `opts.color_by`.
 pub fn trial_color(session: &SessionView, opts: &RenderOptions, i: usize) -> Rgb {
     match opts.color_by {
-        ColorBy::Trial => PALETTE[i % PALETTE.len()],
+        ColorBy::Trial => kinanim_export::palette::trial_rgb(i),
         ColorBy::Block => {
             let b = session.trials.get(i).map_or(1, |t| t.block.max(1));
             block_color(b)
@@ -366,7 +357,7 @@ pub fn trial_color(session: &SessionView, opts: &RenderOptions, i: usize) -> Rgb
 
 /// The colour of block `b` (1-based) in every picture.
 pub fn block_color(b: usize) -> Rgb {
-    PALETTE[b.saturating_sub(1) % PALETTE.len()]
+    kinanim_export::palette::block_rgb(b)
 }
 
 /// Renders frame `frame` (0-based, of [`frame_count`]) of the session.

@@ -171,27 +171,11 @@ fn summary_line(session: &SessionView, n: usize, blocks: usize) -> String {
     )
 }
 
-/// Ten distinct hues for neighbouring trials (blue first, orange tenth, so that the first and
-/// the last throw of a block of 30 contrast), each in three shades for the next tens.
-const PALETTE: [[u8; 3]; 10] = [
-    [0x1f, 0x77, 0xb4], // blue
-    [0xd6, 0x27, 0x28], // red
-    [0x2c, 0xa0, 0x2c], // green
-    [0x94, 0x67, 0xbd], // purple
-    [0x8c, 0x56, 0x4b], // brown
-    [0xe3, 0x77, 0xc2], // pink
-    [0xa5, 0xa5, 0x1a], // olive
-    [0x13, 0x9f, 0xae], // cyan
-    [0x39, 0x3b, 0x79], // navy
-    [0xff, 0x7f, 0x0e], // orange
-];
-
-/// The trial's colour, `#rrggbb`.
+/// The trial's colour, `#rrggbb`: the one it has in every picture (see
+/// [`kinanim_export::palette`]).
 fn colour(i: usize) -> String {
-    let [r, g, b] = PALETTE[i % PALETTE.len()];
-    let shade = [1.0, 0.66, 0.83][(i / PALETTE.len()) % 3];
-    let f = |c: u8| (f64::from(c) * shade).round() as u8;
-    format!("#{:02x}{:02x}{:02x}", f(r), f(g), f(b))
+    let [r, g, b] = kinanim_export::palette::trial_rgb(i);
+    format!("#{r:02x}{g:02x}{b:02x}")
 }
 
 fn picker_html(h: &mut String, session: &SessionView, throws: bool) {
