@@ -1052,3 +1052,21 @@ fn encode_weights(weights: &[Vec<(usize, f64)>]) -> (Vec<u16>, Vec<f32>) {
     }
     (joints_out, weights_out)
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Regression: the thigh's capsule was thinner than the shank's (radius ∝ segment length).
+    #[test]
+    fn capsules_follow_body_proportions_not_segment_length() {
+        // A thigh shorter than the shank (a short-legged marker set) is still the thicker.
+        let thigh = capsule_radii(Some("thigh"), 0.25);
+        let shank = capsule_radii(Some("shank"), 0.32);
+        assert!(thigh.0 > shank.0 && thigh.1 > shank.1, "{thigh:?} {shank:?}");
+        // Unknown segments do not scale with length.
+        assert_eq!(capsule_radii(Some("x"), 0.3), capsule_radii(Some("y"), 0.6));
+        // Never wider than 0.3 of the length.
+        assert!(capsule_radii(Some("thigh"), 0.1).0 <= 0.03 + 1e-12);
+    }
+}

@@ -776,37 +776,3 @@ fn blender_imports_an_overlay_as_one_armature_and_colour_per_trial() {
         .collect();
     assert_eq!(skins.len(), 3, "{r}");
 }
-
-/// Regression: the thigh's capsule was thinner than the shank's (radius ∝ segment length).
-#[test]
-fn capsules_follow_body_proportions_not_segment_length() {
-    let (mut c, _) = common::noiseless_character(0);
-    // Rename the arm's segments as a leg's, the thigh (the forearm, 0.25 m) shorter than the
-    // shank (the upper arm, 0.32 m): length-proportional radii made the thigh the thinner.
-    for (j, name) in c.skeleton.joints.iter_mut().zip(["trunk", "shank", "thigh", "foot"]) {
-        j.segment = Some(name.to_string());
-    }
-    let g = parse(&to_glb(std::slice::from_ref(&c), &options(Layout::Clips, false, false)).unwrap());
-    let mesh = &g.json["meshes"][g.json["nodes"][g.node("arm5")]["mesh"].as_u64().unwrap() as usize];
-    let positions = g.floats(mesh["primitives"][0]["attributes"]["POSITION"].as_u64().unwrap() as usize);
-    let rest = common::forward_kinematics(&c)[c.skeleton.rest_frame].clone();
-    // The widest distance of a vertex from each segment's axis, over vertices nearest to it.
-    let mut widest = [0.0f64; 4];
-    for p in &positions {
-        let p = [f64::from(p[0]), f64::from(p[1]), f64::from(p[2])];
-        let (k, d) = (0..4)
-            .map(|k| {
-                let (a, b) = (rest[k], rest[k + 1]);
-                let ab = [b[0] - a[0], b[1] - a[1], b[2] - a[2]];
-                let t = (((p[0] - a[0]) * ab[0] + (p[1] - a[1]) * ab[1] + (p[2] - a[2]) * ab[2])
-                    / (ab[0] * ab[0] + ab[1] * ab[1] + ab[2] * ab[2]))
-                    .clamp(0.0, 1.0);
-                let q = [a[0] + t * ab[0], a[1] + t * ab[1], a[2] + t * ab[2]];
-                (k, ((p[0] - q[0]).powi(2) + (p[1] - q[1]).powi(2) + (p[2] - q[2]).powi(2)).sqrt())
-            })
-            .min_by(|x, y| x.1.total_cmp(&y.1))
-            .unwrap();
-        widest[k] = widest[k].max(d);
-    }
-    assert!(widest[2] > widest[1], "thigh {} m, shank {} m", widest[2], widest[1]);
-}
