@@ -305,9 +305,14 @@ pub struct RenderArgs {
     /// Trial files (.csv .txt .trc .c3d) or folders of them, in trial order.
     #[arg(required = true, value_name = "FILE|DIR")]
     pub inputs: Vec<PathBuf>,
-    /// `X.gif`, `X.mp4` (needs ffmpeg) or a folder for PNG frames.
-    #[arg(long, value_name = "X.gif|X.mp4|DIR")]
+    /// `X.gif` (at most 50 frames/s: faster data keep every 2nd, 3rd … frame), `X.mp4` (needs
+    /// ffmpeg; the data's rate), `X.png` (one still, see --frame) or a folder for PNG frames.
+    #[arg(long, value_name = "X.gif|X.mp4|X.png|DIR")]
     pub out: PathBuf,
+    /// The frame of a .png still, as the first trial's file numbers it. Default: its release
+    /// frame, or its middle frame without one.
+    #[arg(long, value_name = "N", allow_hyphen_values = true)]
+    pub frame: Option<i64>,
     #[arg(long, value_enum, default_value = "overlay")]
     pub layout: RenderLayoutArg,
     /// One colour per trial or per practice block.
@@ -859,7 +864,7 @@ fn render_options(
 
 fn render(args: RenderArgs) -> Result<()> {
     let settings = args.analysis.settings()?;
-    let target = crate::pictures::RenderTarget::from_path(&args.out);
+    let mut target = crate::pictures::RenderTarget::from_path(&args.out)?;
     if let crate::pictures::RenderTarget::Mp4(_) = target {
         if args.size.0 % 2 == 1 || args.size.1 % 2 == 1 {
             anyhow::bail!(InputError::Usage {
@@ -872,6 +877,22 @@ fn render(args: RenderArgs) -> Result<()> {
     let analyses = &batch.analyses;
     let session = crate::pictures::session_view(analyses, args.block)?;
     let opts = render_options(args.size, args.layout, args.color_by);
+    if let crate::pictures::RenderTarget::Still(_, k) = &mut target {
+        let first = &analyses[0];
+        let index = match args.frame {
+            Some(f) => first.trial.frame_numbers.iter().position(|&n| n == f).ok_or_else(|| InputError::Usage {
+                path: "--frame".into(),
+                message: format!(
+                    "{f} is not a frame of {} (frames {} to {})",
+                    first.path.display(),
+                    first.trial.frame_numbers.first().copied().unwrap_or(0),
+                    first.trial.frame_numbers.last().copied().unwrap_or(0)
+                ),
+            })?,
+            None => first.release.as_ref().map_or(first.trial.n_frames() / 2, |r| r.index),
+        };
+        *k = kinanim_render::raster::output_frame(&session, 0, index);
+    }
     let written = crate::pictures::render_to(&session, &opts, &target)?;
     match written.as_slice() {
         [one] => println!("wrote {}", one.display()),

@@ -30,19 +30,34 @@ pub fn session_view(analyses: &[Analysis], per_block: usize) -> Result<SessionVi
     Ok(SessionView { trials, target, plane })
 }
 
-/// Where `kinanim render` writes: a .gif or .mp4 file, or a folder of PNG frames.
+/// Where `kinanim render` writes: a .gif or .mp4 file, one .png still, or a folder of PNG
+/// frames.
 pub enum RenderTarget {
     Gif(PathBuf),
     Mp4(PathBuf),
+    /// One frame: the output frame index.
+    Still(PathBuf, usize),
     Frames(PathBuf),
 }
 
 impl RenderTarget {
-    pub fn from_path(p: &Path) -> RenderTarget {
+    /// By the path: `.gif`, `.mp4`, `.png` (a still; its frame set later), no extension or an
+    /// existing folder (frames); any other extension is an input error.
+    pub fn from_path(p: &Path) -> Result<RenderTarget, InputError> {
+        if p.is_dir() {
+            return Ok(RenderTarget::Frames(p.to_path_buf()));
+        }
         match p.extension().and_then(|e| e.to_str()).map(str::to_ascii_lowercase).as_deref() {
-            Some("gif") => RenderTarget::Gif(p.to_path_buf()),
-            Some("mp4") => RenderTarget::Mp4(p.to_path_buf()),
-            _ => RenderTarget::Frames(p.to_path_buf()),
+            Some("gif") => Ok(RenderTarget::Gif(p.to_path_buf())),
+            Some("mp4") => Ok(RenderTarget::Mp4(p.to_path_buf())),
+            Some("png") => Ok(RenderTarget::Still(p.to_path_buf(), 0)),
+            None => Ok(RenderTarget::Frames(p.to_path_buf())),
+            Some(other) => Err(InputError::Usage {
+                path: p.to_path_buf(),
+                message: format!(
+                    "unknown picture format .{other}: write .gif, .mp4, one .png still, or a folder (no extension) of PNG frames"
+                ),
+            }),
         }
     }
 }
@@ -74,6 +89,11 @@ pub fn render_to(session: &SessionView, opts: &RenderOptions, target: &RenderTar
                 return Err(e.into());
             }
             std::fs::rename(&tmp, path).with_context(|| format!("{}: cannot write", path.display()))?;
+            vec![path.clone()]
+        }
+        RenderTarget::Still(path, k) => {
+            let bytes = kinanim_render::anim::render_still(session, opts, *k)?;
+            kinanim_io::write_atomic(path, &bytes)?;
             vec![path.clone()]
         }
         RenderTarget::Frames(dir) => {

@@ -409,3 +409,30 @@ fn info_lists_markers_plane_and_models() {
     let r = json(&kinanim(&["info", "--json", balltoss.to_str().unwrap()]));
     assert_eq!(r["models"]["ball"], serde_json::json!(["mass_A"]));
 }
+
+/// Regression: `render --out x.png` made a folder named `x.png`; an unknown extension made a
+/// folder too.
+#[test]
+fn render_writes_a_still_for_a_png_path_and_refuses_unknown_extensions() {
+    let dir = scratch("render_still");
+    let o = kinanim(&["synth", "--trials", "1", "--out", dir.to_str().unwrap()]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let trial = dir.join("trial_001.csv");
+    let png = dir.join("x.png");
+    let o = kinanim(&["render", "--out", png.to_str().unwrap(), trial.to_str().unwrap()]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let bytes = std::fs::read(&png).expect("a file, not a folder");
+    assert_eq!(&bytes[..8], b"\x89PNG\r\n\x1a\n");
+    let other = dir.join("y.png");
+    let o = kinanim(&["render", "--frame", "1", "--out", other.to_str().unwrap(), trial.to_str().unwrap()]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert_ne!(std::fs::read(&other).unwrap(), bytes, "frame 1 is not the release frame");
+    let o = kinanim(&["render", "--frame", "999", "--out", other.to_str().unwrap(), trial.to_str().unwrap()]);
+    assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
+    let bmp = dir.join("z.bmp");
+    let o = kinanim(&["render", "--out", bmp.to_str().unwrap(), trial.to_str().unwrap()]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(stderr(&o).contains("unknown picture format .bmp"), "{}", stderr(&o));
+    assert_eq!(stderr(&o).lines().count(), 1);
+    assert!(!bmp.exists());
+}

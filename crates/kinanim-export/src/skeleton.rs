@@ -118,7 +118,6 @@ pub fn chain_markers(kin: &Kinematics, skeleton: &Skeleton) -> Vec<(String, Vec<
         .collect()
 }
 
-/// The chain's marker names as the model names them: the root, each segment's far end.
 /// The model's names of the chain's markers (not the file's labels: `RIGHT TOE`, `RKNE_2`).
 fn chain_names(kin: &Kinematics) -> Vec<String> {
     if kin.chain.len() == kin.segments.len() + 1 {

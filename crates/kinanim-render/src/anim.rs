@@ -56,21 +56,56 @@ pub enum GifQuantizer {
 
 /// Renders every frame into one reused pixmap and hands it to `each(index, total, pixmap)`.
 /// Returns the number of frames.
-pub fn render_frames<F>(session: &SessionView, opts: &RenderOptions, mut each: F) -> Result<usize, RenderError>
+pub fn render_frames<F>(session: &SessionView, opts: &RenderOptions, each: F) -> Result<usize, RenderError>
 where
     F: FnMut(usize, usize, &mut Pixmap) -> Result<(), RenderError>,
 {
+    render_every(session, opts, 1, each)
+}
+
+/// Renders every `step`-th frame (0, step, 2·step …): `each(k, n, pixmap)` with k counting the
+/// frames rendered and n their number.
+fn render_every<F>(session: &SessionView, opts: &RenderOptions, step: usize, mut each: F) -> Result<usize, RenderError>
+where
+    F: FnMut(usize, usize, &mut Pixmap) -> Result<(), RenderError>,
+{
+    let renderer = Renderer::new(session, opts)?;
+    let all = renderer.frame_count();
+    if all == 0 {
+        return Err(RenderError::NoFrames);
+    }
+    let step = step.max(1);
+    let n = all.div_ceil(step);
+    let mut pm = renderer.render(0)?;
+    for k in 0..n {
+        renderer.render_into(k * step, &mut pm);
+        each(k, n, &mut pm)?;
+    }
+    Ok(n)
+}
+
+/// The highest frame rate a GIF plays at as written: browsers play delays under 2 cs (above
+/// 50 frames/s) as 10 cs, ten times too slow.
+pub const GIF_MAX_FPS: f64 = 50.0;
+
+/// Every how many frames a GIF of `fps` data keeps one: the smallest step giving at most
+/// [`GIF_MAX_FPS`] (100 Hz: every 2nd, at 50 frames/s; 120 Hz: every 3rd, at 40).
+pub fn gif_frame_step(fps: f64) -> usize {
+    if !(fps.is_finite() && fps > GIF_MAX_FPS) {
+        return 1;
+    }
+    (fps / GIF_MAX_FPS - 1e-9).ceil() as usize
+}
+
+/// One output frame `k` as PNG bytes.
+pub fn render_still(session: &SessionView, opts: &RenderOptions, k: usize) -> Result<Vec<u8>, RenderError> {
     let renderer = Renderer::new(session, opts)?;
     let n = renderer.frame_count();
     if n == 0 {
         return Err(RenderError::NoFrames);
     }
-    let mut pm = renderer.render(0)?;
-    for k in 0..n {
-        renderer.render_into(k, &mut pm);
-        each(k, n, &mut pm)?;
-    }
-    Ok(n)
+    let pm = renderer.render(k.min(n - 1))?;
+    pm.encode_png().map_err(|e| RenderError::Png { path: "still.png".into(), message: e.to_string() })
 }
 
 /// Writes `dir/frame_0001.png` … (created as needed; at least four digits) and returns the paths.
@@ -128,9 +163,11 @@ pub fn encode_gif(
     {
         let mut enc = gif::Encoder::new(&mut out, w, h, global)?;
         enc.set_repeat(gif::Repeat::Infinite)?;
-        let fps = raster::fps(session);
+        // At most 50 frames/s, by keeping every step-th frame (the data's own samples).
+        let step = gif_frame_step(raster::fps(session));
+        let fps = raster::fps(session) / step as f64;
         let mut delays: Vec<u16> = Vec::new();
-        render_frames(session, opts, |k, n, pm| {
+        render_every(session, opts, step, |k, n, pm| {
             if delays.is_empty() {
                 delays = gif_delays_cs(n, fps);
             }

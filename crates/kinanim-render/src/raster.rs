@@ -339,6 +339,24 @@ pub fn trial_frame(session: &SessionView, trial: usize, k: usize) -> usize {
     f.clamp(0, t.n_frames().saturating_sub(1) as i64) as usize
 }
 
+/// Whether joint `j`'s marker has a sample at frame `f` (true where the character carries no
+/// marker tracks).
+fn marker_present(trial: &TrialView, j: usize, f: usize) -> bool {
+    match trial.character.markers_m.get(j) {
+        Some((_, m)) => m.get(f).is_some_and(|p| p[0].is_finite() && p[1].is_finite()),
+        None => true,
+    }
+}
+
+/// The output frame that shows trial `trial`'s own frame index `frame` (the inverse of
+/// [`trial_frame`] inside the trial's range).
+pub fn output_frame(session: &SessionView, trial: usize, frame: usize) -> usize {
+    let (k0, n) = alignment(session);
+    let Some(t) = session.trials.get(trial) else { return 0 };
+    let k = frame as i64 - release_of(t) as i64 + k0 as i64;
+    k.clamp(0, n.saturating_sub(1) as i64) as usize
+}
+
 /// The animation's frame rate: the first trial's (30 frames/s when it has none).
 pub fn fps(session: &SessionView) -> f64 {
     session.trials.first().map(|t| t.sample_rate_hz).filter(|r| r.is_finite() && *r > 0.0).unwrap_or(30.0)
@@ -617,6 +635,10 @@ impl<'a> Renderer<'a> {
             if self.opts.show_skin {
                 for &t in &range {
                     let trial = &self.session.trials[t];
+                    // No skin over a gap: the body is not where the held pose would put it.
+                    if (0..trial.character.skeleton.joints.len()).any(|j| !marker_present(trial, j, frames[t])) {
+                        continue;
+                    }
                     let joints = trial.joints_at(frames[t]);
                     if let Some(path) = skin_path(cam, trial, &joints) {
                         pm.fill_path(
@@ -633,11 +655,23 @@ impl<'a> Renderer<'a> {
                 let trial = &self.session.trials[t];
                 let f = frames[t];
                 let dark = if multi { self.colors[t] } else { darker(self.colors[t], 0.55) };
-                let pts: Vec<(f32, f32)> = trial.joints_at(f).iter().filter_map(|p| cam.project_pt(*p)).collect();
-                if let Some(path) = polyline(&pts) {
-                    pm.stroke_path(&path, &paint(dark, stick_alpha), &stroke(stick_w * u), Transform::identity(), None);
+                // Joints whose marker is missing are not drawn, nor the segments at them: a gap
+                // is a gap, not the last pose held while the live markers move on.
+                let pts: Vec<Option<(f32, f32)>> = trial
+                    .joints_at(f)
+                    .iter()
+                    .enumerate()
+                    .map(|(j, p)| if marker_present(trial, j, f) { cam.project_pt(*p) } else { None })
+                    .collect();
+                for w in pts.windows(2) {
+                    if let [Some(a), Some(b)] = w {
+                        if let Some(path) = polyline(&[*a, *b]) {
+                            let st = stroke(stick_w * u);
+                            pm.stroke_path(&path, &paint(dark, stick_alpha), &st, Transform::identity(), None);
+                        }
+                    }
                 }
-                for p in &pts {
+                for p in pts.iter().flatten() {
                     fill_circle(pm, *p, stick_w * 1.25 * u, dark, stick_alpha);
                 }
                 if self.opts.show_markers {
@@ -683,7 +717,9 @@ impl<'a> Renderer<'a> {
                 if let Some(c) = cam.project_pt([b[0], b[1]]) {
                     let r = ((BALL_RADIUS_M * cam.scale_px_per_m) as f32).max(4.0 * u);
                     if let Some(path) = circle_path(c, r) {
-                        pm.fill_path(&path, &paint(BALL_COLOR, 1.0), FillRule::Winding, Transform::identity(), None);
+                        // Coloured by block, the balls take their block's colour too.
+                        let fill = if self.opts.color_by == ColorBy::Block { self.colors[t] } else { BALL_COLOR };
+                        pm.fill_path(&path, &paint(fill, 1.0), FillRule::Winding, Transform::identity(), None);
                         let st = stroke((0.8 * u).min(r / 4.0));
                         pm.stroke_path(&path, &paint(BALL_EDGE_COLOR, 1.0), &st, Transform::identity(), None);
                     }

@@ -175,6 +175,27 @@ fn decode_gif(bytes: &[u8]) -> (u16, u16, Vec<u16>, Vec<Vec<u8>>) {
     (w, h, delays, frames)
 }
 
+/// Regression: GIFs of data faster than 50 frames/s played 10× slow in browsers (100 Hz data got
+/// 1 cs delays, which browsers play as 10 cs).
+#[test]
+fn gifs_of_fast_data_keep_every_nth_frame_and_real_time() {
+    for (rate, step) in [(100.0, 2usize), (120.0, 3), (250.0, 5), (50.0, 1)] {
+        let mut s = common::session_view(1, 0.0);
+        for t in &mut s.trials {
+            t.sample_rate_hz = rate;
+        }
+        let opts = RenderOptions { width_px: 160, height_px: 90, ..RenderOptions::default() };
+        let n = frame_count(&s, &opts);
+        let (_, _, delays, _) = decode_gif(&encode_gif(&s, &opts, |_, _| {}).unwrap());
+        assert_eq!(delays.len(), n.div_ceil(step), "{rate} Hz");
+        assert!(delays.iter().all(|&d| d >= 2), "{rate} Hz: {:?}", &delays[..5]);
+        // The GIF lasts as long as the data (within the 1 cs GIF delays round down to).
+        let total_cs: u32 = delays.iter().map(|&d| u32::from(d)).sum();
+        let want_cs = 100.0 * (delays.len() * step) as f64 / rate;
+        assert!((f64::from(total_cs) - want_cs).abs() <= 1.0, "{rate} Hz: {total_cs} cs vs {want_cs}");
+    }
+}
+
 #[test]
 fn gif_frames_size_and_delays() {
     let s = common::session_view(1, 0.0);
@@ -315,4 +336,38 @@ fn side_by_side_grid_at_1080p() {
     }
     let pm = render_frame(&s, frame_after_release(&s) + 6, &opts).unwrap();
     pm.save_png(out_dir().join("side_by_side_12_1920x1080.png")).unwrap();
+}
+
+/// Regression: a gap was drawn as a frozen pose (the motion holds the last sample) while the
+/// live markers walked away. Now the joints without a sample, and their segments, are not drawn.
+#[test]
+fn a_gap_is_drawn_as_a_gap() {
+    let mut s = common::session_view(1, 0.0);
+    let opts = RenderOptions { show_flight_path: false, show_labels: false, ..RenderOptions::default() };
+    let k = frame_count(&s, &opts) / 3;
+    let f = trial_frame(&s, 0, k);
+    let cam = Camera::new(&s, &opts);
+    let joints = s.trials[0].joints_at(f);
+    let before = render_frame(&s, k, &opts).unwrap();
+    // Every chain marker missing at this frame (the motion still holds a pose there).
+    for (_, m) in &mut s.trials[0].character.markers_m {
+        m[f] = [f64::NAN; 3];
+    }
+    let after = render_frame(&s, k, &opts).unwrap();
+    after.save_png(out_dir().join("gap.png")).unwrap();
+    let background = |c: [u8; 3]| close(c, raster::SKY_COLOR, 2) || close(c, raster::GROUND_COLOR, 2);
+    let mut drawn_before = 0;
+    for p in &joints {
+        let (x, y) = cam.project([p[0], p[1]]);
+        if !background(rgb_at(&before, x, y)) {
+            drawn_before += 1;
+        }
+        // The ball may sit at the finger before release: it is drawn from its own track.
+        let ball = s.trials[0].character.ball_m.as_ref().unwrap()[f];
+        let (bx, by) = cam.project([ball[0], ball[1]]);
+        if (bx - x).hypot(by - y) > 12.0 {
+            assert!(background(rgb_at(&after, x, y)), "a figure is drawn at ({x}, {y}) over the gap");
+        }
+    }
+    assert!(drawn_before >= 4, "the figure should be there with its markers ({drawn_before})");
 }
