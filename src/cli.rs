@@ -38,6 +38,9 @@ pub enum Command {
     Report(ReportArgs),
     /// Coordination of release variables across throws, per practice block: ICRV, TNC, UCM.
     Coord(CoordArgs),
+    /// Low-pass and differentiate one column of a numeric table (Pezzack's bar, a goniometer, an
+    /// angle exported by another program): cutoff, filtered values, first and second derivatives.
+    Filter(FilterArgs),
     /// What a file holds: markers, frames, rate, units, the plane, analog channels, and what each
     /// built-in model would match.
     Info(InfoArgs),
@@ -387,6 +390,37 @@ pub struct CoordArgs {
 }
 
 #[derive(Args, Debug)]
+pub struct FilterArgs {
+    /// A blank- or tab-separated table with a header line (.txt .tsv .dat).
+    pub input: PathBuf,
+    /// The column to filter (its header name, case-insensitive).
+    #[arg(long, value_name = "NAME")]
+    pub column: String,
+    /// The time column, seconds: it gives the rate (default: a column named time or t).
+    #[arg(long, value_name = "NAME")]
+    pub time_column: Option<String>,
+    /// Sample rate in Hz, when the table has no time column.
+    #[arg(long, value_name = "HZ")]
+    pub rate_hz: Option<f64>,
+    /// `auto` (Winter's residual analysis), `none` or a cutoff in Hz.
+    #[arg(long, default_value = "auto", value_name = "auto|none|HZ")]
+    pub filter: Cutoff,
+    /// Cutoff convention: `winter` or `plain`.
+    #[arg(long, default_value = "winter", value_name = "winter|plain")]
+    pub filter_convention: Convention,
+    /// A column holding the true (or measured) second derivative: prints the RMS error of the
+    /// filtered second derivative against it, and of the unfiltered one.
+    #[arg(long, value_name = "NAME")]
+    pub compare_acceleration: Option<String>,
+    /// Write `time_s,raw,filtered,velocity,acceleration` as CSV here.
+    #[arg(long, value_name = "FILE")]
+    pub out: Option<PathBuf>,
+    /// Print the result as JSON.
+    #[arg(long)]
+    pub json: bool,
+}
+
+#[derive(Args, Debug)]
 pub struct InfoArgs {
     /// Trial files (.csv .txt .trc .c3d).
     #[arg(required = true, value_name = "FILE")]
@@ -483,6 +517,7 @@ pub fn run(cli: Cli) -> Result<()> {
         Command::Report(r) => report(r),
         Command::Convert(c) => convert(c),
         Command::Info(i) => info(i),
+        Command::Filter(f) => filter_table(f),
         Command::Synth(s) => synth(s),
         Command::Demo(d) => demo(d),
     }
@@ -991,6 +1026,136 @@ fn coord(args: CoordArgs) -> Result<()> {
         }
     }
     batch.finish()
+}
+
+#[derive(serde::Serialize)]
+struct FilterJson {
+    file: String,
+    column: String,
+    samples: usize,
+    sample_rate_hz: f64,
+    cutoff_hz: Option<f64>,
+    convention: &'static str,
+    acceleration_rms_error: Option<f64>,
+    unfiltered_acceleration_rms_error: Option<f64>,
+}
+
+fn filter_table(args: FilterArgs) -> Result<()> {
+    let usage = |message: String| InputError::Usage { path: args.input.clone(), message };
+    let bytes = kinanim_io::read_regular_file(&args.input)?;
+    let table = kinanim_io::text::read_table(&args.input, &bytes)?;
+    let find = |name: &str| table.columns.iter().position(|c| c.trim().eq_ignore_ascii_case(name.trim()));
+    let column = |name: &str| -> Result<Vec<f64>, InputError> {
+        let k = find(name).ok_or_else(|| usage(format!("no column {name:?}; the table has {:?}", table.columns)))?;
+        Ok(table.rows.iter().map(|r| r.get(k).copied().unwrap_or(f64::NAN)).collect())
+    };
+    let x = column(&args.column)?;
+    let mut warnings = Vec::new();
+    let rate = match (args.rate_hz, &args.time_column) {
+        (Some(r), _) if r.is_finite() && r > 0.0 => r,
+        (Some(r), _) => anyhow::bail!(InputError::Usage {
+            path: "--rate-hz".into(),
+            message: format!("{r} is not a positive rate")
+        }),
+        (None, Some(t)) => kinanim_io::rate_from_times(&column(t)?, &mut warnings)
+            .ok_or_else(|| usage(format!("column {t:?} gives no rate (fewer than two increasing times)")))?,
+        (None, None) => {
+            let t = ["time", "t", "time_s"].iter().find_map(|n| find(n)).ok_or_else(|| {
+                usage(format!(
+                    "no time column (time, t): give --time-column or --rate-hz; the table has {:?}",
+                    table.columns
+                ))
+            })?;
+            let times: Vec<f64> = table.rows.iter().map(|r| r[t]).collect();
+            kinanim_io::rate_from_times(&times, &mut warnings)
+                .ok_or_else(|| usage("the time column gives no rate".into()))?
+        }
+    };
+    for w in &warnings {
+        eprintln!("kinanim: warning: {}: {w}", args.input.display());
+    }
+    let signal_err = |source| InputError::Signal { path: args.input.clone(), source };
+    let cutoff_hz = match args.filter {
+        Cutoff::None => None,
+        Cutoff::Hz(hz) => Some(hz),
+        Cutoff::Auto => {
+            let settings = kinanim_signal::ResidualAnalysis::new(rate, args.filter_convention);
+            let choice = kinanim_signal::auto_cutoff(&[x.as_slice()], &settings).map_err(signal_err)?;
+            Some(choice.ok_or_else(|| usage("too few samples for a residual analysis".into()))?.cutoff_hz)
+        }
+    };
+    let filtered = match cutoff_hz {
+        Some(c) => kinanim_signal::lowpass(
+            &x,
+            &kinanim_signal::Lowpass { cutoff_hz: c, sample_rate_hz: rate, convention: args.filter_convention },
+        )
+        .map_err(signal_err)?,
+        None => x.clone(),
+    };
+    let velocity = kinanim_signal::derivative(&filtered, rate);
+    let acceleration = kinanim_signal::derivative(&velocity, rate);
+    let rms = |a: &[f64], b: &[f64]| {
+        let (mut s, mut n) = (0.0, 0usize);
+        for (p, q) in a.iter().zip(b) {
+            if (p - q).is_finite() {
+                s += (p - q) * (p - q);
+                n += 1;
+            }
+        }
+        (n > 0).then(|| (s / n as f64).sqrt())
+    };
+    let (acc_err, raw_err) = match &args.compare_acceleration {
+        Some(name) => {
+            let truth = column(name)?;
+            let raw = kinanim_signal::derivative(&kinanim_signal::derivative(&x, rate), rate);
+            (rms(&acceleration, &truth), rms(&raw, &truth))
+        }
+        None => (None, None),
+    };
+    if let Some(out) = &args.out {
+        let f = kinanim_io::fmt_f64;
+        let mut csv = String::from("# kinanim filter\ntime_s,raw,filtered,velocity,acceleration\n");
+        for i in 0..x.len() {
+            csv.push_str(&format!(
+                "{},{},{},{},{}\n",
+                f(i as f64 / rate),
+                f(x[i]),
+                f(filtered[i]),
+                f(velocity[i]),
+                f(acceleration[i])
+            ));
+        }
+        kinanim_io::write_atomic(out, csv.as_bytes())?;
+    }
+    let result = FilterJson {
+        file: args.input.display().to_string(),
+        column: args.column.clone(),
+        samples: x.len(),
+        sample_rate_hz: rate,
+        cutoff_hz,
+        convention: args.filter_convention.name(),
+        acceleration_rms_error: acc_err,
+        unfiltered_acceleration_rms_error: raw_err,
+    };
+    if args.json {
+        println!("{}", serde_json::to_string_pretty(&result)?);
+    } else {
+        println!("{}: column {:?}, {} samples at {} Hz", result.file, result.column, result.samples, rate);
+        match cutoff_hz {
+            Some(c) => println!("  low-pass: {c:.3} Hz ({} convention)", result.convention),
+            None => println!("  not filtered"),
+        }
+        if let (Some(a), Some(r)) = (acc_err, raw_err) {
+            println!(
+                "  second derivative against {:?}: RMS error {a:.4} (unfiltered {r:.4})",
+                args.compare_acceleration.as_deref().unwrap_or("")
+            );
+        }
+        if let Some(out) = &args.out {
+            println!("wrote {}", out.display());
+        }
+    }
+    Ok(())
 }
 
 #[derive(serde::Serialize)]

@@ -436,3 +436,36 @@ fn render_writes_a_still_for_a_png_path_and_refuses_unknown_extensions() {
     assert_eq!(stderr(&o).lines().count(), 1);
     assert!(!bmp.exists());
 }
+
+/// Regression: the Pezzack result could not be reproduced from the command line (`Pezzack.txt`
+/// was rejected). `kinanim filter` gives the cutoff and the acceleration error the library test
+/// pins (crates/kinanim-signal: 4.211097341643249 Hz, 5.022284397037072 rad/s²).
+#[test]
+fn pezzack_from_the_command_line() {
+    let Some(s) = shared("pezzack_from_the_command_line") else { return };
+    let path = s.join("data/text/Pezzack.txt");
+    let dir = scratch("pezzack");
+    let out = dir.join("p.csv");
+    let r = json(&kinanim(&[
+        "filter",
+        path.to_str().unwrap(),
+        "--column",
+        "Noisy",
+        "--compare-acceleration",
+        "Accel",
+        "--json",
+        "--out",
+        out.to_str().unwrap(),
+    ]));
+    // The library uses fs = 1/0.0201 exactly, the command the time column's 9-digit rate
+    // (1e-9 relative apart): 1e-6 covers what that moves.
+    assert!((r["cutoff_hz"].as_f64().unwrap() - 4.211097341643249).abs() < 1e-6, "{r}");
+    assert!((r["acceleration_rms_error"].as_f64().unwrap() - 5.022284397037072).abs() < 1e-6, "{r}");
+    assert!(r["unfiltered_acceleration_rms_error"].as_f64().unwrap() > 10.0);
+    let csv = std::fs::read_to_string(&out).unwrap();
+    assert_eq!(csv.lines().count(), 2 + 142);
+    // A table that is not markers, given to analyze, points to filter.
+    let o = kinanim(&["analyze", path.to_str().unwrap()]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(stderr(&o).contains("kinanim filter") && !stderr(&o).contains("read_table"), "{}", stderr(&o));
+}

@@ -31,6 +31,8 @@ pub struct ReadOptions {
 pub enum ReadError {
     #[error("{}: cannot read: {source}", path.display())]
     Io { path: PathBuf, source: std::io::Error },
+    #[error("{}: is {what}, not a regular file", path.display())]
+    NotAFile { path: PathBuf, what: &'static str },
     #[error("{}: unknown format {extension:?}; expected .csv, .txt, .tsv, .trc, .c3d or .kva", path.display())]
     UnknownFormat { path: PathBuf, extension: String },
     #[error("{}: the file is empty", path.display())]
@@ -99,7 +101,7 @@ fn extension_of(path: &Path) -> String {
 pub fn read_trial(path: &Path, options: &ReadOptions) -> Result<Trial, ReadError> {
     let format = Format::from_path(path)
         .ok_or_else(|| ReadError::UnknownFormat { path: path.to_path_buf(), extension: extension_of(path) })?;
-    let bytes = std::fs::read(path).map_err(|source| ReadError::Io { path: path.to_path_buf(), source })?;
+    let bytes = read_regular_file(path)?;
     if bytes.is_empty() {
         return Err(ReadError::Empty { path: path.to_path_buf() });
     }
@@ -110,6 +112,49 @@ pub fn read_trial(path: &Path, options: &ReadOptions) -> Result<Trial, ReadError
         Format::C3d => c3d::parse(path, &bytes, options),
         Format::Kva => kinovea::parse_kva(path, &bytes, options),
     }
+}
+
+/// What a path that is not a regular file is, in words.
+fn file_kind(meta: &std::fs::Metadata) -> &'static str {
+    #[cfg(unix)]
+    {
+        use std::os::unix::fs::FileTypeExt;
+        let t = meta.file_type();
+        if t.is_fifo() {
+            return "a FIFO (named pipe)";
+        }
+        if t.is_char_device() {
+            return "a character device";
+        }
+        if t.is_block_device() {
+            return "a block device";
+        }
+        if t.is_socket() {
+            return "a socket";
+        }
+    }
+    if meta.is_dir() {
+        "a folder"
+    } else {
+        "not a regular file"
+    }
+}
+
+/// The bytes of a regular file (links followed), read no further than the size it had when
+/// opened. A FIFO, a device, a socket or a folder is refused before it is opened: reading one
+/// could block forever or never end.
+pub fn read_regular_file(path: &Path) -> Result<Vec<u8>, ReadError> {
+    use std::io::Read;
+    let io = |source| ReadError::Io { path: path.to_path_buf(), source };
+    let meta = std::fs::metadata(path).map_err(io)?;
+    if !meta.is_file() {
+        return Err(ReadError::NotAFile { path: path.to_path_buf(), what: file_kind(&meta) });
+    }
+    let file = std::fs::File::open(path).map_err(io)?;
+    let len = file.metadata().map_err(io)?.len();
+    let mut bytes = Vec::with_capacity(usize::try_from(len).unwrap_or(0));
+    file.take(len).read_to_end(&mut bytes).map_err(io)?;
+    Ok(bytes)
 }
 
 /// Writes a trial, the format chosen by extension (`.csv`, `.trc` or `.c3d`). A trial C3D cannot
@@ -178,6 +223,12 @@ pub fn round_rate_hz(rate_hz: f64) -> f64 {
         return rate_hz;
     }
     format!("{rate_hz:.8e}").parse().unwrap_or(rate_hz)
+}
+
+/// The sample rate of increasing times, as readers find it from a time column: (n − 1) over the
+/// span for regular steps, else one over the median step (with a warning); 9 significant digits.
+pub fn rate_from_times(times: &[f64], warnings: &mut Vec<String>) -> Option<f64> {
+    lines::rate_from_times(times, warnings)
 }
 
 /// Formats a float with the shortest representation that reads back to the same value; NaN

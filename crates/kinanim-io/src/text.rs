@@ -260,7 +260,7 @@ pub fn parse(path: &Path, bytes: &[u8], options: &ReadOptions) -> Result<Trial, 
             hl,
             at.map_or(1, |c| c.col),
             "marker coordinate columns (x y [z] per marker) after the frame and time columns \
-             (a plain numeric table reads with text::read_table)",
+             (a table of other numbers, such as an angle over time, goes through `kinanim filter`)",
             at.map_or(s.header_text, |c| c.text.as_ref()),
         ));
     };
