@@ -44,7 +44,8 @@ pub enum Command {
     /// What a file holds: markers, frames, rate, units, the plane, analog channels, and what each
     /// built-in model would match.
     Info(InfoArgs),
-    /// Convert a trial between formats (by extension: .csv .txt .trc .c3d in; .csv .trc .c3d out).
+    /// Convert a trial between formats (by extension: .csv .txt .trc .c3d .kva, and .bvh as joint
+    /// positions, in; .csv .trc .c3d out).
     Convert(ConvertArgs),
     /// Write a synthetic practice session of underhand throws, with ground truth.
     Synth(SynthArgs),
@@ -1299,8 +1300,34 @@ fn info(args: InfoArgs) -> Result<()> {
     Ok(())
 }
 
+/// A BVH file's joints and End Sites as a trial of markers.
+fn read_bvh(path: &Path, read: &ReadOptions) -> Result<kinanim_core::Trial> {
+    let bytes = kinanim_io::read_regular_file(path)?;
+    let text = String::from_utf8(bytes).map_err(|e| InputError::Usage {
+        path: path.to_path_buf(),
+        message: format!("byte {}: not UTF-8 text", e.utf8_error().valid_up_to()),
+    })?;
+    let bvh = kinanim_export::bvh::Bvh::parse(path, &text)
+        .map_err(|e| InputError::Usage { path: path.to_path_buf(), message: e.to_string() })?;
+    let unit = read.units.unwrap_or(LengthUnit::Centimetre);
+    let mut trial =
+        bvh.to_trial(unit).map_err(|e| InputError::Usage { path: path.to_path_buf(), message: e.to_string() })?;
+    if read.units.is_none() {
+        trial.warnings.push("BVH does not state its length unit: read as cm (give --units)".into());
+    }
+    if let Some(r) = read.rate_hz {
+        trial.sample_rate_hz = r;
+    }
+    Ok(trial)
+}
+
 fn convert(args: ConvertArgs) -> Result<()> {
-    let trial = kinanim_io::read_trial(&args.input, &args.read.options()?)?;
+    let is_bvh = args.input.extension().and_then(|e| e.to_str()).is_some_and(|e| e.eq_ignore_ascii_case("bvh"));
+    let trial = if is_bvh {
+        read_bvh(&args.input, &args.read.options()?)?
+    } else {
+        kinanim_io::read_trial(&args.input, &args.read.options()?)?
+    };
     for w in &trial.warnings {
         eprintln!("kinanim: warning: {}: {w}", args.input.display());
     }

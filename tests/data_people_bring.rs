@@ -469,3 +469,59 @@ fn pezzack_from_the_command_line() {
     assert_eq!(o.status.code(), Some(2));
     assert!(stderr(&o).contains("kinanim filter") && !stderr(&o).contains("read_table"), "{}", stderr(&o));
 }
+
+/// Regression: the README said the BVH reader loads real files, but every command rejected
+/// .bvh. `convert` writes a BVH's joints as markers; Blender's own importer puts its bones'
+/// heads at the same places.
+#[test]
+fn convert_reads_real_bvh_files_as_blender_does() {
+    let test = "convert_reads_real_bvh_files_as_blender_does";
+    let Some(s) = shared(test) else { return };
+    let dir = scratch("bvh_convert");
+    let frames = [0usize, 22, 60];
+    for (file, unit) in [("bvh-python_test_mocapbank.bvh", "cm"), ("bvh11_CMU_131_01.bvh", "cm")] {
+        let path = s.join("data/bvh").join(file);
+        let csv = dir.join(format!("{file}.csv"));
+        let o = kinanim(&["convert", "--units", unit, path.to_str().unwrap(), csv.to_str().unwrap()]);
+        assert!(o.status.success(), "{}", stderr(&o));
+        let text = std::fs::read_to_string(&csv).unwrap();
+        let header: Vec<&str> = text.lines().nth(1).unwrap().split(',').collect();
+        let rows: Vec<Vec<f64>> =
+            text.lines().skip(2).map(|l| l.split(',').map(|c| c.parse().unwrap_or(f64::NAN)).collect()).collect();
+        let Some(blender) = kinanim_core::tools::find_or_skip("blender", test) else { return };
+        let script = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/blender/bvh_heads.py");
+        let list = frames.map(|f| f.to_string()).join(",");
+        let out = Command::new(blender)
+            .args(["-b", "--factory-startup", "--python-exit-code", "3", "--python"])
+            .arg(&script)
+            .arg("--")
+            .arg(&path)
+            .arg(&list)
+            .output()
+            .unwrap();
+        let stdout = String::from_utf8_lossy(&out.stdout);
+        assert!(out.status.success(), "blender: {stdout}\n{}", String::from_utf8_lossy(&out.stderr));
+        let line = stdout.lines().find_map(|l| l.strip_prefix("bvh_heads ")).unwrap_or_else(|| panic!("{stdout}"));
+        let heads: Value = serde_json::from_str(line).unwrap();
+        let mut worst: f64 = 0.0;
+        let mut compared = 0;
+        for f in frames {
+            for (bone, p) in heads[f.to_string()].as_object().unwrap() {
+                let Some(col) = header.iter().position(|h| *h == format!("{bone}_x")) else {
+                    panic!("{file}: no marker for bone {bone}")
+                };
+                for a in 0..3 {
+                    // Metres in the CSV, the file's cm in Blender.
+                    let d = (rows[f][col + a] * 100.0 - p[a].as_f64().unwrap()).abs();
+                    worst = worst.max(d);
+                }
+                compared += 1;
+            }
+        }
+        eprintln!("{file}: {compared} joint positions, worst {worst:.2e} file units from Blender's");
+        // Blender keeps bones in f32: 1e-3 file units (10 µm) is far above its rounding and far
+        // below any error in the kinematics (a wrong rotation order moves joints by cm).
+        assert!(worst < 1e-3, "{file}: worst {worst}");
+        assert!(compared > 40);
+    }
+}

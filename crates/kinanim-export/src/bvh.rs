@@ -69,6 +69,120 @@ pub struct Bvh {
     pub frames: Vec<Vec<f64>>,
 }
 
+impl Bvh {
+    /// The names of [`Bvh::world_positions`]' points: every joint, then each End Site as
+    /// `<joint>_End`, in file order.
+    pub fn point_names(&self) -> Vec<String> {
+        let mut names: Vec<String> = self.joints.iter().map(|j| j.name.clone()).collect();
+        names.extend(self.joints.iter().filter(|j| j.end_site.is_some()).map(|j| format!("{}_End", j.name)));
+        names
+    }
+
+    /// Forward kinematics of frame `frame`, in the file's units and axes: each joint's world
+    /// position, then each End Site's (the order of [`Bvh::point_names`]). A joint's transform
+    /// is its parent's, then a translation by its OFFSET plus its position channels, then its
+    /// rotation channels in the order the file lists them (`Zrotation Xrotation Yrotation` is
+    /// Rz·Rx·Ry), degrees. A frame past the end, or a short row, gives NaN.
+    pub fn world_positions(&self, frame: usize) -> Vec<[f64; 3]> {
+        let n = self.joints.len() + self.joints.iter().filter(|j| j.end_site.is_some()).count();
+        let Some(row) = self.frames.get(frame) else { return vec![[f64::NAN; 3]; n] };
+        type M = ([[f64; 3]; 3], [f64; 3]);
+        let mul = |a: &[[f64; 3]; 3], b: &[[f64; 3]; 3]| {
+            let mut c = [[0.0; 3]; 3];
+            for (i, ci) in c.iter_mut().enumerate() {
+                for (j, cij) in ci.iter_mut().enumerate() {
+                    *cij = (0..3).map(|k| a[i][k] * b[k][j]).sum();
+                }
+            }
+            c
+        };
+        let apply = |m: &M, v: [f64; 3]| -> [f64; 3] {
+            let r = &m.0;
+            [
+                r[0][0] * v[0] + r[0][1] * v[1] + r[0][2] * v[2] + m.1[0],
+                r[1][0] * v[0] + r[1][1] * v[1] + r[1][2] * v[2] + m.1[1],
+                r[2][0] * v[0] + r[2][1] * v[1] + r[2][2] * v[2] + m.1[2],
+            ]
+        };
+        let mut world: Vec<M> = Vec::with_capacity(self.joints.len());
+        let mut col = 0usize;
+        for j in &self.joints {
+            let mut t = j.offset;
+            let mut r = [[1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]];
+            for ch in &j.channels {
+                let v = row.get(col).copied().unwrap_or(f64::NAN);
+                col += 1;
+                let (s, c) = v.to_radians().sin_cos();
+                let rot = match ch {
+                    Channel::Xposition => {
+                        t[0] += v;
+                        continue;
+                    }
+                    Channel::Yposition => {
+                        t[1] += v;
+                        continue;
+                    }
+                    Channel::Zposition => {
+                        t[2] += v;
+                        continue;
+                    }
+                    Channel::Xrotation => [[1.0, 0.0, 0.0], [0.0, c, -s], [0.0, s, c]],
+                    Channel::Yrotation => [[c, 0.0, s], [0.0, 1.0, 0.0], [-s, 0.0, c]],
+                    Channel::Zrotation => [[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]],
+                };
+                r = mul(&r, &rot);
+            }
+            let m = match j.parent.and_then(|p| world.get(p)) {
+                Some(pm) => (mul(&pm.0, &r), apply(pm, t)),
+                None => (r, t),
+            };
+            world.push(m);
+        }
+        let mut out: Vec<[f64; 3]> = world.iter().map(|m| m.1).collect();
+        for (j, m) in self.joints.iter().zip(&world) {
+            if let Some(e) = j.end_site {
+                out.push(apply(m, e));
+            }
+        }
+        out
+    }
+}
+
+impl Bvh {
+    /// The joints' and End Sites' positions over the frames as a 3-D trial (one marker per
+    /// point, [`Bvh::point_names`]), the file's numbers read as `unit`, Y up (BVH's convention).
+    /// The rate is one over the frame time, taken as a camera rate where it is one to 1e-5
+    /// (`0.0333333` s is 30 Hz).
+    pub fn to_trial(
+        &self,
+        unit: kinanim_core::LengthUnit,
+    ) -> Result<kinanim_core::Trial, kinanim_core::InvariantError> {
+        let per_metre = 1.0 / unit.metres_per_unit();
+        let per_metre = per_metre.round();
+        let names = self.point_names();
+        let mut columns: Vec<Vec<[f64; 3]>> = vec![Vec::with_capacity(self.frames.len()); names.len()];
+        for f in 0..self.frames.len() {
+            for (col, p) in columns.iter_mut().zip(self.world_positions(f)) {
+                col.push(p.map(|c| c / per_metre));
+            }
+        }
+        let (unique, _) = kinanim_core::unique_names(&names);
+        let markers = unique
+            .into_iter()
+            .zip(names)
+            .zip(columns)
+            .map(|((name, label), p)| kinanim_core::Marker::from_raw(name, label, p))
+            .collect();
+        let raw = 1.0 / self.frame_time_s;
+        const CAMERA_RATES_HZ: [f64; 14] =
+            [23.976, 24.0, 25.0, 29.97, 30.0, 50.0, 59.94, 60.0, 100.0, 119.88, 120.0, 240.0, 250.0, 500.0];
+        let rate = CAMERA_RATES_HZ.iter().copied().find(|c| (c * self.frame_time_s - 1.0).abs() < 1e-5).unwrap_or(raw);
+        let mut t = kinanim_core::Trial::new(3, rate, (1..=self.frames.len() as i64).collect(), 0.0, markers, unit)?;
+        t.up_axis = Some((kinanim_core::SignedAxis::Y, "BVH (Y up)".into()));
+        Ok(t)
+    }
+}
+
 /// What is wrong with a BVH file, and where.
 #[derive(Debug, thiserror::Error, PartialEq)]
 pub enum BvhError {
