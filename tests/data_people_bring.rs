@@ -284,10 +284,49 @@ fn a_gait_trial_is_not_a_throw() {
         }
         assert!(body.contains("<h1>Gait</h1>"), "--title names the report");
         assert!(body.contains("<h2>Trials</h2>"));
+        // What a reader sees in a browser, the script's own text included.
+        if let Some(seen) = page_in_chromium(&html, &dir.join(format!("r{k}.png")), "a_gait_trial_is_not_a_throw") {
+            let text = seen["text"].as_str().unwrap();
+            for word in ["throw", "Throw", "release", "miss", "target"] {
+                assert!(!text.contains(word), "{p}: the page shows {word:?}:\n{text}");
+            }
+            assert!(text.contains("t (s)"), "{p}: time axes read t (s)");
+            assert!(seen["errors"].as_array().unwrap().is_empty(), "{p}: {}", seen["errors"]);
+            assert!(seen["foreign"].as_array().unwrap().is_empty(), "{p}: {}", seen["foreign"]);
+            // The switch between the clinical angle, θ and α.
+            let kinds = &seen["kinds"];
+            assert!(kinds["flexion"].as_str().unwrap().contains("flexion"), "{kinds}");
+            assert!(kinds["theta"].as_str().unwrap().contains('\u{3b8}'), "{kinds}");
+            assert!(kinds["alpha"].as_str().unwrap().contains('\u{3b1}'), "{kinds}");
+        }
         let gif = dir.join(format!("v{k}.gif"));
         let o = kinanim(&["render", "--model", m, "--out", gif.to_str().unwrap(), p]);
         assert!(o.status.success(), "{}", stderr(&o));
     }
+}
+
+/// The page as Chromium shows it (tests/js/page_text.mjs), or `None` after saying why it skips.
+fn page_in_chromium(html: &Path, shot: &Path, test: &str) -> Option<Value> {
+    let node = kinanim_core::tools::find_or_skip("node", test)?;
+    let chromium =
+        kinanim_core::tools::find("chromium").or_else(|| kinanim_core::tools::find_or_skip("chromium", test))?;
+    let js = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/js");
+    if !js.join("node_modules/playwright-core").is_dir() {
+        kinanim_core::testdata::skip_or_fail(
+            test,
+            "tests/js/node_modules/playwright-core is missing (npm ci in tests/js)",
+        );
+        return None;
+    }
+    let out = Command::new(node)
+        .arg(js.join("page_text.mjs"))
+        .arg(html)
+        .arg(shot)
+        .env("CHROMIUM", chromium)
+        .output()
+        .unwrap();
+    assert!(out.status.success(), "page_text.mjs: {}{}", String::from_utf8_lossy(&out.stdout), stderr(&out));
+    Some(serde_json::from_slice(&out.stdout).expect("JSON from page_text.mjs"))
 }
 
 /// Regression: `balltoss_tracker.txt` could not be analysed; the `ball` model fits its flight.
