@@ -116,6 +116,9 @@ pub fn write_plots(session: &SessionView, extra: &[(String, Plot)], dir: &Path) 
             .unwrap_or_else(|| "joint".into());
         plots.push((format!("theta_{joint}"), p));
     }
+    for (p, joint) in plot::flexion_plots(session).into_iter().zip(plot::joint_names(session)) {
+        plots.push((format!("flexion_{joint}"), p));
+    }
     plots.push(("release_speed_angle".into(), plot::release_scatter(session)));
     plots.push(("learning_curve".into(), plot::learning_curve(session)));
     plots.push(("segment_lengths".into(), plot::segment_lengths(session)));

@@ -161,30 +161,65 @@ pub fn joint_names(session: &SessionView) -> Vec<String> {
 /// θ of `joint` (degrees) against time from release, mean ± SD per block; `None` when no trial
 /// has the joint.
 pub fn theta_plot(session: &SessionView, joint: &str) -> Option<Plot> {
-    let theta = |t: &TrialView| -> Option<usize> { t.joint_names.iter().position(|n| n == joint) };
-    if !session.trials.iter().any(|t| theta(t).is_some()) {
+    angle_plot(session, joint, AngleKind::Theta)
+}
+
+/// Which angle an angle plot shows.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum AngleKind {
+    /// The paper's rotation since the first frame.
+    Theta,
+    /// The clinical angle: zero at the joint's neutral posture, positive in flexion.
+    Flexion,
+}
+
+/// An angle of `joint` (degrees) against time (from release, when the trials have one), mean ±
+/// SD per block; `None` when no trial has the joint.
+pub fn angle_plot(session: &SessionView, joint: &str, kind: AngleKind) -> Option<Plot> {
+    let index = |t: &TrialView| -> Option<usize> { t.joint_names.iter().position(|n| n == joint) };
+    if !session.trials.iter().any(|t| index(t).is_some()) {
         return None;
     }
+    fn values(t: &TrialView, k: usize, kind: AngleKind) -> Option<&Vec<f64>> {
+        match kind {
+            AngleKind::Theta => t.theta_deg.get(k),
+            AngleKind::Flexion => t.flexion_deg.get(k),
+        }
+    }
+    let released = session.trials.iter().any(|t| t.release.is_some());
     let mut series = Vec::new();
     for b in blocks(session) {
-        let trials: Vec<&TrialView> = session.trials.iter().filter(|t| t.block == b && theta(t).is_some()).collect();
+        let trials: Vec<&TrialView> = session.trials.iter().filter(|t| t.block == b && index(t).is_some()).collect();
         if trials.is_empty() {
             continue;
         }
         let min_n = trials.len().div_ceil(2);
-        let stats = aligned_stats(&trials, |t| theta(t).and_then(|k| t.theta_deg.get(k)).map(|v| v.as_slice()), min_n);
+        let stats = aligned_stats(&trials, |t| index(t).and_then(|k| values(t, k, kind)).map(|v| v.as_slice()), min_n);
         series.push(band_series(format!("block {b} (n = {})", trials.len()), block_color(b), &stats));
     }
+    let (title, symbol) = match kind {
+        AngleKind::Theta => (format!("Joint angle θ at the {joint}"), "θ"),
+        AngleKind::Flexion => (format!("Flexion at the {joint} (0° at its neutral posture)"), "flexion"),
+    };
     Some(Plot {
-        title: format!("Joint angle θ at the {joint}"),
-        subtitle: "mean ± SD per block, aligned at release".into(),
-        x_label: "time from release (s)".into(),
-        y_label: format!("θ {joint} (°)"),
+        title,
+        subtitle: if released {
+            "mean ± SD per block, aligned at release".into()
+        } else {
+            "mean ± SD per block".into()
+        },
+        x_label: if released { "time from release (s)".into() } else { "time (s)".into() },
+        y_label: format!("{symbol} {joint} (°)"),
         series,
         h_lines: Vec::new(),
-        v_lines: vec![0.0],
+        v_lines: if released { vec![0.0] } else { Vec::new() },
         color_bar: None,
     })
+}
+
+/// One flexion plot per joint ([`angle_plot`] with [`AngleKind::Flexion`]).
+pub fn flexion_plots(session: &SessionView) -> Vec<Plot> {
+    joint_names(session).iter().filter_map(|j| angle_plot(session, j, AngleKind::Flexion)).collect()
 }
 
 /// One [`theta_plot`] per joint.
