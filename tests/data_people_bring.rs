@@ -564,3 +564,115 @@ fn convert_reads_real_bvh_files_as_blender_does() {
         assert!(compared > 40);
     }
 }
+
+/// Regressions from a code review, each named after what broke.
+#[test]
+fn report_release_frame_is_numbered_as_in_the_file() {
+    // A CSV numbered from 101: the report said frame 40 where the JSON said 140.
+    let dir = scratch("report_frame_numbers");
+    let o = kinanim(&["synth", "--trials", "1", "--out", dir.to_str().unwrap()]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let text = std::fs::read_to_string(dir.join("trial_001.csv")).unwrap();
+    let shifted: String = text
+        .lines()
+        .enumerate()
+        .map(|(k, l)| {
+            if k < 2 {
+                format!("{l}\n")
+            } else {
+                let (frame, rest) = l.split_once(',').unwrap();
+                format!("{},{rest}\n", frame.parse::<i64>().unwrap() + 100)
+            }
+        })
+        .collect();
+    let p = write(&dir, "numbered.csv", &shifted);
+    let r = json(&kinanim(&["analyze", "--json", p.to_str().unwrap()]));
+    let frame = r["release"]["frame"].as_i64().unwrap();
+    assert!(frame > 100, "{frame}");
+    let html = dir.join("r.html");
+    let o = kinanim(&["report", "--out", html.to_str().unwrap(), p.to_str().unwrap()]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let page = std::fs::read_to_string(&html).unwrap();
+    let table = &page[page.find("id=\"release-table\"").unwrap()..];
+    let row = &table[table.find("<tbody>").unwrap()..table.find("</tbody>").unwrap()];
+    assert!(row.contains(&format!("<td>{frame}</td>")), "the table's R should be {frame}: {row}");
+}
+
+#[test]
+fn miss_sd_is_the_sample_sd_everywhere_and_ucm_says_its_units() {
+    // The block table used the sample SD and the coordination table the population SD for
+    // the same miss (0.221 vs 0.217); the UCM plot said "standardized" under --raw-units.
+    let dir = scratch("sd_convention");
+    let session = dir.join("s");
+    let o = kinanim(&["synth", "--trials", "12", "--out", session.to_str().unwrap()]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let out = dir.join("c");
+    let r = json(&kinanim(&[
+        "coord",
+        "--block",
+        "6",
+        "--permutations",
+        "50",
+        "--raw-units",
+        "--json",
+        "--out",
+        out.to_str().unwrap(),
+        session.to_str().unwrap(),
+    ]));
+    let misses: Vec<f64> = (1..=6)
+        .map(|k| {
+            let t = json(&kinanim(&["analyze", "--json", session.join(format!("trial_{k:03}.csv")).to_str().unwrap()]));
+            t["outcome"]["miss_m"].as_f64().unwrap()
+        })
+        .collect();
+    let mean = misses.iter().sum::<f64>() / 6.0;
+    let sample_sd = (misses.iter().map(|m| (m - mean).powi(2)).sum::<f64>() / 5.0).sqrt();
+    let got = r["blocks"][0]["miss_sd_m"].as_f64().unwrap();
+    // The same numbers through the same arithmetic up to summation order: 1e-12 m.
+    assert!((got - sample_sd).abs() < 1e-12, "coord says {got}, the sample SD is {sample_sd}");
+    let svg = std::fs::read_to_string(out.join("coord_ucm.svg")).unwrap();
+    assert!(svg.contains("raw units") && !svg.contains("standardized variables"), "UCM subtitle");
+}
+
+#[test]
+fn analyze_with_every_chain_marker_empty_is_an_input_error() {
+    // It printed NaN lengths and θ from inf° to −inf° with exit 0.
+    let dir = scratch("empty_chain");
+    let mut text = String::from(
+        "frame,time_s,hip_x,hip_y,shoulder_x,shoulder_y,elbow_x,elbow_y,wrist_x,wrist_y,finger_x,finger_y\n",
+    );
+    for f in 1..=5 {
+        text.push_str(&format!("{f},{},,,,,,,,,,\n", (f - 1) as f64 / 30.0));
+    }
+    let p = write(&dir, "empty.csv", &text);
+    let o = kinanim(&["analyze", p.to_str().unwrap()]);
+    assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
+    assert!(stderr(&o).contains("nothing to analyse"), "{}", stderr(&o));
+    assert!(o.stdout.is_empty());
+}
+
+#[test]
+fn a_huge_fit_frames_does_not_overflow() {
+    // r + k + 1 overflowed for --fit-frames near u64::MAX.
+    let dir = scratch("fit_frames");
+    let o = kinanim(&["synth", "--trials", "1", "--out", dir.to_str().unwrap()]);
+    assert!(o.status.success());
+    let o = kinanim(&["analyze", "--fit-frames", "18446744073709551615", dir.join("trial_001.csv").to_str().unwrap()]);
+    assert!(o.status.success(), "{}", stderr(&o));
+}
+
+#[test]
+fn every_package_inherits_the_rust_version_the_code_needs() {
+    // rust-version said 1.80 though the code needs 1.82, and no package inherited it.
+    let root = Path::new(env!("CARGO_MANIFEST_DIR"));
+    let top = std::fs::read_to_string(root.join("Cargo.toml")).unwrap();
+    assert!(top.contains("rust-version = \"1.82\""));
+    let mut manifests = vec![root.join("Cargo.toml")];
+    for e in std::fs::read_dir(root.join("crates")).unwrap() {
+        manifests.push(e.unwrap().path().join("Cargo.toml"));
+    }
+    for m in manifests {
+        let text = std::fs::read_to_string(&m).unwrap();
+        assert!(text.contains("rust-version.workspace = true"), "{}", m.display());
+    }
+}

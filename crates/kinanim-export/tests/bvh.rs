@@ -169,3 +169,17 @@ fn blender_imports_the_bvh_and_its_joints_match_forward_kinematics() {
     assert!(out.status.success(), "blender failed: {stdout}\n{}", String::from_utf8_lossy(&out.stderr));
     assert!(line.contains("worst error"), "{stdout}");
 }
+
+/// Regression: `bvh::from_character` (and the ASF writer) panicked on a character with fewer
+/// than two joints.
+#[test]
+fn writers_refuse_a_character_they_cannot_write() {
+    let (mut c, _) = common::noiseless_character(0);
+    c.skeleton.joints.truncate(1);
+    c.motion.rotation_rad.clear();
+    assert!(matches!(from_character(&c), Err(kinanim_export::CharacterError::TooFewJoints { .. })));
+    assert!(kinanim_export::asf::from_character(&c, "t.asf", 30.0).is_err());
+    let (mut c, _) = common::noiseless_character(0);
+    c.motion.rotation_rad[1].pop();
+    assert!(matches!(from_character(&c), Err(kinanim_export::CharacterError::Frames { .. })));
+}

@@ -449,3 +449,24 @@ fn auto_plane_takes_up_from_the_file_and_right_from_the_walk() {
         kin.warnings
     );
 }
+
+/// Regression: public functions panicked on programmatic input: `analyze` on a Trial that fails
+/// `check()`, `forward` with fewer angles than joints, `resolve` on a hand-built model with
+/// short alias lists.
+#[test]
+fn library_functions_return_errors_on_inconsistent_input() {
+    let mut t =
+        trial_from_points(&["a", "b", "c"], vec![vec![[0.0, 0.0]; 3], vec![[1.0, 0.0]; 3], vec![[1.0, 1.0]; 2]]);
+    let model = Model::from_toml(std::path::Path::new("m.toml"), r#"chain = ["a", "b", "c"]"#).unwrap();
+    assert!(matches!(analyze(&t, &model, &Options::default()), Err(KinematicsError::Trial(_))));
+    t.markers[2].positions_m.push([1.0, 1.0, 0.0]);
+    t.markers[2].provenance.push(kinanim_core::Provenance::Raw);
+    assert!(analyze(&t, &model, &Options::default()).is_ok());
+    let pts = forward([0.0, 0.0], 0.0, &[], &[1.0, 1.0, 1.0]);
+    assert_eq!(pts.len(), 4);
+    assert!(pts[3][0].is_nan(), "a missing angle gives NaN, not a panic");
+    let short = Model { aliases: vec![], ..model.clone() };
+    assert_eq!(short.resolve(&t).unwrap(), [0, 1, 2]);
+    let broken = Model { segments: vec![], ..model };
+    assert!(matches!(analyze(&t, &broken, &Options::default()), Err(KinematicsError::ShortChain { .. })));
+}
