@@ -392,7 +392,8 @@ pub struct CoordArgs {
 
 #[derive(Args, Debug)]
 pub struct FilterArgs {
-    /// A blank- or tab-separated table with a header line (.txt .tsv .dat).
+    /// A blank- or tab-separated table with a header line (.txt .tsv .dat), or Kinovea's angular
+    /// or linear kinematics export (.csv: `"Time (ms)"`, then one column per angle or track).
     pub input: PathBuf,
     /// The column to filter (its header name, case-insensitive).
     #[arg(long, value_name = "NAME")]
@@ -1044,7 +1045,12 @@ struct FilterJson {
 fn filter_table(args: FilterArgs) -> Result<()> {
     let usage = |message: String| InputError::Usage { path: args.input.clone(), message };
     let bytes = kinanim_io::read_regular_file(&args.input)?;
-    let table = kinanim_io::text::read_table(&args.input, &bytes)?;
+    let is_csv = kinanim_io::Format::from_path(&args.input) == Some(kinanim_io::Format::Csv);
+    let table = if is_csv {
+        kinanim_io::kinovea::read_kinematics_table(&args.input, &bytes)?
+    } else {
+        kinanim_io::text::read_table(&args.input, &bytes)?
+    };
     let find = |name: &str| table.columns.iter().position(|c| c.trim().eq_ignore_ascii_case(name.trim()));
     let column = |name: &str| -> Result<Vec<f64>, InputError> {
         let k = find(name).ok_or_else(|| usage(format!("no column {name:?}; the table has {:?}", table.columns)))?;

@@ -676,3 +676,39 @@ fn every_package_inherits_the_rust_version_the_code_needs() {
         assert!(text.contains("rust-version.workspace = true"), "{}", m.display());
     }
 }
+
+/// Regression: the .glb named its mesh "arm" for every model and its end joint after the file's
+/// label (`RIGHT TOE`, `RKNE_2`) instead of the model's name.
+#[test]
+fn glb_names_come_from_the_model() {
+    let Some(s) = shared("glb_names_come_from_the_model") else { return };
+    let dir = scratch("glb_names");
+    let model = write(
+        &dir,
+        "leg.toml",
+        "name = \"winter_leg\"\nchain = [\"hip\", \"knee\", \"ankle\", \"toe\"]\nsegments = [\"thigh\", \"shank\", \"foot\"]\n\
+         [aliases]\nhip = [\"right hip\"]\nknee = [\"right knee\"]\nankle = [\"right ankle\"]\ntoe = [\"right toe\"]\n",
+    );
+    let glb = dir.join("w.glb");
+    let path = s.join("data/text/WinterTableA1.txt");
+    let o = kinanim(&[
+        "export",
+        "--format",
+        "glb",
+        "--model",
+        model.to_str().unwrap(),
+        "--out",
+        glb.to_str().unwrap(),
+        path.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let bytes = std::fs::read(&glb).unwrap();
+    let n = u32::from_le_bytes(bytes[12..16].try_into().unwrap()) as usize;
+    let g: Value = serde_json::from_slice(&bytes[20..20 + n]).unwrap();
+    let names: Vec<&str> = g["nodes"].as_array().unwrap().iter().filter_map(|n| n["name"].as_str()).collect();
+    for want in ["hip", "knee", "ankle", "toe", "winter_leg"] {
+        assert!(names.contains(&want), "{want} not in {names:?}");
+    }
+    assert!(!names.iter().any(|n| n.contains("RIGHT") || *n == "arm"), "{names:?}");
+    assert_eq!(g["asset"]["extras"]["sample_rate_hz"], 69.9);
+}

@@ -52,6 +52,59 @@ fn separator(header: &str) -> u8 {
     }
 }
 
+/// Reads Kinovea's angular or linear kinematics export (`"Time (ms)"` or its translation, then
+/// one column per angle or track) as a table: the time column becomes `time_s` in seconds, the
+/// others keep their names; an empty cell is NaN.
+pub fn read_kinematics_table(path: &Path, bytes: &[u8]) -> Result<crate::text::Table, ReadError> {
+    let text = lines::decode(path, bytes)?;
+    let text = text.trim_start_matches('\u{feff}');
+    let mut it = lines::numbered_lines(text).filter(|(_, l)| !lines::is_blank(l));
+    let Some((header_no, header)) = it.next() else {
+        return Err(ReadError::Empty { path: path.to_path_buf() });
+    };
+    if !is_kinematics_header(header.trim_start()) {
+        return Err(lines::syntax(
+            path,
+            header_no,
+            1,
+            "a Kinovea kinematics header \"Time (ms)\", …",
+            lines::shorten(header),
+        ));
+    }
+    let sep = separator(header);
+    let cells = lines::split_separated(path, header_no, header, sep)?;
+    let mut columns: Vec<String> = cells.iter().map(|c| c.text.to_string()).collect();
+    columns[0] = "time_s".into();
+    let mut rows = Vec::new();
+    let mut row_lines = Vec::new();
+    for (n, l) in it {
+        let cells = lines::split_separated(path, n, l, sep)?;
+        if cells.len() != columns.len() {
+            return Err(lines::syntax(
+                path,
+                n,
+                lines::end_col(l),
+                format!("{} cells, as in the header", columns.len()),
+                format!("{} cells", cells.len()),
+            ));
+        }
+        let mut row = Vec::with_capacity(cells.len());
+        for (k, c) in cells.iter().enumerate() {
+            let v = if c.is_empty() {
+                f64::NAN
+            } else {
+                let t = if sep == b';' { c.text.replace(',', ".") } else { c.text.to_string() };
+                lines::parse_finite(t.trim()).ok_or_else(|| lines::syntax(path, n, c.col, "a number", &c.text))?
+            };
+            // Milliseconds to seconds.
+            row.push(if k == 0 { v / 1000.0 } else { v });
+        }
+        rows.push(row);
+        row_lines.push(n);
+    }
+    Ok(crate::text::Table { columns, rows, preamble: Vec::new(), header_line: header_no, row_lines })
+}
+
 /// Parses Kinovea's CSV trajectory export.
 pub fn parse_csv(path: &Path, bytes: &[u8], options: &ReadOptions) -> Result<Trial, ReadError> {
     let text = lines::decode(path, bytes)?;
@@ -66,7 +119,7 @@ pub fn parse_csv(path: &Path, bytes: &[u8], options: &ReadOptions) -> Result<Tri
             header_no,
             1,
             "marker trajectories (Kinovea: File > Export to spreadsheet > CSV trajectories); this is an angular \
-             or linear kinematics export, one quantity per column",
+             or linear kinematics export, one quantity per column: `kinanim filter FILE --column NAME` reads it",
             lines::shorten(header),
         ));
     }
@@ -234,7 +287,8 @@ pub fn parse_kva(path: &Path, bytes: &[u8], options: &ReadOptions) -> Result<Tri
     let calibration = child(root, "Calibration");
     let line = calibration.and_then(|c| child(c, "CalibrationLine"));
     let mut warnings = Vec::new();
-    let (to_world, unit): (Box<dyn Fn([f64; 2]) -> [f64; 2]>, LengthUnit) = match line {
+    type ToWorld = Box<dyn Fn([f64; 2]) -> [f64; 2]>;
+    let (to_world, unit): (ToWorld, LengthUnit) = match line {
         Some(l) => {
             let length = child(l, "Length").ok_or_else(|| err(l, "a <Length>", "none"))?;
             let length = number(length, "the line's length")?;

@@ -91,9 +91,36 @@ fn kinovea_kinematics_exports_are_refused_with_a_hint() {
     for file in ["kinovea_angular_kinematics_de.csv", "kinovea_linear_kinematics_horizontal_en.csv"] {
         match read_trial(&anchors().join(file), &ReadOptions::default()) {
             Err(ReadError::Syntax { line: 1, expected, .. }) => {
-                assert!(expected.contains("CSV trajectories"), "{expected}")
+                assert!(expected.contains("CSV trajectories") && expected.contains("kinanim filter"), "{expected}")
             }
             other => panic!("{file}: {other:?}"),
+        }
+    }
+}
+
+#[test]
+fn kinovea_kinematics_exports_read_as_tables() {
+    let e = expected();
+    for file in ["kinovea_angular_kinematics_de.csv", "kinovea_linear_kinematics_horizontal_en.csv"] {
+        let bytes = std::fs::read(anchors().join(file)).unwrap();
+        let t = kinanim_io::kinovea::read_kinematics_table(&anchors().join(file), &bytes).unwrap();
+        let e = &e[file];
+        let want: Vec<&str> = e["markers"].as_array().unwrap().iter().map(|m| m.as_str().unwrap()).collect();
+        assert_eq!(&t.columns[1..], want.as_slice(), "{file}");
+        assert_eq!(t.rows.len() as u64, e["n_frames"].as_u64().unwrap());
+        for s in e["samples"].as_array().unwrap() {
+            let k = t.columns.iter().position(|c| c == s["marker"].as_str().unwrap()).unwrap();
+            let row = &t.rows[s["row"].as_u64().unwrap() as usize];
+            // Whole milliseconds in the file.
+            assert!((row[0] - s["time_in_file_ms"].as_f64().unwrap() / 1000.0).abs() < 1e-12, "{file}");
+            let (got, want) = match (s.get("value_deg"), s.get("x_m")) {
+                (Some(d), _) => (row[k], d.as_f64().unwrap()),
+                // The linear export is in the calibration's cm.
+                (_, Some(x)) => (row[k] / 100.0, x.as_f64().unwrap()),
+                _ => panic!("{s}"),
+            };
+            // The exporter writes 7 significant digits.
+            assert!((got - want).abs() <= 1e-6 * want.abs().max(1.0), "{file}: {got} vs {want}");
         }
     }
 }

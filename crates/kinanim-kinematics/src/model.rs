@@ -180,6 +180,18 @@ struct JointFile {
     flexion: Option<String>,
 }
 
+/// toml's message on one line: the place and what is wrong, without the quoted source lines and
+/// the caret under them (`TOML parse error at line 2, column 1: invalid array: expected `]``).
+fn toml_message(m: &str) -> String {
+    let is_snippet = |l: &str| {
+        let t = l.trim();
+        t.starts_with('|')
+            || t.split_once(" |").is_some_and(|(n, _)| !n.is_empty() && n.chars().all(|c| c.is_ascii_digit()))
+    };
+    let parts: Vec<&str> = m.lines().map(str::trim).filter(|l| !l.is_empty() && !is_snippet(l)).collect();
+    parts.join(": ")
+}
+
 /// Lowercase with everything but letters and digits removed: `"RIGHT HIP"` → `"righthip"`.
 pub fn normalize_name(s: &str) -> String {
     s.chars().filter(|c| c.is_alphanumeric()).flat_map(|c| c.to_lowercase()).collect()
@@ -323,18 +335,8 @@ impl Model {
     /// hip = ["right hip"]
     /// ```
     pub fn from_toml(path: &Path, text: &str) -> Result<Model, ModelError> {
-        let file: ModelFile = toml::from_str(text).map_err(|e| ModelError::Toml {
-            path: path.into(),
-            // toml's message spans lines (a caret under the place): keep its first line, which
-            // says where and what, and the rest joined.
-            message: e
-                .to_string()
-                .lines()
-                .map(str::trim)
-                .filter(|l| !l.is_empty() && *l != "|")
-                .collect::<Vec<_>>()
-                .join(" "),
-        })?;
+        let file: ModelFile = toml::from_str(text)
+            .map_err(|e| ModelError::Toml { path: path.into(), message: toml_message(&e.to_string()) })?;
         let invalid = |message: String| ModelError::Invalid { path: path.into(), message };
         let norm: Vec<String> = file.chain.iter().map(|s| normalize_name(s)).collect();
         let mut aliases = vec![Vec::new(); file.chain.len()];

@@ -371,3 +371,19 @@ fn a_gap_is_drawn_as_a_gap() {
     }
     assert!(drawn_before >= 4, "the figure should be there with its markers ({drawn_before})");
 }
+
+/// Regression: with `--color-by block` the balls kept the ball's orange.
+#[test]
+fn coloured_by_block_the_balls_take_the_block_colour() {
+    let s = common::session_view(1, 0.0);
+    let opts = RenderOptions { color_by: ColorBy::Block, ..RenderOptions::default() };
+    let k = frame_after_release(&s);
+    let pm = render_frame(&s, k, &opts).unwrap();
+    let cam = Camera::new(&s, &opts);
+    let b = s.trials[0].character.ball_m.as_ref().unwrap()[trial_frame(&s, 0, k)];
+    let (x, y) = cam.project([b[0], b[1]]);
+    let got = rgb_at(&pm, x, y);
+    // The fixed GIF palette is not involved here: the pixmap's own colour, anti-aliasing aside.
+    assert!(close(got, raster::block_color(s.trials[0].block), 6), "ball pixel {got:?}");
+    assert!(!close(got, BALL_COLOR, 30));
+}

@@ -470,3 +470,17 @@ fn library_functions_return_errors_on_inconsistent_input() {
     let broken = Model { segments: vec![], ..model };
     assert!(matches!(analyze(&t, &broken, &Options::default()), Err(KinematicsError::ShortChain { .. })));
 }
+
+/// Regressions: TOML errors came squashed onto one line with their source snippet and caret;
+/// a marker with no aliases was reported as "(or one of [])".
+#[test]
+fn model_errors_read_cleanly() {
+    let err = Model::from_toml(std::path::Path::new("bad.toml"), "chain = [\"a\", \"b\"\nfoo").unwrap_err();
+    let msg = err.to_string();
+    assert!(msg.starts_with("bad.toml: TOML parse error at line 2, column 1: "), "{msg}");
+    assert!(!msg.contains('|') && !msg.contains('^') && !msg.contains('\n'), "{msg}");
+    let model = Model::from_toml(std::path::Path::new("m.toml"), r#"chain = ["a", "b"]"#).unwrap();
+    let trial = one_frame(&["x", "y"]);
+    let msg = model.resolve(&trial).unwrap_err().to_string();
+    assert!(msg.contains("needs marker \"a\"; the file has") && !msg.contains("one of []"), "{msg}");
+}
