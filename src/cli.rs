@@ -56,7 +56,7 @@ pub enum Command {
 #[derive(Args, Debug, Clone)]
 pub struct ReadArgs {
     /// Sample rate in Hz; wins over the file's time column or stated rate.
-    #[arg(long, value_name = "HZ")]
+    #[arg(long, value_name = "HZ", value_parser = parse_rate)]
     pub rate_hz: Option<f64>,
     /// Length unit of the file's coordinates when it does not say (or says wrongly).
     #[arg(long, value_parser = parse_unit, value_name = "mm|cm|m")]
@@ -189,7 +189,7 @@ pub struct CleanArgs {
     #[arg(long, default_value = "coordinate", value_parser = parse_scope, value_name = "coordinate|marker")]
     pub cutoff_per: AutoScope,
     /// Fill gaps of up to this many frames with a cubic spline (0: fill nothing).
-    #[arg(long, default_value_t = 0, value_name = "FRAMES")]
+    #[arg(long, default_value_t = 0, value_name = "FRAMES", value_parser = ranged::<0, 1_000_000>)]
     pub max_gap: usize,
 }
 
@@ -206,7 +206,7 @@ pub struct ReleaseArgs {
     #[arg(long, value_name = "paper|fit|finger")]
     pub release_method: Option<Method>,
     /// Frames after release the fit uses (frames R to R+K).
-    #[arg(long, default_value_t = 10, value_name = "K")]
+    #[arg(long, default_value_t = 10, value_name = "K", value_parser = ranged::<3, 1_000_000>)]
     pub fit_frames: usize,
     /// Gravity in the fit: fixed at 9.81 m/s² or free.
     #[arg(long, default_value = "fixed", value_parser = parse_gravity, value_name = "fixed|free")]
@@ -326,7 +326,7 @@ pub struct RenderArgs {
     #[arg(long, default_value = "640x360", value_parser = parse_size, value_name = "WxH")]
     pub size: (u32, u32),
     /// Trials per practice block (for --color-by block).
-    #[arg(long, default_value_t = 30, value_name = "N")]
+    #[arg(long, default_value_t = 30, value_name = "N", value_parser = ranged::<1, 1_000_000>)]
     pub block: usize,
     #[command(flatten)]
     pub analysis: AnalysisArgs,
@@ -341,10 +341,10 @@ pub struct ReportArgs {
     #[arg(long, default_value = "report.html", value_name = "FILE")]
     pub out: PathBuf,
     /// Trials per practice block.
-    #[arg(long, default_value_t = 30, value_name = "N")]
+    #[arg(long, default_value_t = 30, value_name = "N", value_parser = ranged::<3, 1_000_000>)]
     pub block: usize,
     /// Permutations for the coordination section's ICRV.
-    #[arg(long, default_value_t = 1000, value_name = "K")]
+    #[arg(long, default_value_t = 1000, value_name = "K", value_parser = ranged::<1, 1_000_000>)]
     pub permutations: usize,
     /// The page's title and heading.
     #[arg(long, value_name = "TEXT")]
@@ -369,10 +369,10 @@ pub struct CoordArgs {
     #[arg(required = true, value_name = "FILE|DIR")]
     pub inputs: Vec<PathBuf>,
     /// Trials per practice block.
-    #[arg(long, default_value_t = 30, value_name = "N")]
+    #[arg(long, default_value_t = 30, value_name = "N", value_parser = ranged::<3, 1_000_000>)]
     pub block: usize,
     /// Permutations for ICRV's surrogates.
-    #[arg(long, default_value_t = 1000, value_name = "K")]
+    #[arg(long, default_value_t = 1000, value_name = "K", value_parser = ranged::<1, 1_000_000>)]
     pub permutations: usize,
     /// Seed of the permutations: the same seed, the same numbers.
     #[arg(long, default_value_t = 1)]
@@ -402,7 +402,7 @@ pub struct FilterArgs {
     #[arg(long, value_name = "NAME")]
     pub time_column: Option<String>,
     /// Sample rate in Hz, when the table has no time column.
-    #[arg(long, value_name = "HZ")]
+    #[arg(long, value_name = "HZ", value_parser = parse_rate)]
     pub rate_hz: Option<f64>,
     /// `auto` (Winter's residual analysis), `none` or a cutoff in Hz.
     #[arg(long, default_value = "auto", value_name = "auto|none|HZ")]
@@ -447,13 +447,13 @@ pub struct ConvertArgs {
 #[derive(Args, Debug)]
 pub struct SynthArgs {
     /// Number of throws.
-    #[arg(long, default_value_t = 150)]
+    #[arg(long, default_value_t = 150, value_parser = ranged::<1, 10_000>)]
     pub trials: usize,
     /// Random seed: the same seed gives the same bytes.
     #[arg(long, default_value_t = 1)]
     pub seed: u64,
     /// Digitizing noise, SD in millimetres (0 for noiseless).
-    #[arg(long, default_value_t = 3.0)]
+    #[arg(long, default_value_t = 3.0, value_parser = parse_noise_mm)]
     pub noise_mm: f64,
     /// Output folder.
     #[arg(long, default_value = "kinanim-session")]
@@ -472,6 +472,31 @@ pub struct DemoArgs {
 
 fn parse_unit(s: &str) -> Result<LengthUnit, String> {
     LengthUnit::parse(s).ok_or_else(|| format!("unknown unit {s:?}; expected mm, cm or m"))
+}
+
+/// A whole number in `LO..=HI` (the range every count option states, checked before any work is
+/// sized by it).
+fn ranged<const LO: u64, const HI: u64>(s: &str) -> Result<usize, String> {
+    match s.trim().parse::<u64>() {
+        Ok(v) if (LO..=HI).contains(&v) => usize::try_from(v).map_err(|_| format!("{v} is too large here")),
+        _ => Err(format!("{s:?}: expected a whole number from {LO} to {HI}")),
+    }
+}
+
+/// A sample rate: 0.001 Hz to 1 MHz ([`kinanim_core::SAMPLE_RATE_RANGE_HZ`]).
+fn parse_rate(s: &str) -> Result<f64, String> {
+    match s.trim().parse::<f64>() {
+        Ok(v) if kinanim_core::SAMPLE_RATE_RANGE_HZ.contains(&v) => Ok(v),
+        _ => Err(format!("{s:?}: expected a sample rate from 0.001 to 1000000 Hz")),
+    }
+}
+
+/// Digitizing noise: 0 to 1000 mm.
+fn parse_noise_mm(s: &str) -> Result<f64, String> {
+    match s.trim().parse::<f64>() {
+        Ok(v) if v.is_finite() && (0.0..=1000.0).contains(&v) => Ok(v),
+        _ => Err(format!("{s:?}: expected a noise SD from 0 to 1000 mm")),
+    }
 }
 
 fn parse_side(s: &str) -> Result<kinanim_kinematics::Side, String> {
@@ -583,13 +608,13 @@ fn analyze(args: AnalyzeArgs) -> Result<()> {
         } else {
             serde_json::to_string_pretty(&reports)?
         };
-        println!("{text}");
+        outln!("{text}");
     } else {
         for a in analyses.iter() {
             print_summary(a);
         }
         if let Some(out) = &args.out {
-            println!("wrote {} trial analyses to {}", analyses.len(), out.display());
+            outln!("wrote {} trial analyses to {}", analyses.len(), out.display());
         }
     }
     batch.finish()
@@ -597,7 +622,7 @@ fn analyze(args: AnalyzeArgs) -> Result<()> {
 
 fn print_summary(a: &Analysis) {
     let k = &a.kinematics;
-    println!(
+    outln!(
         "{}: {} frames at {} Hz, model {}, {} markers in file",
         a.path.display(),
         a.trial.n_frames(),
@@ -606,15 +631,15 @@ fn print_summary(a: &Analysis) {
         a.trial.markers.len()
     );
     let side = k.side.map(|s| format!(" ({} side)", s.name())).unwrap_or_default();
-    println!("  chain{side}: {}", k.labels.join(" → "));
+    outln!("  chain{side}: {}", k.labels.join(" → "));
     let axes = kinanim_kinematics::plane::axes_name(&k.orientation);
-    println!("  plane {}: {}", axes.as_deref().unwrap_or("oblique"), k.plane_rule);
+    outln!("  plane {}: {}", axes.as_deref().unwrap_or("oblique"), k.plane_rule);
     for s in &k.segments {
         let (mean, sd) = s.length_stats_m();
         if mean.is_finite() {
-            println!("  segment {:<10} {:>8.4} m  (SD {:.4} m)", s.name, mean, sd);
+            outln!("  segment {:<10} {:>8.4} m  (SD {:.4} m)", s.name, mean, sd);
         } else {
-            println!("  segment {:<10}  no frame has both markers", s.name);
+            outln!("  segment {:<10}  no frame has both markers", s.name);
         }
     }
     let range = |v: &[f64]| {
@@ -626,7 +651,7 @@ fn print_summary(a: &Analysis) {
     for j in &k.joints {
         let missing = j.alpha_rad.iter().filter(|a| a.is_nan()).count();
         match (range(&j.flexion_rad), range(&j.theta_rad)) {
-            (Some((flo, fhi)), Some((lo, hi))) => println!(
+            (Some((flo, fhi)), Some((lo, hi))) => outln!(
                 "  joint   {:<10} flexion {:>7.2}° to {:>7.2}°, θ {:>8.2}° to {:>8.2}°  ({} frames missing)",
                 j.name,
                 flo.to_degrees(),
@@ -635,23 +660,23 @@ fn print_summary(a: &Analysis) {
                 hi.to_degrees(),
                 missing
             ),
-            _ => println!("  joint   {:<10} no frame has the angle", j.name),
+            _ => outln!("  joint   {:<10} no frame has the angle", j.name),
         }
     }
     if !k.segments.is_empty() {
         let worst = a.reconstruction.rms_m.iter().copied().filter(|e| e.is_finite()).fold(0.0, f64::max);
-        println!("  reconstruction with mean segment lengths: worst marker RMS {:.4} mm", worst * 1e3);
+        outln!("  reconstruction with mean segment lengths: worst marker RMS {:.4} mm", worst * 1e3);
     }
     let cut: Vec<f64> = a.cleaning.cutoffs.iter().flat_map(|c| c.cutoff_hz.iter().flatten().copied()).collect();
     if let Some(conv) = a.cleaning.convention {
         let (lo, hi) = cut.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |(l, h), &c| (l.min(c), h.max(c)));
-        println!("  filter: {} convention, cutoffs {:.2}–{:.2} Hz", conv.name(), lo, hi);
+        outln!("  filter: {} convention, cutoffs {:.2}–{:.2} Hz", conv.name(), lo, hi);
     }
     if !a.cleaning.filled_gaps.is_empty() || !a.cleaning.unfilled_gaps.is_empty() {
-        println!("  gaps: {} filled, {} left missing", a.cleaning.filled_gaps.len(), a.cleaning.unfilled_gaps.len());
+        outln!("  gaps: {} filled, {} left missing", a.cleaning.filled_gaps.len(), a.cleaning.unfilled_gaps.len());
     }
     if let Some(r) = &a.release {
-        println!(
+        outln!(
             "  release: frame {} (from {}), {}: {:.3} m/s at {:.2}°, height {:.3} m, x {:.3} m",
             a.trial.frame_numbers[r.index],
             r.detection.name(),
@@ -662,10 +687,10 @@ fn print_summary(a: &Analysis) {
             r.state.position_m[0]
         );
         if let Some(o) = r.outcome {
-            println!("  outcome: miss {:+.3} m after {:.3} s of flight", o.miss_m, o.flight_time_s);
+            outln!("  outcome: miss {:+.3} m after {:.3} s of flight", o.miss_m, o.flight_time_s);
         }
         if let Some(g) = &r.gravity {
-            println!("  gravity check: the tracked flight implies g = {:.2} m/s²", g.g_fit_m_per_s2);
+            outln!("  gravity check: the tracked flight implies g = {:.2} m/s²", g.g_fit_m_per_s2);
         }
     }
 }
@@ -764,7 +789,7 @@ fn export(args: ExportArgs) -> Result<()> {
     }
     for (path, bytes) in &outputs {
         kinanim_io::write_atomic(path, bytes)?;
-        println!("wrote {}", path.display());
+        outln!("wrote {}", path.display());
     }
     batch.finish()
 }
@@ -834,7 +859,7 @@ impl Batch {
             return Ok(());
         }
         for (_, e) in &self.failures {
-            eprintln!("kinanim: error: {}", e.to_string().replace('\n', " "));
+            eprintln!("kinanim: error: {}", crate::printable(&e.to_string().replace('\n', " ")));
         }
         Err(InputError::Batch { failed: self.failures.len(), total: self.total }.into())
     }
@@ -868,7 +893,7 @@ fn analyze_batch(inputs: &[PathBuf], settings: &AnalyzeSettings) -> Result<Batch
     }
     for a in analyses.iter() {
         for w in a.warnings() {
-            eprintln!("kinanim: warning: {}: {w}", a.path.display());
+            eprintln!("kinanim: warning: {}: {}", a.path.display(), crate::printable(&w));
         }
     }
     if analyses.is_empty() {
@@ -932,8 +957,8 @@ fn render(args: RenderArgs) -> Result<()> {
     }
     let written = crate::pictures::render_to(&session, &opts, &target)?;
     match written.as_slice() {
-        [one] => println!("wrote {}", one.display()),
-        many => println!("wrote {} frames to {}", many.len(), args.out.display()),
+        [one] => outln!("wrote {}", one.display()),
+        many => outln!("wrote {} frames to {}", many.len(), args.out.display()),
     }
     batch.finish()
 }
@@ -967,7 +992,7 @@ fn report(args: ReportArgs) -> Result<()> {
     }
     let html = kinanim_render::report::report_html(&session, &options);
     kinanim_io::write_atomic(&args.out, html.as_bytes())?;
-    println!("wrote {} ({} trials); open it in a browser", args.out.display(), session.trials.len());
+    outln!("wrote {} ({} trials); open it in a browser", args.out.display(), session.trials.len());
     batch.finish()
 }
 
@@ -1009,9 +1034,9 @@ fn coord(args: CoordArgs) -> Result<()> {
         }
     }
     if args.json {
-        println!("{}", serde_json::to_string_pretty(&json)?);
+        outln!("{}", serde_json::to_string_pretty(&json)?);
     } else {
-        println!(
+        outln!(
             "{} throws, {} per block; ICRV with {} permutations (seed {}); UCM on {}",
             rows.len(),
             args.block,
@@ -1019,9 +1044,9 @@ fn coord(args: CoordArgs) -> Result<()> {
             args.seed,
             json.ucm_variables
         );
-        print!("{}", crate::coord::block_table(&blocks));
+        out!("{}", crate::coord::block_table(&blocks));
         if let Some(out) = &args.out {
-            println!(
+            outln!(
                 "wrote session.csv, session.json, coord.json and the index plots (coord_*.svg, .png) to {}",
                 out.display()
             );
@@ -1079,7 +1104,7 @@ fn filter_table(args: FilterArgs) -> Result<()> {
         }
     };
     for w in &warnings {
-        eprintln!("kinanim: warning: {}: {w}", args.input.display());
+        eprintln!("kinanim: warning: {}: {}", args.input.display(), crate::printable(w));
     }
     let signal_err = |source| InputError::Signal { path: args.input.clone(), source };
     let cutoff_hz = match args.filter {
@@ -1145,21 +1170,21 @@ fn filter_table(args: FilterArgs) -> Result<()> {
         unfiltered_acceleration_rms_error: raw_err,
     };
     if args.json {
-        println!("{}", serde_json::to_string_pretty(&result)?);
+        outln!("{}", serde_json::to_string_pretty(&result)?);
     } else {
-        println!("{}: column {:?}, {} samples at {} Hz", result.file, result.column, result.samples, rate);
+        outln!("{}: column {:?}, {} samples at {} Hz", result.file, result.column, result.samples, rate);
         match cutoff_hz {
-            Some(c) => println!("  low-pass: {c:.3} Hz ({} convention)", result.convention),
-            None => println!("  not filtered"),
+            Some(c) => outln!("  low-pass: {c:.3} Hz ({} convention)", result.convention),
+            None => outln!("  not filtered"),
         }
         if let (Some(a), Some(r)) = (acc_err, raw_err) {
-            println!(
+            outln!(
                 "  second derivative against {:?}: RMS error {a:.4} (unfiltered {r:.4})",
                 args.compare_acceleration.as_deref().unwrap_or("")
             );
         }
         if let Some(out) = &args.out {
-            println!("wrote {}", out.display());
+            outln!("wrote {}", out.display());
         }
     }
     Ok(())
@@ -1261,11 +1286,11 @@ fn info(args: InfoArgs) -> Result<()> {
         } else {
             serde_json::to_string_pretty(&infos)?
         };
-        println!("{text}");
+        outln!("{text}");
         return Ok(());
     }
     for i in &infos {
-        println!(
+        outln!(
             "{}: {} frames at {} Hz ({}-D, {}), {} markers",
             i.file,
             i.frames,
@@ -1274,13 +1299,13 @@ fn info(args: InfoArgs) -> Result<()> {
             i.units,
             i.markers.len()
         );
-        println!("  plane {}: {}", i.plane.axes.as_deref().unwrap_or("oblique"), i.plane.rule);
+        outln!("  plane {}: {}", i.plane.axes.as_deref().unwrap_or("oblique"), i.plane.rule);
         for (k, m) in i.markers.iter().enumerate() {
             let label = if m.label == m.name { String::new() } else { format!("  (label {:?})", m.label) };
-            println!("  {:>4}  {:<24} {:>7} of {} frames{label}", k + 1, format!("{:?}", m.name), m.present, i.frames);
+            outln!("  {:>4}  {:<24} {:>7} of {} frames{label}", k + 1, format!("{:?}", m.name), m.present, i.frames);
         }
         if !i.analog_channels.is_empty() {
-            println!(
+            outln!(
                 "  analog: {} channels at {} Hz: {}",
                 i.analog_channels.len(),
                 i.analog_rate_hz.unwrap_or(f64::NAN),
@@ -1288,19 +1313,19 @@ fn info(args: InfoArgs) -> Result<()> {
             );
         }
         if let Some([x, y]) = i.target_m {
-            println!("  target: x {x} m, y {y} m (named by the file)");
+            outln!("  target: x {x} m, y {y} m (named by the file)");
         }
         for (name, labels) in &i.models {
             match labels {
-                Some(l) => println!("  model {name}: {}", l.join(" → ")),
-                None => println!(
+                Some(l) => outln!("  model {name}: {}", l.join(" → ")),
+                None => outln!(
                     "  model {name}: no match ({})",
                     i.model_errors.get(name).map(String::as_str).unwrap_or("")
                 ),
             }
         }
         for w in &i.warnings {
-            println!("  note: {w}");
+            outln!("  note: {w}");
         }
     }
     Ok(())
@@ -1335,7 +1360,7 @@ fn convert(args: ConvertArgs) -> Result<()> {
         kinanim_io::read_trial(&args.input, &args.read.options()?)?
     };
     for w in &trial.warnings {
-        eprintln!("kinanim: warning: {}: {w}", args.input.display());
+        eprintln!("kinanim: warning: {}: {}", args.input.display(), crate::printable(w));
     }
     let to_trc = kinanim_io::Format::from_path(&args.output) == Some(kinanim_io::Format::Trc);
     if let (true, Some((up, _))) = (to_trc, &trial.up_axis) {
@@ -1348,7 +1373,7 @@ fn convert(args: ConvertArgs) -> Result<()> {
         }
     }
     kinanim_io::write_trial(&args.output, &trial)?;
-    println!("wrote {} ({} markers × {} frames)", args.output.display(), trial.markers.len(), trial.n_frames());
+    outln!("wrote {} ({} markers × {} frames)", args.output.display(), trial.markers.len(), trial.n_frames());
     Ok(())
 }
 
@@ -1375,7 +1400,7 @@ fn synth(args: SynthArgs) -> Result<()> {
     }
     let spec = SessionSpec { trials: args.trials, seed: args.seed, noise_mm: args.noise_mm, ..SessionSpec::default() };
     let (_, paths) = write_session(&spec, &args.out)?;
-    println!("wrote {} throws and truth.json to {}", paths.len(), args.out.display());
+    outln!("wrote {} throws and truth.json to {}", paths.len(), args.out.display());
     Ok(())
 }
 
@@ -1540,7 +1565,7 @@ fn demo(args: DemoArgs) -> Result<()> {
     let n = throws.len() as f64;
     let truth_lengths = throws[0].truth.segment_lengths_m;
     cutoffs.sort_by(f64::total_cmp);
-    println!(
+    outln!(
         "kinanim demo: {} underhand throws at {} frames/s, {} mm digitizing noise (seed {})",
         throws.len(),
         spec.sample_rate_hz,
@@ -1548,29 +1573,29 @@ fn demo(args: DemoArgs) -> Result<()> {
         spec.seed
     );
     if let (Some(lo), Some(hi)) = (cutoffs.first(), cutoffs.last()) {
-        println!(
+        outln!(
             "  filter: Winter's residual analysis per coordinate, cutoffs {:.2}–{:.2} Hz (median {:.2} Hz); gaps up to 5 frames filled",
             lo,
             hi,
             cutoffs[cutoffs.len() / 2]
         );
     }
-    println!("  segment lengths (mean over throws; truth from Winter's proportions, H = {} m):", spec.body_height_m);
+    outln!("  segment lengths (mean over throws; truth from Winter's proportions, H = {} m):", spec.body_height_m);
     for (k, name) in ["trunk", "upper arm", "forearm", "hand"].iter().enumerate() {
-        println!("    {:<10} {:.4} m   (truth {:.4} m)", name, length_sum[k] / n, truth_lengths[k]);
+        outln!("    {:<10} {:.4} m   (truth {:.4} m)", name, length_sum[k] / n, truth_lengths[k]);
     }
-    println!("  joint angle α error against ground truth (RMS over all frames, filtered):");
+    outln!("  joint angle α error against ground truth (RMS over all frames, filtered):");
     for (j, name) in ["shoulder", "elbow", "wrist"].iter().enumerate() {
-        println!("    {:<10} {:.3}°", name, alpha[j].value());
+        outln!("    {:<10} {:.3}°", name, alpha[j].value());
     }
-    println!(
+    outln!(
         "  reconstruction from mean segment lengths: worst marker RMS {:.2} mm (the error the paper ignored)",
         worst_rec * 1e3
     );
-    println!("  release frame from the ball's separation: exact in {frame_hits} of {} throws", throws.len());
-    println!("  release estimators against truth (RMS):   speed       angle     height");
+    outln!("  release frame from the ball's separation: exact in {frame_hits} of {} throws", throws.len());
+    outln!("  release estimators against truth (RMS):   speed       angle     height");
     for (k, name) in ["paper", "fit", "finger"].iter().enumerate() {
-        println!(
+        outln!(
             "    {:<8} {:>28.3} m/s {:>7.2}° {:>8.1} mm",
             name,
             est[k][0].value(),
@@ -1578,34 +1603,34 @@ fn demo(args: DemoArgs) -> Result<()> {
             est[k][2].value() * 1e3
         );
     }
-    println!("  miss at the wall (fit estimator), per block of 30 throws:");
+    outln!("  miss at the wall (fit estimator), per block of 30 throws:");
     for (b, m) in block_miss.iter().enumerate() {
         let (mean, sd_pop) = kinanim_kinematics::mean_sd(m.iter().copied());
         // Sample SD (n − 1): the one convention of every miss SD kinanim reports.
         let k = m.iter().filter(|v| v.is_finite()).count() as f64;
         let sd = if k > 1.0 { sd_pop * (k / (k - 1.0)).sqrt() } else { f64::NAN };
         let abs = m.iter().map(|x| x.abs()).sum::<f64>() / m.len().max(1) as f64;
-        println!("    block {}: mean {:+.3} m, SD {:.3} m, mean |miss| {:.3} m", b + 1, mean, sd, abs);
+        outln!("    block {}: mean {:+.3} m, SD {:.3} m, mean |miss| {:.3} m", b + 1, mean, sd, abs);
     }
-    println!("  coordination of release variables (fit estimator; ICRV 1000 permutations, UCM standardized):");
-    print!("{}", crate::coord::block_table(&blocks).lines().map(|l| format!("  {l}\n")).collect::<String>());
-    println!("wrote:");
-    println!("  {}  ({} trials as CSV, truth.json)", session_dir.display(), throws.len());
-    println!("  {}  (per-trial .json and .angles.csv)", kin_dir.display());
-    println!("  {}", args.out.join("summary.csv").display());
-    println!(
+    outln!("  coordination of release variables (fit estimator; ICRV 1000 permutations, UCM standardized):");
+    out!("{}", crate::coord::block_table(&blocks).lines().map(|l| format!("  {l}\n")).collect::<String>());
+    outln!("wrote:");
+    outln!("  {}  ({} trials as CSV, truth.json)", session_dir.display(), throws.len());
+    outln!("  {}  (per-trial .json and .angles.csv)", kin_dir.display());
+    outln!("  {}", args.out.join("summary.csv").display());
+    outln!(
         "  {}  and coord.json (release variables per trial; indices per block)",
         args.out.join("session.csv").display()
     );
-    println!(
+    outln!(
         "  {}  (throws 1 and {} overlaid: skinned arm, ball, target; open in Blender or any glTF viewer)",
         glb_path.display(),
         throws.len()
     );
-    println!("  {}  (the first and the last 10 throws overlaid at release, coloured by block)", gif_path.display());
-    println!("  {}  ({} plots as SVG and PNG: angles per block, release speed against angle, learning curve, segment lengths, coordination)", plots_dir.display(), plot_files.len() / 2);
-    println!("open:");
-    println!("  {}  (play the throws, pick any to overlay, angle plots, tables, coordination)", report_path.display());
-    println!("done in {:.2} s", start.elapsed().as_secs_f64());
+    outln!("  {}  (the first and the last 10 throws overlaid at release, coloured by block)", gif_path.display());
+    outln!("  {}  ({} plots as SVG and PNG: angles per block, release speed against angle, learning curve, segment lengths, coordination)", plots_dir.display(), plot_files.len() / 2);
+    outln!("open:");
+    outln!("  {}  (play the throws, pick any to overlay, angle plots, tables, coordination)", report_path.display());
+    outln!("done in {:.2} s", start.elapsed().as_secs_f64());
     Ok(())
 }

@@ -1,5 +1,57 @@
 //! The `kinanim` command: a thin layer over the library crates.
 
+/// Standard output, written line by line: a closed pipe ends the program quietly (exit 0, as
+/// `head` expects), any other failure (a full disk) is one error line and exit 1. Never a panic.
+#[macro_use]
+mod output {
+    use std::io::Write;
+
+    pub fn write(args: std::fmt::Arguments, newline: bool) {
+        let mut out = std::io::stdout().lock();
+        let r = out.write_fmt(args).and_then(|()| if newline { out.write_all(b"\n") } else { Ok(()) });
+        if let Err(e) = r {
+            failed(e);
+        }
+    }
+
+    /// Flushes standard output at the end (a full disk may only show here).
+    pub fn flush() {
+        if let Err(e) = std::io::stdout().lock().flush() {
+            failed(e);
+        }
+    }
+
+    fn failed(e: std::io::Error) -> ! {
+        if e.kind() == std::io::ErrorKind::BrokenPipe {
+            std::process::exit(0);
+        }
+        let _ = writeln!(std::io::stderr(), "kinanim: error: cannot write to standard output: {e}");
+        std::process::exit(1);
+    }
+
+    macro_rules! outln {
+        () => { $crate::output::write(format_args!(""), true) };
+        ($($arg:tt)*) => { $crate::output::write(format_args!($($arg)*), true) };
+    }
+    macro_rules! out {
+        ($($arg:tt)*) => { $crate::output::write(format_args!($($arg)*), false) };
+    }
+}
+
+/// A message made safe to print: control characters (an ESC from a file's label or a TOML
+/// snippet could drive the terminal) written as escapes.
+pub fn printable(s: &str) -> String {
+    let mut out = String::with_capacity(s.len());
+    for c in s.chars() {
+        if c.is_control() && c != '\t' {
+            out.extend(c.escape_default());
+        } else {
+            out.push(c);
+        }
+    }
+    out
+}
+
 mod analysis;
 mod cli;
 mod coord;
@@ -12,7 +64,10 @@ use clap::Parser;
 fn main() -> ExitCode {
     let args = cli::Cli::parse();
     match cli::run(args) {
-        Ok(()) => ExitCode::SUCCESS,
+        Ok(()) => {
+            output::flush();
+            ExitCode::SUCCESS
+        }
         Err(e) => {
             let code = if cli::is_input_error(&e) { 2 } else { 1 };
             // One line: the chain of causes joined, skipping a cause the message already says.
@@ -24,7 +79,8 @@ fn main() -> ExitCode {
                     msg.push_str(&c);
                 }
             }
-            eprintln!("kinanim: error: {}", msg.replace('\n', " "));
+            output::flush();
+            eprintln!("kinanim: error: {}", printable(&msg.replace('\n', " ")));
             ExitCode::from(code)
         }
     }

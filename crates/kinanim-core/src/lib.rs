@@ -165,6 +165,11 @@ pub struct Analog {
     pub channels: Vec<Vec<f64>>,
 }
 
+/// The sample rates a trial may have: one frame in 1000 s to a million frames a second. Outside
+/// it, times and velocities stop being numbers worth computing with (1e-300 Hz gives infinite
+/// times).
+pub const SAMPLE_RATE_RANGE_HZ: std::ops::RangeInclusive<f64> = 1e-3..=1e6;
+
 /// A trial: markers sampled at a fixed rate.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Trial {
@@ -237,7 +242,7 @@ impl Trial {
     /// Checks the invariants every reader and transform must keep; returns what is broken.
     pub fn check(&self) -> Result<(), InvariantError> {
         let n = self.n_frames();
-        if !(self.sample_rate_hz.is_finite() && self.sample_rate_hz > 0.0) {
+        if !SAMPLE_RATE_RANGE_HZ.contains(&self.sample_rate_hz) {
             return Err(InvariantError::SampleRate { sample_rate_hz: self.sample_rate_hz });
         }
         if self.dims != 2 && self.dims != 3 {
@@ -263,7 +268,7 @@ impl Trial {
 /// A broken [`Trial`] invariant (a bug in whoever built the trial).
 #[derive(Debug, thiserror::Error, PartialEq)]
 pub enum InvariantError {
-    #[error("sample rate {sample_rate_hz} Hz is not a positive finite number")]
+    #[error("sample rate {sample_rate_hz} Hz is outside 0.001 to 1000000 Hz")]
     SampleRate { sample_rate_hz: f64 },
     #[error("dims is {dims}; expected 2 or 3")]
     Dims { dims: usize },
