@@ -66,6 +66,8 @@ pub enum InputError {
     Signal { path: PathBuf, source: kinanim_signal::SignalError },
     #[error("{}: {message}", path.display())]
     Usage { path: PathBuf, message: String },
+    #[error(transparent)]
+    Output(kinanim_io::WriteError),
     #[error("{failed} of {total} files failed (listed above)")]
     Batch { failed: usize, total: usize },
 }

@@ -532,6 +532,16 @@ pub fn is_input_error(e: &anyhow::Error) -> bool {
             || c.downcast_ref::<kinanim_io::ReadError>().is_some()
             || c.downcast_ref::<kinanim_kinematics::ModelError>().is_some()
             || c.downcast_ref::<kinanim_coord::CoordError>().is_some()
+            || c.downcast_ref::<kinanim_io::WriteError>().is_some_and(|w| {
+                matches!(
+                    w,
+                    kinanim_io::WriteError::WouldOverwriteInput { .. }
+                        | kinanim_io::WriteError::NotRegular { .. }
+                        | kinanim_io::WriteError::TwoWriters { .. }
+                        | kinanim_io::WriteError::Unsupported { .. }
+                        | kinanim_io::WriteError::UnknownFormat { .. }
+                )
+            })
     })
 }
 
@@ -551,20 +561,26 @@ pub fn run(cli: Cli) -> Result<()> {
 }
 
 /// Files named on the command line, folders expanded to their trial files (sorted).
+///
+/// A folder scan passes over the files kinanim writes as outputs (their first line is
+/// `# kinanim angles`, `# kinanim summary`, `# kinanim session` or `# kinanim filter`), so a run
+/// whose `--out` is its input folder does not read its own outputs back as trials. A file named
+/// twice (the same file by any path) is analysed once.
 fn expand_inputs(inputs: &[PathBuf]) -> Result<Vec<PathBuf>> {
     let mut files = Vec::new();
     for p in inputs {
         if p.is_dir() {
-            let mut found: Vec<PathBuf> = std::fs::read_dir(p)
-                .with_context(|| format!("{}: cannot list folder", p.display()))?
+            let entries = std::fs::read_dir(p)
+                .map_err(|e| InputError::Usage { path: p.clone(), message: format!("cannot list folder: {e}") })?;
+            let mut found: Vec<PathBuf> = entries
                 .filter_map(|e| e.ok().map(|e| e.path()))
-                .filter(|f| f.is_file() && kinanim_io::Format::from_path(f).is_some())
+                .filter(|f| f.is_file() && kinanim_io::Format::from_path(f).is_some() && !is_kinanim_output(f))
                 .collect();
             found.sort();
             if found.is_empty() {
                 anyhow::bail!(InputError::Usage {
                     path: p.clone(),
-                    message: "no .csv, .txt, .trc or .c3d files in this folder".into()
+                    message: "no .csv, .txt, .trc, .c3d or .kva trial files in this folder".into()
                 });
             }
             files.extend(found);
@@ -572,7 +588,64 @@ fn expand_inputs(inputs: &[PathBuf]) -> Result<Vec<PathBuf>> {
             files.push(p.clone());
         }
     }
+    let mut seen = std::collections::HashSet::new();
+    files.retain(|f| seen.insert(std::fs::canonicalize(f).unwrap_or_else(|_| f.clone())));
     Ok(files)
+}
+
+/// Whether a file is one kinanim wrote as an output (not a trial): its first line says so.
+fn is_kinanim_output(path: &Path) -> bool {
+    use std::io::Read;
+    let mut head = [0u8; 32];
+    let n = std::fs::File::open(path).and_then(|mut f| f.read(&mut head)).unwrap_or(0);
+    let text = String::from_utf8_lossy(&head[..n]);
+    ["angles", "summary", "session", "filter"].iter().any(|w| text.starts_with(&format!("# kinanim {w}")))
+}
+
+/// Output names (without extension, relative to the output folder) for input files: the file's
+/// stem; where stems collide, inputs from one folder keep their extension (`t.csv`, `t.trc`) and
+/// inputs from different folders go in subfolders named by their path below the colliding
+/// files' common folder (`d1/trial`, `d2/trial`). The name depends only on the files it collides
+/// with, not on the order, the threads, or the rest of the batch.
+fn output_names(files: &[PathBuf]) -> Vec<PathBuf> {
+    let abs: Vec<PathBuf> = files.iter().map(|f| std::path::absolute(f).unwrap_or_else(|_| f.clone())).collect();
+    let stems: Vec<String> = files.iter().map(|f| stem(f)).collect();
+    (0..files.len())
+        .map(|i| {
+            let clash: Vec<usize> =
+                (0..files.len()).filter(|&j| j != i && stems[j] == stems[i] && abs[j] != abs[i]).collect();
+            if clash.is_empty() {
+                return PathBuf::from(&stems[i]);
+            }
+            let dir = |k: usize| abs[k].parent().map(Path::to_path_buf).unwrap_or_default();
+            let same_folder = clash.iter().any(|&j| dir(j) == dir(i));
+            let name = if same_folder {
+                files[i].file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_else(|| stems[i].clone())
+            } else {
+                stems[i].clone()
+            };
+            let mut common = dir(i);
+            for &j in &clash {
+                let d = dir(j);
+                while !d.starts_with(&common) {
+                    if !common.pop() {
+                        break;
+                    }
+                }
+            }
+            let rel = dir(i).strip_prefix(&common).map(Path::to_path_buf).unwrap_or_default();
+            rel.join(name)
+        })
+        .collect()
+}
+
+/// Refuses, before anything is written, outputs that are inputs, devices or written twice.
+fn check_outputs(files: &[PathBuf], model: &str, outputs: &[(PathBuf, String)]) -> Result<()> {
+    let mut inputs = files.to_vec();
+    if !model.eq_ignore_ascii_case("arm5") && !model.eq_ignore_ascii_case("ball") {
+        inputs.push(PathBuf::from(model));
+    }
+    kinanim_io::check_outputs(&inputs, outputs).map_err(|e| InputError::Output(e).into())
 }
 
 fn stem(path: &Path) -> String {
@@ -593,11 +666,23 @@ fn analyze(args: AnalyzeArgs) -> Result<()> {
     let batch = analyze_batch(&args.inputs, &settings)?;
     let analyses = &batch.analyses;
     if let Some(out) = &args.out {
-        std::fs::create_dir_all(out).with_context(|| format!("{}: cannot create folder", out.display()))?;
+        let mut outputs = Vec::new();
         for a in analyses.iter() {
-            let s = stem(&a.path);
-            write_json(&out.join(format!("{s}.json")), &a.report())?;
-            kinanim_io::write_atomic(&out.join(format!("{s}.angles.csv")), a.angles_csv().as_bytes())?;
+            let name = batch.output_name(&a.path);
+            let shown = a.path.display().to_string();
+            outputs.push((out.join(format!("{}.json", name.display())), shown.clone()));
+            outputs.push((out.join(format!("{}.angles.csv", name.display())), shown));
+        }
+        outputs.push((out.join("session_summary.csv"), "the session summary".to_string()));
+        check_outputs(&batch.files, &args.analysis.model, &outputs)?;
+        for (k, a) in analyses.iter().enumerate() {
+            let (json_path, csv_path) = (&outputs[2 * k].0, &outputs[2 * k + 1].0);
+            if let Some(parent) = json_path.parent() {
+                std::fs::create_dir_all(parent)
+                    .with_context(|| format!("{}: cannot create folder", parent.display()))?;
+            }
+            write_json(json_path, &a.report())?;
+            kinanim_io::write_atomic(csv_path, a.angles_csv().as_bytes())?;
         }
         kinanim_io::write_atomic(&out.join("session_summary.csv"), session_summary_csv(&batch).as_bytes())?;
     }
@@ -733,6 +818,7 @@ fn export(args: ExportArgs) -> Result<()> {
             _ => folder.join(format!("{stem}.{e}")),
         }
     };
+    let stem = |p: &Path| batch.output_name(p).display().to_string();
     // Everything is built before anything is written.
     let mut outputs: Vec<(PathBuf, Vec<u8>)> = Vec::new();
     match args.format {
@@ -740,8 +826,8 @@ fn export(args: ExportArgs) -> Result<()> {
             let characters: Vec<_> = analyses.iter().map(|a| a.character()).collect::<Result<_, _>>()?;
             let target = crate::analysis::session_target(analyses);
             let bytes = kinanim_export::gltf::to_glb(&characters, &glb_options(args.layout, args.markers, target))?;
-            let stem = if analyses.len() == 1 { stem(&analyses[0].path) } else { "kinanim".to_string() };
-            outputs.push((named(&stem, "glb"), bytes));
+            let name = if analyses.len() == 1 { stem(&analyses[0].path) } else { "kinanim".to_string() };
+            outputs.push((named(&name, "glb"), bytes));
         }
         ExportFormat::Bvh => {
             for a in analyses.iter() {
@@ -787,7 +873,13 @@ fn export(args: ExportArgs) -> Result<()> {
             }
         }
     }
+    let planned: Vec<(PathBuf, String)> =
+        outputs.iter().map(|(p, _)| (p.clone(), format!("the .{ext} export"))).collect();
+    check_outputs(&batch.files, &args.analysis.model, &planned)?;
     for (path, bytes) in &outputs {
+        if let Some(parent) = path.parent().filter(|p| !p.as_os_str().is_empty()) {
+            std::fs::create_dir_all(parent).with_context(|| format!("{}: cannot create folder", parent.display()))?;
+        }
         kinanim_io::write_atomic(path, bytes)?;
         outln!("wrote {}", path.display());
     }
@@ -798,7 +890,7 @@ fn export(args: ExportArgs) -> Result<()> {
 fn session_summary_csv(batch: &Batch) -> String {
     let f = kinanim_io::fmt_f64;
     let quote = |t: &str| format!("\"{}\"", t.replace('"', "\"\""));
-    let mut s = String::from("file,status,frames,sample_rate_hz,markers,worst_reconstruction_rms_m,release_frame,speed_m_per_s,angle_deg,height_m,miss_m,error\n");
+    let mut s = String::from("# kinanim summary\nfile,status,frames,sample_rate_hz,markers,worst_reconstruction_rms_m,release_frame,speed_m_per_s,angle_deg,height_m,miss_m,error\n");
     let mut rows: Vec<(PathBuf, String)> = Vec::with_capacity(batch.total);
     for a in &batch.analyses {
         let worst = a.reconstruction.rms_m.iter().copied().filter(|e| e.is_finite()).fold(f64::NAN, f64::max);
@@ -853,6 +945,13 @@ pub struct Batch {
 }
 
 impl Batch {
+    /// The output name of an input file (see [`output_names`]), from every file of the batch,
+    /// failed ones included, so a failing file changes no other's name.
+    pub fn output_name(&self, path: &Path) -> PathBuf {
+        let names = output_names(&self.files);
+        self.files.iter().position(|f| f == path).map(|k| names[k].clone()).unwrap_or_else(|| PathBuf::from(stem(path)))
+    }
+
     /// After the outputs are written: lists the failures and makes the exit code non-zero.
     pub fn finish(self) -> Result<()> {
         if self.failures.is_empty() {
@@ -955,6 +1054,15 @@ fn render(args: RenderArgs) -> Result<()> {
         };
         *k = kinanim_render::raster::output_frame(&session, 0, index);
     }
+    let planned: Vec<(PathBuf, String)> = match &target {
+        crate::pictures::RenderTarget::Frames(dir) => {
+            let n = kinanim_render::raster::frame_count(&session, &opts);
+            let digits = n.to_string().len().max(4);
+            (1..=n).map(|k| (dir.join(format!("frame_{k:0digits$}.png")), "the frames".to_string())).collect()
+        }
+        _ => vec![(args.out.clone(), "the picture".to_string())],
+    };
+    check_outputs(&batch.files, &args.analysis.model, &planned)?;
     let written = crate::pictures::render_to(&session, &opts, &target)?;
     match written.as_slice() {
         [one] => outln!("wrote {}", one.display()),
@@ -990,6 +1098,7 @@ fn report(args: ReportArgs) -> Result<()> {
             }
         }
     }
+    check_outputs(&batch.files, &args.analysis.model, &[(args.out.clone(), "the report".to_string())])?;
     let html = kinanim_render::report::report_html(&session, &options);
     kinanim_io::write_atomic(&args.out, html.as_bytes())?;
     outln!("wrote {} ({} trials); open it in a browser", args.out.display(), session.trials.len());
@@ -1023,6 +1132,14 @@ fn coord(args: CoordArgs) -> Result<()> {
     let blocks = crate::coord::coordinate(&rows, &options)?;
     let json = crate::coord::coord_json(&rows, &blocks, &options);
     if let Some(out) = &args.out {
+        let mut planned: Vec<(PathBuf, String)> =
+            ["session.csv", "session.json", "coord.json"].iter().map(|n| (out.join(n), n.to_string())).collect();
+        for (name, _) in crate::pictures::coord_plots(&blocks) {
+            for e in ["svg", "png"] {
+                planned.push((out.join(format!("{name}.{e}")), format!("{name}.{e}")));
+            }
+        }
+        check_outputs(&batch.files, &args.analysis.model, &planned)?;
         std::fs::create_dir_all(out).with_context(|| format!("{}: cannot create folder", out.display()))?;
         kinanim_io::write_atomic(&out.join("session.csv"), crate::coord::session_csv(&rows).as_bytes())?;
         write_json(&out.join("session.json"), &rows)?;
@@ -1145,6 +1262,7 @@ fn filter_table(args: FilterArgs) -> Result<()> {
         None => (None, None),
     };
     if let Some(out) = &args.out {
+        check_outputs(std::slice::from_ref(&args.input), "arm5", &[(out.clone(), "the filtered table".to_string())])?;
         let f = kinanim_io::fmt_f64;
         let mut csv = String::from("# kinanim filter\ntime_s,raw,filtered,velocity,acceleration\n");
         for i in 0..x.len() {
@@ -1318,10 +1436,9 @@ fn info(args: InfoArgs) -> Result<()> {
         for (name, labels) in &i.models {
             match labels {
                 Some(l) => outln!("  model {name}: {}", l.join(" → ")),
-                None => outln!(
-                    "  model {name}: no match ({})",
-                    i.model_errors.get(name).map(String::as_str).unwrap_or("")
-                ),
+                None => {
+                    outln!("  model {name}: no match ({})", i.model_errors.get(name).map(String::as_str).unwrap_or(""))
+                }
             }
         }
         for w in &i.warnings {
@@ -1372,6 +1489,11 @@ fn convert(args: ConvertArgs) -> Result<()> {
             );
         }
     }
+    check_outputs(
+        std::slice::from_ref(&args.input),
+        "arm5",
+        &[(args.output.clone(), "the converted trial".to_string())],
+    )?;
     kinanim_io::write_trial(&args.output, &trial)?;
     outln!("wrote {} ({} markers × {} frames)", args.output.display(), trial.markers.len(), trial.n_frames());
     Ok(())
@@ -1447,7 +1569,7 @@ fn demo(args: DemoArgs) -> Result<()> {
     let kin_dir = args.out.join("kinematics");
     std::fs::create_dir_all(&kin_dir).with_context(|| format!("{}: cannot create folder", kin_dir.display()))?;
     let mut summary = String::from(
-        "trial,block,release_frame,true_release_frame,speed_m_per_s,true_speed_m_per_s,angle_deg,true_angle_deg,height_m,true_height_m,miss_m,true_miss_m,g_fit_m_per_s2,trunk_m,upper_arm_m,forearm_m,hand_m,worst_reconstruction_rms_m\n",
+        "# kinanim summary\ntrial,block,release_frame,true_release_frame,speed_m_per_s,true_speed_m_per_s,angle_deg,true_angle_deg,height_m,true_height_m,miss_m,true_miss_m,g_fit_m_per_s2,trunk_m,upper_arm_m,forearm_m,hand_m,worst_reconstruction_rms_m\n",
     );
     let mut alpha = [Rms::default(); 3];
     let mut worst_rec: f64 = 0.0;

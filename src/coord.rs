@@ -53,7 +53,8 @@ fn file_name(p: &Path) -> String {
 
 pub fn session_csv(rows: &[SessionRow]) -> String {
     let f = kinanim_io::fmt_f64;
-    let mut s = String::from("trial,file,block,release_frame,speed_m_per_s,angle_deg,height_m,x_m,miss_m\n");
+    let mut s =
+        String::from("# kinanim session\ntrial,file,block,release_frame,speed_m_per_s,angle_deg,height_m,x_m,miss_m\n");
     for r in rows {
         s.push_str(&format!(
             "{},{},{},{},{},{},{},{},{}\n",

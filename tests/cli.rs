@@ -38,7 +38,7 @@ fn demo_writes_the_session_kinematics_and_summary() {
     assert!(out.join("kinematics/trial_001.json").is_file());
     assert!(out.join("kinematics/trial_001.angles.csv").is_file());
     let summary = std::fs::read_to_string(out.join("summary.csv")).unwrap();
-    assert_eq!(summary.lines().count(), 151);
+    assert_eq!(summary.lines().count(), 152);
 }
 
 #[test]
@@ -457,8 +457,10 @@ fn coord_json_has_blocks_with_every_index() {
     assert!(b["ucm"]["normalisation"].as_str().unwrap().contains("V_TOT"));
     assert_eq!(b["ucm"]["standardized"], true);
     let csv = std::fs::read_to_string(out.join("session.csv")).unwrap();
-    assert_eq!(csv.lines().count(), 13);
-    assert!(csv.starts_with("trial,file,block,release_frame,speed_m_per_s,angle_deg,height_m,x_m,miss_m\n"));
+    assert_eq!(csv.lines().count(), 14);
+    assert!(csv.starts_with(
+        "# kinanim session\ntrial,file,block,release_frame,speed_m_per_s,angle_deg,height_m,x_m,miss_m\n"
+    ));
     // The same seed gives the same numbers.
     let again = kinanim(&["coord", dir.to_str().unwrap(), "--block", "6", "--permutations", "200", "--json"]);
     assert_eq!(again.stdout, o.stdout);
@@ -573,9 +575,11 @@ fn batch_carries_on_past_a_bad_file_and_lists_it() {
     assert!(!out.join("trial_002.json").exists());
     let summary = std::fs::read_to_string(out.join("session_summary.csv")).unwrap();
     let lines: Vec<&str> = summary.lines().collect();
-    assert_eq!(lines.len(), 5, "{summary}");
-    assert!(lines[2].contains("trial_002.csv") && lines[2].contains(",error,"), "{summary}");
-    assert!(lines[1].contains(",ok,72,30,6,"), "{summary}");
+    // After the `# kinanim summary` line a folder scan recognizes.
+    assert_eq!(lines[0], "# kinanim summary");
+    assert_eq!(lines.len(), 6, "{summary}");
+    assert!(lines[3].contains("trial_002.csv") && lines[3].contains(",error,"), "{summary}");
+    assert!(lines[2].contains(",ok,72,30,6,"), "{summary}");
 }
 
 #[test]

@@ -62,6 +62,55 @@ pub enum WriteError {
     UnknownFormat { path: PathBuf, extension: String },
     #[error("{}: {format} cannot hold {what}", path.display())]
     Unsupported { path: PathBuf, format: &'static str, what: String },
+    #[error("{}: is the input {}; kinanim never writes over an input (choose another --out)", path.display(), input.display())]
+    WouldOverwriteInput { path: PathBuf, input: PathBuf },
+    #[error("{}: is {what}; kinanim writes only regular files or new names", path.display())]
+    NotRegular { path: PathBuf, what: &'static str },
+    #[error("{}: two outputs of this run would be written here ({first} and {second})", path.display())]
+    TwoWriters { path: PathBuf, first: String, second: String },
+}
+
+/// The identity of an existing file, links followed: (device, inode) on Unix.
+fn file_id(meta: &std::fs::Metadata) -> (u64, u64) {
+    #[cfg(unix)]
+    {
+        use std::os::unix::fs::MetadataExt;
+        (meta.dev(), meta.ino())
+    }
+    #[cfg(not(unix))]
+    {
+        let _ = meta;
+        (0, 0)
+    }
+}
+
+/// Checks a run's outputs before anything is written: none may be an input (the same file by
+/// device and inode, links followed, whatever path names it), an existing non-regular file (a
+/// device, a FIFO, a folder), or the target of two outputs. `outputs` pairs each path with what
+/// writes it (for the message).
+pub fn check_outputs(inputs: &[PathBuf], outputs: &[(PathBuf, String)]) -> Result<(), WriteError> {
+    let ids: Vec<((u64, u64), &PathBuf)> = inputs
+        .iter()
+        .filter_map(|p| std::fs::metadata(p).ok().filter(|m| m.is_file()).map(|m| (file_id(&m), p)))
+        .collect();
+    let mut seen: std::collections::HashMap<PathBuf, &str> = std::collections::HashMap::new();
+    for (path, what) in outputs {
+        // Two outputs to one path: compare the absolute paths as written (no file exists yet).
+        let key = std::path::absolute(path).unwrap_or_else(|_| path.clone());
+        if let Some(first) = seen.insert(key, what.as_str()) {
+            return Err(WriteError::TwoWriters { path: path.clone(), first: first.to_string(), second: what.clone() });
+        }
+        if let Ok(meta) = std::fs::metadata(path) {
+            if !meta.is_file() {
+                return Err(WriteError::NotRegular { path: path.clone(), what: file_kind(&meta) });
+            }
+            let id = file_id(&meta);
+            if let Some((_, input)) = ids.iter().find(|(i, _)| *i == id) {
+                return Err(WriteError::WouldOverwriteInput { path: path.clone(), input: (*input).clone() });
+            }
+        }
+    }
+    Ok(())
 }
 
 /// The formats kinanim reads, chosen from a file's extension.
@@ -187,6 +236,12 @@ pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<(), WriteError> {
         Some(d) if !d.as_os_str().is_empty() => d.to_path_buf(),
         _ => PathBuf::from("."),
     };
+    // Never replace what is not a regular file (renaming over /dev/null would replace it).
+    if let Ok(meta) = std::fs::metadata(path) {
+        if !meta.is_file() {
+            return Err(WriteError::NotRegular { path: path.to_path_buf(), what: file_kind(&meta) });
+        }
+    }
     let file_name = path.file_name().and_then(|n| n.to_str()).unwrap_or("out");
     let tmp = dir.join(format!(".{file_name}.tmp{}", std::process::id()));
     let result = (|| {
