@@ -226,6 +226,8 @@ pub struct C3dInfo {
     pub parameters: Vec<Parameter>,
     /// Byte offset of the parameter section.
     pub parameter_offset: u64,
+    /// The parameter section's length in 512-byte blocks, as its header says (0: unknown).
+    pub parameter_blocks: u64,
     /// Things noticed while reading the parameter section.
     pub warnings: Vec<String>,
 }
@@ -372,7 +374,7 @@ pub fn read_info(path: &Path, bytes: &[u8]) -> Result<C3dInfo, ReadError> {
     let section_end = if n_blocks > 0 { (parameter_offset + n_blocks * BLOCK).min(len) } else { len };
     let mut warnings = Vec::new();
     let parameters = read_parameters(&r, parameter_offset + 4, section_end, &mut warnings)?;
-    Ok(C3dInfo { processor, header, parameters, parameter_offset, warnings })
+    Ok(C3dInfo { processor, header, parameters, parameter_offset, parameter_blocks: n_blocks, warnings })
 }
 
 /// Walks the chain of group and parameter records from `start` to `end`.
@@ -547,7 +549,7 @@ pub fn parse(path: &Path, bytes: &[u8], options: &ReadOptions) -> Result<Trial, 
 
     // Storage: POINT:SCALE > 0 integers × scale, < 0 floats.
     let scale = number(&info, "POINT", "SCALE").unwrap_or(Located { value: h.scale, offset: 12 });
-    let (points, points_at) = count(&info, "POINT", "USED").unwrap_or((h.point_count as u64, 2));
+    let (mut points, points_at) = count(&info, "POINT", "USED").unwrap_or((h.point_count as u64, 2));
     // C3D counts are 16-bit; a larger (float) count is corrupt, and with 0 frames nothing else
     // would bound what it makes us allocate.
     if points > 65535 {
@@ -649,19 +651,77 @@ pub fn parse(path: &Path, bytes: &[u8], options: &ReadOptions) -> Result<Trial, 
         }
     }
 
-    // Where the data are, and whether the file holds them all.
-    let data_block = count(&info, "POINT", "DATA_START").map_or(h.data_start_block as u64, |c| c.0);
-    if data_block == 0 {
-        return Err(r.err(16, "the data section's block number (1-based), found 0"));
-    }
-    if data_block != h.data_start_block as u64 {
-        warnings.push(format!(
-            "POINT:DATA_START says block {data_block}, the header {}; used {data_block}",
-            h.data_start_block
-        ));
-    }
+    // Where the data are: after the header and the parameter section. POINT:DATA_START first,
+    // the header's word where only it points past the parameters.
+    let params_end_block = if info.parameter_blocks > 0 {
+        h.parameter_block as u64 + info.parameter_blocks - 1
+    } else {
+        h.parameter_block as u64
+    };
+    let param_start = count(&info, "POINT", "DATA_START").map(|c| c.0);
+    let header_start = h.data_start_block as u64;
+    let valid = |b: u64| b > params_end_block;
+    let data_block = match param_start {
+        Some(p) if valid(p) => {
+            if p != header_start {
+                warnings.push(format!("POINT:DATA_START says block {p}, the header {header_start}; used {p}"));
+            }
+            p
+        }
+        Some(p) if valid(header_start) => {
+            warnings.push(format!(
+                "POINT:DATA_START says block {p}, inside the header and parameters (blocks 1 to {params_end_block}); \
+                 used the header's block {header_start}"
+            ));
+            header_start
+        }
+        None if valid(header_start) => header_start,
+        other => {
+            let said = other.unwrap_or(header_start);
+            return Err(r.err(
+                16,
+                format!(
+                    "a data section after the header and the parameters (block {} or later); the file says block \
+                     {said}, which would read header or parameter bytes as samples",
+                    params_end_block + 1
+                ),
+            ));
+        }
+    };
     // A float POINT:DATA_START can be anything: saturate, and the size check below catches it.
     let data_offset = (data_block - 1).saturating_mul(BLOCK);
+    // POINT:USED and the header's point count disagree: the count whose frames fill the data
+    // section (to within its last block) is the one the samples were written with.
+    let header_points = h.point_count as u64;
+    if points != header_points && count(&info, "POINT", "USED").is_some() {
+        let available = r.len().saturating_sub(data_offset);
+        let analog_words = analog_used * spf;
+        let tight = |p: u64| {
+            let fb = p * 4 * word + analog_words * word;
+            frames.checked_mul(fb).is_some_and(|need| need <= available && available - need < BLOCK)
+        };
+        match (tight(points), tight(header_points)) {
+            (true, false) => warnings.push(format!(
+                "POINT:USED says {points} points, the header {header_points}; the data hold {points}: used {points}"
+            )),
+            (false, true) => {
+                warnings.push(format!(
+                    "POINT:USED says {points} points, the header {header_points}; the data hold {header_points}: used \
+                     {header_points}"
+                ));
+                points = header_points;
+            }
+            _ => {
+                return Err(r.err(
+                    points_at,
+                    format!(
+                        "one point count: POINT:USED says {points}, the header {header_points}, and the data section \
+                         does not tell which"
+                    ),
+                ))
+            }
+        }
+    }
     // ≤ 65535 × 16 + 65535 × 65535 × 4: no overflow.
     let point_bytes = points * 4 * word;
     let analog_values = analog_used * spf;
@@ -1362,10 +1422,12 @@ mod tests {
         let (_, expected) = binary_err(read(&b));
         assert!(expected.contains("of 1000000000"), "{expected}");
         // And many points: POINT:USED = 65535 (written -1).
+        // The header says 1 and the data hold 1 point a frame: the disagreement is resolved by
+        // the data, with a warning, and nothing is allocated for 65535.
         let b = simple(Processor::Intel, 1.0, 1, 2, |_, _| false, vec![p("POINT", "USED", V::I(vec![-1]))]);
-        let (offset, expected) = binary_err(read(&b));
-        assert_eq!(offset, data_offset(&b), "{expected}");
-        assert!(expected.contains("65535 points"), "{expected}");
+        let t = read(&b).expect("read by the data's point count");
+        assert_eq!(t.markers.len(), 1);
+        assert!(t.warnings.iter().any(|w| w.contains("POINT:USED says 65535")), "{:?}", t.warnings);
         // A float POINT:USED of 10^9 with no frames: bounded before any marker is made.
         let b = simple(Processor::Intel, 1.0, 1, 0, |_, _| false, vec![p("POINT", "USED", V::F(vec![1e9]))]);
         let info = read_info(&path(), &b).expect("info");
@@ -1379,8 +1441,10 @@ mod tests {
         let b = simple(Processor::Intel, 1.0, 1, 2, |_, _| false, vec![p("POINT", "DATA_START", V::I(vec![30000]))]);
         let (offset, expected) = binary_err(read(&b));
         assert_eq!(offset, b.len() as u64, "{expected}");
+        // POINT:DATA_START 0 (inside the header) with a sound header word: the header's, warned.
         let b = simple(Processor::Intel, 1.0, 1, 2, |_, _| false, vec![p("POINT", "DATA_START", V::I(vec![0]))]);
-        assert_eq!(binary_err(read(&b)).0, 16);
+        let t = read(&b).expect("read from the header's data block");
+        assert!(t.warnings.iter().any(|w| w.contains("inside the header and parameters")), "{:?}", t.warnings);
     }
 
     #[test]
