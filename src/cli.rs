@@ -532,6 +532,14 @@ pub fn is_input_error(e: &anyhow::Error) -> bool {
             || c.downcast_ref::<kinanim_io::ReadError>().is_some()
             || c.downcast_ref::<kinanim_kinematics::ModelError>().is_some()
             || c.downcast_ref::<kinanim_coord::CoordError>().is_some()
+            // What a .glb cannot hold is the input's doing (1e300 coordinates, a rate of 1e-300,
+            // skeletons that differ in a clips layout); only a failed serialisation is ours.
+            || c.downcast_ref::<kinanim_export::GltfError>().is_some_and(|g| {
+                !matches!(g, kinanim_export::GltfError::Json(_) | kinanim_export::GltfError::TooLarge)
+            })
+            || c.downcast_ref::<kinanim_render::anim::RenderError>().is_some_and(|r| {
+                matches!(r, kinanim_render::anim::RenderError::NoFrames | kinanim_render::anim::RenderError::Size { .. })
+            })
             || c.downcast_ref::<kinanim_io::WriteError>().is_some_and(|w| {
                 matches!(
                     w,

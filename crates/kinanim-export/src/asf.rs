@@ -66,7 +66,8 @@ pub fn from_character(
     let mut asf = String::new();
     let _ = writeln!(asf, "# kinanim ASF: lengths in metres, Y up, right-handed, motion in the XY plane, viewer on +Z");
     let _ = writeln!(asf, "# rest pose = frame {} of the trial; {} frames/s", sk.rest_frame + 1, num(sample_rate_hz));
-    let _ = writeln!(asf, ":version 1.10\n:name {}\n:units\n  mass 1.0\n  length 1.0\n  angle deg", sk.name);
+    let token = crate::bvh::file_name_token;
+    let _ = writeln!(asf, ":version 1.10\n:name {}\n:units\n  mass 1.0\n  length 1.0\n  angle deg", token(&sk.name));
     let _ = writeln!(asf, ":documentation\n  Written by kinanim from planar marker kinematics.");
     let _ = writeln!(asf, ":root\n  order TX TY TZ RZ RX RY\n  axis XYZ\n  position 0 0 0\n  orientation 0 0 0");
     let _ = writeln!(asf, ":bonedata");
@@ -74,14 +75,15 @@ pub fn from_character(
         let o = sk.joints[k + 1].rest_offset_m;
         let length = (o[0] * o[0] + o[1] * o[1] + o[2] * o[2]).sqrt();
         let d = if length > 0.0 { [o[0] / length, o[1] / length, o[2] / length] } else { [0.0, 1.0, 0.0] };
-        let name = j.segment.as_deref().unwrap_or("bone");
+        let name = token(j.segment.as_deref().unwrap_or("bone"));
         let _ = writeln!(asf, "  begin\n    id {}\n    name {name}", k + 1);
         let _ = writeln!(asf, "    direction {} {} {}\n    length {}", num(d[0]), num(d[1]), num(d[2]), num(length));
         let _ = writeln!(asf, "    axis 0 0 0 XYZ\n    dof rx ry rz");
         let _ = writeln!(asf, "    limits (-inf inf)\n           (-inf inf)\n           (-inf inf)\n  end");
     }
     let _ = writeln!(asf, ":hierarchy\n  begin");
-    let names: Vec<&str> = bones.iter().map(|j| j.segment.as_deref().unwrap_or("bone")).collect();
+    // Names other programs read as one token (`the trunk` → `the_trunk`).
+    let names: Vec<String> = bones.iter().map(|j| token(j.segment.as_deref().unwrap_or("bone"))).collect();
     if let Some(first) = names.first() {
         let _ = writeln!(asf, "    root {first}");
     }

@@ -208,36 +208,57 @@ impl Bvh {
         self.joints.iter().map(|j| j.channels.len()).sum()
     }
 
-    /// The file's text.
+    /// The file's text. Linear in the joints however deep the hierarchy: children are listed
+    /// once, the nesting is walked without recursion, and indentation stops growing at 16 tabs
+    /// (readers ignore it; a 20 000-joint chain indented in full was 400 MB).
     pub fn to_text(&self) -> String {
+        const MAX_INDENT: usize = 16;
         let mut s = String::from("HIERARCHY\n");
-        let children =
-            |p: usize| self.joints.iter().enumerate().filter(move |(_, j)| j.parent == Some(p)).map(|(i, _)| i);
-        fn write_joint(bvh: &Bvh, i: usize, depth: usize, s: &mut String, children: &dyn Fn(usize) -> Vec<usize>) {
-            let tab = "\t".repeat(depth);
-            let j = &bvh.joints[i];
-            let kind = if j.parent.is_none() { "ROOT" } else { "JOINT" };
-            let _ = writeln!(s, "{tab}{kind} {}", j.name);
-            let _ = writeln!(s, "{tab}{{");
-            let o = j.offset;
-            let _ = writeln!(s, "{tab}\tOFFSET {} {} {}", num(o[0]), num(o[1]), num(o[2]));
-            let names: Vec<&str> = j.channels.iter().map(|c| c.name()).collect();
-            let _ = writeln!(s, "{tab}\tCHANNELS {} {}", names.len(), names.join(" "));
-            for c in children(i) {
-                write_joint(bvh, c, depth + 1, s, children);
-            }
-            if let Some(e) = j.end_site {
-                let _ = writeln!(s, "{tab}\tEnd Site");
-                let _ = writeln!(s, "{tab}\t{{");
-                let _ = writeln!(s, "{tab}\t\tOFFSET {} {} {}", num(e[0]), num(e[1]), num(e[2]));
-                let _ = writeln!(s, "{tab}\t}}");
-            }
-            let _ = writeln!(s, "{tab}}}");
-        }
-        let kids = |p: usize| children(p).collect::<Vec<_>>();
+        let mut children: Vec<Vec<usize>> = vec![Vec::new(); self.joints.len()];
         for (i, j) in self.joints.iter().enumerate() {
-            if j.parent.is_none() {
-                write_joint(self, i, 0, &mut s, &kids);
+            if let Some(p) = j.parent.filter(|&p| p < self.joints.len() && p != i) {
+                children[p].push(i);
+            }
+        }
+        enum Step {
+            Open(usize, usize),
+            Close(usize, usize),
+        }
+        let mut stack: Vec<Step> = self
+            .joints
+            .iter()
+            .enumerate()
+            .rev()
+            .filter(|(_, j)| j.parent.is_none())
+            .map(|(i, _)| Step::Open(i, 0))
+            .collect();
+        while let Some(step) = stack.pop() {
+            match step {
+                Step::Open(i, depth) => {
+                    let tab = "\t".repeat(depth.min(MAX_INDENT));
+                    let j = &self.joints[i];
+                    let kind = if j.parent.is_none() { "ROOT" } else { "JOINT" };
+                    let _ = writeln!(s, "{tab}{kind} {}", j.name);
+                    let _ = writeln!(s, "{tab}{{");
+                    let o = j.offset;
+                    let _ = writeln!(s, "{tab}\tOFFSET {} {} {}", num(o[0]), num(o[1]), num(o[2]));
+                    let names: Vec<&str> = j.channels.iter().map(|c| c.name()).collect();
+                    let _ = writeln!(s, "{tab}\tCHANNELS {} {}", names.len(), names.join(" "));
+                    stack.push(Step::Close(i, depth));
+                    for &c in children[i].iter().rev() {
+                        stack.push(Step::Open(c, depth + 1));
+                    }
+                }
+                Step::Close(i, depth) => {
+                    let tab = "\t".repeat(depth.min(MAX_INDENT));
+                    if let Some(e) = self.joints[i].end_site {
+                        let _ = writeln!(s, "{tab}\tEnd Site");
+                        let _ = writeln!(s, "{tab}\t{{");
+                        let _ = writeln!(s, "{tab}\t\tOFFSET {} {} {}", num(e[0]), num(e[1]), num(e[2]));
+                        let _ = writeln!(s, "{tab}\t}}");
+                    }
+                    let _ = writeln!(s, "{tab}}}");
+                }
             }
         }
         let _ = writeln!(s, "MOTION\nFrames: {}\nFrame Time: {}", self.frames.len(), num(self.frame_time_s));
@@ -433,6 +454,17 @@ impl<'a> Tokens<'a> {
     }
 }
 
+/// A name other programs can read as one token: blanks and braces become `_` (`rib cage` →
+/// `rib_cage`), an empty name `joint`.
+pub fn file_name_token(name: &str) -> String {
+    let t: String = name.chars().map(|c| if c.is_whitespace() || "{}#".contains(c) { '_' } else { c }).collect();
+    if t.is_empty() {
+        "joint".into()
+    } else {
+        t
+    }
+}
+
 /// The BVH of one character: root with six channels, three rotations on each other joint, the
 /// last marker as End Site. Rotations in degrees about Z (X and Y are zero).
 pub fn from_character(c: &Character) -> Result<Bvh, crate::CharacterError> {
@@ -445,7 +477,7 @@ pub fn from_character(c: &Character) -> Result<Bvh, crate::CharacterError> {
         .iter()
         .enumerate()
         .map(|(k, j)| BvhJoint {
-            name: j.name.clone(),
+            name: file_name_token(&j.name),
             parent: k.checked_sub(1),
             offset: j.rest_offset_m,
             channels: if k == 0 {

@@ -115,6 +115,9 @@ pub const TARGET_SIZE_M: f64 = 0.5;
 
 const CAPSULE_SIDES: usize = 20;
 const CAP_RINGS: usize = 8;
+/// Past this many segments a body mesh is drawn coarser (8 sides, 3 cap rings), so a
+/// 20 000-segment chain stays a few hundred MB, not several GB.
+const DETAILED_SEGMENTS: usize = 64;
 const SPHERE_SIDES: usize = 16;
 const SPHERE_RINGS: usize = 8;
 
@@ -750,6 +753,7 @@ fn smoothstep(x: f64) -> f64 {
 fn arm_mesh(c: &Character, rest: &[[f64; 3]]) -> MeshData {
     let joints = &c.skeleton.joints;
     let n_segments = joints.len() - 1;
+    let (sides, cap_rings) = if n_segments > DETAILED_SEGMENTS { (8, 3) } else { (CAPSULE_SIDES, CAP_RINGS) };
     let radii: Vec<(f64, f64)> = (0..n_segments)
         .map(|k| capsule_radii(joints[k].segment.as_deref(), norm3(sub3(rest[k + 1], rest[k]))))
         .collect();
@@ -773,7 +777,7 @@ fn arm_mesh(c: &Character, rest: &[[f64; 3]]) -> MeshData {
             normal_radial: beta.sin(),
         };
         let mut rings: Vec<Ring> =
-            (1..=CAP_RINGS).map(|j| sphere_ring(p0, r0, beta_t * j as f64 / CAP_RINGS as f64)).collect();
+            (1..=cap_rings).map(|j| sphere_ring(p0, r0, beta_t * j as f64 / cap_rings as f64)).collect();
         // Cone rings: where the blends end, and evenly along the cone.
         let h0 = (k > 0).then(|| blend(k));
         let h1 = (k + 1 < n_segments).then(|| blend(k + 1));
@@ -796,9 +800,9 @@ fn arm_mesh(c: &Character, rest: &[[f64; 3]]) -> MeshData {
             });
         }
         let beta_span = std::f64::consts::PI - beta_t;
-        rings.extend((0..CAP_RINGS).map(|j| sphere_ring(p1, r1, beta_t + beta_span * j as f64 / CAP_RINGS as f64)));
+        rings.extend((0..cap_rings).map(|j| sphere_ring(p1, r1, beta_t + beta_span * j as f64 / cap_rings as f64)));
         let first = m.positions.len();
-        m.revolve(frame, add3(p0, scale3(a, -r0)), &rings, add3(p1, scale3(a, r1)), CAPSULE_SIDES);
+        m.revolve(frame, add3(p0, scale3(a, -r0)), &rings, add3(p1, scale3(a, r1)), sides);
         for v in &m.positions[first..] {
             let t = dot3(sub3(*v, p0), a);
             let parent = h0.map_or(0.0, |h| smoothstep((h - t) / (2.0 * h)));

@@ -118,25 +118,28 @@ pub fn parse(path: &Path, bytes: &[u8], options: &ReadOptions) -> Result<Trial, 
     };
     let per_metre = lines::units_per_metre(units);
 
-    // Rate.
+    // Rate: the option, else DataRate; a DataRate that is no rate (0, negative, empty, text)
+    // gives way to the Time column's, with a warning naming the line.
     let given = lines::option_rate(options.rate_hz, &mut warnings);
+    let mut bad_data_rate: Option<String> = None;
     let file_rate = match value_of("DataRate") {
         Some(c) => match lines::parse_finite(&c.text) {
-            Some(r) if r > 0.0 => Some(r),
-            Some(_) => None,
-            None if given.is_some() => None,
-            None => return Err(lines::syntax(path, n3, c.col, "a sample rate in Hz (DataRate)", &c.text)),
+            Some(r) if kinanim_core::SAMPLE_RATE_RANGE_HZ.contains(&r) => Some(r),
+            _ => {
+                bad_data_rate = Some(c.text.to_string());
+                None
+            }
         },
         None => None,
     };
-    let rate = match (given, file_rate) {
+    let header_rate = match (given, file_rate) {
         (Some(g), Some(f)) if g != f => {
             warnings.push(format!("the header says DataRate {f}; used {g} Hz as told"));
-            g
+            Some(g)
         }
-        (Some(g), _) => g,
-        (None, Some(f)) => f,
-        (None, None) => return Err(ReadError::NoRate { path: path.to_path_buf() }),
+        (Some(g), _) => Some(g),
+        (None, Some(f)) => Some(f),
+        (None, None) => None,
     };
 
     // Labels.
@@ -275,9 +278,37 @@ pub fn parse(path: &Path, bytes: &[u8], options: &ReadOptions) -> Result<Trial, 
         Some(Err(_)) => warnings.push("the header's NumFrames is not a count".to_string()),
         None => {}
     }
-    if let Some(w) = lines::span_warning(&times, rate) {
-        warnings.push(w);
-    }
+    let rate = match header_rate {
+        Some(r) => {
+            if let Some(w) = lines::span_warning(&times, r) {
+                warnings.push(w);
+            }
+            r
+        }
+        None => {
+            let from_times = lines::rate_from_times(&times, &mut warnings)
+                .filter(|r| kinanim_core::SAMPLE_RATE_RANGE_HZ.contains(r));
+            match (from_times, &bad_data_rate) {
+                (Some(r), Some(bad)) => {
+                    warnings.push(format!(
+                        "line {n3}: DataRate {bad:?} is not a sample rate; used the Time column's {r} Hz"
+                    ));
+                    r
+                }
+                (Some(r), None) => r,
+                (None, Some(bad)) => {
+                    return Err(lines::syntax(
+                        path,
+                        n3,
+                        1,
+                        "a sample rate in Hz (DataRate), or a Time column that gives one (or --rate-hz)",
+                        bad.as_str(),
+                    ))
+                }
+                (None, None) => return Err(ReadError::NoRate { path: path.to_path_buf() }),
+            }
+        }
+    };
 
     let markers = names
         .into_iter()

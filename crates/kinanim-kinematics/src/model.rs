@@ -422,14 +422,21 @@ impl Model {
                 }),
             };
         }
-        let labels: Vec<String> = trial.markers.iter().map(|m| normalize_name(&m.label)).collect();
-        let names: Vec<String> = trial.markers.iter().map(|m| normalize_name(&m.name)).collect();
+        // Normalized labels and names, each to the markers carrying it: matching is linear in the
+        // markers and the chain, not their product (a 20 000-marker chain took 36 s).
+        let mut label_index: std::collections::HashMap<String, Vec<usize>> = std::collections::HashMap::new();
+        let mut name_index: std::collections::HashMap<String, Vec<usize>> = std::collections::HashMap::new();
+        for (k, m) in trial.markers.iter().enumerate() {
+            label_index.entry(normalize_name(&m.label)).or_default().push(k);
+            name_index.entry(normalize_name(&m.name)).or_default().push(k);
+        }
+        let empty: Vec<usize> = Vec::new();
         // `aliases` may be shorter than the chain in a hand-built model: no aliases there.
         let aliases = |i: usize| -> &[String] { self.aliases.get(i).map(Vec::as_slice).unwrap_or(&[]) };
         let candidates = |i: usize| -> Vec<String> {
             std::iter::once(&self.chain[i]).chain(aliases(i).iter()).map(|c| normalize_name(c)).collect()
         };
-        let by_label = |wanted: &str| -> Vec<usize> { (0..labels.len()).filter(|&k| labels[k] == wanted).collect() };
+        let by_label = |wanted: &str| -> &Vec<usize> { label_index.get(wanted).unwrap_or(&empty) };
         let exact = |i: usize| -> Hit {
             for (ci, c) in candidates(i).iter().enumerate() {
                 if c.is_empty() {
@@ -439,11 +446,10 @@ impl Model {
                 match hits.len() {
                     0 => {}
                     1 => return Hit::One(hits[0]),
-                    _ => return Hit::Many(label_of(trial, hits[0]), hits),
+                    _ => return Hit::Many(label_of(trial, hits[0]), hits.clone()),
                 }
-                let hits: Vec<usize> = (0..names.len()).filter(|&k| names[k] == *c).collect();
-                if hits.len() == 1 {
-                    return Hit::One(hits[0]);
+                if let Some([k]) = name_index.get(c.as_str()).map(Vec::as_slice) {
+                    return Hit::One(*k);
                 }
                 // `LABEL_k`: the k-th marker labelled LABEL.
                 let raw = if ci == 0 { &self.chain[i] } else { &aliases(i)[ci - 1] };
@@ -460,9 +466,14 @@ impl Model {
         };
         let sided = |i: usize, s: Side| -> Hit {
             for c in candidates(i).iter().filter(|c| !c.is_empty()) {
-                let forms: Vec<String> =
-                    s.words().iter().flat_map(|w| [format!("{w}{c}"), format!("{c}{w}")]).collect();
-                let hits: Vec<usize> = (0..labels.len()).filter(|&k| forms.contains(&labels[k])).collect();
+                let mut hits: Vec<usize> = s
+                    .words()
+                    .iter()
+                    .flat_map(|w| [format!("{w}{c}"), format!("{c}{w}")])
+                    .flat_map(|f| by_label(&f).clone())
+                    .collect();
+                hits.sort_unstable();
+                hits.dedup();
                 match hits.len() {
                     0 => {}
                     1 => return Hit::One(hits[0]),
