@@ -47,6 +47,8 @@ impl RenderTarget {
         if p.is_dir() {
             return Ok(RenderTarget::Frames(p.to_path_buf()));
         }
+        // An existing device or FIFO is no picture file and no folder.
+        kinanim_io::check_outputs(&[], &[(p.to_path_buf(), "the picture".into())]).map_err(InputError::Output)?;
         match p.extension().and_then(|e| e.to_str()).map(str::to_ascii_lowercase).as_deref() {
             Some("gif") => Ok(RenderTarget::Gif(p.to_path_buf())),
             Some("mp4") => Ok(RenderTarget::Mp4(p.to_path_buf())),
