@@ -657,7 +657,12 @@ fn a_huge_fit_frames_does_not_overflow() {
     let dir = scratch("fit_frames");
     let o = kinanim(&["synth", "--trials", "1", "--out", dir.to_str().unwrap()]);
     assert!(o.status.success());
+    // Now out of the option's stated range (refused by the parser); the library's sum
+    // saturates (crates/kinanim-ball: fit_frames_near_the_top_of_usize).
     let o = kinanim(&["analyze", "--fit-frames", "18446744073709551615", dir.join("trial_001.csv").to_str().unwrap()]);
+    assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
+    assert!(!stderr(&o).contains("panicked"));
+    let o = kinanim(&["analyze", "--fit-frames", "1000000", dir.join("trial_001.csv").to_str().unwrap()]);
     assert!(o.status.success(), "{}", stderr(&o));
 }
 

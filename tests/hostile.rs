@@ -385,3 +385,64 @@ fn a_huge_chain_is_linear() {
     let o = run(&["export", "--format", "bvh", "--model", m, "--out", dir.join("c.bvh").to_str().unwrap(), t]);
     assert!(o.status.success(), "{}", stderr(&o));
 }
+
+/// Input problems that exited 1 ("internal"): coordinates of 1e300 (export c3d, glb), a rate of
+/// 1e-300 (the ball track not finite); a TRC whose DataRate is 0, negative or empty was told to
+/// give a rate although its Time column has one.
+#[test]
+fn input_problems_exit_2() {
+    let dir = scratch("exit2");
+    let mut csv = String::from(
+        "# units=m sample_rate_hz=30\nframe,time_s,hip_x,hip_y,shoulder_x,shoulder_y,elbow_x,elbow_y,wrist_x,wrist_y,finger_x,finger_y\n",
+    );
+    for f in 0..5 {
+        csv.push_str(&format!(
+            "{},{},0,0,0,1e300,0.1,0.5,0.2,0.3,0.3,{}\n",
+            f + 1,
+            f as f64 / 30.0,
+            0.2 + 0.01 * f as f64
+        ));
+    }
+    let huge = dir.join("huge.csv");
+    std::fs::write(&huge, csv).unwrap();
+    for f in ["c3d", "glb"] {
+        let out = dir.join(format!("h.{f}"));
+        let o = run(&["export", "--format", f, "--out", out.to_str().unwrap(), huge.to_str().unwrap()]);
+        // The message names what cannot be held: the marker.
+        refused(&o, "shoulder");
+        assert!(!out.exists(), "nothing written");
+    }
+    synth(&dir, 1);
+    let text = std::fs::read_to_string(dir.join("trial_001.csv"))
+        .unwrap()
+        .replace("sample_rate_hz=30", "sample_rate_hz=1e-300");
+    let slow = dir.join("slow.csv");
+    std::fs::write(&slow, text).unwrap();
+    refused(&run(&["analyze", slow.to_str().unwrap()]), "slow.csv");
+    // TRC DataRate unusable: the Time column's rate, with a warning that names line 3.
+    let o = run(&["convert", dir.join("trial_001.csv").to_str().unwrap(), dir.join("t.trc").to_str().unwrap()]);
+    assert!(o.status.success());
+    let trc = std::fs::read_to_string(dir.join("t.trc")).unwrap();
+    for bad in ["0", "-30", ""] {
+        let lines: Vec<String> = trc
+            .lines()
+            .enumerate()
+            .map(|(k, l)| {
+                if k == 2 {
+                    let mut cells: Vec<&str> = l.split('\t').collect();
+                    cells[0] = bad;
+                    cells.join("\t")
+                } else {
+                    l.to_string()
+                }
+            })
+            .collect();
+        let p = dir.join("bad_rate.trc");
+        std::fs::write(&p, lines.join("\n") + "\n").unwrap();
+        let o = run(&["info", "--json", p.to_str().unwrap()]);
+        assert!(o.status.success(), "DataRate {bad:?}: {}", stderr(&o));
+        let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+        assert_eq!(v["sample_rate_hz"], 30.0, "DataRate {bad:?}");
+        assert!(v["warnings"].to_string().contains("line 3: DataRate"), "{}", v["warnings"]);
+    }
+}

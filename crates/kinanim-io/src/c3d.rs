@@ -693,7 +693,7 @@ pub fn parse(path: &Path, bytes: &[u8], options: &ReadOptions) -> Result<Trial, 
     // POINT:USED and the header's point count disagree: the count whose frames fill the data
     // section (to within its last block) is the one the samples were written with.
     let header_points = h.point_count as u64;
-    if points != header_points && count(&info, "POINT", "USED").is_some() {
+    if points != header_points && frames > 0 && count(&info, "POINT", "USED").is_some() {
         let available = r.len().saturating_sub(data_offset);
         let analog_words = analog_used * spf;
         let tight = |p: u64| {

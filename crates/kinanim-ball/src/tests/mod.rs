@@ -296,3 +296,12 @@ fn no_target_no_outcome() {
     assert!(a.outcome.is_none());
     assert!(a.warnings.is_empty(), "{:?}", a.warnings);
 }
+
+/// Regression: `r + k + 1` overflowed for a huge number of fit frames.
+#[test]
+fn fit_frames_near_the_top_of_usize() {
+    let s = ReleaseState::from_polar([0.3, 0.8], 7.0, 0.5);
+    let ball: Vec<[f64; 2]> = (0..20).map(|i| s.position_after(i as f64 / 30.0, G_M_PER_S2)).collect();
+    let fit = fit_estimate(&ball, 3, usize::MAX, 30.0, Gravity::Fixed(G_M_PER_S2)).expect("a fit over what there is");
+    assert_eq!(fit.samples, 17);
+}
