@@ -122,6 +122,7 @@ pub fn parse(path: &Path, bytes: &[u8], options: &ReadOptions) -> Result<Trial, 
     // gives way to the Time column's, with a warning naming the line.
     let given = lines::option_rate(options.rate_hz, &mut warnings);
     let mut bad_data_rate: Option<String> = None;
+    let stated = keys.iter().any(|c| c.text.eq_ignore_ascii_case("DataRate"));
     let file_rate = match value_of("DataRate") {
         Some(c) => match lines::parse_finite(&c.text) {
             Some(r) if kinanim_core::SAMPLE_RATE_RANGE_HZ.contains(&r) => Some(r),
@@ -130,6 +131,11 @@ pub fn parse(path: &Path, bytes: &[u8], options: &ReadOptions) -> Result<Trial, 
                 None
             }
         },
+        // Named in the header but empty.
+        None if stated => {
+            bad_data_rate = Some(String::new());
+            None
+        }
         None => None,
     };
     let header_rate = match (given, file_rate) {
