@@ -120,7 +120,8 @@ pub fn analyze_trial(path: &Path, mut trial: Trial, settings: &AnalyzeSettings) 
             options.release_index = Some(frame_index(path, &trial, f)?);
         }
         let finger = kinematics.points_m.last().map(Vec::as_slice).unwrap_or(&[]);
-        let input = ReleaseInput { sample_rate_hz: trial.sample_rate_hz, ball: ball_m.as_deref(), finger };
+        let chain = Some(kinematics.points_m.as_slice());
+        let input = ReleaseInput { sample_rate_hz: trial.sample_rate_hz, ball: ball_m.as_deref(), finger, chain };
         release = Some(
             analyze_release(&input, &options)
                 .map_err(|source| InputError::Release { path: path.to_path_buf(), source })?,
@@ -174,7 +175,8 @@ fn analyze_ball(
     }
     // The whole track from the release on is flight.
     options.fit_frames = ball.len();
-    let input = ReleaseInput { sample_rate_hz: trial.sample_rate_hz, ball: Some(&ball), finger: &ball };
+    options.sub_frame = false;
+    let input = ReleaseInput { sample_rate_hz: trial.sample_rate_hz, ball: Some(&ball), finger: &ball, chain: None };
     let mut release =
         analyze_release(&input, &options).map_err(|source| InputError::Release { path: path.to_path_buf(), source })?;
     release.finger = None;
@@ -312,7 +314,11 @@ impl EstimateJson {
 pub struct ReleaseJson {
     /// The last frame with the ball in hand, as numbered in the file.
     pub frame: i64,
+    /// The release instant (seconds, the file's clock): between `frame_time_s` and the next
+    /// frame's, where the ball's flight leaves the hand's path; frame R's time without a flight.
     pub time_s: f64,
+    /// Frame R's time.
+    pub frame_time_s: f64,
     /// How the frame was found: `ball`, `given` or `finger`.
     pub detection: &'static str,
     pub method: &'static str,
@@ -443,7 +449,8 @@ impl Analysis {
         let gravity = if self.release_options.gravity == Gravity::Free { "free" } else { "fixed" };
         let release = ReleaseJson {
             frame: self.trial.frame_numbers[r.index],
-            time_s: self.trial.time_s(r.index),
+            time_s: self.trial.start_time_s + r.time_s,
+            frame_time_s: self.trial.time_s(r.index),
             detection: r.detection.name(),
             method: r.method.name(),
             g_fit_m_per_s2: r.gravity.as_ref().map(|g| g.g_fit_m_per_s2),

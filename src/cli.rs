@@ -245,6 +245,7 @@ impl ReleaseArgs {
                 fit_frames: self.fit_frames,
                 gravity: self.gravity,
                 target: self.target.map(|t| Target { x_m: t[0], y_m: t[1], plane: self.target_plane }),
+                sub_frame: true,
             },
         }
     }
@@ -1585,6 +1586,7 @@ fn demo(args: DemoArgs) -> Result<()> {
     // Per estimator: speed, angle, height errors.
     let mut est = [[Rms::default(); 3]; 3];
     let mut frame_hits = 0usize;
+    let mut instant_error = Rms::default();
     let mut cutoffs: Vec<f64> = Vec::new();
     let blocks = throws.len().div_ceil(30);
     // The first and the last throw go into an animation together.
@@ -1616,6 +1618,7 @@ fn demo(args: DemoArgs) -> Result<()> {
         }
         let tt = &t.truth;
         let r = a.release.as_ref().context("the demo session always has a release")?;
+        instant_error.add(a.trial.start_time_s + r.time_s - t.truth.release_time_s);
         let frame = a.trial.frame_numbers[r.index];
         if frame == tt.release_frame {
             frame_hits += 1;
@@ -1722,8 +1725,12 @@ fn demo(args: DemoArgs) -> Result<()> {
         "  reconstruction from mean segment lengths: worst marker RMS {:.2} mm (the error the paper ignored)",
         worst_rec * 1e3
     );
-    outln!("  release frame from the ball's separation: exact in {frame_hits} of {} throws", throws.len());
-    outln!("  release estimators against truth (RMS):   speed       angle     height");
+    outln!(
+        "  release (the ball leaves between frames): frame exact in {frame_hits} of {} throws, instant RMS error {:.2} ms",
+        throws.len(),
+        instant_error.value() * 1e3
+    );
+    outln!("  release estimators against truth at the instant (RMS):   speed       angle     height");
     for (k, name) in ["paper", "fit", "finger"].iter().enumerate() {
         outln!(
             "    {:<8} {:>28.3} m/s {:>7.2}° {:>8.1} mm",

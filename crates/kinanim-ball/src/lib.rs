@@ -199,10 +199,20 @@ pub fn release_from_ball(ball: &[[f64; 2]], finger: &[[f64; 2]], sample_rate_hz:
         let samples: Vec<(f64, [f64; 2])> = (from..=end).map(|i| (t(i), ball[i])).collect();
         fit_projectile(&samples, t(end), Gravity::Free)
     };
-    // The noise level and a first g, from the last third of the run (surely in flight).
+    // The noise level and a first g, from the last third of the run (surely in flight); a
+    // short run (a side camera that sees five frames of flight) gives its last four samples and
+    // g held at 9.81 m/s², since a free g over samples partly in hand is no g at all.
     let run = end - start + 1;
-    let tail = run.min((run / 3).max(6));
-    let tail_fit = fit_over(end + 1 - tail);
+    // Surely in flight: the trailing samples clearly away from the finger (a third of the
+    // greatest separation, at least 5 cm), at most the last third of the run, at least three.
+    let away = (start..=end).rev().take_while(|&i| d[i].is_finite() && d[i] >= (0.3 * d[m]).max(0.05)).count();
+    let tail = away.min((run / 3).max(3)).max(3).min(run);
+    let tail_fit = if tail >= MIN_SAMPLES_FOR_FREE_G {
+        fit_over(end + 1 - tail)
+    } else {
+        let samples: Vec<(f64, [f64; 2])> = (end + 1 - tail..=end).map(|i| (t(i), ball[i])).collect();
+        fit_projectile(&samples, t(end), Gravity::Fixed(G_M_PER_S2))
+    };
     let noise = tail_fit.map_or(0.0, |f| f.rms_residual_m);
     let threshold = (4.0 * noise).max(0.001);
     let plausible = |g: f64| if g.is_finite() && g > 0.0 { g } else { G_M_PER_S2 };
@@ -222,7 +232,8 @@ pub fn release_from_ball(ball: &[[f64; 2]], finger: &[[f64; 2]], sample_rate_hz:
     };
     // Two passes: g from the tail, then g from the whole flight the first pass found.
     let first_pass = walk(plausible(tail_fit.map_or(G_M_PER_S2, |f| f.g_m_per_s2)));
-    let g_flight = if end + 1 - first_pass >= 6 { fit_over(first_pass).map(|f| f.g_m_per_s2) } else { None };
+    let g_flight =
+        if end + 1 - first_pass >= MIN_SAMPLES_FOR_FREE_G { fit_over(first_pass).map(|f| f.g_m_per_s2) } else { None };
     let first = match g_flight {
         Some(g) => walk(plausible(g)),
         None => first_pass,
@@ -410,3 +421,255 @@ pub fn gravity_check(ball: &[[f64; 2]], r: usize, sample_rate_hz: f64) -> Option
 
 #[cfg(test)]
 mod tests;
+
+/// Where the ball leaves the hand between two frames, and its state there.
+#[derive(Clone, Debug, PartialEq)]
+pub struct ReleaseInstant {
+    /// The instant, seconds from the trial's first sample (index 0).
+    pub time_s: f64,
+    /// The last frame with the ball in hand: the frame at or before the instant.
+    pub frame: usize,
+    /// The ball's fitted flight, its state at the instant.
+    pub fit: ProjectileFit,
+    /// The ball as the hand carries it at the instant (the chain's path between the frames and
+    /// the ball's offset from the finger): the `finger` estimator's state.
+    pub carried: Option<ReleaseState>,
+}
+
+/// Flight samples below which g is held at 9.81 m/s² even when asked free: too short a flight
+/// does not fit a g worth having.
+pub const MIN_SAMPLES_FOR_FREE_G: usize = 8;
+
+/// A point and its rate at a fraction `u` (0 at frame `r`, 1 at `r + 1`) of a track, by
+/// Lagrange interpolation through the present frames r−1..r+2 (cubic), else r−1..r+1 or
+/// r..r+2 (quadratic), else r..r+1 (linear). Rates per second.
+fn interpolate(track: &[[f64; 2]], r: usize, u: f64, fs: f64) -> Option<([f64; 2], [f64; 2])> {
+    let at = |k: isize| -> Option<[f64; 2]> {
+        let i = r as isize + k;
+        if i < 0 {
+            return None;
+        }
+        track.get(i as usize).copied().filter(present)
+    };
+    // Lagrange weights and their derivatives for nodes `ks` at u.
+    let lagrange = |ks: &[isize]| -> Option<([f64; 2], [f64; 2])> {
+        let pts: Vec<[f64; 2]> = ks.iter().map(|&k| at(k)).collect::<Option<_>>()?;
+        let mut p = [0.0; 2];
+        let mut d = [0.0; 2];
+        for (j, &kj) in ks.iter().enumerate() {
+            let xj = kj as f64;
+            let mut w = 1.0;
+            let mut dw = 0.0;
+            for (m, &km) in ks.iter().enumerate() {
+                if m == j {
+                    continue;
+                }
+                let xm = km as f64;
+                // d/du of the product: sum over factors of the others' product.
+                dw = dw * (u - xm) / (xj - xm) + w / (xj - xm);
+                w *= (u - xm) / (xj - xm);
+            }
+            for a in 0..2 {
+                p[a] += w * pts[j][a];
+                d[a] += dw * pts[j][a] * fs;
+            }
+        }
+        Some((p, d))
+    };
+    lagrange(&[-1, 0, 1, 2])
+        .or_else(|| lagrange(&[-1, 0, 1]))
+        .or_else(|| lagrange(&[0, 1, 2]))
+        .or_else(|| lagrange(&[0, 1]))
+}
+
+/// A scalar series at a fraction `u` between frames r and r + 1, and its rate per second, by
+/// the same Lagrange rule as [`interpolate`]; `at(k)` gives frame r + k.
+fn interpolate_scalar(at: &dyn Fn(isize) -> Option<f64>, u: f64, fs: f64) -> Option<(f64, f64)> {
+    let lagrange = |ks: &[isize]| -> Option<(f64, f64)> {
+        let vals: Vec<f64> = ks.iter().map(|&k| at(k)).collect::<Option<_>>()?;
+        let (mut p, mut d) = (0.0, 0.0);
+        for (j, &kj) in ks.iter().enumerate() {
+            let xj = kj as f64;
+            let (mut w, mut dw) = (1.0, 0.0);
+            for (m, &km) in ks.iter().enumerate() {
+                if m != j {
+                    let xm = km as f64;
+                    dw = dw * (u - xm) / (xj - xm) + w / (xj - xm);
+                    w *= (u - xm) / (xj - xm);
+                }
+            }
+            p += w * vals[j];
+            d += dw * vals[j] * fs;
+        }
+        Some((p, d))
+    };
+    lagrange(&[-1, 0, 1, 2])
+        .or_else(|| lagrange(&[-1, 0, 1]))
+        .or_else(|| lagrange(&[0, 1, 2]))
+        .or_else(|| lagrange(&[0, 1]))
+}
+
+/// The chain's last marker between frames r and r + 1, rebuilt from the root's position and
+/// each segment's angle and length, each interpolated in time: a turning arm is smooth in its
+/// angles, not in its end point's coordinates (a 0.75 m arm at 9 rad/s moves 3 cm off a straight
+/// line in one frame at 30 Hz). Returns the point, its velocity, and the last segment's angle
+/// and angular rate.
+fn chain_end_at(chain: &[Vec<[f64; 2]>], r: usize, u: f64, fs: f64) -> Option<([f64; 2], [f64; 2], f64, f64)> {
+    let root = chain.first()?;
+    let (mut p, mut v) = interpolate(root, r, u, fs)?;
+    let (mut angle, mut rate) = (0.0, 0.0);
+    for w in chain.windows(2) {
+        let (a, b) = (&w[0], &w[1]);
+        let vec_at = |k: isize| -> Option<[f64; 2]> {
+            let i = usize::try_from(r as isize + k).ok()?;
+            let (pa, pb) = (a.get(i).copied().filter(present)?, b.get(i).copied().filter(present)?);
+            Some([pb[0] - pa[0], pb[1] - pa[1]])
+        };
+        let base = vec_at(0)?;
+        let base_angle = base[1].atan2(base[0]);
+        // Angles unwrapped about frame r's.
+        let ang = |k: isize| -> Option<f64> {
+            let d = vec_at(k)?;
+            let raw = d[1].atan2(d[0]) - base_angle;
+            Some(base_angle + raw - std::f64::consts::TAU * (raw / std::f64::consts::TAU).round())
+        };
+        let len = |k: isize| -> Option<f64> { vec_at(k).map(|d| (d[0] * d[0] + d[1] * d[1]).sqrt()) };
+        let (psi, psi_rate) = interpolate_scalar(&ang, u, fs)?;
+        let (l, l_rate) = interpolate_scalar(&len, u, fs)?;
+        let (sn, cs) = psi.sin_cos();
+        p = [p[0] + l * cs, p[1] + l * sn];
+        v = [v[0] + l_rate * cs - l * psi_rate * sn, v[1] + l_rate * sn + l * psi_rate * cs];
+        angle = psi;
+        rate = psi_rate;
+    }
+    Some((p, v, angle, rate))
+}
+
+/// The release instant from a tracked ball and the finger (and, where given, the marker before
+/// the finger, whose segment turns the ball's offset from the finger).
+///
+/// Rule: for each candidate last-in-hand frame R near `r_guess` (R − 1 to R + 1), fit the
+/// projectile to the ball's samples after R (up to `fit_frames`; g free only with
+/// [`MIN_SAMPLES_FOR_FREE_G`] samples or more), and model the ball still in hand between frames
+/// R and R + 1 as the finger's path interpolated across them (cubic through R − 1 … R + 2, the
+/// finger being tracked on both sides of the release) plus the ball's offset from the finger at
+/// frame R, turned with the hand. The instant is where the flight leaves that path: the time
+/// in [t_R, t_(R+1)] that minimizes |B(t) − C(t)|² + (|B′(t) − C′(t)| / fs)², position and
+/// velocity together (the ball leaves with the hand's velocity, and in position alone it
+/// separates only quadratically). The candidate with the least misfit (that, plus the fit's
+/// mean squared residual) wins; the frame is the one at or before the instant.
+pub fn release_instant(
+    ball: &[[f64; 2]],
+    finger: &[[f64; 2]],
+    chain: Option<&[Vec<[f64; 2]>]>,
+    r_guess: usize,
+    sample_rate_hz: f64,
+    gravity: Gravity,
+    fit_frames: usize,
+    candidates: std::ops::RangeInclusive<isize>,
+) -> Option<ReleaseInstant> {
+    let fs = sample_rate_hz;
+    if !(fs.is_finite() && fs > 0.0) {
+        return None;
+    }
+    let t = |i: f64| i / fs;
+    let mut best: Option<(f64, ReleaseInstant)> = None;
+    for dr in candidates {
+        let r = r_guess as isize + dr;
+        if r < 0 || r as usize + 1 >= ball.len() {
+            continue;
+        }
+        let r = r as usize;
+        let end = r.saturating_add(fit_frames).saturating_add(1).min(ball.len() - 1);
+        let samples: Vec<(f64, [f64; 2])> =
+            (r + 1..=end).filter(|&i| present(&ball[i])).map(|i| (t(i as f64), ball[i])).collect();
+        if samples.len() < 3 {
+            continue;
+        }
+        let g = match gravity {
+            Gravity::Free if samples.len() >= MIN_SAMPLES_FOR_FREE_G => Gravity::Free,
+            Gravity::Free => Gravity::Fixed(G_M_PER_S2),
+            fixed => fixed,
+        };
+        let Some(fit) = fit_projectile(&samples, t(r as f64), g) else { continue };
+        // The ball's offset from the finger at R, and the hand's direction there.
+        let Some(ball_r) = ball.get(r).copied().filter(present) else { continue };
+        let Some(finger_r) = finger.get(r).copied().filter(present) else { continue };
+        let offset = [ball_r[0] - finger_r[0], ball_r[1] - finger_r[1]];
+        // The finger and the hand's direction between the frames: from the chain's angles where
+        // it is given (two or more markers), else the finger's own coordinates.
+        let carrier = |u: f64| -> Option<([f64; 2], [f64; 2], Option<(f64, f64)>)> {
+            match chain.filter(|c| c.len() >= 2).and_then(|c| chain_end_at(c, r, u, fs)) {
+                Some((p, v, a, w)) => Some((p, v, Some((a, w)))),
+                None => interpolate(finger, r, u, fs).map(|(p, v)| (p, v, None)),
+            }
+        };
+        let a0 = carrier(0.0).and_then(|c| c.2).map(|a| a.0);
+        let carried_at = |u: f64| -> Option<([f64; 2], [f64; 2])> {
+            let (f, fd, hand) = carrier(u)?;
+            let (o, od) = match (a0, hand) {
+                (Some(a0), Some((a, w))) => {
+                    let (s, c) = (a - a0).sin_cos();
+                    let o = [c * offset[0] - s * offset[1], s * offset[0] + c * offset[1]];
+                    (o, [-w * o[1], w * o[0]])
+                }
+                _ => (offset, [0.0, 0.0]),
+            };
+            Some(([f[0] + o[0], f[1] + o[1]], [fd[0] + od[0], fd[1] + od[1]]))
+        };
+        let misfit = |u: f64| -> Option<f64> {
+            let (carried, carried_v) = carried_at(u)?;
+            let tau = u / fs;
+            let gg = fit.g_m_per_s2;
+            let s = &fit.state;
+            let b = s.position_after(tau, gg);
+            let bv = [s.velocity_m_per_s[0], s.velocity_m_per_s[1] - gg * tau];
+            let dp = (b[0] - carried[0]).powi(2) + (b[1] - carried[1]).powi(2);
+            let dv = ((bv[0] - carried_v[0]).powi(2) + (bv[1] - carried_v[1]).powi(2)) / (fs * fs);
+            Some(dp + dv)
+        };
+        // Dense search over the frame interval, then a golden-section refinement.
+        let steps = 64;
+        let mut u_best = None;
+        for k in 0..=steps {
+            let u = k as f64 / steps as f64;
+            if let Some(m) = misfit(u) {
+                if u_best.is_none_or(|(_, b)| m < b) {
+                    u_best = Some((u, m));
+                }
+            }
+        }
+        let Some((u0, _)) = u_best else { continue };
+        let (mut lo, mut hi) = ((u0 - 1.0 / steps as f64).max(0.0), (u0 + 1.0 / steps as f64).min(1.0));
+        let phi = (5f64.sqrt() - 1.0) / 2.0;
+        for _ in 0..60 {
+            let (a, b) = (hi - phi * (hi - lo), lo + phi * (hi - lo));
+            match (misfit(a), misfit(b)) {
+                (Some(fa), Some(fb)) if fa <= fb => hi = b,
+                (Some(_), Some(_)) => lo = a,
+                _ => break,
+            }
+        }
+        let u = 0.5 * (lo + hi);
+        let Some(m) = misfit(u) else { continue };
+        let cost = m + fit.rms_residual_m * fit.rms_residual_m;
+        // The state at the instant.
+        let tau = u / fs;
+        let gg = fit.g_m_per_s2;
+        let state = ReleaseState {
+            position_m: fit.state.position_after(tau, gg),
+            velocity_m_per_s: [fit.state.velocity_m_per_s[0], fit.state.velocity_m_per_s[1] - gg * tau],
+        };
+        let carried = carried_at(u).map(|(p, v)| ReleaseState { position_m: p, velocity_m_per_s: v });
+        let instant = ReleaseInstant {
+            time_s: t(r as f64) + tau,
+            frame: r,
+            fit: ProjectileFit { state, ..fit.clone() },
+            carried,
+        };
+        if best.as_ref().is_none_or(|(c, _)| cost < *c) {
+            best = Some((cost, instant));
+        }
+    }
+    best.map(|(_, i)| i)
+}

@@ -72,6 +72,9 @@ pub struct ReleaseOptions {
     pub gravity: Gravity,
     /// The target the outcome is measured at; no outcome without one.
     pub target: Option<Target>,
+    /// Locate the instant between frames where the ball leaves the hand (off: the whole track
+    /// from the release frame is flight, as for a ball alone).
+    pub sub_frame: bool,
 }
 
 impl Default for ReleaseOptions {
@@ -82,6 +85,7 @@ impl Default for ReleaseOptions {
             fit_frames: 10,
             gravity: Gravity::Fixed(G_M_PER_S2),
             target: None,
+            sub_frame: true,
         }
     }
 }
@@ -94,6 +98,9 @@ pub struct ReleaseInput<'a> {
     pub ball: Option<&'a [[f64; 2]]>,
     /// The finger (the chain's last marker), as analysed (filtered when asked).
     pub finger: &'a [[f64; 2]],
+    /// The chain's markers, root first, finger last (as analysed): the hand's path between
+    /// frames is rebuilt from its angles; `None` interpolates the finger's coordinates.
+    pub chain: Option<&'a [Vec<[f64; 2]>]>,
 }
 
 /// Why a release analysis could not be made.
@@ -114,6 +121,10 @@ pub enum ReleaseError {
 pub struct ReleaseAnalysis {
     /// The release frame R as a 0-based index (the last frame with the ball in hand).
     pub index: usize,
+    /// The release instant, seconds from the first sample: between frame R's time and the
+    /// next frame's where the ball's flight locates it ([`crate::release_instant`]), else frame
+    /// R's time.
+    pub time_s: f64,
     pub detection: Detection,
     pub method: Method,
     /// The chosen estimator's state at R's time.
@@ -156,12 +167,34 @@ pub fn analyze_release(input: &ReleaseInput, options: &ReleaseOptions) -> Result
         }
     };
     let mut warnings = Vec::new();
+    // The instant between frames, where a tracked flight locates it: around the detected frame,
+    // or within the given one.
+    let candidates = if detection == Detection::Given { 0..=0 } else { -1..=1 };
+    let instant = input.ball.filter(|_| options.sub_frame).and_then(|ball| {
+        crate::release_instant(
+            ball,
+            input.finger,
+            input.chain,
+            index,
+            fs,
+            options.gravity,
+            options.fit_frames,
+            candidates,
+        )
+    });
+    let index = instant.as_ref().map_or(index, |i| i.frame);
+    let time_s = instant.as_ref().map_or(index as f64 / fs, |i| i.time_s);
     let paper = match input.ball {
         Some(ball) => paper_estimate(ball, index, fs, G_M_PER_S2).map(|s| (s, "ball")),
         None => paper_estimate(input.finger, index, fs, G_M_PER_S2).map(|s| (s, "finger")),
     };
-    let fit = input.ball.and_then(|ball| fit_estimate(ball, index, options.fit_frames, fs, options.gravity));
-    let finger = finger_estimate(input.finger, index, fs);
+    let fit = match &instant {
+        Some(i) => Some(i.fit.clone()),
+        None => input.ball.and_then(|ball| fit_estimate(ball, index, options.fit_frames, fs, options.gravity)),
+    };
+    // The finger's state: at the instant where it is known (the hand's path between frames),
+    // else the finger's central difference at frame R.
+    let finger = instant.as_ref().and_then(|i| i.carried).or_else(|| finger_estimate(input.finger, index, fs));
     let method = options.method.unwrap_or(if input.ball.is_some() { Method::Fit } else { Method::Finger });
     let missing = |why: &str| ReleaseError::Estimator { method: method.name(), index, why: why.into() };
     let state = match method {
@@ -185,5 +218,5 @@ pub fn analyze_release(input: &ReleaseInput, options: &ReleaseOptions) -> Result
     if let Some(w) = gravity.as_ref().and_then(|g| g.warning.clone()) {
         warnings.push(w);
     }
-    Ok(ReleaseAnalysis { index, detection, method, state, paper, fit, finger, outcome, gravity, warnings })
+    Ok(ReleaseAnalysis { index, time_s, detection, method, state, paper, fit, finger, outcome, gravity, warnings })
 }

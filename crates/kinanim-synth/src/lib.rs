@@ -50,6 +50,12 @@ pub struct SessionSpec {
     /// The wall target: plane x = `target_x_m`, centre at `target_y_m`.
     pub target_x_m: f64,
     pub target_y_m: f64,
+    /// Release at a random fraction of a frame (a real ball never leaves on a frame), or
+    /// exactly on one.
+    pub release_between_frames: bool,
+    /// Frames of flight the camera sees after release (a side camera with a narrow view sees
+    /// few); `None`: the whole flight to the wall.
+    pub visible_flight_frames: Option<usize>,
 }
 
 impl Default for SessionSpec {
@@ -63,6 +69,8 @@ impl Default for SessionSpec {
             body_height_m: 1.70,
             target_x_m: 5.0,
             target_y_m: 1.0,
+            release_between_frames: true,
+            visible_flight_frames: None,
         }
     }
 }
@@ -75,6 +83,8 @@ pub struct TrialTruth {
     pub block: usize,
     /// The last frame with the ball in hand, as numbered in the file (1-based).
     pub release_frame: i64,
+    /// The instant the ball leaves the hand, seconds from frame 1 (between frame R's time and
+    /// the next frame's).
     pub release_time_s: f64,
     pub release_position_m: [f64; 2],
     pub release_velocity_m_per_s: [f64; 2],
@@ -240,7 +250,10 @@ pub fn session(spec: &SessionSpec) -> (Vec<Throw>, SessionTruth) {
         let angle = nominal_angle + e_a;
         let release_pos = [x_nominal + e_x, h_nominal + e_h];
         let release_frame_index = 36 + (rng.next_u64() % 4) as usize;
-        let throw = throw(spec, k, &lengths, release_pos, speed, angle, release_frame_index, &mut noise_rng);
+        // The fraction of a frame after frame R at which the ball leaves the hand.
+        let fraction = if spec.release_between_frames { rng.uniform() } else { 0.0 };
+        let throw =
+            throw(spec, k, &lengths, release_pos, speed, angle, (release_frame_index, fraction), &mut noise_rng);
         throws.push(throw);
     }
     let truth = SessionTruth {
@@ -286,12 +299,14 @@ fn throw(
     release_pos: [f64; 2],
     speed: f64,
     angle: f64,
-    r: usize,
+    (r, fraction): (usize, f64),
     rng: &mut SplitMix64,
 ) -> Throw {
     let fs = spec.sample_rate_hz;
     let n = spec.frames.max(r + 2);
-    let t_r = r as f64 / fs;
+    // The release instant: frame R's time plus a fraction of a frame (R stays the last frame
+    // with the ball in hand).
+    let t_r = (r as f64 + fraction) / fs;
     let velocity = [speed * angle.cos(), speed * angle.sin()];
 
     // Hip: a forward step centred just before release, lowest at release.
@@ -390,8 +405,9 @@ fn throw(
         } else {
             let dt = t - t_r;
             let b = [release_pos[0] + velocity[0] * dt, release_pos[1] + velocity[1] * dt - 0.5 * G_M_PER_S2 * dt * dt];
+            let visible = spec.visible_flight_frames.is_none_or(|k| i <= r + k);
             match flight_end {
-                Some((_, tf)) if dt <= tf => Some(b),
+                Some((_, tf)) if dt <= tf && visible => Some(b),
                 _ => None,
             }
         };

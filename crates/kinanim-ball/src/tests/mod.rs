@@ -163,7 +163,7 @@ fn analyze_release_defaults_to_fit_with_a_ball_and_finger_without() {
     let finger: Vec<[f64; 2]> = (0..40).map(|i| truth.position_after((i as f64 - 12.0) / fs, G_M_PER_S2)).collect();
     let finger: Vec<[f64; 2]> =
         finger.iter().enumerate().map(|(i, p)| if i <= 12 { *p } else { [p[0] * 0.1 + 0.36, 0.8] }).collect();
-    let input = ReleaseInput { sample_rate_hz: fs, ball: Some(&ball), finger: &finger };
+    let input = ReleaseInput { sample_rate_hz: fs, ball: Some(&ball), finger: &finger, chain: None };
     let a = analyze_release(&input, &wall_options()).unwrap();
     assert_eq!((a.index, a.detection, a.method), (12, Detection::Ball, Method::Fit));
     assert!(close(a.state.velocity_m_per_s, truth.velocity_m_per_s, 1e-9));
@@ -215,7 +215,7 @@ mod session {
             let fs = t.trial.sample_rate_hz;
             let ball = planar(t.trial.marker("ball").unwrap());
             let finger = planar(t.trial.marker("finger").unwrap());
-            let input = ReleaseInput { sample_rate_hz: fs, ball: Some(&ball), finger: &finger };
+            let input = ReleaseInput { sample_rate_hz: fs, ball: Some(&ball), finger: &finger, chain: None };
             let a = analyze_release(&input, &wall_options()).unwrap();
             assert_eq!(a.index as i64 + 1, tt.release_frame, "trial {}", tt.trial);
             let v = tt.release_velocity_m_per_s;
@@ -242,7 +242,7 @@ mod session {
             let fs = t.trial.sample_rate_hz;
             let ball = planar(t.trial.marker("ball").unwrap());
             let finger = filtered(t.trial.marker("finger").unwrap(), fs);
-            let input = ReleaseInput { sample_rate_hz: fs, ball: Some(&ball), finger: &finger };
+            let input = ReleaseInput { sample_rate_hz: fs, ball: Some(&ball), finger: &finger, chain: None };
             let a = analyze_release(&input, &wall_options()).unwrap();
             if a.index as i64 + 1 == tt.release_frame {
                 exact_ball += 1;
@@ -291,7 +291,7 @@ fn no_target_no_outcome() {
     let s = ReleaseState::from_polar([0.3, 0.8], 7.0, 0.5);
     let fs = 30.0;
     let ball: Vec<[f64; 2]> = (0..20).map(|i| s.position_after(i as f64 / fs, G_M_PER_S2)).collect();
-    let input = ReleaseInput { sample_rate_hz: fs, ball: Some(&ball), finger: &ball };
+    let input = ReleaseInput { sample_rate_hz: fs, ball: Some(&ball), finger: &ball, chain: None };
     let a = analyze_release(&input, &ReleaseOptions { release_index: Some(0), ..ReleaseOptions::default() }).unwrap();
     assert!(a.outcome.is_none());
     assert!(a.warnings.is_empty(), "{:?}", a.warnings);
