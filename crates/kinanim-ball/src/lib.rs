@@ -203,10 +203,11 @@ pub fn release_from_ball(ball: &[[f64; 2]], finger: &[[f64; 2]], sample_rate_hz:
     // short run (a side camera that sees five frames of flight) gives its last four samples and
     // g held at 9.81 m/s², since a free g over samples partly in hand is no g at all.
     let run = end - start + 1;
-    // Surely in flight: the trailing samples clearly away from the finger (a third of the
-    // greatest separation, at least 5 cm), at most the last third of the run, at least three.
+    // Surely in flight: the last third of the run (at least six samples) where the trailing
+    // samples clearly away from the finger (a third of the greatest separation, at least 5 cm)
+    // are that many; else, a short flight, just those (at least three).
     let away = (start..=end).rev().take_while(|&i| d[i].is_finite() && d[i] >= (0.3 * d[m]).max(0.05)).count();
-    let tail = away.min((run / 3).max(3)).max(3).min(run);
+    let tail = if away >= MIN_SAMPLES_FOR_FREE_G { run.min((run / 3).max(6)) } else { away.max(3).min(run) };
     let tail_fit = if tail >= MIN_SAMPLES_FOR_FREE_G {
         fit_over(end + 1 - tail)
     } else {
@@ -661,12 +662,11 @@ pub fn release_instant(
             velocity_m_per_s: [fit.state.velocity_m_per_s[0], fit.state.velocity_m_per_s[1] - gg * tau],
         };
         let carried = carried_at(u).map(|(p, v)| ReleaseState { position_m: p, velocity_m_per_s: v });
-        let instant = ReleaseInstant {
-            time_s: t(r as f64) + tau,
-            frame: r,
-            fit: ProjectileFit { state, ..fit.clone() },
-            carried,
-        };
+        // The frame at or before the instant (an instant at the interval's end is the next
+        // frame's time: the ball was still in hand there).
+        let frame = if u >= 1.0 - 1e-9 { r + 1 } else { r };
+        let instant =
+            ReleaseInstant { time_s: t(r as f64) + tau, frame, fit: ProjectileFit { state, ..fit.clone() }, carried };
         if best.as_ref().is_none_or(|(c, _)| cost < *c) {
             best = Some((cost, instant));
         }

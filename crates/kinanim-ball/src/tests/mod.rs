@@ -210,14 +210,29 @@ mod session {
 
     #[test]
     fn noiseless_session_fit_is_exact_and_ball_detection_finds_every_release() {
-        let (throws, truth) = session(&SessionSpec { noise_mm: 0.0, ..SessionSpec::default() });
+        // Releases exactly on frames (the between-frames case: tests/release_between_frames.rs
+        // in the workspace), estimators at frame R's time.
+        let spec = SessionSpec { noise_mm: 0.0, release_between_frames: false, ..SessionSpec::default() };
+        let (throws, truth) = session(&spec);
         for (t, tt) in throws.iter().zip(&truth.trials) {
             let fs = t.trial.sample_rate_hz;
             let ball = planar(t.trial.marker("ball").unwrap());
             let finger = planar(t.trial.marker("finger").unwrap());
             let input = ReleaseInput { sample_rate_hz: fs, ball: Some(&ball), finger: &finger, chain: None };
-            let a = analyze_release(&input, &wall_options()).unwrap();
+            let on_frames = ReleaseOptions { sub_frame: false, ..wall_options() };
+            let a = analyze_release(&input, &on_frames).unwrap();
             assert_eq!(a.index as i64 + 1, tt.release_frame, "trial {}", tt.trial);
+            // With the instant searched between frames, an on-frame release is found on its frame.
+            let b = analyze_release(&input, &wall_options()).unwrap();
+            assert_eq!(b.index as i64 + 1, tt.release_frame, "trial {}", tt.trial);
+            // 1 ms: the bar for noiseless releases (here without the chain's angles).
+            assert!(
+                (b.time_s - tt.release_time_s).abs() < 1e-3,
+                "trial {}: {} vs {}",
+                tt.trial,
+                b.time_s,
+                tt.release_time_s
+            );
             let v = tt.release_velocity_m_per_s;
             // Noiseless projectile samples and an exact model: rounding only.
             assert!(close(a.state.velocity_m_per_s, v, 1e-9), "trial {}: {:?} vs {v:?}", tt.trial, a.state);
@@ -234,7 +249,8 @@ mod session {
     /// for the finger). Bounds sit just above the measured values so a regression shows.
     #[test]
     fn noisy_session_release_errors_per_estimator() {
-        let (throws, truth) = session(&SessionSpec::default());
+        // On-frame releases, estimators at frame R (the between-frames numbers: the demo).
+        let (throws, truth) = session(&SessionSpec { release_between_frames: false, ..SessionSpec::default() });
         let mut err = [[0.0f64; 3]; 3];
         let mut exact_ball = 0;
         let mut finger_offsets = std::collections::BTreeMap::<i64, usize>::new();
@@ -243,7 +259,7 @@ mod session {
             let ball = planar(t.trial.marker("ball").unwrap());
             let finger = filtered(t.trial.marker("finger").unwrap(), fs);
             let input = ReleaseInput { sample_rate_hz: fs, ball: Some(&ball), finger: &finger, chain: None };
-            let a = analyze_release(&input, &wall_options()).unwrap();
+            let a = analyze_release(&input, &ReleaseOptions { sub_frame: false, ..wall_options() }).unwrap();
             if a.index as i64 + 1 == tt.release_frame {
                 exact_ball += 1;
             }

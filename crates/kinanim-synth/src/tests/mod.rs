@@ -58,7 +58,9 @@ fn noiseless_kinematics_equal_ground_truth() {
 
 #[test]
 fn ball_rides_the_fingertip_until_release_then_flies_under_g() {
-    let (throws, truth) = noiseless(10);
+    // On frames, so the finger's central difference at R is the release velocity's estimate.
+    let (throws, truth) =
+        session(&SessionSpec { trials: 10, noise_mm: 0.0, release_between_frames: false, ..SessionSpec::default() });
     for (t, tt) in throws.iter().zip(&truth.trials) {
         let r = (tt.release_frame - 1) as usize;
         let (ball, finger) = (t.trial.marker("ball").unwrap(), t.trial.marker("finger").unwrap());
@@ -68,7 +70,8 @@ fn ball_rides_the_fingertip_until_release_then_flies_under_g() {
         assert_ne!(ball.positions_m[r + 1], finger.positions_m[r + 1]);
         let fs = t.trial.sample_rate_hz;
         let mut checked = 0;
-        for i in r + 1..t.trial.n_frames() - 1 {
+        // From r + 2: the second difference at r + 1 reaches back to r, still in hand.
+        for i in r + 2..t.trial.n_frames() - 1 {
             if !(ball.is_present(i - 1) && ball.is_present(i + 1)) {
                 continue;
             }
@@ -144,4 +147,31 @@ fn wrap_pi_lands_in_the_half_open_interval() {
     assert_eq!(wrap_pi(-PI), PI);
     assert!((wrap_pi(3.0 * PI) - PI).abs() < 1e-15);
     assert!((wrap_pi(-0.5) + 0.5).abs() < 1e-15);
+}
+
+/// The session releases at random fractions of a frame: the instant lies in (t_R, t_(R+1)), the
+/// ball at frame R is still at the finger, and at R + 1 it is on the projectile from the instant.
+#[test]
+fn releases_fall_between_frames() {
+    let (throws, truth) = noiseless(20);
+    let mut fractions = Vec::new();
+    for (t, tt) in throws.iter().zip(&truth.trials) {
+        let fs = t.trial.sample_rate_hz;
+        let r = (tt.release_frame - 1) as usize;
+        let u = tt.release_time_s * fs - r as f64;
+        assert!((0.0..1.0).contains(&u), "trial {}: fraction {u}", tt.trial);
+        fractions.push(u);
+        let b = ReleaseState { position_m: tt.release_position_m, velocity_m_per_s: tt.release_velocity_m_per_s };
+        let dt = (r + 1) as f64 / fs - tt.release_time_s;
+        let want = [
+            b.position_m[0] + b.velocity_m_per_s[0] * dt,
+            b.position_m[1] + b.velocity_m_per_s[1] * dt - 0.5 * G_M_PER_S2 * dt * dt,
+        ];
+        let got = t.trial.marker("ball").unwrap().positions_m[r + 1];
+        // The same formula in the generator: rounding only.
+        assert!((got[0] - want[0]).abs() < 1e-12 && (got[1] - want[1]).abs() < 1e-12);
+    }
+    // Not all on one frame's edge.
+    let spread = fractions.iter().fold(0.0f64, |m, u| m.max(*u)) - fractions.iter().fold(1.0f64, |m, u| m.min(*u));
+    assert!(spread > 0.5, "{fractions:?}");
 }
