@@ -15,6 +15,9 @@ use serde::Serialize;
 pub struct AnalyzeSettings {
     pub read: ReadOptions,
     pub model: Model,
+    /// `--model auto` (the default): a file with a single marker is a ball (`Model::ball`),
+    /// any other goes to `model` (arm5).
+    pub auto_model: bool,
     pub kinematics: Options,
     pub cleaning: Cleaning,
     pub release: ReleaseSettings,
@@ -93,8 +96,9 @@ pub fn analyze_trial(path: &Path, mut trial: Trial, settings: &AnalyzeSettings) 
     let report =
         clean(&mut trial, &cleaning).map_err(|source| InputError::Signal { path: path.to_path_buf(), source })?;
     let kin_err = |source| InputError::Kinematics { path: path.to_path_buf(), source };
-    if settings.model.is_ball() {
-        return analyze_ball(path, trial, report, settings);
+    if settings.model.is_ball() || (settings.auto_model && trial.markers.len() == 1) {
+        let ball_settings = AnalyzeSettings { model: Model::ball(), ..settings.clone() };
+        return analyze_ball(path, trial, report, &ball_settings);
     }
     let kinematics = kinanim_kinematics::analyze(&trial, &settings.model, &settings.kinematics).map_err(kin_err)?;
     let reconstruction = kinanim_kinematics::reconstruct(&kinematics);
@@ -180,6 +184,22 @@ fn analyze_ball(
     let mut release =
         analyze_release(&input, &options).map_err(|source| InputError::Release { path: path.to_path_buf(), source })?;
     release.finger = None;
+    if settings.release.frame.is_none() {
+        release.detection = kinanim_ball::release::Detection::WholeTrack;
+    }
+    // The gravity check over the whole flight, as the fit sees it (not from the sample after
+    // the release frame, which for a ball alone is the first of the flight).
+    let whole: Vec<(f64, [f64; 2])> = (release.index..ball.len())
+        .filter(|&i| ball[i][0].is_finite() && ball[i][1].is_finite())
+        .map(|i| (i as f64 / trial.sample_rate_hz, ball[i]))
+        .collect();
+    if let (Some(g), Some(fit)) = (
+        release.gravity.as_mut(),
+        kinanim_ball::fit_projectile(&whole, release.index as f64 / trial.sample_rate_hz, kinanim_ball::Gravity::Free),
+    ) {
+        g.g_fit_m_per_s2 = fit.g_m_per_s2;
+        g.samples = whole.len();
+    }
     let mut release_warnings = release.warnings.clone();
     if release.gravity.as_ref().is_some_and(|g| g.g_fit_m_per_s2 < 0.0) {
         release_warnings.push("y points down (the flight curves upward, as in image coordinates): use --flip-y".into());
@@ -542,6 +562,7 @@ impl Analysis {
                     neutral: match c.neutral {
                         kinanim_kinematics::Neutral::Straight => "straight",
                         kinanim_kinematics::Neutral::Aligned => "aligned",
+                        kinanim_kinematics::Neutral::Perpendicular => "perpendicular",
                     },
                     flexion_sense: match c.flexion {
                         kinanim_kinematics::Turn::Clockwise => "clockwise",

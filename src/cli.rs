@@ -56,7 +56,7 @@ pub enum Command {
 #[derive(Args, Debug, Clone)]
 pub struct ReadArgs {
     /// Sample rate in Hz; wins over the file's time column or stated rate.
-    #[arg(long, value_name = "HZ", value_parser = parse_rate)]
+    #[arg(long, value_name = "HZ", value_parser = parse_rate, allow_hyphen_values = true)]
     pub rate_hz: Option<f64>,
     /// Length unit of the file's coordinates when it does not say (or says wrongly).
     #[arg(long, value_parser = parse_unit, value_name = "mm|cm|m")]
@@ -134,9 +134,10 @@ pub struct ExportArgs {
 /// The analysis options shared by `analyze` and `export`.
 #[derive(Args, Debug)]
 pub struct AnalysisArgs {
-    /// Marker model: `arm5` (hip → shoulder → elbow → wrist → finger), `ball` (one marker: the
-    /// one named ball, or the file's only marker; its track is the flight) or a TOML model file.
-    #[arg(long, default_value = "arm5", value_name = "arm5|ball|PATH")]
+    /// Marker model: `auto` (arm5, or ball for a file with a single marker), `arm5` (hip →
+    /// shoulder → elbow → wrist → finger), `ball` (one marker: the one named ball, or the file's
+    /// only marker; its track is the flight) or a TOML model file.
+    #[arg(long, default_value = "auto", value_name = "auto|arm5|ball|PATH")]
     pub model: String,
     #[command(flatten)]
     pub read: ReadArgs,
@@ -167,7 +168,8 @@ impl AnalysisArgs {
     fn settings(&self) -> Result<AnalyzeSettings> {
         Ok(AnalyzeSettings {
             read: self.read.options()?,
-            model: Model::load(&self.model)?,
+            model: if self.model.eq_ignore_ascii_case("auto") { Model::arm5() } else { Model::load(&self.model)? },
+            auto_model: self.model.eq_ignore_ascii_case("auto"),
             kinematics: Options { plane: self.plane, flip_x: self.flip_x, side: self.side, flip_y: self.flip_y },
             cleaning: self.clean.cleaning(),
             release: self.release.settings(),
@@ -189,7 +191,7 @@ pub struct CleanArgs {
     #[arg(long, default_value = "coordinate", value_parser = parse_scope, value_name = "coordinate|marker")]
     pub cutoff_per: AutoScope,
     /// Fill gaps of up to this many frames with a cubic spline (0: fill nothing).
-    #[arg(long, default_value_t = 0, value_name = "FRAMES", value_parser = ranged::<0, 1_000_000>)]
+    #[arg(long, default_value_t = 0, value_name = "FRAMES", value_parser = ranged::<0, 1_000_000>, allow_hyphen_values = true)]
     pub max_gap: usize,
 }
 
@@ -206,7 +208,7 @@ pub struct ReleaseArgs {
     #[arg(long, value_name = "paper|fit|finger")]
     pub release_method: Option<Method>,
     /// Frames after release the fit uses (frames R to R+K).
-    #[arg(long, default_value_t = 10, value_name = "K", value_parser = ranged::<3, 1_000_000>)]
+    #[arg(long, default_value_t = 10, value_name = "K", value_parser = ranged::<3, 1_000_000>, allow_hyphen_values = true)]
     pub fit_frames: usize,
     /// Gravity in the fit: fixed at 9.81 m/s² or free.
     #[arg(long, default_value = "fixed", value_parser = parse_gravity, value_name = "fixed|free")]
@@ -327,7 +329,7 @@ pub struct RenderArgs {
     #[arg(long, default_value = "640x360", value_parser = parse_size, value_name = "WxH")]
     pub size: (u32, u32),
     /// Trials per practice block (for --color-by block).
-    #[arg(long, default_value_t = 30, value_name = "N", value_parser = ranged::<1, 1_000_000>)]
+    #[arg(long, default_value_t = 30, value_name = "N", value_parser = ranged::<1, 1_000_000>, allow_hyphen_values = true)]
     pub block: usize,
     #[command(flatten)]
     pub analysis: AnalysisArgs,
@@ -342,10 +344,10 @@ pub struct ReportArgs {
     #[arg(long, default_value = "report.html", value_name = "FILE")]
     pub out: PathBuf,
     /// Trials per practice block.
-    #[arg(long, default_value_t = 30, value_name = "N", value_parser = ranged::<3, 1_000_000>)]
+    #[arg(long, default_value_t = 30, value_name = "N", value_parser = ranged::<3, 1_000_000>, allow_hyphen_values = true)]
     pub block: usize,
     /// Permutations for the coordination section's ICRV.
-    #[arg(long, default_value_t = 1000, value_name = "K", value_parser = ranged::<1, 1_000_000>)]
+    #[arg(long, default_value_t = 1000, value_name = "K", value_parser = ranged::<1, 1_000_000>, allow_hyphen_values = true)]
     pub permutations: usize,
     /// The page's title and heading.
     #[arg(long, value_name = "TEXT")]
@@ -370,10 +372,10 @@ pub struct CoordArgs {
     #[arg(required = true, value_name = "FILE|DIR")]
     pub inputs: Vec<PathBuf>,
     /// Trials per practice block.
-    #[arg(long, default_value_t = 30, value_name = "N", value_parser = ranged::<3, 1_000_000>)]
+    #[arg(long, default_value_t = 30, value_name = "N", value_parser = ranged::<3, 1_000_000>, allow_hyphen_values = true)]
     pub block: usize,
     /// Permutations for ICRV's surrogates.
-    #[arg(long, default_value_t = 1000, value_name = "K", value_parser = ranged::<1, 1_000_000>)]
+    #[arg(long, default_value_t = 1000, value_name = "K", value_parser = ranged::<1, 1_000_000>, allow_hyphen_values = true)]
     pub permutations: usize,
     /// Seed of the permutations: the same seed, the same numbers.
     #[arg(long, default_value_t = 1)]
@@ -403,7 +405,7 @@ pub struct FilterArgs {
     #[arg(long, value_name = "NAME")]
     pub time_column: Option<String>,
     /// Sample rate in Hz, when the table has no time column.
-    #[arg(long, value_name = "HZ", value_parser = parse_rate)]
+    #[arg(long, value_name = "HZ", value_parser = parse_rate, allow_hyphen_values = true)]
     pub rate_hz: Option<f64>,
     /// `auto` (Winter's residual analysis), `none` or a cutoff in Hz.
     #[arg(long, default_value = "auto", value_name = "auto|none|HZ")]
@@ -430,6 +432,9 @@ pub struct InfoArgs {
     pub inputs: Vec<PathBuf>,
     #[command(flatten)]
     pub read: ReadArgs,
+    /// Also say what this model (a TOML file, or arm5 / ball) would match.
+    #[arg(long, value_name = "PATH")]
+    pub model: Option<String>,
     /// Print JSON (one object, or an array for several files).
     #[arg(long)]
     pub json: bool,
@@ -448,7 +453,7 @@ pub struct ConvertArgs {
 #[derive(Args, Debug)]
 pub struct SynthArgs {
     /// Number of throws.
-    #[arg(long, default_value_t = 150, value_parser = ranged::<1, 10_000>)]
+    #[arg(long, default_value_t = 150, value_parser = ranged::<1, 10_000>, allow_hyphen_values = true)]
     pub trials: usize,
     /// Random seed: the same seed gives the same bytes.
     #[arg(long, default_value_t = 1)]
@@ -651,7 +656,7 @@ fn output_names(files: &[PathBuf]) -> Vec<PathBuf> {
 /// Refuses, before anything is written, outputs that are inputs, devices or written twice.
 fn check_outputs(files: &[PathBuf], model: &str, outputs: &[(PathBuf, String)]) -> Result<()> {
     let mut inputs = files.to_vec();
-    if !model.eq_ignore_ascii_case("arm5") && !model.eq_ignore_ascii_case("ball") {
+    if !["arm5", "ball", "auto"].iter().any(|m| model.eq_ignore_ascii_case(m)) {
         inputs.push(PathBuf::from(model));
     }
     kinanim_io::check_outputs(&inputs, outputs).map_err(|e| InputError::Output(e).into())
@@ -725,7 +730,12 @@ fn print_summary(a: &Analysis) {
         a.trial.markers.len()
     );
     let side = k.side.map(|s| format!(" ({} side)", s.name())).unwrap_or_default();
-    outln!("  chain{side}: {}", k.labels.join(" → "));
+    // The trial's names (unique: RKNE_2 for a repeated RKNE), root first.
+    let names: Vec<&str> = match k.segments.first() {
+        Some(first) => std::iter::once(first.from.as_str()).chain(k.segments.iter().map(|s| s.to.as_str())).collect(),
+        None => k.labels.iter().map(String::as_str).collect(),
+    };
+    outln!("  chain{side}: {}", names.join(" → "));
     let axes = kinanim_kinematics::plane::axes_name(&k.orientation);
     outln!("  plane {}: {}", axes.as_deref().unwrap_or("oblique"), k.plane_rule);
     for s in &k.segments {
@@ -766,8 +776,12 @@ fn print_summary(a: &Analysis) {
         let (lo, hi) = cut.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |(l, h), &c| (l.min(c), h.max(c)));
         outln!("  filter: {} convention, cutoffs {:.2}–{:.2} Hz", conv.name(), lo, hi);
     }
-    if !a.cleaning.filled_gaps.is_empty() || !a.cleaning.unfilled_gaps.is_empty() {
-        outln!("  gaps: {} filled, {} left missing", a.cleaning.filled_gaps.len(), a.cleaning.unfilled_gaps.len());
+    // Gaps of the chain's markers and the ball (the JSON lists every marker's).
+    let in_chain = |m: &str| names.contains(&m) || kinanim_kinematics::model::normalize_name(m) == "ball";
+    let filled = a.cleaning.filled_gaps.iter().filter(|g| in_chain(&g.marker)).count();
+    let unfilled = a.cleaning.unfilled_gaps.iter().filter(|g| in_chain(&g.marker)).count();
+    if filled + unfilled > 0 {
+        outln!("  gaps in the chain: {filled} filled, {unfilled} left missing");
     }
     if let Some(r) = &a.release {
         outln!(
@@ -1351,16 +1365,16 @@ struct InfoJson {
     warnings: Vec<String>,
 }
 
-fn info_of(path: &Path, read: &ReadOptions) -> Result<InfoJson> {
+fn info_of(path: &Path, read: &ReadOptions, extra: Option<&Model>) -> Result<InfoJson> {
     let trial = kinanim_io::read_trial(path, read)?;
     let mut models = std::collections::BTreeMap::new();
     let mut model_errors = std::collections::BTreeMap::new();
     let mut plane_chain: Option<Vec<usize>> = None;
-    for m in [Model::arm5(), Model::ball()] {
+    for m in [Model::arm5(), Model::ball()].into_iter().chain(extra.cloned()) {
         match m.resolve_side(&trial, None) {
             Ok(r) => {
                 let labels = r.indices.iter().map(|&k| trial.markers[k].label.clone()).collect();
-                if m.name == "arm5" {
+                if m.name == "arm5" || (extra.is_some_and(|e| e.name == m.name) && m.chain.len() >= 2) {
                     plane_chain = Some(r.indices.clone());
                 }
                 models.insert(m.name.clone(), Some(labels));
@@ -1406,7 +1420,8 @@ fn info_of(path: &Path, read: &ReadOptions) -> Result<InfoJson> {
 
 fn info(args: InfoArgs) -> Result<()> {
     let read = args.read.options()?;
-    let infos: Vec<InfoJson> = args.inputs.iter().map(|p| info_of(p, &read)).collect::<Result<_>>()?;
+    let extra = args.model.as_deref().map(Model::load).transpose()?;
+    let infos: Vec<InfoJson> = args.inputs.iter().map(|p| info_of(p, &read, extra.as_ref())).collect::<Result<_>>()?;
     if args.json {
         let text = if infos.len() == 1 {
             serde_json::to_string_pretty(&infos[0])?
@@ -1571,6 +1586,7 @@ fn demo(args: DemoArgs) -> Result<()> {
     let settings = AnalyzeSettings {
         read: ReadOptions::default(),
         model: Model::arm5(),
+        auto_model: false,
         kinematics: Options::default(),
         cleaning: Cleaning { cutoff: Cutoff::Auto, max_gap_frames: 5, ..Cleaning::default() },
         release: ReleaseSettings::default(),

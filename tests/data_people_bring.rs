@@ -172,10 +172,15 @@ fn arm5_takes_one_side() {
 }
 
 /// The clinical angle from the paper's α, computed here independently: `180° − α` for a
-/// straight joint flexing clockwise, `α − 180°` counterclockwise, α itself for an aligned one.
+/// straight joint flexing clockwise, `α − 180°` counterclockwise, α itself for an aligned one,
+/// the straight joint's turn minus 90° for a perpendicular one.
 fn flexion_from_alpha(alpha: f64, neutral: &str, sense: &str) -> f64 {
-    let ccw = if neutral == "straight" { alpha - 180.0 } else { alpha };
-    let v = if sense == "clockwise" { -ccw } else { ccw };
+    let sign = if sense == "clockwise" { -1.0 } else { 1.0 };
+    let v = match neutral {
+        "straight" => sign * (alpha - 180.0),
+        "perpendicular" => sign * (alpha - 180.0) - 90.0,
+        _ => sign * alpha,
+    };
     let w = (v + 180.0).rem_euclid(360.0) - 180.0;
     if w == -180.0 {
         180.0
@@ -232,7 +237,8 @@ fn clinical_angles_are_continuous_on_the_session_and_winters_leg() {
         &dir,
         "winter_leg.toml",
         "name = \"winter_leg\"\nchain = [\"rib cage\", \"right hip\", \"right knee\", \"right ankle\", \"right mt5\"]\n\
-         segments = [\"trunk\", \"thigh\", \"shank\", \"foot\"]\n[joints.\"right hip\"]\nneutral = \"aligned\"\n",
+         segments = [\"trunk\", \"thigh\", \"shank\", \"foot\"]\n[joints.\"right hip\"]\nneutral = \"straight\"\nflexion = \"counterclockwise\"\n\
+         [joints.\"right ankle\"]\nneutral = \"perpendicular\"\n",
     );
     let path = s.join("data/text/WinterTableA1.txt");
     let r = json(&kinanim(&["analyze", "--json", "--model", leg.to_str().unwrap(), path.to_str().unwrap()]));
@@ -243,6 +249,13 @@ fn clinical_angles_are_continuous_on_the_session_and_winters_leg() {
     // Winter's walk (to the right) flexes the knee to about 60–70° in swing and near 0 at
     // heel strike: flexion positive, clockwise.
     assert!(lo > -15.0 && hi > 50.0 && hi < 80.0, "knee flexion {lo}..{hi}");
+    // The hip flexes forward (counterclockwise here) about 25–30° and extends 5–15°.
+    let hip = r["joints"].as_array().unwrap().iter().find(|j| j["name"] == "right hip").unwrap();
+    let f: Vec<f64> = hip["flexion_deg"].as_array().unwrap().iter().filter_map(Value::as_f64).collect();
+    let (lo, hi) = f.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |(l, h), &v| (l.min(v), h.max(v)));
+    assert!((-20.0..0.0).contains(&lo) && (15.0..40.0).contains(&hi), "hip flexion {lo}..{hi}");
+    let ankle = r["joints"].as_array().unwrap().iter().find(|j| j["name"] == "right ankle").unwrap();
+    assert_eq!(ankle["neutral"], "perpendicular");
 }
 
 /// Regression: a gait trial was rendered with a wall and target, its .glb had a `target` node
@@ -716,4 +729,59 @@ fn glb_names_come_from_the_model() {
     }
     assert!(!names.iter().any(|n| n.contains("RIGHT") || *n == "arm"), "{names:?}");
     assert_eq!(g["asset"]["extras"]["sample_rate_hz"], 69.9);
+}
+
+/// Found by a new user: `--side left` with a model naming right-side labels reported "left";
+/// `KNE_1` did not match by side where RKNE repeats; a chain tens of metres long passed without
+/// a word; a file with one marker needed `--model ball`; `info` on a folder said "unknown
+/// format".
+#[test]
+fn what_a_new_user_tripped_on() {
+    let Some(s) = shared("what_a_new_user_tripped_on") else { return };
+    let dir = scratch("new_user");
+    let gait = s.join("data/c3d/BMClab_Gait.c3d");
+    let explicit = write(&dir, "r.toml", "chain = [\"RASI\", \"RKNE_1\", \"RANK_1\", \"RTOE\"]\n");
+    let o = kinanim(&[
+        "analyze",
+        "--json",
+        "--side",
+        "left",
+        "--model",
+        explicit.to_str().unwrap(),
+        gait.to_str().unwrap(),
+    ]);
+    let r = json(&o);
+    assert!(r["side"].is_null(), "{}", r["side"]);
+    assert!(stderr(&o).contains("--side left was given, but no label of the chain carries a side"), "{}", stderr(&o));
+    // Sided, with the k-th of a repeated label: the left side's first LKNE and LANK.
+    let sided = write(&dir, "leg.toml", "chain = [\"asi\", \"kne_1\", \"ank_1\", \"toe\"]\n");
+    let r = json(&kinanim(&[
+        "analyze",
+        "--json",
+        "--side",
+        "left",
+        "--model",
+        sided.to_str().unwrap(),
+        gait.to_str().unwrap(),
+    ]));
+    assert_eq!(r["side"], "left");
+    assert_eq!(r["chain_labels"], serde_json::json!(["LASI", "LKNE", "LANK", "LTOE"]));
+    let names: Vec<&str> = r["markers"].as_array().unwrap().iter().map(|m| m.as_str().unwrap()).collect();
+    let first_lkne = names.iter().position(|n| *n == "LKNE").unwrap();
+    assert_eq!(r["segments"][0]["to"], names[first_lkne]);
+    // A Kinovea file in cm read as metres: the body is 40 m tall, and the user hears of it.
+    let kinovea =
+        Path::new(env!("CARGO_MANIFEST_DIR")).join("crates/kinanim-io/tests/data/anchors/kinovea_trajectories_fr.csv");
+    let model = write(&dir, "k.toml", "chain = [\"Hanche\", \"Genou\", \"Cheville\"]\n");
+    let o = kinanim(&["analyze", "--model", model.to_str().unwrap(), kinovea.to_str().unwrap()]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert!(stderr(&o).contains("not a body's size: check the length unit"), "{}", stderr(&o));
+    // One marker: the ball model without being asked.
+    let r = json(&kinanim(&["analyze", "--json", s.join("data/text/balltoss_tracker.txt").to_str().unwrap()]));
+    assert_eq!(r["model"], "ball");
+    assert_eq!(r["release"]["detection"], "whole track");
+    // info on a folder.
+    let o = kinanim(&["info", dir.to_str().unwrap()]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(stderr(&o).contains("is a folder"), "{}", stderr(&o));
 }

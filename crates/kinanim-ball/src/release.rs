@@ -48,6 +48,8 @@ pub enum Detection {
     Given,
     /// The finger's peak speed.
     Finger,
+    /// A ball alone: its whole track is the flight, from its first sample.
+    WholeTrack,
 }
 
 impl Detection {
@@ -56,6 +58,7 @@ impl Detection {
             Detection::Ball => "ball",
             Detection::Given => "given",
             Detection::Finger => "finger",
+            Detection::WholeTrack => "whole track",
         }
     }
 }

@@ -722,7 +722,7 @@ fn sphere(radius: f64) -> MeshData {
 
 /// The proximal and distal radius of a segment's capsule, metres: by the segment's name (arm,
 /// leg and trunk segments), else a limb's; at most 0.3 of the length.
-fn capsule_radii(segment: Option<&str>, length: f64) -> (f64, f64) {
+pub fn capsule_radii(segment: Option<&str>, length: f64) -> (f64, f64) {
     // Body proportions of an adult of about 1.7 m (segment girths after Winter's and de Leva's
     // tables, rounded): a thigh is thicker than a shank whatever their lengths.
     let name = segment.map(kinanim_kinematics::model::normalize_name).unwrap_or_default();

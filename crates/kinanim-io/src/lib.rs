@@ -62,7 +62,7 @@ pub enum WriteError {
     UnknownFormat { path: PathBuf, extension: String },
     #[error("{}: {format} cannot hold {what}", path.display())]
     Unsupported { path: PathBuf, format: &'static str, what: String },
-    #[error("{}: is the input {}; kinanim never writes over an input (choose another --out)", path.display(), input.display())]
+    #[error("{}: is the input {}; kinanim never writes over an input (choose another output path)", path.display(), input.display())]
     WouldOverwriteInput { path: PathBuf, input: PathBuf },
     #[error("{}: is {what}; kinanim writes only regular files or new names", path.display())]
     NotRegular { path: PathBuf, what: &'static str },
@@ -148,6 +148,11 @@ fn extension_of(path: &Path) -> String {
 
 /// Reads a trial, the format chosen by extension.
 pub fn read_trial(path: &Path, options: &ReadOptions) -> Result<Trial, ReadError> {
+    // What the path is first (a folder or a device has no format to speak of), then its format.
+    let meta = std::fs::metadata(path).map_err(|source| ReadError::Io { path: path.to_path_buf(), source })?;
+    if !meta.is_file() {
+        return Err(ReadError::NotAFile { path: path.to_path_buf(), what: file_kind(&meta) });
+    }
     let format = Format::from_path(path)
         .ok_or_else(|| ReadError::UnknownFormat { path: path.to_path_buf(), extension: extension_of(path) })?;
     let bytes = read_regular_file(path)?;

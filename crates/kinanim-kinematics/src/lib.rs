@@ -333,7 +333,21 @@ pub fn analyze(trial: &Trial, model: &Model, options: &Options) -> Result<Kinema
         let angle_rad = unwrap_continuous(&raw_angle);
         segments.push(SegmentSeries { name: model.segments[s].clone(), from, to, vectors_m, lengths_m, angle_rad });
     }
-    let joints = (0..chain.len() - 2)
+    if let (Some(wanted), None) = (options.side, resolved.side) {
+        warnings.push(format!(
+            "--side {} was given, but no label of the chain carries a side ({}): the model names its markers exactly",
+            wanted.name(),
+            chain.iter().map(|&k| trial.markers[k].label.as_str()).collect::<Vec<_>>().join(", ")
+        ));
+    }
+    // A human chain is a metre or two: tens of metres (or millimetres) mean a wrong unit.
+    let chain_length_m: f64 = segments.iter().map(|s| s.length_stats_m().0).filter(|l| l.is_finite()).sum();
+    if chain_length_m > 5.0 || (chain_length_m > 0.0 && chain_length_m < 0.02) {
+        warnings.push(format!(
+            "the chain's segments add up to {chain_length_m:.4} m, not a body's size: check the length unit (--units)"
+        ));
+    }
+    let joints: Vec<JointSeries> = (0..chain.len() - 2)
         .map(|j| {
             let alpha_rad: Vec<f64> =
                 (0..n).map(|i| joint_angle(segments[j].vectors_m[i], segments[j + 1].vectors_m[i])).collect();
@@ -345,6 +359,23 @@ pub fn analyze(trial: &Trial, model: &Model, options: &Options) -> Result<Kinema
             JointSeries { name: model.chain[j + 1].clone(), alpha_rad, theta_rad, flexion_rad }
         })
         .collect();
+    for j in &joints {
+        let beyond = j.flexion_rad.iter().copied().filter(|f| f.abs() > PI + 1e-9).fold(0.0f64, |m, f| {
+            if f.abs() > m.abs() {
+                f
+            } else {
+                m
+            }
+        });
+        if beyond != 0.0 {
+            warnings.push(format!(
+                "joint {}'s clinical angle reaches {:.1}°, past a full fold: swapped or mislabelled markers, the other \
+                 body side, or the wrong plane",
+                j.name,
+                beyond.to_degrees()
+            ));
+        }
+    }
     let root_pos = points[0].clone();
     let first_root = root_pos.iter().find(|p| p[0].is_finite()).copied();
     let translation_m = root_pos

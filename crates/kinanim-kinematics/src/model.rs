@@ -32,6 +32,9 @@ pub enum Neutral {
     /// The distal segment folded back along the proximal one (arm5's shoulder: the hanging arm
     /// lies along the trunk): clinical angle = α itself.
     Aligned,
+    /// The distal segment at a right angle to the proximal one, turned 90° in the flexion sense
+    /// (an ankle: the foot ahead of the shank): clinical angle = the turn minus 90°.
+    Perpendicular,
 }
 
 /// A turning sense in the picture, seen from the viewer (+normal).
@@ -60,13 +63,16 @@ impl Default for Clinical {
 impl Clinical {
     /// The clinical angle for the paper's α (radians), wrapped into (−π, π].
     pub fn angle_rad(&self, alpha_rad: f64) -> f64 {
-        let ccw = match self.neutral {
-            Neutral::Straight => wrap_pi(alpha_rad - std::f64::consts::PI),
-            Neutral::Aligned => alpha_rad,
+        let sense = match self.flexion {
+            Turn::Counterclockwise => 1.0,
+            Turn::Clockwise => -1.0,
         };
-        match self.flexion {
-            Turn::Counterclockwise => ccw,
-            Turn::Clockwise => wrap_pi(-ccw),
+        match self.neutral {
+            Neutral::Straight => wrap_pi(sense * wrap_pi(alpha_rad - std::f64::consts::PI)),
+            Neutral::Aligned => wrap_pi(sense * alpha_rad),
+            Neutral::Perpendicular => {
+                wrap_pi(sense * wrap_pi(alpha_rad - std::f64::consts::PI) - std::f64::consts::FRAC_PI_2)
+            }
         }
     }
 }
@@ -360,9 +366,14 @@ impl Model {
                     // An aligned joint flexes counterclockwise unless told otherwise.
                     *c = Clinical { neutral: Neutral::Aligned, flexion: Turn::Counterclockwise };
                 }
+                Some("perpendicular") => {
+                    // An ankle seen with the walk to the picture's right: the foot turned 90°
+                    // counterclockwise from the shank; dorsiflexion turns it further.
+                    *c = Clinical { neutral: Neutral::Perpendicular, flexion: Turn::Counterclockwise };
+                }
                 Some(other) => {
                     return Err(invalid(format!(
-                        "[joints.{key}] neutral = {other:?}; expected \"straight\" or \"aligned\""
+                        "[joints.{key}] neutral = {other:?}; expected \"straight\", \"aligned\" or \"perpendicular\""
                     )))
                 }
             }
@@ -465,6 +476,26 @@ impl Model {
             Hit::None
         };
         let sided = |i: usize, s: Side| -> Hit {
+            // `KNE_1`: the first marker whose label is the side's form of `KNE`.
+            let raws: Vec<&String> = std::iter::once(&self.chain[i]).chain(aliases(i).iter()).collect();
+            for raw in &raws {
+                if let Some((base, k)) = raw.rsplit_once('_') {
+                    if let Ok(k) = k.parse::<usize>() {
+                        let b = normalize_name(base);
+                        let mut hits: Vec<usize> = s
+                            .words()
+                            .iter()
+                            .flat_map(|w| [format!("{w}{b}"), format!("{b}{w}")])
+                            .flat_map(|f| by_label(&f).clone())
+                            .collect();
+                        hits.sort_unstable();
+                        hits.dedup();
+                        if k >= 1 && hits.len() >= 2 && k <= hits.len() {
+                            return Hit::One(hits[k - 1]);
+                        }
+                    }
+                }
+            }
             for c in candidates(i).iter().filter(|c| !c.is_empty()) {
                 let mut hits: Vec<usize> = s
                     .words()
@@ -522,7 +553,9 @@ impl Model {
                         found: describe(&hits).into_iter().filter(|d| d != "?").collect(),
                     });
                 }
-                (hits, Some(s))
+                // A side is reported only where a label carried it.
+                let used = if s == Side::Left { used_left } else { used_right };
+                (hits, used.then_some(s))
             }
             None => {
                 let l = used_left && complete(&left);

@@ -657,11 +657,24 @@ impl<'a> Renderer<'a> {
                 let dark = if multi { self.colors[t] } else { darker(self.colors[t], 0.55) };
                 // Joints whose marker is missing are not drawn, nor the segments at them: a gap
                 // is a gap, not the last pose held while the live markers move on.
-                let pts: Vec<Option<(f32, f32)>> = trial
-                    .joints_at(f)
+                // A frame with every marker: the skeleton's pose. A frame with a gap: the markers
+                // that are there, where they are (the skeleton's pose is held from the last whole
+                // frame and would put them elsewhere).
+                let joints = trial.joints_at(f);
+                let whole = (0..joints.len()).all(|j| marker_present(trial, j, f));
+                let pts: Vec<Option<(f32, f32)>> = joints
                     .iter()
                     .enumerate()
-                    .map(|(j, p)| if marker_present(trial, j, f) { cam.project_pt(*p) } else { None })
+                    .map(|(j, p)| {
+                        if whole {
+                            cam.project_pt(*p)
+                        } else if marker_present(trial, j, f) {
+                            let m = trial.character.markers_m[j].1[f];
+                            cam.project_pt([m[0], m[1]])
+                        } else {
+                            None
+                        }
+                    })
                     .collect();
                 for w in pts.windows(2) {
                     if let [Some(a), Some(b)] = w {
@@ -756,8 +769,13 @@ impl<'a> Renderer<'a> {
     }
 }
 
-/// The head of a trunk: centre and radius in metres, when the trial has a segment "trunk".
+/// The head above arm5's trunk (hip → shoulder, pointing up): centre and radius in metres. Other
+/// models get none (a leg chain's "trunk" rib → hip points down: a head there would sit on the
+/// knee).
 fn head(trial: &TrialView, joints: &[[f64; 2]]) -> Option<([f64; 2], f64)> {
+    if trial.character.skeleton.name != "arm5" {
+        return None;
+    }
     let k = trial.character.skeleton.joints.iter().position(|j| j.segment.as_deref() == Some("trunk"))?;
     let (a, b) = (joints.get(k)?, joints.get(k + 1)?);
     let (dx, dy) = (b[0] - a[0], b[1] - a[1]);
@@ -768,15 +786,16 @@ fn head(trial: &TrialView, joints: &[[f64; 2]]) -> Option<([f64; 2], f64)> {
     Some(([b[0] + dx / l * HEAD_OFFSET_M, b[1] + dy / l * HEAD_OFFSET_M], HEAD_RADIUS_M))
 }
 
-/// Half-widths of a segment at its near and far joint, metres: the arm5 segments by name,
-/// any other from its length.
+/// Half-widths of a segment at its near and far joint, metres: arm5's trunk as drawn before (a
+/// torso seen from the side), every other segment by body proportion as the .glb sizes it (a
+/// thigh thicker than a shank whatever their lengths), a little wider for the picture.
 fn segment_radii(name: Option<&str>, length_m: f64) -> (f64, f64) {
     match name {
         Some("trunk") => (0.13, 0.11),
-        Some("upper_arm") => (0.055, 0.045),
-        Some("forearm") => (0.045, 0.032),
-        Some("hand") => (0.03, 0.016),
-        _ => ((0.18 * length_m).clamp(0.012, 0.14), (0.13 * length_m).clamp(0.01, 0.12)),
+        other => {
+            let (a, b) = kinanim_export::gltf::capsule_radii(other, length_m);
+            (1.2 * a, 1.2 * b)
+        }
     }
 }
 
