@@ -886,11 +886,22 @@ fn export(args: ExportArgs) -> Result<()> {
                             })?;
                             kinanim_io::c3d_write::to_bytes(&a.trial)
                         }
-                        _ => kinanim_io::trc::to_bytes_named(
-                            &a.trial,
-                            LengthUnit::Metre,
-                            path.file_name().and_then(|n| n.to_str()).unwrap_or("kinanim.trc"),
-                        ),
+                        _ => {
+                            if let Some((up, _)) =
+                                a.trial.up_axis.clone().filter(|(u, _)| *u != kinanim_core::SignedAxis::Y)
+                            {
+                                eprintln!(
+                                    "kinanim: warning: {}: the trial's up axis is {up}, but TRC files are read as Y up \
+                                     (OpenSim): analyse the TRC with --plane, or export .c3d, which keeps the up axis",
+                                    path.display()
+                                );
+                            }
+                            kinanim_io::trc::to_bytes_named(
+                                &a.trial,
+                                LengthUnit::Metre,
+                                path.file_name().and_then(|n| n.to_str()).unwrap_or("kinanim.trc"),
+                            )
+                        }
                     };
                 outputs.push((path, bytes));
             }
