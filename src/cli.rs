@@ -713,7 +713,8 @@ fn analyze(args: AnalyzeArgs) -> Result<()> {
             print_summary(a);
         }
         if let Some(out) = &args.out {
-            outln!("wrote {} trial analyses to {}", analyses.len(), out.display());
+            let n = analyses.len();
+            outln!("wrote {n} trial {} to {}", if n == 1 { "analysis" } else { "analyses" }, out.display());
         }
     }
     batch.finish()
@@ -722,12 +723,13 @@ fn analyze(args: AnalyzeArgs) -> Result<()> {
 fn print_summary(a: &Analysis) {
     let k = &a.kinematics;
     outln!(
-        "{}: {} frames at {} Hz, model {}, {} markers in file",
+        "{}: {} frames at {} Hz, model {}, {} marker{} in file",
         a.path.display(),
         a.trial.n_frames(),
         a.trial.sample_rate_hz,
         k.model,
-        a.trial.markers.len()
+        a.trial.markers.len(),
+        if a.trial.markers.len() == 1 { "" } else { "s" }
     );
     let side = k.side.map(|s| format!(" ({} side)", s.name())).unwrap_or_default();
     // The trial's names (unique: RKNE_2 for a repeated RKNE), root first.
@@ -1275,6 +1277,13 @@ fn filter_table(args: FilterArgs) -> Result<()> {
         .map_err(signal_err)?,
         None => x.clone(),
     };
+    // The times written out: the table's own where it has a time column, else i / rate.
+    let time_col =
+        args.time_column.as_deref().and_then(find).or_else(|| ["time", "t", "time_s"].iter().find_map(|n| find(n)));
+    let times: Vec<f64> = match time_col {
+        Some(k) => table.rows.iter().map(|r| r.get(k).copied().unwrap_or(f64::NAN)).collect(),
+        None => (0..x.len()).map(|i| i as f64 / rate).collect(),
+    };
     let velocity = kinanim_signal::derivative(&filtered, rate);
     let acceleration = kinanim_signal::derivative(&velocity, rate);
     let rms = |a: &[f64], b: &[f64]| {
@@ -1302,7 +1311,7 @@ fn filter_table(args: FilterArgs) -> Result<()> {
         for i in 0..x.len() {
             csv.push_str(&format!(
                 "{},{},{},{},{}\n",
-                f(i as f64 / rate),
+                f(times[i]),
                 f(x[i]),
                 f(filtered[i]),
                 f(velocity[i]),

@@ -577,7 +577,14 @@ impl<'a> Renderer<'a> {
         let font = font_px(cam.panel.height);
         let trials = &self.session.trials;
         let entries: Vec<(Option<Rgb>, String)> = if trials.len() == 1 {
-            vec![(Some(self.colors[0]), format!("{} · block {}", trials[0].character.name, trials[0].block))]
+            // A block means something in a session of throws; one trial of a walk has none.
+            let throws = self.session.target.is_some() || trials[0].release.is_some();
+            let label = if throws {
+                format!("{} · block {}", trials[0].character.name, trials[0].block)
+            } else {
+                trials[0].character.name.clone()
+            };
+            vec![(Some(self.colors[0]), label)]
         } else {
             match self.opts.color_by {
                 ColorBy::Block => {

@@ -163,12 +163,10 @@ fn summary_line(session: &SessionView, n: usize, blocks: usize) -> String {
         },
         None => String::new(),
     };
-    format!(
-        "{n} trial{} in {blocks} block{}{target}. The picture: {}.",
-        if n == 1 { "" } else { "s" },
-        if blocks == 1 { "" } else { "s" },
-        session.plane
-    )
+    let trials = if n == 1 { "1 trial".to_string() } else { format!("{n} trials") };
+    // Blocks are named where there are several.
+    let in_blocks = if blocks > 1 { format!(" in {blocks} blocks") } else { String::new() };
+    format!("{trials}{in_blocks}{target}. The picture: {}.", session.plane)
 }
 
 /// The trial's colour, `#rrggbb`: the one it has in every picture (see
