@@ -1126,7 +1126,13 @@ fn report(args: ReportArgs) -> Result<()> {
                 ..kinanim_coord::CoordOptions::default()
             };
             match crate::coord::coordinate(&rows, &coord_options) {
-                Ok(blocks) => {
+                Ok((blocks, skipped)) => {
+                    for b in &skipped {
+                        eprintln!(
+                            "kinanim: warning: coordination: block {} (trials {}–{}) not analysed: {}",
+                            b.block, b.first_trial, b.last_trial, b.reason
+                        );
+                    }
                     let plots = crate::pictures::coord_plots(&blocks);
                     options.extra_sections.push(crate::pictures::coord_section(&blocks, &plots));
                 }
@@ -1165,8 +1171,21 @@ fn coord(args: CoordArgs) -> Result<()> {
         target,
         standardize: !args.raw_units,
     };
-    let blocks = crate::coord::coordinate(&rows, &options)?;
-    let json = crate::coord::coord_json(&rows, &blocks, &options);
+    let (blocks, skipped) = crate::coord::coordinate(&rows, &options)?;
+    for b in &skipped {
+        eprintln!(
+            "kinanim: warning: block {} (trials {}–{}) not analysed: {}",
+            b.block, b.first_trial, b.last_trial, b.reason
+        );
+    }
+    if args.block < kinanim_coord::MIN_RELIABLE_BLOCK {
+        eprintln!(
+            "kinanim: warning: blocks of {} trials: indices from fewer than {} throws are unreliable",
+            args.block,
+            kinanim_coord::MIN_RELIABLE_BLOCK
+        );
+    }
+    let json = crate::coord::coord_json(&rows, &blocks, &skipped, &options);
     if let Some(out) = &args.out {
         let mut planned: Vec<(PathBuf, String)> =
             ["session.csv", "session.json", "coord.json"].iter().map(|n| (out.join(n), n.to_string())).collect();
@@ -1701,7 +1720,7 @@ fn demo(args: DemoArgs) -> Result<()> {
     bar.finish_and_clear();
     let rows = crate::coord::session_rows(&analyses, 30)?;
     let coord_options = kinanim_coord::CoordOptions::default();
-    let blocks = crate::coord::coordinate(&rows, &coord_options)?;
+    let (blocks, skipped) = crate::coord::coordinate(&rows, &coord_options)?;
     // Pictures: early (first block) against late (last block) throws, plots, the report.
     let session = crate::pictures::session_view(&analyses, 30)?;
     let n_trials = session.trials.len();
@@ -1725,7 +1744,7 @@ fn demo(args: DemoArgs) -> Result<()> {
     let report_path = args.out.join("report.html");
     kinanim_io::write_atomic(&report_path, kinanim_render::report::report_html(&session, &report_options).as_bytes())?;
     kinanim_io::write_atomic(&args.out.join("session.csv"), crate::coord::session_csv(&rows).as_bytes())?;
-    write_json(&args.out.join("coord.json"), &crate::coord::coord_json(&rows, &blocks, &coord_options))?;
+    write_json(&args.out.join("coord.json"), &crate::coord::coord_json(&rows, &blocks, &skipped, &coord_options))?;
     kinanim_io::write_atomic(&args.out.join("summary.csv"), summary.as_bytes())?;
     let glb_path = args.out.join("early_late.glb");
     let glb =

@@ -2,8 +2,8 @@
 
 use std::path::Path;
 
-use anyhow::{Context, Result};
-use kinanim_coord::{analyze_blocks, BlockResult, CoordOptions, Throw};
+use anyhow::Result;
+use kinanim_coord::{BlockResult, CoordOptions, Throw};
 use serde::Serialize;
 
 use crate::analysis::{Analysis, InputError};
@@ -28,10 +28,21 @@ pub fn session_rows(analyses: &[Analysis], per_block: usize) -> Result<Vec<Sessi
         .iter()
         .enumerate()
         .map(|(k, a)| {
-            let r = a.release.as_ref().ok_or_else(|| InputError::Usage {
-                path: a.path.clone(),
-                message: "no release: coordination needs a release per trial (a ball marker, --release-frame, or the arm5 model)".into(),
-            })?;
+            // A trial without a release keeps its place (its block then says why it could not
+            // be analysed); the other blocks go on.
+            let Some(r) = a.release.as_ref() else {
+                return Ok(SessionRow {
+                    trial: k + 1,
+                    file: file_name(&a.path),
+                    block: k / per_block.max(1) + 1,
+                    release_frame: 0,
+                    speed_m_per_s: f64::NAN,
+                    angle_deg: f64::NAN,
+                    height_m: f64::NAN,
+                    x_m: f64::NAN,
+                    miss_m: None,
+                });
+            };
             Ok(SessionRow {
                 trial: k + 1,
                 file: file_name(&a.path),
@@ -82,6 +93,9 @@ pub struct CoordJson {
     pub ucm_variables: &'static str,
     pub model: &'static str,
     pub blocks: Vec<BlockJson>,
+    /// Blocks that could not be analysed (a leftover shorter than a block, a trial without a
+    /// release …), with the reason.
+    pub skipped_blocks: Vec<SkippedBlock>,
 }
 
 #[derive(Serialize)]
@@ -99,7 +113,11 @@ pub struct BlockJson {
 #[derive(Serialize)]
 pub struct IcrvJson {
     pub index: f64,
+    /// The index over every independent shuffle, exactly (the Monte Carlo `index` estimates it).
+    pub exact_index: f64,
     pub p_value: f64,
+    /// The exact permutation p for blocks of at most 6 trials.
+    pub exact_p_value: Option<f64>,
     pub permutations: usize,
     pub surrogate_ratio_quantiles: [f64; 2],
 }
@@ -121,8 +139,18 @@ pub struct UcmJson {
     pub standardized: bool,
 }
 
-/// Runs the block analyses on the table's trials.
-pub fn coordinate(rows: &[SessionRow], options: &CoordOptions) -> Result<Vec<BlockResult>> {
+/// A block that could not be analysed, and why.
+#[derive(Serialize, Clone, Debug)]
+pub struct SkippedBlock {
+    pub block: usize,
+    pub first_trial: usize,
+    pub last_trial: usize,
+    pub reason: String,
+}
+
+/// Runs the block analyses on the table's trials: the blocks that could be analysed, and the
+/// ones that could not with their reasons. An error only when no block could be.
+pub fn coordinate(rows: &[SessionRow], options: &CoordOptions) -> Result<(Vec<BlockResult>, Vec<SkippedBlock>)> {
     let throws: Vec<Throw> = rows
         .iter()
         .map(|r| Throw {
@@ -133,10 +161,42 @@ pub fn coordinate(rows: &[SessionRow], options: &CoordOptions) -> Result<Vec<Blo
             miss_m: r.miss_m.unwrap_or(f64::NAN),
         })
         .collect();
-    analyze_blocks(&throws, options).context("coordination analysis")
+    let mut done = Vec::new();
+    let mut skipped = Vec::new();
+    for (block, trials, result) in kinanim_coord::analyze_each_block(&throws, options) {
+        match result {
+            Ok(b) => done.push(b),
+            Err(e) => skipped.push(SkippedBlock {
+                block,
+                first_trial: trials.start + 1,
+                last_trial: trials.end,
+                reason: match e {
+                    kinanim_coord::CoordError::NonFinite { trial, what } if what.starts_with("release") => format!(
+                        "trial {} ({}) has no release (or a {what} that is not a number)",
+                        trials.start + trial + 1,
+                        rows.get(trials.start + trial).map_or("", |r| r.file.as_str())
+                    ),
+                    other => other.to_string(),
+                },
+            }),
+        }
+    }
+    if done.is_empty() {
+        let why = skipped.iter().map(|s| format!("block {}: {}", s.block, s.reason)).collect::<Vec<_>>().join("; ");
+        anyhow::bail!(InputError::Usage {
+            path: "coordination".into(),
+            message: format!("no block could be analysed ({why})")
+        });
+    }
+    Ok((done, skipped))
 }
 
-pub fn coord_json(rows: &[SessionRow], blocks: &[BlockResult], options: &CoordOptions) -> CoordJson {
+pub fn coord_json(
+    rows: &[SessionRow],
+    blocks: &[BlockResult],
+    skipped: &[SkippedBlock],
+    options: &CoordOptions,
+) -> CoordJson {
     let t = &options.target;
     CoordJson {
         target: serde_json::json!({
@@ -162,7 +222,9 @@ pub fn coord_json(rows: &[SessionRow], blocks: &[BlockResult], options: &CoordOp
                 miss_sd_m: b.miss_sd_m,
                 icrv: IcrvJson {
                     index: b.icrv.index,
+                    exact_index: b.icrv.exact_index,
                     p_value: b.icrv.p_value,
+                    exact_p_value: b.icrv.exact_p_value,
                     permutations: b.icrv.permutations,
                     surrogate_ratio_quantiles: b.icrv.surrogate_ratio_quantiles,
                 },
@@ -181,6 +243,21 @@ pub fn coord_json(rows: &[SessionRow], blocks: &[BlockResult], options: &CoordOp
                 },
             })
             .collect(),
+        skipped_blocks: skipped.to_vec(),
+    }
+}
+
+/// A p value as printed: `p ≤ 0.001` at the permutation test's floor 1/(K + 1), the exact p
+/// where there is one.
+fn p_text(icrv: &kinanim_coord::Icrv) -> String {
+    if let Some(p) = icrv.exact_p_value {
+        return format!("p {p:.3} exact");
+    }
+    let floor = 1.0 / (icrv.permutations as f64 + 1.0);
+    if icrv.p_value <= floor * (1.0 + 1e-9) {
+        format!("p ≤ {}", kinanim_io::fmt_f64((floor * 1e3).ceil() / 1e3))
+    } else {
+        format!("p {:.3}", icrv.p_value)
     }
 }
 
@@ -189,13 +266,13 @@ pub fn block_table(blocks: &[BlockResult]) -> String {
     let mut s = String::from("  block  trials   miss SD    ICRV (p)          ΔV      T cost   N cost   C cost\n");
     for b in blocks {
         s.push_str(&format!(
-            "  {:>5}  {:>3}–{:<3} {:>7.3} m  {:>6.2} (p {:.3})  {:>6.3}  {:>6.3} m {:>6.3} m {:>6.3} m\n",
+            "  {:>5}  {:>3}–{:<3} {:>7.3} m  {:>6.2} ({:<9})  {:>6.3}  {:>6.3} m {:>6.3} m {:>6.3} m\n",
             b.block,
             b.trials.start + 1,
             b.trials.end,
             b.miss_sd_m,
             b.icrv.index,
-            b.icrv.p_value,
+            p_text(&b.icrv),
             b.ucm.delta_v,
             b.tnc.t_cost_m,
             b.tnc.n_cost_m,

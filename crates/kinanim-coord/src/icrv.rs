@@ -20,6 +20,129 @@ pub struct Icrv {
     /// 2.5 % and 97.5 % quantiles (R's type 7) of surrogate variance / actual variance. Under
     /// the null of no covariation 1 lies inside with probability ≈ 95 %.
     pub surrogate_ratio_quantiles: [f64; 2],
+    /// The index over every independent shuffle of the three variables, exactly: the expected
+    /// surrogate variance (from the n³ grid of results, see [`exact_expected_surrogate_variance`])
+    /// over the actual variance. The Monte Carlo `index` estimates it.
+    pub exact_index: f64,
+    /// For blocks of at most [`EXACT_P_MAX_TRIALS`] trials: the exact permutation p, the share of
+    /// all (n!)² relative orderings of angle and height against speed (the identity included)
+    /// whose variance is at most the actual one (ties within a relative 1e-9).
+    pub exact_p_value: Option<f64>,
+}
+
+/// Blocks up to this size get an exact permutation p ((6!)² = 518 400 orderings).
+pub const EXACT_P_MAX_TRIALS: usize = 6;
+
+/// Two variances this close (relative) are a tie: computed the same way, a surrogate that holds
+/// the actual throws in another order differs only by rounding.
+pub const TIE_TOLERANCE: f64 = 1e-9;
+
+/// The population variance of `f` over the rows (v[i], a[j(i)], h[k(i)]), centred on `centre`.
+fn variance_of(n: usize, miss: impl Fn(usize) -> f64, centre: f64) -> f64 {
+    let (mut s1, mut s2) = (0.0, 0.0);
+    for i in 0..n {
+        let d = miss(i) - centre;
+        s1 += d;
+        s2 += d * d;
+    }
+    let nf = n as f64;
+    ((s2 - s1 * s1 / nf) / nf).max(0.0)
+}
+
+/// The expected population variance of the miss over independent uniform shuffles of each
+/// variable, exactly, from the grid F[a][b][c] = f(v_a, θ_b, h_c) (n³ evaluations).
+///
+/// A surrogate row takes one value of each variable; two different rows never share an index
+/// of the same variable. So E[m²] is the grid's mean square, and for two rows E[m_i·m_j] is the
+/// mean of F[a][b][c]·F[a′][b′][c′] over a ≠ a′, b ≠ b′, c ≠ c′, found by inclusion–exclusion
+/// from the grid's total and its sums over one and two fixed indices. Then
+/// E[variance] = (n − 1)/n · (E[m²] − E[m_i·m_j]).
+pub fn exact_expected_surrogate_variance<F: ResultFunction + ?Sized>(xs: &[[f64; 3]], f: &F) -> Option<f64> {
+    let n = xs.len();
+    if n < 2 {
+        return None;
+    }
+    let mut grid = vec![0.0; n * n * n];
+    for a in 0..n {
+        for b in 0..n {
+            for c in 0..n {
+                let m = f.miss([xs[a][0], xs[b][1], xs[c][2]]);
+                if !m.is_finite() {
+                    return None;
+                }
+                grid[(a * n + b) * n + c] = m;
+            }
+        }
+    }
+    let g = |a: usize, b: usize, c: usize| grid[(a * n + b) * n + c];
+    let total: f64 = grid.iter().sum();
+    let squares: f64 = grid.iter().map(|v| v * v).sum();
+    // Sums with one index fixed, and with two.
+    let mut sa = vec![0.0; n];
+    let mut sb = vec![0.0; n];
+    let mut sc = vec![0.0; n];
+    let mut sab = vec![0.0; n * n];
+    let mut sac = vec![0.0; n * n];
+    let mut sbc = vec![0.0; n * n];
+    for a in 0..n {
+        for b in 0..n {
+            for c in 0..n {
+                let v = g(a, b, c);
+                sa[a] += v;
+                sb[b] += v;
+                sc[c] += v;
+                sab[a * n + b] += v;
+                sac[a * n + c] += v;
+                sbc[b * n + c] += v;
+            }
+        }
+    }
+    let sq = |v: &[f64]| v.iter().map(|x| x * x).sum::<f64>();
+    // Σ over ordered pairs of cells with every index different.
+    let distinct = total * total - sq(&sa) - sq(&sb) - sq(&sc) + sq(&sab) + sq(&sac) + sq(&sbc) - squares;
+    let nf = n as f64;
+    let pairs = (nf * (nf - 1.0)).powi(3);
+    let e_m2 = squares / (nf * nf * nf);
+    let e_mm = distinct / pairs;
+    Some((nf - 1.0) / nf * (e_m2 - e_mm))
+}
+
+/// The exact permutation p for a small block: all (n!)² orderings of angle and height relative
+/// to speed (row order does not change a variance).
+fn exact_p<F: ResultFunction + ?Sized>(xs: &[[f64; 3]], f: &F, actual: f64, centre: f64) -> Option<f64> {
+    let n = xs.len();
+    if n > EXACT_P_MAX_TRIALS {
+        return None;
+    }
+    fn permutations(n: usize) -> Vec<Vec<usize>> {
+        if n == 0 {
+            return vec![Vec::new()];
+        }
+        let mut out = Vec::new();
+        for p in permutations(n - 1) {
+            for k in 0..=p.len() {
+                let mut q = p.clone();
+                q.insert(k, n - 1);
+                out.push(q);
+            }
+        }
+        out
+    }
+    let perms = permutations(n);
+    let (mut at_most, mut count) = (0usize, 0usize);
+    for pa in &perms {
+        for ph in &perms {
+            let v = variance_of(n, |i| f.miss([xs[i][0], xs[pa[i]][1], xs[ph[i]][2]]), centre);
+            if !v.is_finite() {
+                return None;
+            }
+            count += 1;
+            if v <= actual * (1.0 + TIE_TOLERANCE) {
+                at_most += 1;
+            }
+        }
+    }
+    Some(at_most as f64 / count as f64)
 }
 
 /// Quantile `p` of sorted values by linear interpolation between order statistics (R type 7).
@@ -56,7 +179,9 @@ pub fn icrv<F: ResultFunction + ?Sized>(
     let misses = actual_misses(xs, f)?;
     let n = xs.len() as f64;
     let centre = misses.iter().sum::<f64>() / n;
-    let actual = misses.iter().map(|m| (m - centre).powi(2)).sum::<f64>() / n;
+    // The actual variance by the same formula and order as every surrogate's, so a surrogate
+    // holding the same throws in another order ties with it up to rounding.
+    let actual = variance_of(xs.len(), |i| misses[i], centre);
     if actual.is_nan() || actual <= 0.0 {
         return Err(CoordError::ZeroVariance { what: "miss" });
     }
@@ -70,13 +195,7 @@ pub fn icrv<F: ResultFunction + ?Sized>(
         rng.shuffle(&mut speed);
         rng.shuffle(&mut angle);
         rng.shuffle(&mut height);
-        let (mut s1, mut s2) = (0.0, 0.0);
-        for ((&v, &a), &h) in speed.iter().zip(&angle).zip(&height) {
-            let d = f.miss([v, a, h]) - centre;
-            s1 += d;
-            s2 += d * d;
-        }
-        let var = ((s2 - s1 * s1 / n) / n).max(0.0);
+        let var = variance_of(xs.len(), |i| f.miss([speed[i], angle[i], height[i]]), centre);
         if !var.is_finite() {
             return Err(CoordError::NonFiniteSurrogate);
         }
@@ -85,7 +204,7 @@ pub fn icrv<F: ResultFunction + ?Sized>(
 
     let k = permutations as f64;
     let mean_surrogate = surrogate.iter().sum::<f64>() / k;
-    let at_most_actual = surrogate.iter().filter(|&&s| s <= actual).count();
+    let at_most_actual = surrogate.iter().filter(|&&s| s <= actual * (1.0 + TIE_TOLERANCE)).count();
     surrogate.sort_unstable_by(f64::total_cmp);
     let q = |p: f64| quantile_sorted(&surrogate, p) / actual;
     Ok(Icrv {
@@ -96,6 +215,8 @@ pub fn icrv<F: ResultFunction + ?Sized>(
         actual_variance_m2: actual,
         mean_surrogate_variance_m2: mean_surrogate,
         surrogate_ratio_quantiles: [q(0.025), q(0.975)],
+        exact_index: exact_expected_surrogate_variance(xs, f).map_or(f64::NAN, |e| e / actual),
+        exact_p_value: exact_p(xs, f, actual, centre),
     })
 }
 
@@ -135,6 +256,81 @@ mod tests {
         assert!((r.index - 1.0).abs() < 1e-12, "{r:?}");
         // Every surrogate ties with the actual: p = 1.
         assert!((r.p_value - 1.0).abs() < 1e-12, "{r:?}");
+    }
+
+    /// Every ordering of angle and height against speed, averaged by brute force.
+    fn enumerated_mean_variance(xs: &[[f64; 3]], f: &dyn ResultFunction) -> f64 {
+        fn perms(n: usize) -> Vec<Vec<usize>> {
+            if n == 0 {
+                return vec![vec![]];
+            }
+            let mut out = Vec::new();
+            for p in perms(n - 1) {
+                for k in 0..=p.len() {
+                    let mut q = p.clone();
+                    q.insert(k, n - 1);
+                    out.push(q);
+                }
+            }
+            out
+        }
+        let n = xs.len();
+        let ps = perms(n);
+        let mut sum = 0.0;
+        for pa in &ps {
+            for ph in &ps {
+                let m: Vec<f64> = (0..n).map(|i| f.miss([xs[i][0], xs[pa[i]][1], xs[ph[i]][2]])).collect();
+                let mean = m.iter().sum::<f64>() / n as f64;
+                sum += m.iter().map(|v| (v - mean).powi(2)).sum::<f64>() / n as f64;
+            }
+        }
+        sum / (ps.len() * ps.len()) as f64
+    }
+
+    #[test]
+    fn exact_index_equals_full_enumeration_and_monte_carlo_agrees() {
+        // A nonlinear result function and small blocks (n ≤ 6).
+        struct Curved;
+        impl ResultFunction for Curved {
+            fn miss(&self, x: [f64; 3]) -> f64 {
+                x[0] * x[1] - 0.3 * x[2] * x[2] + (0.5 * x[0]).sin()
+            }
+        }
+        for n in 3..=6 {
+            let xs: Vec<[f64; 3]> = (0..n)
+                .map(|i| [i as f64 * 0.7 + 1.0, ((i * 5) % n) as f64 * 0.3 - 0.2, ((i * 2) % n) as f64 * 0.5])
+                .collect();
+            let exact = exact_expected_surrogate_variance(&xs, &Curved).unwrap();
+            let brute = enumerated_mean_variance(&xs, &Curved);
+            // Both sum the same products in different orders: 1e-12 relative.
+            assert!((exact - brute).abs() <= 1e-12 * brute.abs().max(1e-300), "n {n}: {exact} vs {brute}");
+        }
+        // The Monte Carlo index lies within a few of its standard errors of the exact one.
+        let xs: Vec<[f64; 3]> =
+            (0..20).map(|i| [i as f64 * 0.1, ((i * 7) % 20) as f64 * 0.05, ((i * 3) % 20) as f64 * 0.02]).collect();
+        let f = Linear { weights: [1.0, -2.0, 0.5], offset: 0.0 };
+        let r = icrv(&xs, &f, 20_000, 3).unwrap();
+        // SE of a mean of 20 000 surrogate ratios; their SD is below the mean here, so
+        // 4·mean/√K bounds 4 SE.
+        let se_bound = 4.0 * r.index / (20_000f64).sqrt();
+        assert!((r.index - r.exact_index).abs() < se_bound, "{} vs {}", r.index, r.exact_index);
+    }
+
+    /// Regression: blocks of 3 gave p = 0.018 where the exact permutation p is 1/36.
+    #[test]
+    fn exact_p_of_a_perfectly_compensating_block_of_three() {
+        // miss = v + θ + h, the actual block lying near the manifold (sums 6, 6.01, 6.02) while
+        // every other of the 36 orderings mixes values that do not compensate.
+        let xs = vec![[1.0, 2.0, 3.0], [4.0, 7.0, -4.99], [9.0, 3.0, -5.98]];
+        let f = Linear { weights: [1.0, 1.0, 1.0], offset: 0.0 };
+        let r = icrv(&xs, &f, 1000, 1).unwrap();
+        assert_eq!(r.exact_p_value, Some(1.0 / 36.0), "{r:?}");
+        // Ties: a miss of speed alone gives every ordering the actual variance: p = 1.
+        let g = Linear { weights: [1.0, 0.0, 0.0], offset: 0.0 };
+        assert_eq!(icrv(&xs, &g, 100, 1).unwrap().exact_p_value, Some(1.0));
+        // Large blocks get none.
+        let big: Vec<[f64; 3]> = (0..7).map(|i| [i as f64, (i * 3 % 7) as f64, (i * 5 % 7) as f64]).collect();
+        assert_eq!(icrv(&big, &f, 10, 1).unwrap().exact_p_value, None);
     }
 
     #[test]

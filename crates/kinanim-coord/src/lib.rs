@@ -183,6 +183,8 @@ pub enum CoordError {
     NoPermutations,
     #[error("the block size must be at least 1")]
     ZeroBlockSize,
+    #[error("too short: {trials} trials where a block has {per_block}")]
+    ShortBlock { trials: usize, per_block: usize },
     /// Which block failed (1-based), its trials (0-based range) and why; the cause is part of
     /// the message, not a separate `source`, so error chains print it once.
     #[error("block {block} (trials {} to {}): {cause}", .trials.start + 1, .trials.end)]
@@ -310,6 +312,41 @@ pub fn analyze_blocks(throws: &[Throw], options: &CoordOptions) -> Result<Vec<Bl
         })
         .collect()
 }
+
+/// Every block analysed on its own: its number (1-based), its trials, and its result or why it
+/// could not be analysed. A block shorter than `per_block` (the leftover at the end) is
+/// [`CoordError::ShortBlock`]; the others are analysed whatever becomes of their neighbours.
+pub fn analyze_each_block(
+    throws: &[Throw],
+    options: &CoordOptions,
+) -> Vec<(usize, Range<usize>, Result<BlockResult, CoordError>)> {
+    if options.per_block == 0 {
+        return Vec::new();
+    }
+    let mut seeds = rng::SplitMix64::new(options.seed);
+    blocks(throws.len(), options.per_block)
+        .into_iter()
+        .enumerate()
+        .map(|(k, range)| {
+            // Every block draws its seed, analysed or not, so a block's numbers never depend
+            // on whether another one failed.
+            let seed = seeds.next_u64();
+            let result = if range.len() < options.per_block {
+                Err(CoordError::ShortBlock { trials: range.len(), per_block: options.per_block })
+            } else {
+                analyze_block(&throws[range.clone()], options, seed).map(|r| BlockResult {
+                    block: k + 1,
+                    trials: range.clone(),
+                    ..r
+                })
+            };
+            (k + 1, range, result)
+        })
+        .collect()
+}
+
+/// Blocks under this many trials get a warning: their indices rest on too few throws.
+pub const MIN_RELIABLE_BLOCK: usize = 10;
 
 fn analyze_block(throws: &[Throw], options: &CoordOptions, seed: u64) -> Result<BlockResult, CoordError> {
     if throws.len() < 3 {
