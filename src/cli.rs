@@ -383,6 +383,12 @@ pub struct CoordArgs {
     /// UCM in raw units (m/s, rad, m) instead of standardized variables.
     #[arg(long)]
     pub raw_units: bool,
+    /// The tolerance cost's search box: shifts of at most this many SDs of each variable.
+    #[arg(long, default_value_t = 3.0, value_name = "SD", value_parser = parse_bound_sd)]
+    pub t_bound_sd: f64,
+    /// Runs of the covariation cost's pairwise swaps (fixed order, then seeded random orders).
+    #[arg(long, default_value_t = 20, value_name = "N", value_parser = ranged::<1, 1000>, allow_hyphen_values = true)]
+    pub c_restarts: usize,
     /// Write session.csv, session.json and coord.json into this folder.
     #[arg(long, value_name = "DIR")]
     pub out: Option<PathBuf>,
@@ -502,6 +508,14 @@ fn parse_noise_mm(s: &str) -> Result<f64, String> {
     match s.trim().parse::<f64>() {
         Ok(v) if v.is_finite() && (0.0..=1000.0).contains(&v) => Ok(v),
         _ => Err(format!("{s:?}: expected a noise SD from 0 to 1000 mm")),
+    }
+}
+
+/// A search bound in SDs: 0 to 100.
+fn parse_bound_sd(s: &str) -> Result<f64, String> {
+    match s.trim().parse::<f64>() {
+        Ok(v) if v.is_finite() && (0.0..=100.0).contains(&v) => Ok(v),
+        _ => Err(format!("{s:?}: expected a bound from 0 to 100 SD")),
     }
 }
 
@@ -1170,6 +1184,8 @@ fn coord(args: CoordArgs) -> Result<()> {
         seed: args.seed,
         target,
         standardize: !args.raw_units,
+        t_bound_sd: args.t_bound_sd,
+        c_restarts: args.c_restarts,
     };
     let (blocks, skipped) = crate::coord::coordinate(&rows, &options)?;
     for b in &skipped {

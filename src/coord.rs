@@ -128,6 +128,14 @@ pub struct TncJson {
     pub t_cost_m: f64,
     pub n_cost_m: f64,
     pub c_cost_m: f64,
+    /// The optimal shift used for T, in the variables' units and in block SDs, and the box.
+    pub t_shift: serde_json::Value,
+    pub t_shift_sd: serde_json::Value,
+    pub t_bound_sd: f64,
+    /// C over the restarts, [least, greatest] (the reported C is the greatest: the best
+    /// pairing found), metres; and whether C came from the exhaustive search (≤ 6 trials).
+    pub c_spread: [f64; 2],
+    pub c_exhaustive: bool,
 }
 
 #[derive(Serialize)]
@@ -233,6 +241,19 @@ pub fn coord_json(
                     t_cost_m: b.tnc.t_cost_m,
                     n_cost_m: b.tnc.n_cost_m,
                     c_cost_m: b.tnc.c_cost_m,
+                    t_shift: serde_json::json!({
+                        "speed_m_per_s": b.tnc.best_shift[0],
+                        "angle_deg": b.tnc.best_shift[1].to_degrees(),
+                        "height_m": b.tnc.best_shift[2],
+                    }),
+                    t_shift_sd: serde_json::json!({
+                        "speed": b.tnc.best_shift_sd[0],
+                        "angle": b.tnc.best_shift_sd[1],
+                        "height": b.tnc.best_shift_sd[2],
+                    }),
+                    t_bound_sd: b.tnc.t_bound_sd,
+                    c_spread: b.tnc.c_spread_m,
+                    c_exhaustive: b.tnc.c_exhaustive,
                 },
                 ucm: UcmJson {
                     v_ucm: b.ucm.v_ucm,

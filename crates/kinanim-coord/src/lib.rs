@@ -43,18 +43,22 @@
 //!   neighbour while one improves and halving the step when none does, down to 0.15·2⁻²⁰ SD
 //!   (≈ 1.4·10⁻⁷ SD), at most 10 000 moves. A candidate replaces the best so far only when it
 //!   lowers Σ|miss| by more than a relative 10⁻¹², so rounding cannot make the search drift
-//!   along the manifold. The stencil may walk outside the coarse box, so a
-//!   tight cloud far from the manifold still finds it. A shift whose throws do not all reach
-//!   the target's plane is not a candidate.
+//!   along the manifold. Every candidate stays inside the box of ±`t_bound_sd` SDs of each
+//!   variable ([`CoordOptions::t_bound_sd`], default 3: Cohen & Sternad search a fixed, bounded
+//!   execution space; an unbounded walk once reached +8 SD of speed); the shift used is
+//!   reported. A shift whose throws do not all reach the target's plane is not a candidate.
 //! - Noise cost N = P(actual) − min over shrink factors s ∈ [0, 1] (xᵢ → mean + s·(xᵢ − mean)) of
 //!   P(shrunk). The search: s on a grid of 101 values (step 0.01), then 101 values on
 //!   [s* − 0.01, s* + 0.01] ∩ [0, 1] around the best s* (step ≤ 0.0002), with the same
 //!   acceptance rule.
 //! - Covariation cost C = P(actual) − P(after pairwise swaps): repeatedly swap one variable's
 //!   values between two trials when it lowers the sum of |miss| (by more than a relative 10⁻¹²),
-//!   until no swap does. Deterministic order: sweeps over variable (v, θ, h), then trial i, then
-//!   trial j > i, a swap taking effect at once; at most 1000 sweeps. This is a greedy, local
-//!   optimum of the pairing.
+//!   until no swap does; at most 1000 sweeps. Re-pairing the values is a 3-D assignment problem
+//!   (NP-hard) and the swaps find a local optimum that depends on their order, so they run
+//!   [`CoordOptions::c_restarts`] times (default 20): first in the fixed order (variable v, θ,
+//!   h; trial i; trial j > i), then in seeded random orders of the variables and the trials.
+//!   C is the best, and the spread over the runs is reported. Blocks of at most
+//!   [`EXHAUSTIVE_C_MAX_TRIALS`] (6) trials get the exhaustive optimum over all (n!)² re-pairings.
 //! - All costs ≥ 0: each search starts from the actual cloud (Δ = 0, s = 1, no swap) and keeps
 //!   only improvements, so a cost could come out negative by rounding alone; any such tiny
 //!   negative is clamped to 0.
@@ -88,7 +92,7 @@ mod tnc;
 mod ucm;
 
 pub use icrv::{icrv, Icrv};
-pub use tnc::{tnc, Tnc};
+pub use tnc::{tnc, tnc_with, Tnc, TncOptions, EXHAUSTIVE_C_MAX_TRIALS};
 pub use ucm::{ucm, Ucm, UCM_NORMALISATION};
 
 /// Names of the execution variables, in order.
@@ -268,11 +272,23 @@ pub struct CoordOptions {
     pub seed: u64,
     pub target: Target,
     pub standardize: bool,
+    /// The tolerance cost's search box, SDs of each variable.
+    pub t_bound_sd: f64,
+    /// Runs of the covariation cost's swaps (the first in fixed order, then seeded random).
+    pub c_restarts: usize,
 }
 
 impl Default for CoordOptions {
     fn default() -> Self {
-        CoordOptions { per_block: 30, permutations: 1000, seed: 1, target: Target::default(), standardize: true }
+        CoordOptions {
+            per_block: 30,
+            permutations: 1000,
+            seed: 1,
+            target: Target::default(),
+            standardize: true,
+            t_bound_sd: 3.0,
+            c_restarts: 20,
+        }
     }
 }
 
@@ -373,7 +389,7 @@ fn analyze_block(throws: &[Throw], options: &CoordOptions, seed: u64) -> Result<
         miss_mean_m,
         miss_sd_m,
         icrv: icrv(&xs, &f, options.permutations, seed)?,
-        tnc: tnc(&xs, &f)?,
+        tnc: tnc_with(&xs, &f, &TncOptions { t_bound_sd: options.t_bound_sd, c_restarts: options.c_restarts, seed })?,
         ucm: ucm(&xs, &f, options.standardize)?,
     })
 }

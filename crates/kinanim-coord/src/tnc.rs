@@ -1,7 +1,29 @@
 //! TNC: the tolerance, noise and covariation costs of a block (Müller & Sternad 2004; the cost
 //! form of Cohen & Sternad 2009). Grids and rules are in the crate docs.
 
+use crate::rng::Rng;
 use crate::{actual_misses, cloud, gradient, Cloud, CoordError, ResultFunction};
+
+/// How the TNC searches are bounded and repeated.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct TncOptions {
+    /// The tolerance search's box: shifts of at most this many SDs of each variable (Cohen &
+    /// Sternad search a fixed, bounded execution space).
+    pub t_bound_sd: f64,
+    /// The covariation search: this many runs of the pairwise swaps, the first in the fixed
+    /// order, the others in seeded random orders; the best is C, all give the spread.
+    pub c_restarts: usize,
+    pub seed: u64,
+}
+
+impl Default for TncOptions {
+    fn default() -> Self {
+        TncOptions { t_bound_sd: 3.0, c_restarts: 20, seed: 1 }
+    }
+}
+
+/// Blocks up to this size get C from an exhaustive search over every re-pairing ((6!)²).
+pub const EXHAUSTIVE_C_MAX_TRIALS: usize = 6;
 
 /// Coarse shift grid: 2·20 + 1 = 41 values per variable ...
 const COARSE_HALF: i32 = 20;
@@ -44,6 +66,14 @@ pub struct Tnc {
     /// P after the pairwise swaps, and how many swaps were made.
     pub swapped_performance_m: f64,
     pub swaps: usize,
+    /// The best shift in SDs of each variable, and the bound it was searched within.
+    pub best_shift_sd: [f64; 3],
+    pub t_bound_sd: f64,
+    /// C over the restarts: [least, greatest], metres (the reported C is the least, or the
+    /// exhaustive optimum for small blocks).
+    pub c_spread_m: [f64; 2],
+    /// Whether C came from the exhaustive search.
+    pub c_exhaustive: bool,
 }
 
 /// Σ|miss(xᵢ + Δ)|, or ∞ once the running sum reaches `bound` or a miss is not finite.
@@ -82,13 +112,23 @@ fn shrunk_sum<F: ResultFunction + ?Sized>(xs: &[[f64; 3]], f: &F, mean: [f64; 3]
 }
 
 /// The best rigid shift and its Σ|miss|: coarse grid, linearised candidate, pattern search.
-fn best_shift<F: ResultFunction + ?Sized>(xs: &[[f64; 3]], f: &F, c: &Cloud, actual_sum: f64) -> ([f64; 3], f64) {
+fn best_shift<F: ResultFunction + ?Sized>(
+    xs: &[[f64; 3]],
+    f: &F,
+    c: &Cloud,
+    actual_sum: f64,
+    bound_sd: f64,
+) -> ([f64; 3], f64) {
     let step = c.sd.map(|s| s * COARSE_RANGE_SD / f64::from(COARSE_HALF));
+    let inside = |d: [f64; 3]| (0..3).all(|j| d[j].abs() <= bound_sd * c.sd[j] * (1.0 + 1e-12));
     let (mut best, mut best_sum) = ([0.0; 3], actual_sum);
     for a in -COARSE_HALF..=COARSE_HALF {
         for b in -COARSE_HALF..=COARSE_HALF {
             for k in -COARSE_HALF..=COARSE_HALF {
                 let d = [f64::from(a) * step[0], f64::from(b) * step[1], f64::from(k) * step[2]];
+                if !inside(d) {
+                    continue;
+                }
                 let s = shifted_sum(xs, f, d, to_beat(best_sum));
                 if s < to_beat(best_sum) {
                     (best, best_sum) = (d, s);
@@ -103,9 +143,11 @@ fn best_shift<F: ResultFunction + ?Sized>(xs: &[[f64; 3]], f: &F, c: &Cloud, act
         let norm2 = gz[0] * gz[0] + gz[1] * gz[1] + gz[2] * gz[2];
         if norm2 > 0.0 {
             let d = [0, 1, 2].map(|j| -m0 * gz[j] * c.sd[j] / norm2);
-            let s = shifted_sum(xs, f, d, to_beat(best_sum));
-            if s < to_beat(best_sum) {
-                (best, best_sum) = (d, s);
+            if inside(d) {
+                let s = shifted_sum(xs, f, d, to_beat(best_sum));
+                if s < to_beat(best_sum) {
+                    (best, best_sum) = (d, s);
+                }
             }
         }
     }
@@ -126,6 +168,10 @@ fn best_shift<F: ResultFunction + ?Sized>(xs: &[[f64; 3]], f: &F, c: &Cloud, act
                         centre[1] + f64::from(b) * h[1],
                         centre[2] + f64::from(k) * h[2],
                     ];
+                    // The search stays in its box (it once walked to +8 SD of speed).
+                    if !inside(d) {
+                        continue;
+                    }
                     let s = shifted_sum(xs, f, d, to_beat(best_sum));
                     if s < to_beat(best_sum) {
                         (best, best_sum, improved) = (d, s, true);
@@ -168,15 +214,26 @@ fn best_shrink<F: ResultFunction + ?Sized>(xs: &[[f64; 3]], f: &F, mean: [f64; 3
 /// Greedy pairwise swaps of one variable's values between two trials; returns Σ|miss| after
 /// and the number of swaps.
 fn swapped<F: ResultFunction + ?Sized>(xs: &[[f64; 3]], f: &F, misses: &[f64]) -> (f64, usize) {
+    let order: Vec<usize> = (0..xs.len()).collect();
+    swapped_in_order(xs, f, misses, [0, 1, 2], &order)
+}
+
+/// The swaps with the variables and the trials visited in the given orders.
+fn swapped_in_order<F: ResultFunction + ?Sized>(
+    xs: &[[f64; 3]],
+    f: &F,
+    misses: &[f64],
+    vars: [usize; 3],
+    order: &[usize],
+) -> (f64, usize) {
     let mut ys = xs.to_vec();
     let mut abs: Vec<f64> = misses.iter().map(|m| m.abs()).collect();
-    let n = ys.len();
     let mut swaps = 0;
     for _ in 0..MAX_SWEEPS {
         let mut any = false;
-        for var in 0..3 {
-            for i in 0..n {
-                for j in i + 1..n {
+        for &var in &vars {
+            for (oi, &i) in order.iter().enumerate() {
+                for &j in &order[oi + 1..] {
                     let (vi, vj) = (ys[i][var], ys[j][var]);
                     if vi == vj {
                         continue;
@@ -210,18 +267,80 @@ fn swapped<F: ResultFunction + ?Sized>(xs: &[[f64; 3]], f: &F, misses: &[f64]) -
     (abs.iter().sum(), swaps)
 }
 
-/// The TNC costs of the block `xs` under `f` (see the crate docs). The search loops allocate
-/// nothing; the swaps work on one copy of the block made up front.
+/// The least Σ|miss| over every re-pairing of the block's values (each variable permuted
+/// across the trials; row order aside: (n!)² orderings of angle and height against speed).
+fn exhaustive_pairing<F: ResultFunction + ?Sized>(xs: &[[f64; 3]], f: &F) -> f64 {
+    fn perms(n: usize) -> Vec<Vec<usize>> {
+        if n == 0 {
+            return vec![Vec::new()];
+        }
+        let mut out = Vec::new();
+        for p in perms(n - 1) {
+            for k in 0..=p.len() {
+                let mut q = p.clone();
+                q.insert(k, n - 1);
+                out.push(q);
+            }
+        }
+        out
+    }
+    let n = xs.len();
+    let ps = perms(n);
+    let mut best = f64::INFINITY;
+    for pa in &ps {
+        for ph in &ps {
+            let mut s = 0.0;
+            for i in 0..n {
+                s += f.miss([xs[i][0], xs[pa[i]][1], xs[ph[i]][2]]).abs();
+                if !(s < best) {
+                    break;
+                }
+            }
+            if s < best {
+                best = s;
+            }
+        }
+    }
+    best
+}
+
+/// The TNC costs of the block `xs` under `f` with the default bounds and restarts.
 pub fn tnc<F: ResultFunction + ?Sized>(xs: &[[f64; 3]], f: &F) -> Result<Tnc, CoordError> {
+    tnc_with(xs, f, &TncOptions::default())
+}
+
+/// The TNC costs of the block `xs` under `f` (see the crate docs): T within ±`t_bound_sd` SDs,
+/// C as the best of `c_restarts` swap runs (exhaustive for blocks of at most six).
+pub fn tnc_with<F: ResultFunction + ?Sized>(xs: &[[f64; 3]], f: &F, options: &TncOptions) -> Result<Tnc, CoordError> {
     let c = cloud(xs)?;
     let misses = actual_misses(xs, f)?;
     let n = xs.len() as f64;
     let actual_sum: f64 = misses.iter().map(|m| m.abs()).sum();
     let p = actual_sum / n;
-    let (shift, shift_sum) = best_shift(xs, f, &c, actual_sum);
+    let bound = if options.t_bound_sd.is_finite() && options.t_bound_sd >= 0.0 { options.t_bound_sd } else { 3.0 };
+    let (shift, shift_sum) = best_shift(xs, f, &c, actual_sum, bound);
     let (shrink, shrink_sum) = best_shrink(xs, f, c.mean, actual_sum);
-    let (swap_sum, swaps) = swapped(xs, f, &misses);
     let cost = |sum: f64| (p - sum / n).max(0.0);
+    // C: the fixed order first, then seeded random orders of the variables and the trials.
+    let (mut swap_sum, mut swaps) = swapped(xs, f, &misses);
+    let mut spread = [cost(swap_sum), cost(swap_sum)];
+    let mut rng = Rng::new(options.seed);
+    for _ in 1..options.c_restarts.max(1) {
+        let mut order: Vec<usize> = (0..xs.len()).collect();
+        rng.shuffle(&mut order);
+        let mut vars = [0.0, 1.0, 2.0];
+        rng.shuffle(&mut vars);
+        let (s, k) = swapped_in_order(xs, f, &misses, vars.map(|v| v as usize), &order);
+        spread = [spread[0].max(cost(s)), spread[1].min(cost(s))];
+        if s < swap_sum {
+            (swap_sum, swaps) = (s, k);
+        }
+    }
+    let spread = [spread[1], spread[0]];
+    let exhaustive = xs.len() <= EXHAUSTIVE_C_MAX_TRIALS;
+    if exhaustive {
+        swap_sum = swap_sum.min(exhaustive_pairing(xs, f));
+    }
     Ok(Tnc {
         performance_m: p,
         t_cost_m: cost(shift_sum),
@@ -233,6 +352,10 @@ pub fn tnc<F: ResultFunction + ?Sized>(xs: &[[f64; 3]], f: &F) -> Result<Tnc, Co
         shrunk_performance_m: shrink_sum / n,
         swapped_performance_m: swap_sum / n,
         swaps,
+        best_shift_sd: [0, 1, 2].map(|j| if c.sd[j] > 0.0 { shift[j] / c.sd[j] } else { 0.0 }),
+        t_bound_sd: bound,
+        c_spread_m: spread,
+        c_exhaustive: exhaustive,
     })
 }
 

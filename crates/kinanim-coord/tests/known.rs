@@ -139,7 +139,10 @@ fn tnc_tolerance_cost_of_a_shifted_tight_cloud_is_its_offset() {
     let xs = symmetric_cloud(&mut rng, [0.75, 0.75, 0.0], 0.01, 15);
     let f = manifold();
     let m = xs.iter().map(|x| (f.miss(*x) - 0.5).abs()).sum::<f64>() / xs.len() as f64;
-    let r = tnc(&xs, &f).unwrap_or_else(|e| panic!("{e}"));
+    // The manifold is ~25 of this tight cloud's SDs away: within a box of 100 SD (the default
+    // box of 3 SD does not reach it, by design).
+    let wide = kinanim_coord::TncOptions { t_bound_sd: 100.0, ..kinanim_coord::TncOptions::default() };
+    let r = kinanim_coord::tnc_with(&xs, &f, &wide).unwrap_or_else(|e| panic!("{e}"));
     assert!((r.performance_m - 0.5).abs() < 1e-12, "{r:?}");
     assert!(m < 0.02);
     assert!((r.t_cost_m - (0.5 - m)).abs() < 1e-6, "T = {}, expected {}: {r:?}", r.t_cost_m, 0.5 - m);
@@ -250,4 +253,98 @@ fn synthetic_session_learns_to_compensate() {
     assert!(last.icrv.index > first.icrv.index);
     assert!(last.ucm.delta_v > first.ucm.delta_v);
     assert!(last.tnc.c_cost_m < first.tnc.c_cost_m);
+}
+
+/// Σ|miss| over a brute-force grid of shifts within ±bound SDs (written apart from the crate's
+/// coarse grid and pattern search: a plain 61³ grid).
+fn brute_force_t(xs: &[[f64; 3]], f: &dyn ResultFunction, bound_sd: f64) -> f64 {
+    let n = xs.len() as f64;
+    let mean: Vec<f64> = (0..3).map(|j| xs.iter().map(|x| x[j]).sum::<f64>() / n).collect();
+    let sd: Vec<f64> = (0..3).map(|j| (xs.iter().map(|x| (x[j] - mean[j]).powi(2)).sum::<f64>() / n).sqrt()).collect();
+    let p = xs.iter().map(|x| f.miss(*x).abs()).sum::<f64>() / n;
+    let steps = 30;
+    let mut best = f64::INFINITY;
+    for a in -steps..=steps {
+        for b in -steps..=steps {
+            for c in -steps..=steps {
+                let d = [a, b, c].map(|k| k as f64 / steps as f64 * bound_sd);
+                let s: f64 = xs
+                    .iter()
+                    .map(|x| f.miss([x[0] + d[0] * sd[0], x[1] + d[1] * sd[1], x[2] + d[2] * sd[2]]).abs())
+                    .sum::<f64>()
+                    / n;
+                if s < best {
+                    best = s;
+                }
+            }
+        }
+    }
+    (p - best).max(0.0)
+}
+
+/// Regression: the tolerance search walked to +8 SD of speed (T = 0.0735 m in the demo's
+/// block 2, where the optimum inside ±3 SD is 0.0488). Bounded, T equals a brute-force grid's
+/// optimum (to the grid's resolution) and its shift lies in the box.
+#[test]
+fn tolerance_cost_is_bounded_and_matches_brute_force() {
+    let mut rng = Rng::new(42);
+    // A cloud offset from the solution manifold by more than the box allows.
+    let xs: Vec<[f64; 3]> = (0..8)
+        .map(|_| [v0() + 1.5 + 0.1 * rng.normal(), theta0() + 0.02 * rng.normal(), H0 + 0.01 * rng.normal()])
+        .collect();
+    let f = ballistic();
+    for bound in [1.0, 3.0] {
+        let r =
+            kinanim_coord::tnc_with(&xs, &f, &kinanim_coord::TncOptions { t_bound_sd: bound, c_restarts: 5, seed: 1 })
+                .unwrap();
+        assert!(r.best_shift_sd.iter().all(|s| s.abs() <= bound + 1e-9), "{:?}", r.best_shift_sd);
+        let brute = brute_force_t(&xs, &f, bound);
+        // The crate's search refines below the brute grid's step: at least as good, and not
+        // better than the brute optimum by more than the grid's coarseness could hide (1 mm).
+        // 1 µm: the pattern search's last stencils may stop a hair inside the box's faces,
+        // where the brute grid has points on them.
+        assert!(r.t_cost_m >= brute - 1e-6, "bound {bound}: {} < brute {brute}", r.t_cost_m);
+        assert!(r.t_cost_m - brute < 1e-3, "bound {bound}: {} vs brute {brute}", r.t_cost_m);
+    }
+}
+
+/// The covariation cost on small blocks is the exhaustive optimum over every re-pairing, and the
+/// restarts report their spread.
+#[test]
+fn covariation_cost_is_no_worse_than_exhaustive_search() {
+    let f = ballistic();
+    let mut rng = Rng::new(7);
+    for n in [4usize, 5, 6] {
+        let xs = independent_block(&mut rng, n);
+        // Independent brute force: every ordering of angle and height against speed.
+        fn perms(n: usize) -> Vec<Vec<usize>> {
+            if n == 0 {
+                return vec![vec![]];
+            }
+            let mut out = Vec::new();
+            for p in perms(n - 1) {
+                for k in 0..=p.len() {
+                    let mut q = p.clone();
+                    q.insert(k, n - 1);
+                    out.push(q);
+                }
+            }
+            out
+        }
+        let ps = perms(n);
+        let mut best = f64::INFINITY;
+        for pa in &ps {
+            for ph in &ps {
+                let s: f64 = (0..n).map(|i| f.miss([xs[i][0], xs[pa[i]][1], xs[ph[i]][2]]).abs()).sum();
+                best = best.min(s);
+            }
+        }
+        let p = xs.iter().map(|x| f.miss(*x).abs()).sum::<f64>() / n as f64;
+        let want = (p - best / n as f64).max(0.0);
+        let r = tnc(&xs, &f).unwrap();
+        assert!(r.c_exhaustive);
+        // The same sums in another order: 1e-12 m.
+        assert!((r.c_cost_m - want).abs() < 1e-12, "n {n}: {} vs {want}", r.c_cost_m);
+        assert!(r.c_spread_m[0] <= r.c_spread_m[1] + 1e-15 && r.c_spread_m[1] <= want + 1e-12);
+    }
 }
