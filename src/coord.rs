@@ -108,6 +108,8 @@ pub struct BlockJson {
     pub icrv: IcrvJson,
     pub tnc: TncJson,
     pub ucm: UcmJson,
+    /// Null, or why the block's indices mean little (perfect compensation).
+    pub degenerate: Option<String>,
 }
 
 #[derive(Serialize)]
@@ -262,6 +264,7 @@ pub fn coord_json(
                     normalisation: b.ucm.normalisation,
                     standardized: b.ucm.standardized,
                 },
+                degenerate: b.degenerate.clone(),
             })
             .collect(),
         skipped_blocks: skipped.to_vec(),

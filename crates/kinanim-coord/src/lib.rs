@@ -177,7 +177,7 @@ pub enum CoordError {
     /// `trial` counts from 0 within the slice given.
     #[error("trial {trial}: the {what} is not finite")]
     NonFinite { trial: usize, what: &'static str },
-    #[error("the {what} has zero variance across the block")]
+    #[error("degenerate: the {what} is the same in every throw of the block (nothing to recombine)")]
     ZeroVariance { what: &'static str },
     #[error("a surrogate (permuted) block has a throw whose miss is not finite")]
     NonFiniteSurrogate,
@@ -189,6 +189,8 @@ pub enum CoordError {
     ZeroBlockSize,
     #[error("too short: {trials} trials where a block has {per_block}")]
     ShortBlock { trials: usize, per_block: usize },
+    #[error("degenerate: {why}")]
+    Degenerate { why: &'static str },
     /// Which block failed (1-based), its trials (0-based range) and why; the cause is part of
     /// the message, not a separate `source`, so error chains print it once.
     #[error("block {block} (trials {} to {}): {cause}", .trials.start + 1, .trials.end)]
@@ -226,7 +228,12 @@ pub(crate) fn cloud(xs: &[[f64; 3]]) -> Result<Cloud, CoordError> {
         }
     }
     let sd = var.map(|v| (v / n).sqrt());
-    if let Some(j) = (0..3).find(|&j| sd[j] <= 0.0 || !sd[j].is_finite()) {
+    // No spread beyond the rounding of the mean itself.
+    let flat = |j: usize| !(sd[j] > 1e-12 * mean[j].abs());
+    if (0..3).all(flat) {
+        return Err(CoordError::Degenerate { why: "every throw of the block is the same" });
+    }
+    if let Some(j) = (0..3).find(|&j| flat(j) || !sd[j].is_finite()) {
         return Err(CoordError::ZeroVariance { what: VARIABLES[j] });
     }
     Ok(Cloud { mean, sd })
@@ -307,6 +314,9 @@ pub struct BlockResult {
     pub icrv: Icrv,
     pub tnc: Tnc,
     pub ucm: Ucm,
+    /// Why the indices of this block mean little, where they do: a block whose actual misses
+    /// all but vanish (perfect compensation) has an unbounded ICRV.
+    pub degenerate: Option<String>,
 }
 
 /// ICRV, TNC and UCM of each block of `options.per_block` consecutive throws (see the crate
@@ -382,13 +392,23 @@ fn analyze_block(throws: &[Throw], options: &CoordOptions, seed: u64) -> Result<
     let miss_sd_m = (throws.iter().map(|t| (t.miss_m - miss_mean_m).powi(2)).sum::<f64>() / (n - 1.0)).sqrt();
     let xs: Vec<[f64; 3]> = throws.iter().map(Throw::execution).collect();
     let f = Ballistic { release_x_m, target: options.target };
+    let icrv = icrv(&xs, &f, options.permutations, seed)?;
+    // The actual variance next to nothing against the surrogates': the index is a ratio to ~0.
+    let degenerate = (icrv.actual_variance_m2 <= 1e-9 * icrv.mean_surrogate_variance_m2).then(|| {
+        format!(
+            "the throws compensate perfectly (actual miss variance {:.1e} m² against {:.1e} m² recombined): the ICRV \
+             is unbounded and says only that",
+            icrv.actual_variance_m2, icrv.mean_surrogate_variance_m2
+        )
+    });
     Ok(BlockResult {
+        degenerate,
         block: 0,
         trials: 0..throws.len(),
         release_x_m,
         miss_mean_m,
         miss_sd_m,
-        icrv: icrv(&xs, &f, options.permutations, seed)?,
+        icrv,
         tnc: tnc_with(&xs, &f, &TncOptions { t_bound_sd: options.t_bound_sd, c_restarts: options.c_restarts, seed })?,
         ucm: ucm(&xs, &f, options.standardize)?,
     })

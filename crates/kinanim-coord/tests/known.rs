@@ -348,3 +348,48 @@ fn covariation_cost_is_no_worse_than_exhaustive_search() {
         assert!(r.c_spread_m[0] <= r.c_spread_m[1] + 1e-15 && r.c_spread_m[1] <= want + 1e-12);
     }
 }
+
+/// Regression: 30 identical throws, a constant variable and a perfectly compensating block
+/// (which printed ICRV = 5·10²⁷) came out as "gradient is zero" or as a number; now each is
+/// flagged with its reason.
+#[test]
+fn degenerate_blocks_say_why() {
+    let f = ballistic();
+    let options = CoordOptions { per_block: 30, permutations: 100, ..CoordOptions::default() };
+    let throw = |v: f64, a: f64, h: f64| Throw {
+        speed_m_per_s: v,
+        angle_rad: a,
+        height_m: h,
+        x_m: X0,
+        miss_m: f.miss([v, a, h]),
+    };
+    let same = vec![throw(v0(), theta0(), H0); 30];
+    let r = kinanim_coord::analyze_each_block(&same, &options);
+    let msg = r[0].2.as_ref().unwrap_err().to_string();
+    assert!(msg.contains("every throw of the block is the same"), "{msg}");
+    let mut rng = Rng::new(3);
+    let constant_angle: Vec<Throw> =
+        (0..30).map(|_| throw(v0() + 0.3 * rng.normal(), theta0(), H0 + 0.03 * rng.normal())).collect();
+    let msg = kinanim_coord::analyze_each_block(&constant_angle, &options)[0].2.as_ref().unwrap_err().to_string();
+    assert!(msg.contains("release angle is the same in every throw"), "{msg}");
+    // Every throw exactly on target: speed and angle vary, the height compensates exactly.
+    let perfect: Vec<Throw> = (0..30)
+        .map(|_| {
+            let (v, a) = (v0() + 0.3 * rng.normal(), theta0() + 2f64.to_radians() * rng.normal());
+            // The height that hits the target's centre for (v, a), by bisection on the miss.
+            let (mut lo, mut hi) = (H0 - 1.0, H0 + 1.0);
+            for _ in 0..200 {
+                let mid = 0.5 * (lo + hi);
+                if f.miss([v, a, mid]) > 0.0 {
+                    hi = mid;
+                } else {
+                    lo = mid;
+                }
+            }
+            throw(v, a, 0.5 * (lo + hi))
+        })
+        .collect();
+    let r = kinanim_coord::analyze_each_block(&perfect, &options);
+    let b = r[0].2.as_ref().unwrap();
+    assert!(b.degenerate.as_deref().is_some_and(|d| d.contains("compensate perfectly")), "{:?}", b.degenerate);
+}
