@@ -386,6 +386,10 @@ pub struct CoordArgs {
     /// The tolerance cost's search box: shifts of at most this many SDs of each variable.
     #[arg(long, default_value_t = 3.0, value_name = "SD", value_parser = parse_bound_sd)]
     pub t_bound_sd: f64,
+    /// Bootstrap resamples for the 95 % intervals of the ICRV and ΔV, and permutations for the
+    /// first-versus-last comparison (0: no intervals).
+    #[arg(long, default_value_t = 1000, value_name = "B", value_parser = ranged::<0, 100_000>, allow_hyphen_values = true)]
+    pub bootstrap: usize,
     /// Runs of the covariation cost's pairwise swaps (fixed order, then seeded random orders).
     #[arg(long, default_value_t = 20, value_name = "N", value_parser = ranged::<1, 1000>, allow_hyphen_values = true)]
     pub c_restarts: usize,
@@ -1186,6 +1190,7 @@ fn coord(args: CoordArgs) -> Result<()> {
         standardize: !args.raw_units,
         t_bound_sd: args.t_bound_sd,
         c_restarts: args.c_restarts,
+        bootstrap: args.bootstrap,
     };
     let (blocks, skipped) = crate::coord::coordinate(&rows, &options)?;
     for b in &skipped {
@@ -1233,6 +1238,7 @@ fn coord(args: CoordArgs) -> Result<()> {
             json.ucm_variables
         );
         out!("{}", crate::coord::block_table(&blocks));
+        out!("{}", crate::coord::details_text(&json));
         if let Some(out) = &args.out {
             outln!(
                 "wrote session.csv, session.json, coord.json and the index plots (coord_*.svg, .png) to {}",
@@ -1760,7 +1766,8 @@ fn demo(args: DemoArgs) -> Result<()> {
     let report_path = args.out.join("report.html");
     kinanim_io::write_atomic(&report_path, kinanim_render::report::report_html(&session, &report_options).as_bytes())?;
     kinanim_io::write_atomic(&args.out.join("session.csv"), crate::coord::session_csv(&rows).as_bytes())?;
-    write_json(&args.out.join("coord.json"), &crate::coord::coord_json(&rows, &blocks, &skipped, &coord_options))?;
+    let coord_json = crate::coord::coord_json(&rows, &blocks, &skipped, &coord_options);
+    write_json(&args.out.join("coord.json"), &coord_json)?;
     kinanim_io::write_atomic(&args.out.join("summary.csv"), summary.as_bytes())?;
     let glb_path = args.out.join("early_late.glb");
     let glb =
@@ -1822,6 +1829,7 @@ fn demo(args: DemoArgs) -> Result<()> {
     }
     outln!("  coordination of release variables (fit estimator; ICRV 1000 permutations, UCM standardized):");
     out!("{}", crate::coord::block_table(&blocks).lines().map(|l| format!("  {l}\n")).collect::<String>());
+    out!("{}", crate::coord::details_text(&coord_json).lines().map(|l| format!("  {l}\n")).collect::<String>());
     outln!("wrote:");
     outln!("  {}  ({} trials as CSV, truth.json)", session_dir.display(), throws.len());
     outln!("  {}  (per-trial .json and .angles.csv)", kin_dir.display());

@@ -92,7 +92,13 @@ pub struct CoordJson {
     /// UCM works on standardized variables unless `--raw-units`: UCM depends on units.
     pub ucm_variables: &'static str,
     pub model: &'static str,
+    /// The permuted (execution) variables, and how the release x enters the result function.
+    pub variables: [&'static str; 3],
+    pub hold_x: &'static str,
+    pub bootstrap: usize,
     pub blocks: Vec<BlockJson>,
+    /// The first block against the last (exact ICRV and ΔV, permutation tests, Holm-adjusted).
+    pub comparisons: Vec<ComparisonJson>,
     /// Blocks that could not be analysed (a leftover shorter than a block, a trial without a
     /// release …), with the reason.
     pub skipped_blocks: Vec<SkippedBlock>,
@@ -113,6 +119,16 @@ pub struct BlockJson {
 }
 
 #[derive(Serialize)]
+pub struct ComparisonJson {
+    pub blocks: [usize; 2],
+    pub statistic: &'static str,
+    pub difference: f64,
+    pub p_value: f64,
+    pub p_adjusted: f64,
+    pub correction: &'static str,
+}
+
+#[derive(Serialize)]
 pub struct IcrvJson {
     pub index: f64,
     /// The index over every independent shuffle, exactly (the Monte Carlo `index` estimates it).
@@ -121,7 +137,11 @@ pub struct IcrvJson {
     /// The exact permutation p for blocks of at most 6 trials.
     pub exact_p_value: Option<f64>,
     pub permutations: usize,
-    pub surrogate_ratio_quantiles: [f64; 2],
+    /// Where 1 would fall among the surrogates under no covariation: a null region, not a
+    /// confidence interval.
+    pub surrogate_ratio_null_region: [f64; 2],
+    /// Seeded percentile bootstrap 95 % interval of the exact index.
+    pub ci95: Option<[f64; 2]>,
 }
 
 #[derive(Serialize)]
@@ -142,11 +162,31 @@ pub struct TncJson {
 
 #[derive(Serialize)]
 pub struct UcmJson {
+    /// Of the units the table uses (standardized by default).
     pub v_ucm: f64,
     pub v_ort: f64,
     pub delta_v: f64,
+    /// ΔV's Fisher z-transform over its bounds [−3, 1.5]: ½·ln((3 + ΔV)/(1.5 − ΔV)).
+    pub delta_v_z: f64,
+    /// Seeded percentile bootstrap 95 % interval of ΔV.
+    pub delta_v_ci95: Option<[f64; 2]>,
     pub normalisation: &'static str,
-    pub standardized: bool,
+    pub units: &'static str,
+    /// Both analyses: standardized ΔV is a function of the linear ICRV, not independent evidence.
+    pub raw_units: Option<UcmUnitsJson>,
+    pub standardized_units: Option<UcmUnitsJson>,
+}
+
+#[derive(Serialize)]
+pub struct UcmUnitsJson {
+    pub v_ucm: f64,
+    pub v_ort: f64,
+    pub delta_v: f64,
+    pub delta_v_z: f64,
+}
+
+fn ucm_units(u: &kinanim_coord::Ucm) -> UcmUnitsJson {
+    UcmUnitsJson { v_ucm: u.v_ucm, v_ort: u.v_ort, delta_v: u.delta_v, delta_v_z: kinanim_coord::delta_v_z(u.delta_v) }
 }
 
 /// A block that could not be analysed, and why.
@@ -222,6 +262,9 @@ pub fn coord_json(
             "raw units (m/s, rad, m)"
         },
         model: "ballistic miss of (speed, angle, height) with release x fixed at the block's mean",
+        variables: ["speed", "angle", "height"],
+        hold_x: "mean",
+        bootstrap: options.bootstrap,
         blocks: blocks
             .iter()
             .map(|b| BlockJson {
@@ -236,7 +279,8 @@ pub fn coord_json(
                     p_value: b.icrv.p_value,
                     exact_p_value: b.icrv.exact_p_value,
                     permutations: b.icrv.permutations,
-                    surrogate_ratio_quantiles: b.icrv.surrogate_ratio_quantiles,
+                    surrogate_ratio_null_region: b.icrv.surrogate_ratio_quantiles,
+                    ci95: b.icrv_ci95,
                 },
                 tnc: TncJson {
                     performance_m: b.tnc.performance_m,
@@ -257,18 +301,63 @@ pub fn coord_json(
                     c_spread: b.tnc.c_spread_m,
                     c_exhaustive: b.tnc.c_exhaustive,
                 },
-                ucm: UcmJson {
-                    v_ucm: b.ucm.v_ucm,
-                    v_ort: b.ucm.v_ort,
-                    delta_v: b.ucm.delta_v,
-                    normalisation: b.ucm.normalisation,
-                    standardized: b.ucm.standardized,
+                ucm: {
+                    let (std, raw) = if b.ucm.standardized {
+                        (Some(&b.ucm), b.ucm_other.as_ref())
+                    } else {
+                        (b.ucm_other.as_ref(), Some(&b.ucm))
+                    };
+                    UcmJson {
+                        v_ucm: b.ucm.v_ucm,
+                        v_ort: b.ucm.v_ort,
+                        delta_v: b.ucm.delta_v,
+                        delta_v_z: kinanim_coord::delta_v_z(b.ucm.delta_v),
+                        delta_v_ci95: b.delta_v_ci95,
+                        normalisation: b.ucm.normalisation,
+                        units: if b.ucm.standardized { "standardized" } else { "raw" },
+                        raw_units: raw.map(ucm_units),
+                        standardized_units: std.map(ucm_units),
+                    }
                 },
                 degenerate: b.degenerate.clone(),
             })
             .collect(),
         skipped_blocks: skipped.to_vec(),
+        comparisons: comparisons(rows, blocks, options),
     }
+}
+
+/// The first analysed block against the last.
+fn comparisons(rows: &[SessionRow], blocks: &[BlockResult], options: &CoordOptions) -> Vec<ComparisonJson> {
+    let (Some(first), Some(last)) = (blocks.first(), blocks.last()) else { return Vec::new() };
+    if first.block == last.block {
+        return Vec::new();
+    }
+    let throws = |b: &BlockResult| -> Vec<Throw> {
+        rows[b.trials.clone()]
+            .iter()
+            .map(|r| Throw {
+                speed_m_per_s: r.speed_m_per_s,
+                angle_rad: r.angle_deg.to_radians(),
+                height_m: r.height_m,
+                x_m: r.x_m,
+                miss_m: r.miss_m.unwrap_or(f64::NAN),
+            })
+            .collect()
+    };
+    let (a, b) = (throws(first), throws(last));
+    kinanim_coord::compare_blocks((first.block, &a), (last.block, &b), options, options.bootstrap.max(100))
+        .unwrap_or_default()
+        .into_iter()
+        .map(|c| ComparisonJson {
+            blocks: c.blocks,
+            statistic: c.statistic,
+            difference: c.difference,
+            p_value: c.p_value,
+            p_adjusted: c.p_adjusted,
+            correction: "Holm over the two statistics",
+        })
+        .collect()
 }
 
 /// A p value as printed: `p ≤ 0.001` at the permutation test's floor 1/(K + 1), the exact p
@@ -301,6 +390,37 @@ pub fn block_table(blocks: &[BlockResult]) -> String {
             b.tnc.t_cost_m,
             b.tnc.n_cost_m,
             b.tnc.c_cost_m
+        ));
+    }
+    s
+}
+
+/// The bootstrap intervals and the first-versus-last comparison as printed text, below the
+/// block table.
+pub fn details_text(json: &CoordJson) -> String {
+    let range = |ci: Option<[f64; 2]>, digits: usize| match ci {
+        Some([lo, hi]) => format!("{lo:.digits$} … {hi:.digits$}"),
+        None => "—".to_string(),
+    };
+    let mut s = String::new();
+    if json.bootstrap > 0 && !json.blocks.is_empty() {
+        s.push_str(&format!(
+            "  95 % bootstrap intervals ({} resamples of each block's throws):\n  block   exact ICRV        ΔV\n",
+            json.bootstrap
+        ));
+        for b in &json.blocks {
+            s.push_str(&format!(
+                "  {:>5}   {:<16}  {}\n",
+                b.block,
+                range(b.icrv.ci95, 2),
+                range(b.ucm.delta_v_ci95, 3)
+            ));
+        }
+    }
+    for c in &json.comparisons {
+        s.push_str(&format!(
+            "  block {} → {}: {} {:+.3} (permutation p {:.3}, Holm {:.3})\n",
+            c.blocks[0], c.blocks[1], c.statistic, c.difference, c.p_value, c.p_adjusted
         ));
     }
     s

@@ -455,7 +455,8 @@ fn coord_json_has_blocks_with_every_index() {
         assert!(b["ucm"][k].is_number(), "{k}");
     }
     assert!(b["ucm"]["normalisation"].as_str().unwrap().contains("V_TOT"));
-    assert_eq!(b["ucm"]["standardized"], true);
+    assert_eq!(b["ucm"]["units"], "standardized");
+    assert!(b["ucm"]["raw_units"]["delta_v"].is_number() && b["ucm"]["standardized_units"]["delta_v"].is_number());
     let csv = std::fs::read_to_string(out.join("session.csv")).unwrap();
     assert_eq!(csv.lines().count(), 14);
     assert!(csv.starts_with(

@@ -84,3 +84,40 @@ fn small_blocks_warn_and_p_is_printed_honestly() {
     let text = String::from_utf8_lossy(&o.stdout);
     assert!(text.contains("p ≤ 0.001") && !text.contains("(p 0.001)"), "{text}");
 }
+
+/// The JSON the issue asks for per block and at the top: intervals, ΔVz, UCM in both units, the
+/// variables and the first-versus-last comparison with its correction.
+#[test]
+fn coord_json_reports_uncertainty_and_comparisons() {
+    let dir = scratch("uncertainty");
+    let o = kinanim(&["synth", "--trials", "60", "--out", dir.to_str().unwrap()]);
+    assert!(o.status.success());
+    let o = kinanim(&["coord", "--json", "--bootstrap", "300", "--permutations", "300", dir.to_str().unwrap()]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let j: Value = serde_json::from_slice(&o.stdout).unwrap();
+    assert_eq!(j["variables"], serde_json::json!(["speed", "angle", "height"]));
+    assert_eq!(j["hold_x"], "mean");
+    for b in j["blocks"].as_array().unwrap() {
+        let exact = b["icrv"]["exact_index"].as_f64().unwrap();
+        let ci = b["icrv"]["ci95"].as_array().unwrap();
+        let (lo, hi) = (ci[0].as_f64().unwrap(), ci[1].as_f64().unwrap());
+        assert!(lo < hi, "{ci:?}");
+        // A percentile interval of a ratio is skewed, but holds its point estimate here.
+        assert!(lo <= exact && exact <= hi, "{exact} outside {ci:?}");
+        let dv = b["ucm"]["delta_v"].as_f64().unwrap();
+        // ΔVz written out independently: the Fisher z over [−3, 1.5].
+        let z = 0.5 * ((3.0 + dv) / (1.5 - dv)).ln();
+        assert!((b["ucm"]["delta_v_z"].as_f64().unwrap() - z).abs() < 1e-12);
+        assert!(b["ucm"]["raw_units"]["delta_v"].is_number());
+        assert!(b["icrv"]["surrogate_ratio_null_region"].is_array());
+        assert!(b["degenerate"].is_null());
+    }
+    let c = j["comparisons"].as_array().unwrap();
+    assert_eq!(c.len(), 2);
+    assert_eq!(c[0]["blocks"], serde_json::json!([1, 2]));
+    for x in c {
+        let (p, adj) = (x["p_value"].as_f64().unwrap(), x["p_adjusted"].as_f64().unwrap());
+        assert!(p > 0.0 && p <= adj && adj <= 1.0, "{x}");
+        assert!(x["correction"].as_str().unwrap().contains("Holm"));
+    }
+}

@@ -93,7 +93,7 @@ mod ucm;
 
 pub use icrv::{icrv, Icrv};
 pub use tnc::{tnc, tnc_with, Tnc, TncOptions, EXHAUSTIVE_C_MAX_TRIALS};
-pub use ucm::{ucm, Ucm, UCM_NORMALISATION};
+pub use ucm::{delta_v_z, ucm, Ucm, UCM_NORMALISATION};
 
 /// Names of the execution variables, in order.
 pub const VARIABLES: [&str; 3] = ["release speed", "release angle", "release height"];
@@ -283,6 +283,8 @@ pub struct CoordOptions {
     pub t_bound_sd: f64,
     /// Runs of the covariation cost's swaps (the first in fixed order, then seeded random).
     pub c_restarts: usize,
+    /// Bootstrap resamples for the confidence intervals (0: none).
+    pub bootstrap: usize,
 }
 
 impl Default for CoordOptions {
@@ -295,6 +297,7 @@ impl Default for CoordOptions {
             standardize: true,
             t_bound_sd: 3.0,
             c_restarts: 20,
+            bootstrap: 1000,
         }
     }
 }
@@ -314,6 +317,13 @@ pub struct BlockResult {
     pub icrv: Icrv,
     pub tnc: Tnc,
     pub ucm: Ucm,
+    /// The UCM in the other units (raw when `ucm` is standardized and the reverse): both are
+    /// reported, standardized ΔV being a function of the linear ICRV and not independent of it.
+    pub ucm_other: Option<Ucm>,
+    /// Seeded bootstrap 95 % intervals (percentile, B resamples of the block's trials) of the
+    /// exact ICRV and of ΔV; `None` with B = 0 or where resamples degenerate.
+    pub icrv_ci95: Option<[f64; 2]>,
+    pub delta_v_ci95: Option<[f64; 2]>,
     /// Why the indices of this block mean little, where they do: a block whose actual misses
     /// all but vanish (perfect compensation) has an unbounded ICRV.
     pub degenerate: Option<String>,
@@ -371,6 +381,137 @@ pub fn analyze_each_block(
         .collect()
 }
 
+/// Percentile bootstrap 95 % intervals of the exact ICRV and of ΔV over `options.bootstrap`
+/// resamples (with replacement) of the block's trials, from a stream seeded by the block's seed.
+/// Resamples the indices cannot be computed for (all one throw, a constant variable) are
+/// dropped; fewer than half usable gives `None`.
+fn bootstrap_ci<F: ResultFunction + ?Sized>(
+    xs: &[[f64; 3]],
+    f: &F,
+    options: &CoordOptions,
+    seed: u64,
+) -> (Option<[f64; 2]>, Option<[f64; 2]>) {
+    let b = options.bootstrap;
+    if b == 0 {
+        return (None, None);
+    }
+    let n = xs.len();
+    let mut rng = rng::Rng::new(seed ^ 0xB007_5742_u64);
+    let (mut icrvs, mut dvs) = (Vec::with_capacity(b), Vec::with_capacity(b));
+    let mut sample = vec![[0.0; 3]; n];
+    for _ in 0..b {
+        for s in sample.iter_mut() {
+            *s = xs[rng.below(n as u64) as usize];
+        }
+        if cloud(&sample).is_err() {
+            continue;
+        }
+        let misses: Option<Vec<f64>> = sample.iter().map(|x| Some(f.miss(*x)).filter(|m| m.is_finite())).collect();
+        if let (Some(m), Some(e)) = (misses, icrv::exact_expected_surrogate_variance(&sample, f)) {
+            let mean = m.iter().sum::<f64>() / n as f64;
+            let actual = m.iter().map(|v| (v - mean).powi(2)).sum::<f64>() / n as f64;
+            if actual > 0.0 && (e / actual).is_finite() {
+                icrvs.push(e / actual);
+            }
+        }
+        if let Ok(u) = ucm(&sample, f, options.standardize) {
+            dvs.push(u.delta_v);
+        }
+    }
+    let ci = |mut v: Vec<f64>| -> Option<[f64; 2]> {
+        if v.len() * 2 < b {
+            return None;
+        }
+        v.sort_by(f64::total_cmp);
+        Some([icrv::quantile_sorted(&v, 0.025), icrv::quantile_sorted(&v, 0.975)])
+    };
+    (ci(icrvs), ci(dvs))
+}
+
+/// A test between two blocks.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Comparison {
+    /// The blocks compared (1-based), first then second.
+    pub blocks: [usize; 2],
+    /// What is compared: `exact ICRV` or `ΔV`.
+    pub statistic: &'static str,
+    /// The second block's value minus the first's.
+    pub difference: f64,
+    /// Two-sided permutation p: the share of random splits of the two blocks' pooled trials
+    /// (sizes kept) whose |difference| is at least the observed one, (1 + k)/(1 + K).
+    pub p_value: f64,
+    /// Holm's step-down adjustment over the comparisons made together.
+    pub p_adjusted: f64,
+}
+
+fn block_statistics(throws: &[Throw], options: &CoordOptions) -> Option<(f64, f64)> {
+    let xs: Vec<[f64; 3]> = throws.iter().map(Throw::execution).collect();
+    let release_x_m = throws.iter().map(|t| t.x_m).sum::<f64>() / throws.len() as f64;
+    let f = Ballistic { release_x_m, target: options.target };
+    cloud(&xs).ok()?;
+    let m: Vec<f64> = xs.iter().map(|x| f.miss(*x)).collect();
+    if m.iter().any(|v| !v.is_finite()) {
+        return None;
+    }
+    let mean = m.iter().sum::<f64>() / m.len() as f64;
+    let actual = m.iter().map(|v| (v - mean).powi(2)).sum::<f64>() / m.len() as f64;
+    let e = icrv::exact_expected_surrogate_variance(&xs, &f)?;
+    let dv = ucm(&xs, &f, options.standardize).ok()?.delta_v;
+    (actual > 0.0).then_some((e / actual, dv))
+}
+
+/// The exact ICRV and ΔV of block `b` against block `a` (by default the first and the last), by
+/// a permutation test over `permutations` seeded random splits of their pooled trials, with
+/// Holm's adjustment over the two statistics.
+pub fn compare_blocks(
+    a: (usize, &[Throw]),
+    b: (usize, &[Throw]),
+    options: &CoordOptions,
+    permutations: usize,
+) -> Option<Vec<Comparison>> {
+    let (sa, sb) = (block_statistics(a.1, options)?, block_statistics(b.1, options)?);
+    let observed = [sb.0 - sa.0, sb.1 - sa.1];
+    let mut pooled: Vec<Throw> = a.1.iter().chain(b.1).copied().collect();
+    let na = a.1.len();
+    let mut rng = rng::Rng::new(options.seed ^ 0xC0DE_0B10C);
+    let mut extreme = [0usize; 2];
+    let mut done = 0usize;
+    for _ in 0..permutations {
+        rng.shuffle(&mut pooled);
+        let (Some(x), Some(y)) = (block_statistics(&pooled[..na], options), block_statistics(&pooled[na..], options))
+        else {
+            continue;
+        };
+        done += 1;
+        for (k, d) in [y.0 - x.0, y.1 - x.1].iter().enumerate() {
+            if d.abs() >= observed[k].abs() * (1.0 - 1e-9) {
+                extreme[k] += 1;
+            }
+        }
+    }
+    if done == 0 {
+        return None;
+    }
+    let p = extreme.map(|e| (1 + e) as f64 / (1 + done) as f64);
+    // Holm over two: the smaller p times 2, the larger times 1, kept monotone.
+    let (lo, hi) = if p[0] <= p[1] { (0, 1) } else { (1, 0) };
+    let mut adj = [0.0; 2];
+    adj[lo] = (2.0 * p[lo]).min(1.0);
+    adj[hi] = p[hi].max(adj[lo]).min(1.0);
+    let names = ["exact ICRV", "ΔV"];
+    Some(
+        (0..2)
+            .map(|k| Comparison {
+                blocks: [a.0, b.0],
+                statistic: names[k],
+                difference: observed[k],
+                p_value: p[k],
+                p_adjusted: adj[k],
+            })
+            .collect(),
+    )
+}
+
 /// Blocks under this many trials get a warning: their indices rest on too few throws.
 pub const MIN_RELIABLE_BLOCK: usize = 10;
 
@@ -401,7 +542,11 @@ fn analyze_block(throws: &[Throw], options: &CoordOptions, seed: u64) -> Result<
             icrv.actual_variance_m2, icrv.mean_surrogate_variance_m2
         )
     });
+    let (icrv_ci95, delta_v_ci95) = bootstrap_ci(&xs, &f, options, seed);
     Ok(BlockResult {
+        ucm_other: ucm(&xs, &f, !options.standardize).ok(),
+        icrv_ci95,
+        delta_v_ci95,
         degenerate,
         block: 0,
         trials: 0..throws.len(),

@@ -87,3 +87,11 @@ mod tests {
         assert_eq!(ucm(&xs, &f, true).err(), Some(CoordError::BadGradient));
     }
 }
+
+/// ΔV on an unbounded scale: the Fisher z-transform of ΔV over its bounds [−3, 1.5] for a 2-D UCM
+/// in a 3-D space (per-dof normalisation), ΔVz = ½·ln((3 + ΔV)/(1.5 − ΔV)), as UCM studies
+/// transform ΔV before statistics (e.g. Solnik, Furmanek, Piscitelli 2020, *Front. Hum.
+/// Neurosci.*). ±∞ at the bounds.
+pub fn delta_v_z(delta_v: f64) -> f64 {
+    0.5 * ((3.0 + delta_v) / (1.5 - delta_v)).ln()
+}
