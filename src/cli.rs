@@ -393,6 +393,10 @@ pub struct CoordArgs {
     /// Runs of the covariation cost's pairwise swaps (fixed order, then seeded random orders).
     #[arg(long, default_value_t = 20, value_name = "N", value_parser = ranged::<1, 1000>, allow_hyphen_values = true)]
     pub c_restarts: usize,
+    /// Bootstrap intervals for the T, N and C costs too (each of the B resamples runs the three
+    /// searches: about B times slower).
+    #[arg(long)]
+    pub ci_costs: bool,
     /// Write session.csv, session.json and coord.json into this folder.
     #[arg(long, value_name = "DIR")]
     pub out: Option<PathBuf>,
@@ -1191,6 +1195,7 @@ fn coord(args: CoordArgs) -> Result<()> {
         t_bound_sd: args.t_bound_sd,
         c_restarts: args.c_restarts,
         bootstrap: args.bootstrap,
+        ci_costs: args.ci_costs,
     };
     let (blocks, skipped) = crate::coord::coordinate(&rows, &options)?;
     for b in &skipped {

@@ -158,6 +158,15 @@ pub struct TncJson {
     /// pairing found), metres; and whether C came from the exhaustive search (≤ 6 trials).
     pub c_spread: [f64; 2],
     pub c_exhaustive: bool,
+    /// With `--ci-costs`, seeded percentile bootstrap 95 % intervals of each cost, metres.
+    pub ci95: Option<CostsCiJson>,
+}
+
+#[derive(Serialize)]
+pub struct CostsCiJson {
+    pub t_cost_m: [f64; 2],
+    pub n_cost_m: [f64; 2],
+    pub c_cost_m: [f64; 2],
 }
 
 #[derive(Serialize)]
@@ -300,6 +309,7 @@ pub fn coord_json(
                     t_bound_sd: b.tnc.t_bound_sd,
                     c_spread: b.tnc.c_spread_m,
                     c_exhaustive: b.tnc.c_exhaustive,
+                    ci95: b.costs_ci95.map(|[t, n, c]| CostsCiJson { t_cost_m: t, n_cost_m: n, c_cost_m: c }),
                 },
                 ucm: {
                     let (std, raw) = if b.ucm.standardized {
@@ -414,6 +424,19 @@ pub fn details_text(json: &CoordJson) -> String {
                 b.block,
                 range(b.icrv.ci95, 2),
                 range(b.ucm.delta_v_ci95, 3)
+            ));
+        }
+    }
+    if json.blocks.iter().any(|b| b.tnc.ci95.is_some()) {
+        s.push_str("  block   T cost            N cost            C cost  (95 % bootstrap, m)\n");
+        for b in &json.blocks {
+            let c = b.tnc.ci95.as_ref();
+            s.push_str(&format!(
+                "  {:>5}   {:<16}  {:<16}  {}\n",
+                b.block,
+                range(c.map(|c| c.t_cost_m), 3),
+                range(c.map(|c| c.n_cost_m), 3),
+                range(c.map(|c| c.c_cost_m), 3)
             ));
         }
     }

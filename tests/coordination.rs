@@ -120,4 +120,25 @@ fn coord_json_reports_uncertainty_and_comparisons() {
         assert!(p > 0.0 && p <= adj && adj <= 1.0, "{x}");
         assert!(x["correction"].as_str().unwrap().contains("Holm"));
     }
+    // The cost intervals only on request.
+    assert!(j["blocks"][0]["tnc"]["ci95"].is_null());
+    let o = kinanim(&[
+        "coord",
+        "--json",
+        "--ci-costs",
+        "--bootstrap",
+        "40",
+        "--permutations",
+        "100",
+        dir.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let j: Value = serde_json::from_slice(&o.stdout).unwrap();
+    for b in j["blocks"].as_array().unwrap() {
+        for cost in ["t_cost_m", "n_cost_m", "c_cost_m"] {
+            let ci = &b["tnc"]["ci95"][cost];
+            let (lo, hi) = (ci[0].as_f64().unwrap(), ci[1].as_f64().unwrap());
+            assert!(0.0 <= lo && lo <= hi, "{cost}: {ci}");
+        }
+    }
 }

@@ -285,6 +285,8 @@ pub struct CoordOptions {
     pub c_restarts: usize,
     /// Bootstrap resamples for the confidence intervals (0: none).
     pub bootstrap: usize,
+    /// Bootstrap intervals for T, N and C too (each resample runs the three searches).
+    pub ci_costs: bool,
 }
 
 impl Default for CoordOptions {
@@ -298,6 +300,7 @@ impl Default for CoordOptions {
             t_bound_sd: 3.0,
             c_restarts: 20,
             bootstrap: 1000,
+            ci_costs: false,
         }
     }
 }
@@ -324,6 +327,8 @@ pub struct BlockResult {
     /// exact ICRV and of ΔV; `None` with B = 0 or where resamples degenerate.
     pub icrv_ci95: Option<[f64; 2]>,
     pub delta_v_ci95: Option<[f64; 2]>,
+    /// With [`CoordOptions::ci_costs`], the same intervals of T, N and C (metres), in that order.
+    pub costs_ci95: Option<[[f64; 2]; 3]>,
     /// Why the indices of this block mean little, where they do: a block whose actual misses
     /// all but vanish (perfect compensation) has an unbounded ICRV.
     pub degenerate: Option<String>,
@@ -426,6 +431,48 @@ fn bootstrap_ci<F: ResultFunction + ?Sized>(
         Some([icrv::quantile_sorted(&v, 0.025), icrv::quantile_sorted(&v, 0.975)])
     };
     (ci(icrvs), ci(dvs))
+}
+
+/// Percentile bootstrap 95 % intervals of T, N and C over `options.bootstrap` resamples of the
+/// block's trials, each resample running the three searches with the block's settings (so this
+/// costs B times the block's TNC). The resamples are drawn from their own seeded stream; those
+/// the costs cannot be computed on are dropped, fewer than half usable gives `None`.
+fn bootstrap_costs_ci<F: ResultFunction + ?Sized>(
+    xs: &[[f64; 3]],
+    f: &F,
+    options: &CoordOptions,
+    tnc_options: &TncOptions,
+    seed: u64,
+) -> Option<[[f64; 2]; 3]> {
+    let b = options.bootstrap;
+    if b == 0 {
+        return None;
+    }
+    let n = xs.len();
+    let mut rng = rng::Rng::new(seed ^ 0x7C05_7C1_u64);
+    let mut costs: [Vec<f64>; 3] = Default::default();
+    let mut sample = vec![[0.0; 3]; n];
+    for _ in 0..b {
+        for s in sample.iter_mut() {
+            *s = xs[rng.below(n as u64) as usize];
+        }
+        if let Ok(t) = tnc_with(&sample, f, tnc_options) {
+            for (v, c) in costs.iter_mut().zip([t.t_cost_m, t.n_cost_m, t.c_cost_m]) {
+                if c.is_finite() {
+                    v.push(c);
+                }
+            }
+        }
+    }
+    let mut out = [[0.0; 2]; 3];
+    for (o, mut v) in out.iter_mut().zip(costs) {
+        if v.len() * 2 < b {
+            return None;
+        }
+        v.sort_by(f64::total_cmp);
+        *o = [icrv::quantile_sorted(&v, 0.025), icrv::quantile_sorted(&v, 0.975)];
+    }
+    Some(out)
 }
 
 /// A test between two blocks.
@@ -542,8 +589,11 @@ fn analyze_block(throws: &[Throw], options: &CoordOptions, seed: u64) -> Result<
             icrv.actual_variance_m2, icrv.mean_surrogate_variance_m2
         )
     });
+    let tnc_options = TncOptions { t_bound_sd: options.t_bound_sd, c_restarts: options.c_restarts, seed };
     let (icrv_ci95, delta_v_ci95) = bootstrap_ci(&xs, &f, options, seed);
+    let costs_ci95 = if options.ci_costs { bootstrap_costs_ci(&xs, &f, options, &tnc_options, seed) } else { None };
     Ok(BlockResult {
+        costs_ci95,
         ucm_other: ucm(&xs, &f, !options.standardize).ok(),
         icrv_ci95,
         delta_v_ci95,
@@ -554,7 +604,7 @@ fn analyze_block(throws: &[Throw], options: &CoordOptions, seed: u64) -> Result<
         miss_mean_m,
         miss_sd_m,
         icrv,
-        tnc: tnc_with(&xs, &f, &TncOptions { t_bound_sd: options.t_bound_sd, c_restarts: options.c_restarts, seed })?,
+        tnc: tnc_with(&xs, &f, &tnc_options)?,
         ucm: ucm(&xs, &f, options.standardize)?,
     })
 }

@@ -393,3 +393,60 @@ fn degenerate_blocks_say_why() {
     let b = r[0].2.as_ref().unwrap();
     assert!(b.degenerate.as_deref().is_some_and(|d| d.contains("compensate perfectly")), "{:?}", b.degenerate);
 }
+
+/// `--ci-costs`: bootstrap intervals of T, N and C. Analytic truth: a block whose every throw
+/// hits the target exactly (the height compensating speed and angle) stays on the solution
+/// manifold under any resampling, so every resample has P = 0 and every cost interval is
+/// [0, 0] (1e-9 m: the bisection's ~1e-15 m misses, summed). Independent throws have a noise
+/// cost in every resample (N's interval excludes 0), and without the option there is none.
+#[test]
+fn cost_intervals_are_zero_on_the_manifold_and_absent_unless_asked() {
+    let f = ballistic();
+    let throw = |v: f64, a: f64, h: f64| Throw {
+        speed_m_per_s: v,
+        angle_rad: a,
+        height_m: h,
+        x_m: X0,
+        miss_m: f.miss([v, a, h]),
+    };
+    let mut rng = Rng::new(21);
+    let on_target: Vec<Throw> = (0..12)
+        .map(|_| {
+            let (v, a) = (v0() + 0.3 * rng.normal(), theta0() + 2f64.to_radians() * rng.normal());
+            let (mut lo, mut hi) = (H0 - 1.0, H0 + 1.0);
+            for _ in 0..200 {
+                let mid = 0.5 * (lo + hi);
+                if f.miss([v, a, mid]) > 0.0 {
+                    hi = mid;
+                } else {
+                    lo = mid;
+                }
+            }
+            throw(v, a, 0.5 * (lo + hi))
+        })
+        .collect();
+    let options =
+        CoordOptions { per_block: 12, permutations: 50, bootstrap: 60, ci_costs: true, ..CoordOptions::default() };
+    let r = kinanim_coord::analyze_each_block(&on_target, &options);
+    let b = r[0].2.as_ref().unwrap_or_else(|e| panic!("{e}"));
+    let ci = b.costs_ci95.unwrap_or_else(|| panic!("no cost intervals: {b:?}"));
+    for (name, [lo, hi]) in ["T", "N", "C"].iter().zip(ci) {
+        assert!((0.0..1e-9).contains(&lo) && (lo..1e-9).contains(&hi), "{name}: [{lo}, {hi}]");
+    }
+
+    let independent: Vec<Throw> = independent_block(&mut rng, 12).into_iter().map(|[v, a, h]| throw(v, a, h)).collect();
+    let r = kinanim_coord::analyze_each_block(&independent, &options);
+    let b = r[0].2.as_ref().unwrap_or_else(|e| panic!("{e}"));
+    let [t, n, c] = b.costs_ci95.unwrap_or_else(|| panic!("no cost intervals: {b:?}"));
+    // Each cost is at most its resample's P (costs are P minus a P that is ≥ 0), and a
+    // resample's mean |miss| at most the block's largest |miss|.
+    let worst = independent.iter().map(|t| t.miss_m.abs()).fold(0.0, f64::max);
+    for (name, [lo, hi]) in [("T", t), ("N", n), ("C", c)] {
+        assert!(lo >= 0.0 && lo <= hi && hi <= worst, "{name}: [{lo}, {hi}], largest |miss| {worst}");
+    }
+    assert!(n[0] > 0.0, "noise cost interval reaches 0: {n:?}");
+
+    let without = CoordOptions { ci_costs: false, ..options };
+    let r = kinanim_coord::analyze_each_block(&independent, &without);
+    assert_eq!(r[0].2.as_ref().map(|b| b.costs_ci95).ok(), Some(None));
+}
