@@ -397,6 +397,10 @@ pub struct CoordArgs {
     /// searches: about B times slower).
     #[arg(long)]
     pub ci_costs: bool,
+    /// Also every block's indices under each release estimator (paper, fit, finger): how much
+    /// the coordination depends on how the release is estimated.
+    #[arg(long)]
+    pub sensitivity: bool,
     /// Write session.csv, session.json and coord.json into this folder.
     #[arg(long, value_name = "DIR")]
     pub out: Option<PathBuf>,
@@ -488,6 +492,11 @@ pub struct DemoArgs {
     /// Random seed of the session.
     #[arg(long, default_value_t = 1)]
     pub seed: u64,
+    /// Also the coordination under each release estimator, and the ICRV's attenuation by
+    /// digitizing noise (the session re-digitized at 0, 1, 3 and 5 mm): printed and written to
+    /// sensitivity.json.
+    #[arg(long)]
+    pub sensitivity: bool,
 }
 
 fn parse_unit(s: &str) -> Result<LengthUnit, String> {
@@ -1211,7 +1220,10 @@ fn coord(args: CoordArgs) -> Result<()> {
             kinanim_coord::MIN_RELIABLE_BLOCK
         );
     }
-    let json = crate::coord::coord_json(&rows, &blocks, &skipped, &options);
+    let mut json = crate::coord::coord_json(&rows, &blocks, &skipped, &options);
+    if args.sensitivity {
+        json.sensitivity = Some(crate::coord::estimator_sensitivity(analyses, &options));
+    }
     if let Some(out) = &args.out {
         let mut planned: Vec<(PathBuf, String)> =
             ["session.csv", "session.json", "coord.json"].iter().map(|n| (out.join(n), n.to_string())).collect();
@@ -1244,6 +1256,10 @@ fn coord(args: CoordArgs) -> Result<()> {
         );
         out!("{}", crate::coord::block_table(&blocks));
         out!("{}", crate::coord::details_text(&json));
+        if let Some(runs) = &json.sensitivity {
+            outln!("  the same under each release estimator (no bootstrap):");
+            out!("{}", crate::coord::sensitivity_text(runs));
+        }
         if let Some(out) = &args.out {
             outln!(
                 "wrote session.csv, session.json, coord.json and the index plots (coord_*.svg, .png) to {}",
@@ -1835,6 +1851,18 @@ fn demo(args: DemoArgs) -> Result<()> {
     outln!("  coordination of release variables (fit estimator; ICRV 1000 permutations, UCM standardized):");
     out!("{}", crate::coord::block_table(&blocks).lines().map(|l| format!("  {l}\n")).collect::<String>());
     out!("{}", crate::coord::details_text(&coord_json).lines().map(|l| format!("  {l}\n")).collect::<String>());
+    if args.sensitivity {
+        let estimators = crate::coord::estimator_sensitivity(&analyses, &coord_options);
+        let noise = crate::coord::noise_study(args.seed, &settings, &coord_options)?;
+        outln!("  coordination under each release estimator (exact ICRV; no bootstrap):");
+        out!("{}", crate::coord::sensitivity_text(&estimators).lines().map(|l| format!("  {l}\n")).collect::<String>());
+        outln!("  exact ICRV against digitizing noise (the same throws re-digitized):");
+        out!("{}", crate::coord::noise_study_text(&noise).lines().map(|l| format!("  {l}\n")).collect::<String>());
+        write_json(
+            &args.out.join("sensitivity.json"),
+            &serde_json::json!({ "estimators": estimators, "noise_study": noise }),
+        )?;
+    }
     outln!("wrote:");
     outln!("  {}  ({} trials as CSV, truth.json)", session_dir.display(), throws.len());
     outln!("  {}  (per-trial .json and .angles.csv)", kin_dir.display());

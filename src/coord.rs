@@ -97,6 +97,9 @@ pub struct CoordJson {
     pub hold_x: &'static str,
     pub bootstrap: usize,
     pub blocks: Vec<BlockJson>,
+    /// With `--sensitivity`: every block's indices under each release estimator.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub sensitivity: Option<Vec<SensitivityRun>>,
     /// The first block against the last (exact ICRV and ΔV, permutation tests, Holm-adjusted).
     pub comparisons: Vec<ComparisonJson>,
     /// Blocks that could not be analysed (a leftover shorter than a block, a trial without a
@@ -334,6 +337,7 @@ pub fn coord_json(
             .collect(),
         skipped_blocks: skipped.to_vec(),
         comparisons: comparisons(rows, blocks, options),
+        sensitivity: None,
     }
 }
 
@@ -445,6 +449,220 @@ pub fn details_text(json: &CoordJson) -> String {
             "  block {} → {}: {} {:+.3} (permutation p {:.3}, Holm {:.3})\n",
             c.blocks[0], c.blocks[1], c.statistic, c.difference, c.p_value, c.p_adjusted
         ));
+    }
+    s
+}
+
+/// The release estimators a sensitivity table compares.
+pub const ESTIMATORS: [(kinanim_ball::release::Method, &str); 3] = [
+    (kinanim_ball::release::Method::Paper, "paper"),
+    (kinanim_ball::release::Method::Fit, "fit"),
+    (kinanim_ball::release::Method::Finger, "finger"),
+];
+
+/// A session row from one release state (a throw's variables and its miss at `target`, the
+/// state's own flight under 9.81 m/s²); a missing state keeps the row's place with no values.
+pub fn row_from_state(
+    trial: usize,
+    file: String,
+    block: usize,
+    release_frame: i64,
+    state: Option<kinanim_ball::ReleaseState>,
+    target: &kinanim_ball::Target,
+) -> SessionRow {
+    let nan = f64::NAN;
+    SessionRow {
+        trial,
+        file,
+        block,
+        release_frame,
+        speed_m_per_s: state.map_or(nan, |s| s.speed_m_per_s()),
+        angle_deg: state.map_or(nan, |s| s.angle_rad().to_degrees()),
+        height_m: state.map_or(nan, |s| s.position_m[1]),
+        x_m: state.map_or(nan, |s| s.position_m[0]),
+        miss_m: state.and_then(|s| kinanim_ball::outcome(&s, target, kinanim_ball::G_M_PER_S2)).map(|o| o.miss_m),
+    }
+}
+
+/// The session's rows under one estimator (paper, fit or finger), whatever estimator the
+/// analyses chose.
+pub fn session_rows_by(
+    analyses: &[Analysis],
+    per_block: usize,
+    method: kinanim_ball::release::Method,
+    target: &kinanim_ball::Target,
+) -> Vec<SessionRow> {
+    analyses
+        .iter()
+        .enumerate()
+        .map(|(k, a)| {
+            let r = a.release.as_ref();
+            let state = r.and_then(|r| match method {
+                kinanim_ball::release::Method::Paper => r.paper.map(|p| p.0),
+                kinanim_ball::release::Method::Fit => r.fit.map(|f| f.state),
+                kinanim_ball::release::Method::Finger => r.finger,
+            });
+            let frame = r.map_or(0, |r| a.trial.frame_numbers[r.index]);
+            row_from_state(k + 1, file_name(&a.path), k / per_block.max(1) + 1, frame, state, target)
+        })
+        .collect()
+}
+
+/// One block's indices in a sensitivity table.
+#[derive(Serialize, Clone, Debug)]
+pub struct SensitivityBlock {
+    pub block: usize,
+    pub miss_sd_m: f64,
+    pub icrv_exact: f64,
+    pub delta_v: f64,
+    pub t_cost_m: f64,
+    pub n_cost_m: f64,
+    pub c_cost_m: f64,
+}
+
+/// The indices of every analysable block under one estimator (or one noise level).
+#[derive(Serialize, Clone, Debug)]
+pub struct SensitivityRun {
+    /// `paper`, `fit`, `finger`, or `truth` / `fit, N mm` in the noise study.
+    pub estimator: String,
+    pub blocks: Vec<SensitivityBlock>,
+    /// Why this estimator gave no analysis (no ball for `fit`, …), if it gave none.
+    pub error: Option<String>,
+}
+
+/// The indices per block from `rows` (no bootstrap: the table compares point estimates).
+pub fn sensitivity_run(name: &str, rows: &[SessionRow], options: &CoordOptions) -> SensitivityRun {
+    let quick = CoordOptions { bootstrap: 0, ci_costs: false, ..*options };
+    match coordinate(rows, &quick) {
+        Ok((blocks, _)) => SensitivityRun {
+            estimator: name.to_string(),
+            blocks: blocks
+                .iter()
+                .map(|b| SensitivityBlock {
+                    block: b.block,
+                    miss_sd_m: b.miss_sd_m,
+                    icrv_exact: b.icrv.exact_index,
+                    delta_v: b.ucm.delta_v,
+                    t_cost_m: b.tnc.t_cost_m,
+                    n_cost_m: b.tnc.n_cost_m,
+                    c_cost_m: b.tnc.c_cost_m,
+                })
+                .collect(),
+            error: None,
+        },
+        Err(e) => SensitivityRun { estimator: name.to_string(), blocks: Vec::new(), error: Some(e.to_string()) },
+    }
+}
+
+/// Each index per block under the paper, fit and finger estimators.
+pub fn estimator_sensitivity(analyses: &[Analysis], options: &CoordOptions) -> Vec<SensitivityRun> {
+    ESTIMATORS
+        .iter()
+        .map(|(m, name)| {
+            sensitivity_run(name, &session_rows_by(analyses, options.per_block, *m, &options.target), options)
+        })
+        .collect()
+}
+
+/// A sensitivity table as printed text: one line per block and estimator.
+pub fn sensitivity_text(runs: &[SensitivityRun]) -> String {
+    let mut s = String::from("  block  estimator      miss SD   exact ICRV       ΔV      T cost   N cost   C cost\n");
+    let blocks: std::collections::BTreeSet<usize> =
+        runs.iter().flat_map(|r| r.blocks.iter().map(|b| b.block)).collect();
+    for block in blocks {
+        for r in runs {
+            if let Some(b) = r.blocks.iter().find(|b| b.block == block) {
+                s.push_str(&format!(
+                    "  {:>5}  {:<12} {:>7.3} m  {:>9.2}  {:>9.3}  {:>6.3} m {:>6.3} m {:>6.3} m\n",
+                    block, r.estimator, b.miss_sd_m, b.icrv_exact, b.delta_v, b.t_cost_m, b.n_cost_m, b.c_cost_m
+                ));
+            }
+        }
+    }
+    for r in runs {
+        if let Some(e) = &r.error {
+            s.push_str(&format!("  {}: not analysed: {}\n", r.estimator, crate::printable(e)));
+        }
+    }
+    s
+}
+
+/// Digitizing noise levels of the noise study, millimetres.
+pub const NOISE_STUDY_MM: [f64; 4] = [0.0, 1.0, 3.0, 5.0];
+
+/// How release-estimation noise attenuates the ICRV: the built-in session (seed `seed`) with
+/// its true release variables (`truth`), then digitized at each of [`NOISE_STUDY_MM`] and
+/// analysed with the fit and the paper estimators. The throws are the same at every level (the noise has its
+/// own random stream); the trials are analysed in memory, not written.
+pub fn noise_study(
+    seed: u64,
+    settings: &crate::analysis::AnalyzeSettings,
+    options: &CoordOptions,
+) -> Result<Vec<SensitivityRun>> {
+    use rayon::prelude::*;
+    let mut runs = Vec::new();
+    for (k, mm) in NOISE_STUDY_MM.iter().enumerate() {
+        let spec = kinanim_synth::SessionSpec { seed, noise_mm: *mm, ..kinanim_synth::SessionSpec::default() };
+        let (throws, _) = kinanim_synth::session(&spec);
+        if k == 0 {
+            let rows: Vec<SessionRow> = throws
+                .iter()
+                .enumerate()
+                .map(|(i, t)| {
+                    let tt = &t.truth;
+                    let state = kinanim_ball::ReleaseState {
+                        position_m: tt.release_position_m,
+                        velocity_m_per_s: tt.release_velocity_m_per_s,
+                    };
+                    row_from_state(
+                        i + 1,
+                        tt.file.clone(),
+                        i / options.per_block.max(1) + 1,
+                        tt.release_frame,
+                        Some(state),
+                        &options.target,
+                    )
+                })
+                .collect();
+            runs.push(sensitivity_run("truth", &rows, options));
+        }
+        let analyses: Vec<Analysis> = throws
+            .par_iter()
+            .map(|t| crate::analysis::analyze_trial(Path::new(&t.truth.file), t.trial.clone(), settings))
+            .collect::<Result<_, _>>()?;
+        for (method, name) in [ESTIMATORS[1], ESTIMATORS[0]] {
+            let rows = session_rows_by(&analyses, options.per_block, method, &options.target);
+            runs.push(sensitivity_run(&format!("{name}, {} mm", kinanim_io::fmt_f64(*mm)), &rows, options));
+        }
+    }
+    Ok(runs)
+}
+
+/// The noise study as printed text: one line per run (truth, then each estimator at each noise
+/// level) with the exact ICRV per block, and how much of the true (ICRV − 1), summed over the
+/// blocks, the run keeps (below 100 %: attenuated toward 1).
+pub fn noise_study_text(runs: &[SensitivityRun]) -> String {
+    let blocks: std::collections::BTreeSet<usize> =
+        runs.iter().flat_map(|r| r.blocks.iter().map(|b| b.block)).collect();
+    let icrv = |r: &SensitivityRun, block: usize| r.blocks.iter().find(|b| b.block == block).map(|b| b.icrv_exact);
+    let mut s = format!("  {:<16}", "release");
+    for b in &blocks {
+        s.push_str(&format!("  block {b:<2}"));
+    }
+    s.push_str("  (ICRV − 1) kept\n");
+    let Some(truth) = runs.first() else { return s };
+    for r in runs {
+        s.push_str(&format!("  {:<16}", r.estimator));
+        let (mut num, mut den) = (0.0, 0.0);
+        for &block in &blocks {
+            let v = icrv(r, block);
+            s.push_str(&v.map_or_else(|| format!("  {:>8}", "—"), |v| format!("  {v:>8.2}")));
+            if let (Some(t), Some(v)) = (icrv(truth, block), v) {
+                num += v - 1.0;
+                den += t - 1.0;
+            }
+        }
+        s.push_str(&format!("  {:>9.0} %\n", 100.0 * num / den));
     }
     s
 }

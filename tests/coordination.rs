@@ -142,3 +142,113 @@ fn coord_json_reports_uncertainty_and_comparisons() {
         }
     }
 }
+
+/// Part 9: `coord --sensitivity` gives every block under the three estimators, the fit run
+/// being the main table's (same computation: 1e-12), the others different estimators.
+#[test]
+fn coord_sensitivity_compares_the_estimators() {
+    let dir = scratch("sensitivity");
+    let o = kinanim(&["synth", "--trials", "60", "--out", dir.to_str().unwrap()]);
+    assert!(o.status.success());
+    let o = kinanim(&[
+        "coord",
+        "--json",
+        "--sensitivity",
+        "--bootstrap",
+        "0",
+        "--permutations",
+        "100",
+        dir.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let j: Value = serde_json::from_slice(&o.stdout).unwrap();
+    let runs = j["sensitivity"].as_array().unwrap();
+    let names: Vec<&str> = runs.iter().map(|r| r["estimator"].as_str().unwrap()).collect();
+    assert_eq!(names, ["paper", "fit", "finger"]);
+    for (b, fit) in j["blocks"].as_array().unwrap().iter().zip(runs[1]["blocks"].as_array().unwrap()) {
+        let exact = b["icrv"]["exact_index"].as_f64().unwrap();
+        assert!((fit["icrv_exact"].as_f64().unwrap() - exact).abs() < 1e-12);
+        assert!((fit["miss_sd_m"].as_f64().unwrap() - b["miss_sd_m"].as_f64().unwrap()).abs() < 1e-12);
+        for other in [&runs[0], &runs[2]] {
+            let v = other["blocks"][b["block"].as_u64().unwrap() as usize - 1]["icrv_exact"].as_f64().unwrap();
+            assert!(v.is_finite() && (v - exact).abs() > 1e-6, "{} equals fit", other["estimator"]);
+        }
+    }
+    // Without the flag, no key.
+    let o = kinanim(&["coord", "--json", "--bootstrap", "0", "--permutations", "100", dir.to_str().unwrap()]);
+    let j: Value = serde_json::from_slice(&o.stdout).unwrap();
+    assert!(j.get("sensitivity").is_none());
+}
+
+/// The result function written out here on its own: the projectile from (x̄, h) with (v, θ) to
+/// the wall x = 5 m, miss = arrival height − 1 m, g = 9.81 m/s² (truth.json's).
+fn miss(v: f64, theta_deg: f64, h: f64, x: f64) -> f64 {
+    let th = theta_deg.to_radians();
+    let t = (5.0 - x) / (v * th.cos());
+    h + v * th.sin() * t - 0.5 * 9.81 * t * t - 1.0
+}
+
+/// Part 9: `demo --sensitivity`'s noise study. The truth row against an ICRV computed here from
+/// truth.json by this file's own miss and Monte Carlo shuffles (4000, a xorshift of its own):
+/// within 4 standard errors of the Monte Carlo mean. The fit estimator on noiseless
+/// digitizing recovers the release to < 0.001 m/s and < 0.01° (tests/release_between_frames.rs),
+/// so its ICRV is the truth's to 1 %; the paper's two-frame difference loses (ICRV − 1) to noise:
+/// less kept at 5 mm than at 0 mm.
+#[test]
+fn demo_noise_study_matches_an_independent_icrv() {
+    let dir = scratch("noise_study");
+    let o = kinanim(&["demo", "--sensitivity", "--out", dir.to_str().unwrap()]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let s: Value = serde_json::from_slice(&std::fs::read(dir.join("sensitivity.json")).unwrap()).unwrap();
+    let truth: Value = serde_json::from_slice(&std::fs::read(dir.join("session/truth.json")).unwrap()).unwrap();
+    let runs = s["noise_study"].as_array().unwrap();
+    let run = |name: &str| runs.iter().find(|r| r["estimator"] == name).unwrap_or_else(|| panic!("no run {name}"));
+    let icrv = |r: &Value, b: usize| r["blocks"][b]["icrv_exact"].as_f64().unwrap();
+    let trials = truth["trials"].as_array().unwrap();
+    let mut state = 0x2545_F491_4F6C_DD1D_u64;
+    let mut next = move || {
+        state ^= state << 13;
+        state ^= state >> 7;
+        state ^= state << 17;
+        state
+    };
+    for b in 0..5 {
+        let block: Vec<[f64; 4]> = trials[30 * b..30 * (b + 1)]
+            .iter()
+            .map(|t| {
+                [
+                    t["release_speed_m_per_s"].as_f64().unwrap(),
+                    t["release_angle_deg"].as_f64().unwrap(),
+                    t["release_height_m"].as_f64().unwrap(),
+                    t["release_position_m"][0].as_f64().unwrap(),
+                ]
+            })
+            .collect();
+        let x_mean = block.iter().map(|r| r[3]).sum::<f64>() / 30.0;
+        let var = |m: &[f64]| {
+            let mean = m.iter().sum::<f64>() / m.len() as f64;
+            m.iter().map(|v| (v - mean).powi(2)).sum::<f64>() / m.len() as f64
+        };
+        let actual = var(&block.iter().map(|r| miss(r[0], r[1], r[2], x_mean)).collect::<Vec<_>>());
+        let mut cols: [Vec<f64>; 3] = [0, 1, 2].map(|k| block.iter().map(|r| r[k]).collect());
+        let mut ratios = Vec::new();
+        for _ in 0..4000 {
+            for c in cols.iter_mut() {
+                for i in (1..c.len()).rev() {
+                    c.swap(i, (next() % (i as u64 + 1)) as usize);
+                }
+            }
+            let m: Vec<f64> = (0..30).map(|i| miss(cols[0][i], cols[1][i], cols[2][i], x_mean)).collect();
+            ratios.push(var(&m) / actual);
+        }
+        let k = ratios.len() as f64;
+        let mean = ratios.iter().sum::<f64>() / k;
+        let se = (ratios.iter().map(|r| (r - mean).powi(2)).sum::<f64>() / (k - 1.0)).sqrt() / k.sqrt();
+        let got = icrv(run("truth"), b);
+        assert!((got - mean).abs() < 4.0 * se, "block {}: truth ICRV {got} vs independent {mean} ± {se}", b + 1);
+        let fit0 = icrv(run("fit, 0 mm"), b);
+        assert!((fit0 - got).abs() < 0.01 * got, "block {}: fit at 0 mm {fit0} vs truth {got}", b + 1);
+    }
+    let kept = |r: &Value| (0..5).map(|b| icrv(r, b) - 1.0).sum::<f64>();
+    assert!(kept(run("paper, 5 mm")) < kept(run("paper, 0 mm")), "no attenuation of the paper estimator");
+}
