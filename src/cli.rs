@@ -401,6 +401,10 @@ pub struct CoordArgs {
     /// the coordination depends on how the release is estimated.
     #[arg(long)]
     pub sensitivity: bool,
+    /// The release x in the result function: `own` (each throw its own, so the analysed miss is
+    /// the recorded miss) or `mean` (the block's mean for every throw, as before 0.2).
+    #[arg(long, default_value = "own", value_name = "own|mean", value_parser = parse_hold_x)]
+    pub hold_x: kinanim_coord::HoldX,
     /// Write session.csv, session.json and coord.json into this folder.
     #[arg(long, value_name = "DIR")]
     pub out: Option<PathBuf>,
@@ -497,6 +501,14 @@ pub struct DemoArgs {
     /// sensitivity.json.
     #[arg(long)]
     pub sensitivity: bool,
+}
+
+fn parse_hold_x(s: &str) -> Result<kinanim_coord::HoldX, String> {
+    match s {
+        "own" => Ok(kinanim_coord::HoldX::Own),
+        "mean" => Ok(kinanim_coord::HoldX::Mean),
+        _ => Err(format!("{s:?}: expected own or mean")),
+    }
 }
 
 fn parse_unit(s: &str) -> Result<LengthUnit, String> {
@@ -1205,6 +1217,7 @@ fn coord(args: CoordArgs) -> Result<()> {
         c_restarts: args.c_restarts,
         bootstrap: args.bootstrap,
         ci_costs: args.ci_costs,
+        hold_x: args.hold_x,
     };
     let (blocks, skipped) = crate::coord::coordinate(&rows, &options)?;
     for b in &skipped {

@@ -275,7 +275,7 @@ pub fn coord_json(
         },
         model: "ballistic miss of (speed, angle, height) with release x fixed at the block's mean",
         variables: ["speed", "angle", "height"],
-        hold_x: "mean",
+        hold_x: options.hold_x.name(),
         bootstrap: options.bootstrap,
         blocks: blocks
             .iter()

@@ -74,9 +74,16 @@ fn small_blocks_warn_and_p_is_printed_honestly() {
     assert!(stderr(&o).contains("unreliable"), "{}", stderr(&o));
     let j: Value = serde_json::from_slice(&o.stdout).unwrap();
     let p = j["blocks"][0]["icrv"]["exact_p_value"].as_f64().unwrap();
-    // A multiple of 1/36: (3!)² orderings.
-    assert!(((p * 36.0) - (p * 36.0).round()).abs() < 1e-9, "{p}");
+    // Each throw from its own x: speed is permuted too, a multiple of 1/216 ((3!)³ orderings).
+    assert!(((p * 216.0) - (p * 216.0).round()).abs() < 1e-9, "{p}");
     assert!(j["blocks"][0]["icrv"]["exact_index"].is_number());
+    // x at the block's mean: row order is free, (3!)² orderings, a multiple of 1/36.
+    let o = kinanim(&["coord", "--json", "--block", "3", "--hold-x", "mean", dir.to_str().unwrap()]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let j: Value = serde_json::from_slice(&o.stdout).unwrap();
+    assert_eq!(j["hold_x"], "mean");
+    let p = j["blocks"][0]["icrv"]["exact_p_value"].as_f64().unwrap();
+    assert!(((p * 36.0) - (p * 36.0).round()).abs() < 1e-9, "{p}");
     let dir = scratch("floor");
     let o = kinanim(&["synth", "--trials", "150", "--out", dir.to_str().unwrap()]);
     assert!(o.status.success());
@@ -96,7 +103,7 @@ fn coord_json_reports_uncertainty_and_comparisons() {
     assert!(o.status.success(), "{}", stderr(&o));
     let j: Value = serde_json::from_slice(&o.stdout).unwrap();
     assert_eq!(j["variables"], serde_json::json!(["speed", "angle", "height"]));
-    assert_eq!(j["hold_x"], "mean");
+    assert_eq!(j["hold_x"], "own");
     for b in j["blocks"].as_array().unwrap() {
         let exact = b["icrv"]["exact_index"].as_f64().unwrap();
         let ci = b["icrv"]["ci95"].as_array().unwrap();
@@ -180,7 +187,7 @@ fn coord_sensitivity_compares_the_estimators() {
     assert!(j.get("sensitivity").is_none());
 }
 
-/// The result function written out here on its own: the projectile from (x̄, h) with (v, θ) to
+/// The result function written out here on its own: the projectile from (x, h) with (v, θ) to
 /// the wall x = 5 m, miss = arrival height − 1 m, g = 9.81 m/s² (truth.json's).
 fn miss(v: f64, theta_deg: f64, h: f64, x: f64) -> f64 {
     let th = theta_deg.to_radians();
@@ -224,12 +231,12 @@ fn demo_noise_study_matches_an_independent_icrv() {
                 ]
             })
             .collect();
-        let x_mean = block.iter().map(|r| r[3]).sum::<f64>() / 30.0;
         let var = |m: &[f64]| {
             let mean = m.iter().sum::<f64>() / m.len() as f64;
             m.iter().map(|v| (v - mean).powi(2)).sum::<f64>() / m.len() as f64
         };
-        let actual = var(&block.iter().map(|r| miss(r[0], r[1], r[2], x_mean)).collect::<Vec<_>>());
+        // Each throw from its own release x (the default `--hold-x own`).
+        let actual = var(&block.iter().map(|r| miss(r[0], r[1], r[2], r[3])).collect::<Vec<_>>());
         let mut cols: [Vec<f64>; 3] = [0, 1, 2].map(|k| block.iter().map(|r| r[k]).collect());
         let mut ratios = Vec::new();
         for _ in 0..4000 {
@@ -238,7 +245,7 @@ fn demo_noise_study_matches_an_independent_icrv() {
                     c.swap(i, (next() % (i as u64 + 1)) as usize);
                 }
             }
-            let m: Vec<f64> = (0..30).map(|i| miss(cols[0][i], cols[1][i], cols[2][i], x_mean)).collect();
+            let m: Vec<f64> = (0..30).map(|i| miss(cols[0][i], cols[1][i], cols[2][i], block[i][3])).collect();
             ratios.push(var(&m) / actual);
         }
         let k = ratios.len() as f64;

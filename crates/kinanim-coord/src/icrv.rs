@@ -32,6 +32,9 @@ pub struct Icrv {
 
 /// Blocks up to this size get an exact permutation p ((6!)² = 518 400 orderings).
 pub const EXACT_P_MAX_TRIALS: usize = 6;
+/// The same limit where the miss depends on the trial (each throw's own release x): then the
+/// speeds are permuted too, (n!)³ orderings.
+pub const EXACT_P_PER_SLOT_MAX_TRIALS: usize = 5;
 
 /// Two variances this close (relative) are a tie: computed the same way, a surrogate that holds
 /// the actual throws in another order differs only by rounding.
@@ -49,6 +52,76 @@ fn variance_of(n: usize, miss: impl Fn(usize) -> f64, centre: f64) -> f64 {
     ((s2 - s1 * s1 / nf) / nf).max(0.0)
 }
 
+/// A grid's sums over none, one and two fixed indices, for the inclusion–exclusion.
+struct GridSums {
+    total: f64,
+    sa: Vec<f64>,
+    sb: Vec<f64>,
+    sc: Vec<f64>,
+    sab: Vec<f64>,
+    sac: Vec<f64>,
+    sbc: Vec<f64>,
+}
+
+fn grid_sums(grid: &[f64], n: usize) -> GridSums {
+    let mut g = GridSums {
+        total: 0.0,
+        sa: vec![0.0; n],
+        sb: vec![0.0; n],
+        sc: vec![0.0; n],
+        sab: vec![0.0; n * n],
+        sac: vec![0.0; n * n],
+        sbc: vec![0.0; n * n],
+    };
+    for a in 0..n {
+        for b in 0..n {
+            for c in 0..n {
+                let v = grid[(a * n + b) * n + c];
+                g.total += v;
+                g.sa[a] += v;
+                g.sb[b] += v;
+                g.sc[c] += v;
+                g.sab[a * n + b] += v;
+                g.sac[a * n + c] += v;
+                g.sbc[b * n + c] += v;
+            }
+        }
+    }
+    g
+}
+
+fn dot(x: &[f64], y: &[f64]) -> f64 {
+    x.iter().zip(y).map(|(a, b)| a * b).sum()
+}
+
+/// Σ of G[a][b][c]·H[a′][b′][c′] over the cells with a ≠ a′, b ≠ b′, c ≠ c′ (bilinear in G, H),
+/// by inclusion–exclusion from the sums with fixed indices and the cell-wise product.
+fn distinct_pairs(g: &GridSums, h: &GridSums, cellwise: f64) -> f64 {
+    g.total * h.total - dot(&g.sa, &h.sa) - dot(&g.sb, &h.sb) - dot(&g.sc, &h.sc)
+        + dot(&g.sab, &h.sab)
+        + dot(&g.sac, &h.sac)
+        + dot(&g.sbc, &h.sbc)
+        - cellwise
+}
+
+/// The grid F[a][b][c] = value(v_a, θ_b, h_c), or `None` where a value is not finite.
+fn grid_of(xs: &[[f64; 3]], value: impl Fn([f64; 3]) -> f64) -> Option<Vec<f64>> {
+    let n = xs.len();
+    let mut grid = vec![0.0; n * n * n];
+    for a in 0..n {
+        for b in 0..n {
+            for c in 0..n {
+                let m = value([xs[a][0], xs[b][1], xs[c][2]]);
+                if !m.is_finite() {
+                    return None;
+                }
+                grid[(a * n + b) * n + c] = m;
+            }
+        }
+    }
+    Some(grid)
+}
+
 /// The expected population variance of the miss over independent uniform shuffles of each
 /// variable, exactly, from the grid F[a][b][c] = f(v_a, θ_b, h_c) (n³ evaluations).
 ///
@@ -57,61 +130,82 @@ fn variance_of(n: usize, miss: impl Fn(usize) -> f64, centre: f64) -> f64 {
 /// mean of F[a][b][c]·F[a′][b′][c′] over a ≠ a′, b ≠ b′, c ≠ c′, found by inclusion–exclusion
 /// from the grid's total and its sums over one and two fixed indices. Then
 /// E[variance] = (n − 1)/n · (E[m²] − E[m_i·m_j]).
+///
+/// Where the miss depends on the row (each throw's own release x, [`ResultFunction::per_slot`]),
+/// row i's grid is Gᵢ and, with H = Σᵢ Gᵢ, D(G, H) the sum over distinct-index pairs,
+/// E[variance] = (n − 1)/n² · Σᵢ E[mᵢ²] − (D(H, H) − Σᵢ D(Gᵢ, Gᵢ)) / (n²·(n(n − 1))³). With a
+/// slot basis (Gᵢ = Σₖ wᵢₖ·gₖ) every term is a combination of the three grids gₖ: still n³;
+/// without one, the n grids Gᵢ are built one at a time (n⁴ evaluations, n³ memory).
 pub fn exact_expected_surrogate_variance<F: ResultFunction + ?Sized>(xs: &[[f64; 3]], f: &F) -> Option<f64> {
     let n = xs.len();
     if n < 2 {
         return None;
     }
-    let mut grid = vec![0.0; n * n * n];
-    for a in 0..n {
-        for b in 0..n {
-            for c in 0..n {
-                let m = f.miss([xs[a][0], xs[b][1], xs[c][2]]);
-                if !m.is_finite() {
-                    return None;
-                }
-                grid[(a * n + b) * n + c] = m;
-            }
-        }
-    }
-    let g = |a: usize, b: usize, c: usize| grid[(a * n + b) * n + c];
-    let total: f64 = grid.iter().sum();
-    let squares: f64 = grid.iter().map(|v| v * v).sum();
-    // Sums with one index fixed, and with two.
-    let mut sa = vec![0.0; n];
-    let mut sb = vec![0.0; n];
-    let mut sc = vec![0.0; n];
-    let mut sab = vec![0.0; n * n];
-    let mut sac = vec![0.0; n * n];
-    let mut sbc = vec![0.0; n * n];
-    for a in 0..n {
-        for b in 0..n {
-            for c in 0..n {
-                let v = g(a, b, c);
-                sa[a] += v;
-                sb[b] += v;
-                sc[c] += v;
-                sab[a * n + b] += v;
-                sac[a * n + c] += v;
-                sbc[b * n + c] += v;
-            }
-        }
-    }
-    let sq = |v: &[f64]| v.iter().map(|x| x * x).sum::<f64>();
-    // Σ over ordered pairs of cells with every index different.
-    let distinct = total * total - sq(&sa) - sq(&sb) - sq(&sc) + sq(&sab) + sq(&sac) + sq(&sbc) - squares;
     let nf = n as f64;
     let pairs = (nf * (nf - 1.0)).powi(3);
-    let e_m2 = squares / (nf * nf * nf);
-    let e_mm = distinct / pairs;
-    Some((nf - 1.0) / nf * (e_m2 - e_mm))
+    if !f.per_slot() {
+        let grid = grid_of(xs, |x| f.miss(x))?;
+        let sums = grid_sums(&grid, n);
+        let squares = dot(&grid, &grid);
+        let distinct = distinct_pairs(&sums, &sums, squares);
+        let e_m2 = squares / (nf * nf * nf);
+        let e_mm = distinct / pairs;
+        return Some((nf - 1.0) / nf * (e_m2 - e_mm));
+    }
+    // Σᵢ Σ_cells Gᵢ², D(H, H) and Σᵢ D(Gᵢ, Gᵢ).
+    let (sum_sq, d_hh, d_ii) = match (0..n).map(|i| f.slot_weights(i)).collect::<Option<Vec<[f64; 3]>>>() {
+        // The basis grids hold every combination's basis, so the miss is defined throughout.
+        Some(w) => {
+            let basis: Vec<Vec<f64>> =
+                (0..3).map(|k| grid_of(xs, |x| f.slot_basis(x).map_or(f64::NAN, |b| b[k]))).collect::<Option<_>>()?;
+            let sums: Vec<GridSums> = basis.iter().map(|g| grid_sums(g, n)).collect();
+            let (mut m, mut s) = ([[0.0; 3]; 3], [0.0; 3]);
+            for wi in &w {
+                for k in 0..3 {
+                    s[k] += wi[k];
+                    for l in 0..3 {
+                        m[k][l] += wi[k] * wi[l];
+                    }
+                }
+            }
+            let (mut sum_sq, mut d_hh, mut d_ii) = (0.0, 0.0, 0.0);
+            for k in 0..3 {
+                for l in 0..3 {
+                    let cell = dot(&basis[k], &basis[l]);
+                    let q = distinct_pairs(&sums[k], &sums[l], cell);
+                    sum_sq += m[k][l] * cell;
+                    d_hh += s[k] * s[l] * q;
+                    d_ii += m[k][l] * q;
+                }
+            }
+            (sum_sq, d_hh, d_ii)
+        }
+        _ => {
+            let mut h = vec![0.0; n * n * n];
+            let (mut sum_sq, mut d_ii) = (0.0, 0.0);
+            for i in 0..n {
+                let g = grid_of(xs, |x| f.miss_at(x, i))?;
+                let sums = grid_sums(&g, n);
+                let sq = dot(&g, &g);
+                sum_sq += sq;
+                d_ii += distinct_pairs(&sums, &sums, sq);
+                for (hv, gv) in h.iter_mut().zip(&g) {
+                    *hv += gv;
+                }
+            }
+            let sums = grid_sums(&h, n);
+            (sum_sq, distinct_pairs(&sums, &sums, dot(&h, &h)), d_ii)
+        }
+    };
+    let e_sum_m2 = sum_sq / (nf * nf * nf);
+    Some((nf - 1.0) / (nf * nf) * e_sum_m2 - (d_hh - d_ii) / (nf * nf * pairs))
 }
 
 /// The exact permutation p for a small block: all (n!)² orderings of angle and height relative
 /// to speed (row order does not change a variance).
 fn exact_p<F: ResultFunction + ?Sized>(xs: &[[f64; 3]], f: &F, actual: f64, centre: f64) -> Option<f64> {
     let n = xs.len();
-    if n > EXACT_P_MAX_TRIALS {
+    if n > if f.per_slot() { EXACT_P_PER_SLOT_MAX_TRIALS } else { EXACT_P_MAX_TRIALS } {
         return None;
     }
     fn permutations(n: usize) -> Vec<Vec<usize>> {
@@ -129,16 +223,21 @@ fn exact_p<F: ResultFunction + ?Sized>(xs: &[[f64; 3]], f: &F, actual: f64, cent
         out
     }
     let perms = permutations(n);
+    // Without a per-trial context row order does not change a variance: speed stays put.
+    let identity = vec![(0..n).collect::<Vec<usize>>()];
+    let speeds = if f.per_slot() { &perms } else { &identity };
     let (mut at_most, mut count) = (0usize, 0usize);
-    for pa in &perms {
-        for ph in &perms {
-            let v = variance_of(n, |i| f.miss([xs[i][0], xs[pa[i]][1], xs[ph[i]][2]]), centre);
-            if !v.is_finite() {
-                return None;
-            }
-            count += 1;
-            if v <= actual * (1.0 + TIE_TOLERANCE) {
-                at_most += 1;
+    for pv in speeds {
+        for pa in &perms {
+            for ph in &perms {
+                let v = variance_of(n, |i| f.miss_at([xs[pv[i]][0], xs[pa[i]][1], xs[ph[i]][2]], i), centre);
+                if !v.is_finite() {
+                    return None;
+                }
+                count += 1;
+                if v <= actual * (1.0 + TIE_TOLERANCE) {
+                    at_most += 1;
+                }
             }
         }
     }
@@ -195,7 +294,7 @@ pub fn icrv<F: ResultFunction + ?Sized>(
         rng.shuffle(&mut speed);
         rng.shuffle(&mut angle);
         rng.shuffle(&mut height);
-        let var = variance_of(xs.len(), |i| f.miss([speed[i], angle[i], height[i]]), centre);
+        let var = variance_of(xs.len(), |i| f.miss_at([speed[i], angle[i], height[i]], i), centre);
         if !var.is_finite() {
             return Err(CoordError::NonFiniteSurrogate);
         }

@@ -13,8 +13,10 @@
 //! **Execution space.** x = (speed v m/s, angle θ rad, height h m) of each throw. The result
 //! function miss(x) is the signed miss of the ballistic projectile released at (x_R, h) with
 //! speed v at angle θ at the target ([`kinanim_ball::outcome`] with the [`Target`]; g = 9.81
-//! m/s²), with the release x_R held fixed at a given value (the block's or the session's mean
-//! release x): [`Ballistic`]`{ release_x_m, target }`, a [`ResultFunction`]. A throw that never
+//! m/s²). By default each trial keeps its own release x_R ([`HoldX::Own`]): trial i's
+//! (recombined) execution is thrown from x_R,i ([`BallisticEach`], `miss_at(x, i)`), so the
+//! analysed miss is the recorded miss; [`HoldX::Mean`] holds x_R at the block's mean
+//! ([`Ballistic`]`{ release_x_m, target }`). A throw that never
 //! reaches the target's plane has a NaN miss. [`Linear`] (miss = w·x + offset) is the test
 //! function with known answers.
 //!
@@ -75,7 +77,7 @@
 //!
 //! **Blocks** ([`blocks`], [`analyze_blocks`]). Consecutive blocks of `per_block` trials
 //! (default 30); the last block holds what is left and may be shorter. Each block's model is
-//! `Ballistic { release_x_m: the block's mean release x, target }`; block k (0-based) draws its
+//! [`BlockModel::new`] (own release x per trial, or the block's mean); block k (0-based) draws its
 //! permutations from the seed that is the (k + 1)-th output of `SplitMix64::new(options.seed)`.
 //!
 //! Errors ([`CoordError`]): a block with fewer than 3 trials, a release variable (or, for the
@@ -91,8 +93,8 @@ pub mod rng;
 mod tnc;
 mod ucm;
 
-pub use icrv::{icrv, Icrv};
-pub use tnc::{tnc, tnc_with, Tnc, TncOptions, EXHAUSTIVE_C_MAX_TRIALS};
+pub use icrv::{exact_expected_surrogate_variance, icrv, Icrv, EXACT_P_MAX_TRIALS, EXACT_P_PER_SLOT_MAX_TRIALS};
+pub use tnc::{tnc, tnc_with, Tnc, TncOptions, EXHAUSTIVE_C_MAX_TRIALS, EXHAUSTIVE_C_PER_SLOT_MAX_TRIALS};
 pub use ucm::{delta_v_z, ucm, Ucm, UCM_NORMALISATION};
 
 /// Names of the execution variables, in order.
@@ -127,14 +129,166 @@ pub fn blocks(n_trials: usize, per_block: usize) -> Vec<Range<usize>> {
 }
 
 /// The result of an execution: the signed miss, metres (NaN when undefined).
+///
+/// A result function may also depend on which trial (slot) of the block the execution is
+/// evaluated for — each throw's own release x: [`ResultFunction::miss_at`]. The analyses
+/// evaluate trial i's (recombined) execution with `miss_at(x, i)`; the UCM's Jacobian and the
+/// tolerance cost's linearised candidate use `miss` (the block's mean context).
 pub trait ResultFunction {
     fn miss(&self, x: [f64; 3]) -> f64;
+    /// The miss of `x` executed in trial `slot`'s context; by default no context.
+    #[inline]
+    fn miss_at(&self, x: [f64; 3], _slot: usize) -> f64 {
+        self.miss(x)
+    }
+    /// Whether [`ResultFunction::miss_at`] depends on the slot.
+    fn per_slot(&self) -> bool {
+        false
+    }
+    /// Where the slot dependence is a known basis: `miss_at(x, i) = Σₖ slot_weights(i)[k] ·
+    /// slot_basis(x)[k]` wherever the miss is defined (`None`: no such form, or `x` outside
+    /// where it holds). Lets the exact ICRV stay an n³ computation.
+    fn slot_basis(&self, _x: [f64; 3]) -> Option<[f64; 3]> {
+        None
+    }
+    fn slot_weights(&self, _slot: usize) -> Option<[f64; 3]> {
+        None
+    }
 }
 
 impl<F: ResultFunction + ?Sized> ResultFunction for &F {
     #[inline]
     fn miss(&self, x: [f64; 3]) -> f64 {
         (**self).miss(x)
+    }
+    #[inline]
+    fn miss_at(&self, x: [f64; 3], slot: usize) -> f64 {
+        (**self).miss_at(x, slot)
+    }
+    fn per_slot(&self) -> bool {
+        (**self).per_slot()
+    }
+    fn slot_basis(&self, x: [f64; 3]) -> Option<[f64; 3]> {
+        (**self).slot_basis(x)
+    }
+    fn slot_weights(&self, slot: usize) -> Option<[f64; 3]> {
+        (**self).slot_weights(slot)
+    }
+}
+
+/// How the release x enters a block's result function.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
+pub enum HoldX {
+    /// Each throw keeps its own release x (the default): the analysed miss is the recorded miss,
+    /// and a recombined execution is thrown from the release x of the trial it stands in.
+    #[default]
+    Own,
+    /// The release x is held at the block's mean for every throw (kinanim ≤ 0.1's behaviour).
+    Mean,
+}
+
+impl HoldX {
+    pub fn name(self) -> &'static str {
+        match self {
+            HoldX::Own => "own",
+            HoldX::Mean => "mean",
+        }
+    }
+}
+
+/// The ballistic projectile of [`Ballistic`] thrown from each trial's own release x
+/// (`release_x_m[slot]`); `miss` (no slot) throws from their mean.
+#[derive(Clone, Debug, PartialEq)]
+pub struct BallisticEach {
+    pub release_x_m: Vec<f64>,
+    pub mean_release_x_m: f64,
+    pub target: Target,
+}
+
+impl BallisticEach {
+    pub fn new(release_x_m: Vec<f64>, target: Target) -> Self {
+        let mean_release_x_m = release_x_m.iter().sum::<f64>() / release_x_m.len().max(1) as f64;
+        BallisticEach { release_x_m, mean_release_x_m, target }
+    }
+}
+
+impl ResultFunction for BallisticEach {
+    #[inline]
+    fn miss(&self, x: [f64; 3]) -> f64 {
+        Ballistic { release_x_m: self.mean_release_x_m, target: self.target }.miss(x)
+    }
+    #[inline]
+    fn miss_at(&self, x: [f64; 3], slot: usize) -> f64 {
+        let release_x_m = self.release_x_m.get(slot).copied().unwrap_or(self.mean_release_x_m);
+        Ballistic { release_x_m, target: self.target }.miss(x)
+    }
+    fn per_slot(&self) -> bool {
+        true
+    }
+    /// At a vertical target plane x = X, with d = X − x the throw's distance: miss = (h − Y) +
+    /// d·tan θ − d²·g/(2v²cos²θ), defined for v·cos θ > 0 and d > 0.
+    fn slot_basis(&self, [v, theta, h]: [f64; 3]) -> Option<[f64; 3]> {
+        if self.target.plane != kinanim_ball::TargetPlane::Vertical || !(v * theta.cos() > 0.0) {
+            return None;
+        }
+        let c = theta.cos();
+        Some([h - self.target.y_m, theta.tan(), -G_M_PER_S2 / (2.0 * v * v * c * c)])
+    }
+    fn slot_weights(&self, slot: usize) -> Option<[f64; 3]> {
+        let d = self.target.x_m - *self.release_x_m.get(slot)?;
+        (d > 0.0 && self.target.plane == kinanim_ball::TargetPlane::Vertical).then_some([1.0, d, d * d])
+    }
+}
+
+/// A block's result function as [`CoordOptions::hold_x`] asks.
+#[derive(Clone, Debug, PartialEq)]
+pub enum BlockModel {
+    Mean(Ballistic),
+    Own(BallisticEach),
+}
+
+impl BlockModel {
+    pub fn new(throws: &[Throw], options: &CoordOptions) -> Self {
+        let xs: Vec<f64> = throws.iter().map(|t| t.x_m).collect();
+        match options.hold_x {
+            HoldX::Own => BlockModel::Own(BallisticEach::new(xs, options.target)),
+            HoldX::Mean => BlockModel::Mean(Ballistic {
+                release_x_m: xs.iter().sum::<f64>() / xs.len().max(1) as f64,
+                target: options.target,
+            }),
+        }
+    }
+}
+
+impl ResultFunction for BlockModel {
+    #[inline]
+    fn miss(&self, x: [f64; 3]) -> f64 {
+        match self {
+            BlockModel::Mean(f) => f.miss(x),
+            BlockModel::Own(f) => f.miss(x),
+        }
+    }
+    #[inline]
+    fn miss_at(&self, x: [f64; 3], slot: usize) -> f64 {
+        match self {
+            BlockModel::Mean(f) => f.miss(x),
+            BlockModel::Own(f) => f.miss_at(x, slot),
+        }
+    }
+    fn per_slot(&self) -> bool {
+        matches!(self, BlockModel::Own(_))
+    }
+    fn slot_basis(&self, x: [f64; 3]) -> Option<[f64; 3]> {
+        match self {
+            BlockModel::Mean(_) => None,
+            BlockModel::Own(f) => f.slot_basis(x),
+        }
+    }
+    fn slot_weights(&self, slot: usize) -> Option<[f64; 3]> {
+        match self {
+            BlockModel::Mean(_) => None,
+            BlockModel::Own(f) => f.slot_weights(slot),
+        }
     }
 }
 
@@ -244,7 +398,7 @@ pub(crate) fn actual_misses<F: ResultFunction + ?Sized>(xs: &[[f64; 3]], f: &F) 
     xs.iter()
         .enumerate()
         .map(|(trial, x)| {
-            let m = f.miss(*x);
+            let m = f.miss_at(*x, trial);
             if m.is_finite() {
                 Ok(m)
             } else {
@@ -287,6 +441,8 @@ pub struct CoordOptions {
     pub bootstrap: usize,
     /// Bootstrap intervals for T, N and C too (each resample runs the three searches).
     pub ci_costs: bool,
+    /// How the release x enters the result function.
+    pub hold_x: HoldX,
 }
 
 impl Default for CoordOptions {
@@ -301,6 +457,7 @@ impl Default for CoordOptions {
             c_restarts: 20,
             bootstrap: 1000,
             ci_costs: false,
+            hold_x: HoldX::Own,
         }
     }
 }
@@ -311,7 +468,8 @@ pub struct BlockResult {
     /// 1-based.
     pub block: usize,
     pub trials: Range<usize>,
-    /// The release x the block's [`Ballistic`] model holds fixed: the block's mean, metres.
+    /// The block's mean release x, metres (the result function's x with [`HoldX::Mean`]; with
+    /// [`HoldX::Own`] each trial uses its own and the UCM's Jacobian this one).
     pub release_x_m: f64,
     /// Mean and sample SD (n − 1, the convention of every miss SD kinanim reports) of the
     /// recorded misses ([`Throw::miss_m`]), metres.
@@ -390,36 +548,35 @@ pub fn analyze_each_block(
 /// resamples (with replacement) of the block's trials, from a stream seeded by the block's seed.
 /// Resamples the indices cannot be computed for (all one throw, a constant variable) are
 /// dropped; fewer than half usable gives `None`.
-fn bootstrap_ci<F: ResultFunction + ?Sized>(
-    xs: &[[f64; 3]],
-    f: &F,
-    options: &CoordOptions,
-    seed: u64,
-) -> (Option<[f64; 2]>, Option<[f64; 2]>) {
+fn bootstrap_ci(throws: &[Throw], options: &CoordOptions, seed: u64) -> (Option<[f64; 2]>, Option<[f64; 2]>) {
     let b = options.bootstrap;
     if b == 0 {
         return (None, None);
     }
-    let n = xs.len();
+    let n = throws.len();
     let mut rng = rng::Rng::new(seed ^ 0xB007_5742_u64);
     let (mut icrvs, mut dvs) = (Vec::with_capacity(b), Vec::with_capacity(b));
-    let mut sample = vec![[0.0; 3]; n];
+    let mut sample = throws.to_vec();
     for _ in 0..b {
         for s in sample.iter_mut() {
-            *s = xs[rng.below(n as u64) as usize];
+            *s = throws[rng.below(n as u64) as usize];
         }
-        if cloud(&sample).is_err() {
+        let xs: Vec<[f64; 3]> = sample.iter().map(Throw::execution).collect();
+        if cloud(&xs).is_err() {
             continue;
         }
-        let misses: Option<Vec<f64>> = sample.iter().map(|x| Some(f.miss(*x)).filter(|m| m.is_finite())).collect();
-        if let (Some(m), Some(e)) = (misses, icrv::exact_expected_surrogate_variance(&sample, f)) {
+        // Each resampled throw brings its own release x.
+        let f = BlockModel::new(&sample, options);
+        let misses: Option<Vec<f64>> =
+            xs.iter().enumerate().map(|(i, x)| Some(f.miss_at(*x, i)).filter(|m| m.is_finite())).collect();
+        if let (Some(m), Some(e)) = (misses, icrv::exact_expected_surrogate_variance(&xs, &f)) {
             let mean = m.iter().sum::<f64>() / n as f64;
             let actual = m.iter().map(|v| (v - mean).powi(2)).sum::<f64>() / n as f64;
             if actual > 0.0 && (e / actual).is_finite() {
                 icrvs.push(e / actual);
             }
         }
-        if let Ok(u) = ucm(&sample, f, options.standardize) {
+        if let Ok(u) = ucm(&xs, &f, options.standardize) {
             dvs.push(u.delta_v);
         }
     }
@@ -437,9 +594,8 @@ fn bootstrap_ci<F: ResultFunction + ?Sized>(
 /// block's trials, each resample running the three searches with the block's settings (so this
 /// costs B times the block's TNC). The resamples are drawn from their own seeded stream; those
 /// the costs cannot be computed on are dropped, fewer than half usable gives `None`.
-fn bootstrap_costs_ci<F: ResultFunction + ?Sized>(
-    xs: &[[f64; 3]],
-    f: &F,
+fn bootstrap_costs_ci(
+    throws: &[Throw],
     options: &CoordOptions,
     tnc_options: &TncOptions,
     seed: u64,
@@ -448,15 +604,16 @@ fn bootstrap_costs_ci<F: ResultFunction + ?Sized>(
     if b == 0 {
         return None;
     }
-    let n = xs.len();
+    let n = throws.len();
     let mut rng = rng::Rng::new(seed ^ 0x7C05_7C1_u64);
     let mut costs: [Vec<f64>; 3] = Default::default();
-    let mut sample = vec![[0.0; 3]; n];
+    let mut sample = throws.to_vec();
     for _ in 0..b {
         for s in sample.iter_mut() {
-            *s = xs[rng.below(n as u64) as usize];
+            *s = throws[rng.below(n as u64) as usize];
         }
-        if let Ok(t) = tnc_with(&sample, f, tnc_options) {
+        let xs: Vec<[f64; 3]> = sample.iter().map(Throw::execution).collect();
+        if let Ok(t) = tnc_with(&xs, &BlockModel::new(&sample, options), tnc_options) {
             for (v, c) in costs.iter_mut().zip([t.t_cost_m, t.n_cost_m, t.c_cost_m]) {
                 if c.is_finite() {
                     v.push(c);
@@ -493,10 +650,9 @@ pub struct Comparison {
 
 fn block_statistics(throws: &[Throw], options: &CoordOptions) -> Option<(f64, f64)> {
     let xs: Vec<[f64; 3]> = throws.iter().map(Throw::execution).collect();
-    let release_x_m = throws.iter().map(|t| t.x_m).sum::<f64>() / throws.len() as f64;
-    let f = Ballistic { release_x_m, target: options.target };
+    let f = BlockModel::new(throws, options);
     cloud(&xs).ok()?;
-    let m: Vec<f64> = xs.iter().map(|x| f.miss(*x)).collect();
+    let m: Vec<f64> = xs.iter().enumerate().map(|(i, x)| f.miss_at(*x, i)).collect();
     if m.iter().any(|v| !v.is_finite()) {
         return None;
     }
@@ -579,7 +735,7 @@ fn analyze_block(throws: &[Throw], options: &CoordOptions, seed: u64) -> Result<
     let miss_mean_m = throws.iter().map(|t| t.miss_m).sum::<f64>() / n;
     let miss_sd_m = (throws.iter().map(|t| (t.miss_m - miss_mean_m).powi(2)).sum::<f64>() / (n - 1.0)).sqrt();
     let xs: Vec<[f64; 3]> = throws.iter().map(Throw::execution).collect();
-    let f = Ballistic { release_x_m, target: options.target };
+    let f = BlockModel::new(throws, options);
     let icrv = icrv(&xs, &f, options.permutations, seed)?;
     // The actual variance next to nothing against the surrogates': the index is a ratio to ~0.
     let degenerate = (icrv.actual_variance_m2 <= 1e-9 * icrv.mean_surrogate_variance_m2).then(|| {
@@ -590,8 +746,8 @@ fn analyze_block(throws: &[Throw], options: &CoordOptions, seed: u64) -> Result<
         )
     });
     let tnc_options = TncOptions { t_bound_sd: options.t_bound_sd, c_restarts: options.c_restarts, seed };
-    let (icrv_ci95, delta_v_ci95) = bootstrap_ci(&xs, &f, options, seed);
-    let costs_ci95 = if options.ci_costs { bootstrap_costs_ci(&xs, &f, options, &tnc_options, seed) } else { None };
+    let (icrv_ci95, delta_v_ci95) = bootstrap_ci(throws, options, seed);
+    let costs_ci95 = if options.ci_costs { bootstrap_costs_ci(throws, options, &tnc_options, seed) } else { None };
     Ok(BlockResult {
         costs_ci95,
         ucm_other: ucm(&xs, &f, !options.standardize).ok(),

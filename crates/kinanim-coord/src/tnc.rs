@@ -24,6 +24,9 @@ impl Default for TncOptions {
 
 /// Blocks up to this size get C from an exhaustive search over every re-pairing ((6!)²).
 pub const EXHAUSTIVE_C_MAX_TRIALS: usize = 6;
+/// The same where the miss depends on the trial (each throw's own release x): the speeds are
+/// re-paired too, (5!)³.
+pub const EXHAUSTIVE_C_PER_SLOT_MAX_TRIALS: usize = 5;
 
 /// Coarse shift grid: 2·20 + 1 = 41 values per variable ...
 const COARSE_HALF: i32 = 20;
@@ -80,8 +83,8 @@ pub struct Tnc {
 #[inline]
 fn shifted_sum<F: ResultFunction + ?Sized>(xs: &[[f64; 3]], f: &F, d: [f64; 3], bound: f64) -> f64 {
     let mut s = 0.0;
-    for x in xs {
-        let m = f.miss([x[0] + d[0], x[1] + d[1], x[2] + d[2]]);
+    for (i, x) in xs.iter().enumerate() {
+        let m = f.miss_at([x[0] + d[0], x[1] + d[1], x[2] + d[2]], i);
         if !m.is_finite() {
             return f64::INFINITY;
         }
@@ -97,9 +100,9 @@ fn shifted_sum<F: ResultFunction + ?Sized>(xs: &[[f64; 3]], f: &F, d: [f64; 3], 
 #[inline]
 fn shrunk_sum<F: ResultFunction + ?Sized>(xs: &[[f64; 3]], f: &F, mean: [f64; 3], k: f64, bound: f64) -> f64 {
     let mut s = 0.0;
-    for x in xs {
+    for (i, x) in xs.iter().enumerate() {
         let y = [mean[0] + k * (x[0] - mean[0]), mean[1] + k * (x[1] - mean[1]), mean[2] + k * (x[2] - mean[2])];
-        let m = f.miss(y);
+        let m = f.miss_at(y, i);
         if !m.is_finite() {
             return f64::INFINITY;
         }
@@ -241,14 +244,14 @@ fn swapped_in_order<F: ResultFunction + ?Sized>(
                     let limit = (abs[i] + abs[j]) * (1.0 - SWAP_TOLERANCE);
                     let mut xi = ys[i];
                     xi[var] = vj;
-                    let mi = f.miss(xi).abs();
+                    let mi = f.miss_at(xi, i).abs();
                     // An undefined throw (NaN) is never swapped in.
                     if mi.is_nan() || mi >= limit {
                         continue;
                     }
                     let mut xj = ys[j];
                     xj[var] = vi;
-                    let mj = f.miss(xj).abs();
+                    let mj = f.miss_at(xj, j).abs();
                     if mi + mj < limit {
                         ys[i] = xi;
                         ys[j] = xj;
@@ -286,18 +289,23 @@ fn exhaustive_pairing<F: ResultFunction + ?Sized>(xs: &[[f64; 3]], f: &F) -> f64
     }
     let n = xs.len();
     let ps = perms(n);
+    // Without a per-trial context only the pairing matters: speed stays put.
+    let identity = vec![(0..n).collect::<Vec<usize>>()];
+    let speeds = if f.per_slot() { &ps } else { &identity };
     let mut best = f64::INFINITY;
-    for pa in &ps {
-        for ph in &ps {
-            let mut s = 0.0;
-            for i in 0..n {
-                s += f.miss([xs[i][0], xs[pa[i]][1], xs[ph[i]][2]]).abs();
-                if !(s < best) {
-                    break;
+    for pv in speeds {
+        for pa in &ps {
+            for ph in &ps {
+                let mut s = 0.0;
+                for i in 0..n {
+                    s += f.miss_at([xs[pv[i]][0], xs[pa[i]][1], xs[ph[i]][2]], i).abs();
+                    if !(s < best) {
+                        break;
+                    }
                 }
-            }
-            if s < best {
-                best = s;
+                if s < best {
+                    best = s;
+                }
             }
         }
     }
@@ -337,7 +345,7 @@ pub fn tnc_with<F: ResultFunction + ?Sized>(xs: &[[f64; 3]], f: &F, options: &Tn
         }
     }
     let spread = [spread[1], spread[0]];
-    let exhaustive = xs.len() <= EXHAUSTIVE_C_MAX_TRIALS;
+    let exhaustive = xs.len() <= if f.per_slot() { EXHAUSTIVE_C_PER_SLOT_MAX_TRIALS } else { EXHAUSTIVE_C_MAX_TRIALS };
     if exhaustive {
         swap_sum = swap_sum.min(exhaustive_pairing(xs, f));
     }

@@ -450,3 +450,126 @@ fn cost_intervals_are_zero_on_the_manifold_and_absent_unless_asked() {
     let r = kinanim_coord::analyze_each_block(&independent, &without);
     assert_eq!(r[0].2.as_ref().map(|b| b.costs_ci95).ok(), Some(None));
 }
+
+/// Each throw's own release x (issue 12 part 6), a block of `n` throws from x ∈ 0.2…0.6 m.
+fn own_x_block(rng: &mut Rng, n: usize) -> (Vec<[f64; 3]>, Vec<f64>) {
+    let xs = independent_block(rng, n);
+    let x: Vec<f64> = (0..n).map(|_| 0.2 + 0.4 * rng.uniform()).collect();
+    (xs, x)
+}
+
+/// The same function without its slot basis: the exact ICRV's n⁴ path.
+struct NoBasis(kinanim_coord::BallisticEach);
+impl ResultFunction for NoBasis {
+    fn miss(&self, x: [f64; 3]) -> f64 {
+        self.0.miss(x)
+    }
+    fn miss_at(&self, x: [f64; 3], slot: usize) -> f64 {
+        self.0.miss_at(x, slot)
+    }
+    fn per_slot(&self) -> bool {
+        true
+    }
+}
+
+/// With each throw's own release x the surrogate row i is (v_π₁(i), θ_π₂(i), h_π₃(i)) thrown
+/// from x_i. The exact expected surrogate variance (basis path, n³) equals the n⁴ path and
+/// the mean over all (4!)³ = 13 824 orderings enumerated here (1e-12 relative: sums in other
+/// orders); for 30 throws the Monte Carlo index lies within 4 of its standard errors.
+#[test]
+fn exact_icrv_with_own_release_x_equals_enumeration() {
+    let mut rng = Rng::new(31);
+    let (xs, x) = own_x_block(&mut rng, 4);
+    let f = kinanim_coord::BallisticEach::new(x.clone(), Target::default());
+    let basis = kinanim_coord::exact_expected_surrogate_variance(&xs, &f).unwrap();
+    let direct = kinanim_coord::exact_expected_surrogate_variance(&xs, &NoBasis(f.clone())).unwrap();
+    // Enumeration with its own miss (the projectile written out) and population variance.
+    let miss = |[v, th, h]: [f64; 3], x0: f64| {
+        let t = (Target::default().x_m - x0) / (v * th.cos());
+        h + v * th.sin() * t - 0.5 * 9.81 * t * t - Target::default().y_m
+    };
+    let perms: Vec<[usize; 4]> = (0..4usize)
+        .flat_map(|a| (0..4).flat_map(move |b| (0..4).flat_map(move |c| (0..4).map(move |d| [a, b, c, d]))))
+        .filter(|p| {
+            let mut q = *p;
+            q.sort_unstable();
+            q == [0, 1, 2, 3]
+        })
+        .collect();
+    assert_eq!(perms.len(), 24);
+    let (mut sum, mut count) = (0.0, 0.0);
+    for pv in &perms {
+        for pa in &perms {
+            for ph in &perms {
+                let m: Vec<f64> = (0..4).map(|i| miss([xs[pv[i]][0], xs[pa[i]][1], xs[ph[i]][2]], x[i])).collect();
+                let mean = m.iter().sum::<f64>() / 4.0;
+                sum += m.iter().map(|v| (v - mean).powi(2)).sum::<f64>() / 4.0;
+                count += 1.0;
+            }
+        }
+    }
+    let want = sum / count;
+    assert!((basis - want).abs() < 1e-12 * want, "basis {basis} vs enumeration {want}");
+    assert!((direct - want).abs() < 1e-12 * want, "n⁴ path {direct} vs enumeration {want}");
+
+    let (xs, x) = own_x_block(&mut rng, 30);
+    let f = kinanim_coord::BallisticEach::new(x, Target::default());
+    let r = icrv(&xs, &f, 4000, 5).unwrap();
+    let e = kinanim_coord::exact_expected_surrogate_variance(&xs, &f).unwrap();
+    assert!((r.exact_index - e / r.actual_variance_m2).abs() < 1e-12 * r.exact_index);
+    // The surrogate ratios' SD is at most their 95 % range / 2 (a normal's is /3.92): a
+    // conservative standard error.
+    let se = (r.surrogate_ratio_quantiles[1] - r.surrogate_ratio_quantiles[0]) / 2.0 / 4000f64.sqrt();
+    assert!((r.index - r.exact_index).abs() < 4.0 * se, "MC {} vs exact {} ± {se}", r.index, r.exact_index);
+}
+
+/// The issue's crafted block: exact hits by a thrower who trades release speed against release
+/// position (x from 0.2 to 0.6 m, the speed that hits from there, 1 mm of height noise). With
+/// x held at the block mean the analysed misses are not the recorded ones and the block looks
+/// uncoordinated (ICRV ≈ 1); with each throw's own x (the default) the analysed miss is the
+/// recorded one (variance to 1e-12 relative) and the compensation shows (ICRV ≫ 1).
+#[test]
+fn a_speed_position_trade_is_detected_with_own_release_x() {
+    let mut rng = Rng::new(32);
+    let target = Target::default();
+    let throws: Vec<Throw> = (0..30)
+        .map(|_| {
+            let (x0, th, h) = (0.2 + 0.4 * rng.uniform(), theta0() + 0.5f64.to_radians() * rng.normal(), H0);
+            let d = target.x_m - x0;
+            let v = (9.81 * d * d / (2.0 * th.cos().powi(2) * (h + d * th.tan() - target.y_m))).sqrt();
+            let h = h + 0.001 * rng.normal();
+            let miss = Ballistic { release_x_m: x0, target }.miss([v, th, h]);
+            Throw { speed_m_per_s: v, angle_rad: th, height_m: h, x_m: x0, miss_m: miss }
+        })
+        .collect();
+    let own = CoordOptions { per_block: 30, permutations: 500, bootstrap: 0, ..CoordOptions::default() };
+    let mean = CoordOptions { hold_x: kinanim_coord::HoldX::Mean, ..own };
+    let r_own = kinanim_coord::analyze_blocks(&throws, &own).unwrap_or_else(|e| panic!("{e}"));
+    let r_mean = kinanim_coord::analyze_blocks(&throws, &mean).unwrap_or_else(|e| panic!("{e}"));
+    let recorded: Vec<f64> = throws.iter().map(|t| t.miss_m).collect();
+    let m = recorded.iter().sum::<f64>() / 30.0;
+    let var = recorded.iter().map(|v| (v - m).powi(2)).sum::<f64>() / 30.0;
+    assert!((r_own[0].icrv.actual_variance_m2 - var).abs() < 1e-12 * var);
+    assert!((r_mean[0].icrv.actual_variance_m2 - var).abs() > 10.0 * var, "{:?}", r_mean[0].icrv);
+    assert!(r_mean[0].icrv.exact_index < 1.5, "mean x: {:?}", r_mean[0].icrv);
+    assert!(r_own[0].icrv.exact_index > 50.0, "own x: {:?}", r_own[0].icrv);
+}
+
+/// Small blocks with own x: the exact p over (n!)³ orderings and C's exhaustive search over
+/// every re-pairing of all three variables (speed included), up to 5 throws.
+#[test]
+fn small_blocks_with_own_release_x_are_exhaustive() {
+    let mut rng = Rng::new(33);
+    for n in [3, 5, 6] {
+        let (xs, x) = own_x_block(&mut rng, n);
+        let f = kinanim_coord::BallisticEach::new(x, Target::default());
+        let r = icrv(&xs, &f, 100, 1).unwrap();
+        let t = tnc(&xs, &f).unwrap();
+        assert_eq!(r.exact_p_value.is_some(), n <= kinanim_coord::EXACT_P_PER_SLOT_MAX_TRIALS, "n {n}");
+        assert_eq!(t.c_exhaustive, n <= kinanim_coord::EXHAUSTIVE_C_PER_SLOT_MAX_TRIALS, "n {n}");
+        if let Some(p) = r.exact_p_value {
+            // At least the identity ordering is ≤ the actual: p ≥ 1/(n!)³.
+            assert!(p > 0.0 && p <= 1.0);
+        }
+    }
+}
