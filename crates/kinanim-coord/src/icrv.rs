@@ -156,8 +156,7 @@ pub fn exact_expected_surrogate_variance<F: ResultFunction + ?Sized>(xs: &[[f64;
     let (sum_sq, d_hh, d_ii) = match (0..n).map(|i| f.slot_weights(i)).collect::<Option<Vec<[f64; 3]>>>() {
         // The basis grids hold every combination's basis, so the miss is defined throughout.
         Some(w) => {
-            let basis: Vec<Vec<f64>> =
-                (0..3).map(|k| grid_of(xs, |x| f.slot_basis(x).map_or(f64::NAN, |b| b[k]))).collect::<Option<_>>()?;
+            let basis = f.slot_basis_grids(xs)?;
             let sums: Vec<GridSums> = basis.iter().map(|g| grid_sums(g, n)).collect();
             let (mut m, mut s) = ([[0.0; 3]; 3], [0.0; 3]);
             for wi in &w {
@@ -169,13 +168,15 @@ pub fn exact_expected_surrogate_variance<F: ResultFunction + ?Sized>(xs: &[[f64;
                 }
             }
             let (mut sum_sq, mut d_hh, mut d_ii) = (0.0, 0.0, 0.0);
+            // Symmetric in (k, l): the pairs k < l count twice.
             for k in 0..3 {
-                for l in 0..3 {
+                for l in k..3 {
+                    let twice = if k == l { 1.0 } else { 2.0 };
                     let cell = dot(&basis[k], &basis[l]);
                     let q = distinct_pairs(&sums[k], &sums[l], cell);
-                    sum_sq += m[k][l] * cell;
-                    d_hh += s[k] * s[l] * q;
-                    d_ii += m[k][l] * q;
+                    sum_sq += twice * m[k][l] * cell;
+                    d_hh += twice * s[k] * s[l] * q;
+                    d_ii += twice * m[k][l] * q;
                 }
             }
             (sum_sq, d_hh, d_ii)

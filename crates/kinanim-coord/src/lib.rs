@@ -154,6 +154,27 @@ pub trait ResultFunction {
     fn slot_weights(&self, _slot: usize) -> Option<[f64; 3]> {
         None
     }
+    /// The slot basis over every combination of the block's values, grid k at
+    /// `(a·n + b)·n + c` for (v_a, θ_b, h_c); `None` where a basis is undefined or not finite.
+    /// By default cell by cell from [`ResultFunction::slot_basis`].
+    fn slot_basis_grids(&self, xs: &[[f64; 3]]) -> Option<[Vec<f64>; 3]> {
+        let n = xs.len();
+        let mut grids = [vec![0.0; n * n * n], vec![0.0; n * n * n], vec![0.0; n * n * n]];
+        for a in 0..n {
+            for b in 0..n {
+                for c in 0..n {
+                    let g = self.slot_basis([xs[a][0], xs[b][1], xs[c][2]])?;
+                    for (grid, v) in grids.iter_mut().zip(g) {
+                        if !v.is_finite() {
+                            return None;
+                        }
+                        grid[(a * n + b) * n + c] = v;
+                    }
+                }
+            }
+        }
+        Some(grids)
+    }
 }
 
 impl<F: ResultFunction + ?Sized> ResultFunction for &F {
@@ -173,6 +194,9 @@ impl<F: ResultFunction + ?Sized> ResultFunction for &F {
     }
     fn slot_weights(&self, slot: usize) -> Option<[f64; 3]> {
         (**self).slot_weights(slot)
+    }
+    fn slot_basis_grids(&self, xs: &[[f64; 3]]) -> Option<[Vec<f64>; 3]> {
+        (**self).slot_basis_grids(xs)
     }
 }
 
@@ -238,6 +262,40 @@ impl ResultFunction for BallisticEach {
         let d = self.target.x_m - *self.release_x_m.get(slot)?;
         (d > 0.0 && self.target.plane == kinanim_ball::TargetPlane::Vertical).then_some([1.0, d, d * d])
     }
+    /// The same basis with the trigonometry done once per value (h − Y depends on c only,
+    /// tan θ on b, g/(2v²cos²θ) on a and b).
+    fn slot_basis_grids(&self, xs: &[[f64; 3]]) -> Option<[Vec<f64>; 3]> {
+        if self.target.plane != kinanim_ball::TargetPlane::Vertical {
+            return None;
+        }
+        let n = xs.len();
+        let cos: Vec<f64> = xs.iter().map(|x| x[1].cos()).collect();
+        let tan: Vec<f64> = xs.iter().map(|x| x[1].tan()).collect();
+        let mut quad = vec![0.0; n * n];
+        for a in 0..n {
+            let v = xs[a][0];
+            for b in 0..n {
+                if !(v * cos[b] > 0.0) {
+                    return None;
+                }
+                quad[a * n + b] = -G_M_PER_S2 / (2.0 * v * v * cos[b] * cos[b]);
+            }
+        }
+        let lift: Vec<f64> = xs.iter().map(|x| x[2] - self.target.y_m).collect();
+        if !(quad.iter().chain(&tan).chain(&lift).all(|v| v.is_finite())) {
+            return None;
+        }
+        let mut grids = [vec![0.0; n * n * n], vec![0.0; n * n * n], vec![0.0; n * n * n]];
+        for a in 0..n {
+            for b in 0..n {
+                let row = (a * n + b) * n;
+                grids[0][row..row + n].copy_from_slice(&lift);
+                grids[1][row..row + n].fill(tan[b]);
+                grids[2][row..row + n].fill(quad[a * n + b]);
+            }
+        }
+        Some(grids)
+    }
 }
 
 /// A block's result function as [`CoordOptions::hold_x`] asks.
@@ -288,6 +346,12 @@ impl ResultFunction for BlockModel {
         match self {
             BlockModel::Mean(_) => None,
             BlockModel::Own(f) => f.slot_weights(slot),
+        }
+    }
+    fn slot_basis_grids(&self, xs: &[[f64; 3]]) -> Option<[Vec<f64>; 3]> {
+        match self {
+            BlockModel::Mean(_) => None,
+            BlockModel::Own(f) => f.slot_basis_grids(xs),
         }
     }
 }
