@@ -439,7 +439,8 @@ pub struct FilterArgs {
     /// filtered second derivative against it, and of the unfiltered one.
     #[arg(long, value_name = "NAME")]
     pub compare_acceleration: Option<String>,
-    /// Write `time_s,raw,filtered,velocity,acceleration` as CSV here.
+    /// Write `time_s,raw,filtered,velocity,acceleration` as CSV here (`-`: to standard output,
+    /// instead of the summary).
     #[arg(long, value_name = "FILE")]
     pub out: Option<PathBuf>,
     /// Print the result as JSON.
@@ -1379,8 +1380,21 @@ fn filter_table(args: FilterArgs) -> Result<()> {
         }
         None => (None, None),
     };
+    let to_stdout = args.out.as_deref() == Some(Path::new("-"));
+    if to_stdout && args.json {
+        anyhow::bail!(InputError::Usage {
+            path: "--out -".into(),
+            message: "the table and --json would both go to standard output: give --out a file name".into()
+        });
+    }
     if let Some(out) = &args.out {
-        check_outputs(std::slice::from_ref(&args.input), "arm5", &[(out.clone(), "the filtered table".to_string())])?;
+        if !to_stdout {
+            check_outputs(
+                std::slice::from_ref(&args.input),
+                "arm5",
+                &[(out.clone(), "the filtered table".to_string())],
+            )?;
+        }
         let f = kinanim_io::fmt_f64;
         let mut csv = String::from("# kinanim filter\ntime_s,raw,filtered,velocity,acceleration\n");
         for i in 0..x.len() {
@@ -1392,6 +1406,10 @@ fn filter_table(args: FilterArgs) -> Result<()> {
                 f(velocity[i]),
                 f(acceleration[i])
             ));
+        }
+        if to_stdout {
+            out!("{csv}");
+            return Ok(());
         }
         kinanim_io::write_atomic(out, csv.as_bytes())?;
     }

@@ -516,6 +516,17 @@ fn pezzack_from_the_command_line() {
     assert!(r["unfiltered_acceleration_rms_error"].as_f64().unwrap() > 10.0);
     let csv = std::fs::read_to_string(&out).unwrap();
     assert_eq!(csv.lines().count(), 2 + 142);
+    // Regression: `--out -` wrote a file named "-"; it is standard output, the same table.
+    let o = Command::new(env!("CARGO_BIN_EXE_kinanim"))
+        .current_dir(&dir)
+        .args(["filter", path.to_str().unwrap(), "--column", "Noisy", "--out", "-"])
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert_eq!(String::from_utf8_lossy(&o.stdout), csv);
+    assert!(!dir.join("-").exists());
+    let o = kinanim(&["filter", path.to_str().unwrap(), "--column", "Noisy", "--out", "-", "--json"]);
+    assert_eq!(o.status.code(), Some(2));
     // A table that is not markers, given to analyze, points to filter.
     let o = kinanim(&["analyze", path.to_str().unwrap()]);
     assert_eq!(o.status.code(), Some(2));
