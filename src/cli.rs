@@ -665,7 +665,7 @@ fn is_kinanim_output(path: &Path) -> bool {
 /// inputs from different folders go in subfolders named by their path below the colliding
 /// files' common folder (`d1/trial`, `d2/trial`). The name depends only on the files it collides
 /// with, not on the order, the threads, or the rest of the batch.
-fn output_names(files: &[PathBuf]) -> Vec<PathBuf> {
+pub(crate) fn output_names(files: &[PathBuf]) -> Vec<PathBuf> {
     let abs: Vec<PathBuf> = files.iter().map(|f| std::path::absolute(f).unwrap_or_else(|_| f.clone())).collect();
     let stems: Vec<String> = files.iter().map(|f| stem(f)).collect();
     (0..files.len())

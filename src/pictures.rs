@@ -23,8 +23,13 @@ pub fn progress(len: u64, what: &str) -> ProgressBar {
 
 /// The session view of analysed trials, trial k in block `k / per_block + 1`.
 pub fn session_view(analyses: &[Analysis], per_block: usize) -> Result<SessionView, InputError> {
-    let trials =
+    let mut trials =
         analyses.iter().enumerate().map(|(k, a)| a.view(k / per_block.max(1) + 1)).collect::<Result<Vec<_>, _>>()?;
+    // Trials are labelled as their outputs are named: `d1/trial` and `d2/trial`, not "trial" twice.
+    let paths: Vec<std::path::PathBuf> = analyses.iter().map(|a| a.path.clone()).collect();
+    for (t, name) in trials.iter_mut().zip(crate::cli::output_names(&paths)) {
+        t.character.name = name.to_string_lossy().replace('\\', "/");
+    }
     let target = crate::analysis::session_target(analyses);
     let plane = analyses.first().map(|a| a.plane_words()).unwrap_or_default();
     Ok(SessionView { trials, target, plane })

@@ -796,3 +796,24 @@ fn what_a_new_user_tripped_on() {
     assert_eq!(o.status.code(), Some(2));
     assert!(stderr(&o).contains("is a folder"), "{}", stderr(&o));
 }
+
+/// Regression: two inputs with one stem (`d1/trial.csv`, `d2/trial.csv`) were both labelled
+/// "trial" in pictures and the report, while their outputs were already named `d1/trial` and
+/// `d2/trial`; the labels now follow the output names.
+#[test]
+fn trials_with_one_stem_are_labelled_apart() {
+    let dir = scratch("one_stem_labels");
+    let o = kinanim(&["synth", "--trials", "2", "--out", dir.join("s").to_str().unwrap()]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    for (k, d) in ["d1", "d2"].iter().enumerate() {
+        std::fs::create_dir_all(dir.join(d)).unwrap();
+        std::fs::copy(dir.join(format!("s/trial_00{}.csv", k + 1)), dir.join(d).join("trial.csv")).unwrap();
+    }
+    let html = dir.join("r.html");
+    let (a, b) = (dir.join("d1/trial.csv"), dir.join("d2/trial.csv"));
+    let o = kinanim(&["report", "--out", html.to_str().unwrap(), a.to_str().unwrap(), b.to_str().unwrap()]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let page = std::fs::read_to_string(&html).unwrap();
+    assert!(page.contains("\"d1/trial\"") && page.contains("\"d2/trial\""), "labels missing");
+    assert!(!page.contains("\"trial\""), "a bare \"trial\" label is left");
+}
