@@ -376,7 +376,7 @@ fn comparisons(rows: &[SessionRow], blocks: &[BlockResult], options: &CoordOptio
 
 /// A p value as printed: `p ≤ 0.001` at the permutation test's floor 1/(K + 1), the exact p
 /// where there is one.
-fn p_text(icrv: &kinanim_coord::Icrv) -> String {
+pub(crate) fn p_text(icrv: &kinanim_coord::Icrv) -> String {
     if let Some(p) = icrv.exact_p_value {
         return format!("p {p:.3} exact");
     }

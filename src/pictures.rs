@@ -188,18 +188,22 @@ pub fn coord_plots(blocks: &[kinanim_coord::BlockResult]) -> Vec<(String, Plot)>
 /// The coordination section of the report: the per-block table and the index plots.
 pub fn coord_section(blocks: &[kinanim_coord::BlockResult], plots: &[(String, Plot)]) -> (String, String) {
     let mut html = String::from(
-        "<p>Per practice block: ICRV (mean surrogate variance of the miss after permuting each release variable independently, over the actual variance; &gt; 1 means compensating covariation), TNC costs (Müller &amp; Sternad 2004) and UCM ΔV (Scholz &amp; Schöner 1999).</p>\n<table class=\"coord\"><thead><tr><th>block</th><th>trials</th><th>miss SD (m)</th><th>ICRV</th><th>p</th><th>ΔV</th><th>T (m)</th><th>N (m)</th><th>C (m)</th></tr></thead><tbody>\n",
+        "<p>Per practice block: ICRV (mean surrogate variance of the miss after permuting each release variable independently, over the actual variance; &gt; 1 means compensating covariation; the exact index over every shuffle with its seeded bootstrap 95&nbsp;% interval), TNC costs (Müller &amp; Sternad 2004) and UCM ΔV (Scholz &amp; Schöner 1999) with its interval. Each throw from its own release x.</p>\n<table class=\"coord\"><thead><tr><th>block</th><th>trials</th><th>miss SD (m)</th><th>ICRV</th><th>p</th><th>exact ICRV [95 % CI]</th><th>ΔV [95 % CI]</th><th>T (m)</th><th>N (m)</th><th>C (m)</th></tr></thead><tbody>\n",
     );
+    let ci = |c: Option<[f64; 2]>, d: usize| c.map_or(String::new(), |[lo, hi]| format!(" [{lo:.d$}, {hi:.d$}]"));
     for b in blocks {
         html.push_str(&format!(
-            "<tr><td>{}</td><td>{}–{}</td><td>{:.3}</td><td>{:.2}</td><td>{:.3}</td><td>{:.3}</td><td>{:.3}</td><td>{:.3}</td><td>{:.3}</td></tr>\n",
+            "<tr><td>{}</td><td>{}–{}</td><td>{:.3}</td><td>{:.2}</td><td>{}</td><td>{:.2}{}</td><td>{:.3}{}</td><td>{:.3}</td><td>{:.3}</td><td>{:.3}</td></tr>\n",
             b.block,
             b.trials.start + 1,
             b.trials.end,
             b.miss_sd_m,
             b.icrv.index,
-            b.icrv.p_value,
+            crate::coord::p_text(&b.icrv).trim_start_matches("p ").replace('≤', "&le;"),
+            b.icrv.exact_index,
+            ci(b.icrv_ci95, 2),
             b.ucm.delta_v,
+            ci(b.delta_v_ci95, 3),
             b.tnc.t_cost_m,
             b.tnc.n_cost_m,
             b.tnc.c_cost_m

@@ -60,6 +60,9 @@ fn every_complete_block_is_analysed() {
     assert!(o.status.success(), "{}", stderr(&o));
     let page = std::fs::read_to_string(&html).unwrap();
     assert!(page.contains("class=\"extra\""), "the coordination section is there");
+    // Regression: the report printed p at the Monte Carlo floor as "0.010" and had no intervals.
+    assert!(page.contains("exact ICRV [95 % CI]") && page.contains("ΔV [95 % CI]"));
+    assert!(!page.contains("<td>0.010</td>"), "p at the floor (1/101) printed as a value");
 }
 
 /// `coord` on tiny blocks warns; a block of 3 gets the exact permutation p; the printed p at the
