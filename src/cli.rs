@@ -378,17 +378,17 @@ pub struct CoordArgs {
     #[arg(long, default_value_t = 1000, value_name = "K", value_parser = ranged::<1, 1_000_000>, allow_hyphen_values = true)]
     pub permutations: usize,
     /// Seed of the permutations: the same seed, the same numbers.
-    #[arg(long, default_value_t = 1)]
+    #[arg(long, default_value_t = 1, allow_hyphen_values = true)]
     pub seed: u64,
     /// UCM in raw units (m/s, rad, m) instead of standardized variables.
     #[arg(long)]
     pub raw_units: bool,
     /// The tolerance cost's search box: shifts of at most this many SDs of each variable.
-    #[arg(long, default_value_t = 3.0, value_name = "SD", value_parser = parse_bound_sd)]
+    #[arg(long, default_value_t = 3.0, value_name = "SD", value_parser = parse_bound_sd, allow_hyphen_values = true)]
     pub t_bound_sd: f64,
     /// Bootstrap resamples for the 95 % intervals of the ICRV and ΔV, and permutations for the
     /// first-versus-last comparison (0: no intervals).
-    #[arg(long, default_value_t = 1000, value_name = "B", value_parser = ranged::<0, 100_000>, allow_hyphen_values = true)]
+    #[arg(long, default_value_t = 1000, value_name = "B", value_parser = parse_bootstrap, allow_hyphen_values = true)]
     pub bootstrap: usize,
     /// Runs of the covariation cost's pairwise swaps (fixed order, then seeded random orders).
     #[arg(long, default_value_t = 20, value_name = "N", value_parser = ranged::<1, 1000>, allow_hyphen_values = true)]
@@ -405,7 +405,8 @@ pub struct CoordArgs {
     /// the recorded miss) or `mean` (the block's mean for every throw, as before 0.2).
     #[arg(long, default_value = "own", value_name = "own|mean", value_parser = parse_hold_x)]
     pub hold_x: kinanim_coord::HoldX,
-    /// Write session.csv, session.json and coord.json into this folder.
+    /// Write session.csv, session.json, coord.json and the index plots (coord_icrv, coord_tnc,
+    /// coord_ucm as .svg and .png) into this folder.
     #[arg(long, value_name = "DIR")]
     pub out: Option<PathBuf>,
     /// Print the result as one JSON object.
@@ -518,6 +519,25 @@ fn parse_unit(s: &str) -> Result<LengthUnit, String> {
 
 /// A whole number in `LO..=HI` (the range every count option states, checked before any work is
 /// sized by it).
+/// Creates an output folder (and its parents). An existing non-folder there fails as an output
+/// failure (exit 1, like any other that is not the input's fault), saying what is in the way.
+fn create_folder(path: &Path) -> Result<()> {
+    if path.exists() && !path.is_dir() {
+        anyhow::bail!("{}: cannot create folder: a file is in the way", path.display());
+    }
+    std::fs::create_dir_all(path).with_context(|| format!("{}: cannot create folder", path.display()))
+}
+
+/// Bootstrap resamples: 0 (no intervals) or 100 to 100 000 (fewer give no 95 % interval worth
+/// printing: its ends are the 3rd and the 97th of 100 values at best).
+fn parse_bootstrap(s: &str) -> Result<usize, String> {
+    match s.trim().parse::<u64>() {
+        Ok(0) => Ok(0),
+        Ok(v) if (100..=100_000).contains(&v) => Ok(v as usize),
+        _ => Err("expected 0 (no intervals) or a whole number from 100 to 100000".into()),
+    }
+}
+
 fn ranged<const LO: u64, const HI: u64>(s: &str) -> Result<usize, String> {
     match s.trim().parse::<u64>() {
         Ok(v) if (LO..=HI).contains(&v) => usize::try_from(v).map_err(|_| format!("{v} is too large here")),
@@ -736,8 +756,7 @@ fn analyze(args: AnalyzeArgs) -> Result<()> {
         for (k, a) in analyses.iter().enumerate() {
             let (json_path, csv_path) = (&outputs[2 * k].0, &outputs[2 * k + 1].0);
             if let Some(parent) = json_path.parent() {
-                std::fs::create_dir_all(parent)
-                    .with_context(|| format!("{}: cannot create folder", parent.display()))?;
+                create_folder(parent)?;
             }
             write_json(json_path, &a.report())?;
             kinanim_io::write_atomic(csv_path, a.angles_csv().as_bytes())?;
@@ -878,7 +897,7 @@ fn export(args: ExportArgs) -> Result<()> {
         (None, _) => PathBuf::from("."),
     };
     if !folder.as_os_str().is_empty() {
-        std::fs::create_dir_all(&folder).with_context(|| format!("{}: cannot create folder", folder.display()))?;
+        create_folder(&folder)?;
     }
     let named = |stem: &str, e: &str| -> PathBuf {
         match (&args.out, out_is_file) {
@@ -958,7 +977,7 @@ fn export(args: ExportArgs) -> Result<()> {
     check_outputs(&batch.files, &args.analysis.model, &planned)?;
     for (path, bytes) in &outputs {
         if let Some(parent) = path.parent().filter(|p| !p.as_os_str().is_empty()) {
-            std::fs::create_dir_all(parent).with_context(|| format!("{}: cannot create folder", parent.display()))?;
+            create_folder(parent)?;
         }
         kinanim_io::write_atomic(path, bytes)?;
         outln!("wrote {}", path.display());
@@ -1247,7 +1266,7 @@ fn coord(args: CoordArgs) -> Result<()> {
             }
         }
         check_outputs(&batch.files, &args.analysis.model, &planned)?;
-        std::fs::create_dir_all(out).with_context(|| format!("{}: cannot create folder", out.display()))?;
+        create_folder(out)?;
         kinanim_io::write_atomic(&out.join("session.csv"), crate::coord::session_csv(&rows).as_bytes())?;
         write_json(&out.join("session.json"), &rows)?;
         write_json(&out.join("coord.json"), &json)?;
@@ -1261,9 +1280,13 @@ fn coord(args: CoordArgs) -> Result<()> {
         outln!("{}", serde_json::to_string_pretty(&json)?);
     } else {
         outln!(
-            "{} throws, {} per block; ICRV with {} permutations (seed {}); UCM on {}",
+            "{} throws, {} per block; {}; ICRV with {} permutations (seed {}); UCM on {}",
             rows.len(),
             args.block,
+            match args.hold_x {
+                kinanim_coord::HoldX::Own => "each throw from its own release x",
+                kinanim_coord::HoldX::Mean => "release x held at each block's mean (--hold-x mean)",
+            },
             args.permutations,
             args.seed,
             json.ucm_variables
@@ -1638,7 +1661,7 @@ fn convert(args: ConvertArgs) -> Result<()> {
 
 /// Writes the session's trials and truth into `out`; returns the trial paths.
 fn write_session(spec: &SessionSpec, out: &Path) -> Result<(Vec<kinanim_synth::Throw>, Vec<PathBuf>)> {
-    std::fs::create_dir_all(out).with_context(|| format!("{}: cannot create folder", out.display()))?;
+    create_folder(out)?;
     let (throws, truth) = kinanim_synth::session(spec);
     let mut paths = Vec::with_capacity(throws.len());
     for t in &throws {
@@ -1705,7 +1728,7 @@ fn demo(args: DemoArgs) -> Result<()> {
         release: ReleaseSettings::default(),
     };
     let kin_dir = args.out.join("kinematics");
-    std::fs::create_dir_all(&kin_dir).with_context(|| format!("{}: cannot create folder", kin_dir.display()))?;
+    create_folder(&kin_dir)?;
     let mut summary = String::from(
         "# kinanim summary\ntrial,block,release_frame,true_release_frame,speed_m_per_s,true_speed_m_per_s,angle_deg,true_angle_deg,height_m,true_height_m,miss_m,true_miss_m,g_fit_m_per_s2,trunk_m,upper_arm_m,forearm_m,hand_m,worst_reconstruction_rms_m\n",
     );
@@ -1908,6 +1931,12 @@ fn demo(args: DemoArgs) -> Result<()> {
         throws.len()
     );
     outln!("  {}  (the first and the last 10 throws overlaid at release, coloured by block)", gif_path.display());
+    if args.sensitivity {
+        outln!(
+            "  {}  (indices under each estimator and against digitizing noise)",
+            args.out.join("sensitivity.json").display()
+        );
+    }
     outln!("  {}  ({} plots as SVG and PNG: angles per block, release speed against angle, learning curve, segment lengths, coordination)", plots_dir.display(), plot_files.len() / 2);
     outln!("open:");
     outln!("  {}  (play the throws, pick any to overlay, angle plots, tables, coordination)", report_path.display());

@@ -126,6 +126,8 @@ pub struct ComparisonJson {
     pub blocks: [usize; 2],
     pub statistic: &'static str,
     pub difference: f64,
+    /// Random re-splits of the two blocks' pooled throws the p value is over.
+    pub permutations: usize,
     pub p_value: f64,
     pub p_adjusted: f64,
     pub correction: &'static str,
@@ -162,6 +164,7 @@ pub struct TncJson {
     pub c_spread: [f64; 2],
     pub c_exhaustive: bool,
     /// With `--ci-costs`, seeded percentile bootstrap 95 % intervals of each cost, metres.
+    #[serde(skip_serializing_if = "Option::is_none")]
     pub ci95: Option<CostsCiJson>,
 }
 
@@ -269,11 +272,16 @@ pub fn coord_json(
         permutations: options.permutations,
         seed: options.seed,
         ucm_variables: if options.standardize {
-            "standardized (each divided by its SD in the block)"
+            "standardized variables (each divided by its SD in the block)"
         } else {
             "raw units (m/s, rad, m)"
         },
-        model: "ballistic miss of (speed, angle, height) with release x fixed at the block's mean",
+        model: match options.hold_x {
+            kinanim_coord::HoldX::Own => "ballistic miss of (speed, angle, height), each throw from its own release x",
+            kinanim_coord::HoldX::Mean => {
+                "ballistic miss of (speed, angle, height) with release x fixed at the block's mean"
+            }
+        },
         variables: ["speed", "angle", "height"],
         hold_x: options.hold_x.name(),
         bootstrap: options.bootstrap,
@@ -341,6 +349,12 @@ pub fn coord_json(
     }
 }
 
+/// Re-splits of the first-versus-last comparison: `--bootstrap`'s B, at least 100 (so
+/// `--bootstrap 0`, no intervals, still compares the blocks).
+pub fn comparison_permutations(options: &CoordOptions) -> usize {
+    options.bootstrap.max(100)
+}
+
 /// The first analysed block against the last.
 fn comparisons(rows: &[SessionRow], blocks: &[BlockResult], options: &CoordOptions) -> Vec<ComparisonJson> {
     let (Some(first), Some(last)) = (blocks.first(), blocks.last()) else { return Vec::new() };
@@ -360,13 +374,15 @@ fn comparisons(rows: &[SessionRow], blocks: &[BlockResult], options: &CoordOptio
             .collect()
     };
     let (a, b) = (throws(first), throws(last));
-    kinanim_coord::compare_blocks((first.block, &a), (last.block, &b), options, options.bootstrap.max(100))
+    let permutations = comparison_permutations(options);
+    kinanim_coord::compare_blocks((first.block, &a), (last.block, &b), options, permutations)
         .unwrap_or_default()
         .into_iter()
         .map(|c| ComparisonJson {
             blocks: c.blocks,
             statistic: c.statistic,
             difference: c.difference,
+            permutations,
             p_value: c.p_value,
             p_adjusted: c.p_adjusted,
             correction: "Holm over the two statistics",
@@ -388,25 +404,54 @@ pub(crate) fn p_text(icrv: &kinanim_coord::Icrv) -> String {
     }
 }
 
-/// The per-block table as printed text.
-pub fn block_table(blocks: &[BlockResult]) -> String {
-    let mut s = String::from("  block  trials   miss SD    ICRV (p)          ΔV      T cost   N cost   C cost\n");
-    for b in blocks {
-        s.push_str(&format!(
-            "  {:>5}  {:>3}–{:<3} {:>7.3} m  {:>6.2} ({:<9})  {:>6.3}  {:>6.3} m {:>6.3} m {:>6.3} m\n",
-            b.block,
-            b.trials.start + 1,
-            b.trials.end,
-            b.miss_sd_m,
-            b.icrv.index,
-            p_text(&b.icrv),
-            b.ucm.delta_v,
-            b.tnc.t_cost_m,
-            b.tnc.n_cost_m,
-            b.tnc.c_cost_m
-        ));
+/// Rows of cells as a text table: every column as wide as its widest cell (characters, not
+/// bytes), right-aligned but for the columns in `left`, two spaces apart, indented by two.
+fn aligned(rows: &[Vec<String>], left: &[usize]) -> String {
+    let columns = rows.iter().map(Vec::len).max().unwrap_or(0);
+    let width: Vec<usize> = (0..columns)
+        .map(|c| rows.iter().filter_map(|r| r.get(c)).map(|x| x.chars().count()).max().unwrap_or(0))
+        .collect();
+    let mut s = String::new();
+    for r in rows {
+        let cells: Vec<String> =
+            r.iter()
+                .enumerate()
+                .map(|(c, x)| {
+                    if left.contains(&c) {
+                        format!("{x:<w$}", w = width[c])
+                    } else {
+                        format!("{x:>w$}", w = width[c])
+                    }
+                })
+                .collect();
+        s.push_str("  ");
+        s.push_str(cells.join("  ").trim_end());
+        s.push('\n');
     }
     s
+}
+
+/// The per-block table as printed text: the Monte Carlo ICRV with its p, the exact index, ΔV
+/// and the three costs.
+pub fn block_table(blocks: &[BlockResult]) -> String {
+    let mut rows = vec![["block", "trials", "miss SD", "ICRV", "p", "exact ICRV", "ΔV", "T cost", "N cost", "C cost"]
+        .map(String::from)
+        .to_vec()];
+    for b in blocks {
+        rows.push(vec![
+            b.block.to_string(),
+            format!("{}–{}", b.trials.start + 1, b.trials.end),
+            format!("{:.3} m", b.miss_sd_m),
+            format!("{:.2}", b.icrv.index),
+            p_text(&b.icrv),
+            format!("{:.2}", b.icrv.exact_index),
+            format!("{:.3}", b.ucm.delta_v),
+            format!("{:.3} m", b.tnc.t_cost_m),
+            format!("{:.3} m", b.tnc.n_cost_m),
+            format!("{:.3} m", b.tnc.c_cost_m),
+        ]);
+    }
+    aligned(&rows, &[])
 }
 
 /// The bootstrap intervals and the first-versus-last comparison as printed text, below the
@@ -418,36 +463,37 @@ pub fn details_text(json: &CoordJson) -> String {
     };
     let mut s = String::new();
     if json.bootstrap > 0 && !json.blocks.is_empty() {
-        s.push_str(&format!(
-            "  95 % bootstrap intervals ({} resamples of each block's throws):\n  block   exact ICRV        ΔV\n",
-            json.bootstrap
-        ));
+        s.push_str(&format!("  95 % bootstrap intervals ({} resamples of each block's throws):\n", json.bootstrap));
+        let mut rows = vec![vec!["block".to_string(), "exact ICRV".into(), "ΔV".into()]];
         for b in &json.blocks {
-            s.push_str(&format!(
-                "  {:>5}   {:<16}  {}\n",
-                b.block,
-                range(b.icrv.ci95, 2),
-                range(b.ucm.delta_v_ci95, 3)
-            ));
+            rows.push(vec![b.block.to_string(), range(b.icrv.ci95, 2), range(b.ucm.delta_v_ci95, 3)]);
         }
+        s.push_str(&aligned(&rows, &[]));
     }
     if json.blocks.iter().any(|b| b.tnc.ci95.is_some()) {
-        s.push_str("  block   T cost            N cost            C cost  (95 % bootstrap, m)\n");
+        s.push_str("  95 % bootstrap intervals of the costs, metres:\n");
+        let mut rows = vec![["block", "T cost", "N cost", "C cost"].map(String::from).to_vec()];
         for b in &json.blocks {
             let c = b.tnc.ci95.as_ref();
-            s.push_str(&format!(
-                "  {:>5}   {:<16}  {:<16}  {}\n",
-                b.block,
+            rows.push(vec![
+                b.block.to_string(),
                 range(c.map(|c| c.t_cost_m), 3),
                 range(c.map(|c| c.n_cost_m), 3),
-                range(c.map(|c| c.c_cost_m), 3)
-            ));
+                range(c.map(|c| c.c_cost_m), 3),
+            ]);
         }
+        s.push_str(&aligned(&rows, &[]));
     }
     for c in &json.comparisons {
+        let floor = 1.0 / (c.permutations as f64 + 1.0);
+        let p = if c.p_value <= floor * (1.0 + 1e-9) {
+            format!("p ≤ {}", kinanim_io::fmt_f64((floor * 1e3).ceil() / 1e3))
+        } else {
+            format!("p {:.3}", c.p_value)
+        };
         s.push_str(&format!(
-            "  block {} → {}: {} {:+.3} (permutation p {:.3}, Holm {:.3})\n",
-            c.blocks[0], c.blocks[1], c.statistic, c.difference, c.p_value, c.p_adjusted
+            "  block {} → {}: {} {:+.3} ({p} over {} re-splits of the pooled throws; Holm-adjusted {:.3})\n",
+            c.blocks[0], c.blocks[1], c.statistic, c.difference, c.permutations, c.p_adjusted
         ));
     }
     s
@@ -513,7 +559,7 @@ pub fn session_rows_by(
 pub struct SensitivityBlock {
     pub block: usize,
     pub miss_sd_m: f64,
-    pub icrv_exact: f64,
+    pub icrv_exact_index: f64,
     pub delta_v: f64,
     pub t_cost_m: f64,
     pub n_cost_m: f64,
@@ -541,7 +587,7 @@ pub fn sensitivity_run(name: &str, rows: &[SessionRow], options: &CoordOptions) 
                 .map(|b| SensitivityBlock {
                     block: b.block,
                     miss_sd_m: b.miss_sd_m,
-                    icrv_exact: b.icrv.exact_index,
+                    icrv_exact_index: b.icrv.exact_index,
                     delta_v: b.ucm.delta_v,
                     t_cost_m: b.tnc.t_cost_m,
                     n_cost_m: b.tnc.n_cost_m,
@@ -566,19 +612,28 @@ pub fn estimator_sensitivity(analyses: &[Analysis], options: &CoordOptions) -> V
 
 /// A sensitivity table as printed text: one line per block and estimator.
 pub fn sensitivity_text(runs: &[SensitivityRun]) -> String {
-    let mut s = String::from("  block  estimator      miss SD   exact ICRV       ΔV      T cost   N cost   C cost\n");
+    let mut rows = vec![["block", "estimator", "miss SD", "exact ICRV", "ΔV", "T cost", "N cost", "C cost"]
+        .map(String::from)
+        .to_vec()];
     let blocks: std::collections::BTreeSet<usize> =
         runs.iter().flat_map(|r| r.blocks.iter().map(|b| b.block)).collect();
     for block in blocks {
         for r in runs {
             if let Some(b) = r.blocks.iter().find(|b| b.block == block) {
-                s.push_str(&format!(
-                    "  {:>5}  {:<12} {:>7.3} m  {:>9.2}  {:>9.3}  {:>6.3} m {:>6.3} m {:>6.3} m\n",
-                    block, r.estimator, b.miss_sd_m, b.icrv_exact, b.delta_v, b.t_cost_m, b.n_cost_m, b.c_cost_m
-                ));
+                rows.push(vec![
+                    block.to_string(),
+                    r.estimator.clone(),
+                    format!("{:.3} m", b.miss_sd_m),
+                    format!("{:.2}", b.icrv_exact_index),
+                    format!("{:.3}", b.delta_v),
+                    format!("{:.3} m", b.t_cost_m),
+                    format!("{:.3} m", b.n_cost_m),
+                    format!("{:.3} m", b.c_cost_m),
+                ]);
             }
         }
     }
+    let mut s = aligned(&rows, &[1]);
     for r in runs {
         if let Some(e) = &r.error {
             s.push_str(&format!("  {}: not analysed: {}\n", r.estimator, crate::printable(e)));
@@ -644,7 +699,8 @@ pub fn noise_study(
 pub fn noise_study_text(runs: &[SensitivityRun]) -> String {
     let blocks: std::collections::BTreeSet<usize> =
         runs.iter().flat_map(|r| r.blocks.iter().map(|b| b.block)).collect();
-    let icrv = |r: &SensitivityRun, block: usize| r.blocks.iter().find(|b| b.block == block).map(|b| b.icrv_exact);
+    let icrv =
+        |r: &SensitivityRun, block: usize| r.blocks.iter().find(|b| b.block == block).map(|b| b.icrv_exact_index);
     let mut s = format!("  {:<16}", "release");
     for b in &blocks {
         s.push_str(&format!("  block {b:<2}"));

@@ -130,14 +130,14 @@ fn coord_json_reports_uncertainty_and_comparisons() {
         assert!(p > 0.0 && p <= adj && adj <= 1.0, "{x}");
         assert!(x["correction"].as_str().unwrap().contains("Holm"));
     }
-    // The cost intervals only on request.
-    assert!(j["blocks"][0]["tnc"]["ci95"].is_null());
+    // The cost intervals only on request: no key without it.
+    assert!(j["blocks"][0]["tnc"].get("ci95").is_none());
     let o = kinanim(&[
         "coord",
         "--json",
         "--ci-costs",
         "--bootstrap",
-        "40",
+        "100",
         "--permutations",
         "100",
         dir.to_str().unwrap(),
@@ -177,10 +177,10 @@ fn coord_sensitivity_compares_the_estimators() {
     assert_eq!(names, ["paper", "fit", "finger"]);
     for (b, fit) in j["blocks"].as_array().unwrap().iter().zip(runs[1]["blocks"].as_array().unwrap()) {
         let exact = b["icrv"]["exact_index"].as_f64().unwrap();
-        assert!((fit["icrv_exact"].as_f64().unwrap() - exact).abs() < 1e-12);
+        assert!((fit["icrv_exact_index"].as_f64().unwrap() - exact).abs() < 1e-12);
         assert!((fit["miss_sd_m"].as_f64().unwrap() - b["miss_sd_m"].as_f64().unwrap()).abs() < 1e-12);
         for other in [&runs[0], &runs[2]] {
-            let v = other["blocks"][b["block"].as_u64().unwrap() as usize - 1]["icrv_exact"].as_f64().unwrap();
+            let v = other["blocks"][b["block"].as_u64().unwrap() as usize - 1]["icrv_exact_index"].as_f64().unwrap();
             assert!(v.is_finite() && (v - exact).abs() > 1e-6, "{} equals fit", other["estimator"]);
         }
     }
@@ -213,7 +213,7 @@ fn demo_noise_study_matches_an_independent_icrv() {
     let truth: Value = serde_json::from_slice(&std::fs::read(dir.join("session/truth.json")).unwrap()).unwrap();
     let runs = s["noise_study"].as_array().unwrap();
     let run = |name: &str| runs.iter().find(|r| r["estimator"] == name).unwrap_or_else(|| panic!("no run {name}"));
-    let icrv = |r: &Value, b: usize| r["blocks"][b]["icrv_exact"].as_f64().unwrap();
+    let icrv = |r: &Value, b: usize| r["blocks"][b]["icrv_exact_index"].as_f64().unwrap();
     let trials = truth["trials"].as_array().unwrap();
     let mut state = 0x2545_F491_4F6C_DD1D_u64;
     let mut next = move || {

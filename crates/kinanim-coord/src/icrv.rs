@@ -34,7 +34,7 @@ pub struct Icrv {
 pub const EXACT_P_MAX_TRIALS: usize = 6;
 /// The same limit where the miss depends on the trial (each throw's own release x): then the
 /// speeds are permuted too, (n!)³ orderings.
-pub const EXACT_P_PER_SLOT_MAX_TRIALS: usize = 5;
+pub const EXACT_P_PER_SLOT_MAX_TRIALS: usize = 4;
 
 /// Two variances this close (relative) are a tie: computed the same way, a surrogate that holds
 /// the actual throws in another order differs only by rounding.

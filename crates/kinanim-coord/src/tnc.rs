@@ -25,8 +25,8 @@ impl Default for TncOptions {
 /// Blocks up to this size get C from an exhaustive search over every re-pairing ((6!)²).
 pub const EXHAUSTIVE_C_MAX_TRIALS: usize = 6;
 /// The same where the miss depends on the trial (each throw's own release x): the speeds are
-/// re-paired too, (5!)³.
-pub const EXHAUSTIVE_C_PER_SLOT_MAX_TRIALS: usize = 5;
+/// re-paired too, (4!)³.
+pub const EXHAUSTIVE_C_PER_SLOT_MAX_TRIALS: usize = 4;
 
 /// Coarse shift grid: 2·20 + 1 = 41 values per variable ...
 const COARSE_HALF: i32 = 20;
