@@ -24,38 +24,47 @@ pub struct SessionRow {
 
 /// The per-session table: release variables, miss and block of every trial.
 pub fn session_rows(analyses: &[Analysis], per_block: usize) -> Result<Vec<SessionRow>, InputError> {
-    analyses
+    // A trial without a release keeps its place (its block then says why it could not be
+    // analysed); the other blocks go on.
+    Ok(analyses
         .iter()
         .enumerate()
         .map(|(k, a)| {
-            // A trial without a release keeps its place (its block then says why it could not
-            // be analysed); the other blocks go on.
-            let Some(r) = a.release.as_ref() else {
-                return Ok(SessionRow {
-                    trial: k + 1,
-                    file: file_name(&a.path),
-                    block: k / per_block.max(1) + 1,
-                    release_frame: 0,
-                    speed_m_per_s: f64::NAN,
-                    angle_deg: f64::NAN,
-                    height_m: f64::NAN,
-                    x_m: f64::NAN,
-                    miss_m: None,
-                });
-            };
-            Ok(SessionRow {
-                trial: k + 1,
-                file: file_name(&a.path),
-                block: k / per_block.max(1) + 1,
-                release_frame: a.trial.frame_numbers[r.index],
-                speed_m_per_s: r.state.speed_m_per_s(),
-                angle_deg: r.state.angle_rad().to_degrees(),
-                height_m: r.state.position_m[1],
-                x_m: r.state.position_m[0],
-                miss_m: r.outcome.map(|o| o.miss_m),
-            })
+            let r = a.release.as_ref();
+            row(
+                k + 1,
+                file_name(&a.path),
+                k / per_block.max(1) + 1,
+                r.map_or(0, |r| a.trial.frame_numbers[r.index]),
+                r.map(|r| r.state),
+                r.and_then(|r| r.outcome).map(|o| o.miss_m),
+            )
         })
-        .collect()
+        .collect())
+}
+
+/// A session row from a release state and its miss; no state: the row keeps its place with no
+/// values.
+fn row(
+    trial: usize,
+    file: String,
+    block: usize,
+    release_frame: i64,
+    state: Option<kinanim_ball::ReleaseState>,
+    miss_m: Option<f64>,
+) -> SessionRow {
+    let nan = f64::NAN;
+    SessionRow {
+        trial,
+        file,
+        block,
+        release_frame,
+        speed_m_per_s: state.map_or(nan, |s| s.speed_m_per_s()),
+        angle_deg: state.map_or(nan, |s| s.angle_rad().to_degrees()),
+        height_m: state.map_or(nan, |s| s.position_m[1]),
+        x_m: state.map_or(nan, |s| s.position_m[0]),
+        miss_m,
+    }
 }
 
 fn file_name(p: &Path) -> String {
@@ -393,14 +402,19 @@ fn comparisons(rows: &[SessionRow], blocks: &[BlockResult], options: &CoordOptio
 /// A p value as printed: `p ≤ 0.001` at the permutation test's floor 1/(K + 1), the exact p
 /// where there is one.
 pub(crate) fn p_text(icrv: &kinanim_coord::Icrv) -> String {
-    if let Some(p) = icrv.exact_p_value {
-        return format!("p {p:.3} exact");
+    match icrv.exact_p_value {
+        Some(p) => format!("p {p:.3} exact"),
+        None => permutation_p_text(icrv.p_value, icrv.permutations),
     }
-    let floor = 1.0 / (icrv.permutations as f64 + 1.0);
-    if icrv.p_value <= floor * (1.0 + 1e-9) {
+}
+
+/// A permutation test's p over `permutations` draws: `p ≤ …` at its floor 1/(K + 1).
+fn permutation_p_text(p: f64, permutations: usize) -> String {
+    let floor = 1.0 / (permutations as f64 + 1.0);
+    if p <= floor * (1.0 + 1e-9) {
         format!("p ≤ {}", kinanim_io::fmt_f64((floor * 1e3).ceil() / 1e3))
     } else {
-        format!("p {:.3}", icrv.p_value)
+        format!("p {p:.3}")
     }
 }
 
@@ -485,12 +499,7 @@ pub fn details_text(json: &CoordJson) -> String {
         s.push_str(&aligned(&rows, &[]));
     }
     for c in &json.comparisons {
-        let floor = 1.0 / (c.permutations as f64 + 1.0);
-        let p = if c.p_value <= floor * (1.0 + 1e-9) {
-            format!("p ≤ {}", kinanim_io::fmt_f64((floor * 1e3).ceil() / 1e3))
-        } else {
-            format!("p {:.3}", c.p_value)
-        };
+        let p = permutation_p_text(c.p_value, c.permutations);
         s.push_str(&format!(
             "  block {} → {}: {} {:+.3} ({p} over {} re-splits of the pooled throws; Holm-adjusted {:.3})\n",
             c.blocks[0], c.blocks[1], c.statistic, c.difference, c.permutations, c.p_adjusted
@@ -516,18 +525,8 @@ pub fn row_from_state(
     state: Option<kinanim_ball::ReleaseState>,
     target: &kinanim_ball::Target,
 ) -> SessionRow {
-    let nan = f64::NAN;
-    SessionRow {
-        trial,
-        file,
-        block,
-        release_frame,
-        speed_m_per_s: state.map_or(nan, |s| s.speed_m_per_s()),
-        angle_deg: state.map_or(nan, |s| s.angle_rad().to_degrees()),
-        height_m: state.map_or(nan, |s| s.position_m[1]),
-        x_m: state.map_or(nan, |s| s.position_m[0]),
-        miss_m: state.and_then(|s| kinanim_ball::outcome(&s, target, kinanim_ball::G_M_PER_S2)).map(|o| o.miss_m),
-    }
+    let miss_m = state.and_then(|s| kinanim_ball::outcome(&s, target, kinanim_ball::G_M_PER_S2)).map(|o| o.miss_m);
+    row(trial, file, block, release_frame, state, miss_m)
 }
 
 /// The session's rows under one estimator (paper, fit or finger), whatever estimator the

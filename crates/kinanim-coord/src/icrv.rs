@@ -209,26 +209,9 @@ fn exact_p<F: ResultFunction + ?Sized>(xs: &[[f64; 3]], f: &F, actual: f64, cent
     if n > if f.per_slot() { EXACT_P_PER_SLOT_MAX_TRIALS } else { EXACT_P_MAX_TRIALS } {
         return None;
     }
-    fn permutations(n: usize) -> Vec<Vec<usize>> {
-        if n == 0 {
-            return vec![Vec::new()];
-        }
-        let mut out = Vec::new();
-        for p in permutations(n - 1) {
-            for k in 0..=p.len() {
-                let mut q = p.clone();
-                q.insert(k, n - 1);
-                out.push(q);
-            }
-        }
-        out
-    }
-    let perms = permutations(n);
-    // Without a per-trial context row order does not change a variance: speed stays put.
-    let identity = vec![(0..n).collect::<Vec<usize>>()];
-    let speeds = if f.per_slot() { &perms } else { &identity };
+    let (perms, speeds) = crate::orderings(n, f.per_slot());
     let (mut at_most, mut count) = (0usize, 0usize);
-    for pv in speeds {
+    for pv in &speeds {
         for pa in &perms {
             for ph in &perms {
                 let v = variance_of(n, |i| f.miss_at([xs[pv[i]][0], xs[pa[i]][1], xs[ph[i]][2]], i), centre);

@@ -472,6 +472,30 @@ pub(crate) fn actual_misses<F: ResultFunction + ?Sized>(xs: &[[f64; 3]], f: &F) 
         .collect()
 }
 
+/// Every permutation of 0..n, and the orderings of the speeds to combine with them: all of
+/// them where the miss depends on the trial (`per_slot`), else the identity alone (row order
+/// aside, only the pairing of angle and height with speed matters). For the exhaustive
+/// searches on small blocks.
+pub(crate) fn orderings(n: usize, per_slot: bool) -> (Vec<Vec<usize>>, Vec<Vec<usize>>) {
+    fn permutations(n: usize) -> Vec<Vec<usize>> {
+        if n == 0 {
+            return vec![Vec::new()];
+        }
+        let mut out = Vec::new();
+        for p in permutations(n - 1) {
+            for k in 0..=p.len() {
+                let mut q = p.clone();
+                q.insert(k, n - 1);
+                out.push(q);
+            }
+        }
+        out
+    }
+    let all = permutations(n);
+    let speeds = if per_slot { all.clone() } else { vec![(0..n).collect()] };
+    (all, speeds)
+}
+
 /// Relative step of the central differences, in SDs of each variable.
 pub const GRADIENT_STEP_SD: f64 = 1e-4;
 
@@ -644,14 +668,17 @@ fn bootstrap_ci(throws: &[Throw], options: &CoordOptions, seed: u64) -> (Option<
             dvs.push(u.delta_v);
         }
     }
-    let ci = |mut v: Vec<f64>| -> Option<[f64; 2]> {
-        if v.len() * 2 < b {
-            return None;
-        }
-        v.sort_by(f64::total_cmp);
-        Some([icrv::quantile_sorted(&v, 0.025), icrv::quantile_sorted(&v, 0.975)])
-    };
-    (ci(icrvs), ci(dvs))
+    (percentile_ci95(icrvs, b), percentile_ci95(dvs, b))
+}
+
+/// The 2.5 % and 97.5 % quantiles of a bootstrap's usable values, or `None` when fewer than
+/// half of the `resamples` gave one.
+fn percentile_ci95(mut values: Vec<f64>, resamples: usize) -> Option<[f64; 2]> {
+    if values.len() * 2 < resamples {
+        return None;
+    }
+    values.sort_by(f64::total_cmp);
+    Some([icrv::quantile_sorted(&values, 0.025), icrv::quantile_sorted(&values, 0.975)])
 }
 
 /// Percentile bootstrap 95 % intervals of T, N and C over `options.bootstrap` resamples of the
@@ -685,15 +712,8 @@ fn bootstrap_costs_ci(
             }
         }
     }
-    let mut out = [[0.0; 2]; 3];
-    for (o, mut v) in out.iter_mut().zip(costs) {
-        if v.len() * 2 < b {
-            return None;
-        }
-        v.sort_by(f64::total_cmp);
-        *o = [icrv::quantile_sorted(&v, 0.025), icrv::quantile_sorted(&v, 0.975)];
-    }
-    Some(out)
+    let [t, n, c] = costs.map(|v| percentile_ci95(v, b));
+    Some([t?, n?, c?])
 }
 
 /// A test between two blocks.

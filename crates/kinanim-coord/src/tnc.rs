@@ -273,27 +273,10 @@ fn swapped_in_order<F: ResultFunction + ?Sized>(
 /// The least Σ|miss| over every re-pairing of the block's values (each variable permuted
 /// across the trials; row order aside: (n!)² orderings of angle and height against speed).
 fn exhaustive_pairing<F: ResultFunction + ?Sized>(xs: &[[f64; 3]], f: &F) -> f64 {
-    fn perms(n: usize) -> Vec<Vec<usize>> {
-        if n == 0 {
-            return vec![Vec::new()];
-        }
-        let mut out = Vec::new();
-        for p in perms(n - 1) {
-            for k in 0..=p.len() {
-                let mut q = p.clone();
-                q.insert(k, n - 1);
-                out.push(q);
-            }
-        }
-        out
-    }
     let n = xs.len();
-    let ps = perms(n);
-    // Without a per-trial context only the pairing matters: speed stays put.
-    let identity = vec![(0..n).collect::<Vec<usize>>()];
-    let speeds = if f.per_slot() { &ps } else { &identity };
+    let (ps, speeds) = crate::orderings(n, f.per_slot());
     let mut best = f64::INFINITY;
-    for pv in speeds {
+    for pv in &speeds {
         for pa in &ps {
             for ph in &ps {
                 let mut s = 0.0;

@@ -349,20 +349,32 @@ fn covariation_cost_is_no_worse_than_exhaustive_search() {
     }
 }
 
+/// A throw from x = X0 with its recorded miss under [`ballistic`].
+fn throw(v: f64, a: f64, h: f64) -> Throw {
+    Throw { speed_m_per_s: v, angle_rad: a, height_m: h, x_m: X0, miss_m: ballistic().miss([v, a, h]) }
+}
+
+/// The release height that hits the target's centre for (v, a) from X0, by bisection on the
+/// miss (200 halvings of 2 m: to rounding).
+fn height_that_hits(v: f64, a: f64) -> f64 {
+    let (mut lo, mut hi) = (H0 - 1.0, H0 + 1.0);
+    for _ in 0..200 {
+        let mid = 0.5 * (lo + hi);
+        if ballistic().miss([v, a, mid]) > 0.0 {
+            hi = mid;
+        } else {
+            lo = mid;
+        }
+    }
+    0.5 * (lo + hi)
+}
+
 /// Regression: 30 identical throws, a constant variable and a perfectly compensating block
 /// (which printed ICRV = 5·10²⁷) came out as "gradient is zero" or as a number; now each is
 /// flagged with its reason.
 #[test]
 fn degenerate_blocks_say_why() {
-    let f = ballistic();
     let options = CoordOptions { per_block: 30, permutations: 100, ..CoordOptions::default() };
-    let throw = |v: f64, a: f64, h: f64| Throw {
-        speed_m_per_s: v,
-        angle_rad: a,
-        height_m: h,
-        x_m: X0,
-        miss_m: f.miss([v, a, h]),
-    };
     let same = vec![throw(v0(), theta0(), H0); 30];
     let r = kinanim_coord::analyze_each_block(&same, &options);
     let msg = r[0].2.as_ref().unwrap_err().to_string();
@@ -376,17 +388,7 @@ fn degenerate_blocks_say_why() {
     let perfect: Vec<Throw> = (0..30)
         .map(|_| {
             let (v, a) = (v0() + 0.3 * rng.normal(), theta0() + 2f64.to_radians() * rng.normal());
-            // The height that hits the target's centre for (v, a), by bisection on the miss.
-            let (mut lo, mut hi) = (H0 - 1.0, H0 + 1.0);
-            for _ in 0..200 {
-                let mid = 0.5 * (lo + hi);
-                if f.miss([v, a, mid]) > 0.0 {
-                    hi = mid;
-                } else {
-                    lo = mid;
-                }
-            }
-            throw(v, a, 0.5 * (lo + hi))
+            throw(v, a, height_that_hits(v, a))
         })
         .collect();
     let r = kinanim_coord::analyze_each_block(&perfect, &options);
@@ -401,28 +403,11 @@ fn degenerate_blocks_say_why() {
 /// cost in every resample (N's interval excludes 0), and without the option there is none.
 #[test]
 fn cost_intervals_are_zero_on_the_manifold_and_absent_unless_asked() {
-    let f = ballistic();
-    let throw = |v: f64, a: f64, h: f64| Throw {
-        speed_m_per_s: v,
-        angle_rad: a,
-        height_m: h,
-        x_m: X0,
-        miss_m: f.miss([v, a, h]),
-    };
     let mut rng = Rng::new(21);
     let on_target: Vec<Throw> = (0..12)
         .map(|_| {
             let (v, a) = (v0() + 0.3 * rng.normal(), theta0() + 2f64.to_radians() * rng.normal());
-            let (mut lo, mut hi) = (H0 - 1.0, H0 + 1.0);
-            for _ in 0..200 {
-                let mid = 0.5 * (lo + hi);
-                if f.miss([v, a, mid]) > 0.0 {
-                    hi = mid;
-                } else {
-                    lo = mid;
-                }
-            }
-            throw(v, a, 0.5 * (lo + hi))
+            throw(v, a, height_that_hits(v, a))
         })
         .collect();
     let options =
