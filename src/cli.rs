@@ -1260,7 +1260,8 @@ fn coord(args: CoordArgs) -> Result<()> {
     if let Some(out) = &args.out {
         let mut planned: Vec<(PathBuf, String)> =
             ["session.csv", "session.json", "coord.json"].iter().map(|n| (out.join(n), n.to_string())).collect();
-        for (name, _) in crate::pictures::coord_plots(&blocks) {
+        let plots = crate::pictures::coord_plots(&blocks);
+        for (name, _) in &plots {
             for e in ["svg", "png"] {
                 planned.push((out.join(format!("{name}.{e}")), format!("{name}.{e}")));
             }
@@ -1270,7 +1271,7 @@ fn coord(args: CoordArgs) -> Result<()> {
         kinanim_io::write_atomic(&out.join("session.csv"), crate::coord::session_csv(&rows).as_bytes())?;
         write_json(&out.join("session.json"), &rows)?;
         write_json(&out.join("coord.json"), &json)?;
-        for (name, p) in crate::pictures::coord_plots(&blocks) {
+        for (name, p) in &plots {
             kinanim_io::write_atomic(&out.join(format!("{name}.svg")), p.to_svg().as_bytes())?;
             let (w, h) = kinanim_render::plot::SVG_SIZE;
             kinanim_io::write_atomic(&out.join(format!("{name}.png")), &p.to_png(w, h))?;
