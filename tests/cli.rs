@@ -1,23 +1,14 @@
 //! The binary end to end: demo, analyze, convert, synth, and the catalogue of bad input.
 
+mod common;
+use common::{kinanim, stderr};
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
 
 use serde_json::Value;
 
-fn kinanim(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_kinanim")).args(args).output().expect("run kinanim")
-}
-
 fn scratch(name: &str) -> PathBuf {
-    let d = Path::new(env!("CARGO_TARGET_TMPDIR")).join(name);
-    let _ = std::fs::remove_dir_all(&d);
-    std::fs::create_dir_all(&d).unwrap();
-    d
-}
-
-fn stderr(o: &Output) -> String {
-    String::from_utf8_lossy(&o.stderr).into_owned()
+    common::scratch("cli", name)
 }
 
 fn shared() -> Option<PathBuf> {

@@ -1,24 +1,14 @@
 //! Coordination on real-shaped sessions (issue "Release variables … reviewer", parts 5 and 8):
 //! a leftover throw, a trial without a release, tiny blocks, the printed p at its floor.
 
-use std::path::{Path, PathBuf};
-use std::process::{Command, Output};
+mod common;
+use common::{kinanim, stderr};
+use std::path::PathBuf;
 
 use serde_json::Value;
 
-fn kinanim(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_kinanim")).args(args).output().expect("run kinanim")
-}
-
 fn scratch(name: &str) -> PathBuf {
-    let d = Path::new(env!("CARGO_TARGET_TMPDIR")).join("coordination").join(name);
-    let _ = std::fs::remove_dir_all(&d);
-    std::fs::create_dir_all(&d).unwrap();
-    d
-}
-
-fn stderr(o: &Output) -> String {
-    String::from_utf8_lossy(&o.stderr).into_owned()
+    common::scratch("coordination", name)
 }
 
 /// Regression: one leftover throw killed the analysis (61 trials in blocks of 30: exit 2,

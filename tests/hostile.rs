@@ -3,6 +3,8 @@
 //! duplicate stems, control bytes, huge chains. Every case: no panic, no hang (20 s), no input
 //! modified, nothing half-written, and a refusal is one line naming the file or option, exit 2.
 
+mod common;
+use common::stderr;
 use std::io::Read;
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output, Stdio};
@@ -46,15 +48,8 @@ fn run_in(dir: Option<&Path>, args: &[&str]) -> Output {
     }
 }
 
-fn stderr(o: &Output) -> String {
-    String::from_utf8_lossy(&o.stderr).into_owned()
-}
-
 fn scratch(name: &str) -> PathBuf {
-    let d = Path::new(env!("CARGO_TARGET_TMPDIR")).join("hostile").join(name);
-    let _ = std::fs::remove_dir_all(&d);
-    std::fs::create_dir_all(&d).unwrap();
-    d
+    common::scratch("hostile", name)
 }
 
 /// A refusal: exit 2, one line on stderr that starts `kinanim: error:` and names `what`.

@@ -3,17 +3,15 @@
 //! code) released at random fractions of a frame, analysed from their CSV files by the command,
 //! against the generator's truth.
 
-use std::path::{Path, PathBuf};
+mod common;
+use std::path::PathBuf;
 use std::process::Command;
 
 use kinanim_synth::{session, SessionSpec};
 use serde_json::Value;
 
 fn scratch(name: &str) -> PathBuf {
-    let d = Path::new(env!("CARGO_TARGET_TMPDIR")).join("release_between").join(name);
-    let _ = std::fs::remove_dir_all(&d);
-    std::fs::create_dir_all(&d).unwrap();
-    d
+    common::scratch("release_between", name)
 }
 
 /// Errors of the release (instant s, speed m/s, angle °, height m) and frame misses, per throw.
