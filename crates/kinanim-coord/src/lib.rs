@@ -405,7 +405,7 @@ pub enum CoordError {
     NoPermutations,
     #[error("the block size must be at least 1")]
     ZeroBlockSize,
-    #[error("too short: {trials} trials where a block has {per_block}")]
+    #[error("too short: {trials} {} where a block has {per_block}", if *trials == 1 { "trial" } else { "trials" })]
     ShortBlock { trials: usize, per_block: usize },
     #[error("degenerate: {why}")]
     Degenerate { why: &'static str },
