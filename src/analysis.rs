@@ -285,11 +285,15 @@ pub struct Report {
 
 #[derive(Serialize)]
 pub struct FilterJson {
-    /// `none`, `auto` or `fixed`.
+    /// `none`, `auto`, `fixed` or `gcv`.
     pub mode: &'static str,
     pub convention: Option<&'static str>,
-    /// Per marker, per coordinate (`x`, `y`[, `z`]), Hz; null where not filtered.
+    /// Per marker, per coordinate (`x`, `y`[, `z`]), Hz; null where not filtered. For `gcv`, the
+    /// spline's equivalent cutoff (where its gain is ½).
     pub cutoffs_hz: serde_json::Map<String, serde_json::Value>,
+    /// For `gcv` only: per marker, per coordinate, the spline's λ and degrees of freedom.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub gcv: Option<serde_json::Map<String, serde_json::Value>>,
     pub filled_gaps: Vec<GapJson>,
     pub unfilled_gaps: Vec<GapJson>,
 }
@@ -440,6 +444,33 @@ impl Analysis {
             }
             cutoffs_hz.insert(c.marker.clone(), serde_json::Value::Object(per));
         }
+        let gcv = (self.cutoff == Cutoff::Gcv).then(|| {
+            self.cleaning
+                .cutoffs
+                .iter()
+                .map(|c| {
+                    let per: serde_json::Map<String, serde_json::Value> = c
+                        .spline
+                        .iter()
+                        .enumerate()
+                        .map(|(d, s)| {
+                            let v = s.as_ref().map_or(serde_json::Value::Null, |s| {
+                                serde_json::json!({
+                                    "half_order": s.half_order.get(),
+                                    "lambda_per_sample": s.lambda_per_sample,
+                                    "equivalent_cutoff_hz": s.equivalent_cutoff_hz,
+                                    "effective_dof": s.effective_dof,
+                                    "gcv": s.gcv,
+                                    "at_search_edge": s.at_search_edge,
+                                })
+                            });
+                            (axes[d].to_string(), v)
+                        })
+                        .collect();
+                    (c.marker.clone(), serde_json::Value::Object(per))
+                })
+                .collect()
+        });
         let gaps = |g: &[kinanim_signal::trial::GapReport]| {
             g.iter()
                 .map(|g| GapJson {
@@ -455,9 +486,11 @@ impl Analysis {
                 Cutoff::None => "none",
                 Cutoff::Auto => "auto",
                 Cutoff::Hz(_) => "fixed",
+                Cutoff::Gcv => "gcv",
             },
             convention: self.cleaning.convention.map(|c| c.name()),
             cutoffs_hz,
+            gcv,
             filled_gaps: gaps(&self.cleaning.filled_gaps),
             unfilled_gaps: gaps(&self.cleaning.unfilled_gaps),
         }

@@ -179,15 +179,16 @@ impl AnalysisArgs {
 
 #[derive(Args, Debug, Clone)]
 pub struct CleanArgs {
-    /// Low-pass filter: `none` (the paper's unfiltered angles), `auto` (Winter's residual
-    /// analysis picks the cutoff) or a cutoff in Hz.
-    #[arg(long, default_value = "none", value_name = "auto|none|HZ")]
+    /// Smoothing: `none` (the paper's unfiltered angles), `auto` (Butterworth, Winter's residual
+    /// analysis picks the cutoff), `gcv` (Woltring's quintic spline, smoothing chosen by
+    /// generalized cross-validation) or a Butterworth cutoff in Hz.
+    #[arg(long, default_value = "none", value_name = "auto|gcv|none|HZ")]
     pub filter: Cutoff,
     /// Cutoff convention: `winter` (the dual pass is −3 dB at the cutoff) or `plain` (scipy's
     /// filtfilt(butter(2, fc))).
     #[arg(long, default_value = "winter", value_name = "winter|plain")]
     pub filter_convention: Convention,
-    /// With `--filter auto`: one cutoff per coordinate or one per marker.
+    /// With `--filter auto` or `gcv`: one cutoff (or λ) per coordinate or one per marker.
     #[arg(long, default_value = "coordinate", value_parser = parse_scope, value_name = "coordinate|marker")]
     pub cutoff_per: AutoScope,
     /// Fill gaps of up to this many frames with a cubic spline (0: fill nothing).
@@ -430,8 +431,10 @@ pub struct FilterArgs {
     /// Sample rate in Hz, when the table has no time column.
     #[arg(long, value_name = "HZ", value_parser = parse_rate, allow_hyphen_values = true)]
     pub rate_hz: Option<f64>,
-    /// `auto` (Winter's residual analysis), `none` or a cutoff in Hz.
-    #[arg(long, default_value = "auto", value_name = "auto|none|HZ")]
+    /// `auto` (Butterworth at the cutoff of Winter's residual analysis), `gcv` (Woltring's
+    /// quintic spline by generalized cross-validation; derivatives from the spline), `none` or a
+    /// Butterworth cutoff in Hz.
+    #[arg(long, default_value = "auto", value_name = "auto|gcv|none|HZ")]
     pub filter: Cutoff,
     /// Cutoff convention: `winter` or `plain`.
     #[arg(long, default_value = "winter", value_name = "winter|plain")]
@@ -1314,10 +1317,28 @@ struct FilterJson {
     column: String,
     samples: usize,
     sample_rate_hz: f64,
+    /// `auto`, `gcv`, `none` or `fixed`.
+    method: &'static str,
+    /// The Butterworth cutoff; for `gcv` the spline's equivalent cutoff (gain ½).
     cutoff_hz: Option<f64>,
-    convention: &'static str,
+    /// The Butterworth convention (null for `gcv` and `none`).
+    convention: Option<&'static str>,
+    /// The GCV spline's choice (`gcv` only).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    spline: Option<SplineJson>,
+    /// Where the derivatives come from: `spline` or `central differences`.
+    derivatives: &'static str,
     acceleration_rms_error: Option<f64>,
     unfiltered_acceleration_rms_error: Option<f64>,
+}
+
+#[derive(serde::Serialize)]
+struct SplineJson {
+    half_order: usize,
+    lambda_per_sample: f64,
+    effective_dof: f64,
+    gcv: f64,
+    at_search_edge: bool,
 }
 
 fn filter_table(args: FilterArgs) -> Result<()> {
@@ -1360,22 +1381,53 @@ fn filter_table(args: FilterArgs) -> Result<()> {
         eprintln!("kinanim: warning: {}: {}", args.input.display(), crate::printable(w));
     }
     let signal_err = |source| InputError::Signal { path: args.input.clone(), source };
-    let cutoff_hz = match args.filter {
-        Cutoff::None => None,
-        Cutoff::Hz(hz) => Some(hz),
-        Cutoff::Auto => {
-            let settings = kinanim_signal::ResidualAnalysis::new(rate, args.filter_convention);
-            let choice = kinanim_signal::auto_cutoff(&[x.as_slice()], &settings).map_err(signal_err)?;
-            Some(choice.ok_or_else(|| usage("too few samples for a residual analysis".into()))?.cutoff_hz)
-        }
+    let derivatives = |y: &[f64]| {
+        let v = kinanim_signal::derivative(y, rate);
+        let a = kinanim_signal::derivative(&v, rate);
+        (v, a)
     };
-    let filtered = match cutoff_hz {
-        Some(c) => kinanim_signal::lowpass(
-            &x,
-            &kinanim_signal::Lowpass { cutoff_hz: c, sample_rate_hz: rate, convention: args.filter_convention },
-        )
-        .map_err(signal_err)?,
-        None => x.clone(),
+    let (cutoff_hz, spline, filtered, velocity, acceleration) = match args.filter {
+        Cutoff::Gcv => {
+            let fit = kinanim_signal::spline::smoothing_spline(
+                &[x.as_slice()],
+                rate,
+                kinanim_signal::spline::HalfOrder::QUINTIC,
+                kinanim_signal::spline::Smoothness::Gcv,
+            )
+            .map_err(signal_err)?
+            .ok_or_else(|| usage("too few samples for the GCV spline (6 in a row at least)".into()))?;
+            let choice = fit.choice;
+            let s = fit.series.into_iter().next().expect("one series in, one out");
+            let spline = SplineJson {
+                half_order: choice.half_order.get(),
+                lambda_per_sample: choice.lambda_per_sample,
+                effective_dof: choice.effective_dof,
+                gcv: choice.gcv,
+                at_search_edge: choice.at_search_edge,
+            };
+            (Some(choice.equivalent_cutoff_hz), Some(spline), s.values, s.velocity, s.acceleration)
+        }
+        Cutoff::None => {
+            let (v, a) = derivatives(&x);
+            (None, None, x.clone(), v, a)
+        }
+        butterworth => {
+            let c = match butterworth {
+                Cutoff::Hz(hz) => hz,
+                _ => {
+                    let settings = kinanim_signal::ResidualAnalysis::new(rate, args.filter_convention);
+                    let choice = kinanim_signal::auto_cutoff(&[x.as_slice()], &settings).map_err(signal_err)?;
+                    choice.ok_or_else(|| usage("too few samples for a residual analysis".into()))?.cutoff_hz
+                }
+            };
+            let y = kinanim_signal::lowpass(
+                &x,
+                &kinanim_signal::Lowpass { cutoff_hz: c, sample_rate_hz: rate, convention: args.filter_convention },
+            )
+            .map_err(signal_err)?;
+            let (v, a) = derivatives(&y);
+            (Some(c), None, y, v, a)
+        }
     };
     // The times written out: the table's own where it has a time column, else i / rate.
     let time_col =
@@ -1384,8 +1436,6 @@ fn filter_table(args: FilterArgs) -> Result<()> {
         Some(k) => table.rows.iter().map(|r| r.get(k).copied().unwrap_or(f64::NAN)).collect(),
         None => (0..x.len()).map(|i| i as f64 / rate).collect(),
     };
-    let velocity = kinanim_signal::derivative(&filtered, rate);
-    let acceleration = kinanim_signal::derivative(&velocity, rate);
     let rms = |a: &[f64], b: &[f64]| {
         let (mut s, mut n) = (0.0, 0usize);
         for (p, q) in a.iter().zip(b) {
@@ -1442,8 +1492,16 @@ fn filter_table(args: FilterArgs) -> Result<()> {
         column: args.column.clone(),
         samples: x.len(),
         sample_rate_hz: rate,
+        method: match args.filter {
+            Cutoff::None => "none",
+            Cutoff::Auto => "auto",
+            Cutoff::Hz(_) => "fixed",
+            Cutoff::Gcv => "gcv",
+        },
         cutoff_hz,
-        convention: args.filter_convention.name(),
+        convention: matches!(args.filter, Cutoff::Auto | Cutoff::Hz(_)).then(|| args.filter_convention.name()),
+        derivatives: if spline.is_some() { "spline" } else { "central differences" },
+        spline,
         acceleration_rms_error: acc_err,
         unfiltered_acceleration_rms_error: raw_err,
     };
@@ -1451,9 +1509,16 @@ fn filter_table(args: FilterArgs) -> Result<()> {
         outln!("{}", serde_json::to_string_pretty(&result)?);
     } else {
         outln!("{}: column {:?}, {} samples at {} Hz", result.file, result.column, result.samples, rate);
-        match cutoff_hz {
-            Some(c) => outln!("  low-pass: {c:.3} Hz ({} convention)", result.convention),
-            None => outln!("  not filtered"),
+        match (&result.spline, cutoff_hz, result.convention) {
+            (Some(s), Some(c), _) => outln!(
+                "  GCV quintic spline: λ {:.6} per sample, {:.2} degrees of freedom, gain ½ at {c:.3} Hz; \
+                 derivatives from the spline{}",
+                s.lambda_per_sample,
+                s.effective_dof,
+                if s.at_search_edge { " (GCV's minimum is at the end of the range searched)" } else { "" }
+            ),
+            (_, Some(c), Some(conv)) => outln!("  low-pass: {c:.3} Hz ({conv} convention)"),
+            _ => outln!("  not filtered"),
         }
         if let (Some(a), Some(r)) = (acc_err, raw_err) {
             outln!(

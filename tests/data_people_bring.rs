@@ -524,6 +524,96 @@ fn pezzack_from_the_command_line() {
     assert!(stderr(&o).contains("kinanim filter") && !stderr(&o).contains("read_table"), "{}", stderr(&o));
 }
 
+/// `filter --filter gcv`: Woltring's quintic spline on Pezzack's bar beats every Butterworth
+/// setting the issue names (4.65 rad/s² at 5 Hz; 4.58 at the best fixed cutoff), with its
+/// derivatives from the spline. 4.371163680984 is GCVSPL's own figure (crates/kinanim-signal
+/// tests/gcvspl.rs runs Woltring's Fortran), against the acceleration measured in the file.
+#[test]
+fn pezzack_by_gcv_from_the_command_line() {
+    let Some(s) = shared("pezzack_by_gcv_from_the_command_line") else { return };
+    let path = s.join("data/text/Pezzack.txt");
+    let dir = scratch("pezzack_gcv");
+    let out = dir.join("gcv.csv");
+    let args = ["filter", path.to_str().unwrap(), "--column", "Noisy", "--compare-acceleration", "Accel", "--filter"];
+    let r = json(&kinanim(&[&args[..], &["gcv", "--json", "--out", out.to_str().unwrap()]].concat()));
+    assert_eq!(r["method"], "gcv");
+    assert_eq!(r["derivatives"], "spline");
+    assert!(r["convention"].is_null(), "{r}");
+    let err = r["acceleration_rms_error"].as_f64().unwrap();
+    // The time column's 9-digit rate against GCVSPL's exact times, and GCVSPL's 1e-6 search
+    // bracket: 1e-4 rad/s² covers both.
+    assert!((err - 4.371163680984).abs() < 1e-4, "{r}");
+    assert!(err <= 4.65);
+    assert!((r["spline"]["effective_dof"].as_f64().unwrap() - (142.0 - 101.1775)).abs() < 1e-3, "{r}");
+    // The CSV's acceleration column is the spline's, so its RMS error against Accel is the same.
+    let csv = std::fs::read_to_string(&out).unwrap();
+    let table = kinanim_io::text::read_table(&path, &std::fs::read(&path).unwrap()).unwrap();
+    let accel = table.column("Accel").unwrap();
+    let acc: Vec<f64> = csv.lines().skip(2).map(|l| l.split(',').nth(4).unwrap().parse().unwrap()).collect();
+    let rms = (acc.iter().zip(&accel).map(|(a, b)| (a - b).powi(2)).sum::<f64>() / acc.len() as f64).sqrt();
+    assert!((rms - err).abs() < 1e-9, "{rms} {err}");
+    // The summary names the method, not a Butterworth convention.
+    let o = kinanim(&[&args[..], &["gcv"]].concat());
+    assert!(o.status.success());
+    let text = String::from_utf8_lossy(&o.stdout);
+    assert!(text.contains("GCV quintic spline") && !text.contains("convention"), "{text}");
+}
+
+/// `analyze --filter gcv` on Winter's gait table: each coordinate gets the λ the library's GCV
+/// picks for that column of the file, and the JSON says so.
+#[test]
+fn gcv_spline_through_the_pipeline_on_winters_gait_data() {
+    let Some(s) = shared("gcv_spline_through_the_pipeline_on_winters_gait_data") else { return };
+    let path = s.join("data/text/WinterTableA1.txt");
+    let dir = scratch("gcv_winter");
+    let leg = write(
+        &dir,
+        "leg.toml",
+        "name = \"leg\"\nchain = [\"right hip\", \"right knee\", \"right ankle\", \"right mt5\"]\nsegments = [\"thigh\", \"shank\", \"foot\"]\n",
+    );
+    let r = json(&kinanim(&[
+        "analyze",
+        "--json",
+        "--filter",
+        "gcv",
+        "--model",
+        leg.to_str().unwrap(),
+        path.to_str().unwrap(),
+    ]));
+    assert_eq!(r["filter"]["mode"], "gcv");
+    assert!(r["filter"]["convention"].is_null());
+    let trial = kinanim_io::read_trial(&path, &kinanim_io::ReadOptions::default()).unwrap();
+    let fs = trial.sample_rate_hz;
+    let mut checked = 0;
+    for (name, g) in r["filter"]["gcv"].as_object().unwrap() {
+        let marker = trial.markers.iter().find(|m| &m.name == name).unwrap();
+        for (d, axis) in ["x", "y"].iter().enumerate() {
+            let col: Vec<f64> = marker.positions_m.iter().map(|p| p[d]).collect();
+            let want = kinanim_signal::spline::smoothing_spline(
+                &[&col],
+                fs,
+                kinanim_signal::spline::HalfOrder::QUINTIC,
+                kinanim_signal::spline::Smoothness::Gcv,
+            )
+            .unwrap()
+            .unwrap()
+            .choice;
+            let got = &g[axis];
+            // Same columns, same code: only serde_json's default float parsing, which can be one
+            // ulp off (it is not built with `float_roundtrip`).
+            let same = |a: f64, b: f64| (a - b).abs() <= 2e-16 * b.abs().max(f64::MIN_POSITIVE) * 2.0;
+            assert!(same(got["lambda_per_sample"].as_f64().unwrap(), want.lambda_per_sample), "{name} {axis}");
+            assert_eq!(got["half_order"], 3);
+            let fc = r["filter"]["cutoffs_hz"][name][axis].as_f64().unwrap();
+            assert!(same(fc, want.equivalent_cutoff_hz), "{fc} {}", want.equivalent_cutoff_hz);
+            // Gait markers at 69.9 Hz: GCV lands between 2 and 15 Hz (Winter filtered at 6 Hz).
+            assert!((2.0..15.0).contains(&fc), "{name} {axis}: {fc} Hz");
+            checked += 1;
+        }
+    }
+    assert!(checked >= 10, "{checked}");
+}
+
 /// Regression: the README said the BVH reader loads real files, but every command rejected
 /// .bvh. `convert` writes a BVH's joints as markers; Blender's own importer puts its bones'
 /// heads at the same places.

@@ -24,3 +24,13 @@ fn residual_analysis(bencher: Bencher, n: usize) {
     let settings = ResidualAnalysis::new(30.0, Convention::Winter);
     bencher.counter(ItemsCount::new(n)).bench(|| auto_cutoff(&[x.as_slice()], &settings).map(|c| c.is_some()));
 }
+
+/// Woltring's quintic spline with λ by GCV (search and fit) and its derivatives.
+#[divan::bench(args = [142, 1_000, 10_000])]
+fn gcv_quintic(bencher: Bencher, n: usize) {
+    use kinanim_signal::spline::{smoothing_spline, HalfOrder, Smoothness};
+    let x = signal(n);
+    bencher
+        .counter(ItemsCount::new(n))
+        .bench(|| smoothing_spline(&[x.as_slice()], 100.0, HalfOrder::QUINTIC, Smoothness::Gcv).map(|f| f.is_some()));
+}

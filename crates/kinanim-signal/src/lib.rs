@@ -5,9 +5,12 @@
 //! - [`residual_curve`] and [`auto_cutoff`]: Winter's residual analysis for an objective cutoff.
 //! - [`fill_gaps`]: cubic-spline filling of short gaps.
 //! - [`derivative`]: central differences, one-sided at the ends of each run.
+//! - [`spline`]: Woltring's generalized cross-validation smoothing spline (GCVSPL), with its
+//!   derivatives.
 //!
 //! Missing samples are NaN throughout and stay NaN unless a function says it fills them.
 
+pub mod spline;
 pub mod trial;
 
 use std::f64::consts::{PI, SQRT_2};
@@ -64,6 +67,10 @@ pub enum SignalError {
     Cutoff { cutoff_hz: f64, nyquist_hz: f64 },
     #[error("sample rate {sample_rate_hz} Hz is not a positive finite number")]
     SampleRate { sample_rate_hz: f64 },
+    #[error("spline half order {half_order} must be 2 (cubic), 3 (quintic) or 4 (heptic)")]
+    HalfOrder { half_order: usize },
+    #[error("smoothing parameter {lambda} must be a finite number ≥ 0")]
+    Lambda { lambda: f64 },
 }
 
 /// A second-order section `b0 + b1 z⁻¹ + b2 z⁻²` over `1 + a1 z⁻¹ + a2 z⁻²`.

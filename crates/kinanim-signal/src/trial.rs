@@ -2,6 +2,7 @@
 
 use kinanim_core::{Provenance, Trial};
 
+use crate::spline::{smoothing_spline, HalfOrder, Smoothness, SplineChoice};
 use crate::{auto_cutoff, fill_gaps, lowpass, Convention, Lowpass, ResidualAnalysis, SignalError};
 
 /// Which cutoff to use.
@@ -14,6 +15,9 @@ pub enum Cutoff {
     Auto,
     /// A fixed cutoff, Hz.
     Hz(f64),
+    /// No Butterworth: Woltring's quintic smoothing spline with λ chosen by generalized
+    /// cross-validation ([`crate::spline`]).
+    Gcv,
 }
 
 impl std::str::FromStr for Cutoff {
@@ -22,9 +26,10 @@ impl std::str::FromStr for Cutoff {
         match s.to_ascii_lowercase().as_str() {
             "none" => Ok(Cutoff::None),
             "auto" => Ok(Cutoff::Auto),
+            "gcv" => Ok(Cutoff::Gcv),
             other => match other.parse::<f64>() {
                 Ok(hz) if hz.is_finite() && hz > 0.0 => Ok(Cutoff::Hz(hz)),
-                _ => Err(format!("filter {s:?}: expected auto, none or a cutoff in Hz")),
+                _ => Err(format!("filter {s:?}: expected auto, gcv, none or a cutoff in Hz")),
             },
         }
     }
@@ -55,7 +60,10 @@ pub struct Cleaning {
 #[derive(Clone, Debug, PartialEq)]
 pub struct MarkerCutoffs {
     pub marker: String,
+    /// The Butterworth cutoff, or for the GCV spline its equivalent cutoff (gain ½).
     pub cutoff_hz: Vec<Option<f64>>,
+    /// Per coordinate, the GCV spline's choice (empty unless [`Cutoff::Gcv`]).
+    pub spline: Vec<Option<SplineChoice>>,
 }
 
 /// A gap, by the file's frame numbers (inclusive).
@@ -131,15 +139,36 @@ pub fn clean(trial: &mut Trial, cleaning: &Cleaning) -> Result<CleaningReport, S
     if cleaning.cutoff == Cutoff::None {
         return Ok(report);
     }
-    report.convention = Some(cleaning.convention);
+    // The Butterworth convention means nothing to the spline.
+    report.convention = (cleaning.cutoff != Cutoff::Gcv).then_some(cleaning.convention);
     for m in trial.markers.iter_mut() {
         if cleaning.unfiltered.contains(&m.name) {
-            report.cutoffs.push(MarkerCutoffs { marker: m.name.clone(), cutoff_hz: vec![None; dims] });
+            report.cutoffs.push(MarkerCutoffs {
+                marker: m.name.clone(),
+                cutoff_hz: vec![None; dims],
+                spline: Vec::new(),
+            });
             continue;
         }
         let columns: Vec<Vec<f64>> = (0..dims).map(|d| m.positions_m.iter().map(|p| p[d]).collect()).collect();
+        if cleaning.cutoff == Cutoff::Gcv {
+            let choices = smooth_by_gcv(m, &columns, fs, cleaning.scope)?;
+            if m.present_count() > 0 && choices.iter().all(Option::is_none) {
+                report.warnings.push(format!(
+                    "{}: no run of {} samples for the GCV spline; left unsmoothed",
+                    m.name,
+                    2 * HalfOrder::QUINTIC.get()
+                ));
+            }
+            report.cutoffs.push(MarkerCutoffs {
+                marker: m.name.clone(),
+                cutoff_hz: choices.iter().map(|c| c.as_ref().map(|c| c.equivalent_cutoff_hz)).collect(),
+                spline: choices,
+            });
+            continue;
+        }
         let cutoffs: Vec<Option<f64>> = match cleaning.cutoff {
-            Cutoff::None => vec![None; dims],
+            Cutoff::None | Cutoff::Gcv => vec![None; dims],
             Cutoff::Hz(hz) => vec![Some(hz); dims],
             Cutoff::Auto => {
                 let settings = ResidualAnalysis::new(fs, cleaning.convention);
@@ -181,7 +210,40 @@ pub fn clean(trial: &mut Trial, cleaning: &Cleaning) -> Result<CleaningReport, S
                 *p = Provenance::Filtered;
             }
         }
-        report.cutoffs.push(MarkerCutoffs { marker: m.name.clone(), cutoff_hz: cutoffs });
+        report.cutoffs.push(MarkerCutoffs { marker: m.name.clone(), cutoff_hz: cutoffs, spline: Vec::new() });
     }
     Ok(report)
+}
+
+/// Replaces a marker's present samples by the quintic GCV spline's values: one λ per coordinate,
+/// or one for the marker's coordinates together. Returns the choice per coordinate.
+fn smooth_by_gcv(
+    m: &mut kinanim_core::Marker,
+    columns: &[Vec<f64>],
+    fs: f64,
+    scope: AutoScope,
+) -> Result<Vec<Option<SplineChoice>>, SignalError> {
+    let groups: Vec<Vec<usize>> = match scope {
+        AutoScope::Coordinate => (0..columns.len()).map(|d| vec![d]).collect(),
+        AutoScope::Marker => vec![(0..columns.len()).collect()],
+    };
+    let mut choices = vec![None; columns.len()];
+    for group in groups {
+        let refs: Vec<&[f64]> = group.iter().map(|&d| columns[d].as_slice()).collect();
+        let Some(fit) = smoothing_spline(&refs, fs, HalfOrder::QUINTIC, Smoothness::Gcv)? else { continue };
+        for (&d, series) in group.iter().zip(&fit.series) {
+            for (p, v) in m.positions_m.iter_mut().zip(&series.values) {
+                if v.is_finite() {
+                    p[d] = *v;
+                }
+            }
+            choices[d] = Some(fit.choice.clone());
+        }
+    }
+    if choices.iter().any(Option::is_some) {
+        for p in m.provenance.iter_mut().filter(|p| **p == Provenance::Raw) {
+            *p = Provenance::Filtered;
+        }
+    }
+    Ok(choices)
 }

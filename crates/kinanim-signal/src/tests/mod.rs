@@ -233,6 +233,30 @@ fn pezzack_angular_acceleration_from_the_noisy_angle() {
     assert!(rms < raw_rms / 2.0);
 }
 
+/// Pezzack's bar through the quintic GCV spline, the acceleration from the spline against the
+/// file's measured one. Regression pin of kinanim's figure; its correctness is shown against
+/// Woltring's own GCVSPL (which gives 4.3712 too) in tests/gcvspl.rs.
+#[test]
+fn regression_pezzack_gcv_acceleration_error() {
+    let Some(shared) = shared("regression_pezzack_gcv_acceleration_error") else { return };
+    let path = shared.join("data/text/Pezzack.txt");
+    let table = kinanim_io::text::read_table(&path, &std::fs::read(&path).unwrap()).unwrap();
+    let (noisy, accel) = (table.column("Noisy").unwrap(), table.column("Accel").unwrap());
+    let fit = crate::spline::smoothing_spline(
+        &[noisy.as_slice()],
+        1.0 / 0.0201,
+        crate::spline::HalfOrder::QUINTIC,
+        crate::spline::Smoothness::Gcv,
+    )
+    .unwrap()
+    .unwrap();
+    let acc = &fit.series[0].acceleration;
+    let rms = (acc.iter().zip(&accel).map(|(a, b)| (a - b).powi(2)).sum::<f64>() / acc.len() as f64).sqrt();
+    // 1e-9: rounding only.
+    assert!((rms - 4.371163682257243).abs() < 1e-9, "{rms}");
+    assert!(rms < PEZZACK_ACCEL_RMS, "GCV beats the residual-analysis Butterworth");
+}
+
 const PEZZACK_CUTOFF_HZ: f64 = 4.211097341643249;
 const PEZZACK_ACCEL_RMS: f64 = 5.022284397037072;
 
