@@ -402,10 +402,16 @@ pub struct CoordArgs {
     /// the coordination depends on how the release is estimated.
     #[arg(long)]
     pub sensitivity: bool,
-    /// The release x in the result function: `own` (each throw its own, so the analysed miss is
-    /// the recorded miss) or `mean` (the block's mean for every throw, as before 0.2).
-    #[arg(long, default_value = "own", value_name = "own|mean", value_parser = parse_hold_x)]
-    pub hold_x: kinanim_coord::HoldX,
+    /// The release x in the result function: `own` (the default: each throw its own, so the
+    /// analysed miss is the recorded miss) or `mean` (the block's mean for every throw, as
+    /// before 0.2). Not with x among `--variables`.
+    #[arg(long, value_name = "own|mean", value_parser = parse_hold_x)]
+    pub hold_x: Option<kinanim_coord::HoldX>,
+    /// The execution variables: `speed,angle,height` (the paper's) or `speed,angle,height,x`
+    /// (the release x a fourth variable that T shifts, N shrinks and C re-pairs like the
+    /// others; the ICRV is the same as with each throw's own x).
+    #[arg(long, default_value = "speed,angle,height", value_name = "speed,angle,height[,x]", value_parser = parse_variables)]
+    pub variables: kinanim_coord::Variables,
     /// Write session.csv, session.json, coord.json and the index plots (coord_icrv, coord_tnc,
     /// coord_ucm as .svg and .png) into this folder.
     #[arg(long, value_name = "DIR")]
@@ -513,6 +519,15 @@ fn parse_hold_x(s: &str) -> Result<kinanim_coord::HoldX, String> {
         "own" => Ok(kinanim_coord::HoldX::Own),
         "mean" => Ok(kinanim_coord::HoldX::Mean),
         _ => Err(format!("{s:?}: expected own or mean")),
+    }
+}
+
+fn parse_variables(s: &str) -> Result<kinanim_coord::Variables, String> {
+    let names: Vec<String> = s.split(',').map(|v| v.trim().to_ascii_lowercase()).collect();
+    match names.iter().map(String::as_str).collect::<Vec<_>>().as_slice() {
+        ["speed", "angle", "height"] => Ok(kinanim_coord::Variables::SpeedAngleHeight),
+        ["speed", "angle", "height", "x"] => Ok(kinanim_coord::Variables::WithX),
+        _ => Err(format!("{s:?}: expected speed,angle,height or speed,angle,height,x")),
     }
 }
 
@@ -1240,8 +1255,15 @@ fn coord(args: CoordArgs) -> Result<()> {
         c_restarts: args.c_restarts,
         bootstrap: args.bootstrap,
         ci_costs: args.ci_costs,
-        hold_x: args.hold_x,
+        hold_x: args.hold_x.unwrap_or_default(),
+        variables: args.variables,
     };
+    if args.variables == kinanim_coord::Variables::WithX && args.hold_x.is_some() {
+        anyhow::bail!(InputError::Usage {
+            path: "--hold-x".into(),
+            message: "x is one of --variables, so it is permuted, not held: give one or the other".into()
+        });
+    }
     let (blocks, skipped) = crate::coord::coordinate(&rows, &options)?;
     for b in &skipped {
         eprintln!(
@@ -1287,9 +1309,10 @@ fn coord(args: CoordArgs) -> Result<()> {
             "{} throws, {} per block; {}; ICRV with {} permutations (seed {}); UCM on {}",
             rows.len(),
             args.block,
-            match args.hold_x {
-                kinanim_coord::HoldX::Own => "each throw from its own release x",
-                kinanim_coord::HoldX::Mean => "release x held at each block's mean (--hold-x mean)",
+            match (args.variables, options.hold_x) {
+                (kinanim_coord::Variables::WithX, _) => "release x a fourth variable (--variables …,x)",
+                (_, kinanim_coord::HoldX::Own) => "each throw from its own release x",
+                (_, kinanim_coord::HoldX::Mean) => "release x held at each block's mean (--hold-x mean)",
             },
             args.permutations,
             args.seed,

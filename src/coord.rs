@@ -101,9 +101,10 @@ pub struct CoordJson {
     /// UCM works on standardized variables unless `--raw-units`: UCM depends on units.
     pub ucm_variables: &'static str,
     pub model: &'static str,
-    /// The permuted (execution) variables, and how the release x enters the result function.
-    pub variables: [&'static str; 3],
-    pub hold_x: &'static str,
+    /// The permuted (execution) variables, and how the release x enters the result function
+    /// (null when x is one of the variables).
+    pub variables: &'static [&'static str],
+    pub hold_x: Option<&'static str>,
     pub bootstrap: usize,
     pub blocks: Vec<BlockJson>,
     /// With `--sensitivity`: every block's indices under each release estimator.
@@ -190,7 +191,8 @@ pub struct UcmJson {
     pub v_ucm: f64,
     pub v_ort: f64,
     pub delta_v: f64,
-    /// ΔV's Fisher z-transform over its bounds [−3, 1.5]: ½·ln((3 + ΔV)/(1.5 − ΔV)).
+    /// ΔV's Fisher z-transform over its bounds [−3, 1.5]: ½·ln((3 + ΔV)/(1.5 − ΔV)); with four
+    /// variables over [−4, 4/3].
     pub delta_v_z: f64,
     /// Seeded percentile bootstrap 95 % interval of ΔV.
     pub delta_v_ci95: Option<[f64; 2]>,
@@ -210,7 +212,7 @@ pub struct UcmUnitsJson {
 }
 
 fn ucm_units(u: &kinanim_coord::Ucm) -> UcmUnitsJson {
-    UcmUnitsJson { v_ucm: u.v_ucm, v_ort: u.v_ort, delta_v: u.delta_v, delta_v_z: kinanim_coord::delta_v_z(u.delta_v) }
+    UcmUnitsJson { v_ucm: u.v_ucm, v_ort: u.v_ort, delta_v: u.delta_v, delta_v_z: u.delta_v_z() }
 }
 
 /// A block that could not be analysed, and why.
@@ -285,14 +287,17 @@ pub fn coord_json(
         } else {
             "raw units (m/s, rad, m)"
         },
-        model: match options.hold_x {
-            kinanim_coord::HoldX::Own => "ballistic miss of (speed, angle, height), each throw from its own release x",
-            kinanim_coord::HoldX::Mean => {
+        model: match (options.variables, options.hold_x) {
+            (kinanim_coord::Variables::WithX, _) => "ballistic miss of (speed, angle, height, release x)",
+            (_, kinanim_coord::HoldX::Own) => {
+                "ballistic miss of (speed, angle, height), each throw from its own release x"
+            }
+            (_, kinanim_coord::HoldX::Mean) => {
                 "ballistic miss of (speed, angle, height) with release x fixed at the block's mean"
             }
         },
-        variables: ["speed", "angle", "height"],
-        hold_x: options.hold_x.name(),
+        variables: options.variables.names(),
+        hold_x: (options.variables != kinanim_coord::Variables::WithX).then(|| options.hold_x.name()),
         bootstrap: options.bootstrap,
         blocks: blocks
             .iter()
@@ -316,16 +321,26 @@ pub fn coord_json(
                     t_cost_m: b.tnc.t_cost_m,
                     n_cost_m: b.tnc.n_cost_m,
                     c_cost_m: b.tnc.c_cost_m,
-                    t_shift: serde_json::json!({
-                        "speed_m_per_s": b.tnc.best_shift[0],
-                        "angle_deg": b.tnc.best_shift[1].to_degrees(),
-                        "height_m": b.tnc.best_shift[2],
-                    }),
-                    t_shift_sd: serde_json::json!({
-                        "speed": b.tnc.best_shift_sd[0],
-                        "angle": b.tnc.best_shift_sd[1],
-                        "height": b.tnc.best_shift_sd[2],
-                    }),
+                    t_shift: {
+                        let d = &b.tnc.best_shift;
+                        let mut m = serde_json::json!({
+                            "speed_m_per_s": d[0],
+                            "angle_deg": d[1].to_degrees(),
+                            "height_m": d[2],
+                        });
+                        if let Some(x) = d.get(3) {
+                            m["x_m"] = (*x).into();
+                        }
+                        m
+                    },
+                    t_shift_sd: {
+                        let d = &b.tnc.best_shift_sd;
+                        let mut m = serde_json::json!({ "speed": d[0], "angle": d[1], "height": d[2] });
+                        if let Some(x) = d.get(3) {
+                            m["x"] = (*x).into();
+                        }
+                        m
+                    },
                     t_bound_sd: b.tnc.t_bound_sd,
                     c_spread: b.tnc.c_spread_m,
                     c_exhaustive: b.tnc.c_exhaustive,
@@ -341,7 +356,7 @@ pub fn coord_json(
                         v_ucm: b.ucm.v_ucm,
                         v_ort: b.ucm.v_ort,
                         delta_v: b.ucm.delta_v,
-                        delta_v_z: kinanim_coord::delta_v_z(b.ucm.delta_v),
+                        delta_v_z: b.ucm.delta_v_z(),
                         delta_v_ci95: b.delta_v_ci95,
                         normalisation: b.ucm.normalisation,
                         units: if b.ucm.standardized { "standardized" } else { "raw" },

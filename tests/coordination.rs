@@ -252,3 +252,34 @@ fn demo_noise_study_matches_an_independent_icrv() {
     let kept = |r: &Value| (0..5).map(|b| icrv(r, b) - 1.0).sum::<f64>();
     assert!(kept(run("paper, 5 mm")) < kept(run("paper, 0 mm")), "no attenuation of the paper estimator");
 }
+
+/// `--variables speed,angle,height,x`: the JSON names four variables and no hold-x rule; the
+/// ICRV is the own-x one (the same index), T's shift has an x, ΔVz is over [−4, 4/3]; `--hold-x`
+/// with x among the variables is refused, as is an unknown list.
+#[test]
+fn release_x_as_a_fourth_variable_from_the_command_line() {
+    let dir = scratch("with_x");
+    let o = kinanim(&["synth", "--trials", "30", "--out", dir.to_str().unwrap()]);
+    assert!(o.status.success());
+    let base = ["coord", "--json", "--bootstrap", "0", "--permutations", "200", dir.to_str().unwrap()];
+    let o = kinanim(&[&base[..], &["--variables", "speed,angle,height,x"]].concat());
+    assert!(o.status.success(), "{}", stderr(&o));
+    let x: Value = serde_json::from_slice(&o.stdout).unwrap();
+    let o = kinanim(&base);
+    let own: Value = serde_json::from_slice(&o.stdout).unwrap();
+    assert_eq!(x["variables"], serde_json::json!(["speed", "angle", "height", "x"]));
+    assert!(x["hold_x"].is_null());
+    let (bx, bo) = (&x["blocks"][0], &own["blocks"][0]);
+    assert_eq!(bx["icrv"]["exact_index"], bo["icrv"]["exact_index"]);
+    assert!(bx["tnc"]["t_shift"]["x_m"].is_number() && bx["tnc"]["t_shift_sd"]["x"].is_number(), "{bx}");
+    assert!(bo["tnc"]["t_shift"].get("x_m").is_none());
+    let dv = bx["ucm"]["delta_v"].as_f64().unwrap();
+    // Written out independently: the Fisher z over [−4, 4/3].
+    let z = 0.5 * ((4.0 + dv) / (4.0 / 3.0 - dv)).ln();
+    assert!((bx["ucm"]["delta_v_z"].as_f64().unwrap() - z).abs() < 1e-12, "{bx}");
+    let o = kinanim(&[&base[..], &["--variables", "speed,angle,height,x", "--hold-x", "mean"]].concat());
+    assert_eq!(o.status.code(), Some(2));
+    assert!(stderr(&o).contains("--hold-x") && stderr(&o).lines().count() == 1, "{}", stderr(&o));
+    let o = kinanim(&[&base[..], &["--variables", "speed,x"]].concat());
+    assert_eq!(o.status.code(), Some(2));
+}

@@ -16,7 +16,11 @@
 //! m/s²). By default each trial keeps its own release x_R ([`HoldX::Own`]): trial i's
 //! (recombined) execution is thrown from x_R,i ([`BallisticEach`], `miss_at(x, i)`), so the
 //! analysed miss is the recorded miss; [`HoldX::Mean`] holds x_R at the block's mean
-//! ([`Ballistic`]`{ release_x_m, target }`). A throw that never
+//! ([`Ballistic`]`{ release_x_m, target }`). With [`Variables::WithX`] the release x is a fourth
+//! execution variable ([`BallisticWithX`] over (v, θ, h, x), a [`Model`]`<4>`): TNC and the UCM
+//! work in four dimensions (T's coarse grid 21⁴, step 0.3 SD), while the ICRV and the optimal C
+//! equal those with each throw's own x (a four-way shuffle relabelled to keep x in its trial is
+//! a three-way one), so the ICRV is computed on [`BallisticEach`]. A throw that never
 //! reaches the target's plane has a NaN miss. [`Linear`] (miss = w·x + offset) is the test
 //! function with known answers.
 //!
@@ -95,10 +99,79 @@ mod ucm;
 
 pub use icrv::{exact_expected_surrogate_variance, icrv, Icrv, EXACT_P_MAX_TRIALS, EXACT_P_PER_SLOT_MAX_TRIALS};
 pub use tnc::{tnc, tnc_with, Tnc, TncOptions, EXHAUSTIVE_C_MAX_TRIALS, EXHAUSTIVE_C_PER_SLOT_MAX_TRIALS};
-pub use ucm::{delta_v_z, ucm, Ucm, UCM_NORMALISATION};
+pub use ucm::{delta_v_z, delta_v_z_in, ucm, Ucm, UCM_NORMALISATION};
 
-/// Names of the execution variables, in order.
+/// Names of the execution variables, in order (with [`Variables::WithX`], "release x" fourth).
 pub const VARIABLES: [&str; 3] = ["release speed", "release angle", "release height"];
+
+fn variable_name(j: usize) -> &'static str {
+    VARIABLES.get(j).copied().unwrap_or("release x")
+}
+
+/// Which release variables are the execution space's (permuted, shifted, shrunk, re-paired).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
+pub enum Variables {
+    /// Speed, angle and height (the paper's); the release x enters as [`HoldX`] says.
+    #[default]
+    SpeedAngleHeight,
+    /// Speed, angle, height and the release x, a fourth variable ([`BallisticWithX`]).
+    WithX,
+}
+
+impl Variables {
+    pub fn names(self) -> &'static [&'static str] {
+        match self {
+            Variables::SpeedAngleHeight => &["speed", "angle", "height"],
+            Variables::WithX => &["speed", "angle", "height", "x"],
+        }
+    }
+}
+
+/// A result function over D execution variables, as TNC and UCM see it; every
+/// [`ResultFunction`] is one with D = 3.
+/// (Its methods are named apart from [`ResultFunction`]'s so both can be in scope.)
+pub trait Model<const D: usize> {
+    /// The miss in the block's mean context ([`ResultFunction::miss`]).
+    fn result(&self, x: [f64; D]) -> f64;
+    /// The miss in trial `slot`'s context ([`ResultFunction::miss_at`]).
+    fn result_at(&self, x: [f64; D], slot: usize) -> f64;
+    fn depends_on_slot(&self) -> bool;
+}
+
+impl<F: ResultFunction + ?Sized> Model<3> for F {
+    #[inline]
+    fn result(&self, x: [f64; 3]) -> f64 {
+        self.miss(x)
+    }
+    #[inline]
+    fn result_at(&self, x: [f64; 3], slot: usize) -> f64 {
+        self.miss_at(x, slot)
+    }
+    fn depends_on_slot(&self) -> bool {
+        self.per_slot()
+    }
+}
+
+/// The ballistic miss over (speed, angle, height, release x): x is an execution variable like
+/// the others ([`Variables::WithX`]), so a shift or shrink moves it and C re-pairs it.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct BallisticWithX {
+    pub target: Target,
+}
+
+impl Model<4> for BallisticWithX {
+    #[inline]
+    fn result(&self, [v, theta, h, x]: [f64; 4]) -> f64 {
+        Ballistic { release_x_m: x, target: self.target }.miss([v, theta, h])
+    }
+    #[inline]
+    fn result_at(&self, x: [f64; 4], _slot: usize) -> f64 {
+        self.result(x)
+    }
+    fn depends_on_slot(&self) -> bool {
+        false
+    }
+}
 
 /// One throw's release and result.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -116,6 +189,10 @@ impl Throw {
     /// The throw's point in execution space: (speed, angle, height).
     pub fn execution(&self) -> [f64; 3] {
         [self.speed_m_per_s, self.angle_rad, self.height_m]
+    }
+    /// (speed, angle, height, release x), for [`Variables::WithX`].
+    pub fn execution_with_x(&self) -> [f64; 4] {
+        [self.speed_m_per_s, self.angle_rad, self.height_m, self.x_m]
     }
 }
 
@@ -306,9 +383,14 @@ pub enum BlockModel {
 }
 
 impl BlockModel {
+    /// The block's three-variable model. With [`Variables::WithX`] this is each throw's own x:
+    /// the ICRV and C of four independently permuted variables equal those of three permuted
+    /// against each trial's own x (relabel every recombination so x stays in its trial), so the
+    /// ICRV is computed on it.
     pub fn new(throws: &[Throw], options: &CoordOptions) -> Self {
         let xs: Vec<f64> = throws.iter().map(|t| t.x_m).collect();
-        match options.hold_x {
+        let hold_x = if options.variables == Variables::WithX { HoldX::Own } else { options.hold_x };
+        match hold_x {
             HoldX::Own => BlockModel::Own(BallisticEach::new(xs, options.target)),
             HoldX::Mean => BlockModel::Mean(Ballistic {
                 release_x_m: xs.iter().sum::<f64>() / xs.len().max(1) as f64,
@@ -417,52 +499,55 @@ pub enum CoordError {
 
 /// Mean and population SD of each execution variable, after the checks every analysis needs.
 #[derive(Clone, Copy, Debug)]
-pub(crate) struct Cloud {
-    pub mean: [f64; 3],
-    pub sd: [f64; 3],
+pub(crate) struct Cloud<const D: usize = 3> {
+    pub mean: [f64; D],
+    pub sd: [f64; D],
 }
 
-pub(crate) fn cloud(xs: &[[f64; 3]]) -> Result<Cloud, CoordError> {
+pub(crate) fn cloud<const D: usize>(xs: &[[f64; D]]) -> Result<Cloud<D>, CoordError> {
     if xs.len() < 3 {
         return Err(CoordError::TooFewTrials { trials: xs.len() });
     }
     for (trial, x) in xs.iter().enumerate() {
-        if let Some(j) = (0..3).find(|&j| !x[j].is_finite()) {
-            return Err(CoordError::NonFinite { trial, what: VARIABLES[j] });
+        if let Some(j) = (0..D).find(|&j| !x[j].is_finite()) {
+            return Err(CoordError::NonFinite { trial, what: variable_name(j) });
         }
     }
     let n = xs.len() as f64;
-    let mut mean = [0.0; 3];
+    let mut mean = [0.0; D];
     for x in xs {
-        for j in 0..3 {
+        for j in 0..D {
             mean[j] += x[j];
         }
     }
     mean = mean.map(|m| m / n);
-    let mut var = [0.0; 3];
+    let mut var = [0.0; D];
     for x in xs {
-        for j in 0..3 {
+        for j in 0..D {
             var[j] += (x[j] - mean[j]).powi(2);
         }
     }
     let sd = var.map(|v| (v / n).sqrt());
     // No spread beyond the rounding of the mean itself.
     let flat = |j: usize| !(sd[j] > 1e-12 * mean[j].abs());
-    if (0..3).all(flat) {
+    if (0..D).all(flat) {
         return Err(CoordError::Degenerate { why: "every throw of the block is the same" });
     }
-    if let Some(j) = (0..3).find(|&j| flat(j) || !sd[j].is_finite()) {
-        return Err(CoordError::ZeroVariance { what: VARIABLES[j] });
+    if let Some(j) = (0..D).find(|&j| flat(j) || !sd[j].is_finite()) {
+        return Err(CoordError::ZeroVariance { what: variable_name(j) });
     }
     Ok(Cloud { mean, sd })
 }
 
 /// The misses of the actual throws, each checked finite.
-pub(crate) fn actual_misses<F: ResultFunction + ?Sized>(xs: &[[f64; 3]], f: &F) -> Result<Vec<f64>, CoordError> {
+pub(crate) fn actual_misses<const D: usize, F: Model<D> + ?Sized>(
+    xs: &[[f64; D]],
+    f: &F,
+) -> Result<Vec<f64>, CoordError> {
     xs.iter()
         .enumerate()
         .map(|(trial, x)| {
-            let m = f.miss_at(*x, trial);
+            let m = f.result_at(*x, trial);
             if m.is_finite() {
                 Ok(m)
             } else {
@@ -501,14 +586,14 @@ pub const GRADIENT_STEP_SD: f64 = 1e-4;
 
 /// ∂miss/∂x at `at` by central differences with step `GRADIENT_STEP_SD · sd_j`, raw units;
 /// `None` when not finite.
-pub(crate) fn gradient<F: ResultFunction + ?Sized>(f: &F, at: [f64; 3], sd: [f64; 3]) -> Option<[f64; 3]> {
-    let mut g = [0.0; 3];
-    for j in 0..3 {
+pub(crate) fn gradient<const D: usize, F: Model<D> + ?Sized>(f: &F, at: [f64; D], sd: [f64; D]) -> Option<[f64; D]> {
+    let mut g = [0.0; D];
+    for j in 0..D {
         let h = GRADIENT_STEP_SD * sd[j];
         let (mut up, mut down) = (at, at);
         up[j] += h;
         down[j] -= h;
-        g[j] = (f.miss(up) - f.miss(down)) / (up[j] - down[j]);
+        g[j] = (f.result(up) - f.result(down)) / (up[j] - down[j]);
     }
     g.iter().all(|v| v.is_finite()).then_some(g)
 }
@@ -529,8 +614,11 @@ pub struct CoordOptions {
     pub bootstrap: usize,
     /// Bootstrap intervals for T, N and C too (each resample runs the three searches).
     pub ci_costs: bool,
-    /// How the release x enters the result function.
+    /// How the release x enters the result function (with [`Variables::WithX`] it is a
+    /// variable, and this is not used).
     pub hold_x: HoldX,
+    /// The execution variables.
+    pub variables: Variables,
 }
 
 impl Default for CoordOptions {
@@ -546,6 +634,7 @@ impl Default for CoordOptions {
             bootstrap: 1000,
             ci_costs: false,
             hold_x: HoldX::Own,
+            variables: Variables::SpeedAngleHeight,
         }
     }
 }
@@ -664,7 +753,7 @@ fn bootstrap_ci(throws: &[Throw], options: &CoordOptions, seed: u64) -> (Option<
                 icrvs.push(e / actual);
             }
         }
-        if let Ok(u) = ucm(&xs, &f, options.standardize) {
+        if let Ok(u) = block_ucm(&sample, options, options.standardize) {
             dvs.push(u.delta_v);
         }
     }
@@ -703,8 +792,7 @@ fn bootstrap_costs_ci(
         for s in sample.iter_mut() {
             *s = throws[rng.below(n as u64) as usize];
         }
-        let xs: Vec<[f64; 3]> = sample.iter().map(Throw::execution).collect();
-        if let Ok(t) = tnc_with(&xs, &BlockModel::new(&sample, options), tnc_options) {
+        if let Ok(t) = block_tnc(&sample, options, tnc_options) {
             for (v, c) in costs.iter_mut().zip([t.t_cost_m, t.n_cost_m, t.c_cost_m]) {
                 if c.is_finite() {
                     v.push(c);
@@ -799,6 +887,34 @@ pub fn compare_blocks(
     )
 }
 
+/// T, N and C of a block in the execution space [`CoordOptions::variables`] names.
+fn block_tnc(throws: &[Throw], options: &CoordOptions, tnc_options: &TncOptions) -> Result<Tnc, CoordError> {
+    match options.variables {
+        Variables::SpeedAngleHeight => {
+            let xs: Vec<[f64; 3]> = throws.iter().map(Throw::execution).collect();
+            tnc_with(&xs, &BlockModel::new(throws, options), tnc_options)
+        }
+        Variables::WithX => {
+            let xs: Vec<[f64; 4]> = throws.iter().map(Throw::execution_with_x).collect();
+            tnc_with(&xs, &BallisticWithX { target: options.target }, tnc_options)
+        }
+    }
+}
+
+/// The UCM of a block in that execution space (a 3-D UCM in four variables with x).
+fn block_ucm(throws: &[Throw], options: &CoordOptions, standardize: bool) -> Result<Ucm, CoordError> {
+    match options.variables {
+        Variables::SpeedAngleHeight => {
+            let xs: Vec<[f64; 3]> = throws.iter().map(Throw::execution).collect();
+            ucm(&xs, &BlockModel::new(throws, options), standardize)
+        }
+        Variables::WithX => {
+            let xs: Vec<[f64; 4]> = throws.iter().map(Throw::execution_with_x).collect();
+            ucm(&xs, &BallisticWithX { target: options.target }, standardize)
+        }
+    }
+}
+
 /// Blocks under this many trials get a warning: their indices rest on too few throws.
 pub const MIN_RELIABLE_BLOCK: usize = 10;
 
@@ -834,7 +950,7 @@ fn analyze_block(throws: &[Throw], options: &CoordOptions, seed: u64) -> Result<
     let costs_ci95 = if options.ci_costs { bootstrap_costs_ci(throws, options, &tnc_options, seed) } else { None };
     Ok(BlockResult {
         costs_ci95,
-        ucm_other: ucm(&xs, &f, !options.standardize).ok(),
+        ucm_other: block_ucm(throws, options, !options.standardize).ok(),
         icrv_ci95,
         delta_v_ci95,
         degenerate,
@@ -844,8 +960,8 @@ fn analyze_block(throws: &[Throw], options: &CoordOptions, seed: u64) -> Result<
         miss_mean_m,
         miss_sd_m,
         icrv,
-        tnc: tnc_with(&xs, &f, &tnc_options)?,
-        ucm: ucm(&xs, &f, options.standardize)?,
+        tnc: block_tnc(throws, options, &tnc_options)?,
+        ucm: block_ucm(throws, options, options.standardize)?,
     })
 }
 

@@ -2,7 +2,7 @@
 //! form of Cohen & Sternad 2009). Grids and rules are in the crate docs.
 
 use crate::rng::Rng;
-use crate::{actual_misses, cloud, gradient, Cloud, CoordError, ResultFunction};
+use crate::{actual_misses, cloud, gradient, Cloud, CoordError, Model};
 
 /// How the TNC searches are bounded and repeated.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -28,8 +28,10 @@ pub const EXHAUSTIVE_C_MAX_TRIALS: usize = 6;
 /// re-paired too, (4!)³.
 pub const EXHAUSTIVE_C_PER_SLOT_MAX_TRIALS: usize = 4;
 
-/// Coarse shift grid: 2·20 + 1 = 41 values per variable ...
+/// Coarse shift grid: 2·20 + 1 = 41 values per variable (21 with four variables, 41⁴ being
+/// 2.8 million shifts) ...
 const COARSE_HALF: i32 = 20;
+const COARSE_HALF_4D: i32 = 10;
 /// ... over ±3 SD.
 const COARSE_RANGE_SD: f64 = 3.0;
 /// The pattern search stops after this many halvings of the coarse step (0.15·2⁻²⁰ SD).
@@ -60,8 +62,8 @@ pub struct Tnc {
     pub t_cost_m: f64,
     pub n_cost_m: f64,
     pub c_cost_m: f64,
-    /// The best rigid shift Δ found (speed m/s, angle rad, height m) and P there.
-    pub best_shift: [f64; 3],
+    /// The best rigid shift Δ found (speed m/s, angle rad, height m[, release x m]) and P there.
+    pub best_shift: Vec<f64>,
     pub shifted_performance_m: f64,
     /// The best shrink factor s found and P there.
     pub best_shrink: f64,
@@ -70,7 +72,7 @@ pub struct Tnc {
     pub swapped_performance_m: f64,
     pub swaps: usize,
     /// The best shift in SDs of each variable, and the bound it was searched within.
-    pub best_shift_sd: [f64; 3],
+    pub best_shift_sd: Vec<f64>,
     pub t_bound_sd: f64,
     /// C over the restarts: [least, greatest], metres (the reported C is the least, or the
     /// exhaustive optimum for small blocks).
@@ -81,10 +83,10 @@ pub struct Tnc {
 
 /// Σ|miss(xᵢ + Δ)|, or ∞ once the running sum reaches `bound` or a miss is not finite.
 #[inline]
-fn shifted_sum<F: ResultFunction + ?Sized>(xs: &[[f64; 3]], f: &F, d: [f64; 3], bound: f64) -> f64 {
+fn shifted_sum<const D: usize, F: Model<D> + ?Sized>(xs: &[[f64; D]], f: &F, d: [f64; D], bound: f64) -> f64 {
     let mut s = 0.0;
     for (i, x) in xs.iter().enumerate() {
-        let m = f.miss_at([x[0] + d[0], x[1] + d[1], x[2] + d[2]], i);
+        let m = f.result_at(std::array::from_fn(|j| x[j] + d[j]), i);
         if !m.is_finite() {
             return f64::INFINITY;
         }
@@ -98,11 +100,10 @@ fn shifted_sum<F: ResultFunction + ?Sized>(xs: &[[f64; 3]], f: &F, d: [f64; 3], 
 
 /// Σ|miss(mean + s·(xᵢ − mean))|, or ∞ as for [`shifted_sum`].
 #[inline]
-fn shrunk_sum<F: ResultFunction + ?Sized>(xs: &[[f64; 3]], f: &F, mean: [f64; 3], k: f64, bound: f64) -> f64 {
+fn shrunk_sum<const D: usize, F: Model<D> + ?Sized>(xs: &[[f64; D]], f: &F, mean: [f64; D], k: f64, bound: f64) -> f64 {
     let mut s = 0.0;
     for (i, x) in xs.iter().enumerate() {
-        let y = [mean[0] + k * (x[0] - mean[0]), mean[1] + k * (x[1] - mean[1]), mean[2] + k * (x[2] - mean[2])];
-        let m = f.miss_at(y, i);
+        let m = f.result_at(std::array::from_fn(|j| mean[j] + k * (x[j] - mean[j])), i);
         if !m.is_finite() {
             return f64::INFINITY;
         }
@@ -114,38 +115,49 @@ fn shrunk_sum<F: ResultFunction + ?Sized>(xs: &[[f64; 3]], f: &F, mean: [f64; 3]
     s
 }
 
+/// Every offset in {−half, …, half}^D, the first variable slowest (the grid order of the 3-D
+/// search: speed, then angle, then height).
+fn lattice<const D: usize>(half: i32) -> impl Iterator<Item = [i32; D]> {
+    let side = (2 * half + 1) as usize;
+    (0..side.pow(D as u32)).map(move |mut k| {
+        let mut o = [0i32; D];
+        for j in (0..D).rev() {
+            o[j] = (k % side) as i32 - half;
+            k /= side;
+        }
+        o
+    })
+}
+
 /// The best rigid shift and its Σ|miss|: coarse grid, linearised candidate, pattern search.
-fn best_shift<F: ResultFunction + ?Sized>(
-    xs: &[[f64; 3]],
+fn best_shift<const D: usize, F: Model<D> + ?Sized>(
+    xs: &[[f64; D]],
     f: &F,
-    c: &Cloud,
+    c: &Cloud<D>,
     actual_sum: f64,
     bound_sd: f64,
-) -> ([f64; 3], f64) {
-    let step = c.sd.map(|s| s * COARSE_RANGE_SD / f64::from(COARSE_HALF));
-    let inside = |d: [f64; 3]| (0..3).all(|j| d[j].abs() <= bound_sd * c.sd[j] * (1.0 + 1e-12));
-    let (mut best, mut best_sum) = ([0.0; 3], actual_sum);
-    for a in -COARSE_HALF..=COARSE_HALF {
-        for b in -COARSE_HALF..=COARSE_HALF {
-            for k in -COARSE_HALF..=COARSE_HALF {
-                let d = [f64::from(a) * step[0], f64::from(b) * step[1], f64::from(k) * step[2]];
-                if !inside(d) {
-                    continue;
-                }
-                let s = shifted_sum(xs, f, d, to_beat(best_sum));
-                if s < to_beat(best_sum) {
-                    (best, best_sum) = (d, s);
-                }
-            }
+) -> ([f64; D], f64) {
+    let half = if D > 3 { COARSE_HALF_4D } else { COARSE_HALF };
+    let step = c.sd.map(|s| s * COARSE_RANGE_SD / f64::from(half));
+    let inside = |d: [f64; D]| (0..D).all(|j| d[j].abs() <= bound_sd * c.sd[j] * (1.0 + 1e-12));
+    let (mut best, mut best_sum) = ([0.0; D], actual_sum);
+    for o in lattice::<D>(half) {
+        let d: [f64; D] = std::array::from_fn(|j| f64::from(o[j]) * step[j]);
+        if !inside(d) {
+            continue;
+        }
+        let s = shifted_sum(xs, f, d, to_beat(best_sum));
+        if s < to_beat(best_sum) {
+            (best, best_sum) = (d, s);
         }
     }
     // The minimum-norm shift (in SD units) that puts the mean on the linearised manifold.
-    let m0 = f.miss(c.mean);
+    let m0 = f.result(c.mean);
     if let (Some(g), true) = (gradient(f, c.mean, c.sd), m0.is_finite()) {
-        let gz = [g[0] * c.sd[0], g[1] * c.sd[1], g[2] * c.sd[2]];
-        let norm2 = gz[0] * gz[0] + gz[1] * gz[1] + gz[2] * gz[2];
+        let gz: [f64; D] = std::array::from_fn(|j| g[j] * c.sd[j]);
+        let norm2: f64 = gz.iter().map(|v| v * v).sum();
         if norm2 > 0.0 {
-            let d = [0, 1, 2].map(|j| -m0 * gz[j] * c.sd[j] / norm2);
+            let d: [f64; D] = std::array::from_fn(|j| -m0 * gz[j] * c.sd[j] / norm2);
             if inside(d) {
                 let s = shifted_sum(xs, f, d, to_beat(best_sum));
                 if s < to_beat(best_sum) {
@@ -154,32 +166,24 @@ fn best_shift<F: ResultFunction + ?Sized>(
             }
         }
     }
-    // Pattern search on ever finer 3³ stencils.
+    // Pattern search on ever finer 3^D stencils.
     let mut h = step;
     let (mut halvings, mut moves) = (0, 0);
     while halvings < HALVINGS && moves < MAX_MOVES {
         let centre = best;
         let mut improved = false;
-        for a in -1..=1 {
-            for b in -1..=1 {
-                for k in -1..=1 {
-                    if a == 0 && b == 0 && k == 0 {
-                        continue;
-                    }
-                    let d = [
-                        centre[0] + f64::from(a) * h[0],
-                        centre[1] + f64::from(b) * h[1],
-                        centre[2] + f64::from(k) * h[2],
-                    ];
-                    // The search stays in its box (it once walked to +8 SD of speed).
-                    if !inside(d) {
-                        continue;
-                    }
-                    let s = shifted_sum(xs, f, d, to_beat(best_sum));
-                    if s < to_beat(best_sum) {
-                        (best, best_sum, improved) = (d, s, true);
-                    }
-                }
+        for o in lattice::<D>(1) {
+            if o.iter().all(|&v| v == 0) {
+                continue;
+            }
+            let d: [f64; D] = std::array::from_fn(|j| centre[j] + f64::from(o[j]) * h[j]);
+            // The search stays in its box (it once walked to +8 SD of speed).
+            if !inside(d) {
+                continue;
+            }
+            let s = shifted_sum(xs, f, d, to_beat(best_sum));
+            if s < to_beat(best_sum) {
+                (best, best_sum, improved) = (d, s, true);
             }
         }
         if improved {
@@ -193,7 +197,12 @@ fn best_shift<F: ResultFunction + ?Sized>(
 }
 
 /// The best shrink factor and its Σ|miss|: 101 values on [0, 1], then 101 around the best.
-fn best_shrink<F: ResultFunction + ?Sized>(xs: &[[f64; 3]], f: &F, mean: [f64; 3], actual_sum: f64) -> (f64, f64) {
+fn best_shrink<const D: usize, F: Model<D> + ?Sized>(
+    xs: &[[f64; D]],
+    f: &F,
+    mean: [f64; D],
+    actual_sum: f64,
+) -> (f64, f64) {
     let (mut best, mut best_sum) = (1.0, actual_sum);
     let steps = SHRINK_STEPS as f64;
     for k in (0..=SHRINK_STEPS).rev() {
@@ -216,17 +225,18 @@ fn best_shrink<F: ResultFunction + ?Sized>(xs: &[[f64; 3]], f: &F, mean: [f64; 3
 
 /// Greedy pairwise swaps of one variable's values between two trials; returns Σ|miss| after
 /// and the number of swaps.
-fn swapped<F: ResultFunction + ?Sized>(xs: &[[f64; 3]], f: &F, misses: &[f64]) -> (f64, usize) {
+fn swapped<const D: usize, F: Model<D> + ?Sized>(xs: &[[f64; D]], f: &F, misses: &[f64]) -> (f64, usize) {
     let order: Vec<usize> = (0..xs.len()).collect();
-    swapped_in_order(xs, f, misses, [0, 1, 2], &order)
+    let vars: Vec<usize> = (0..D).collect();
+    swapped_in_order(xs, f, misses, &vars, &order)
 }
 
 /// The swaps with the variables and the trials visited in the given orders.
-fn swapped_in_order<F: ResultFunction + ?Sized>(
-    xs: &[[f64; 3]],
+fn swapped_in_order<const D: usize, F: Model<D> + ?Sized>(
+    xs: &[[f64; D]],
     f: &F,
     misses: &[f64],
-    vars: [usize; 3],
+    vars: &[usize],
     order: &[usize],
 ) -> (f64, usize) {
     let mut ys = xs.to_vec();
@@ -234,7 +244,7 @@ fn swapped_in_order<F: ResultFunction + ?Sized>(
     let mut swaps = 0;
     for _ in 0..MAX_SWEEPS {
         let mut any = false;
-        for &var in &vars {
+        for &var in vars {
             for (oi, &i) in order.iter().enumerate() {
                 for &j in &order[oi + 1..] {
                     let (vi, vj) = (ys[i][var], ys[j][var]);
@@ -244,14 +254,14 @@ fn swapped_in_order<F: ResultFunction + ?Sized>(
                     let limit = (abs[i] + abs[j]) * (1.0 - SWAP_TOLERANCE);
                     let mut xi = ys[i];
                     xi[var] = vj;
-                    let mi = f.miss_at(xi, i).abs();
+                    let mi = f.result_at(xi, i).abs();
                     // An undefined throw (NaN) is never swapped in.
                     if mi.is_nan() || mi >= limit {
                         continue;
                     }
                     let mut xj = ys[j];
                     xj[var] = vi;
-                    let mj = f.miss_at(xj, j).abs();
+                    let mj = f.result_at(xj, j).abs();
                     if mi + mj < limit {
                         ys[i] = xi;
                         ys[j] = xj;
@@ -271,38 +281,55 @@ fn swapped_in_order<F: ResultFunction + ?Sized>(
 }
 
 /// The least Σ|miss| over every re-pairing of the block's values (each variable permuted
-/// across the trials; row order aside: (n!)² orderings of angle and height against speed).
-fn exhaustive_pairing<F: ResultFunction + ?Sized>(xs: &[[f64; 3]], f: &F) -> f64 {
+/// across the trials; row order aside: (n!)^(D−1) orderings of the others against the first,
+/// all D permuted where the miss depends on the trial).
+fn exhaustive_pairing<const D: usize, F: Model<D> + ?Sized>(xs: &[[f64; D]], f: &F) -> f64 {
     let n = xs.len();
-    let (ps, speeds) = crate::orderings(n, f.per_slot());
+    let (ps, firsts) = crate::orderings(n, f.depends_on_slot());
     let mut best = f64::INFINITY;
-    for pv in &speeds {
-        for pa in &ps {
-            for ph in &ps {
-                let mut s = 0.0;
-                for i in 0..n {
-                    s += f.miss_at([xs[pv[i]][0], xs[pa[i]][1], xs[ph[i]][2]], i).abs();
-                    if !(s < best) {
-                        break;
-                    }
-                }
-                if s < best {
-                    best = s;
-                }
+    // An odometer over the D permutations: variable 0 from `firsts`, the others from `ps`.
+    let sizes: [usize; D] = std::array::from_fn(|j| if j == 0 { firsts.len() } else { ps.len() });
+    let mut idx = [0usize; D];
+    loop {
+        let perm = |j: usize| if j == 0 { &firsts[idx[0]] } else { &ps[idx[j]] };
+        let mut s = 0.0;
+        for i in 0..n {
+            let x: [f64; D] = std::array::from_fn(|j| xs[perm(j)[i]][j]);
+            s += f.result_at(x, i).abs();
+            if !(s < best) {
+                break;
             }
         }
+        if s < best {
+            best = s;
+        }
+        let mut j = D;
+        loop {
+            if j == 0 {
+                return best;
+            }
+            j -= 1;
+            idx[j] += 1;
+            if idx[j] < sizes[j] {
+                break;
+            }
+            idx[j] = 0;
+        }
     }
-    best
 }
 
 /// The TNC costs of the block `xs` under `f` with the default bounds and restarts.
-pub fn tnc<F: ResultFunction + ?Sized>(xs: &[[f64; 3]], f: &F) -> Result<Tnc, CoordError> {
+pub fn tnc<const D: usize, F: Model<D> + ?Sized>(xs: &[[f64; D]], f: &F) -> Result<Tnc, CoordError> {
     tnc_with(xs, f, &TncOptions::default())
 }
 
 /// The TNC costs of the block `xs` under `f` (see the crate docs): T within ±`t_bound_sd` SDs,
 /// C as the best of `c_restarts` swap runs (exhaustive for blocks of at most six).
-pub fn tnc_with<F: ResultFunction + ?Sized>(xs: &[[f64; 3]], f: &F, options: &TncOptions) -> Result<Tnc, CoordError> {
+pub fn tnc_with<const D: usize, F: Model<D> + ?Sized>(
+    xs: &[[f64; D]],
+    f: &F,
+    options: &TncOptions,
+) -> Result<Tnc, CoordError> {
     let c = cloud(xs)?;
     let misses = actual_misses(xs, f)?;
     let n = xs.len() as f64;
@@ -319,16 +346,22 @@ pub fn tnc_with<F: ResultFunction + ?Sized>(xs: &[[f64; 3]], f: &F, options: &Tn
     for _ in 1..options.c_restarts.max(1) {
         let mut order: Vec<usize> = (0..xs.len()).collect();
         rng.shuffle(&mut order);
-        let mut vars = [0.0, 1.0, 2.0];
+        let mut vars: Vec<usize> = (0..D).collect();
         rng.shuffle(&mut vars);
-        let (s, k) = swapped_in_order(xs, f, &misses, vars.map(|v| v as usize), &order);
+        let (s, k) = swapped_in_order(xs, f, &misses, &vars, &order);
         spread = [spread[0].max(cost(s)), spread[1].min(cost(s))];
         if s < swap_sum {
             (swap_sum, swaps) = (s, k);
         }
     }
     let spread = [spread[1], spread[0]];
-    let exhaustive = xs.len() <= if f.per_slot() { EXHAUSTIVE_C_PER_SLOT_MAX_TRIALS } else { EXHAUSTIVE_C_MAX_TRIALS };
+    // (n!)^(D−1) re-pairings, or (n!)^D with a slot-dependent miss.
+    let free = if f.depends_on_slot() { D } else { D - 1 };
+    let exhaustive = xs.len()
+        <= match free {
+            0..=2 => EXHAUSTIVE_C_MAX_TRIALS,
+            _ => EXHAUSTIVE_C_PER_SLOT_MAX_TRIALS,
+        };
     if exhaustive {
         swap_sum = swap_sum.min(exhaustive_pairing(xs, f));
     }
@@ -337,13 +370,13 @@ pub fn tnc_with<F: ResultFunction + ?Sized>(xs: &[[f64; 3]], f: &F, options: &Tn
         t_cost_m: cost(shift_sum),
         n_cost_m: cost(shrink_sum),
         c_cost_m: cost(swap_sum),
-        best_shift: shift,
+        best_shift: shift.to_vec(),
         shifted_performance_m: shift_sum / n,
         best_shrink: shrink,
         shrunk_performance_m: shrink_sum / n,
         swapped_performance_m: swap_sum / n,
         swaps,
-        best_shift_sd: [0, 1, 2].map(|j| if c.sd[j] > 0.0 { shift[j] / c.sd[j] } else { 0.0 }),
+        best_shift_sd: (0..D).map(|j| if c.sd[j] > 0.0 { shift[j] / c.sd[j] } else { 0.0 }).collect(),
         t_bound_sd: bound,
         c_spread_m: spread,
         c_exhaustive: exhaustive,
@@ -353,7 +386,7 @@ pub fn tnc_with<F: ResultFunction + ?Sized>(xs: &[[f64; 3]], f: &F, options: &Tn
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::Linear;
+    use crate::{Linear, ResultFunction};
 
     #[test]
     fn bounded_sums_stop_early_and_reject_undefined_throws() {

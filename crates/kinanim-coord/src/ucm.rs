@@ -1,6 +1,6 @@
 //! The uncontrolled manifold of the miss at the block mean (Scholz & Schöner 1999).
 
-use crate::{cloud, gradient, CoordError, ResultFunction};
+use crate::{cloud, gradient, CoordError, Model};
 
 /// The name of the normalisation used, as reported in [`Ucm::normalisation`].
 pub const UCM_NORMALISATION: &str = "per-dof, ΔV = (V_UCM − V_ORT)/V_TOT";
@@ -9,46 +9,46 @@ pub const UCM_NORMALISATION: &str = "per-dof, ΔV = (V_UCM − V_ORT)/V_TOT";
 /// (V_TOT = 1), else the raw units² of the variables (meaningful only when they share units).
 #[derive(Clone, Debug, PartialEq)]
 pub struct Ucm {
-    /// Variance along the UCM per degree of freedom (2 of them).
+    /// Variance along the UCM per degree of freedom (D − 1 of them).
     pub v_ucm: f64,
     /// Variance across it, along J (1 degree of freedom).
     pub v_ort: f64,
-    /// Σ|dᵢ|² / (3n).
+    /// Σ|dᵢ|² / (D·n).
     pub v_tot: f64,
-    /// (V_UCM − V_ORT) / V_TOT, in [−3, 1.5].
+    /// (V_UCM − V_ORT) / V_TOT, in [−D, D/(D − 1)]: [−3, 1.5] for three variables.
     pub delta_v: f64,
     pub normalisation: &'static str,
     pub standardized: bool,
-    /// ∂miss/∂x at the mean in the units used (per SD when standardized).
-    pub jacobian: [f64; 3],
+    /// ∂miss/∂x at the mean in the units used (per SD when standardized), one per variable.
+    pub jacobian: Vec<f64>,
     pub dim_ucm: usize,
     pub dim_ort: usize,
 }
 
 /// The UCM analysis of the block `xs` under `f` at its mean, standardized (each variable over
 /// its population SD) or in raw units.
-pub fn ucm<F: ResultFunction + ?Sized>(xs: &[[f64; 3]], f: &F, standardize: bool) -> Result<Ucm, CoordError> {
+pub fn ucm<const D: usize, F: Model<D> + ?Sized>(xs: &[[f64; D]], f: &F, standardize: bool) -> Result<Ucm, CoordError> {
     let c = cloud(xs)?;
     let g = gradient(f, c.mean, c.sd).ok_or(CoordError::BadGradient)?;
-    let scale = if standardize { c.sd } else { [1.0; 3] };
-    let j = [g[0] * scale[0], g[1] * scale[1], g[2] * scale[2]];
-    let norm = (j[0] * j[0] + j[1] * j[1] + j[2] * j[2]).sqrt();
+    let scale = if standardize { c.sd } else { [1.0; D] };
+    let j: [f64; D] = std::array::from_fn(|k| g[k] * scale[k]);
+    let norm = j.iter().map(|v| v * v).sum::<f64>().sqrt();
     if norm.is_nan() || norm <= 0.0 || !norm.is_finite() {
         return Err(CoordError::BadGradient);
     }
     let u = j.map(|v| v / norm);
     let (mut along, mut total) = (0.0, 0.0);
     for x in xs {
-        let d = [0, 1, 2].map(|k| (x[k] - c.mean[k]) / scale[k]);
-        let p = d[0] * u[0] + d[1] * u[1] + d[2] * u[2];
+        let d: [f64; D] = std::array::from_fn(|k| (x[k] - c.mean[k]) / scale[k]);
+        let p: f64 = d.iter().zip(&u).map(|(a, b)| a * b).sum();
         along += p * p;
-        total += d[0] * d[0] + d[1] * d[1] + d[2] * d[2];
+        total += d.iter().map(|v| v * v).sum::<f64>();
     }
     let n = xs.len() as f64;
-    let (dim_ucm, dim_ort) = (2, 1);
+    let (dim_ucm, dim_ort) = (D - 1, 1);
     let v_ucm = (total - along).max(0.0) / (n * dim_ucm as f64);
     let v_ort = along / (n * dim_ort as f64);
-    let v_tot = total / (n * 3.0);
+    let v_tot = total / (n * D as f64);
     Ok(Ucm {
         v_ucm,
         v_ort,
@@ -56,10 +56,32 @@ pub fn ucm<F: ResultFunction + ?Sized>(xs: &[[f64; 3]], f: &F, standardize: bool
         delta_v: (v_ucm - v_ort) / v_tot,
         normalisation: UCM_NORMALISATION,
         standardized: standardize,
-        jacobian: j,
+        jacobian: j.to_vec(),
         dim_ucm,
         dim_ort,
     })
+}
+
+impl Ucm {
+    /// ΔV's Fisher z over its bounds for this UCM's dimensions ([`delta_v_z_in`]).
+    pub fn delta_v_z(&self) -> f64 {
+        delta_v_z_in(self.delta_v, self.dim_ucm + self.dim_ort)
+    }
+}
+
+/// ΔV on an unbounded scale: the Fisher z-transform of ΔV over its bounds [−3, 1.5] for a 2-D UCM
+/// in a 3-D space (per-dof normalisation), ΔVz = ½·ln((3 + ΔV)/(1.5 − ΔV)), as UCM studies
+/// transform ΔV before statistics (e.g. Solnik, Furmanek, Piscitelli 2020, *Front. Hum.
+/// Neurosci.*). ±∞ at the bounds.
+pub fn delta_v_z(delta_v: f64) -> f64 {
+    delta_v_z_in(delta_v, 3)
+}
+
+/// The same for a (D − 1)-dimensional UCM in D variables: bounds [−D, D/(D − 1)],
+/// ΔVz = ½·ln((D + ΔV)/(D/(D − 1) − ΔV)).
+pub fn delta_v_z_in(delta_v: f64, dims: usize) -> f64 {
+    let d = dims as f64;
+    0.5 * ((d + delta_v) / (d / (d - 1.0) - delta_v)).ln()
 }
 
 #[cfg(test)]
@@ -86,12 +108,4 @@ mod tests {
         let f = Linear { weights: [0.0; 3], offset: 1.0 };
         assert_eq!(ucm(&xs, &f, true).err(), Some(CoordError::BadGradient));
     }
-}
-
-/// ΔV on an unbounded scale: the Fisher z-transform of ΔV over its bounds [−3, 1.5] for a 2-D UCM
-/// in a 3-D space (per-dof normalisation), ΔVz = ½·ln((3 + ΔV)/(1.5 − ΔV)), as UCM studies
-/// transform ΔV before statistics (e.g. Solnik, Furmanek, Piscitelli 2020, *Front. Hum.
-/// Neurosci.*). ±∞ at the bounds.
-pub fn delta_v_z(delta_v: f64) -> f64 {
-    0.5 * ((3.0 + delta_v) / (1.5 - delta_v)).ln()
 }

@@ -538,6 +538,14 @@ fn a_speed_position_trade_is_detected_with_own_release_x() {
     assert!((r_mean[0].icrv.actual_variance_m2 - var).abs() > 10.0 * var, "{:?}", r_mean[0].icrv);
     assert!(r_mean[0].icrv.exact_index < 1.5, "mean x: {:?}", r_mean[0].icrv);
     assert!(r_own[0].icrv.exact_index > 50.0, "own x: {:?}", r_own[0].icrv);
+    // With x a fourth variable the same ICRV, and the trade lies along the 4-D manifold: the
+    // variance is mostly along the UCM, where holding x at the mean sees none.
+    let with_x = CoordOptions { variables: kinanim_coord::Variables::WithX, ..own };
+    let r_x = kinanim_coord::analyze_blocks(&throws, &with_x).unwrap_or_else(|e| panic!("{e}"));
+    assert_eq!(r_x[0].icrv.exact_index, r_own[0].icrv.exact_index);
+    eprintln!("ΔV: with x {}, own x {}, mean x {}", r_x[0].ucm.delta_v, r_own[0].ucm.delta_v, r_mean[0].ucm.delta_v);
+    assert!(r_x[0].ucm.delta_v > 1.0, "{:?}", r_x[0].ucm);
+    assert!(r_mean[0].ucm.delta_v < 0.5, "{:?}", r_mean[0].ucm);
 }
 
 /// Small blocks with own x: the exact p over (n!)³ orderings and C's exhaustive search over
@@ -557,4 +565,181 @@ fn small_blocks_with_own_release_x_are_exhaustive() {
             assert!(p > 0.0 && p <= 1.0);
         }
     }
+}
+
+/// Every permutation of 0..n (written apart from the crate's).
+fn permutations(n: usize) -> Vec<Vec<usize>> {
+    if n == 0 {
+        return vec![vec![]];
+    }
+    let mut out = Vec::new();
+    for p in permutations(n - 1) {
+        for k in 0..=p.len() {
+            let mut q = p.clone();
+            q.insert(k, n - 1);
+            out.push(q);
+        }
+    }
+    out
+}
+
+fn throws_from(xs: &[[f64; 3]], x: &[f64]) -> Vec<Throw> {
+    xs.iter()
+        .zip(x)
+        .map(|(e, &x0)| Throw {
+            speed_m_per_s: e[0],
+            angle_rad: e[1],
+            height_m: e[2],
+            x_m: x0,
+            miss_m: Ballistic { release_x_m: x0, target: Target::default() }.miss(*e),
+        })
+        .collect()
+}
+
+/// `--variables speed,angle,height,x`: the four columns permuted independently. The mean
+/// surrogate variance over all (4!)⁴ = 331 776 combinations, enumerated here, equals the exact
+/// ICRV the crate reports (which it computes with each throw's own x: the same index, since a
+/// recombination relabelled to keep x in its trial is one of those) to 1e-12 relative (sums in
+/// other orders).
+#[test]
+fn x_as_a_fourth_variable_gives_the_enumerated_icrv() {
+    let mut rng = Rng::new(41);
+    let (xs, x) = own_x_block(&mut rng, 4);
+    let throws = throws_from(&xs, &x);
+    let target = Target::default();
+    let ps = permutations(4);
+    let (mut sum, mut count) = (0.0, 0usize);
+    for p0 in &ps {
+        for p1 in &ps {
+            for p2 in &ps {
+                for p3 in &ps {
+                    let m: Vec<f64> = (0..4)
+                        .map(|i| {
+                            Ballistic { release_x_m: x[p3[i]], target }.miss([xs[p0[i]][0], xs[p1[i]][1], xs[p2[i]][2]])
+                        })
+                        .collect();
+                    let mean = m.iter().sum::<f64>() / 4.0;
+                    sum += m.iter().map(|v| (v - mean).powi(2)).sum::<f64>() / 4.0;
+                    count += 1;
+                }
+            }
+        }
+    }
+    let expected = sum / count as f64;
+    let options = CoordOptions {
+        per_block: 4,
+        permutations: 200,
+        bootstrap: 0,
+        variables: kinanim_coord::Variables::WithX,
+        ..CoordOptions::default()
+    };
+    let r = &kinanim_coord::analyze_blocks(&throws, &options).unwrap_or_else(|e| panic!("{e}"))[0];
+    let want = expected / r.icrv.actual_variance_m2;
+    assert!((r.icrv.exact_index - want).abs() < 1e-12 * want, "{} vs {want}", r.icrv.exact_index);
+    // Four variables throughout the rest: a 4-D shift and Jacobian, a 3-D UCM.
+    assert_eq!(r.tnc.best_shift.len(), 4);
+    assert_eq!((r.ucm.jacobian.len(), r.ucm.dim_ucm, r.ucm.dim_ort), (4, 3, 1));
+}
+
+/// C with x re-paired too equals C with each throw's own x (the same re-pairings, relabelled),
+/// both exhaustive on four throws: 1e-12 m (sums in other orders).
+#[test]
+fn covariation_with_x_as_a_variable_equals_own_x_exhaustively() {
+    let mut rng = Rng::new(43);
+    let (xs, x) = own_x_block(&mut rng, 4);
+    let four: Vec<[f64; 4]> = xs.iter().zip(&x).map(|(e, &x0)| [e[0], e[1], e[2], x0]).collect();
+    let with_x = tnc(&four, &kinanim_coord::BallisticWithX { target: Target::default() }).unwrap();
+    let own = tnc(&xs, &kinanim_coord::BallisticEach::new(x, Target::default())).unwrap();
+    assert!(with_x.c_exhaustive && own.c_exhaustive);
+    assert!((with_x.c_cost_m - own.c_cost_m).abs() < 1e-12, "{} vs {}", with_x.c_cost_m, own.c_cost_m);
+}
+
+/// The 4-D tolerance search equals a brute-force 4-D grid (a plain 25⁴ grid over ±bound SD,
+/// written here) to the grid's resolution, within its box.
+#[test]
+fn four_variable_tolerance_cost_matches_brute_force() {
+    let mut rng = Rng::new(44);
+    let target = Target::default();
+    let f = kinanim_coord::BallisticWithX { target };
+    let xs: Vec<[f64; 4]> = (0..8)
+        .map(|_| {
+            [
+                v0() + 1.0 + 0.1 * rng.normal(),
+                theta0() + 0.02 * rng.normal(),
+                H0 + 0.01 * rng.normal(),
+                X0 + 0.02 * rng.normal(),
+            ]
+        })
+        .collect();
+    use kinanim_coord::Model;
+    let n = xs.len() as f64;
+    let mean: Vec<f64> = (0..4).map(|j| xs.iter().map(|x| x[j]).sum::<f64>() / n).collect();
+    let sd: Vec<f64> = (0..4).map(|j| (xs.iter().map(|x| (x[j] - mean[j]).powi(2)).sum::<f64>() / n).sqrt()).collect();
+    let p = xs.iter().map(|x| f.result(*x).abs()).sum::<f64>() / n;
+    let bound = 3.0;
+    let steps = 12;
+    let mut best = f64::INFINITY;
+    for a in -steps..=steps {
+        for b in -steps..=steps {
+            for c in -steps..=steps {
+                for e in -steps..=steps {
+                    let d = [a, b, c, e].map(|k| k as f64 / steps as f64 * bound);
+                    let s: f64 =
+                        xs.iter().map(|x| f.result(std::array::from_fn(|j| x[j] + d[j] * sd[j])).abs()).sum::<f64>()
+                            / n;
+                    best = best.min(s);
+                }
+            }
+        }
+    }
+    let brute = (p - best).max(0.0);
+    let r = kinanim_coord::tnc_with(&xs, &f, &kinanim_coord::TncOptions { t_bound_sd: bound, c_restarts: 3, seed: 1 })
+        .unwrap();
+    assert!(r.best_shift_sd.iter().all(|s| s.abs() <= bound + 1e-9), "{:?}", r.best_shift_sd);
+    // At least as good as the brute grid (1 µm: the box's faces, as in the 3-D test), and not
+    // better than its 0.25 SD step could hide (2 mm of mean |miss| here).
+    assert!(r.t_cost_m >= brute - 1e-6, "{} < brute {brute}", r.t_cost_m);
+    assert!(r.t_cost_m - brute < 2e-3, "{} vs brute {brute}", r.t_cost_m);
+}
+
+/// The 4-D UCM against analytic truth: deviations only along the manifold of a linear miss give
+/// ΔV = 4/3 (its upper bound), only across it −4 (its lower bound), and ΔVz is ±∞ there.
+#[test]
+fn four_variable_ucm_reaches_its_bounds() {
+    struct Linear4;
+    impl kinanim_coord::Model<4> for Linear4 {
+        fn result(&self, x: [f64; 4]) -> f64 {
+            x[0] + 2.0 * x[1] - x[2] + 0.5 * x[3]
+        }
+        fn result_at(&self, x: [f64; 4], _slot: usize) -> f64 {
+            self.result(x)
+        }
+        fn depends_on_slot(&self) -> bool {
+            false
+        }
+    }
+    let w = [1.0, 2.0, -1.0, 0.5];
+    let mut rng = Rng::new(45);
+    // Along: random vectors with their component along w removed.
+    let along: Vec<[f64; 4]> = (0..40)
+        .map(|_| {
+            let r: [f64; 4] = std::array::from_fn(|_| rng.normal());
+            let k = r.iter().zip(&w).map(|(a, b)| a * b).sum::<f64>() / w.iter().map(|v| v * v).sum::<f64>();
+            std::array::from_fn(|j| r[j] - k * w[j])
+        })
+        .collect();
+    let u = ucm(&along, &Linear4, false).unwrap();
+    // Rounding of the projection: 1e-12.
+    assert!((u.delta_v - 4.0 / 3.0).abs() < 1e-12, "{u:?}");
+    let across: Vec<[f64; 4]> = (0..40)
+        .map(|_| {
+            let k = rng.normal();
+            w.map(|v| k * v)
+        })
+        .collect();
+    let u = ucm(&across, &Linear4, false).unwrap();
+    assert!((u.delta_v + 4.0).abs() < 1e-12, "{u:?}");
+    assert_eq!(kinanim_coord::delta_v_z_in(4.0 / 3.0, 4), f64::INFINITY);
+    assert_eq!(kinanim_coord::delta_v_z_in(-4.0, 4), f64::NEG_INFINITY);
+    assert!((kinanim_coord::delta_v_z_in(0.3, 3) - kinanim_coord::delta_v_z(0.3)).abs() < 1e-15);
 }
