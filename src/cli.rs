@@ -15,7 +15,7 @@ use kinanim_ball::{Gravity, Target, TargetPlane};
 use kinanim_signal::trial::{AutoScope, Cleaning, Cutoff};
 use kinanim_signal::Convention;
 
-use crate::analysis::{analyze_file, analyze_trial, Analysis, AnalyzeSettings, InputError, ReleaseSettings};
+use kinanim_pipeline::analysis::{analyze_file, analyze_trial, Analysis, AnalyzeSettings, InputError, ReleaseSettings};
 
 /// Marker coordinates of a human movement into kinematics, ball flight and animation.
 #[derive(Parser, Debug)]
@@ -656,98 +656,6 @@ pub fn run(cli: Cli) -> Result<()> {
     }
 }
 
-/// Files named on the command line, folders expanded to their trial files (sorted).
-///
-/// A folder scan passes over the files kinanim writes as outputs (their first line is
-/// `# kinanim angles`, `# kinanim summary`, `# kinanim session` or `# kinanim filter`), so a run
-/// whose `--out` is its input folder does not read its own outputs back as trials. A file named
-/// twice (the same file by any path) is analysed once.
-fn expand_inputs(inputs: &[PathBuf]) -> Result<Vec<PathBuf>> {
-    let mut files = Vec::new();
-    for p in inputs {
-        if p.is_dir() {
-            let entries = std::fs::read_dir(p)
-                .map_err(|e| InputError::Usage { path: p.clone(), message: format!("cannot list folder: {e}") })?;
-            let mut found: Vec<PathBuf> = entries
-                .filter_map(|e| e.ok().map(|e| e.path()))
-                .filter(|f| f.is_file() && kinanim_io::Format::from_path(f).is_some() && !is_kinanim_output(f))
-                .collect();
-            found.sort();
-            if found.is_empty() {
-                anyhow::bail!(InputError::Usage {
-                    path: p.clone(),
-                    message: "no .csv, .txt, .trc, .c3d or .kva trial files in this folder".into()
-                });
-            }
-            files.extend(found);
-        } else {
-            files.push(p.clone());
-        }
-    }
-    let mut seen = std::collections::HashSet::new();
-    files.retain(|f| seen.insert(std::fs::canonicalize(f).unwrap_or_else(|_| f.clone())));
-    Ok(files)
-}
-
-/// Whether a file is one kinanim wrote as an output (not a trial): its first line says so.
-fn is_kinanim_output(path: &Path) -> bool {
-    use std::io::Read;
-    let mut head = [0u8; 32];
-    let n = std::fs::File::open(path).and_then(|mut f| f.read(&mut head)).unwrap_or(0);
-    let text = String::from_utf8_lossy(&head[..n]);
-    ["angles", "summary", "session", "filter"].iter().any(|w| text.starts_with(&format!("# kinanim {w}")))
-}
-
-/// Output names (without extension, relative to the output folder) for input files: the file's
-/// stem; where stems collide, inputs from one folder keep their extension (`t.csv`, `t.trc`) and
-/// inputs from different folders go in subfolders named by their path below the colliding
-/// files' common folder (`d1/trial`, `d2/trial`). The name depends only on the files it collides
-/// with, not on the order, the threads, or the rest of the batch.
-pub(crate) fn output_names(files: &[PathBuf]) -> Vec<PathBuf> {
-    let abs: Vec<PathBuf> = files.iter().map(|f| std::path::absolute(f).unwrap_or_else(|_| f.clone())).collect();
-    let stems: Vec<String> = files.iter().map(|f| stem(f)).collect();
-    (0..files.len())
-        .map(|i| {
-            let clash: Vec<usize> =
-                (0..files.len()).filter(|&j| j != i && stems[j] == stems[i] && abs[j] != abs[i]).collect();
-            if clash.is_empty() {
-                return PathBuf::from(&stems[i]);
-            }
-            let dir = |k: usize| abs[k].parent().map(Path::to_path_buf).unwrap_or_default();
-            let same_folder = clash.iter().any(|&j| dir(j) == dir(i));
-            let name = if same_folder {
-                files[i].file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_else(|| stems[i].clone())
-            } else {
-                stems[i].clone()
-            };
-            let mut common = dir(i);
-            for &j in &clash {
-                let d = dir(j);
-                while !d.starts_with(&common) {
-                    if !common.pop() {
-                        break;
-                    }
-                }
-            }
-            let rel = dir(i).strip_prefix(&common).map(Path::to_path_buf).unwrap_or_default();
-            rel.join(name)
-        })
-        .collect()
-}
-
-/// Refuses, before anything is written, outputs that are inputs, devices or written twice.
-fn check_outputs(files: &[PathBuf], model: &str, outputs: &[(PathBuf, String)]) -> Result<()> {
-    let mut inputs = files.to_vec();
-    if !["arm5", "ball", "auto"].iter().any(|m| model.eq_ignore_ascii_case(m)) {
-        inputs.push(PathBuf::from(model));
-    }
-    kinanim_io::check_outputs(&inputs, outputs).map_err(|e| InputError::Output(e).into())
-}
-
-fn stem(path: &Path) -> String {
-    path.file_stem().and_then(|s| s.to_str()).unwrap_or("trial").to_string()
-}
-
 fn write_json(path: &Path, value: &impl serde::Serialize) -> Result<()> {
     let mut bytes = serde_json::to_vec_pretty(value)?;
     bytes.push(b'\n');
@@ -770,7 +678,7 @@ fn analyze(args: AnalyzeArgs) -> Result<()> {
             outputs.push((out.join(format!("{}.angles.csv", name.display())), shown));
         }
         outputs.push((out.join("session_summary.csv"), "the session summary".to_string()));
-        check_outputs(&batch.files, &args.analysis.model, &outputs)?;
+        kinanim_pipeline::inputs::check_outputs(&batch.files, &args.analysis.model, &outputs)?;
         for (k, a) in analyses.iter().enumerate() {
             let (json_path, csv_path) = (&outputs[2 * k].0, &outputs[2 * k + 1].0);
             if let Some(parent) = json_path.parent() {
@@ -930,7 +838,7 @@ fn export(args: ExportArgs) -> Result<()> {
     match args.format {
         ExportFormat::Glb => {
             let characters: Vec<_> = analyses.iter().map(|a| a.character()).collect::<Result<_, _>>()?;
-            let target = crate::analysis::session_target(analyses);
+            let target = kinanim_pipeline::analysis::session_target(analyses);
             let bytes = kinanim_export::gltf::to_glb(&characters, &glb_options(args.layout, args.markers, target))?;
             let name = if analyses.len() == 1 { stem(&analyses[0].path) } else { "kinanim".to_string() };
             outputs.push((named(&name, "glb"), bytes));
@@ -992,7 +900,7 @@ fn export(args: ExportArgs) -> Result<()> {
     }
     let planned: Vec<(PathBuf, String)> =
         outputs.iter().map(|(p, _)| (p.clone(), format!("the .{ext} export"))).collect();
-    check_outputs(&batch.files, &args.analysis.model, &planned)?;
+    kinanim_pipeline::inputs::check_outputs(&batch.files, &args.analysis.model, &planned)?;
     for (path, bytes) in &outputs {
         if let Some(parent) = path.parent().filter(|p| !p.as_os_str().is_empty()) {
             create_folder(parent)?;
@@ -1065,8 +973,12 @@ impl Batch {
     /// The output name of an input file (see [`output_names`]), from every file of the batch,
     /// failed ones included, so a failing file changes no other's name.
     pub fn output_name(&self, path: &Path) -> PathBuf {
-        let names = output_names(&self.files);
-        self.files.iter().position(|f| f == path).map(|k| names[k].clone()).unwrap_or_else(|| PathBuf::from(stem(path)))
+        let names = kinanim_pipeline::inputs::output_names(&self.files);
+        self.files
+            .iter()
+            .position(|f| f == path)
+            .map(|k| names[k].clone())
+            .unwrap_or_else(|| PathBuf::from(kinanim_pipeline::inputs::stem(path)))
     }
 
     /// After the outputs are written: lists the failures and makes the exit code non-zero.
@@ -1086,7 +998,7 @@ impl Batch {
 /// bad ones are set aside (listed by [`Batch::finish`]) unless every file failed.
 fn analyze_batch(inputs: &[PathBuf], settings: &AnalyzeSettings) -> Result<Batch> {
     use rayon::prelude::*;
-    let files = expand_inputs(inputs)?;
+    let files = kinanim_pipeline::inputs::expand_inputs(inputs)?;
     let bar = crate::pictures::progress(files.len() as u64, "analyze");
     let results: Vec<(PathBuf, Result<Analysis, InputError>)> = files
         .par_iter()
@@ -1153,7 +1065,7 @@ fn render(args: RenderArgs) -> Result<()> {
     }
     let batch = analyze_batch(&args.inputs, &settings)?;
     let analyses = &batch.analyses;
-    let session = crate::pictures::session_view(analyses, args.block)?;
+    let session = kinanim_pipeline::view::session_view(analyses, args.block)?;
     let opts = render_options(args.size, args.layout, args.color_by);
     if let crate::pictures::RenderTarget::Still(_, k) = &mut target {
         let first = &analyses[0];
@@ -1179,7 +1091,7 @@ fn render(args: RenderArgs) -> Result<()> {
         }
         _ => vec![(args.out.clone(), "the picture".to_string())],
     };
-    check_outputs(&batch.files, &args.analysis.model, &planned)?;
+    kinanim_pipeline::inputs::check_outputs(&batch.files, &args.analysis.model, &planned)?;
     let written = crate::pictures::render_to(&session, &opts, &target)?;
     match written.as_slice() {
         [one] => outln!("wrote {}", one.display()),
@@ -1192,21 +1104,21 @@ fn report(args: ReportArgs) -> Result<()> {
     let settings = args.analysis.settings()?;
     let batch = analyze_batch(&args.inputs, &settings)?;
     let analyses = &batch.analyses;
-    let session = crate::pictures::session_view(analyses, args.block)?;
+    let session = kinanim_pipeline::view::session_view(analyses, args.block)?;
     let mut options = kinanim_render::report::ReportOptions::default();
     if let Some(title) = &args.title {
         options.title = title.clone();
     }
     // The coordination section, when the trials allow it (a target, a release each, blocks of ≥ 3).
     if let (true, Some(target)) = (args.block >= 3, session.target) {
-        if let Ok(rows) = crate::coord::session_rows(analyses, args.block) {
+        if let Ok(rows) = kinanim_pipeline::session::session_rows(analyses, args.block) {
             let coord_options = kinanim_coord::CoordOptions {
                 per_block: args.block,
                 permutations: args.permutations,
                 target,
                 ..kinanim_coord::CoordOptions::default()
             };
-            match crate::coord::coordinate(&rows, &coord_options) {
+            match kinanim_pipeline::session::coordinate(&rows, &coord_options) {
                 Ok((blocks, skipped)) => {
                     for b in &skipped {
                         eprintln!(
@@ -1214,14 +1126,18 @@ fn report(args: ReportArgs) -> Result<()> {
                             b.block, b.first_trial, b.last_trial, b.reason
                         );
                     }
-                    let plots = crate::pictures::coord_plots(&blocks);
-                    options.extra_sections.push(crate::pictures::coord_section(&blocks, &plots));
+                    let plots = kinanim_pipeline::view::coord_plots(&blocks);
+                    options.extra_sections.push(kinanim_pipeline::view::coord_section(&blocks, &plots));
                 }
                 Err(e) => eprintln!("kinanim: warning: no coordination section: {e:#}"),
             }
         }
     }
-    check_outputs(&batch.files, &args.analysis.model, &[(args.out.clone(), "the report".to_string())])?;
+    kinanim_pipeline::inputs::check_outputs(
+        &batch.files,
+        &args.analysis.model,
+        &[(args.out.clone(), "the report".to_string())],
+    )?;
     let html = kinanim_render::report::report_html(&session, &options);
     kinanim_io::write_atomic(&args.out, html.as_bytes())?;
     outln!("wrote {} ({} trials); open it in a browser", args.out.display(), session.trials.len());
@@ -1238,8 +1154,8 @@ fn coord(args: CoordArgs) -> Result<()> {
     let settings = args.analysis.settings()?;
     let batch = analyze_batch(&args.inputs, &settings)?;
     let analyses = &batch.analyses;
-    let rows = crate::coord::session_rows(analyses, args.block)?;
-    let Some(target) = crate::analysis::session_target(analyses) else {
+    let rows = kinanim_pipeline::session::session_rows(analyses, args.block)?;
+    let Some(target) = kinanim_pipeline::analysis::session_target(analyses) else {
         anyhow::bail!(InputError::Usage {
             path: "--target".into(),
             message: "coordination needs a target to measure the miss at: give --target X,Y (the built-in session's files name theirs)".into()
@@ -1264,7 +1180,7 @@ fn coord(args: CoordArgs) -> Result<()> {
             message: "x is one of --variables, so it is permuted, not held: give one or the other".into()
         });
     }
-    let (blocks, skipped) = crate::coord::coordinate(&rows, &options)?;
+    let (blocks, skipped) = kinanim_pipeline::session::coordinate(&rows, &options)?;
     for b in &skipped {
         eprintln!(
             "kinanim: warning: block {} (trials {}–{}) not analysed: {}",
@@ -1278,22 +1194,22 @@ fn coord(args: CoordArgs) -> Result<()> {
             kinanim_coord::MIN_RELIABLE_BLOCK
         );
     }
-    let mut json = crate::coord::coord_json(&rows, &blocks, &skipped, &options);
+    let mut json = kinanim_pipeline::session::coord_json(&rows, &blocks, &skipped, &options);
     if args.sensitivity {
-        json.sensitivity = Some(crate::coord::estimator_sensitivity(analyses, &options));
+        json.sensitivity = Some(kinanim_pipeline::session::estimator_sensitivity(analyses, &options));
     }
     if let Some(out) = &args.out {
         let mut planned: Vec<(PathBuf, String)> =
             ["session.csv", "session.json", "coord.json"].iter().map(|n| (out.join(n), n.to_string())).collect();
-        let plots = crate::pictures::coord_plots(&blocks);
+        let plots = kinanim_pipeline::view::coord_plots(&blocks);
         for (name, _) in &plots {
             for e in ["svg", "png"] {
                 planned.push((out.join(format!("{name}.{e}")), format!("{name}.{e}")));
             }
         }
-        check_outputs(&batch.files, &args.analysis.model, &planned)?;
+        kinanim_pipeline::inputs::check_outputs(&batch.files, &args.analysis.model, &planned)?;
         create_folder(out)?;
-        kinanim_io::write_atomic(&out.join("session.csv"), crate::coord::session_csv(&rows).as_bytes())?;
+        kinanim_io::write_atomic(&out.join("session.csv"), kinanim_pipeline::session::session_csv(&rows).as_bytes())?;
         write_json(&out.join("session.json"), &rows)?;
         write_json(&out.join("coord.json"), &json)?;
         for (name, p) in &plots {
@@ -1318,11 +1234,11 @@ fn coord(args: CoordArgs) -> Result<()> {
             args.seed,
             json.ucm_variables
         );
-        out!("{}", crate::coord::block_table(&blocks));
-        out!("{}", crate::coord::details_text(&json));
+        out!("{}", kinanim_pipeline::session::block_table(&blocks));
+        out!("{}", kinanim_pipeline::session::details_text(&json));
         if let Some(runs) = &json.sensitivity {
             outln!("  the same under each release estimator (no bootstrap):");
-            out!("{}", crate::coord::sensitivity_text(runs));
+            out!("{}", kinanim_pipeline::session::sensitivity_text(runs));
         }
         if let Some(out) = &args.out {
             outln!(
@@ -1486,7 +1402,7 @@ fn filter_table(args: FilterArgs) -> Result<()> {
     }
     if let Some(out) = &args.out {
         if !to_stdout {
-            check_outputs(
+            kinanim_pipeline::inputs::check_outputs(
                 std::slice::from_ref(&args.input),
                 "arm5",
                 &[(out.clone(), "the filtered table".to_string())],
@@ -1738,7 +1654,7 @@ fn convert(args: ConvertArgs) -> Result<()> {
             );
         }
     }
-    check_outputs(
+    kinanim_pipeline::inputs::check_outputs(
         std::slice::from_ref(&args.input),
         "arm5",
         &[(args.output.clone(), "the converted trial".to_string())],
@@ -1840,7 +1756,7 @@ fn demo(args: DemoArgs) -> Result<()> {
         // Analyze what was written, as a user would.
         let trial = kinanim_io::read_trial(p, &settings.read)?;
         let a = analyze_trial(p, trial, &settings)?;
-        let s = stem(p);
+        let s = kinanim_pipeline::inputs::stem(p);
         write_json(&kin_dir.join(format!("{s}.json")), &a.report())?;
         kinanim_io::write_atomic(&kin_dir.join(format!("{s}.angles.csv")), a.angles_csv().as_bytes())?;
         for c in &a.cleaning.cutoffs {
@@ -1904,11 +1820,11 @@ fn demo(args: DemoArgs) -> Result<()> {
         analyses.push(a);
     }
     bar.finish_and_clear();
-    let rows = crate::coord::session_rows(&analyses, 30)?;
+    let rows = kinanim_pipeline::session::session_rows(&analyses, 30)?;
     let coord_options = kinanim_coord::CoordOptions::default();
-    let (blocks, skipped) = crate::coord::coordinate(&rows, &coord_options)?;
+    let (blocks, skipped) = kinanim_pipeline::session::coordinate(&rows, &coord_options)?;
     // Pictures: early (first block) against late (last block) throws, plots, the report.
-    let session = crate::pictures::session_view(&analyses, 30)?;
+    let session = kinanim_pipeline::view::session_view(&analyses, 30)?;
     let n_trials = session.trials.len();
     let pick: Vec<usize> = (0..n_trials.min(10)).chain(n_trials.saturating_sub(10).max(10)..n_trials).collect();
     let early_late_view = kinanim_render::SessionView {
@@ -1920,17 +1836,17 @@ fn demo(args: DemoArgs) -> Result<()> {
     let render_opts = render_options((640, 360), RenderLayoutArg::Overlay, ColorByArg::Block);
     crate::pictures::render_to(&early_late_view, &render_opts, &crate::pictures::RenderTarget::Gif(gif_path.clone()))?;
     let plots_dir = args.out.join("plots");
-    let coord_plots = crate::pictures::coord_plots(&blocks);
+    let coord_plots = kinanim_pipeline::view::coord_plots(&blocks);
     let plot_files = crate::pictures::write_plots(&session, &coord_plots, &plots_dir)?;
     let mut report_options = kinanim_render::report::ReportOptions {
         title: "kinanim demo: 150 underhand throws".into(),
         ..Default::default()
     };
-    report_options.extra_sections.push(crate::pictures::coord_section(&blocks, &coord_plots));
+    report_options.extra_sections.push(kinanim_pipeline::view::coord_section(&blocks, &coord_plots));
     let report_path = args.out.join("report.html");
     kinanim_io::write_atomic(&report_path, kinanim_render::report::report_html(&session, &report_options).as_bytes())?;
-    kinanim_io::write_atomic(&args.out.join("session.csv"), crate::coord::session_csv(&rows).as_bytes())?;
-    let coord_json = crate::coord::coord_json(&rows, &blocks, &skipped, &coord_options);
+    kinanim_io::write_atomic(&args.out.join("session.csv"), kinanim_pipeline::session::session_csv(&rows).as_bytes())?;
+    let coord_json = kinanim_pipeline::session::coord_json(&rows, &blocks, &skipped, &coord_options);
     write_json(&args.out.join("coord.json"), &coord_json)?;
     kinanim_io::write_atomic(&args.out.join("summary.csv"), summary.as_bytes())?;
     let glb_path = args.out.join("early_late.glb");
@@ -1992,15 +1908,27 @@ fn demo(args: DemoArgs) -> Result<()> {
         outln!("    block {}: mean {:+.3} m, SD {:.3} m, mean |miss| {:.3} m", b + 1, mean, sd, abs);
     }
     outln!("  coordination of release variables (fit estimator; ICRV 1000 permutations, UCM standardized):");
-    out!("{}", crate::coord::block_table(&blocks).lines().map(|l| format!("  {l}\n")).collect::<String>());
-    out!("{}", crate::coord::details_text(&coord_json).lines().map(|l| format!("  {l}\n")).collect::<String>());
+    out!("{}", kinanim_pipeline::session::block_table(&blocks).lines().map(|l| format!("  {l}\n")).collect::<String>());
+    out!(
+        "{}",
+        kinanim_pipeline::session::details_text(&coord_json).lines().map(|l| format!("  {l}\n")).collect::<String>()
+    );
     if args.sensitivity {
-        let estimators = crate::coord::estimator_sensitivity(&analyses, &coord_options);
-        let noise = crate::coord::noise_study(args.seed, &settings, &coord_options)?;
+        let estimators = kinanim_pipeline::session::estimator_sensitivity(&analyses, &coord_options);
+        let noise = kinanim_pipeline::session::noise_study(args.seed, &settings, &coord_options)?;
         outln!("  coordination under each release estimator (exact ICRV; no bootstrap):");
-        out!("{}", crate::coord::sensitivity_text(&estimators).lines().map(|l| format!("  {l}\n")).collect::<String>());
+        out!(
+            "{}",
+            kinanim_pipeline::session::sensitivity_text(&estimators)
+                .lines()
+                .map(|l| format!("  {l}\n"))
+                .collect::<String>()
+        );
         outln!("  exact ICRV against digitizing noise (the same throws re-digitized):");
-        out!("{}", crate::coord::noise_study_text(&noise).lines().map(|l| format!("  {l}\n")).collect::<String>());
+        out!(
+            "{}",
+            kinanim_pipeline::session::noise_study_text(&noise).lines().map(|l| format!("  {l}\n")).collect::<String>()
+        );
         write_json(
             &args.out.join("sensitivity.json"),
             &serde_json::json!({ "estimators": estimators, "noise_study": noise }),

@@ -38,23 +38,9 @@ mod output {
     }
 }
 
-/// A message made safe to print: control characters (an ESC from a file's label or a TOML
-/// snippet could drive the terminal) written as escapes.
-pub fn printable(s: &str) -> String {
-    let mut out = String::with_capacity(s.len());
-    for c in s.chars() {
-        if c.is_control() && c != '\t' {
-            out.extend(c.escape_default());
-        } else {
-            out.push(c);
-        }
-    }
-    out
-}
+pub use kinanim_pipeline::printable;
 
-mod analysis;
 mod cli;
-mod coord;
 mod pictures;
 
 use std::process::ExitCode;

@@ -1,8 +1,9 @@
-//! `kinanim coord`: coordination of release variables across throws, per practice block.
+//! The session on top of the trials: its rows (release variables and misses), coordination of
+//! the release variables per practice block, their JSON and text tables, and the estimator and
+//! noise studies.
 
 use std::path::Path;
 
-use anyhow::Result;
 use kinanim_coord::{BlockResult, CoordOptions, Throw};
 use serde::Serialize;
 
@@ -226,7 +227,10 @@ pub struct SkippedBlock {
 
 /// Runs the block analyses on the table's trials: the blocks that could be analysed, and the
 /// ones that could not with their reasons. An error only when no block could be.
-pub fn coordinate(rows: &[SessionRow], options: &CoordOptions) -> Result<(Vec<BlockResult>, Vec<SkippedBlock>)> {
+pub fn coordinate(
+    rows: &[SessionRow],
+    options: &CoordOptions,
+) -> Result<(Vec<BlockResult>, Vec<SkippedBlock>), InputError> {
     let throws: Vec<Throw> = rows
         .iter()
         .map(|r| Throw {
@@ -259,9 +263,9 @@ pub fn coordinate(rows: &[SessionRow], options: &CoordOptions) -> Result<(Vec<Bl
     }
     if done.is_empty() {
         let why = skipped.iter().map(|s| format!("block {}: {}", s.block, s.reason)).collect::<Vec<_>>().join("; ");
-        anyhow::bail!(InputError::Usage {
+        return Err(InputError::Usage {
             path: "coordination".into(),
-            message: format!("no block could be analysed ({why})")
+            message: format!("no block could be analysed ({why})"),
         });
     }
     Ok((done, skipped))
@@ -667,7 +671,7 @@ pub fn noise_study(
     seed: u64,
     settings: &crate::analysis::AnalyzeSettings,
     options: &CoordOptions,
-) -> Result<Vec<SensitivityRun>> {
+) -> Result<Vec<SensitivityRun>, InputError> {
     use rayon::prelude::*;
     let mut runs = Vec::new();
     for (k, mm) in NOISE_STUDY_MM.iter().enumerate() {

@@ -1,0 +1,35 @@
+//! kinanim's pipeline: everything between the files a user names and what kinanim reports, so
+//! that the command-line program, the tests and the benches (and the Python package) run one
+//! and the same code.
+//!
+//! - [`inputs`]: folders expanded to trial files (never kinanim's own outputs), output names
+//!   that do not collide, outputs refused where they would overwrite an input;
+//! - [`analysis`]: one trial — read → clean (gaps, filter) → kinematics → release and outcome —
+//!   and its JSON form; the character and view it gives the exporters and the renderer;
+//! - [`session`]: the session on top of the trials — its rows (release variables and misses),
+//!   the coordination per block, their JSON and text tables, the estimator and noise studies;
+//! - [`view`]: the session's view for rendering and the report, and the coordination plots.
+//!
+//! Errors are [`InputError`] (the input's fault: exit code 2 in the program) or the typed errors
+//! of the crates below; nothing here prints, and nothing here uses `anyhow`.
+
+pub mod analysis;
+pub mod inputs;
+pub mod session;
+pub mod view;
+
+pub use analysis::{analyze_file, analyze_trial, Analysis, AnalyzeSettings, InputError, ReleaseSettings};
+
+/// A message made safe to print: control characters (an ESC from a file's label or a TOML
+/// snippet could drive the terminal) written as escapes.
+pub fn printable(s: &str) -> String {
+    let mut out = String::with_capacity(s.len());
+    for c in s.chars() {
+        if c.is_control() && c != '\t' {
+            out.extend(c.escape_default());
+        } else {
+            out.push(c);
+        }
+    }
+    out
+}
