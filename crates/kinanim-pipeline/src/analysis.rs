@@ -23,6 +23,22 @@ pub struct AnalyzeSettings {
     pub release: ReleaseSettings,
 }
 
+impl Default for AnalyzeSettings {
+    /// `analyze`'s defaults: the file's own rate and units, `--model auto` (arm5, or the ball
+    /// for a single marker), the plane from the data, no filtering or gap filling (the paper's
+    /// angles), the release found from a tracked ball by the `fit` estimator.
+    fn default() -> Self {
+        AnalyzeSettings {
+            read: ReadOptions::default(),
+            model: Model::arm5(),
+            auto_model: true,
+            kinematics: Options::default(),
+            cleaning: Cleaning::default(),
+            release: ReleaseSettings::default(),
+        }
+    }
+}
+
 /// When and how the release is analysed.
 #[derive(Clone, Debug, Default)]
 pub struct ReleaseSettings {

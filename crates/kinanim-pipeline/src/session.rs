@@ -660,6 +660,19 @@ pub fn sensitivity_text(runs: &[SensitivityRun]) -> String {
     s
 }
 
+/// Synthetic throws analysed in memory (in parallel, in their order), each under its file name
+/// (`trial_001.csv` …) as if read from the files `kinanim synth` writes.
+pub fn analyze_throws(
+    throws: &[kinanim_synth::Throw],
+    settings: &crate::analysis::AnalyzeSettings,
+) -> Result<Vec<Analysis>, InputError> {
+    use rayon::prelude::*;
+    throws
+        .par_iter()
+        .map(|t| crate::analysis::analyze_trial(Path::new(&t.truth.file), t.trial.clone(), settings))
+        .collect()
+}
+
 /// Digitizing noise levels of the noise study, millimetres.
 pub const NOISE_STUDY_MM: [f64; 4] = [0.0, 1.0, 3.0, 5.0];
 
@@ -672,7 +685,6 @@ pub fn noise_study(
     settings: &crate::analysis::AnalyzeSettings,
     options: &CoordOptions,
 ) -> Result<Vec<SensitivityRun>, InputError> {
-    use rayon::prelude::*;
     let mut runs = Vec::new();
     for (k, mm) in NOISE_STUDY_MM.iter().enumerate() {
         let spec = kinanim_synth::SessionSpec { seed, noise_mm: *mm, ..kinanim_synth::SessionSpec::default() };
@@ -699,10 +711,7 @@ pub fn noise_study(
                 .collect();
             runs.push(sensitivity_run("truth", &rows, options));
         }
-        let analyses: Vec<Analysis> = throws
-            .par_iter()
-            .map(|t| crate::analysis::analyze_trial(Path::new(&t.truth.file), t.trial.clone(), settings))
-            .collect::<Result<_, _>>()?;
+        let analyses = analyze_throws(&throws, settings)?;
         for (method, name) in [ESTIMATORS[1], ESTIMATORS[0]] {
             let rows = session_rows_by(&analyses, options.per_block, method, &options.target);
             runs.push(sensitivity_run(&format!("{name}, {} mm", kinanim_io::fmt_f64(*mm)), &rows, options));
