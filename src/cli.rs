@@ -15,7 +15,8 @@ use kinanim_ball::{Gravity, Target, TargetPlane};
 use kinanim_signal::trial::{AutoScope, Cleaning, Cutoff};
 use kinanim_signal::Convention;
 
-use kinanim_pipeline::analysis::{analyze_file, analyze_trial, Analysis, AnalyzeSettings, InputError, ReleaseSettings};
+use kinanim_pipeline::analysis::{analyze_trial, Analysis, AnalyzeSettings, InputError, ReleaseSettings};
+use kinanim_pipeline::batch::Batch;
 
 /// Marker coordinates of a human movement into kinematics, ball flight and animation.
 #[derive(Parser, Debug)]
@@ -687,7 +688,10 @@ fn analyze(args: AnalyzeArgs) -> Result<()> {
             write_json(json_path, &a.report())?;
             kinanim_io::write_atomic(csv_path, a.angles_csv().as_bytes())?;
         }
-        kinanim_io::write_atomic(&out.join("session_summary.csv"), session_summary_csv(&batch).as_bytes())?;
+        kinanim_io::write_atomic(
+            &out.join("session_summary.csv"),
+            kinanim_pipeline::batch::summary_csv(&batch).as_bytes(),
+        )?;
     }
     if args.json {
         let reports: Vec<_> = analyses.iter().map(|a| a.report()).collect();
@@ -699,99 +703,14 @@ fn analyze(args: AnalyzeArgs) -> Result<()> {
         outln!("{text}");
     } else {
         for a in analyses.iter() {
-            print_summary(a);
+            out!("{}", kinanim_pipeline::text::summary(a));
         }
         if let Some(out) = &args.out {
             let n = analyses.len();
             outln!("wrote {n} trial {} to {}", if n == 1 { "analysis" } else { "analyses" }, out.display());
         }
     }
-    batch.finish()
-}
-
-fn print_summary(a: &Analysis) {
-    let k = &a.kinematics;
-    outln!(
-        "{}: {} frames at {} Hz, model {}, {} marker{} in file",
-        a.path.display(),
-        a.trial.n_frames(),
-        a.trial.sample_rate_hz,
-        k.model,
-        a.trial.markers.len(),
-        if a.trial.markers.len() == 1 { "" } else { "s" }
-    );
-    let side = k.side.map(|s| format!(" ({} side)", s.name())).unwrap_or_default();
-    // The trial's names (unique: RKNE_2 for a repeated RKNE), root first.
-    let names: Vec<&str> = match k.segments.first() {
-        Some(first) => std::iter::once(first.from.as_str()).chain(k.segments.iter().map(|s| s.to.as_str())).collect(),
-        None => k.labels.iter().map(String::as_str).collect(),
-    };
-    outln!("  chain{side}: {}", names.join(" → "));
-    let axes = kinanim_kinematics::plane::axes_name(&k.orientation);
-    outln!("  plane {}: {}", axes.as_deref().unwrap_or("oblique"), k.plane_rule);
-    for s in &k.segments {
-        let (mean, sd) = s.length_stats_m();
-        if mean.is_finite() {
-            outln!("  segment {:<10} {:>8.4} m  (SD {:.4} m)", s.name, mean, sd);
-        } else {
-            outln!("  segment {:<10}  no frame has both markers", s.name);
-        }
-    }
-    let range = |v: &[f64]| {
-        v.iter().filter(|t| t.is_finite()).fold(None, |acc: Option<(f64, f64)>, &t| match acc {
-            None => Some((t, t)),
-            Some((lo, hi)) => Some((lo.min(t), hi.max(t))),
-        })
-    };
-    for j in &k.joints {
-        let missing = j.alpha_rad.iter().filter(|a| a.is_nan()).count();
-        match (range(&j.flexion_rad), range(&j.theta_rad)) {
-            (Some((flo, fhi)), Some((lo, hi))) => outln!(
-                "  joint   {:<10} flexion {:>7.2}° to {:>7.2}°, θ {:>8.2}° to {:>8.2}°  ({} frames missing)",
-                j.name,
-                flo.to_degrees(),
-                fhi.to_degrees(),
-                lo.to_degrees(),
-                hi.to_degrees(),
-                missing
-            ),
-            _ => outln!("  joint   {:<10} no frame has the angle", j.name),
-        }
-    }
-    if !k.segments.is_empty() {
-        let worst = a.reconstruction.rms_m.iter().copied().filter(|e| e.is_finite()).fold(0.0, f64::max);
-        outln!("  reconstruction with mean segment lengths: worst marker RMS {:.4} mm", worst * 1e3);
-    }
-    let cut: Vec<f64> = a.cleaning.cutoffs.iter().flat_map(|c| c.cutoff_hz.iter().flatten().copied()).collect();
-    if let Some(conv) = a.cleaning.convention {
-        let (lo, hi) = cut.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |(l, h), &c| (l.min(c), h.max(c)));
-        outln!("  filter: {} convention, cutoffs {:.2}–{:.2} Hz", conv.name(), lo, hi);
-    }
-    // Gaps of the chain's markers and the ball (the JSON lists every marker's).
-    let in_chain = |m: &str| names.contains(&m) || kinanim_kinematics::model::normalize_name(m) == "ball";
-    let filled = a.cleaning.filled_gaps.iter().filter(|g| in_chain(&g.marker)).count();
-    let unfilled = a.cleaning.unfilled_gaps.iter().filter(|g| in_chain(&g.marker)).count();
-    if filled + unfilled > 0 {
-        outln!("  gaps in the chain: {filled} filled, {unfilled} left missing");
-    }
-    if let Some(r) = &a.release {
-        outln!(
-            "  release: frame {} (from {}), {}: {:.3} m/s at {:.2}°, height {:.3} m, x {:.3} m",
-            a.trial.frame_numbers[r.index],
-            r.detection.name(),
-            r.method.name(),
-            r.state.speed_m_per_s(),
-            r.state.angle_rad().to_degrees(),
-            r.state.position_m[1],
-            r.state.position_m[0]
-        );
-        if let Some(o) = r.outcome {
-            outln!("  outcome: miss {:+.3} m after {:.3} s of flight", o.miss_m, o.flight_time_s);
-        }
-        if let Some(g) = &r.gravity {
-            outln!("  gravity check: the tracked flight implies g = {:.2} m/s²", g.g_fit_m_per_s2);
-        }
-    }
+    finish(&batch)
 }
 
 fn glb_options(layout: LayoutArg, markers: bool, target: Option<Target>) -> kinanim_export::gltf::GlbOptions {
@@ -908,128 +827,34 @@ fn export(args: ExportArgs) -> Result<()> {
         kinanim_io::write_atomic(path, bytes)?;
         outln!("wrote {}", path.display());
     }
-    batch.finish()
+    finish(&batch)
 }
 
-/// One row per input file, in input order: what was found, or why it failed.
-fn session_summary_csv(batch: &Batch) -> String {
-    let f = kinanim_io::fmt_f64;
-    let quote = |t: &str| format!("\"{}\"", t.replace('"', "\"\""));
-    let mut s = String::from("# kinanim summary\nfile,status,frames,sample_rate_hz,markers,worst_reconstruction_rms_m,release_frame,speed_m_per_s,angle_deg,height_m,miss_m,error\n");
-    let mut rows: Vec<(PathBuf, String)> = Vec::with_capacity(batch.total);
-    for a in &batch.analyses {
-        let worst = a.reconstruction.rms_m.iter().copied().filter(|e| e.is_finite()).fold(f64::NAN, f64::max);
-        let (frame, speed, angle, height, miss) = match &a.release {
-            Some(r) => (
-                a.trial.frame_numbers[r.index].to_string(),
-                f(r.state.speed_m_per_s()),
-                f(r.state.angle_rad().to_degrees()),
-                f(r.state.position_m[1]),
-                r.outcome.map_or(String::new(), |o| f(o.miss_m)),
-            ),
-            None => Default::default(),
-        };
-        rows.push((
-            a.path.clone(),
-            format!(
-                "{},ok,{},{},{},{},{frame},{speed},{angle},{height},{miss},\n",
-                quote(&a.path.display().to_string()),
-                a.trial.n_frames(),
-                f(a.trial.sample_rate_hz),
-                a.trial.markers.len(),
-                f(worst)
-            ),
-        ));
-    }
-    for (p, e) in &batch.failures {
-        rows.push((
-            p.clone(),
-            format!("{},error,,,,,,,,,,{}\n", quote(&p.display().to_string()), quote(&e.to_string())),
-        ));
-    }
-    // In input order (a file named twice appears twice).
-    let mut by_path: std::collections::HashMap<PathBuf, std::collections::VecDeque<String>> = Default::default();
-    for (p, r) in rows {
-        by_path.entry(p).or_default().push_back(r);
-    }
-    for p in &batch.files {
-        if let Some(r) = by_path.get_mut(p).and_then(|q| q.pop_front()) {
-            s.push_str(&r);
-        }
-    }
-    s
-}
-
-/// The analyses of a batch of files, in input order, and the files that failed.
-pub struct Batch {
-    pub analyses: Vec<Analysis>,
-    pub failures: Vec<(PathBuf, InputError)>,
-    pub total: usize,
-    /// Every input file, in input order.
-    pub files: Vec<PathBuf>,
-}
-
-impl Batch {
-    /// The output name of an input file (see [`output_names`]), from every file of the batch,
-    /// failed ones included, so a failing file changes no other's name.
-    pub fn output_name(&self, path: &Path) -> PathBuf {
-        let names = kinanim_pipeline::inputs::output_names(&self.files);
-        self.files
-            .iter()
-            .position(|f| f == path)
-            .map(|k| names[k].clone())
-            .unwrap_or_else(|| PathBuf::from(kinanim_pipeline::inputs::stem(path)))
-    }
-
-    /// After the outputs are written: lists the failures and makes the exit code non-zero.
-    pub fn finish(self) -> Result<()> {
-        if self.failures.is_empty() {
-            return Ok(());
-        }
-        for (_, e) in &self.failures {
-            eprintln!("kinanim: error: {}", crate::printable(&e.to_string().replace('\n', " ")));
-        }
-        Err(InputError::Batch { failed: self.failures.len(), total: self.total }.into())
-    }
-}
-
-/// Analyses every input in parallel (rayon) with one progress bar; results keep the input
-/// order whatever the thread count. One file: its error is the command's error. Several: the
-/// bad ones are set aside (listed by [`Batch::finish`]) unless every file failed.
+/// Analyses the inputs with one progress bar and prints the warnings; when every file failed,
+/// lists them and stops.
 fn analyze_batch(inputs: &[PathBuf], settings: &AnalyzeSettings) -> Result<Batch> {
-    use rayon::prelude::*;
     let files = kinanim_pipeline::inputs::expand_inputs(inputs)?;
     let bar = crate::pictures::progress(files.len() as u64, "analyze");
-    let results: Vec<(PathBuf, Result<Analysis, InputError>)> = files
-        .par_iter()
-        .map(|f| {
-            let r = analyze_file(f, settings);
-            bar.inc(1);
-            (f.clone(), r)
-        })
-        .collect();
+    let batch = kinanim_pipeline::batch::analyze_batch(files, settings, &|| bar.inc(1))?;
     bar.finish_and_clear();
-    let total = results.len();
-    let mut analyses = Vec::with_capacity(total);
-    let mut failures = Vec::new();
-    for (path, r) in results {
-        match r {
-            Ok(a) => analyses.push(a),
-            Err(e) if total == 1 => return Err(e.into()),
-            Err(e) => failures.push((path, e)),
-        }
-    }
-    for a in analyses.iter() {
+    for a in batch.analyses.iter() {
         for w in a.warnings() {
             eprintln!("kinanim: warning: {}: {}", a.path.display(), crate::printable(&w));
         }
     }
-    if analyses.is_empty() {
-        // Every file failed: list them all and stop here.
-        Batch { analyses, failures, total, files }.finish()?;
+    if batch.analyses.is_empty() {
+        finish(&batch)?;
         anyhow::bail!("no trial files to analyse");
     }
-    Ok(Batch { analyses, failures, total, files })
+    Ok(batch)
+}
+
+/// After a batch's outputs are written: lists the failures and makes the exit code non-zero.
+fn finish(batch: &Batch) -> Result<()> {
+    for (_, e) in &batch.failures {
+        eprintln!("kinanim: error: {}", crate::printable(&e.to_string().replace('\n', " ")));
+    }
+    Ok(batch.outcome()?)
 }
 
 fn render_options(
@@ -1097,7 +922,7 @@ fn render(args: RenderArgs) -> Result<()> {
         [one] => outln!("wrote {}", one.display()),
         many => outln!("wrote {} frames to {}", many.len(), args.out.display()),
     }
-    batch.finish()
+    finish(&batch)
 }
 
 fn report(args: ReportArgs) -> Result<()> {
@@ -1141,7 +966,7 @@ fn report(args: ReportArgs) -> Result<()> {
     let html = kinanim_render::report::report_html(&session, &options);
     kinanim_io::write_atomic(&args.out, html.as_bytes())?;
     outln!("wrote {} ({} trials); open it in a browser", args.out.display(), session.trials.len());
-    batch.finish()
+    finish(&batch)
 }
 
 fn coord(args: CoordArgs) -> Result<()> {
@@ -1247,7 +1072,7 @@ fn coord(args: CoordArgs) -> Result<()> {
             );
         }
     }
-    batch.finish()
+    finish(&batch)
 }
 
 #[derive(serde::Serialize)]
@@ -1691,34 +1516,6 @@ fn synth(args: SynthArgs) -> Result<()> {
     Ok(())
 }
 
-/// Accumulates squared errors.
-#[derive(Default, Clone, Copy)]
-struct Rms {
-    sum: f64,
-    n: usize,
-}
-
-impl Rms {
-    fn add(&mut self, e: f64) {
-        if e.is_finite() {
-            self.sum += e * e;
-            self.n += 1;
-        }
-    }
-    fn value(&self) -> f64 {
-        if self.n == 0 {
-            f64::NAN
-        } else {
-            (self.sum / self.n as f64).sqrt()
-        }
-    }
-}
-
-fn angle_error_deg(got_rad: f64, want_deg: f64) -> f64 {
-    let d = (got_rad.to_degrees() - want_deg).rem_euclid(360.0);
-    d.min(360.0 - d)
-}
-
 fn demo(args: DemoArgs) -> Result<()> {
     let start = Instant::now();
     let spec = SessionSpec { seed: args.seed, ..SessionSpec::default() };
@@ -1734,22 +1531,10 @@ fn demo(args: DemoArgs) -> Result<()> {
     };
     let kin_dir = args.out.join("kinematics");
     create_folder(&kin_dir)?;
-    let mut summary = String::from(
-        "# kinanim summary\ntrial,block,release_frame,true_release_frame,speed_m_per_s,true_speed_m_per_s,angle_deg,true_angle_deg,height_m,true_height_m,miss_m,true_miss_m,g_fit_m_per_s2,trunk_m,upper_arm_m,forearm_m,hand_m,worst_reconstruction_rms_m\n",
-    );
-    let mut alpha = [Rms::default(); 3];
-    let mut worst_rec: f64 = 0.0;
-    let mut length_sum = [0.0f64; 4];
-    // Per estimator: speed, angle, height errors.
-    let mut est = [[Rms::default(); 3]; 3];
-    let mut frame_hits = 0usize;
-    let mut instant_error = Rms::default();
-    let mut cutoffs: Vec<f64> = Vec::new();
-    let blocks = throws.len().div_ceil(30);
+    let mut score = kinanim_pipeline::demo::DemoScore::new(throws.len());
     // The first and the last throw go into an animation together.
     let mut early_late: Vec<kinanim_export::Character> = Vec::new();
     let mut analyses: Vec<Analysis> = Vec::with_capacity(throws.len());
-    let mut block_miss: Vec<Vec<f64>> = vec![Vec::new(); blocks];
     let bar = crate::pictures::progress(throws.len() as u64, "analyze");
     for (t, p) in throws.iter().zip(&paths) {
         bar.inc(1);
@@ -1759,64 +1544,10 @@ fn demo(args: DemoArgs) -> Result<()> {
         let s = kinanim_pipeline::inputs::stem(p);
         write_json(&kin_dir.join(format!("{s}.json")), &a.report())?;
         kinanim_io::write_atomic(&kin_dir.join(format!("{s}.angles.csv")), a.angles_csv().as_bytes())?;
-        for c in &a.cleaning.cutoffs {
-            cutoffs.extend(c.cutoff_hz.iter().flatten());
-        }
-        for (j, (joint, truth)) in a.kinematics.joints.iter().zip(&t.truth.joints).enumerate() {
-            for (got, want) in joint.alpha_rad.iter().zip(&truth.alpha_deg) {
-                alpha[j].add(angle_error_deg(*got, *want));
-            }
-        }
-        let rec = a.reconstruction.rms_m.iter().copied().fold(0.0, f64::max);
-        worst_rec = worst_rec.max(rec);
-        let lengths: Vec<f64> = a.kinematics.segments.iter().map(|s| s.length_stats_m().0).collect();
-        for (sum, l) in length_sum.iter_mut().zip(&lengths) {
-            *sum += l;
-        }
-        let tt = &t.truth;
-        let r = a.release.as_ref().context("the demo session always has a release")?;
-        instant_error.add(a.trial.start_time_s + r.time_s - t.truth.release_time_s);
-        let frame = a.trial.frame_numbers[r.index];
-        if frame == tt.release_frame {
-            frame_hits += 1;
-        }
-        let states = [r.paper.map(|p| p.0), r.fit.map(|f| f.state), r.finger];
-        for (k, st) in states.iter().enumerate() {
-            if let Some(st) = st {
-                est[k][0].add(st.speed_m_per_s() - tt.release_speed_m_per_s);
-                est[k][1].add(st.angle_rad().to_degrees() - tt.release_angle_deg);
-                est[k][2].add(st.position_m[1] - tt.release_height_m);
-            }
-        }
-        if tt.trial == 1 || tt.trial == throws.len() {
+        score.add(&a, t)?;
+        if t.truth.trial == 1 || t.truth.trial == throws.len() {
             early_late.push(a.character()?);
         }
-        let miss = r.outcome.map_or(f64::NAN, |o| o.miss_m);
-        block_miss[(tt.block - 1).min(blocks - 1)].push(miss);
-        let g = r.gravity.as_ref().map_or(f64::NAN, |g| g.g_fit_m_per_s2);
-        let f = kinanim_io::fmt_f64;
-        let row = format!(
-            "{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{}\n",
-            tt.trial,
-            tt.block,
-            frame,
-            tt.release_frame,
-            f(r.state.speed_m_per_s()),
-            f(tt.release_speed_m_per_s),
-            f(r.state.angle_rad().to_degrees()),
-            f(tt.release_angle_deg),
-            f(r.state.position_m[1]),
-            f(tt.release_height_m),
-            f(miss),
-            f(tt.miss_m),
-            f(g),
-            f(lengths[0]),
-            f(lengths[1]),
-            f(lengths[2]),
-            f(lengths[3]),
-            f(rec)
-        );
-        summary.push_str(&row);
         analyses.push(a);
     }
     bar.finish_and_clear();
@@ -1848,87 +1579,23 @@ fn demo(args: DemoArgs) -> Result<()> {
     kinanim_io::write_atomic(&args.out.join("session.csv"), kinanim_pipeline::session::session_csv(&rows).as_bytes())?;
     let coord_json = kinanim_pipeline::session::coord_json(&rows, &blocks, &skipped, &coord_options);
     write_json(&args.out.join("coord.json"), &coord_json)?;
-    kinanim_io::write_atomic(&args.out.join("summary.csv"), summary.as_bytes())?;
+    kinanim_io::write_atomic(&args.out.join("summary.csv"), score.summary_csv().as_bytes())?;
     let glb_path = args.out.join("early_late.glb");
     let glb =
         kinanim_export::gltf::to_glb(&early_late, &glb_options(LayoutArg::Overlay, false, Some(Target::default())))?;
     kinanim_io::write_atomic(&glb_path, &glb)?;
-    let n = throws.len() as f64;
-    let truth_lengths = throws[0].truth.segment_lengths_m;
-    cutoffs.sort_by(f64::total_cmp);
-    outln!(
-        "kinanim demo: {} underhand throws at {} frames/s, {} mm digitizing noise (seed {})",
-        throws.len(),
-        spec.sample_rate_hz,
-        spec.noise_mm,
-        spec.seed
-    );
-    if let (Some(lo), Some(hi)) = (cutoffs.first(), cutoffs.last()) {
-        outln!(
-            "  filter: Winter's residual analysis per coordinate, cutoffs {:.2}–{:.2} Hz (median {:.2} Hz); gaps up to 5 frames filled",
-            lo,
-            hi,
-            cutoffs[cutoffs.len() / 2]
-        );
-    }
-    outln!("  segment lengths (mean over throws; truth from Winter's proportions, H = {} m):", spec.body_height_m);
-    for (k, name) in ["trunk", "upper arm", "forearm", "hand"].iter().enumerate() {
-        outln!("    {:<10} {:.4} m   (truth {:.4} m)", name, length_sum[k] / n, truth_lengths[k]);
-    }
-    outln!("  joint angle α error against ground truth (RMS over all frames, filtered):");
-    for (j, name) in ["shoulder", "elbow", "wrist"].iter().enumerate() {
-        outln!("    {:<10} {:.3}°", name, alpha[j].value());
-    }
-    outln!(
-        "  reconstruction from mean segment lengths: worst marker RMS {:.2} mm (the error the paper ignored)",
-        worst_rec * 1e3
-    );
-    outln!(
-        "  release (the ball leaves between frames): frame exact in {frame_hits} of {} throws, instant RMS error {:.2} ms",
-        throws.len(),
-        instant_error.value() * 1e3
-    );
-    outln!("  release estimators against truth at the instant (RMS):   speed       angle     height");
-    for (k, name) in ["paper", "fit", "finger"].iter().enumerate() {
-        outln!(
-            "    {:<8} {:>28.3} m/s {:>7.2}° {:>8.1} mm",
-            name,
-            est[k][0].value(),
-            est[k][1].value(),
-            est[k][2].value() * 1e3
-        );
-    }
-    outln!("  miss at the wall (fit estimator), per block of 30 throws:");
-    for (b, m) in block_miss.iter().enumerate() {
-        let (mean, sd_pop) = kinanim_kinematics::mean_sd(m.iter().copied());
-        // Sample SD (n − 1): the one convention of every miss SD kinanim reports.
-        let k = m.iter().filter(|v| v.is_finite()).count() as f64;
-        let sd = if k > 1.0 { sd_pop * (k / (k - 1.0)).sqrt() } else { f64::NAN };
-        let abs = m.iter().map(|x| x.abs()).sum::<f64>() / m.len().max(1) as f64;
-        outln!("    block {}: mean {:+.3} m, SD {:.3} m, mean |miss| {:.3} m", b + 1, mean, sd, abs);
-    }
+    out!("{}", score.text(&spec, throws[0].truth.segment_lengths_m));
     outln!("  coordination of release variables (fit estimator; ICRV 1000 permutations, UCM standardized):");
-    out!("{}", kinanim_pipeline::session::block_table(&blocks).lines().map(|l| format!("  {l}\n")).collect::<String>());
-    out!(
-        "{}",
-        kinanim_pipeline::session::details_text(&coord_json).lines().map(|l| format!("  {l}\n")).collect::<String>()
-    );
+    let indented = kinanim_pipeline::demo::indented;
+    out!("{}", indented(&kinanim_pipeline::session::block_table(&blocks)));
+    out!("{}", indented(&kinanim_pipeline::session::details_text(&coord_json)));
     if args.sensitivity {
         let estimators = kinanim_pipeline::session::estimator_sensitivity(&analyses, &coord_options);
         let noise = kinanim_pipeline::session::noise_study(args.seed, &settings, &coord_options)?;
         outln!("  coordination under each release estimator (exact ICRV; no bootstrap):");
-        out!(
-            "{}",
-            kinanim_pipeline::session::sensitivity_text(&estimators)
-                .lines()
-                .map(|l| format!("  {l}\n"))
-                .collect::<String>()
-        );
+        out!("{}", indented(&kinanim_pipeline::session::sensitivity_text(&estimators)));
         outln!("  exact ICRV against digitizing noise (the same throws re-digitized):");
-        out!(
-            "{}",
-            kinanim_pipeline::session::noise_study_text(&noise).lines().map(|l| format!("  {l}\n")).collect::<String>()
-        );
+        out!("{}", indented(&kinanim_pipeline::session::noise_study_text(&noise)));
         write_json(
             &args.out.join("sensitivity.json"),
             &serde_json::json!({ "estimators": estimators, "noise_study": noise }),

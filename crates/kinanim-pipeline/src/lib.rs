@@ -8,14 +8,21 @@
 //!   and its JSON form; the character and view it gives the exporters and the renderer;
 //! - [`session`]: the session on top of the trials — its rows (release variables and misses),
 //!   the coordination per block, their JSON and text tables, the estimator and noise studies;
+//! - [`batch`]: many files analysed in parallel, in input order, failures set aside; the
+//!   session summary CSV;
+//! - [`text`]: what the program prints for a trial;
+//! - [`demo`]: the built-in session scored against its truth;
 //! - [`view`]: the session's view for rendering and the report, and the coordination plots.
 //!
 //! Errors are [`InputError`] (the input's fault: exit code 2 in the program) or the typed errors
 //! of the crates below; nothing here prints, and nothing here uses `anyhow`.
 
 pub mod analysis;
+pub mod batch;
+pub mod demo;
 pub mod inputs;
 pub mod session;
+pub mod text;
 pub mod view;
 
 pub use analysis::{analyze_file, analyze_trial, Analysis, AnalyzeSettings, InputError, ReleaseSettings};

@@ -1,0 +1,118 @@
+//! A batch of trial files analysed together: in parallel, in input order whatever the thread
+//! count, the failures set aside with their errors.
+
+use std::path::{Path, PathBuf};
+
+use crate::analysis::{analyze_file, Analysis, AnalyzeSettings, InputError};
+
+/// The analyses of a batch of files, in input order, and the files that failed.
+pub struct Batch {
+    pub analyses: Vec<Analysis>,
+    pub failures: Vec<(PathBuf, InputError)>,
+    pub total: usize,
+    /// Every input file, in input order.
+    pub files: Vec<PathBuf>,
+}
+
+impl Batch {
+    /// The output name of an input file (see [`crate::inputs::output_names`]), from every file of the batch,
+    /// failed ones included, so a failing file changes no other's name.
+    pub fn output_name(&self, path: &Path) -> PathBuf {
+        let names = crate::inputs::output_names(&self.files);
+        self.files
+            .iter()
+            .position(|f| f == path)
+            .map(|k| names[k].clone())
+            .unwrap_or_else(|| PathBuf::from(crate::inputs::stem(path)))
+    }
+
+    /// The batch's outcome once its outputs are written: an error counting the failed files
+    /// (listed in [`Batch::failures`]) when there are any.
+    pub fn outcome(&self) -> Result<(), InputError> {
+        if self.failures.is_empty() {
+            Ok(())
+        } else {
+            Err(InputError::Batch { failed: self.failures.len(), total: self.total })
+        }
+    }
+}
+
+/// Analyses every file (as [`crate::inputs::expand_inputs`] lists them) in parallel (rayon),
+/// calling `progress` once per file done; results keep the input order whatever the thread
+/// count. One file: its error is the batch's error. Several: the bad ones are set aside in
+/// [`Batch::failures`].
+pub fn analyze_batch(
+    files: Vec<PathBuf>,
+    settings: &AnalyzeSettings,
+    progress: &(dyn Fn() + Sync),
+) -> Result<Batch, InputError> {
+    use rayon::prelude::*;
+    let results: Vec<(PathBuf, Result<Analysis, InputError>)> = files
+        .par_iter()
+        .map(|f| {
+            let r = analyze_file(f, settings);
+            progress();
+            (f.clone(), r)
+        })
+        .collect();
+    let total = results.len();
+    let mut analyses = Vec::with_capacity(total);
+    let mut failures = Vec::new();
+    for (path, r) in results {
+        match r {
+            Ok(a) => analyses.push(a),
+            Err(e) if total == 1 => return Err(e),
+            Err(e) => failures.push((path, e)),
+        }
+    }
+    Ok(Batch { analyses, failures, total, files })
+}
+
+/// One row per input file, in input order: what was found, or why it failed.
+pub fn summary_csv(batch: &Batch) -> String {
+    let f = kinanim_io::fmt_f64;
+    let quote = |t: &str| format!("\"{}\"", t.replace('"', "\"\""));
+    let mut s = String::from("# kinanim summary\nfile,status,frames,sample_rate_hz,markers,worst_reconstruction_rms_m,release_frame,speed_m_per_s,angle_deg,height_m,miss_m,error\n");
+    let mut rows: Vec<(PathBuf, String)> = Vec::with_capacity(batch.total);
+    for a in &batch.analyses {
+        let worst = a.reconstruction.rms_m.iter().copied().filter(|e| e.is_finite()).fold(f64::NAN, f64::max);
+        let (frame, speed, angle, height, miss) = match &a.release {
+            Some(r) => (
+                a.trial.frame_numbers[r.index].to_string(),
+                f(r.state.speed_m_per_s()),
+                f(r.state.angle_rad().to_degrees()),
+                f(r.state.position_m[1]),
+                r.outcome.map_or(String::new(), |o| f(o.miss_m)),
+            ),
+            None => Default::default(),
+        };
+        rows.push((
+            a.path.clone(),
+            format!(
+                "{},ok,{},{},{},{},{frame},{speed},{angle},{height},{miss},\n",
+                quote(&a.path.display().to_string()),
+                a.trial.n_frames(),
+                f(a.trial.sample_rate_hz),
+                a.trial.markers.len(),
+                f(worst)
+            ),
+        ));
+    }
+    for (p, e) in &batch.failures {
+        rows.push((
+            p.clone(),
+            format!("{},error,,,,,,,,,,{}\n", quote(&p.display().to_string()), quote(&e.to_string())),
+        ));
+    }
+    // In input order (a file named twice appears twice).
+    let mut by_path: std::collections::HashMap<PathBuf, std::collections::VecDeque<String>> = Default::default();
+    for (p, r) in rows {
+        by_path.entry(p).or_default().push_back(r);
+    }
+    for p in &batch.files {
+        if let Some(r) = by_path.get_mut(p).and_then(|q| q.pop_front()) {
+            s.push_str(&r);
+        }
+    }
+    s
+}

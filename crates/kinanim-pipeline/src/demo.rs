@@ -1,0 +1,222 @@
+//! The demo's scoring: every analysed throw of the built-in session against its ground truth,
+//! the per-trial summary table and the text the demo prints about it.
+
+use std::fmt::Write;
+
+use crate::analysis::{Analysis, InputError};
+
+/// Accumulates squared errors.
+#[derive(Default, Clone, Copy, Debug)]
+struct Rms {
+    sum: f64,
+    n: usize,
+}
+
+impl Rms {
+    fn add(&mut self, e: f64) {
+        if e.is_finite() {
+            self.sum += e * e;
+            self.n += 1;
+        }
+    }
+    fn value(&self) -> f64 {
+        if self.n == 0 {
+            f64::NAN
+        } else {
+            (self.sum / self.n as f64).sqrt()
+        }
+    }
+}
+
+/// The smallest difference between an angle in radians and one in degrees, degrees.
+fn angle_error_deg(got_rad: f64, want_deg: f64) -> f64 {
+    let d = (got_rad.to_degrees() - want_deg).rem_euclid(360.0);
+    d.min(360.0 - d)
+}
+
+/// The header of the demo's `summary.csv`.
+const SUMMARY_HEADER: &str = "# kinanim summary\ntrial,block,release_frame,true_release_frame,speed_m_per_s,true_speed_m_per_s,angle_deg,true_angle_deg,height_m,true_height_m,miss_m,true_miss_m,g_fit_m_per_s2,trunk_m,upper_arm_m,forearm_m,hand_m,worst_reconstruction_rms_m\n";
+
+/// The built-in session's analyses scored against its truth, throw by throw.
+#[derive(Clone, Debug)]
+pub struct DemoScore {
+    alpha: [Rms; 3],
+    worst_reconstruction_m: f64,
+    length_sum_m: [f64; 4],
+    /// Per estimator (paper, fit, finger): speed, angle, height errors.
+    estimators: [[Rms; 3]; 3],
+    frame_hits: usize,
+    instant_error_s: Rms,
+    cutoffs_hz: Vec<f64>,
+    block_miss_m: Vec<Vec<f64>>,
+    trials: usize,
+    summary_csv: String,
+}
+
+impl DemoScore {
+    /// For a session of `trials` throws in blocks of 30.
+    pub fn new(trials: usize) -> DemoScore {
+        DemoScore {
+            alpha: [Rms::default(); 3],
+            worst_reconstruction_m: 0.0,
+            length_sum_m: [0.0; 4],
+            estimators: [[Rms::default(); 3]; 3],
+            frame_hits: 0,
+            instant_error_s: Rms::default(),
+            cutoffs_hz: Vec::new(),
+            block_miss_m: vec![Vec::new(); trials.div_ceil(30).max(1)],
+            trials: 0,
+            summary_csv: SUMMARY_HEADER.to_string(),
+        }
+    }
+
+    /// Scores one analysed throw against the throw it was made from.
+    pub fn add(&mut self, a: &Analysis, t: &kinanim_synth::Throw) -> Result<(), InputError> {
+        let tt = &t.truth;
+        for c in &a.cleaning.cutoffs {
+            self.cutoffs_hz.extend(c.cutoff_hz.iter().flatten());
+        }
+        for (j, (joint, truth)) in a.kinematics.joints.iter().zip(&tt.joints).enumerate().take(3) {
+            for (got, want) in joint.alpha_rad.iter().zip(&truth.alpha_deg) {
+                self.alpha[j].add(angle_error_deg(*got, *want));
+            }
+        }
+        let rec = a.reconstruction.rms_m.iter().copied().fold(0.0, f64::max);
+        self.worst_reconstruction_m = self.worst_reconstruction_m.max(rec);
+        let lengths: Vec<f64> = a.kinematics.segments.iter().map(|s| s.length_stats_m().0).collect();
+        for (sum, l) in self.length_sum_m.iter_mut().zip(&lengths) {
+            *sum += l;
+        }
+        let r = a.release.as_ref().ok_or_else(|| InputError::Usage {
+            path: a.path.clone(),
+            message: "the demo session always has a release, this throw has none".into(),
+        })?;
+        self.instant_error_s.add(a.trial.start_time_s + r.time_s - tt.release_time_s);
+        let frame = a.trial.frame_numbers[r.index];
+        if frame == tt.release_frame {
+            self.frame_hits += 1;
+        }
+        let states = [r.paper.map(|p| p.0), r.fit.map(|f| f.state), r.finger];
+        for (k, st) in states.iter().enumerate() {
+            if let Some(st) = st {
+                self.estimators[k][0].add(st.speed_m_per_s() - tt.release_speed_m_per_s);
+                self.estimators[k][1].add(st.angle_rad().to_degrees() - tt.release_angle_deg);
+                self.estimators[k][2].add(st.position_m[1] - tt.release_height_m);
+            }
+        }
+        let miss = r.outcome.map_or(f64::NAN, |o| o.miss_m);
+        let last = self.block_miss_m.len() - 1;
+        self.block_miss_m[(tt.block.max(1) - 1).min(last)].push(miss);
+        let g = r.gravity.as_ref().map_or(f64::NAN, |g| g.g_fit_m_per_s2);
+        let f = kinanim_io::fmt_f64;
+        let length = |k: usize| f(lengths.get(k).copied().unwrap_or(f64::NAN));
+        _ = writeln!(
+            self.summary_csv,
+            "{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{}",
+            tt.trial,
+            tt.block,
+            frame,
+            tt.release_frame,
+            f(r.state.speed_m_per_s()),
+            f(tt.release_speed_m_per_s),
+            f(r.state.angle_rad().to_degrees()),
+            f(tt.release_angle_deg),
+            f(r.state.position_m[1]),
+            f(tt.release_height_m),
+            f(miss),
+            f(tt.miss_m),
+            f(g),
+            length(0),
+            length(1),
+            length(2),
+            length(3),
+            f(rec)
+        );
+        self.trials += 1;
+        Ok(())
+    }
+
+    /// `summary.csv`: one row per throw, estimated beside true.
+    pub fn summary_csv(&self) -> &str {
+        &self.summary_csv
+    }
+
+    /// What the demo prints about the session's analysis against its truth.
+    pub fn text(&self, spec: &kinanim_synth::SessionSpec, truth_lengths_m: [f64; 4]) -> String {
+        let mut out = String::new();
+        let n = self.trials.max(1) as f64;
+        let mut cutoffs = self.cutoffs_hz.clone();
+        cutoffs.sort_by(f64::total_cmp);
+        _ = writeln!(
+            out,
+            "kinanim demo: {} underhand throws at {} frames/s, {} mm digitizing noise (seed {})",
+            self.trials, spec.sample_rate_hz, spec.noise_mm, spec.seed
+        );
+        if let (Some(lo), Some(hi)) = (cutoffs.first(), cutoffs.last()) {
+            _ = writeln!(
+                out,
+                "  filter: Winter's residual analysis per coordinate, cutoffs {:.2}–{:.2} Hz (median {:.2} Hz); gaps up to 5 frames filled",
+                lo,
+                hi,
+                cutoffs[cutoffs.len() / 2]
+            );
+        }
+        _ = writeln!(
+            out,
+            "  segment lengths (mean over throws; truth from Winter's proportions, H = {} m):",
+            spec.body_height_m
+        );
+        for (k, name) in ["trunk", "upper arm", "forearm", "hand"].iter().enumerate() {
+            _ = writeln!(
+                out,
+                "    {:<10} {:.4} m   (truth {:.4} m)",
+                name,
+                self.length_sum_m[k] / n,
+                truth_lengths_m[k]
+            );
+        }
+        _ = writeln!(out, "  joint angle α error against ground truth (RMS over all frames, filtered):");
+        for (j, name) in ["shoulder", "elbow", "wrist"].iter().enumerate() {
+            _ = writeln!(out, "    {:<10} {:.3}°", name, self.alpha[j].value());
+        }
+        _ = writeln!(
+            out,
+            "  reconstruction from mean segment lengths: worst marker RMS {:.2} mm (the error the paper ignored)",
+            self.worst_reconstruction_m * 1e3
+        );
+        _ = writeln!(
+            out,
+            "  release (the ball leaves between frames): frame exact in {} of {} throws, instant RMS error {:.2} ms",
+            self.frame_hits,
+            self.trials,
+            self.instant_error_s.value() * 1e3
+        );
+        _ = writeln!(out, "  release estimators against truth at the instant (RMS):   speed       angle     height");
+        for (k, name) in ["paper", "fit", "finger"].iter().enumerate() {
+            let e = &self.estimators[k];
+            _ = writeln!(
+                out,
+                "    {:<8} {:>28.3} m/s {:>7.2}° {:>8.1} mm",
+                name,
+                e[0].value(),
+                e[1].value(),
+                e[2].value() * 1e3
+            );
+        }
+        _ = writeln!(out, "  miss at the wall (fit estimator), per block of 30 throws:");
+        for (b, m) in self.block_miss_m.iter().enumerate() {
+            let (mean, sd_pop) = kinanim_kinematics::mean_sd(m.iter().copied());
+            // Sample SD (n − 1): the one convention of every miss SD kinanim reports.
+            let k = m.iter().filter(|v| v.is_finite()).count() as f64;
+            let sd = if k > 1.0 { sd_pop * (k / (k - 1.0)).sqrt() } else { f64::NAN };
+            let abs = m.iter().map(|x| x.abs()).sum::<f64>() / m.len().max(1) as f64;
+            _ = writeln!(out, "    block {}: mean {:+.3} m, SD {:.3} m, mean |miss| {:.3} m", b + 1, mean, sd, abs);
+        }
+        out
+    }
+}
+
+/// `text` indented by two spaces, line by line (the demo's sub-tables).
+pub fn indented(text: &str) -> String {
+    text.lines().map(|l| format!("  {l}\n")).collect()
+}
