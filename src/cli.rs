@@ -88,18 +88,6 @@ pub enum ExportFormat {
     Trc,
 }
 
-impl ExportFormat {
-    fn extension(self) -> &'static str {
-        match self {
-            ExportFormat::Bvh => "bvh",
-            ExportFormat::Asf => "asf",
-            ExportFormat::Glb => "glb",
-            ExportFormat::C3d => "c3d",
-            ExportFormat::Trc => "trc",
-        }
-    }
-}
-
 #[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
 pub enum LayoutArg {
     /// One character, one animation clip per trial.
@@ -713,114 +701,47 @@ fn analyze(args: AnalyzeArgs) -> Result<()> {
     finish(&batch)
 }
 
-fn glb_options(layout: LayoutArg, markers: bool, target: Option<Target>) -> kinanim_export::gltf::GlbOptions {
-    kinanim_export::gltf::GlbOptions {
-        layout: match layout {
-            LayoutArg::Clips => kinanim_export::gltf::Layout::Clips,
-            LayoutArg::Overlay => kinanim_export::gltf::Layout::Overlay,
-            LayoutArg::SideBySide => kinanim_export::gltf::Layout::SideBySide,
-        },
-        markers,
-        target,
-        ..kinanim_export::gltf::GlbOptions::default()
+fn gltf_layout(layout: LayoutArg) -> kinanim_export::gltf::Layout {
+    match layout {
+        LayoutArg::Clips => kinanim_export::gltf::Layout::Clips,
+        LayoutArg::Overlay => kinanim_export::gltf::Layout::Overlay,
+        LayoutArg::SideBySide => kinanim_export::gltf::Layout::SideBySide,
     }
 }
 
 fn export(args: ExportArgs) -> Result<()> {
+    use kinanim_pipeline::export::{ExportError, ExportFormat as F};
     let settings = args.analysis.settings()?;
     let batch = analyze_batch(&args.inputs, &settings)?;
-    let analyses = &batch.analyses;
-    let ext = args.format.extension();
-    // Where each output goes: a named file for one output, else a folder.
-    let single_output = args.format == ExportFormat::Glb || analyses.len() == 1;
-    let out_is_file = args.out.as_ref().is_some_and(|o| {
-        single_output && o.extension().and_then(|e| e.to_str()).is_some_and(|e| e.eq_ignore_ascii_case(ext))
-    });
-    let folder = match (&args.out, out_is_file) {
-        (Some(o), false) => o.clone(),
-        (Some(o), true) => o.parent().map(Path::to_path_buf).unwrap_or_default(),
-        (None, _) => PathBuf::from("."),
+    let options = kinanim_pipeline::export::ExportOptions {
+        format: match args.format {
+            ExportFormat::Bvh => F::Bvh,
+            ExportFormat::Asf => F::Asf,
+            ExportFormat::Glb => F::Glb,
+            ExportFormat::C3d => F::C3d,
+            ExportFormat::Trc => F::Trc,
+        },
+        layout: gltf_layout(args.layout),
+        markers: args.markers,
+        out: args.out.clone(),
     };
-    if !folder.as_os_str().is_empty() {
-        create_folder(&folder)?;
+    // Everything is built before anything is written; each error keeps its own kind.
+    let exports = kinanim_pipeline::export::build_exports(&batch, &options).map_err(|e| match e {
+        ExportError::Input(e) => anyhow::Error::from(e),
+        ExportError::Gltf(e) => e.into(),
+        ExportError::Write(e) => e.into(),
+    })?;
+    for w in &exports.warnings {
+        eprintln!("kinanim: warning: {}", crate::printable(w));
     }
-    let named = |stem: &str, e: &str| -> PathBuf {
-        match (&args.out, out_is_file) {
-            (Some(o), true) if e == ext => o.clone(),
-            (Some(o), true) => o.with_extension(e),
-            _ => folder.join(format!("{stem}.{e}")),
-        }
-    };
-    let stem = |p: &Path| batch.output_name(p).display().to_string();
-    // Everything is built before anything is written.
-    let mut outputs: Vec<(PathBuf, Vec<u8>)> = Vec::new();
-    match args.format {
-        ExportFormat::Glb => {
-            let characters: Vec<_> = analyses.iter().map(|a| a.character()).collect::<Result<_, _>>()?;
-            let target = kinanim_pipeline::analysis::session_target(analyses);
-            let bytes = kinanim_export::gltf::to_glb(&characters, &glb_options(args.layout, args.markers, target))?;
-            let name = if analyses.len() == 1 { stem(&analyses[0].path) } else { "kinanim".to_string() };
-            outputs.push((named(&name, "glb"), bytes));
-        }
-        ExportFormat::Bvh => {
-            for a in analyses.iter() {
-                outputs.push((
-                    named(&stem(&a.path), "bvh"),
-                    kinanim_export::bvh::from_character(&a.character()?)
-                        .map_err(|e| InputError::Usage { path: a.path.clone(), message: e.to_string() })?
-                        .to_text()
-                        .into_bytes(),
-                ));
-            }
-        }
-        ExportFormat::Asf => {
-            for a in analyses.iter() {
-                let s = stem(&a.path);
-                let asf_path = named(&s, "asf");
-                let asf_name = asf_path.file_name().and_then(|n| n.to_str()).unwrap_or("trial.asf").to_string();
-                let (asf, amc) =
-                    kinanim_export::asf::from_character(&a.character()?, &asf_name, a.trial.sample_rate_hz)
-                        .map_err(|e| InputError::Usage { path: a.path.clone(), message: e.to_string() })?;
-                outputs.push((asf_path.clone(), asf.into_bytes()));
-                outputs.push((asf_path.with_extension("amc"), amc.into_bytes()));
-            }
-        }
-        ExportFormat::C3d | ExportFormat::Trc => {
-            for a in analyses.iter() {
-                let path = named(&stem(&a.path), ext);
-                let bytes =
-                    match args.format {
-                        ExportFormat::C3d => {
-                            kinanim_io::c3d_write::check(&a.trial).map_err(|what| {
-                                kinanim_io::WriteError::Unsupported { path: path.clone(), format: "C3D", what }
-                            })?;
-                            kinanim_io::c3d_write::to_bytes(&a.trial)
-                        }
-                        _ => {
-                            if let Some((up, _)) =
-                                a.trial.up_axis.clone().filter(|(u, _)| *u != kinanim_core::SignedAxis::Y)
-                            {
-                                eprintln!(
-                                    "kinanim: warning: {}: the trial's up axis is {up}, but TRC files are read as Y up \
-                                     (OpenSim): analyse the TRC with --plane, or export .c3d, which keeps the up axis",
-                                    path.display()
-                                );
-                            }
-                            kinanim_io::trc::to_bytes_named(
-                                &a.trial,
-                                LengthUnit::Metre,
-                                path.file_name().and_then(|n| n.to_str()).unwrap_or("kinanim.trc"),
-                            )
-                        }
-                    };
-                outputs.push((path, bytes));
-            }
-        }
+    if !exports.folder.as_os_str().is_empty() {
+        create_folder(&exports.folder)?;
     }
+    let ext = options.format.extension();
     let planned: Vec<(PathBuf, String)> =
-        outputs.iter().map(|(p, _)| (p.clone(), format!("the .{ext} export"))).collect();
+        exports.files.iter().map(|(p, _)| (p.clone(), format!("the .{ext} export"))).collect();
     kinanim_pipeline::inputs::check_outputs(&batch.files, &args.analysis.model, &planned)?;
-    for (path, bytes) in &outputs {
+    for (path, bytes) in &exports.files {
         if let Some(parent) = path.parent().filter(|p| !p.as_os_str().is_empty()) {
             create_folder(parent)?;
         }
@@ -1075,148 +996,14 @@ fn coord(args: CoordArgs) -> Result<()> {
     finish(&batch)
 }
 
-#[derive(serde::Serialize)]
-struct FilterJson {
-    file: String,
-    column: String,
-    samples: usize,
-    sample_rate_hz: f64,
-    /// `auto`, `gcv`, `none` or `fixed`.
-    method: &'static str,
-    /// The Butterworth cutoff; for `gcv` the spline's equivalent cutoff (gain ½).
-    cutoff_hz: Option<f64>,
-    /// The Butterworth convention (null for `gcv` and `none`).
-    convention: Option<&'static str>,
-    /// The GCV spline's choice (`gcv` only).
-    #[serde(skip_serializing_if = "Option::is_none")]
-    spline: Option<SplineJson>,
-    /// Where the derivatives come from: `spline` or `central differences`.
-    derivatives: &'static str,
-    acceleration_rms_error: Option<f64>,
-    unfiltered_acceleration_rms_error: Option<f64>,
-}
-
-#[derive(serde::Serialize)]
-struct SplineJson {
-    half_order: usize,
-    lambda_per_sample: f64,
-    effective_dof: f64,
-    gcv: f64,
-    at_search_edge: bool,
-}
-
 fn filter_table(args: FilterArgs) -> Result<()> {
-    let usage = |message: String| InputError::Usage { path: args.input.clone(), message };
-    let bytes = kinanim_io::read_regular_file(&args.input)?;
-    let is_csv = kinanim_io::Format::from_path(&args.input) == Some(kinanim_io::Format::Csv);
-    let table = if is_csv {
-        kinanim_io::kinovea::read_kinematics_table(&args.input, &bytes)?
-    } else {
-        kinanim_io::text::read_table(&args.input, &bytes)?
-    };
-    let find = |name: &str| table.columns.iter().position(|c| c.trim().eq_ignore_ascii_case(name.trim()));
-    let column = |name: &str| -> Result<Vec<f64>, InputError> {
-        let k = find(name).ok_or_else(|| usage(format!("no column {name:?}; the table has {:?}", table.columns)))?;
-        Ok(table.rows.iter().map(|r| r.get(k).copied().unwrap_or(f64::NAN)).collect())
-    };
-    let x = column(&args.column)?;
-    let mut warnings = Vec::new();
-    let rate = match (args.rate_hz, &args.time_column) {
-        (Some(r), _) if r.is_finite() && r > 0.0 => r,
-        (Some(r), _) => anyhow::bail!(InputError::Usage {
-            path: "--rate-hz".into(),
-            message: format!("{r} is not a positive rate")
-        }),
-        (None, Some(t)) => kinanim_io::rate_from_times(&column(t)?, &mut warnings)
-            .ok_or_else(|| usage(format!("column {t:?} gives no rate (fewer than two increasing times)")))?,
-        (None, None) => {
-            let t = ["time", "t", "time_s"].iter().find_map(|n| find(n)).ok_or_else(|| {
-                usage(format!(
-                    "no time column (time, t): give --time-column or --rate-hz; the table has {:?}",
-                    table.columns
-                ))
-            })?;
-            let times: Vec<f64> = table.rows.iter().map(|r| r[t]).collect();
-            kinanim_io::rate_from_times(&times, &mut warnings)
-                .ok_or_else(|| usage("the time column gives no rate".into()))?
-        }
-    };
-    for w in &warnings {
-        eprintln!("kinanim: warning: {}: {}", args.input.display(), crate::printable(w));
-    }
-    let signal_err = |source| InputError::Signal { path: args.input.clone(), source };
-    let derivatives = |y: &[f64]| {
-        let v = kinanim_signal::derivative(y, rate);
-        let a = kinanim_signal::derivative(&v, rate);
-        (v, a)
-    };
-    let (cutoff_hz, spline, filtered, velocity, acceleration) = match args.filter {
-        Cutoff::Gcv => {
-            let fit = kinanim_signal::spline::smoothing_spline(
-                &[x.as_slice()],
-                rate,
-                kinanim_signal::spline::HalfOrder::QUINTIC,
-                kinanim_signal::spline::Smoothness::Gcv,
-            )
-            .map_err(signal_err)?
-            .ok_or_else(|| usage("too few samples for the GCV spline (6 in a row at least)".into()))?;
-            let choice = fit.choice;
-            let s = fit.series.into_iter().next().expect("one series in, one out");
-            let spline = SplineJson {
-                half_order: choice.half_order.get(),
-                lambda_per_sample: choice.lambda_per_sample,
-                effective_dof: choice.effective_dof,
-                gcv: choice.gcv,
-                at_search_edge: choice.at_search_edge,
-            };
-            (Some(choice.equivalent_cutoff_hz), Some(spline), s.values, s.velocity, s.acceleration)
-        }
-        Cutoff::None => {
-            let (v, a) = derivatives(&x);
-            (None, None, x.clone(), v, a)
-        }
-        butterworth => {
-            let c = match butterworth {
-                Cutoff::Hz(hz) => hz,
-                _ => {
-                    let settings = kinanim_signal::ResidualAnalysis::new(rate, args.filter_convention);
-                    let choice = kinanim_signal::auto_cutoff(&[x.as_slice()], &settings).map_err(signal_err)?;
-                    choice.ok_or_else(|| usage("too few samples for a residual analysis".into()))?.cutoff_hz
-                }
-            };
-            let y = kinanim_signal::lowpass(
-                &x,
-                &kinanim_signal::Lowpass { cutoff_hz: c, sample_rate_hz: rate, convention: args.filter_convention },
-            )
-            .map_err(signal_err)?;
-            let (v, a) = derivatives(&y);
-            (Some(c), None, y, v, a)
-        }
-    };
-    // The times written out: the table's own where it has a time column, else i / rate.
-    let time_col =
-        args.time_column.as_deref().and_then(find).or_else(|| ["time", "t", "time_s"].iter().find_map(|n| find(n)));
-    let times: Vec<f64> = match time_col {
-        Some(k) => table.rows.iter().map(|r| r.get(k).copied().unwrap_or(f64::NAN)).collect(),
-        None => (0..x.len()).map(|i| i as f64 / rate).collect(),
-    };
-    let rms = |a: &[f64], b: &[f64]| {
-        let (mut s, mut n) = (0.0, 0usize);
-        for (p, q) in a.iter().zip(b) {
-            if (p - q).is_finite() {
-                s += (p - q) * (p - q);
-                n += 1;
-            }
-        }
-        (n > 0).then(|| (s / n as f64).sqrt())
-    };
-    let (acc_err, raw_err) = match &args.compare_acceleration {
-        Some(name) => {
-            let truth = column(name)?;
-            let raw = kinanim_signal::derivative(&kinanim_signal::derivative(&x, rate), rate);
-            (rms(&acceleration, &truth), rms(&raw, &truth))
-        }
-        None => (None, None),
+    let options = kinanim_pipeline::column::ColumnOptions {
+        column: args.column.clone(),
+        time_column: args.time_column.clone(),
+        rate_hz: args.rate_hz,
+        cutoff: args.filter,
+        convention: args.filter_convention,
+        compare_acceleration: args.compare_acceleration.clone(),
     };
     let to_stdout = args.out.as_deref() == Some(Path::new("-"));
     if to_stdout && args.json {
@@ -1225,169 +1012,47 @@ fn filter_table(args: FilterArgs) -> Result<()> {
             message: "the table and --json would both go to standard output: give --out a file name".into()
         });
     }
+    let r = kinanim_pipeline::column::filter_column(&args.input, &options)?;
+    for w in &r.warnings {
+        eprintln!("kinanim: warning: {}: {}", args.input.display(), crate::printable(w));
+    }
     if let Some(out) = &args.out {
-        if !to_stdout {
-            kinanim_pipeline::inputs::check_outputs(
-                std::slice::from_ref(&args.input),
-                "arm5",
-                &[(out.clone(), "the filtered table".to_string())],
-            )?;
-        }
-        let f = kinanim_io::fmt_f64;
-        let mut csv = String::from("# kinanim filter\ntime_s,raw,filtered,velocity,acceleration\n");
-        for i in 0..x.len() {
-            csv.push_str(&format!(
-                "{},{},{},{},{}\n",
-                f(times[i]),
-                f(x[i]),
-                f(filtered[i]),
-                f(velocity[i]),
-                f(acceleration[i])
-            ));
-        }
         if to_stdout {
-            out!("{csv}");
+            out!("{}", r.csv());
             return Ok(());
         }
-        kinanim_io::write_atomic(out, csv.as_bytes())?;
+        kinanim_pipeline::inputs::check_outputs(
+            std::slice::from_ref(&args.input),
+            "arm5",
+            &[(out.clone(), "the filtered table".to_string())],
+        )?;
+        kinanim_io::write_atomic(out, r.csv().as_bytes())?;
     }
-    let result = FilterJson {
-        file: args.input.display().to_string(),
-        column: args.column.clone(),
-        samples: x.len(),
-        sample_rate_hz: rate,
-        method: match args.filter {
-            Cutoff::None => "none",
-            Cutoff::Auto => "auto",
-            Cutoff::Hz(_) => "fixed",
-            Cutoff::Gcv => "gcv",
-        },
-        cutoff_hz,
-        convention: matches!(args.filter, Cutoff::Auto | Cutoff::Hz(_)).then(|| args.filter_convention.name()),
-        derivatives: if spline.is_some() { "spline" } else { "central differences" },
-        spline,
-        acceleration_rms_error: acc_err,
-        unfiltered_acceleration_rms_error: raw_err,
-    };
     if args.json {
-        outln!("{}", serde_json::to_string_pretty(&result)?);
-    } else {
-        outln!("{}: column {:?}, {} samples at {} Hz", result.file, result.column, result.samples, rate);
-        match (&result.spline, cutoff_hz, result.convention) {
-            (Some(s), Some(c), _) => outln!(
-                "  GCV quintic spline: λ {:.6} per sample, {:.2} degrees of freedom, gain ½ at {c:.3} Hz; \
-                 derivatives from the spline{}",
-                s.lambda_per_sample,
-                s.effective_dof,
-                if s.at_search_edge { " (GCV's minimum is at the end of the range searched)" } else { "" }
-            ),
-            (_, Some(c), Some(conv)) => outln!("  low-pass: {c:.3} Hz ({conv} convention)"),
-            _ => outln!("  not filtered"),
-        }
-        if let (Some(a), Some(r)) = (acc_err, raw_err) {
-            outln!(
-                "  second derivative against {:?}: RMS error {a:.4} (unfiltered {r:.4})",
-                args.compare_acceleration.as_deref().unwrap_or("")
-            );
-        }
-        if let Some(out) = &args.out {
-            outln!("wrote {}", out.display());
-        }
+        outln!("{}", serde_json::to_string_pretty(&r.json)?);
+        return Ok(());
+    }
+    out!("{}", r.text());
+    if let (Some(a), Some(u)) = (r.json.acceleration_rms_error, r.json.unfiltered_acceleration_rms_error) {
+        outln!(
+            "  second derivative against {:?}: RMS error {a:.4} (unfiltered {u:.4})",
+            args.compare_acceleration.as_deref().unwrap_or("")
+        );
+    }
+    if let Some(out) = &args.out {
+        outln!("wrote {}", out.display());
     }
     Ok(())
-}
-
-#[derive(serde::Serialize)]
-struct InfoMarker {
-    name: String,
-    label: String,
-    present: usize,
-}
-
-#[derive(serde::Serialize)]
-struct InfoPlane {
-    axes: Option<String>,
-    rule: String,
-    up: Option<String>,
-}
-
-#[derive(serde::Serialize)]
-struct InfoJson {
-    file: String,
-    frames: usize,
-    first_frame: Option<i64>,
-    sample_rate_hz: f64,
-    dims: usize,
-    units: &'static str,
-    markers: Vec<InfoMarker>,
-    plane: InfoPlane,
-    analog_channels: Vec<String>,
-    analog_rate_hz: Option<f64>,
-    target_m: Option<[f64; 2]>,
-    /// Per built-in model: the file labels it would use, root first, or null.
-    models: std::collections::BTreeMap<String, Option<Vec<String>>>,
-    /// Why a model does not match, per model that does not.
-    model_errors: std::collections::BTreeMap<String, String>,
-    warnings: Vec<String>,
-}
-
-fn info_of(path: &Path, read: &ReadOptions, extra: Option<&Model>) -> Result<InfoJson> {
-    let trial = kinanim_io::read_trial(path, read)?;
-    let mut models = std::collections::BTreeMap::new();
-    let mut model_errors = std::collections::BTreeMap::new();
-    let mut plane_chain: Option<Vec<usize>> = None;
-    for m in [Model::arm5(), Model::ball()].into_iter().chain(extra.cloned()) {
-        match m.resolve_side(&trial, None) {
-            Ok(r) => {
-                let labels = r.indices.iter().map(|&k| trial.markers[k].label.clone()).collect();
-                if m.name == "arm5" || (extra.is_some_and(|e| e.name == m.name) && m.chain.len() >= 2) {
-                    plane_chain = Some(r.indices.clone());
-                }
-                models.insert(m.name.clone(), Some(labels));
-            }
-            Err(e) => {
-                models.insert(m.name.clone(), None);
-                model_errors.insert(m.name.clone(), e.to_string());
-            }
-        }
-    }
-    // Without a model's chain: the marker with the most samples, alone.
-    let most = (0..trial.markers.len()).max_by_key(|&k| trial.markers[k].present_count());
-    let chain = plane_chain.unwrap_or_else(|| most.into_iter().collect());
-    let (axes, rule) = if chain.is_empty() {
-        (None, "no markers".to_string())
-    } else {
-        match kinanim_kinematics::project_with_rule(&trial, &chain, &Options::default()) {
-            Ok((o, rule)) => (kinanim_kinematics::plane::axes_name(&o), rule),
-            Err(e) => (None, e.to_string()),
-        }
-    };
-    Ok(InfoJson {
-        file: path.display().to_string(),
-        frames: trial.n_frames(),
-        first_frame: trial.frame_numbers.first().copied(),
-        sample_rate_hz: trial.sample_rate_hz,
-        dims: trial.dims,
-        units: trial.source_unit.symbol(),
-        markers: trial
-            .markers
-            .iter()
-            .map(|m| InfoMarker { name: m.name.clone(), label: m.label.clone(), present: m.present_count() })
-            .collect(),
-        plane: InfoPlane { axes, rule, up: trial.up_axis.as_ref().map(|(a, said)| format!("{a} ({said})")) },
-        analog_channels: trial.analog.as_ref().map(|a| a.labels.clone()).unwrap_or_default(),
-        analog_rate_hz: trial.analog.as_ref().map(|a| a.sample_rate_hz),
-        target_m: trial.target_m,
-        models,
-        model_errors,
-        warnings: trial.warnings.clone(),
-    })
 }
 
 fn info(args: InfoArgs) -> Result<()> {
     let read = args.read.options()?;
     let extra = args.model.as_deref().map(Model::load).transpose()?;
-    let infos: Vec<InfoJson> = args.inputs.iter().map(|p| info_of(p, &read, extra.as_ref())).collect::<Result<_>>()?;
+    let infos: Vec<kinanim_pipeline::info::InfoJson> = args
+        .inputs
+        .iter()
+        .map(|p| kinanim_pipeline::info::info_of(p, &read, extra.as_ref()))
+        .collect::<Result<_, _>>()?;
     if args.json {
         let text = if infos.len() == 1 {
             serde_json::to_string_pretty(&infos[0])?
@@ -1581,8 +1246,12 @@ fn demo(args: DemoArgs) -> Result<()> {
     write_json(&args.out.join("coord.json"), &coord_json)?;
     kinanim_io::write_atomic(&args.out.join("summary.csv"), score.summary_csv().as_bytes())?;
     let glb_path = args.out.join("early_late.glb");
-    let glb =
-        kinanim_export::gltf::to_glb(&early_late, &glb_options(LayoutArg::Overlay, false, Some(Target::default())))?;
+    let glb_options = kinanim_export::gltf::GlbOptions {
+        layout: kinanim_export::gltf::Layout::Overlay,
+        target: Some(Target::default()),
+        ..Default::default()
+    };
+    let glb = kinanim_export::gltf::to_glb(&early_late, &glb_options)?;
     kinanim_io::write_atomic(&glb_path, &glb)?;
     out!("{}", score.text(&spec, throws[0].truth.segment_lengths_m));
     outln!("  coordination of release variables (fit estimator; ICRV 1000 permutations, UCM standardized):");

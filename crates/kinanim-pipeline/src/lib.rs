@@ -10,6 +10,9 @@
 //!   the coordination per block, their JSON and text tables, the estimator and noise studies;
 //! - [`batch`]: many files analysed in parallel, in input order, failures set aside; the
 //!   session summary CSV;
+//! - [`column`]: one column of a table smoothed and differentiated (`kinanim filter`);
+//! - [`export`]: the files `kinanim export` writes, built in memory;
+//! - [`info`]: what a file holds and what each model would match (`kinanim info`);
 //! - [`text`]: what the program prints for a trial;
 //! - [`demo`]: the built-in session scored against its truth;
 //! - [`view`]: the session's view for rendering and the report, and the coordination plots.
@@ -19,7 +22,10 @@
 
 pub mod analysis;
 pub mod batch;
+pub mod column;
 pub mod demo;
+pub mod export;
+pub mod info;
 pub mod inputs;
 pub mod session;
 pub mod text;
