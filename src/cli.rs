@@ -52,6 +52,9 @@ pub enum Command {
     Synth(SynthArgs),
     /// Synthesize the built-in session, analyze every throw and print a summary.
     Demo(DemoArgs),
+    /// Join the folders of a sharded `analyze` or `export` (`--shard I/N`) into what one
+    /// unsharded run writes.
+    Merge(MergeArgs),
 }
 
 #[derive(Args, Debug, Clone)]
@@ -77,6 +80,10 @@ pub struct AnalyzeArgs {
     /// Print the analysis as JSON (one object, or an array for several files).
     #[arg(long)]
     pub json: bool,
+    /// Analyse only shard I of N of the inputs (file k in shard k mod N + 1), into `--out`
+    /// with a manifest; `kinanim merge` joins the shards' folders.
+    #[arg(long, value_name = "I/N", requires = "out")]
+    pub shard: Option<kinanim_pipeline::shard::Shard>,
 }
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
@@ -116,8 +123,22 @@ pub struct ExportArgs {
     /// Also put a small sphere on every marker of the model (.glb).
     #[arg(long)]
     pub markers: bool,
+    /// Export only shard I of N of the inputs into the `--out` folder, with a manifest (not
+    /// for .glb, one file of every trial); `kinanim merge` joins the shards' folders.
+    #[arg(long, value_name = "I/N", requires = "out")]
+    pub shard: Option<kinanim_pipeline::shard::Shard>,
     #[command(flatten)]
     pub analysis: AnalysisArgs,
+}
+
+#[derive(Args, Debug)]
+pub struct MergeArgs {
+    /// The shards' folders (`analyze --shard` or `export --shard` outputs), every shard once.
+    #[arg(required = true, value_name = "DIR")]
+    pub shards: Vec<PathBuf>,
+    /// Where the merged outputs go: the files one unsharded run writes, byte for byte.
+    #[arg(long, value_name = "DIR")]
+    pub out: PathBuf,
 }
 
 /// The analysis options shared by `analyze` and `export`.
@@ -609,6 +630,9 @@ pub fn is_input_error(e: &anyhow::Error) -> bool {
             || c.downcast_ref::<kinanim_io::ReadError>().is_some()
             || c.downcast_ref::<kinanim_kinematics::ModelError>().is_some()
             || c.downcast_ref::<kinanim_coord::CoordError>().is_some()
+            || c.downcast_ref::<kinanim_pipeline::shard::MergeError>().is_some_and(|m| {
+                !matches!(m, kinanim_pipeline::shard::MergeError::Write(_))
+            })
             // What a .glb cannot hold is the input's doing (1e300 coordinates, a rate of 1e-300,
             // skeletons that differ in a clips layout); only a failed serialisation is ours.
             || c.downcast_ref::<kinanim_export::GltfError>().is_some_and(|g| {
@@ -642,6 +666,7 @@ pub fn run(cli: Cli) -> Result<()> {
         Command::Filter(f) => filter_table(f),
         Command::Synth(s) => synth(s),
         Command::Demo(d) => demo(d),
+        Command::Merge(m) => merge(m),
     }
 }
 
@@ -656,7 +681,7 @@ fn analyze(args: AnalyzeArgs) -> Result<()> {
     let settings = args.analysis.settings()?;
     // Everything is computed before anything is written: a bad file alone leaves no output; in a
     // batch the good files are written and the bad ones listed at the end.
-    let batch = analyze_batch(&args.inputs, &settings)?;
+    let batch = analyze_shard(&args.inputs, &settings, args.shard)?;
     let analyses = &batch.analyses;
     if let Some(out) = &args.out {
         let mut outputs = Vec::new();
@@ -680,6 +705,15 @@ fn analyze(args: AnalyzeArgs) -> Result<()> {
             &out.join("session_summary.csv"),
             kinanim_pipeline::batch::summary_csv(&batch).as_bytes(),
         )?;
+        if let Some(shard) = args.shard {
+            let written: Vec<PathBuf> = outputs[..2 * analyses.len()].iter().map(|o| o.0.clone()).collect();
+            let summary = kinanim_pipeline::shard::SummaryPart {
+                file: "session_summary.csv".into(),
+                header: kinanim_pipeline::batch::SUMMARY_HEADER.into(),
+                rows: kinanim_pipeline::batch::summary_rows(&batch),
+            };
+            write_manifest(out, "analyze", shard, &batch, &written, Some(summary))?;
+        }
     }
     if args.json {
         let reports: Vec<_> = analyses.iter().map(|a| a.report()).collect();
@@ -712,7 +746,20 @@ fn gltf_layout(layout: LayoutArg) -> kinanim_export::gltf::Layout {
 fn export(args: ExportArgs) -> Result<()> {
     use kinanim_pipeline::export::{ExportError, ExportFormat as F};
     let settings = args.analysis.settings()?;
-    let batch = analyze_batch(&args.inputs, &settings)?;
+    if args.shard.is_some() && args.format == ExportFormat::Glb {
+        anyhow::bail!(InputError::Usage {
+            path: "--shard".into(),
+            message: "a .glb holds every trial in one file: export it from the whole session, not by shards".into()
+        });
+    }
+    let shard_into_file = args.out.as_ref().and_then(|o| o.extension()).is_some_and(|e| !e.is_empty());
+    if args.shard.is_some() && shard_into_file {
+        anyhow::bail!(InputError::Usage {
+            path: "--out".into(),
+            message: "with --shard, --out is a folder (each shard writes its trials and a manifest there)".into()
+        });
+    }
+    let batch = analyze_shard(&args.inputs, &settings, args.shard)?;
     let options = kinanim_pipeline::export::ExportOptions {
         format: match args.format {
             ExportFormat::Bvh => F::Bvh,
@@ -748,26 +795,93 @@ fn export(args: ExportArgs) -> Result<()> {
         kinanim_io::write_atomic(path, bytes)?;
         outln!("wrote {}", path.display());
     }
+    if let (Some(shard), Some(out)) = (args.shard, &args.out) {
+        let written: Vec<PathBuf> = exports.files.iter().map(|f| f.0.clone()).collect();
+        write_manifest(out, "export", shard, &batch, &written, None)?;
+    }
     finish(&batch)
 }
 
-/// Analyses the inputs with one progress bar and prints the warnings; when every file failed,
-/// lists them and stops.
+/// Analyses the inputs (or one shard of them) with one progress bar and prints the warnings;
+/// when every file failed (in an unsharded run), lists them and stops.
 fn analyze_batch(inputs: &[PathBuf], settings: &AnalyzeSettings) -> Result<Batch> {
+    analyze_shard(inputs, settings, None)
+}
+
+fn analyze_shard(
+    inputs: &[PathBuf],
+    settings: &AnalyzeSettings,
+    shard: Option<kinanim_pipeline::shard::Shard>,
+) -> Result<Batch> {
     let files = kinanim_pipeline::inputs::expand_inputs(inputs)?;
-    let bar = crate::pictures::progress(files.len() as u64, "analyze");
-    let batch = kinanim_pipeline::batch::analyze_batch(files, settings, &|| bar.inc(1))?;
+    let selected = kinanim_pipeline::shard::selection(&files, shard);
+    let bar = crate::pictures::progress(selected.len() as u64, "analyze");
+    let batch = match shard {
+        None => kinanim_pipeline::batch::analyze_batch(files, settings, &|| bar.inc(1))?,
+        Some(_) => kinanim_pipeline::batch::analyze_part(files, &selected, settings, &|| bar.inc(1)),
+    };
     bar.finish_and_clear();
     for a in batch.analyses.iter() {
         for w in a.warnings() {
             eprintln!("kinanim: warning: {}: {}", a.path.display(), crate::printable(&w));
         }
     }
-    if batch.analyses.is_empty() {
+    // A shard whose files all failed still writes its summary rows for the merge.
+    if batch.analyses.is_empty() && shard.is_none() {
         finish(&batch)?;
         anyhow::bail!("no trial files to analyse");
     }
     Ok(batch)
+}
+
+/// A shard's manifest, written last into its folder.
+fn write_manifest(
+    out: &Path,
+    command: &str,
+    shard: kinanim_pipeline::shard::Shard,
+    batch: &Batch,
+    outputs: &[PathBuf],
+    summary: Option<kinanim_pipeline::shard::SummaryPart>,
+) -> Result<()> {
+    let manifest = kinanim_pipeline::shard::Manifest {
+        kinanim_shard: 1,
+        command: command.into(),
+        shard: shard.index(),
+        of: shard.of(),
+        inputs: batch.files.iter().map(|f| f.display().to_string()).collect(),
+        outputs: outputs.iter().map(|p| kinanim_pipeline::shard::relative(p, out)).collect(),
+        summary,
+    };
+    write_json(&out.join(kinanim_pipeline::shard::MANIFEST), &manifest)
+}
+
+fn merge(args: MergeArgs) -> Result<()> {
+    let merged = kinanim_pipeline::shard::merge(&args.shards)?;
+    let planned: Vec<(PathBuf, String)> =
+        merged.files.iter().map(|(p, _)| (args.out.join(p), "the merged outputs".to_string())).collect();
+    // The shards' own files are inputs here: never overwritten.
+    let mut inputs: Vec<PathBuf> = Vec::new();
+    for d in &args.shards {
+        inputs.push(d.join(kinanim_pipeline::shard::MANIFEST));
+        inputs.extend(merged.files.iter().map(|(p, _)| d.join(p)).filter(|p| p.exists()));
+    }
+    kinanim_io::check_outputs(&inputs, &planned).map_err(InputError::Output)?;
+    create_folder(&args.out)?;
+    for (rel, bytes) in &merged.files {
+        let path = args.out.join(rel);
+        if let Some(parent) = path.parent() {
+            create_folder(parent)?;
+        }
+        kinanim_io::write_atomic(&path, bytes)?;
+    }
+    outln!(
+        "merged {} shards of `{}`: {} files into {}",
+        merged.shards,
+        merged.command,
+        merged.files.len(),
+        args.out.display()
+    );
+    Ok(())
 }
 
 /// After a batch's outputs are written: lists the failures and makes the exit code non-zero.

@@ -46,9 +46,30 @@ pub fn analyze_batch(
     settings: &AnalyzeSettings,
     progress: &(dyn Fn() + Sync),
 ) -> Result<Batch, InputError> {
+    let all: Vec<usize> = (0..files.len()).collect();
+    let mut batch = analyze_part(files, &all, settings, progress);
+    if batch.files.len() == 1 {
+        if let Some((_, e)) = batch.failures.pop() {
+            return Err(e);
+        }
+    }
+    Ok(batch)
+}
+
+/// The files at `selected` (indices into `files`, the whole run's inputs) analysed as
+/// [`analyze_batch`] does, every failure set aside; the batch keeps the whole list in
+/// [`Batch::files`], so its outputs are named as the whole run names them (a shard, see
+/// [`crate::shard`]).
+pub fn analyze_part(
+    files: Vec<PathBuf>,
+    selected: &[usize],
+    settings: &AnalyzeSettings,
+    progress: &(dyn Fn() + Sync),
+) -> Batch {
     use rayon::prelude::*;
-    let results: Vec<(PathBuf, Result<Analysis, InputError>)> = files
+    let results: Vec<(PathBuf, Result<Analysis, InputError>)> = selected
         .par_iter()
+        .filter_map(|&k| files.get(k))
         .map(|f| {
             let r = analyze_file(f, settings);
             progress();
@@ -61,18 +82,28 @@ pub fn analyze_batch(
     for (path, r) in results {
         match r {
             Ok(a) => analyses.push(a),
-            Err(e) if total == 1 => return Err(e),
             Err(e) => failures.push((path, e)),
         }
     }
-    Ok(Batch { analyses, failures, total, files })
+    Batch { analyses, failures, total, files }
 }
+
+/// The first two lines of `session_summary.csv`.
+pub const SUMMARY_HEADER: &str = "# kinanim summary\nfile,status,frames,sample_rate_hz,markers,worst_reconstruction_rms_m,release_frame,speed_m_per_s,angle_deg,height_m,miss_m,error\n";
 
 /// One row per input file, in input order: what was found, or why it failed.
 pub fn summary_csv(batch: &Batch) -> String {
+    let mut s = String::from(SUMMARY_HEADER);
+    for (_, r) in summary_rows(batch) {
+        s.push_str(&r);
+    }
+    s
+}
+
+/// The summary's rows, each with its file's index in [`Batch::files`], in that order.
+pub fn summary_rows(batch: &Batch) -> Vec<(usize, String)> {
     let f = kinanim_io::fmt_f64;
     let quote = |t: &str| format!("\"{}\"", t.replace('"', "\"\""));
-    let mut s = String::from("# kinanim summary\nfile,status,frames,sample_rate_hz,markers,worst_reconstruction_rms_m,release_frame,speed_m_per_s,angle_deg,height_m,miss_m,error\n");
     let mut rows: Vec<(PathBuf, String)> = Vec::with_capacity(batch.total);
     for a in &batch.analyses {
         let worst = a.reconstruction.rms_m.iter().copied().filter(|e| e.is_finite()).fold(f64::NAN, f64::max);
@@ -109,10 +140,11 @@ pub fn summary_csv(batch: &Batch) -> String {
     for (p, r) in rows {
         by_path.entry(p).or_default().push_back(r);
     }
-    for p in &batch.files {
+    let mut out = Vec::new();
+    for (k, p) in batch.files.iter().enumerate() {
         if let Some(r) = by_path.get_mut(p).and_then(|q| q.pop_front()) {
-            s.push_str(&r);
+            out.push((k, r));
         }
     }
-    s
+    out
 }
