@@ -67,7 +67,7 @@ pub fn render_to(session: &SessionView, opts: &RenderOptions, target: &RenderTar
             vec![path.clone()]
         }
         RenderTarget::Mp4(path) => {
-            let ffmpeg = kinanim_core::tools::find("ffmpeg").ok_or_else(|| {
+            let ffmpeg = kinanim_render::anim::find_ffmpeg().ok_or_else(|| {
                 anyhow::anyhow!(
                     "{}: writing MP4 needs ffmpeg on PATH (install it, or write .gif or a folder of PNG frames)",
                     path.display()

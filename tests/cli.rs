@@ -12,7 +12,7 @@ fn scratch(name: &str) -> PathBuf {
 }
 
 fn shared() -> Option<PathBuf> {
-    kinanim_core::testdata::shared_or_skip(env!("CARGO_MANIFEST_DIR"), "cli")
+    kinanim_testkit::testdata::shared_or_skip(env!("CARGO_MANIFEST_DIR"), "cli")
 }
 
 #[test]
@@ -365,10 +365,10 @@ fn export_of_a_bad_file_writes_nothing() {
 
 /// Runs the Khronos glTF validator on files the binary wrote (0 errors, 0 warnings).
 fn validate_glb(test: &str, files: &[PathBuf]) {
-    let Some(node) = kinanim_core::tools::find_or_skip("node", test) else { return };
+    let Some(node) = kinanim_testkit::tools::find_or_skip("node", test) else { return };
     let js = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/js");
     if !js.join("node_modules/gltf-validator").is_dir() {
-        kinanim_core::testdata::skip_or_fail(
+        kinanim_testkit::testdata::skip_or_fail(
             test,
             "tests/js/node_modules/gltf-validator is missing (npm ci in tests/js)",
         );
@@ -509,7 +509,7 @@ fn render_writes_gif_png_frames_and_mp4() {
         "321x180",
     ]);
     assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
-    if kinanim_core::tools::find_or_skip("ffmpeg", "render_writes_gif_png_frames_and_mp4").is_some() {
+    if kinanim_testkit::tools::find_or_skip("ffmpeg", "render_writes_gif_png_frames_and_mp4").is_some() {
         let mp4 = dir.join("throws.mp4");
         let o = kinanim(&["render", dir.to_str().unwrap(), "--out", mp4.to_str().unwrap(), "--layout", "side-by-side"]);
         assert!(o.status.success(), "{}", stderr(&o));

@@ -13,7 +13,7 @@ fn scratch(name: &str) -> PathBuf {
 }
 
 fn shared(test: &str) -> Option<PathBuf> {
-    kinanim_core::testdata::shared_or_skip(env!("CARGO_MANIFEST_DIR"), test)
+    kinanim_testkit::testdata::shared_or_skip(env!("CARGO_MANIFEST_DIR"), test)
 }
 
 fn json(o: &Output) -> Value {
@@ -311,12 +311,12 @@ fn a_gait_trial_is_not_a_throw() {
 
 /// The page as Chromium shows it (tests/js/page_text.mjs), or `None` after saying why it skips.
 fn page_in_chromium(html: &Path, shot: &Path, test: &str) -> Option<Value> {
-    let node = kinanim_core::tools::find_or_skip("node", test)?;
+    let node = kinanim_testkit::tools::find_or_skip("node", test)?;
     let chromium =
-        kinanim_core::tools::find("chromium").or_else(|| kinanim_core::tools::find_or_skip("chromium", test))?;
+        kinanim_testkit::tools::find("chromium").or_else(|| kinanim_testkit::tools::find_or_skip("chromium", test))?;
     let js = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/js");
     if !js.join("node_modules/playwright-core").is_dir() {
-        kinanim_core::testdata::skip_or_fail(
+        kinanim_testkit::testdata::skip_or_fail(
             test,
             "tests/js/node_modules/playwright-core is missing (npm ci in tests/js)",
         );
@@ -632,7 +632,7 @@ fn convert_reads_real_bvh_files_as_blender_does() {
         let header: Vec<&str> = text.lines().nth(1).unwrap().split(',').collect();
         let rows: Vec<Vec<f64>> =
             text.lines().skip(2).map(|l| l.split(',').map(|c| c.parse().unwrap_or(f64::NAN)).collect()).collect();
-        let Some(blender) = kinanim_core::tools::find_or_skip("blender", test) else { return };
+        let Some(blender) = kinanim_testkit::tools::find_or_skip("blender", test) else { return };
         let script = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/blender/bvh_heads.py");
         let list = frames.map(|f| f.to_string()).join(",");
         let out = Command::new(blender)

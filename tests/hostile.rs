@@ -68,7 +68,7 @@ fn synth(dir: &Path, n: usize) {
 }
 
 fn shared() -> Option<PathBuf> {
-    kinanim_core::testdata::shared_or_skip(env!("CARGO_MANIFEST_DIR"), "hostile")
+    kinanim_testkit::testdata::shared_or_skip(env!("CARGO_MANIFEST_DIR"), "hostile")
 }
 
 #[cfg(unix)]
@@ -85,7 +85,7 @@ fn special_files_are_refused_before_they_are_opened() {
     // A FIFO nobody writes, as input and as model: refused, not a hang.
     let fifo = dir.join("pipe.csv");
     if !mkfifo(&fifo) {
-        kinanim_core::testdata::skip_or_fail("special_files_are_refused_before_they_are_opened", "mkfifo failed");
+        kinanim_testkit::testdata::skip_or_fail("special_files_are_refused_before_they_are_opened", "mkfifo failed");
         return;
     }
     refused(&run(&["analyze", fifo.to_str().unwrap()]), "FIFO");

@@ -6,7 +6,7 @@ use std::process::Command;
 use kinanim_export::bvh::{from_character, Bvh, BvhError, Channel};
 
 fn shared(test: &str) -> Option<PathBuf> {
-    kinanim_core::testdata::shared_or_skip(env!("CARGO_MANIFEST_DIR"), test)
+    kinanim_testkit::testdata::shared_or_skip(env!("CARGO_MANIFEST_DIR"), test)
 }
 
 fn read(path: &Path) -> Bvh {
@@ -146,7 +146,7 @@ pub fn write_expected(dir: &Path, c: &kinanim_export::Character, joints: &[Strin
 #[test]
 fn blender_imports_the_bvh_and_its_joints_match_forward_kinematics() {
     let test = "blender_imports_the_bvh_and_its_joints_match_forward_kinematics";
-    let Some(blender) = kinanim_core::tools::find_or_skip("blender", test) else { return };
+    let Some(blender) = kinanim_testkit::tools::find_or_skip("blender", test) else { return };
     let (c, _) = common::noiseless_character(0);
     let dir = Path::new(env!("CARGO_TARGET_TMPDIR")).join("blender_bvh");
     std::fs::create_dir_all(&dir).unwrap();

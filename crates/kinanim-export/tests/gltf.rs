@@ -666,10 +666,10 @@ fn js_dir() -> PathBuf {
 #[test]
 fn khronos_validator_finds_no_errors_or_warnings() {
     let test = "khronos_validator_finds_no_errors_or_warnings";
-    let Some(node) = kinanim_core::tools::find_or_skip("node", test) else { return };
+    let Some(node) = kinanim_testkit::tools::find_or_skip("node", test) else { return };
     let js = js_dir();
     if !js.join("node_modules/gltf-validator").is_dir() {
-        kinanim_core::testdata::skip_or_fail(
+        kinanim_testkit::testdata::skip_or_fail(
             test,
             "tests/js/node_modules/gltf-validator is missing (npm install in tests/js)",
         );
@@ -706,7 +706,7 @@ fn khronos_validator_finds_no_errors_or_warnings() {
 #[test]
 fn blender_import_puts_bones_and_ball_on_the_tracks() {
     let test = "blender_import_puts_bones_and_ball_on_the_tracks";
-    let Some(blender) = kinanim_core::tools::find_or_skip("blender", test) else { return };
+    let Some(blender) = kinanim_testkit::tools::find_or_skip("blender", test) else { return };
     let (c, _) = common::noiseless_character(0);
     let glb =
         write("blender_trial.glb", &to_glb(std::slice::from_ref(&c), &options(Layout::Clips, true, true)).unwrap());
@@ -751,7 +751,7 @@ fn blender_import_puts_bones_and_ball_on_the_tracks() {
 #[test]
 fn blender_imports_an_overlay_as_one_armature_and_colour_per_trial() {
     let test = "blender_imports_an_overlay_as_one_armature_and_colour_per_trial";
-    let Some(blender) = kinanim_core::tools::find_or_skip("blender", test) else { return };
+    let Some(blender) = kinanim_testkit::tools::find_or_skip("blender", test) else { return };
     let cs = characters(3);
     let glb = write("blender_overlay.glb", &to_glb(&cs, &options(Layout::Overlay, false, false)).unwrap());
     let script = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/blender/count_glb.py");

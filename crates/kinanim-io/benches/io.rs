@@ -9,7 +9,7 @@ fn main() {
 }
 
 fn shared_file(rel: &str) -> Option<PathBuf> {
-    kinanim_core::testdata::shared_dir(env!("CARGO_MANIFEST_DIR")).map(|s| s.join(rel)).filter(|p| p.is_file())
+    kinanim_testkit::testdata::shared_dir(env!("CARGO_MANIFEST_DIR")).map(|s| s.join(rel)).filter(|p| p.is_file())
 }
 
 #[divan::bench(args = ["c3d/BMClab_Gait.c3d", "c3d/c3dorg_sample_01_Eb015pi.c3d", "c3d/c3dorg_sample_34_Basketball_xsens.c3d", "trc/BMClab_walk.trc"])]

@@ -7,8 +7,8 @@
 
 use std::path::Path;
 
-use kinanim_core::testdata;
 use kinanim_io::{c3d, ReadError, ReadOptions};
+use kinanim_testkit::testdata;
 
 const FILE: &str = "c3dorg_sample_01_Eb015pi.c3d";
 

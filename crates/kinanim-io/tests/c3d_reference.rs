@@ -3,8 +3,9 @@
 
 use std::path::{Path, PathBuf};
 
-use kinanim_core::{testdata, Trial};
+use kinanim_core::Trial;
 use kinanim_io::{c3d, ReadError, ReadOptions};
+use kinanim_testkit::testdata;
 
 fn c3d_dir(shared: &Path) -> PathBuf {
     shared.join("data").join("c3d")

@@ -8,8 +8,9 @@
 use std::path::{Path, PathBuf};
 use std::process::Command;
 
-use kinanim_core::{testdata, tools, Analog, LengthUnit, Marker, Provenance, Trial};
+use kinanim_core::{Analog, LengthUnit, Marker, Provenance, Trial};
 use kinanim_io::{c3d, c3d_write, write_trial, ReadOptions, WriteError};
+use kinanim_testkit::{testdata, tools};
 
 /// Relative tolerance of a sample written as `f32` in the file's unit and read back in metres.
 const REL: f64 = 1e-7;

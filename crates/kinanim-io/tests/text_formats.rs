@@ -6,7 +6,7 @@ use kinanim_core::{LengthUnit, Marker, Provenance, Trial};
 use kinanim_io::{csv, text, trc, ReadError, ReadOptions};
 
 fn shared(test: &str) -> Option<PathBuf> {
-    kinanim_core::testdata::shared_or_skip(env!("CARGO_MANIFEST_DIR"), test)
+    kinanim_testkit::testdata::shared_or_skip(env!("CARGO_MANIFEST_DIR"), test)
 }
 
 fn read_file(path: &Path) -> Vec<u8> {

@@ -6,7 +6,7 @@ use std::path::{Path, PathBuf};
 use kinanim_pipeline::{analyze_file, AnalyzeSettings, InputError};
 
 fn shared(test: &str) -> Option<PathBuf> {
-    kinanim_core::testdata::shared_or_skip(env!("CARGO_MANIFEST_DIR"), test)
+    kinanim_testkit::testdata::shared_or_skip(env!("CARGO_MANIFEST_DIR"), test)
 }
 
 fn scratch(name: &str) -> PathBuf {

@@ -280,6 +280,12 @@ fn build_fixed_palette() -> FixedPalette {
     FixedPalette { palette, lut }
 }
 
+/// The `ffmpeg` program on PATH, if any (MP4 is written through it).
+pub fn find_ffmpeg() -> Option<PathBuf> {
+    let path = std::env::var_os("PATH")?;
+    std::env::split_paths(&path).map(|d| d.join("ffmpeg")).find(|p| p.is_file())
+}
+
 /// Encodes the session as H.264 MP4 at `path` by piping raw RGBA frames to `ffmpeg` (`-f
 /// rawvideo -pix_fmt rgba -s WxH -r FPS -i - -c:v libx264 -pix_fmt yuv420p -y path`). yuv420p
 /// needs an even width and height.

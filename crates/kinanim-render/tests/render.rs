@@ -256,7 +256,7 @@ fn ffmpeg_failure_is_reported() {
     let missing =
         encode_mp4(&s, &opts, &out_dir().join("x.mp4"), std::path::Path::new("/nonexistent/ffmpeg"), |_, _| {});
     assert!(missing.unwrap_err().to_string().contains("cannot run ffmpeg"));
-    let Some(ffmpeg) = kinanim_core::tools::find_or_skip("ffmpeg", "ffmpeg_failure_is_reported") else { return };
+    let Some(ffmpeg) = kinanim_testkit::tools::find_or_skip("ffmpeg", "ffmpeg_failure_is_reported") else { return };
     // A directory that does not exist: ffmpeg cannot open the output.
     let e = encode_mp4(&s, &opts, &out_dir().join("no/such/dir/x.mp4"), &ffmpeg, |_, _| {}).unwrap_err();
     assert!(e.to_string().contains("ffmpeg failed"), "{e}");
@@ -264,8 +264,8 @@ fn ffmpeg_failure_is_reported() {
 
 #[test]
 fn mp4_frames_size_and_rate() {
-    let Some(ffmpeg) = kinanim_core::tools::find_or_skip("ffmpeg", "mp4_frames_size_and_rate") else { return };
-    let Some(ffprobe) = kinanim_core::tools::find_or_skip("ffprobe", "mp4_frames_size_and_rate") else { return };
+    let Some(ffmpeg) = kinanim_testkit::tools::find_or_skip("ffmpeg", "mp4_frames_size_and_rate") else { return };
+    let Some(ffprobe) = kinanim_testkit::tools::find_or_skip("ffprobe", "mp4_frames_size_and_rate") else { return };
     let s = common::session_view(2, 0.0);
     let opts = RenderOptions::default();
     let path = out_dir().join("two_trials.mp4");

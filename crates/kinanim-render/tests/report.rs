@@ -194,12 +194,13 @@ fn out_dir(name: &str) -> PathBuf {
 #[test]
 fn report_plays_in_headless_chromium() {
     let test = "report_plays_in_headless_chromium";
-    let Some(node) = kinanim_core::tools::find_or_skip("node", test) else { return };
-    let chromium = kinanim_core::tools::find("chromium").or_else(|| kinanim_core::tools::find("chromium-browser"));
-    let Some(chromium) = chromium.or_else(|| kinanim_core::tools::find_or_skip("chromium", test)) else { return };
+    let Some(node) = kinanim_testkit::tools::find_or_skip("node", test) else { return };
+    let chromium =
+        kinanim_testkit::tools::find("chromium").or_else(|| kinanim_testkit::tools::find("chromium-browser"));
+    let Some(chromium) = chromium.or_else(|| kinanim_testkit::tools::find_or_skip("chromium", test)) else { return };
     let js = js_dir();
     if !js.join("node_modules/playwright-core").is_dir() {
-        kinanim_core::testdata::skip_or_fail(
+        kinanim_testkit::testdata::skip_or_fail(
             test,
             "tests/js/node_modules/playwright-core is missing (npm ci in tests/js)",
         );

@@ -7,8 +7,8 @@ use std::path::{Path, PathBuf};
 use std::process::{Command, Stdio};
 use std::sync::OnceLock;
 
-use kinanim_core::{testdata, tools};
 use kinanim_signal::spline::{smoothing_spline, HalfOrder, Smoothness, SplineFit};
+use kinanim_testkit::{testdata, tools};
 
 fn shared(test: &str) -> Option<PathBuf> {
     testdata::shared_or_skip(env!("CARGO_MANIFEST_DIR"), test)

@@ -56,7 +56,7 @@ fn finger_estimate_is_exact_on_a_parabola_and_within_the_filters_bias_when_filte
 
 #[test]
 fn real_ball_toss_free_fit_matches_the_reference() {
-    let Some(shared) = kinanim_core::testdata::shared_or_skip(
+    let Some(shared) = kinanim_testkit::testdata::shared_or_skip(
         env!("CARGO_MANIFEST_DIR"),
         "real_ball_toss_free_fit_matches_the_reference",
     ) else {

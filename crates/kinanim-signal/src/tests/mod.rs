@@ -2,7 +2,7 @@ use super::*;
 use std::path::{Path, PathBuf};
 
 fn shared(test: &str) -> Option<PathBuf> {
-    kinanim_core::testdata::shared_or_skip(env!("CARGO_MANIFEST_DIR"), test)
+    kinanim_testkit::testdata::shared_or_skip(env!("CARGO_MANIFEST_DIR"), test)
 }
 
 /// A reference CSV: header and columns of numbers.
