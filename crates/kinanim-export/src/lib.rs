@@ -1,7 +1,7 @@
 //! Animation export: the skeleton and motion the animation software needs.
 //!
-//! - [`skeleton`]: a planar chain skeleton and its per-frame motion from kinematics, with
-//!   forward kinematics, and the ball's path for an animation.
+//! - [`skeleton`] (from `kinanim-skeleton`): a planar chain skeleton and its per-frame motion
+//!   from kinematics, with forward kinematics, and the ball's path for an animation.
 //! - [`bvh`]: BVH (HIERARCHY + MOTION) writer and reader.
 //! - [`asf`]: Acclaim ASF + AMC writer and reader.
 //! - [`gltf`]: glTF 2.0 binary (.glb) with a skinned arm mesh, the ball, the target and markers.
@@ -12,61 +12,10 @@
 pub mod asf;
 pub mod bvh;
 pub mod gltf;
-pub mod palette;
-pub mod skeleton;
 
 pub use gltf::{to_glb, GlbOptions, GltfError, Layout};
-pub use skeleton::{ball_track, chain_markers, from_kinematics, Joint, Motion, Skeleton, SkeletonError};
-
-/// One character to export: a skeleton, its motion, and what goes with it.
-#[derive(Clone, Debug)]
-pub struct Character {
-    /// A label for the character (the trial's file stem).
-    pub name: String,
-    pub skeleton: Skeleton,
-    pub motion: Motion,
-    /// The ball's position per frame (see [`ball_track`]), when there is a release.
-    pub ball_m: Option<Vec<[f64; 3]>>,
-    /// The release frame index, when known.
-    pub release_index: Option<usize>,
-    /// The model's markers as analysed, per frame (NaN where missing), for marker spheres.
-    pub markers_m: Vec<(String, Vec<[f64; 3]>)>,
-}
-
-/// A [`Character`] the writers cannot use (built by hand with parts that disagree).
-#[derive(Debug, thiserror::Error, PartialEq)]
-pub enum CharacterError {
-    #[error("character {name:?} has {joints} joint(s); a skeleton needs at least 2")]
-    TooFewJoints { name: String, joints: usize },
-    #[error("character {name:?}: {rotations} rotation series for {joints} joints (expected {expected})")]
-    Rotations { name: String, rotations: usize, joints: usize, expected: usize },
-    #[error("character {name:?}: a rotation series has {found} frames, the root {frames}")]
-    Frames { name: String, found: usize, frames: usize },
-    #[error("character {name:?}: sample rate {sample_rate_hz} Hz is not a positive number")]
-    SampleRate { name: String, sample_rate_hz: f64 },
-}
-
-impl Character {
-    /// Checks what every writer relies on: at least two joints, one rotation series per joint
-    /// but the last, every series as long as the root's, a positive rate.
-    pub fn check(&self) -> Result<(), CharacterError> {
-        let name = self.name.clone();
-        let joints = self.skeleton.joints.len();
-        if joints < 2 {
-            return Err(CharacterError::TooFewJoints { name, joints });
-        }
-        let rotations = self.motion.rotation_rad.len();
-        if rotations != joints - 1 {
-            return Err(CharacterError::Rotations { name, rotations, joints, expected: joints - 1 });
-        }
-        let frames = self.motion.n_frames();
-        if let Some(r) = self.motion.rotation_rad.iter().find(|r| r.len() != frames) {
-            return Err(CharacterError::Frames { name, found: r.len(), frames });
-        }
-        let rate = self.motion.sample_rate_hz;
-        if !(rate.is_finite() && rate > 0.0) {
-            return Err(CharacterError::SampleRate { name, sample_rate_hz: rate });
-        }
-        Ok(())
-    }
-}
+// The character, its skeleton and the palette live below the writers and the renderer.
+pub use kinanim_skeleton::skeleton::{
+    ball_track, chain_markers, from_kinematics, Joint, Motion, Skeleton, SkeletonError,
+};
+pub use kinanim_skeleton::{palette, skeleton, Character, CharacterError};

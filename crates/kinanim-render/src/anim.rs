@@ -25,34 +25,8 @@ use tiny_skia::Pixmap;
 use crate::raster::{self, RenderOptions, Renderer, Rgb};
 use crate::view::SessionView;
 
-/// Why a picture could not be made or written.
-#[derive(Debug, thiserror::Error)]
-pub enum RenderError {
-    #[error("cannot make a {width}×{height} px picture: {reason}")]
-    Size { width: u32, height: u32, reason: &'static str },
-    #[error("nothing to animate: the session has no trial with frames")]
-    NoFrames,
-    #[error("{path}: {source}")]
-    Io { path: PathBuf, source: std::io::Error },
-    #[error("encoding PNG {path}: {message}")]
-    Png { path: PathBuf, message: String },
-    #[error("encoding GIF: {0}")]
-    Gif(#[from] gif::EncodingError),
-    #[error("cannot run ffmpeg ({path}): {source}")]
-    FfmpegSpawn { path: PathBuf, source: std::io::Error },
-    #[error("ffmpeg failed ({status}) writing {path}: {stderr}")]
-    Ffmpeg { path: PathBuf, status: String, stderr: String },
-}
-
-/// How a GIF frame's colours are reduced to 256.
-#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
-pub enum GifQuantizer {
-    /// One fixed global palette (the renderer's colours and a colour cube), fast.
-    #[default]
-    FixedPalette,
-    /// NeuQuant per frame at `speed` 1 (best) … 30 (fastest); 10 is the gif crate's compromise.
-    NeuQuant { speed: i32 },
-}
+pub use crate::error::RenderError;
+pub use crate::raster::GifQuantizer;
 
 /// Renders every frame into one reused pixmap and hands it to `each(index, total, pixmap)`.
 /// Returns the number of frames.
@@ -239,7 +213,7 @@ fn build_fixed_palette() -> FixedPalette {
         raster::BALL_EDGE_COLOR,
         raster::MARKER_COLOR,
     ];
-    for c in kinanim_export::palette::all_trial_colours() {
+    for c in kinanim_skeleton::palette::all_trial_colours() {
         keys.push(c);
         keys.push(mix(c, raster::SKY_COLOR, 0.42));
         keys.push(mix(c, raster::SKY_COLOR, 0.22));

@@ -8,6 +8,7 @@
 //! - [`report`]: one self-contained HTML file with a canvas viewer, plots and tables.
 
 pub mod anim;
+pub mod error;
 pub mod plot;
 pub mod raster;
 pub mod report;

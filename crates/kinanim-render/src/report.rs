@@ -170,9 +170,9 @@ fn summary_line(session: &SessionView, n: usize, blocks: usize) -> String {
 }
 
 /// The trial's colour, `#rrggbb`: the one it has in every picture (see
-/// [`kinanim_export::palette`]).
+/// [`kinanim_skeleton::palette`]).
 fn colour(i: usize) -> String {
-    let [r, g, b] = kinanim_export::palette::trial_rgb(i);
+    let [r, g, b] = kinanim_skeleton::palette::trial_rgb(i);
     format!("#{r:02x}{g:02x}{b:02x}")
 }
 

@@ -1,6 +1,6 @@
 //! What pictures need of trials, independent of how they were analysed.
 
-use kinanim_export::Character;
+use kinanim_skeleton::Character;
 
 /// The release of one throw, for tables and plots. Degrees here: this is an edge.
 #[derive(Clone, Debug, PartialEq)]
