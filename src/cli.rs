@@ -363,6 +363,10 @@ pub struct ReportArgs {
     /// The page's title and heading.
     #[arg(long, value_name = "TEXT")]
     pub title: Option<String>,
+    /// One colour per trial or per practice block: `render` with the same choice gives every
+    /// trial the same colour.
+    #[arg(long, value_enum, default_value = "trial")]
+    pub color_by: ColorByArg,
     #[command(flatten)]
     pub analysis: AnalysisArgs,
 }
@@ -892,10 +896,17 @@ fn finish(batch: &Batch) -> Result<()> {
     Ok(batch.outcome()?)
 }
 
+fn color_by(arg: ColorByArg) -> kinanim_render::ColorBy {
+    match arg {
+        ColorByArg::Trial => kinanim_render::ColorBy::Trial,
+        ColorByArg::Block => kinanim_render::ColorBy::Block,
+    }
+}
+
 fn render_options(
     size: (u32, u32),
     layout: RenderLayoutArg,
-    color_by: ColorByArg,
+    color_by_arg: ColorByArg,
 ) -> kinanim_render::raster::RenderOptions {
     kinanim_render::raster::RenderOptions {
         width_px: size.0,
@@ -904,10 +915,7 @@ fn render_options(
             RenderLayoutArg::Overlay => kinanim_render::raster::Layout::Overlay,
             RenderLayoutArg::SideBySide => kinanim_render::raster::Layout::SideBySide,
         },
-        color_by: match color_by {
-            ColorByArg::Trial => kinanim_render::raster::ColorBy::Trial,
-            ColorByArg::Block => kinanim_render::raster::ColorBy::Block,
-        },
+        color_by: color_by(color_by_arg),
         ..kinanim_render::raster::RenderOptions::default()
     }
 }
@@ -965,7 +973,7 @@ fn report(args: ReportArgs) -> Result<()> {
     let batch = analyze_batch(&args.inputs, &settings)?;
     let analyses = &batch.analyses;
     let session = kinanim_pipeline::view::session_view(analyses, args.block)?;
-    let mut options = kinanim_render::report::ReportOptions::default();
+    let mut options = kinanim_render::report::ReportOptions { color_by: color_by(args.color_by), ..Default::default() };
     if let Some(title) = &args.title {
         options.title = title.clone();
     }
@@ -1348,8 +1356,10 @@ fn demo(args: DemoArgs) -> Result<()> {
     let plots_dir = args.out.join("plots");
     let coord_plots = kinanim_pipeline::view::coord_plots(&blocks);
     let plot_files = crate::pictures::write_plots(&session, &coord_plots, &plots_dir)?;
+    // Coloured by block, as the GIF: a throw has one colour in every picture of the demo.
     let mut report_options = kinanim_render::report::ReportOptions {
         title: "kinanim demo: 150 underhand throws".into(),
+        color_by: kinanim_render::ColorBy::Block,
         ..Default::default()
     };
     report_options.extra_sections.push(kinanim_pipeline::view::coord_section(&blocks, &coord_plots));

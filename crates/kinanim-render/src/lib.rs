@@ -14,4 +14,4 @@ pub mod raster;
 pub mod report;
 pub mod view;
 
-pub use view::{ReleaseView, SessionView, TrialView};
+pub use view::{trial_colour, ColorBy, ReleaseView, SessionView, TrialView};

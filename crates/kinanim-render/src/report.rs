@@ -42,17 +42,23 @@ pub struct ReportOptions {
     /// `(heading, HTML fragment)` sections appended after the tables, in order. The heading is
     /// text (escaped); the fragment is HTML put in as it is.
     pub extra_sections: Vec<(String, String)>,
+    /// What picks a trial's colour: the same rule as the GIF's `ColorBy` gives the same colour.
+    pub color_by: crate::view::ColorBy,
 }
 
 impl Default for ReportOptions {
     fn default() -> Self {
-        ReportOptions { title: "kinanim report".to_string(), extra_sections: Vec::new() }
+        ReportOptions {
+            title: "kinanim report".to_string(),
+            extra_sections: Vec::new(),
+            color_by: crate::view::ColorBy::Trial,
+        }
     }
 }
 
 /// The whole report as one HTML document.
 pub fn report_html(session: &SessionView, options: &ReportOptions) -> String {
-    let json = session_json(session, &options.title);
+    let json = session_json(session, &options.title, options.color_by);
     let mut h = String::with_capacity(json.len() + JS.len() + CSS.len() + 64 * 1024);
     let title = html_escape(&options.title);
     let n = session.trials.len();
@@ -90,7 +96,7 @@ pub fn report_html(session: &SessionView, options: &ReportOptions) -> String {
         subject = if throws { "thrower" } else { "subject" },
         hint = if throws { "throws are aligned at their release frame (t = 0)" } else { "trials start together (t = 0 at each trial's first frame)" },
     ));
-    picker_html(&mut h, session, throws);
+    picker_html(&mut h, session, throws, options.color_by);
     h.push_str("</section>\n");
 
     // The plots: filled in by the script.
@@ -125,7 +131,7 @@ pub fn report_html(session: &SessionView, options: &ReportOptions) -> String {
     // The tables, for trials with a release.
     if session.trials.iter().any(|t| t.release.is_some()) {
         h.push_str("<section id=\"tables-section\">\n<h2>Release and miss per trial</h2>\n");
-        release_table_html(&mut h, session);
+        release_table_html(&mut h, session, options.color_by);
         h.push_str("<h2>Blocks</h2>\n<p class=\"note\">SD: the sample standard deviation (n \u{2212} 1).</p>\n");
         block_table_html(&mut h, session);
         h.push_str("</section>\n");
@@ -169,14 +175,14 @@ fn summary_line(session: &SessionView, n: usize, blocks: usize) -> String {
     format!("{trials}{in_blocks}{target}. The picture: {}.", session.plane)
 }
 
-/// The trial's colour, `#rrggbb`: the one it has in every picture (see
-/// [`kinanim_skeleton::palette`]).
-fn colour(i: usize) -> String {
-    let [r, g, b] = kinanim_skeleton::palette::trial_rgb(i);
+/// Trial `i`'s colour, `#rrggbb`: the one it has in every picture under the same rule
+/// ([`crate::view::trial_colour`]).
+fn colour(session: &SessionView, by: crate::view::ColorBy, i: usize) -> String {
+    let [r, g, b] = crate::view::trial_colour(session, by, i);
     format!("#{r:02x}{g:02x}{b:02x}")
 }
 
-fn picker_html(h: &mut String, session: &SessionView, throws: bool) {
+fn picker_html(h: &mut String, session: &SessionView, throws: bool, by: crate::view::ColorBy) {
     h.push_str(if throws {
         "<aside id=\"picker\" class=\"picker\" aria-label=\"trial picker\">\n<h2>Throws</h2>\n"
     } else {
@@ -209,7 +215,7 @@ fn picker_html(h: &mut String, session: &SessionView, throws: bool) {
             h,
             "<label style=\"--c: {c}\" title=\"{name}\"><input type=\"checkbox\" data-trial=\"{name}\" data-index=\"{i}\">\
              <span class=\"swatch\"></span>{short}</label>",
-            c = colour(i),
+            c = colour(session, by, i),
             short = html_escape(&short_name(&t.character.name)),
         );
     }
@@ -243,7 +249,7 @@ fn signed(v: f64, decimals: usize) -> String {
     }
 }
 
-fn release_table_html(h: &mut String, session: &SessionView) {
+fn release_table_html(h: &mut String, session: &SessionView, by: crate::view::ColorBy) {
     h.push_str(
         "<div class=\"table-wrap\">\n<table id=\"release-table\" class=\"data\">\n<thead><tr>\
          <th>trial</th><th>block</th><th title=\"release frame, numbered as in the file\">R</th>\
@@ -257,7 +263,7 @@ fn release_table_html(h: &mut String, session: &SessionView) {
             h,
             "<tr data-index=\"{i}\" data-trial=\"{name}\" style=\"--c: {c}\"><td class=\"name\"><span class=\"swatch\"></span>{name}</td><td>{b}</td>",
             name = html_escape(&t.character.name),
-            c = colour(i),
+            c = colour(session, by, i),
             b = t.block
         );
         match &t.release {
@@ -421,7 +427,7 @@ const POS: usize = 4;
 /// 0.01°.
 const DEG: usize = 2;
 
-fn session_json(session: &SessionView, title: &str) -> String {
+fn session_json(session: &SessionView, title: &str, by: crate::view::ColorBy) -> String {
     let frames: usize = session.trials.iter().map(|t| t.n_frames()).sum();
     let mut o = String::with_capacity(1024 + frames * 220);
     o.push_str("{\"format\":\"kinanim-report/1\",\"title\":");
@@ -449,7 +455,7 @@ fn session_json(session: &SessionView, title: &str) -> String {
             o.push(',');
         }
         o.push('\n');
-        trial_json(&mut o, trial, i);
+        trial_json(&mut o, trial, &colour(session, by, i));
     }
     o.push_str("\n]}");
     o
@@ -464,12 +470,12 @@ fn pose_is_complete(t: &TrialView) -> bool {
     joints > 0 && rot.len() + 1 >= joints && rot.iter().take(joints - 1).all(|r| r.len() >= n)
 }
 
-fn trial_json(o: &mut String, t: &TrialView, i: usize) {
+fn trial_json(o: &mut String, t: &TrialView, colour_hex: &str) {
     let n = t.n_frames();
     o.push_str("{\"name\":");
     json_str(o, &t.character.name);
     let _ = write!(o, ",\"block\":{},\"colour\":", t.block);
-    json_str(o, &colour(i));
+    json_str(o, colour_hex);
     o.push_str(",\"rate_hz\":");
     json_num(o, t.sample_rate_hz, 6);
     let _ = write!(o, ",\"n_frames\":{n},\"release\":");

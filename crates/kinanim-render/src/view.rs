@@ -2,6 +2,25 @@
 
 use kinanim_skeleton::Character;
 
+/// What picks a trial's colour.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum ColorBy {
+    /// Trial k gets `kinanim_skeleton::palette::trial_rgb(k)` (27 distinct colours).
+    #[default]
+    Trial,
+    /// A trial of block b gets `kinanim_skeleton::palette::block_rgb(b)`.
+    Block,
+}
+
+/// Trial `i`'s colour under `by`: the one rule every picture of a session follows (the GIF,
+/// the frames, the plots and the report).
+pub fn trial_colour(session: &SessionView, by: ColorBy, i: usize) -> [u8; 3] {
+    match by {
+        ColorBy::Trial => kinanim_skeleton::palette::trial_rgb(i),
+        ColorBy::Block => kinanim_skeleton::palette::block_rgb(session.trials.get(i).map_or(1, |t| t.block.max(1))),
+    }
+}
+
 /// The release of one throw, for tables and plots. Degrees here: this is an edge.
 #[derive(Clone, Debug, PartialEq)]
 pub struct ReleaseView {

@@ -126,6 +126,7 @@ fn missing_values_are_null_and_text_is_escaped() {
             ("Coordination & timing".into(), "<p id=\"coord\">phase plots</p>".into()),
             ("Second".into(), "<p id=\"second\">more</p>".into()),
         ],
+        ..ReportOptions::default()
     };
     let html = report_html(&s, &options);
     let d = data_of(&html);
@@ -224,4 +225,52 @@ fn report_plays_in_headless_chromium() {
     eprintln!("{stdout}{stderr}");
     assert!(out.status.success(), "report_test.mjs failed ({:?}):\n{stdout}{stderr}", out.status);
     assert!(std::fs::metadata(&shot).map(|m| m.len() > 10_000).unwrap_or(false), "no screenshot at {}", shot.display());
+}
+
+/// Regression: a trial had one colour in the GIF and another in the report. Under the same rule
+/// (by trial, by block) the report's data give each trial the colour the renderer paints it:
+/// on a still of the overlay at release (the GIF's frames before quantization; its fixed
+/// palette keeps every trial colour exactly), each trial's stick figure shows as its report
+/// colour blended at the sticks' 0.8 over the sky.
+#[test]
+fn the_gif_and_the_report_give_a_trial_the_same_colour() {
+    use kinanim_render::anim::render_still;
+    use kinanim_render::raster::{output_frame, RenderOptions, SKY_COLOR};
+    use kinanim_render::ColorBy;
+    // Two blocks of three throws.
+    let mut s = common::session_view(6, 0.0);
+    for (k, t) in s.trials.iter_mut().enumerate() {
+        t.block = k / 3 + 1;
+    }
+    let release = s.trials[0].release.as_ref().unwrap().index;
+    for by in [ColorBy::Trial, ColorBy::Block] {
+        // 720 px high: sticks 2.6 px wide, so their middle pixels are fully covered.
+        let opts = RenderOptions {
+            width_px: 1280,
+            height_px: 720,
+            color_by: by,
+            show_skin: false,
+            ..RenderOptions::default()
+        };
+        let png = render_still(&s, &opts, output_frame(&s, 0, release)).unwrap();
+        let pm = tiny_skia::Pixmap::decode_png(&png).unwrap();
+        let painted: std::collections::HashSet<[u8; 3]> = pm.data().chunks(4).map(|p| [p[0], p[1], p[2]]).collect();
+        let html = report_html(&s, &ReportOptions { color_by: by, ..ReportOptions::default() });
+        for (i, t) in s.trials.iter().enumerate() {
+            let c = kinanim_render::trial_colour(&s, by, i);
+            let hex = format!("#{:02x}{:02x}{:02x}", c[0], c[1], c[2]);
+            let needle = format!("\"name\":\"{}\",\"block\":{},\"colour\":\"{hex}\"", t.character.name, t.block);
+            assert!(html.contains(&needle), "{by:?} trial {i}: {needle} not in the report");
+            let blended: [i32; 3] =
+                std::array::from_fn(|k| (0.8 * c[k] as f64 + 0.2 * SKY_COLOR[k] as f64).round() as i32);
+            // tiny-skia blends premultiplied 8-bit values: ±2 per channel.
+            let seen = painted.iter().any(|p| (0..3).all(|k| (p[k] as i32 - blended[k]).abs() <= 2));
+            assert!(seen, "{by:?} trial {i}: {hex} (blended {blended:?}) not painted");
+        }
+        if by == ColorBy::Block {
+            // By block, trials 1 and 4 differ in colour, trials 1 and 2 do not.
+            assert_eq!(kinanim_render::trial_colour(&s, by, 0), kinanim_render::trial_colour(&s, by, 1));
+            assert_ne!(kinanim_render::trial_colour(&s, by, 0), kinanim_render::trial_colour(&s, by, 3));
+        }
+    }
 }

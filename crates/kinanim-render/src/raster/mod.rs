@@ -94,13 +94,7 @@ pub fn fps(session: &SessionView) -> f64 {
 
 /// The colour of trial `i` under `opts.color_by`.
 pub fn trial_color(session: &SessionView, opts: &RenderOptions, i: usize) -> Rgb {
-    match opts.color_by {
-        ColorBy::Trial => kinanim_skeleton::palette::trial_rgb(i),
-        ColorBy::Block => {
-            let b = session.trials.get(i).map_or(1, |t| t.block.max(1));
-            block_color(b)
-        }
-    }
+    crate::view::trial_colour(session, opts.color_by, i)
 }
 
 /// The colour of block `b` (1-based) in every picture.

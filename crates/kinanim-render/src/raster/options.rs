@@ -23,15 +23,7 @@ pub enum Layout {
     SideBySide,
 }
 
-/// What picks a trial's colour.
-#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
-pub enum ColorBy {
-    /// Trial k gets `kinanim_skeleton::palette::trial_rgb(k)` (27 distinct colours).
-    #[default]
-    Trial,
-    /// A trial of block b gets `PALETTE[(b − 1) % 9]`.
-    Block,
-}
+pub use crate::view::ColorBy;
 
 /// What to draw and how big.
 #[derive(Clone, Debug, PartialEq)]
