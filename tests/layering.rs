@@ -135,6 +135,7 @@ fn every_crate_uses_only_lower_layers() {
         .map(|p| (p.file_name().unwrap().to_string_lossy().into_owned(), p))
         .collect();
     crates.push(("kinanim".into(), root.to_path_buf()));
+    crates.push(("kinanim-python".into(), root.join("python")));
     crates.sort();
     let mut all = Vec::new();
     for (name, dir) in &crates {

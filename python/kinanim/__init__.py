@@ -1,0 +1,131 @@
+"""kinanim from Python: the program's own pipeline on trials as numpy arrays.
+
+    import kinanim
+    trial = kinanim.read("trial_001.csv")          # Trial: markers, (frames, 3) arrays in metres
+    a = kinanim.analyze(trial, filter="auto")       # dict: the fields of `kinanim analyze --json`
+    a["joints"][0]["alpha_deg"]                     # numpy array, one value per frame
+    c = kinanim.coord(["session/"], block=30)       # dict: `kinanim coord --json`
+
+Every number is the program's: `analyze` and `coord` run the same library (kinanim-pipeline) and
+return the same fields and units as the command's `--json` (degrees where the name says
+`_deg`). Per-frame series come as float64 numpy arrays (NaN where the JSON has null); other
+values are plain Python values. Bad input raises `kinanim.InputError` (a `ValueError`) naming
+the file and the place.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+from typing import Any, Iterable, Optional, Sequence, Tuple, Union
+
+import numpy as np
+
+from ._kinanim import InputError, Trial, __version__, read, write
+from . import _kinanim
+
+__all__ = ["InputError", "Trial", "read", "write", "analyze", "coord", "to_pandas", "__version__"]
+
+PathLike = Union[str, "os.PathLike[str]"]
+
+
+def _is_number(v: Any) -> bool:
+    return v is None or (isinstance(v, (int, float)) and not isinstance(v, bool))
+
+
+def _arrays(v: Any) -> Any:
+    """JSON values with per-frame series (lists of numbers, null for missing) as float64 arrays."""
+    if isinstance(v, dict):
+        return {k: _arrays(x) for k, x in v.items()}
+    if isinstance(v, list):
+        if len(v) >= 2 and all(_is_number(x) for x in v) and any(isinstance(x, float) or x is None for x in v):
+            return np.array([np.nan if x is None else float(x) for x in v], dtype=np.float64)
+        return [_arrays(x) for x in v]
+    return v
+
+
+def analyze(
+    trial_or_path: Union[Trial, PathLike],
+    *,
+    model: str = "auto",
+    filter: str = "none",
+    max_gap: int = 0,
+    plane: str = "auto",
+    release_method: Optional[str] = None,
+    side: Optional[str] = None,
+    rate_hz: Optional[float] = None,
+    units: Optional[str] = None,
+    target: Optional[Tuple[float, float]] = None,
+) -> dict:
+    """Analyses a trial as `kinanim analyze --json` does, with the command's option names.
+
+    model: "auto", "arm5", "ball" or a TOML model file; filter: "none", "auto", "gcv" or a
+    cutoff in Hz ("6"); max_gap: frames of gap to fill; plane: "auto", "H,V" or "fit";
+    release_method: "paper", "fit" or "finger"; side: "left" or "right"; target: (x, y) metres.
+    """
+    if not isinstance(trial_or_path, Trial):
+        trial_or_path = os.fspath(trial_or_path)
+    text = _kinanim.analyze_json(
+        trial_or_path,
+        model=model,
+        filter=str(filter),
+        max_gap=max_gap,
+        plane=plane,
+        release_method=release_method,
+        side=side,
+        rate_hz=rate_hz,
+        units=units,
+        target=target,
+    )
+    return _arrays(json.loads(text))
+
+
+def coord(
+    paths: Union[PathLike, Sequence[PathLike]],
+    *,
+    block: int = 30,
+    permutations: int = 1000,
+    seed: int = 1,
+    bootstrap: int = 1000,
+    hold_x: str = "own",
+    variables: str = "speed,angle,height",
+    model: str = "auto",
+    filter: str = "none",
+    max_gap: int = 0,
+    target: Optional[Tuple[float, float]] = None,
+) -> dict:
+    """The coordination of release variables per block, as `kinanim coord --json` gives it."""
+    if isinstance(paths, (str, os.PathLike)):
+        paths = [paths]
+    text = _kinanim.coord_json(
+        [os.fspath(p) for p in paths],
+        block=block,
+        permutations=permutations,
+        seed=seed,
+        bootstrap=bootstrap,
+        hold_x=hold_x,
+        variables=variables,
+        model=model,
+        filter=str(filter),
+        max_gap=max_gap,
+        target=target,
+    )
+    return json.loads(text)
+
+
+def to_pandas(trial: Trial):
+    """The trial as a pandas DataFrame: one row per frame (indexed by frame number), columns
+    `time_s` and `<marker>_x`, `_y`, `_z` in metres. Needs pandas."""
+    try:
+        import pandas as pd
+    except ImportError as e:  # pragma: no cover - depends on the environment
+        raise ImportError("kinanim.to_pandas needs pandas (pip install pandas)") from e
+    columns = {"time_s": trial.time_s}
+    for name in trial.markers:
+        p = trial.positions(name)
+        for k, axis in enumerate("xyz"):
+            columns[f"{name}_{axis}"] = p[:, k]
+    return pd.DataFrame(columns, index=pd.Index(trial.frame_numbers, name="frame"))
+
+
+Trial.to_pandas = to_pandas  # type: ignore[attr-defined]
