@@ -82,7 +82,8 @@ impl Trial {
     fn positions<'py>(&self, py: Python<'py>, name: &str) -> PyResult<Bound<'py, PyArray2<f64>>> {
         let m = self.marker(name)?;
         let flat: Vec<f64> = m.positions_m.iter().flat_map(|p| p.iter().copied()).collect();
-        let a = Array2::from_shape_vec((m.positions_m.len(), 3), flat).map_err(|e| PyValueError::new_err(e.to_string()))?;
+        let a =
+            Array2::from_shape_vec((m.positions_m.len(), 3), flat).map_err(|e| PyValueError::new_err(e.to_string()))?;
         Ok(PyArray2::from_owned_array(py, a))
     }
     /// Where each of a marker's samples came from: `raw`, `filtered`, `interpolated` or
@@ -179,7 +180,8 @@ fn settings(
         })
         .transpose()?;
     s.release.options.method = release_method.map(|m| m.parse()).transpose().map_err(input_error)?;
-    s.release.options.target = target.map(|(x, y)| kinanim_ball::Target { x_m: x, y_m: y, plane: s.release.target_plane });
+    s.release.options.target =
+        target.map(|(x, y)| kinanim_ball::Target { x_m: x, y_m: y, plane: s.release.target_plane });
     Ok(s)
 }
 
@@ -252,12 +254,11 @@ fn coord_json(
             return Err(e);
         }
         let rows = kinanim_pipeline::session::session_rows(&batch.analyses, block)?;
-        let target = kinanim_pipeline::analysis::session_target(&batch.analyses).ok_or_else(|| {
-            PipelineError::Usage {
+        let target =
+            kinanim_pipeline::analysis::session_target(&batch.analyses).ok_or_else(|| PipelineError::Usage {
                 path: Path::new("target").to_path_buf(),
                 message: "coordination needs a target: give target=(x, y)".into(),
-            }
-        })?;
+            })?;
         let options = kinanim_coord::CoordOptions {
             per_block: block,
             permutations,
@@ -270,7 +271,8 @@ fn coord_json(
         };
         let (blocks, skipped) = kinanim_pipeline::session::coordinate(&rows, &options)?;
         let json = kinanim_pipeline::session::coord_json(&rows, &blocks, &skipped, &options);
-        serde_json::to_string(&json).map_err(|e| PipelineError::Usage { path: "coordination".into(), message: e.to_string() })
+        serde_json::to_string(&json)
+            .map_err(|e| PipelineError::Usage { path: "coordination".into(), message: e.to_string() })
     });
     json.map_err(input_error)
 }

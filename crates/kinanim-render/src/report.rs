@@ -3,7 +3,9 @@
 //! viewer, the misses per trial, and the release and block tables.
 //!
 //! The file needs nothing but a browser: no network, no framework. All data sit in one JSON
-//! object in `<script type="application/json" id="kinanim-data">` (schema below); the script
+//! object in `<script type="application/json" id="kinanim-data">`, serialized by serde from the
+//! structs `ReportData` … below and described by `report.schema.json` beside this file (JSON
+//! Schema 2020-12; pytest validates generated reports against it with jsonschema); the script
 //! and the style sheet (`report.js`, `report.css` beside this file) are inlined. The
 //! tables are written here as HTML, so they read without JavaScript too.
 //!
@@ -359,67 +361,46 @@ fn html_escape(s: &str) -> String {
 
 // ---- JSON -------------------------------------------------------------------------------
 
-/// A JSON string, safe inside `<script>`: `<`, `>` and `&` are escaped as `\u00XX`, so no `</`
-/// can close the element.
-fn json_str(out: &mut String, s: &str) {
-    out.push('"');
-    for c in s.chars() {
-        match c {
-            '"' => out.push_str("\\\""),
-            '\\' => out.push_str("\\\\"),
-            '\n' => out.push_str("\\n"),
-            '\r' => out.push_str("\\r"),
-            '\t' => out.push_str("\\t"),
-            '<' | '>' | '&' | '\u{2028}' | '\u{2029}' => {
-                let _ = write!(out, "\\u{:04x}", c as u32);
-            }
-            c if (c as u32) < 0x20 => {
-                let _ = write!(out, "\\u{:04x}", c as u32);
-            }
-            c => out.push(c),
-        }
-    }
-    out.push('"');
-}
+/// A number written with at most `D` decimals, trailing zeros dropped (`2`, `1.5`); `null`
+/// when not finite. The text is the same as `format!("{v:.D$}")` trimmed, and parses back to
+/// the nearest double of it.
+#[derive(Clone, Copy, Debug, PartialEq)]
+struct Fixed<const D: usize>(f64);
 
-/// A number with at most `decimals` decimals, trailing zeros dropped; `null` when not finite.
-fn json_num(out: &mut String, v: f64, decimals: usize) {
-    if !v.is_finite() {
-        out.push_str("null");
-        return;
-    }
-    let start = out.len();
-    let _ = write!(out, "{v:.decimals$}");
-    if out[start..].contains('.') {
-        let trimmed = out[start..].trim_end_matches('0').trim_end_matches('.').len();
-        out.truncate(start + trimmed);
-    }
-    if &out[start..] == "-0" {
-        out.truncate(start);
-        out.push('0');
+impl<const D: usize> Fixed<D> {
+    fn text(self) -> Option<String> {
+        let v = self.0;
+        if !v.is_finite() {
+            return None;
+        }
+        let mut t = format!("{v:.D$}");
+        if t.contains('.') {
+            let keep = t.trim_end_matches('0').trim_end_matches('.').len();
+            t.truncate(keep);
+        }
+        if t == "-0" {
+            t = "0".into();
+        }
+        Some(t)
     }
 }
 
-fn json_strs<'a>(out: &mut String, items: impl Iterator<Item = &'a str>) {
-    out.push('[');
-    for (k, s) in items.enumerate() {
-        if k > 0 {
-            out.push(',');
+impl<const D: usize> serde::Serialize for Fixed<D> {
+    fn serialize<S: serde::Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
+        match self.text() {
+            None => s.serialize_none(),
+            Some(t) if !t.contains('.') => match t.parse::<i64>() {
+                Ok(i) => s.serialize_i64(i),
+                Err(_) => s.serialize_f64(self.0),
+            },
+            // A decimal of at most 15 significant digits round-trips through its double.
+            Some(t) => s.serialize_f64(t.parse().unwrap_or(self.0)),
         }
-        json_str(out, s);
     }
-    out.push(']');
 }
 
-fn json_nums(out: &mut String, items: impl Iterator<Item = f64>, decimals: usize) {
-    out.push('[');
-    for (k, v) in items.enumerate() {
-        if k > 0 {
-            out.push(',');
-        }
-        json_num(out, v, decimals);
-    }
-    out.push(']');
+fn rounded<const D: usize>(values: impl Iterator<Item = f64>) -> Vec<Fixed<D>> {
+    values.map(Fixed).collect()
 }
 
 /// 0.1 mm in metres.
@@ -427,38 +408,92 @@ const POS: usize = 4;
 /// 0.01°.
 const DEG: usize = 2;
 
+/// The embedded data (`"format": "kinanim-report/1"`): what `report.js` reads, nothing more.
+/// The schema is `report.schema.json` beside this file (checked in the tests).
+#[derive(serde::Serialize)]
+struct ReportData<'a> {
+    format: &'static str,
+    title: &'a str,
+    plane: &'a str,
+    target: Option<TargetData>,
+    trials: Vec<TrialData<'a>>,
+}
+
+#[derive(serde::Serialize)]
+struct TargetData {
+    x_m: Fixed<POS>,
+    y_m: Fixed<POS>,
+    plane: &'static str,
+}
+
+#[derive(serde::Serialize)]
+struct ReleaseData {
+    index: usize,
+    frame: i64,
+    speed_m_per_s: Fixed<3>,
+    angle_deg: Fixed<DEG>,
+    height_m: Fixed<POS>,
+    x_m: Fixed<POS>,
+    miss_m: Fixed<POS>,
+    flight_time_s: Fixed<4>,
+}
+
+#[derive(serde::Serialize)]
+struct TrialData<'a> {
+    name: &'a str,
+    block: usize,
+    colour: String,
+    rate_hz: Fixed<6>,
+    n_frames: usize,
+    release: Option<ReleaseData>,
+    joints: Vec<&'a str>,
+    /// Per frame `[x0, y0, x1, y1, …]`, or null where the motion cannot give every frame's pose.
+    pose_m: Option<Vec<Vec<Fixed<POS>>>>,
+    markers: Vec<&'a str>,
+    markers_m: Vec<Vec<Fixed<POS>>>,
+    ball_m: Option<Vec<Vec<Fixed<POS>>>>,
+    angles: Vec<&'a str>,
+    theta_deg: Vec<Vec<Fixed<DEG>>>,
+    alpha_deg: Vec<Vec<Fixed<DEG>>>,
+    flexion_deg: Vec<Vec<Fixed<DEG>>>,
+    segments: Vec<&'a str>,
+    segment_lengths_m: Vec<Vec<Fixed<POS>>>,
+}
+
+/// The data as JSON safe inside `<script>`: `<`, `>` and `&` (only ever inside strings) and
+/// the line separators written as `\u00XX` escapes, so no `</` can close the element.
 fn session_json(session: &SessionView, title: &str, by: crate::view::ColorBy) -> String {
-    let frames: usize = session.trials.iter().map(|t| t.n_frames()).sum();
-    let mut o = String::with_capacity(1024 + frames * 220);
-    o.push_str("{\"format\":\"kinanim-report/1\",\"title\":");
-    json_str(&mut o, title);
-    o.push_str(",\"plane\":");
-    json_str(&mut o, &session.plane);
-    match &session.target {
-        Some(t) => {
-            o.push_str(",\"target\":{\"x_m\":");
-            json_num(&mut o, t.x_m, POS);
-            o.push_str(",\"y_m\":");
-            json_num(&mut o, t.y_m, POS);
-            o.push_str(",\"plane\":");
-            o.push_str(match t.plane {
-                TargetPlane::Vertical => "\"vertical\"",
-                TargetPlane::Horizontal => "\"horizontal\"",
-            });
-            o.push('}');
+    let data = ReportData {
+        format: "kinanim-report/1",
+        title,
+        plane: &session.plane,
+        target: session.target.as_ref().map(|t| TargetData {
+            x_m: Fixed(t.x_m),
+            y_m: Fixed(t.y_m),
+            plane: match t.plane {
+                TargetPlane::Vertical => "vertical",
+                TargetPlane::Horizontal => "horizontal",
+            },
+        }),
+        trials: session.trials.iter().enumerate().map(|(i, t)| trial_data(t, colour(session, by, i))).collect(),
+    };
+    let text = serde_json::to_string(&data).unwrap_or_else(|_| "null".into());
+    script_safe(&text)
+}
+
+/// `<`, `>`, `&`, U+2028 and U+2029 as `\uXXXX` escapes (valid inside JSON strings, where alone
+/// they can occur).
+fn script_safe(json: &str) -> String {
+    let mut out = String::with_capacity(json.len());
+    for c in json.chars() {
+        match c {
+            '<' | '>' | '&' | '\u{2028}' | '\u{2029}' => {
+                let _ = write!(out, "\\u{:04x}", c as u32);
+            }
+            c => out.push(c),
         }
-        None => o.push_str(",\"target\":null"),
     }
-    o.push_str(",\"trials\":[");
-    for (i, trial) in session.trials.iter().enumerate() {
-        if i > 0 {
-            o.push(',');
-        }
-        o.push('\n');
-        trial_json(&mut o, trial, &colour(session, by, i));
-    }
-    o.push_str("\n]}");
-    o
+    out
 }
 
 /// Whether [`TrialView::joints_at`] can run on every frame (the motion has a rotation series
@@ -470,136 +505,88 @@ fn pose_is_complete(t: &TrialView) -> bool {
     joints > 0 && rot.len() + 1 >= joints && rot.iter().take(joints - 1).all(|r| r.len() >= n)
 }
 
-fn trial_json(o: &mut String, t: &TrialView, colour_hex: &str) {
+fn trial_data(t: &TrialView, colour: String) -> TrialData<'_> {
     let n = t.n_frames();
-    o.push_str("{\"name\":");
-    json_str(o, &t.character.name);
-    let _ = write!(o, ",\"block\":{},\"colour\":", t.block);
-    json_str(o, colour_hex);
-    o.push_str(",\"rate_hz\":");
-    json_num(o, t.sample_rate_hz, 6);
-    let _ = write!(o, ",\"n_frames\":{n},\"release\":");
-    match &t.release {
-        Some(r) => {
-            let _ = write!(o, "{{\"index\":{},\"frame\":{},\"speed_m_per_s\":", r.index, r.frame);
-            json_num(o, r.speed_m_per_s, 3);
-            o.push_str(",\"angle_deg\":");
-            json_num(o, r.angle_deg, DEG);
-            o.push_str(",\"height_m\":");
-            json_num(o, r.height_m, POS);
-            o.push_str(",\"x_m\":");
-            json_num(o, r.x_m, POS);
-            o.push_str(",\"miss_m\":");
-            json_num(o, r.miss_m, POS);
-            o.push_str(",\"flight_time_s\":");
-            json_num(o, r.flight_time_s, 4);
-            o.push('}');
-        }
-        None => o.push_str("null"),
-    }
-
-    o.push_str(",\n\"joints\":");
-    json_strs(o, t.character.skeleton.joints.iter().map(|j| j.name.as_str()));
-    o.push_str(",\"pose_m\":");
-    if pose_is_complete(t) {
-        o.push('[');
-        for f in 0..n {
-            if f > 0 {
-                o.push(',');
-            }
-            json_nums(o, t.joints_at(f).iter().flatten().copied(), POS);
-        }
-        o.push(']');
-    } else {
-        o.push_str("null");
-    }
-
+    let per_frame = |series: &Vec<Vec<f64>>, k: usize| -> Vec<f64> {
+        let s = series.get(k).map(Vec::as_slice).unwrap_or(&[]);
+        (0..n).map(|f| s.get(f).copied().unwrap_or(f64::NAN)).collect()
+    };
+    let angles = |series: &Vec<Vec<f64>>| -> Vec<Vec<Fixed<DEG>>> {
+        (0..t.joint_names.len()).map(|k| rounded(per_frame(series, k).into_iter())).collect()
+    };
     let markers = &t.character.markers_m;
-    o.push_str(",\n\"markers\":");
-    json_strs(o, markers.iter().map(|(name, _)| name.as_str()));
-    o.push_str(",\"markers_m\":[");
-    for f in 0..n {
-        if f > 0 {
-            o.push(',');
-        }
-        let xy = markers.iter().flat_map(|(_, ps)| {
-            let p = ps.get(f).copied().unwrap_or([f64::NAN; 3]);
-            [p[0], p[1]]
-        });
-        json_nums(o, xy, POS);
+    TrialData {
+        name: &t.character.name,
+        block: t.block,
+        colour,
+        rate_hz: Fixed(t.sample_rate_hz),
+        n_frames: n,
+        release: t.release.as_ref().map(|r| ReleaseData {
+            index: r.index,
+            frame: r.frame,
+            speed_m_per_s: Fixed(r.speed_m_per_s),
+            angle_deg: Fixed(r.angle_deg),
+            height_m: Fixed(r.height_m),
+            x_m: Fixed(r.x_m),
+            miss_m: Fixed(r.miss_m),
+            flight_time_s: Fixed(r.flight_time_s),
+        }),
+        joints: t.character.skeleton.joints.iter().map(|j| j.name.as_str()).collect(),
+        pose_m: pose_is_complete(t)
+            .then(|| (0..n).map(|f| rounded(t.joints_at(f).iter().flatten().copied())).collect()),
+        markers: markers.iter().map(|(name, _)| name.as_str()).collect(),
+        markers_m: (0..n)
+            .map(|f| {
+                rounded(markers.iter().flat_map(|(_, ps)| {
+                    let p = ps.get(f).copied().unwrap_or([f64::NAN; 3]);
+                    [p[0], p[1]]
+                }))
+            })
+            .collect(),
+        ball_m: t.character.ball_m.as_ref().map(|ball| {
+            (0..n)
+                .map(|f| {
+                    let p = ball.get(f).copied().unwrap_or([f64::NAN; 3]);
+                    rounded([p[0], p[1]].into_iter())
+                })
+                .collect()
+        }),
+        angles: t.joint_names.iter().map(String::as_str).collect(),
+        theta_deg: angles(&t.theta_deg),
+        alpha_deg: angles(&t.alpha_deg),
+        flexion_deg: angles(&t.flexion_deg),
+        segments: t.segment_names.iter().map(String::as_str).collect(),
+        segment_lengths_m: (0..t.segment_names.len())
+            .map(|k| rounded(per_frame(&t.segment_lengths_m, k).into_iter()))
+            .collect(),
     }
-    o.push(']');
-
-    o.push_str(",\n\"ball_m\":");
-    match &t.character.ball_m {
-        Some(ball) => {
-            o.push('[');
-            for f in 0..n {
-                if f > 0 {
-                    o.push(',');
-                }
-                let p = ball.get(f).copied().unwrap_or([f64::NAN; 3]);
-                json_nums(o, [p[0], p[1]].into_iter(), POS);
-            }
-            o.push(']');
-        }
-        None => o.push_str("null"),
-    }
-
-    o.push_str(",\n\"angles\":");
-    json_strs(o, t.joint_names.iter().map(String::as_str));
-    for (key, values) in [("theta_deg", &t.theta_deg), ("alpha_deg", &t.alpha_deg), ("flexion_deg", &t.flexion_deg)] {
-        let _ = write!(o, ",\"{key}\":[");
-        for k in 0..t.joint_names.len() {
-            if k > 0 {
-                o.push(',');
-            }
-            let series = values.get(k).map(Vec::as_slice).unwrap_or(&[]);
-            json_nums(o, (0..n).map(|f| series.get(f).copied().unwrap_or(f64::NAN)), DEG);
-        }
-        o.push(']');
-    }
-
-    o.push_str(",\n\"segments\":");
-    json_strs(o, t.segment_names.iter().map(String::as_str));
-    o.push_str(",\"segment_lengths_m\":[");
-    for k in 0..t.segment_names.len() {
-        if k > 0 {
-            o.push(',');
-        }
-        let series = t.segment_lengths_m.get(k).map(Vec::as_slice).unwrap_or(&[]);
-        json_nums(o, (0..n).map(|f| series.get(f).copied().unwrap_or(f64::NAN)), POS);
-    }
-    o.push_str("]}");
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
 
-    fn num(v: f64, d: usize) -> String {
-        let mut s = String::new();
-        json_num(&mut s, v, d);
-        s
+    fn num<const D: usize>(v: f64) -> String {
+        serde_json::to_string(&Fixed::<D>(v)).unwrap()
     }
 
     #[test]
     fn numbers_are_rounded_and_trimmed() {
-        assert_eq!(num(1.23456, 4), "1.2346");
-        assert_eq!(num(1.5, 4), "1.5");
-        assert_eq!(num(2.0, 4), "2");
-        assert_eq!(num(-0.00001, 4), "0");
-        assert_eq!(num(-12.3456, 2), "-12.35");
-        assert_eq!(num(f64::NAN, 2), "null");
-        assert_eq!(num(f64::INFINITY, 2), "null");
-        assert_eq!(num(30.0, 6), "30");
+        assert_eq!(num::<4>(1.23456), "1.2346");
+        assert_eq!(num::<4>(1.5), "1.5");
+        assert_eq!(num::<4>(2.0), "2");
+        assert_eq!(num::<4>(-0.00001), "0");
+        assert_eq!(num::<2>(-12.3456), "-12.35");
+        assert_eq!(num::<2>(f64::NAN), "null");
+        assert_eq!(num::<2>(f64::INFINITY), "null");
+        assert_eq!(num::<6>(30.0), "30");
+        assert_eq!(num::<4>(0.1), "0.1");
     }
 
     #[test]
     fn strings_cannot_close_the_script() {
-        let mut s = String::new();
-        json_str(&mut s, "a</script>\"\\\n\u{1}");
-        assert_eq!(s, "\"a\\u003c/script\\u003e\\\"\\\\\\n\\u0001\"");
+        let json = serde_json::to_string("a</script>\"\\\n\u{1}&\u{2028}").unwrap();
+        assert_eq!(script_safe(&json), "\"a\\u003c/script\\u003e\\\"\\\\\\n\\u0001\\u0026\\u2028\"");
     }
 
     #[test]
