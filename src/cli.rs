@@ -977,30 +977,11 @@ fn report(args: ReportArgs) -> Result<()> {
     if let Some(title) = &args.title {
         options.title = title.clone();
     }
-    // The coordination section, when the trials allow it (a target, a release each, blocks of ≥ 3).
-    if let (true, Some(target)) = (args.block >= 3, session.target) {
-        if let Ok(rows) = kinanim_pipeline::session::session_rows(analyses, args.block) {
-            let coord_options = kinanim_coord::CoordOptions {
-                per_block: args.block,
-                permutations: args.permutations,
-                target,
-                ..kinanim_coord::CoordOptions::default()
-            };
-            match kinanim_pipeline::session::coordinate(&rows, &coord_options) {
-                Ok((blocks, skipped)) => {
-                    for b in &skipped {
-                        eprintln!(
-                            "kinanim: warning: coordination: block {} (trials {}–{}) not analysed: {}",
-                            b.block, b.first_trial, b.last_trial, b.reason
-                        );
-                    }
-                    let plots = kinanim_pipeline::view::coord_plots(&blocks);
-                    options.extra_sections.push(kinanim_pipeline::view::coord_section(&blocks, &plots));
-                }
-                Err(e) => eprintln!("kinanim: warning: no coordination section: {e:#}"),
-            }
-        }
+    let (section, warnings) = kinanim_pipeline::view::coordination_section(analyses, args.block, args.permutations);
+    for w in warnings {
+        eprintln!("kinanim: warning: {w}");
     }
+    options.extra_sections.extend(section);
     kinanim_pipeline::inputs::check_outputs(
         &batch.files,
         &args.analysis.model,
@@ -1022,18 +1003,10 @@ fn coord(args: CoordArgs) -> Result<()> {
     let settings = args.analysis.settings()?;
     let batch = analyze_batch(&args.inputs, &settings)?;
     let analyses = &batch.analyses;
-    let rows = kinanim_pipeline::session::session_rows(analyses, args.block)?;
-    let Some(target) = kinanim_pipeline::analysis::session_target(analyses) else {
-        anyhow::bail!(InputError::Usage {
-            path: "--target".into(),
-            message: "coordination needs a target to measure the miss at: give --target X,Y (the built-in session's files name theirs)".into()
-        });
-    };
     let options = kinanim_coord::CoordOptions {
         per_block: args.block,
         permutations: args.permutations,
         seed: args.seed,
-        target,
         standardize: !args.raw_units,
         t_bound_sd: args.t_bound_sd,
         c_restarts: args.c_restarts,
@@ -1041,6 +1014,7 @@ fn coord(args: CoordArgs) -> Result<()> {
         ci_costs: args.ci_costs,
         hold_x: args.hold_x.unwrap_or_default(),
         variables: args.variables,
+        ..kinanim_coord::CoordOptions::default()
     };
     if args.variables == kinanim_coord::Variables::WithX && args.hold_x.is_some() {
         anyhow::bail!(InputError::Usage {
@@ -1048,19 +1022,10 @@ fn coord(args: CoordArgs) -> Result<()> {
             message: "x is one of --variables, so it is permuted, not held: give one or the other".into()
         });
     }
-    let (blocks, skipped) = kinanim_pipeline::session::coordinate(&rows, &options)?;
-    for b in &skipped {
-        eprintln!(
-            "kinanim: warning: block {} (trials {}–{}) not analysed: {}",
-            b.block, b.first_trial, b.last_trial, b.reason
-        );
-    }
-    if args.block < kinanim_coord::MIN_RELIABLE_BLOCK {
-        eprintln!(
-            "kinanim: warning: blocks of {} trials: indices from fewer than {} throws are unreliable",
-            args.block,
-            kinanim_coord::MIN_RELIABLE_BLOCK
-        );
+    let kinanim_pipeline::session::Coordination { rows, blocks, skipped, options } =
+        kinanim_pipeline::session::coordination(analyses, options)?;
+    for w in kinanim_pipeline::session::coordination_warnings(&skipped, args.block) {
+        eprintln!("kinanim: warning: {w}");
     }
     let mut json = kinanim_pipeline::session::coord_json(&rows, &blocks, &skipped, &options);
     if args.sensitivity {
@@ -1185,74 +1150,13 @@ fn info(args: InfoArgs) -> Result<()> {
         return Ok(());
     }
     for i in &infos {
-        outln!(
-            "{}: {} frames at {} Hz ({}-D, {}), {} markers",
-            i.file,
-            i.frames,
-            i.sample_rate_hz,
-            i.dims,
-            i.units,
-            i.markers.len()
-        );
-        outln!("  plane {}: {}", i.plane.axes.as_deref().unwrap_or("oblique"), i.plane.rule);
-        for (k, m) in i.markers.iter().enumerate() {
-            let label = if m.label == m.name { String::new() } else { format!("  (label {:?})", m.label) };
-            outln!("  {:>4}  {:<24} {:>7} of {} frames{label}", k + 1, format!("{:?}", m.name), m.present, i.frames);
-        }
-        if !i.analog_channels.is_empty() {
-            outln!(
-                "  analog: {} channels at {} Hz: {}",
-                i.analog_channels.len(),
-                i.analog_rate_hz.unwrap_or(f64::NAN),
-                i.analog_channels.iter().map(|l| format!("{l:?}")).collect::<Vec<_>>().join(", ")
-            );
-        }
-        if let Some([x, y]) = i.target_m {
-            outln!("  target: x {x} m, y {y} m (named by the file)");
-        }
-        for (name, labels) in &i.models {
-            match labels {
-                Some(l) => outln!("  model {name}: {}", l.join(" → ")),
-                None => {
-                    outln!("  model {name}: no match ({})", i.model_errors.get(name).map(String::as_str).unwrap_or(""))
-                }
-            }
-        }
-        for w in &i.warnings {
-            outln!("  note: {w}");
-        }
+        out!("{}", kinanim_pipeline::info::text(i));
     }
     Ok(())
 }
 
-/// A BVH file's joints and End Sites as a trial of markers.
-fn read_bvh(path: &Path, read: &ReadOptions) -> Result<kinanim_core::Trial> {
-    let bytes = kinanim_io::read_regular_file(path)?;
-    let text = String::from_utf8(bytes).map_err(|e| InputError::Usage {
-        path: path.to_path_buf(),
-        message: format!("byte {}: not UTF-8 text", e.utf8_error().valid_up_to()),
-    })?;
-    let bvh = kinanim_export::bvh::Bvh::parse(path, &text)
-        .map_err(|e| InputError::Usage { path: path.to_path_buf(), message: e.to_string() })?;
-    let unit = read.units.unwrap_or(LengthUnit::Centimetre);
-    let mut trial =
-        bvh.to_trial(unit).map_err(|e| InputError::Usage { path: path.to_path_buf(), message: e.to_string() })?;
-    if read.units.is_none() {
-        trial.warnings.push("BVH does not state its length unit: read as cm (give --units)".into());
-    }
-    if let Some(r) = read.rate_hz {
-        trial.sample_rate_hz = r;
-    }
-    Ok(trial)
-}
-
 fn convert(args: ConvertArgs) -> Result<()> {
-    let is_bvh = args.input.extension().and_then(|e| e.to_str()).is_some_and(|e| e.eq_ignore_ascii_case("bvh"));
-    let trial = if is_bvh {
-        read_bvh(&args.input, &args.read.options()?)?
-    } else {
-        kinanim_io::read_trial(&args.input, &args.read.options()?)?
-    };
+    let trial = kinanim_pipeline::inputs::read_any(&args.input, &args.read.options()?)?;
     for w in &trial.warnings {
         eprintln!("kinanim: warning: {}: {}", args.input.display(), crate::printable(w));
     }

@@ -3,7 +3,7 @@
 //! program uses), returning the program's JSON, which the package's Python turns into numpy
 //! arrays and plain values (`kinanim/__init__.py`).
 
-use std::path::{Path, PathBuf};
+use std::path::PathBuf;
 
 use kinanim_core::{LengthUnit, Provenance, Trial as CoreTrial};
 use kinanim_pipeline::{AnalyzeSettings, InputError as PipelineError};
@@ -134,12 +134,12 @@ fn read_options(rate_hz: Option<f64>, units: Option<&str>) -> PyResult<kinanim_i
     Ok(kinanim_io::ReadOptions { rate_hz, units })
 }
 
-/// Reads a trial file (.csv .txt .trc .c3d .kva) into a Trial.
+/// Reads a trial file (.csv .txt .trc .c3d .kva, or a .bvh's joints as markers) into a Trial.
 #[pyfunction]
 #[pyo3(signature = (path, *, rate_hz=None, units=None))]
 fn read(path: PathBuf, rate_hz: Option<f64>, units: Option<&str>) -> PyResult<Trial> {
     let options = read_options(rate_hz, units)?;
-    let inner = kinanim_io::read_trial(&path, &options).map_err(input_error)?;
+    let inner = kinanim_pipeline::inputs::read_any(&path, &options).map_err(input_error)?;
     Ok(Trial { inner, path })
 }
 
@@ -253,23 +253,17 @@ fn coord_json(
         if let Some((_, e)) = batch.failures.into_iter().next() {
             return Err(e);
         }
-        let rows = kinanim_pipeline::session::session_rows(&batch.analyses, block)?;
-        let target =
-            kinanim_pipeline::analysis::session_target(&batch.analyses).ok_or_else(|| PipelineError::Usage {
-                path: Path::new("target").to_path_buf(),
-                message: "coordination needs a target: give target=(x, y)".into(),
-            })?;
         let options = kinanim_coord::CoordOptions {
             per_block: block,
             permutations,
             seed,
-            target,
             bootstrap,
             hold_x,
             variables,
             ..kinanim_coord::CoordOptions::default()
         };
-        let (blocks, skipped) = kinanim_pipeline::session::coordinate(&rows, &options)?;
+        let kinanim_pipeline::session::Coordination { rows, blocks, skipped, options } =
+            kinanim_pipeline::session::coordination(&batch.analyses, options)?;
         let json = kinanim_pipeline::session::coord_json(&rows, &blocks, &skipped, &options);
         serde_json::to_string(&json)
             .map_err(|e| PipelineError::Usage { path: "coordination".into(), message: e.to_string() })

@@ -97,3 +97,59 @@ pub fn info_of(path: &Path, read: &ReadOptions, extra: Option<&Model>) -> Result
         warnings: trial.warnings.clone(),
     })
 }
+
+/// What `kinanim info` prints for a file.
+pub fn text(i: &InfoJson) -> String {
+    use std::fmt::Write;
+    let mut out = String::new();
+    _ = writeln!(
+        out,
+        "{}: {} frames at {} Hz ({}-D, {}), {} markers",
+        i.file,
+        i.frames,
+        i.sample_rate_hz,
+        i.dims,
+        i.units,
+        i.markers.len()
+    );
+    _ = writeln!(out, "  plane {}: {}", i.plane.axes.as_deref().unwrap_or("oblique"), i.plane.rule);
+    for (k, m) in i.markers.iter().enumerate() {
+        let label = if m.label == m.name { String::new() } else { format!("  (label {:?})", m.label) };
+        _ = writeln!(
+            out,
+            "  {:>4}  {:<24} {:>7} of {} frames{label}",
+            k + 1,
+            format!("{:?}", m.name),
+            m.present,
+            i.frames
+        );
+    }
+    if !i.analog_channels.is_empty() {
+        _ = writeln!(
+            out,
+            "  analog: {} channels at {} Hz: {}",
+            i.analog_channels.len(),
+            i.analog_rate_hz.unwrap_or(f64::NAN),
+            i.analog_channels.iter().map(|l| format!("{l:?}")).collect::<Vec<_>>().join(", ")
+        );
+    }
+    if let Some([x, y]) = i.target_m {
+        _ = writeln!(out, "  target: x {x} m, y {y} m (named by the file)");
+    }
+    for (name, labels) in &i.models {
+        match labels {
+            Some(l) => _ = writeln!(out, "  model {name}: {}", l.join(" → ")),
+            None => {
+                _ = writeln!(
+                    out,
+                    "  model {name}: no match ({})",
+                    i.model_errors.get(name).map(String::as_str).unwrap_or("")
+                )
+            }
+        }
+    }
+    for w in &i.warnings {
+        _ = writeln!(out, "  note: {w}");
+    }
+    out
+}

@@ -97,3 +97,26 @@ pub fn check_outputs(files: &[PathBuf], model: &str, outputs: &[(PathBuf, String
 pub fn stem(path: &Path) -> String {
     path.file_stem().and_then(|s| s.to_str()).unwrap_or("trial").to_string()
 }
+
+/// A trial from any file kinanim reads: the trial formats, and a BVH's joints and End Sites as
+/// markers (its unit stated by `read.units`, else cm with a warning).
+pub fn read_any(path: &Path, read: &kinanim_io::ReadOptions) -> Result<kinanim_core::Trial, InputError> {
+    let is_bvh = path.extension().and_then(|e| e.to_str()).is_some_and(|e| e.eq_ignore_ascii_case("bvh"));
+    if !is_bvh {
+        return Ok(kinanim_io::read_trial(path, read)?);
+    }
+    let usage = |message: String| InputError::Usage { path: path.to_path_buf(), message };
+    let bytes = kinanim_io::read_regular_file(path)?;
+    let text = String::from_utf8(bytes)
+        .map_err(|e| usage(format!("byte {}: not UTF-8 text", e.utf8_error().valid_up_to())))?;
+    let bvh = kinanim_export::bvh::Bvh::parse(path, &text).map_err(|e| usage(e.to_string()))?;
+    let unit = read.units.unwrap_or(kinanim_core::LengthUnit::Centimetre);
+    let mut trial = bvh.to_trial(unit).map_err(|e| usage(e.to_string()))?;
+    if read.units.is_none() {
+        trial.warnings.push("BVH does not state its length unit: read as cm (give --units)".into());
+    }
+    if let Some(r) = read.rate_hz {
+        trial.sample_rate_hz = r;
+    }
+    Ok(trial)
+}

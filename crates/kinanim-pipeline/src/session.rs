@@ -10,7 +10,7 @@ use serde::Serialize;
 use crate::analysis::{Analysis, InputError};
 
 /// One row of the per-session table.
-#[derive(Serialize)]
+#[derive(Serialize, Clone, Debug)]
 pub struct SessionRow {
     pub trial: usize,
     pub file: String,
@@ -223,6 +223,45 @@ pub struct SkippedBlock {
     pub first_trial: usize,
     pub last_trial: usize,
     pub reason: String,
+}
+
+/// A session's coordination: its rows, the blocks analysed and skipped, the options used (the
+/// target filled in from the trials).
+#[derive(Clone, Debug)]
+pub struct Coordination {
+    pub rows: Vec<SessionRow>,
+    pub blocks: Vec<BlockResult>,
+    pub skipped: Vec<SkippedBlock>,
+    pub options: CoordOptions,
+}
+
+/// The coordination of analysed trials in blocks of `options.per_block`, at the target the
+/// trials name (a target in `options` is replaced by it; none is an error).
+pub fn coordination(analyses: &[Analysis], mut options: CoordOptions) -> Result<Coordination, InputError> {
+    let rows = session_rows(analyses, options.per_block)?;
+    options.target = crate::analysis::session_target(analyses).ok_or_else(|| InputError::Usage {
+        path: "--target".into(),
+        message: "coordination needs a target to measure the miss at: give --target X,Y (the built-in session's files \
+                  name theirs)"
+            .into(),
+    })?;
+    let (blocks, skipped) = coordinate(&rows, &options)?;
+    Ok(Coordination { rows, blocks, skipped, options })
+}
+
+/// What to warn about a coordination: blocks not analysed, blocks too short to trust.
+pub fn coordination_warnings(skipped: &[SkippedBlock], per_block: usize) -> Vec<String> {
+    let mut out: Vec<String> = skipped
+        .iter()
+        .map(|b| format!("block {} (trials {}–{}) not analysed: {}", b.block, b.first_trial, b.last_trial, b.reason))
+        .collect();
+    if per_block < kinanim_coord::MIN_RELIABLE_BLOCK {
+        out.push(format!(
+            "blocks of {per_block} trials: indices from fewer than {} throws are unreliable",
+            kinanim_coord::MIN_RELIABLE_BLOCK
+        ));
+    }
+    out
 }
 
 /// Runs the block analyses on the table's trials: the blocks that could be analysed, and the

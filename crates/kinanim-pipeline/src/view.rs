@@ -95,3 +95,34 @@ pub fn coord_section(blocks: &[kinanim_coord::BlockResult], plots: &[(String, Pl
     html.push_str("</div>\n");
     ("Coordination across throws".into(), html)
 }
+
+/// The report's coordination section for analysed trials in blocks of `per_block`, when they
+/// allow one (a target, a release each, blocks of at least 3), and what to warn about: blocks
+/// not analysed, or why there is no section.
+pub fn coordination_section(
+    analyses: &[Analysis],
+    per_block: usize,
+    permutations: usize,
+) -> (Option<(String, String)>, Vec<String>) {
+    let mut warnings = Vec::new();
+    let Some(target) = session_target(analyses).filter(|_| per_block >= 3) else { return (None, warnings) };
+    let Ok(rows) = crate::session::session_rows(analyses, per_block) else { return (None, warnings) };
+    let options =
+        kinanim_coord::CoordOptions { per_block, permutations, target, ..kinanim_coord::CoordOptions::default() };
+    match crate::session::coordinate(&rows, &options) {
+        Ok((blocks, skipped)) => {
+            for b in &skipped {
+                warnings.push(format!(
+                    "coordination: block {} (trials {}–{}) not analysed: {}",
+                    b.block, b.first_trial, b.last_trial, b.reason
+                ));
+            }
+            let plots = coord_plots(&blocks);
+            (Some(coord_section(&blocks, &plots)), warnings)
+        }
+        Err(e) => {
+            warnings.push(format!("no coordination section: {e}"));
+            (None, warnings)
+        }
+    }
+}
