@@ -375,7 +375,7 @@ fn round_up_to_tick(v: f64) -> f64 {
 }
 
 /// Tick positions and the number of decimals for a range, about `target` ticks.
-fn ticks(lo: f64, hi: f64, target: usize) -> (Vec<f64>, usize) {
+pub(crate) fn ticks(lo: f64, hi: f64, target: usize) -> (Vec<f64>, usize) {
     let raw = (hi - lo) / target.max(1) as f64;
     if !(raw > 0.0 && raw.is_finite()) {
         return (vec![lo], 0);
@@ -389,7 +389,7 @@ fn ticks(lo: f64, hi: f64, target: usize) -> (Vec<f64>, usize) {
     (ticks, decimals)
 }
 
-fn fmt_tick(v: f64, decimals: usize) -> String {
+pub(crate) fn fmt_tick(v: f64, decimals: usize) -> String {
     let s = format!("{:.*}", decimals, v);
     let s = if s.trim_start_matches('-').chars().all(|c| c == '0' || c == '.') {
         s.trim_start_matches('-').into()
@@ -400,7 +400,7 @@ fn fmt_tick(v: f64, decimals: usize) -> String {
 }
 
 /// The data range, padded by 4 % (a flat range gets ±0.5 or ±5 %).
-fn padded(mut lo: f64, mut hi: f64) -> (f64, f64) {
+pub(crate) fn padded(mut lo: f64, mut hi: f64) -> (f64, f64) {
     if !(lo.is_finite() && hi.is_finite()) {
         return (0.0, 1.0);
     }

@@ -22,6 +22,12 @@
   }
   const trials = Array.isArray(data.trials) ? data.trials : [];
   const target = data.target || { x_m: NaN, y_m: NaN, plane: 'vertical' };
+  // The scene the program computed: the renderer's colours and the plots' axes and ticks.
+  const scene = data.scene || {};
+  const C = Object.assign(
+    { sky: '#eef3f8', ground: '#e4dfd3', floor: '#554e44', wall: '#ccc5b8', wall_edge: '#7c7264', target: '#b01030', text: '#222222', marker: '#ffffff', ball: '#ff7f0e', ball_edge: '#9a4500' },
+    scene.colours || {}
+  );
 
   // A number with a real minus sign, and no sign on a rounded zero.
   function fmt(v, d) {
@@ -163,9 +169,9 @@
   function drawFloorAndTarget() {
     const fy = Y(0);
     // The floor: a band below y = 0 and a line.
-    ctx.fillStyle = '#eceff3';
+    ctx.fillStyle = C.ground;
     ctx.fillRect(0, fy, view.w, view.h - fy);
-    ctx.strokeStyle = '#9aa3ad';
+    ctx.strokeStyle = C.floor;
     ctx.lineWidth = 1.5;
     ctx.beginPath();
     ctx.moveTo(0, fy);
@@ -191,7 +197,7 @@
     if (!finite(target.x_m) || !finite(target.y_m)) return;
     if (X(target.x_m) > view.w - 4) {
       // Zoomed in: say where the target is.
-      ctx.fillStyle = '#c0392b';
+      ctx.fillStyle = C.target;
       ctx.textAlign = 'right';
       ctx.textBaseline = 'middle';
       ctx.font = '12px ' + FONT;
@@ -200,26 +206,26 @@
     }
     ctx.lineCap = 'round';
     if (target.plane === 'horizontal') {
-      ctx.strokeStyle = '#c0392b';
+      ctx.strokeStyle = C.target;
       ctx.lineWidth = 5;
       ctx.beginPath();
       ctx.moveTo(X(target.x_m - 0.1), Y(target.y_m));
       ctx.lineTo(X(target.x_m + 0.1), Y(target.y_m));
       ctx.stroke();
-      ctx.fillStyle = '#c0392b';
+      ctx.fillStyle = C.target;
       ctx.textBaseline = 'bottom';
       ctx.fillText('target', X(target.x_m), Y(target.y_m) - 6);
     } else {
       // The wall, and the target on it.
-      ctx.fillStyle = '#dde2e8';
+      ctx.fillStyle = C.wall;
       ctx.fillRect(X(target.x_m), Y(world.y1), Math.max(4, 0.06 * view.s), fy - Y(world.y1));
-      ctx.strokeStyle = '#9aa3ad';
+      ctx.strokeStyle = C.wall_edge;
       ctx.lineWidth = 1.5;
       ctx.beginPath();
       ctx.moveTo(X(target.x_m), fy);
       ctx.lineTo(X(target.x_m), Y(world.y1));
       ctx.stroke();
-      ctx.strokeStyle = '#c0392b';
+      ctx.strokeStyle = C.target;
       ctx.lineWidth = 5;
       ctx.beginPath();
       ctx.moveTo(X(target.x_m), Y(target.y_m - 0.1));
@@ -230,7 +236,7 @@
       ctx.moveTo(X(target.x_m) - 10, Y(target.y_m));
       ctx.lineTo(X(target.x_m), Y(target.y_m));
       ctx.stroke();
-      ctx.fillStyle = '#c0392b';
+      ctx.fillStyle = C.target;
       ctx.textAlign = 'right';
       ctx.textBaseline = 'middle';
       ctx.fillText('target', X(target.x_m) - 14, Y(target.y_m));
@@ -261,7 +267,7 @@
     ctx.lineCap = 'round';
     ctx.lineJoin = 'round';
     polyline(pose);
-    ctx.fillStyle = '#ffffff';
+    ctx.fillStyle = C.marker;
     ctx.lineWidth = 1.5;
     for (const p of pose) {
       if (!finite(p[0]) || !finite(p[1])) continue;
@@ -270,7 +276,7 @@
       ctx.fill();
       ctx.stroke();
     }
-    ctx.fillStyle = '#1d2228';
+    ctx.fillStyle = C.text;
     for (const p of pairs(t.markers_m && t.markers_m[i])) {
       if (!finite(p[0]) || !finite(p[1])) continue;
       ctx.beginPath();
@@ -282,9 +288,10 @@
     if (b && finite(b[0]) && finite(b[1])) {
       ctx.beginPath();
       ctx.arc(X(b[0]), Y(b[1]), Math.max(4.5, 0.04 * view.s), 0, 2 * Math.PI);
-      ctx.fillStyle = c;
+      // As the renderer: the ball orange, or its block's colour when trials are coloured by block.
+      ctx.fillStyle = scene.colour_by === 'block' ? c : C.ball;
       ctx.fill();
-      ctx.strokeStyle = '#1d2228';
+      ctx.strokeStyle = C.ball_edge;
       ctx.lineWidth = 1;
       ctx.stroke();
     }
@@ -294,7 +301,7 @@
   function draw() {
     if (!ctx) return;
     ctx.setTransform(view.dpr, 0, 0, view.dpr, 0, 0);
-    ctx.fillStyle = '#fbfcfd';
+    ctx.fillStyle = C.sky;
     ctx.fillRect(0, 0, view.w, view.h);
     drawFloorAndTarget();
     const vis = visible();
@@ -361,21 +368,6 @@
     e.textContent = content;
     return e;
   }
-  function niceTicks(lo, hi, count) {
-    if (!(hi > lo)) return [lo];
-    const raw = (hi - lo) / count;
-    const mag = Math.pow(10, Math.floor(Math.log10(raw)));
-    const step = [1, 2, 2.5, 5, 10].map((m) => m * mag).find((s) => s >= raw) || 10 * mag;
-    const out = [];
-    for (let v = Math.ceil(lo / step - 1e-9) * step; v <= hi + 1e-9 * step; v += step) out.push(Math.abs(v) < step * 1e-9 ? 0 : v);
-    return out;
-  }
-  const decimalsFor = (ticks) => {
-    if (ticks.length < 2) return 0;
-    const step = Math.abs(ticks[1] - ticks[0]);
-    for (let d = 0; d < 4; d++) if (Math.abs(step * 10 ** d - Math.round(step * 10 ** d)) < 1e-6) return d;
-    return 4;
-  };
 
   // ---- The angle plots ----
   const angleNames = [];
@@ -388,27 +380,13 @@
   function buildAnglePlots() {
     const host = $('angle-plots');
     if (!host) return;
+    const tAxis = scene.time_s || { lo: tMin, hi: tMax, ticks: [], labels: [] };
     for (const name of angleNames) {
-      let lo = Infinity;
-      let hi = -Infinity;
-      for (const t of trials) {
-        const k = (t.angles || []).indexOf(name);
-        if (k < 0) continue;
-        for (const v of series(t, k)) {
-          if (finite(v)) {
-            lo = Math.min(lo, v);
-            hi = Math.max(hi, v);
-          }
-        }
-      }
-      if (!finite(lo)) {
-        lo = -1;
-        hi = 1;
-      }
-      const pad = Math.max(1, (hi - lo) * 0.06);
-      lo -= pad;
-      hi += pad;
-      const px = (t) => PM.l + ((t - tMin) / (tMax - tMin || 1)) * (PW - PM.l - PM.r);
+      // The axis the program computed for this angle and kind (its range and ticks).
+      const ax = ((scene.angles || {})[name] || {})[ANGLE_KINDS[angleKind][0]] || { lo: -1, hi: 1, ticks: [], labels: [] };
+      const lo = ax.lo;
+      const hi = ax.hi;
+      const px = (t) => PM.l + ((t - tAxis.lo) / (tAxis.hi - tAxis.lo || 1)) * (PW - PM.l - PM.r);
       const py = (v) => PH - PM.b - ((v - lo) / (hi - lo)) * (PH - PM.t - PM.b);
       const box = document.createElement('figure');
       box.className = 'plot';
@@ -416,19 +394,15 @@
       box.appendChild(root);
       host.appendChild(box);
       svg('rect', { x: PM.l, y: PM.t, width: PW - PM.l - PM.r, height: PH - PM.t - PM.b, class: 'plot-bg' }, root);
-      const yt = niceTicks(lo, hi, 5);
-      const yd = decimalsFor(yt);
-      for (const v of yt) {
+      ax.ticks.forEach((v, j) => {
         svg('line', { x1: PM.l, x2: PW - PM.r, y1: py(v), y2: py(v), class: 'grid' }, root);
-        text(fmt(v, yd), { x: PM.l - 6, y: py(v), class: 'tick', 'text-anchor': 'end', 'dominant-baseline': 'middle' }, root);
-      }
-      const xt = niceTicks(tMin, tMax, 6);
-      const xd = decimalsFor(xt);
-      for (const v of xt) {
+        text(ax.labels[j], { x: PM.l - 6, y: py(v), class: 'tick', 'text-anchor': 'end', 'dominant-baseline': 'middle' }, root);
+      });
+      tAxis.ticks.forEach((v, j) => {
         svg('line', { x1: px(v), x2: px(v), y1: PM.t, y2: PH - PM.b, class: 'grid' }, root);
-        text(fmt(v, xd), { x: px(v), y: PH - PM.b + 14, class: 'tick', 'text-anchor': 'middle' }, root);
-      }
-      if (tMin <= 0 && tMax >= 0) svg('line', { x1: px(0), x2: px(0), y1: PM.t, y2: PH - PM.b, class: 'release-line' }, root);
+        text(tAxis.labels[j], { x: px(v), y: PH - PM.b + 14, class: 'tick', 'text-anchor': 'middle' }, root);
+      });
+      if (tAxis.lo <= 0 && tAxis.hi >= 0) svg('line', { x1: px(0), x2: px(0), y1: PM.t, y2: PH - PM.b, class: 'release-line' }, root);
       text(THROWS ? 't \u2212 t_release (s)' : 't (s)', { x: (PM.l + PW - PM.r) / 2, y: PH - 4, class: 'axis-label', 'text-anchor': 'middle' }, root);
       const title = text('', { x: PM.l, y: 17, class: 'plot-title' }, root);
       title.appendChild(document.createTextNode(name + ' '));
@@ -440,7 +414,7 @@
       root.addEventListener('click', (e) => {
         const r = root.getBoundingClientRect();
         const x = ((e.clientX - r.left) / r.width) * PW;
-        const t = tMin + ((x - PM.l) / (PW - PM.l - PM.r)) * (tMax - tMin);
+        const t = tAxis.lo + ((x - PM.l) / (PW - PM.l - PM.r)) * (tAxis.hi - tAxis.lo);
         pause();
         setFrame(Math.round(t * rate) - kMin);
       });
@@ -500,27 +474,20 @@
     const H = 210;
     const M = { l: 56, r: 14, t: 14, b: 46 };
     const misses = trials.map((t) => (t.release ? t.release.miss_m : null));
-    let lo = Math.min(0, ...misses.filter(finite));
-    let hi = Math.max(0, ...misses.filter(finite));
-    if (!(hi > lo)) {
-      lo = -0.1;
-      hi = 0.1;
-    }
-    const pad = (hi - lo) * 0.08;
-    lo -= pad;
-    hi += pad;
+    // The axis the program computed (zero, the target, always inside).
+    const ax = scene.miss_m || { lo: -0.1, hi: 0.1, ticks: [], labels: [] };
+    const lo = ax.lo;
+    const hi = ax.hi;
     const n = Math.max(1, trials.length);
     const px = (k) => M.l + ((k + 0.5) / n) * (W - M.l - M.r);
     const py = (v) => H - M.b - ((v - lo) / (hi - lo)) * (H - M.t - M.b);
     const root = svg('svg', { viewBox: '0 0 ' + W + ' ' + H, role: 'img', 'aria-label': 'miss per trial' });
     host.appendChild(root);
     svg('rect', { x: M.l, y: M.t, width: W - M.l - M.r, height: H - M.t - M.b, class: 'plot-bg' }, root);
-    const yt = niceTicks(lo, hi, 5);
-    const yd = decimalsFor(yt);
-    for (const v of yt) {
+    ax.ticks.forEach((v, j) => {
       svg('line', { x1: M.l, x2: W - M.r, y1: py(v), y2: py(v), class: v === 0 ? 'zero' : 'grid' }, root);
-      text(fmt(v, yd), { x: M.l - 6, y: py(v), class: 'tick', 'text-anchor': 'end', 'dominant-baseline': 'middle' }, root);
-    }
+      text(ax.labels[j], { x: M.l - 6, y: py(v), class: 'tick', 'text-anchor': 'end', 'dominant-baseline': 'middle' }, root);
+    });
     text('miss (m)', { x: 14, y: (M.t + H - M.b) / 2, class: 'axis-label', 'text-anchor': 'middle', transform: 'rotate(-90 14 ' + (M.t + H - M.b) / 2 + ')' }, root);
     // Trial numbers, and the blocks: a boundary line and a label.
     const every = trials.length <= 40 ? 5 : trials.length <= 100 ? 10 : 25;

@@ -416,7 +416,129 @@ struct ReportData<'a> {
     title: &'a str,
     plane: &'a str,
     target: Option<TargetData>,
+    /// What the pictures share with the renderer: its colours, the plots' axes and ticks.
+    scene: SceneData,
     trials: Vec<TrialData<'a>>,
+}
+
+/// The scene's colours (the renderer's, `raster::colours`) and the plots' axes, computed here
+/// with the SVG plots' tick rule (`plot::ticks`), so the page draws what the program draws.
+#[derive(serde::Serialize)]
+struct SceneData {
+    colours: std::collections::BTreeMap<&'static str, String>,
+    /// The time axis of the angle plots, seconds from release.
+    time_s: AxisData,
+    /// Per angle name: the axes of its flexion, θ and α plots.
+    angles: std::collections::BTreeMap<String, AngleAxes>,
+    /// The miss per trial plot (null without misses).
+    miss_m: Option<AxisData>,
+    /// `trial` or `block`: the colour rule (by block the balls take their trial's colour too, as
+    /// in the renderer).
+    colour_by: &'static str,
+}
+
+#[derive(serde::Serialize)]
+struct AngleAxes {
+    flexion_deg: AxisData,
+    theta_deg: AxisData,
+    alpha_deg: AxisData,
+}
+
+/// An axis: its range and its ticks with their labels.
+#[derive(serde::Serialize)]
+struct AxisData {
+    lo: Fixed<6>,
+    hi: Fixed<6>,
+    ticks: Vec<Fixed<6>>,
+    labels: Vec<String>,
+}
+
+fn axis(lo: f64, hi: f64, count: usize) -> AxisData {
+    let (ticks, decimals) = crate::plot::ticks(lo, hi, count);
+    let labels = ticks.iter().map(|v| crate::plot::fmt_tick(*v, decimals)).collect();
+    AxisData { lo: Fixed(lo), hi: Fixed(hi), ticks: ticks.into_iter().map(Fixed).collect(), labels }
+}
+
+fn hex([r, g, b]: [u8; 3]) -> String {
+    format!("#{r:02x}{g:02x}{b:02x}")
+}
+
+fn scene_data(session: &SessionView, by: crate::view::ColorBy) -> SceneData {
+    use crate::raster as r;
+    let colours = [
+        ("sky", r::SKY_COLOR),
+        ("ground", r::GROUND_COLOR),
+        ("floor", r::FLOOR_COLOR),
+        ("wall", r::WALL_COLOR),
+        ("wall_edge", r::WALL_EDGE_COLOR),
+        ("target", r::TARGET_COLOR),
+        ("text", r::TEXT_COLOR),
+        ("marker", r::MARKER_COLOR),
+        ("ball", r::BALL_COLOR),
+        ("ball_edge", r::BALL_EDGE_COLOR),
+    ]
+    .into_iter()
+    .map(|(k, c)| (k, hex(c)))
+    .collect();
+    // The timeline: every trial aligned at its release (t = 0), as the viewer plays it.
+    let rate =
+        |t: &TrialView| if t.sample_rate_hz.is_finite() && t.sample_rate_hz > 0.0 { t.sample_rate_hz } else { 30.0 };
+    let rel = |t: &TrialView| t.release.as_ref().map_or(0, |r| r.index) as f64;
+    let (mut t_lo, mut t_hi) = (0.0f64, 0.0f64);
+    for t in &session.trials {
+        t_lo = t_lo.min(-rel(t) / rate(t));
+        t_hi = t_hi.max((t.n_frames().max(1) as f64 - 1.0 - rel(t)) / rate(t));
+    }
+    if t_hi <= t_lo {
+        t_hi = t_lo + 1.0;
+    }
+    let mut names: Vec<String> = Vec::new();
+    for t in &session.trials {
+        for n in &t.joint_names {
+            if !names.contains(n) {
+                names.push(n.clone());
+            }
+        }
+    }
+    let range_of = |name: &str, pick: fn(&TrialView) -> &Vec<Vec<f64>>| {
+        let (mut lo, mut hi) = (f64::INFINITY, f64::NEG_INFINITY);
+        for t in &session.trials {
+            let Some(k) = t.joint_names.iter().position(|n| n == name) else { continue };
+            for v in pick(t).get(k).into_iter().flatten().filter(|v| v.is_finite()) {
+                lo = lo.min(*v);
+                hi = hi.max(*v);
+            }
+        }
+        let (lo, hi) = crate::plot::padded(lo, hi);
+        axis(lo, hi, 5)
+    };
+    let angles = names
+        .iter()
+        .map(|n| {
+            (
+                n.clone(),
+                AngleAxes {
+                    flexion_deg: range_of(n, |t| &t.flexion_deg),
+                    theta_deg: range_of(n, |t| &t.theta_deg),
+                    alpha_deg: range_of(n, |t| &t.alpha_deg),
+                },
+            )
+        })
+        .collect();
+    let misses: Vec<f64> =
+        session.trials.iter().filter_map(|t| t.release.as_ref().map(|r| r.miss_m)).filter(|m| m.is_finite()).collect();
+    let miss_m = (!misses.is_empty()).then(|| {
+        // Zero always shown: the target.
+        let lo = misses.iter().copied().fold(0.0, f64::min);
+        let hi = misses.iter().copied().fold(0.0, f64::max);
+        let (lo, hi) = crate::plot::padded(lo, hi);
+        axis(lo, hi, 5)
+    });
+    let colour_by = match by {
+        crate::view::ColorBy::Trial => "trial",
+        crate::view::ColorBy::Block => "block",
+    };
+    SceneData { colours, time_s: axis(t_lo, t_hi, 6), angles, miss_m, colour_by }
 }
 
 #[derive(serde::Serialize)]
@@ -475,6 +597,7 @@ fn session_json(session: &SessionView, title: &str, by: crate::view::ColorBy) ->
                 TargetPlane::Horizontal => "horizontal",
             },
         }),
+        scene: scene_data(session, by),
         trials: session.trials.iter().enumerate().map(|(i, t)| trial_data(t, colour(session, by, i))).collect(),
     };
     let text = serde_json::to_string(&data).unwrap_or_else(|_| "null".into());
