@@ -682,6 +682,9 @@ fn write_json(path: &Path, value: &impl serde::Serialize) -> Result<()> {
 }
 
 fn analyze(args: AnalyzeArgs) -> Result<()> {
+    if let (Some(_), Some(out)) = (args.shard, &args.out) {
+        drop_stale_manifest(out)?;
+    }
     let settings = args.analysis.settings()?;
     // Everything is computed before anything is written: a bad file alone leaves no output; in a
     // batch the good files are written and the bad ones listed at the end.
@@ -697,6 +700,9 @@ fn analyze(args: AnalyzeArgs) -> Result<()> {
         }
         outputs.push((out.join("session_summary.csv"), "the session summary".to_string()));
         kinanim_pipeline::inputs::check_outputs(&batch.files, &args.analysis.model, &outputs)?;
+        // The folder even when no trial analyses (a shard whose files all failed writes its
+        // summary rows).
+        create_folder(out)?;
         for (k, a) in analyses.iter().enumerate() {
             let (json_path, csv_path) = (&outputs[2 * k].0, &outputs[2 * k + 1].0);
             if let Some(parent) = json_path.parent() {
@@ -749,6 +755,9 @@ fn gltf_layout(layout: LayoutArg) -> kinanim_export::gltf::Layout {
 
 fn export(args: ExportArgs) -> Result<()> {
     use kinanim_pipeline::export::{ExportError, ExportFormat as F};
+    if let (Some(_), Some(out)) = (args.shard, &args.out) {
+        drop_stale_manifest(out)?;
+    }
     let settings = args.analysis.settings()?;
     if args.shard.is_some() && args.format == ExportFormat::Glb {
         anyhow::bail!(InputError::Usage {
@@ -838,6 +847,34 @@ fn analyze_shard(
     Ok(batch)
 }
 
+/// The command line without the program, `--shard I/N` and `--out DIR`: what shards of one run
+/// share.
+fn run_options() -> Vec<String> {
+    let mut out = Vec::new();
+    let mut args = std::env::args().skip(1);
+    while let Some(a) = args.next() {
+        match a.as_str() {
+            "--shard" | "--out" => {
+                args.next();
+            }
+            s if s.starts_with("--shard=") || s.starts_with("--out=") => {}
+            _ => out.push(a),
+        }
+    }
+    out
+}
+
+/// A shard's folder loses a previous run's manifest before anything is analysed, so a shard that
+/// fails half-way cannot be merged as if it had finished.
+fn drop_stale_manifest(out: &Path) -> Result<()> {
+    let m = out.join(kinanim_pipeline::shard::MANIFEST);
+    match std::fs::remove_file(&m) {
+        Ok(()) => Ok(()),
+        Err(e) if e.kind() == std::io::ErrorKind::NotFound => Ok(()),
+        Err(e) => Err(anyhow::anyhow!("{}: cannot remove the old manifest: {e}", m.display())),
+    }
+}
+
 /// A shard's manifest, written last into its folder.
 fn write_manifest(
     out: &Path,
@@ -847,13 +884,23 @@ fn write_manifest(
     outputs: &[PathBuf],
     summary: Option<kinanim_pipeline::shard::SummaryPart>,
 ) -> Result<()> {
+    let outputs = outputs
+        .iter()
+        .map(|p| {
+            kinanim_pipeline::shard::relative(p, out).ok_or_else(|| InputError::Usage {
+                path: p.clone(),
+                message: "a shard's output names must be UTF-8 (the manifest is JSON)".into(),
+            })
+        })
+        .collect::<Result<Vec<_>, _>>()?;
     let manifest = kinanim_pipeline::shard::Manifest {
         kinanim_shard: 1,
         command: command.into(),
+        options: run_options(),
         shard: shard.index(),
         of: shard.of(),
         inputs: batch.files.iter().map(|f| f.display().to_string()).collect(),
-        outputs: outputs.iter().map(|p| kinanim_pipeline::shard::relative(p, out)).collect(),
+        outputs,
         summary,
     };
     write_json(&out.join(kinanim_pipeline::shard::MANIFEST), &manifest)
@@ -863,8 +910,8 @@ fn merge(args: MergeArgs) -> Result<()> {
     let merged = kinanim_pipeline::shard::merge(&args.shards)?;
     let planned: Vec<(PathBuf, String)> =
         merged.files.iter().map(|(p, _)| (args.out.join(p), "the merged outputs".to_string())).collect();
-    // The shards' own files are inputs here: never overwritten.
-    let mut inputs: Vec<PathBuf> = Vec::new();
+    // The shards' own files and the run's inputs are inputs here: never overwritten.
+    let mut inputs: Vec<PathBuf> = merged.inputs.iter().map(PathBuf::from).collect();
     for d in &args.shards {
         inputs.push(d.join(kinanim_pipeline::shard::MANIFEST));
         inputs.extend(merged.files.iter().map(|(p, _)| d.join(p)).filter(|p| p.exists()));

@@ -898,5 +898,8 @@ fn trials_with_one_stem_are_labelled_apart() {
     assert!(page.contains("\"d1/trial\"") && page.contains("\"d2/trial\""), "labels missing");
     // No trial is named bare "trial", in the data or the picker (`"colour_by":"trial"` is the
     // colour rule, not a label).
-    assert!(!page.contains("\"name\":\"trial\"") && !page.contains("title=\"trial\""), "a bare \"trial\" label is left");
+    assert!(
+        !page.contains("\"name\":\"trial\"") && !page.contains("title=\"trial\""),
+        "a bare \"trial\" label is left"
+    );
 }

@@ -163,3 +163,50 @@ fn the_slurm_array_script_shards_and_merges() {
     assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
     assert!(tree(&full) == tree(&dir.join("results")), "the script's shards merge to the unsharded run");
 }
+
+/// Regressions from review: shards analysed with other options are refused, a shard's folder
+/// loses its old manifest before the shard runs (so an interrupted shard cannot be merged), and
+/// inputs named through `..` get output names inside the output folder.
+#[test]
+fn merges_refuse_mixed_runs_and_names_stay_inside() {
+    let dir = scratch("shards", "review");
+    let ins = inputs(&dir);
+    let ins: Vec<&str> = ins.iter().map(String::as_str).collect();
+    let (s1, s2) = (dir.join("s1"), dir.join("s2"));
+    let run = |extra: &[&str], shard: &str, out: &Path| {
+        let o = kinanim(&[&["analyze", "--shard", shard, "--out", out.to_str().unwrap()][..], extra, &ins].concat());
+        assert!(matches!(o.status.code(), Some(0) | Some(2)), "{}", stderr(&o));
+    };
+    run(&["--filter", "auto"], "1/2", &s1);
+    run(&[], "2/2", &s2);
+    let merged = dir.join("merged");
+    let o = kinanim(&["merge", "--out", merged.to_str().unwrap(), s1.to_str().unwrap(), s2.to_str().unwrap()]);
+    assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
+    assert!(stderr(&o).contains("not a shard of the same run"), "{}", stderr(&o));
+    assert!(!merged.exists());
+    // A shard that starts again loses its old manifest first: here it then fails (its model
+    // file does not exist), and the folder is no longer mergeable.
+    assert!(s2.join("kinanim-shard.json").exists());
+    let nowhere = dir.join("nowhere.toml");
+    let o = kinanim(
+        &[
+            &["analyze", "--model", nowhere.to_str().unwrap(), "--shard", "2/2", "--out", s2.to_str().unwrap()][..],
+            &ins,
+        ]
+        .concat(),
+    );
+    assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
+    assert!(!s2.join("kinanim-shard.json").exists(), "a stale manifest survived a failed shard");
+    // Names through `..` stay inside --out.
+    let up = dir.join("d1").join("..").join("d2").join("trial_002.csv");
+    let same = dir.join("d1").join("trial_002.csv");
+    let out = dir.join("dots");
+    let o = kinanim(&["analyze", "--out", out.to_str().unwrap(), up.to_str().unwrap(), same.to_str().unwrap()]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let written: Vec<PathBuf> = tree(&out).into_iter().map(|f| f.0).collect();
+    assert!(
+        written.contains(&PathBuf::from("d2/trial_002.json")) && written.contains(&PathBuf::from("d1/trial_002.json")),
+        "{written:?}"
+    );
+    assert!(!dir.join("d2/trial_002.json").exists() && !dir.join("trial_002.json").exists());
+}

@@ -8,8 +8,9 @@
 
 Every number is the program's: `analyze` and `coord` run the same library (kinanim-pipeline) and
 return the same fields and units as the command's `--json` (degrees where the name says
-`_deg`). Per-frame series come as float64 numpy arrays (NaN where the JSON has null); other
-values are plain Python values. Bad input raises `kinanim.InputError` (a `ValueError`) naming
+`_deg`). Per-frame series — one value per frame, or one vector per frame — come as float64
+numpy arrays, `(frames,)` or `(frames, k)` (NaN where the JSON has null); other values are
+plain Python values (a plane's `normal` is a list). Bad input raises `kinanim.InputError` (a `ValueError`) naming
 the file and the place.
 """
 
@@ -33,14 +34,26 @@ def _is_number(v: Any) -> bool:
     return v is None or (isinstance(v, (int, float)) and not isinstance(v, bool))
 
 
-def _arrays(v: Any) -> Any:
-    """JSON values with per-frame series (lists of numbers, null for missing) as float64 arrays."""
+def _series(v: Any, frames: int) -> Any:
+    """The JSON values with one value per frame (a list of `frames` numbers or nulls) as float64
+    arrays, and one vector per frame (`frames` lists of equal length, or nulls) as
+    `(frames, k)` arrays; NaN for null. Everything else stays as the JSON has it."""
     if isinstance(v, dict):
-        return {k: _arrays(x) for k, x in v.items()}
+        return {k: _series(x, frames) for k, x in v.items()}
     if isinstance(v, list):
-        if len(v) >= 2 and all(_is_number(x) for x in v) and any(isinstance(x, float) or x is None for x in v):
-            return np.array([np.nan if x is None else float(x) for x in v], dtype=np.float64)
-        return [_arrays(x) for x in v]
+        if frames > 0 and len(v) == frames:
+            if all(_is_number(x) for x in v):
+                return np.array([np.nan if x is None else float(x) for x in v], dtype=np.float64)
+            rows = [x for x in v if x is not None]
+            if rows and all(isinstance(x, list) and all(_is_number(y) for y in x) for x in rows):
+                width = {len(x) for x in rows}
+                if len(width) == 1:
+                    (k,) = width
+                    return np.array(
+                        [[np.nan] * k if x is None else [np.nan if y is None else float(y) for y in x] for x in v],
+                        dtype=np.float64,
+                    )
+        return [_series(x, frames) for x in v]
     return v
 
 
@@ -77,7 +90,8 @@ def analyze(
         units=units,
         target=target,
     )
-    return _arrays(json.loads(text))
+    report = json.loads(text)
+    return _series(report, int(report.get("frames") or 0))
 
 
 def coord(

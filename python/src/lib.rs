@@ -174,12 +174,15 @@ fn settings(
     s.kinematics.plane = plane.parse::<kinanim_kinematics::PlaneSpec>().map_err(input_error)?;
     s.kinematics.side = side
         .map(|v| match v.to_ascii_lowercase().as_str() {
-            "left" => Ok(kinanim_kinematics::Side::Left),
-            "right" => Ok(kinanim_kinematics::Side::Right),
+            "left" | "l" => Ok(kinanim_kinematics::Side::Left),
+            "right" | "r" => Ok(kinanim_kinematics::Side::Right),
             _ => Err(input_error(format!("side {v:?}: expected left or right"))),
         })
         .transpose()?;
     s.release.options.method = release_method.map(|m| m.parse()).transpose().map_err(input_error)?;
+    if let Some((x, y)) = target.filter(|(x, y)| !(x.is_finite() && y.is_finite())) {
+        return Err(input_error(format!("target ({x}, {y}): expected two numbers x, y in metres")));
+    }
     s.release.options.target =
         target.map(|(x, y)| kinanim_ball::Target { x_m: x, y_m: y, plane: s.release.target_plane });
     Ok(s)
@@ -204,6 +207,9 @@ fn analyze_json(
 ) -> PyResult<String> {
     let settings = settings(model, filter, max_gap, plane, release_method, side, rate_hz, units, target)?;
     let analysis = if let Ok(t) = trial_or_path.downcast::<Trial>() {
+        if rate_hz.is_some() || units.is_some() {
+            return Err(input_error("rate_hz and units apply when reading a file: give them to kinanim.read"));
+        }
         let t = t.get();
         let (path, trial) = (t.path.clone(), t.inner.clone());
         py.allow_threads(|| kinanim_pipeline::analyze_trial(&path, trial, &settings))
@@ -246,6 +252,17 @@ fn coord_json(
     };
     if block < 3 {
         return Err(input_error(format!("block {block}: a block needs at least 3 trials")));
+    }
+    if permutations == 0 {
+        return Err(input_error("permutations must be at least 1"));
+    }
+    if !(bootstrap == 0 || (100..=100_000).contains(&bootstrap)) {
+        return Err(input_error(format!("bootstrap {bootstrap}: expected 0 (no intervals) or 100 to 100000")));
+    }
+    if variables == kinanim_coord::Variables::WithX && hold_x == kinanim_coord::HoldX::Mean {
+        return Err(input_error(
+            "x is one of the variables, so it is permuted, not held: hold_x='mean' does not apply",
+        ));
     }
     let json = py.allow_threads(|| -> Result<String, PipelineError> {
         let files = kinanim_pipeline::inputs::expand_inputs(&paths)?;

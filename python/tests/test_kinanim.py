@@ -75,7 +75,12 @@ def cli_json(binary, *args):
 
 def same(py, cli, where="$"):
     """Equal to the last bit: floats compared exactly, arrays against lists with NaN for null."""
-    if isinstance(py, np.ndarray):
+    if isinstance(py, np.ndarray) and py.ndim == 2:
+        # One vector per frame: a null frame is a row of NaN.
+        assert isinstance(cli, list) and len(cli) == len(py), f"{where}: {len(py)} rows against {cli!r:.80}"
+        for k, (row, b) in enumerate(zip(py, cli)):
+            same(row, [None] * len(row) if b is None else b, f"{where}[{k}]")
+    elif isinstance(py, np.ndarray):
         assert isinstance(cli, list) and len(cli) == len(py), f"{where}: {len(py)} values against {cli!r:.80}"
         for k, (a, b) in enumerate(zip(py.tolist(), cli)):
             if b is None:
@@ -180,6 +185,16 @@ def test_read_gives_what_ezc3d_reads(shared):
         assert t.positions(t.markers[0]).dtype == np.float64 and t.positions(t.markers[0]).shape == (t.n_frames, 3)
 
 
+def test_series_are_arrays_and_the_rest_plain(session):
+    f = sorted(session.glob("trial_*.csv"))[0]
+    a = kinanim.analyze(f)
+    n = a["frames"]
+    assert isinstance(a["joints"][0]["alpha_deg"], np.ndarray) and a["joints"][0]["alpha_deg"].shape == (n,)
+    assert isinstance(a["root"]["translation_m"], np.ndarray) and a["root"]["translation_m"].shape[0] == n
+    # Not a series: stays a list, so comparing it is plain Python.
+    assert isinstance(a["plane"]["normal"], list)
+
+
 def test_bad_input_raises_with_the_file_named(tmp_path):
     bad = tmp_path / "broken.csv"
     bad.write_text("frame,hip_x,hip_y\n1,0.1,abc\n")
@@ -191,6 +206,8 @@ def test_bad_input_raises_with_the_file_named(tmp_path):
         kinanim.analyze(bad, model=str(tmp_path / "nope.toml"))
     with pytest.raises(kinanim.InputError, match="filter"):
         kinanim.analyze(bad, filter="sometimes")
+    with pytest.raises(kinanim.InputError, match="target"):
+        kinanim.analyze(bad, target=(float("nan"), 1.0))
 
 
 def test_coord_equals_the_command(binary, session):

@@ -12,17 +12,18 @@ pub struct Batch {
     pub total: usize,
     /// Every input file, in input order.
     pub files: Vec<PathBuf>,
+    /// Their output names ([`crate::inputs::output_names`] of `files`), computed once.
+    names: Vec<PathBuf>,
 }
 
 impl Batch {
     /// The output name of an input file (see [`crate::inputs::output_names`]), from every file of the batch,
     /// failed ones included, so a failing file changes no other's name.
     pub fn output_name(&self, path: &Path) -> PathBuf {
-        let names = crate::inputs::output_names(&self.files);
         self.files
             .iter()
             .position(|f| f == path)
-            .map(|k| names[k].clone())
+            .and_then(|k| self.names.get(k).cloned())
             .unwrap_or_else(|| PathBuf::from(crate::inputs::stem(path)))
     }
 
@@ -85,7 +86,8 @@ pub fn analyze_part(
             Err(e) => failures.push((path, e)),
         }
     }
-    Batch { analyses, failures, total, files }
+    let names = crate::inputs::output_names(&files);
+    Batch { analyses, failures, total, files, names }
 }
 
 /// The first two lines of `session_summary.csv`.
@@ -135,7 +137,8 @@ pub fn summary_rows(batch: &Batch) -> Vec<(usize, String)> {
             format!("{},error,,,,,,,,,,{}\n", quote(&p.display().to_string()), quote(&e.to_string())),
         ));
     }
-    // In input order (a file named twice appears twice).
+    // In input order (`expand_inputs` lists a file once; a path given twice by hand is
+    // still matched row by row).
     let mut by_path: std::collections::HashMap<PathBuf, std::collections::VecDeque<String>> = Default::default();
     for (p, r) in rows {
         by_path.entry(p).or_default().push_back(r);

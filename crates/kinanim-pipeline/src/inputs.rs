@@ -53,7 +53,8 @@ pub fn is_kinanim_output(path: &Path) -> bool {
 /// files' common folder (`d1/trial`, `d2/trial`). The name depends only on the files it collides
 /// with, not on the order, the threads, or the rest of the batch.
 pub fn output_names(files: &[PathBuf]) -> Vec<PathBuf> {
-    let abs: Vec<PathBuf> = files.iter().map(|f| std::path::absolute(f).unwrap_or_else(|_| f.clone())).collect();
+    let abs: Vec<PathBuf> =
+        files.iter().map(|f| normalized(&std::path::absolute(f).unwrap_or_else(|_| f.clone()))).collect();
     let stems: Vec<String> = files.iter().map(|f| stem(f)).collect();
     (0..files.len())
         .map(|i| {
@@ -92,6 +93,23 @@ pub fn check_outputs(files: &[PathBuf], model: &str, outputs: &[(PathBuf, String
         inputs.push(PathBuf::from(model));
     }
     kinanim_io::check_outputs(&inputs, outputs).map_err(InputError::Output)
+}
+
+/// `path` with `.` and `..` resolved lexically (`/a/b/../c` → `/a/c`), so names built from it
+/// never climb out of the output folder.
+fn normalized(path: &Path) -> PathBuf {
+    use std::path::Component;
+    let mut out = PathBuf::new();
+    for c in path.components() {
+        match c {
+            Component::CurDir => {}
+            Component::ParentDir => {
+                out.pop();
+            }
+            other => out.push(other.as_os_str()),
+        }
+    }
+    out
 }
 
 pub fn stem(path: &Path) -> String {

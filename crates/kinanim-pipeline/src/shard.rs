@@ -61,6 +61,9 @@ pub struct Manifest {
     pub kinanim_shard: u32,
     /// `analyze` or `export`.
     pub command: String,
+    /// The run's options (its command line without `--shard` and `--out`): shards of one run
+    /// share them, so a shard analysed with other settings is refused.
+    pub options: Vec<String>,
     pub shard: usize,
     pub of: usize,
     /// Every input of the whole run, in its order, as given.
@@ -95,6 +98,8 @@ pub enum MergeError {
 pub struct Merged {
     pub command: String,
     pub shards: usize,
+    /// The run's inputs (never to be overwritten by the merge).
+    pub inputs: Vec<String>,
     pub files: Vec<(PathBuf, Vec<u8>)>,
 }
 
@@ -122,19 +127,22 @@ pub fn merge(dirs: &[PathBuf]) -> Result<Merged, MergeError> {
     let mut seen = vec![None::<PathBuf>; first.of];
     for (d, m) in &manifests {
         let here = d.join(MANIFEST);
-        if m.of != first.of || m.inputs != first.inputs || m.command != first.command {
+        if m.of != first.of || m.inputs != first.inputs || m.command != first.command || m.options != first.options {
             return Err(MergeError::Shard {
                 path: here,
                 message: format!(
-                    "not a shard of the same run as {} ({} of {} over {} inputs, against {} {} of {} over {})",
+                    "not a shard of the same run as {} ({} of {} over {} inputs with {:?}, against {} {} of {} over {} \
+                     with {:?})",
                     first_dir.display(),
                     m.command,
                     m.of,
                     m.inputs.len(),
+                    m.options.join(" "),
                     first.command,
                     first.shard,
                     first.of,
-                    first.inputs.len()
+                    first.inputs.len(),
+                    first.options.join(" ")
                 ),
             });
         }
@@ -179,6 +187,13 @@ pub fn merge(dirs: &[PathBuf]) -> Result<Merged, MergeError> {
             rows.extend(s.rows.iter().cloned());
         }
     }
+    if files.is_empty() && rows.iter().all(|r| r.1.contains(",error,")) {
+        // The unsharded run writes nothing when every input fails.
+        return Err(MergeError::Shard {
+            path: first_dir.join(MANIFEST),
+            message: "every input of the run failed in its shard: nothing to merge (see the shards' summaries)".into(),
+        });
+    }
     if let Some((file, header)) = summary {
         rows.sort_by_key(|r| r.0);
         let mut text = header;
@@ -190,7 +205,7 @@ pub fn merge(dirs: &[PathBuf]) -> Result<Merged, MergeError> {
     // The whole run's order: per-trial outputs by the shard that wrote them interleave; sort
     // by path so the listing is the same however the shards were cut.
     files.sort_by(|a, b| a.0.cmp(&b.0));
-    Ok(Merged { command: first.command, shards: first.of, files })
+    Ok(Merged { command: first.command, shards: first.of, inputs: first.inputs, files })
 }
 
 /// The indices (in `all`) a shard analyses.
@@ -198,9 +213,11 @@ pub fn selection(all: &[PathBuf], shard: Option<Shard>) -> Vec<usize> {
     (0..all.len()).filter(|&k| shard.is_none_or(|s| s.owns(k))).collect()
 }
 
-/// The relative path of `path` under `dir`, with `/` separators, for a manifest.
-pub fn relative(path: &Path, dir: &Path) -> String {
-    path.strip_prefix(dir).unwrap_or(path).to_string_lossy().replace('\\', "/")
+/// The relative path of `path` under `dir` for a manifest (`/` separators on Windows too);
+/// `None` for a name that is not UTF-8 (a manifest is JSON).
+pub fn relative(path: &Path, dir: &Path) -> Option<String> {
+    let rel = path.strip_prefix(dir).unwrap_or(path).to_str()?;
+    Some(if cfg!(windows) { rel.replace('\\', "/") } else { rel.to_string() })
 }
 
 #[cfg(test)]

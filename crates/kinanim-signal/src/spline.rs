@@ -16,7 +16,7 @@
 //! - `tr(I − A) = λ tr((Σ + λ D Dᵀ)⁻¹ D Dᵀ)` from the band of the inverse (Hutchinson & de Hoog
 //!   1985), so a GCV evaluation costs O(n m²);
 //! - λ: the smallest GCV on a grid of 12 points per decade of the equivalent cutoff (from 0.49
-//!   cycles per sample down to one cycle per run, at least 0.001), then a golden-section search
+//!   cycles per sample down to one cycle per run, at least 0.002), then a golden-section search
 //!   in log λ between the grid neighbours. GCVSPL instead walks from λ giving about n/2 degrees
 //!   of freedom to the first local minimum; where GCV has one minimum the two agree;
 //! - derivatives: the natural spline of degree 2m − 1 through the smoothed values (it is the
@@ -214,7 +214,9 @@ impl Problem {
         let longest = self.runs.iter().map(|r| r.y.len()).max().unwrap_or(1) as f64;
         // λ from the equivalent cutoff f (cycles per sample): λ = (2π f)^(−2m).
         let lambda_at = |f: f64| (std::f64::consts::TAU * f).powf(-2.0 * m);
-        let (f_hi, f_lo) = (0.49_f64, (1.0 / longest).max(1e-3));
+        // The smooth end stops at 0.002 cycles per sample: beyond it λ·DDᵀ's condition number
+        // passes ~1e13 and the fit of a long run would lose its low-frequency digits.
+        let (f_hi, f_lo) = (0.49_f64, (1.0 / longest).max(2e-3));
         let points = ((f_hi / f_lo).log10() * 12.0).ceil().max(2.0) as usize;
         // From the smoothest to the roughest: on ties (data GCV cannot tell apart, such as an
         // exact polynomial) the smoother wins.
@@ -222,7 +224,8 @@ impl Problem {
             (0..=points).map(|i| (lambda_at(f_lo * (f_hi / f_lo).powf(i as f64 / points as f64))).ln()).collect();
         let score = |ln_lambda: f64| self.evaluate(ln_lambda.exp(), false).gcv(self.samples);
         let values: Vec<f64> = grid.iter().map(|&g| score(g)).collect();
-        let mut best = 0;
+        // The least finite value (a NaN never wins, even at the grid's start).
+        let mut best = values.iter().position(|v| v.is_finite()).unwrap_or(0);
         for (i, v) in values.iter().enumerate() {
             if *v < values[best] {
                 best = i;

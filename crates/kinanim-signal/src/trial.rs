@@ -228,20 +228,26 @@ fn smooth_by_gcv(
         AutoScope::Marker => vec![(0..columns.len()).collect()],
     };
     let mut choices = vec![None; columns.len()];
+    // Samples the spline fitted (in runs of at least 2m): those, and only those, are filtered.
+    let mut fitted = vec![false; m.positions_m.len()];
     for group in groups {
         let refs: Vec<&[f64]> = group.iter().map(|&d| columns[d].as_slice()).collect();
         let Some(fit) = smoothing_spline(&refs, fs, HalfOrder::QUINTIC, Smoothness::Gcv)? else { continue };
         for (&d, series) in group.iter().zip(&fit.series) {
-            for (p, v) in m.positions_m.iter_mut().zip(&series.values) {
+            for (i, (p, v)) in m.positions_m.iter_mut().zip(&series.values).enumerate() {
                 if v.is_finite() {
                     p[d] = *v;
+                }
+                // A short run keeps its values and gets no derivative.
+                if series.velocity[i].is_finite() {
+                    fitted[i] = true;
                 }
             }
             choices[d] = Some(fit.choice.clone());
         }
     }
-    if choices.iter().any(Option::is_some) {
-        for p in m.provenance.iter_mut().filter(|p| **p == Provenance::Raw) {
+    for (p, f) in m.provenance.iter_mut().zip(&fitted) {
+        if *f && *p == Provenance::Raw {
             *p = Provenance::Filtered;
         }
     }
