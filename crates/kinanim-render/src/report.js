@@ -260,7 +260,10 @@
       ctx.setLineDash([]);
       ctx.globalAlpha = held ? 0.35 : 1;
     }
-    // The stick figure: the skeleton's joints (mean segment lengths), and the markers.
+    // The silhouette the renderer draws (the program's radii), then the stick figure: the
+    // skeleton's joints (mean segment lengths), and the markers.
+    const whole = !(t.markers_m && t.markers_m[i] && t.markers_m[i].some((v) => !finite(v)));
+    if (t.pose_m && t.pose_m[i] && whole) drawSkin(t, pairs(t.pose_m[i]), c, (held ? 0.35 : 1) * (visible().length > 1 ? 0.16 : 0.42));
     const pose = t.pose_m && t.pose_m[i] ? pairs(t.pose_m[i]) : pairs(t.markers_m && t.markers_m[i]);
     ctx.strokeStyle = c;
     ctx.lineWidth = 3.5;
@@ -295,6 +298,74 @@
       ctx.lineWidth = 1;
       ctx.stroke();
     }
+    ctx.restore();
+  }
+
+  // A capsule per segment (a circle at each end and the outer tangents between) and the head,
+  // all wound one way and filled once with the non-zero rule, as raster/skin.rs draws them.
+  function drawSkin(t, pose, colour, alpha) {
+    const s = t.skin;
+    if (!s || !Array.isArray(s.radii_m) || pose.length < 2) return;
+    if (pose.some((p) => !finite(p[0]) || !finite(p[1]))) return;
+    const k = view.s;
+    const P = (p) => [X(p[0]), Y(p[1])];
+    ctx.beginPath();
+    const circle = (c, r) => {
+      if (!(r > 0)) return;
+      ctx.moveTo(c[0] + r, c[1]);
+      ctx.arc(c[0], c[1], r, 0, 2 * Math.PI);
+      ctx.closePath();
+    };
+    const polygon = (pts) => {
+      let area = 0;
+      for (let j = 0; j < pts.length; j++) {
+        const a = pts[j];
+        const b = pts[(j + 1) % pts.length];
+        area += a[0] * b[1] - b[0] * a[1];
+      }
+      const q = area >= 0 ? pts : pts.slice().reverse();
+      ctx.moveTo(q[0][0], q[0][1]);
+      for (const p of q.slice(1)) ctx.lineTo(p[0], p[1]);
+      ctx.closePath();
+    };
+    const capsule = (a, b, ra, rb) => {
+      circle(a, ra);
+      circle(b, rb);
+      const dx = b[0] - a[0];
+      const dy = b[1] - a[1];
+      const l = Math.hypot(dx, dy);
+      if (l <= Math.abs(ra - rb) || l < 1e-3) return;
+      const d = [dx / l, dy / l];
+      const n = [-dy / l, dx / l];
+      const sin = (ra - rb) / l;
+      const cos = Math.sqrt(Math.max(0, 1 - sin * sin));
+      const u1 = [n[0] * cos - d[0] * sin, n[1] * cos - d[1] * sin];
+      const u2 = [-n[0] * cos - d[0] * sin, -n[1] * cos - d[1] * sin];
+      polygon([
+        [a[0] + ra * u1[0], a[1] + ra * u1[1]],
+        [b[0] + rb * u1[0], b[1] + rb * u1[1]],
+        [b[0] + rb * u2[0], b[1] + rb * u2[1]],
+        [a[0] + ra * u2[0], a[1] + ra * u2[1]],
+      ]);
+    };
+    for (let j = 0; j + 1 < pose.length && j < s.radii_m.length; j++) {
+      capsule(P(pose[j]), P(pose[j + 1]), s.radii_m[j][0] * k, s.radii_m[j][1] * k);
+    }
+    const h = s.head;
+    if (h && pose[h.joint + 1]) {
+      const a = pose[h.joint];
+      const b = pose[h.joint + 1];
+      const l = Math.hypot(b[0] - a[0], b[1] - a[1]);
+      if (l > 1e-9) {
+        const c = [b[0] + ((b[0] - a[0]) / l) * h.offset_m, b[1] + ((b[1] - a[1]) / l) * h.offset_m];
+        capsule(P(b), P(c), h.neck_radii_m[0] * k, h.neck_radii_m[1] * k);
+        circle(P(c), h.radius_m * k);
+      }
+    }
+    ctx.save();
+    ctx.globalAlpha = alpha;
+    ctx.fillStyle = colour;
+    ctx.fill('nonzero');
     ctx.restore();
   }
 

@@ -549,6 +549,23 @@ struct TargetData {
 }
 
 #[derive(serde::Serialize)]
+struct SkinData {
+    /// Per segment (joint k to k + 1): its radii at both ends, metres.
+    radii_m: Vec<[Fixed<POS>; 2]>,
+    /// The head (arm5): beyond joint `joint + 1` along the segment from `joint`, `offset_m` away,
+    /// `radius_m` round, joined by a neck of `neck_radii_m`.
+    head: Option<HeadData>,
+}
+
+#[derive(serde::Serialize)]
+struct HeadData {
+    joint: usize,
+    offset_m: Fixed<POS>,
+    radius_m: Fixed<POS>,
+    neck_radii_m: [Fixed<POS>; 2],
+}
+
+#[derive(serde::Serialize)]
 struct ReleaseData {
     index: usize,
     frame: i64,
@@ -569,6 +586,8 @@ struct TrialData<'a> {
     n_frames: usize,
     release: Option<ReleaseData>,
     joints: Vec<&'a str>,
+    /// The silhouette the renderer draws around the pose (`raster::skin_shape`).
+    skin: SkinData,
     /// Per frame `[x0, y0, x1, y1, …]`, or null where the motion cannot give every frame's pose.
     pose_m: Option<Vec<Vec<Fixed<POS>>>>,
     markers: Vec<&'a str>,
@@ -655,6 +674,18 @@ fn trial_data(t: &TrialView, colour: String) -> TrialData<'_> {
             flight_time_s: Fixed(r.flight_time_s),
         }),
         joints: t.character.skeleton.joints.iter().map(|j| j.name.as_str()).collect(),
+        skin: {
+            let shape = crate::raster::skin_shape(t);
+            SkinData {
+                radii_m: shape.radii_m.iter().map(|&(a, b)| [Fixed(a), Fixed(b)]).collect(),
+                head: shape.head.map(|(joint, offset, radius)| HeadData {
+                    joint,
+                    offset_m: Fixed(offset),
+                    radius_m: Fixed(radius),
+                    neck_radii_m: [Fixed(shape.neck_radii_m.0), Fixed(shape.neck_radii_m.1)],
+                }),
+            }
+        },
         pose_m: pose_is_complete(t)
             .then(|| (0..n).map(|f| rounded(t.joints_at(f).iter().flatten().copied())).collect()),
         markers: markers.iter().map(|(name, _)| name.as_str()).collect(),

@@ -37,6 +37,7 @@ pub use camera::{Camera, PanelRect};
 pub use colours::*;
 pub use options::{ColorBy, GifQuantizer, Layout, RenderOptions};
 pub(crate) use skin::*;
+pub use skin::{skin_shape, SkinShape};
 pub(crate) use text::*;
 
 /// The release index of a trial (0 without a release), within its frames.

@@ -162,3 +162,28 @@ pub(crate) fn stroke(width: f32) -> Stroke {
 pub(crate) fn darker(c: Rgb, f: f32) -> Rgb {
     c.map(|v| (v as f32 * f).round() as u8)
 }
+
+/// The silhouette's shape for a trial, as [`skin_path`] draws it: per segment (joint k to k + 1)
+/// its radii at both ends, metres; and the head (arm5), the joint it sits beyond, its distance
+/// along the trunk and its radius, with the neck's radii. The report draws the same shape.
+pub struct SkinShape {
+    pub radii_m: Vec<(f64, f64)>,
+    /// (trunk's first joint, centre offset beyond its second along the trunk, radius).
+    pub head: Option<(usize, f64, f64)>,
+    pub neck_radii_m: (f64, f64),
+}
+
+pub fn skin_shape(trial: &TrialView) -> SkinShape {
+    let joints = &trial.character.skeleton.joints;
+    let radii_m = (0..joints.len().saturating_sub(1))
+        .map(|k| {
+            let o = joints[k + 1].rest_offset_m;
+            segment_radii(joints[k].segment.as_deref(), o[0].hypot(o[1]))
+        })
+        .collect();
+    let head = (trial.character.skeleton.name == "arm5")
+        .then(|| joints.iter().position(|j| j.segment.as_deref() == Some("trunk")))
+        .flatten()
+        .map(|k| (k, HEAD_OFFSET_M, HEAD_RADIUS_M));
+    SkinShape { radii_m, head, neck_radii_m: (0.05, 0.045) }
+}
