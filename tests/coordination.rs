@@ -259,7 +259,7 @@ fn demo_noise_study_matches_an_independent_icrv() {
 #[test]
 fn release_x_as_a_fourth_variable_from_the_command_line() {
     let dir = scratch("with_x");
-    let o = kinanim(&["synth", "--trials", "30", "--out", dir.to_str().unwrap()]);
+    let o = kinanim(&["synth", "--trials", "60", "--out", dir.to_str().unwrap()]);
     assert!(o.status.success());
     let base = ["coord", "--json", "--bootstrap", "0", "--permutations", "200", dir.to_str().unwrap()];
     let o = kinanim(&[&base[..], &["--variables", "speed,angle,height,x"]].concat());
@@ -277,6 +277,11 @@ fn release_x_as_a_fourth_variable_from_the_command_line() {
     // Written out independently: the Fisher z over [−4, 4/3].
     let z = 0.5 * ((4.0 + dv) / (4.0 / 3.0 - dv)).ln();
     assert!((bx["ucm"]["delta_v_z"].as_f64().unwrap() - z).abs() < 1e-12, "{bx}");
+    // Regression: the block comparison's ΔV was the three-variable one.
+    let dv_last = x["blocks"][1]["ucm"]["delta_v"].as_f64().unwrap();
+    let cmp = x["comparisons"].as_array().unwrap().iter().find(|c| c["statistic"] == "ΔV").unwrap();
+    // The same numbers, subtracted: rounding only.
+    assert!((cmp["difference"].as_f64().unwrap() - (dv_last - dv)).abs() < 1e-12, "{cmp} {dv} {dv_last}");
     let o = kinanim(&[&base[..], &["--variables", "speed,angle,height,x", "--hold-x", "mean"]].concat());
     assert_eq!(o.status.code(), Some(2));
     assert!(stderr(&o).contains("--hold-x") && stderr(&o).lines().count() == 1, "{}", stderr(&o));

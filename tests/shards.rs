@@ -77,7 +77,7 @@ fn three_shards_merged_equal_one_unsharded_run() {
     for (bad, why) in [
         (vec![shard_args[0], shard_args[1]], "shard 3/3 is missing"),
         (vec![shard_args[0], shard_args[0], shard_args[1], shard_args[2]], "given twice"),
-        (vec![ins[0]], "cannot read"),
+        (vec![ins[0]], "no manifest"),
     ] {
         let out = dir.join("bad_merge");
         let o = kinanim(&[&["merge", "--out", out.to_str().unwrap()][..], &bad].concat());

@@ -831,7 +831,8 @@ fn block_statistics(throws: &[Throw], options: &CoordOptions) -> Option<(f64, f6
     let mean = m.iter().sum::<f64>() / m.len() as f64;
     let actual = m.iter().map(|v| (v - mean).powi(2)).sum::<f64>() / m.len() as f64;
     let e = icrv::exact_expected_surrogate_variance(&xs, &f)?;
-    let dv = ucm(&xs, &f, options.standardize).ok()?.delta_v;
+    // ΔV in the execution space the block's table reports (four variables with x).
+    let dv = block_ucm(throws, options, options.standardize).ok()?.delta_v;
     (actual > 0.0).then_some((e / actual, dv))
 }
 

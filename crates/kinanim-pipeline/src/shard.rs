@@ -108,7 +108,13 @@ pub fn merge(dirs: &[PathBuf]) -> Result<Merged, MergeError> {
     let mut manifests: Vec<(PathBuf, Manifest)> = Vec::new();
     for d in dirs {
         let path = d.join(MANIFEST);
-        let bytes = std::fs::read(&path).map_err(|source| MergeError::Io { path: path.clone(), source })?;
+        let bytes = std::fs::read(&path).map_err(|source| match source.kind() {
+            std::io::ErrorKind::NotFound => MergeError::Shard {
+                path: path.clone(),
+                message: "no manifest: not a shard's folder, or its shard has not finished (or failed)".into(),
+            },
+            _ => MergeError::Io { path: path.clone(), source },
+        })?;
         let m: Manifest = serde_json::from_slice(&bytes).map_err(|e| MergeError::Shard {
             path: path.clone(),
             message: format!("not a kinanim shard manifest: {e}"),
@@ -131,10 +137,11 @@ pub fn merge(dirs: &[PathBuf]) -> Result<Merged, MergeError> {
             return Err(MergeError::Shard {
                 path: here,
                 message: format!(
-                    "not a shard of the same run as {} ({} of {} over {} inputs with {:?}, against {} {} of {} over {} \
+                    "not a shard of the same run as {} ({} {} of {} over {} inputs with {:?}, against {} {} of {} over {} \
                      with {:?})",
                     first_dir.display(),
                     m.command,
+                    m.shard,
                     m.of,
                     m.inputs.len(),
                     m.options.join(" "),

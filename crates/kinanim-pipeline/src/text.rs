@@ -64,9 +64,15 @@ pub fn summary(a: &Analysis) -> String {
         _ = writeln!(out, "  reconstruction with mean segment lengths: worst marker RMS {:.4} mm", worst * 1e3);
     }
     let cut: Vec<f64> = a.cleaning.cutoffs.iter().flat_map(|c| c.cutoff_hz.iter().flatten().copied()).collect();
+    let (lo, hi) = cut.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |(l, h), &c| (l.min(c), h.max(c)));
     if let Some(conv) = a.cleaning.convention {
-        let (lo, hi) = cut.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |(l, h), &c| (l.min(c), h.max(c)));
         _ = writeln!(out, "  filter: {} convention, cutoffs {:.2}–{:.2} Hz", conv.name(), lo, hi);
+    } else if a.cutoff == kinanim_signal::trial::Cutoff::Gcv && !cut.is_empty() {
+        _ = writeln!(
+            out,
+            "  filter: GCV quintic spline, λ per coordinate by generalized cross-validation (gain ½ at {:.2}–{:.2} Hz)",
+            lo, hi
+        );
     }
     // Gaps of the chain's markers and the ball (the JSON lists every marker's).
     let in_chain = |m: &str| names.contains(&m) || kinanim_kinematics::model::normalize_name(m) == "ball";
