@@ -16,25 +16,25 @@ the file and the place.
 
 from __future__ import annotations
 
-import json
-import os
-from typing import Any, Iterable, Optional, Sequence, Tuple, Union
+import json as _json
+import os as _os
+from typing import Any as _Any, Optional as _Optional, Sequence as _Sequence, Tuple as _Tuple, Union as _Union
 
-import numpy as np
+import numpy as _np
 
 from ._kinanim import InputError, Trial, __version__, read, write
 from . import _kinanim
 
 __all__ = ["InputError", "Trial", "read", "write", "analyze", "coord", "to_pandas", "__version__"]
 
-PathLike = Union[str, "os.PathLike[str]"]
+_PathLike = _Union[str, "_os.PathLike[str]"]
 
 
-def _is_number(v: Any) -> bool:
+def _is_number(v: _Any) -> bool:
     return v is None or (isinstance(v, (int, float)) and not isinstance(v, bool))
 
 
-def _series(v: Any, frames: int) -> Any:
+def _series(v: _Any, frames: int) -> _Any:
     """The JSON values with one value per frame (a list of `frames` numbers or nulls) as float64
     arrays, and one vector per frame (`frames` lists of equal length, or nulls) as
     `(frames, k)` arrays; NaN for null. Everything else stays as the JSON has it."""
@@ -43,32 +43,39 @@ def _series(v: Any, frames: int) -> Any:
     if isinstance(v, list):
         if frames > 0 and len(v) == frames:
             if all(_is_number(x) for x in v):
-                return np.array([np.nan if x is None else float(x) for x in v], dtype=np.float64)
+                return _np.array([_np.nan if x is None else float(x) for x in v], dtype=_np.float64)
             rows = [x for x in v if x is not None]
             if rows and all(isinstance(x, list) and all(_is_number(y) for y in x) for x in rows):
                 width = {len(x) for x in rows}
                 if len(width) == 1:
                     (k,) = width
-                    return np.array(
-                        [[np.nan] * k if x is None else [np.nan if y is None else float(y) for y in x] for x in v],
-                        dtype=np.float64,
+                    return _np.array(
+                        [[_np.nan] * k if x is None else [_np.nan if y is None else float(y) for y in x] for x in v],
+                        dtype=_np.float64,
                     )
         return [_series(x, frames) for x in v]
     return v
 
 
+def _counts(**values: int) -> None:
+    """Whole numbers that must not be negative, refused as the command refuses them."""
+    for name, v in values.items():
+        if isinstance(v, bool) or not isinstance(v, int) or v < 0:
+            raise InputError(f"{name} = {v!r}: expected a whole number >= 0")
+
+
 def analyze(
-    trial_or_path: Union[Trial, PathLike],
+    trial_or_path: _Union[Trial, _PathLike],
     *,
     model: str = "auto",
     filter: str = "none",
     max_gap: int = 0,
     plane: str = "auto",
-    release_method: Optional[str] = None,
-    side: Optional[str] = None,
-    rate_hz: Optional[float] = None,
-    units: Optional[str] = None,
-    target: Optional[Tuple[float, float]] = None,
+    release_method: _Optional[str] = None,
+    side: _Optional[str] = None,
+    rate_hz: _Optional[float] = None,
+    units: _Optional[str] = None,
+    target: _Optional[_Tuple[float, float]] = None,
 ) -> dict:
     """Analyses a trial as `kinanim analyze --json` does, with the command's option names.
 
@@ -77,7 +84,8 @@ def analyze(
     release_method: "paper", "fit" or "finger"; side: "left" or "right"; target: (x, y) metres.
     """
     if not isinstance(trial_or_path, Trial):
-        trial_or_path = os.fspath(trial_or_path)
+        trial_or_path = _os.fspath(trial_or_path)
+    _counts(max_gap=max_gap)
     text = _kinanim.analyze_json(
         trial_or_path,
         model=model,
@@ -90,29 +98,32 @@ def analyze(
         units=units,
         target=target,
     )
-    report = json.loads(text)
+    report = _json.loads(text)
     return _series(report, int(report.get("frames") or 0))
 
 
 def coord(
-    paths: Union[PathLike, Sequence[PathLike]],
+    paths: _Union[_PathLike, _Sequence[_PathLike]],
     *,
     block: int = 30,
     permutations: int = 1000,
     seed: int = 1,
     bootstrap: int = 1000,
     hold_x: str = "own",
-    variables: str = "speed,angle,height",
+    variables: _Union[str, _Sequence[str]] = "speed,angle,height",
     model: str = "auto",
     filter: str = "none",
     max_gap: int = 0,
-    target: Optional[Tuple[float, float]] = None,
+    target: _Optional[_Tuple[float, float]] = None,
 ) -> dict:
     """The coordination of release variables per block, as `kinanim coord --json` gives it."""
-    if isinstance(paths, (str, os.PathLike)):
+    if isinstance(paths, (str, _os.PathLike)):
         paths = [paths]
+    if not isinstance(variables, str):
+        variables = ",".join(variables)
+    _counts(block=block, permutations=permutations, seed=seed, bootstrap=bootstrap, max_gap=max_gap)
     text = _kinanim.coord_json(
-        [os.fspath(p) for p in paths],
+        [_os.fspath(p) for p in paths],
         block=block,
         permutations=permutations,
         seed=seed,
@@ -124,7 +135,7 @@ def coord(
         max_gap=max_gap,
         target=target,
     )
-    return json.loads(text)
+    return _json.loads(text)
 
 
 def to_pandas(trial: Trial):

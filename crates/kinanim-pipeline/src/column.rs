@@ -125,7 +125,13 @@ pub fn rms_difference(a: &[f64], b: &[f64]) -> Option<f64> {
 pub fn filter_column(path: &Path, options: &ColumnOptions) -> Result<FilteredColumn, InputError> {
     let usage = |message: String| InputError::Usage { path: path.to_path_buf(), message };
     let bytes = kinanim_io::read_regular_file(path)?;
-    let is_csv = kinanim_io::Format::from_path(path) == Some(kinanim_io::Format::Csv);
+    let format = kinanim_io::Format::from_path(path);
+    if matches!(format, Some(kinanim_io::Format::C3d) | Some(kinanim_io::Format::Trc) | Some(kinanim_io::Format::Kva)) {
+        return Err(usage(
+            "kinanim filter reads a text table or Kinovea's kinematics CSV; for markers use analyze --filter".into(),
+        ));
+    }
+    let is_csv = format == Some(kinanim_io::Format::Csv);
     let table = if is_csv {
         kinanim_io::kinovea::read_kinematics_table(path, &bytes)?
     } else {
@@ -199,7 +205,15 @@ pub fn filter_column(path: &Path, options: &ColumnOptions) -> Result<FilteredCol
                 _ => {
                     let settings = kinanim_signal::ResidualAnalysis::new(rate, options.convention);
                     let choice = kinanim_signal::auto_cutoff(&[x.as_slice()], &settings).map_err(signal_err)?;
-                    choice.ok_or_else(|| usage("too few samples for a residual analysis".into()))?.cutoff_hz
+                    choice
+                        .ok_or_else(|| {
+                            usage(
+                                "residual analysis found no cutoff for this column (too few samples, or a residual \
+                                 that never falls to its noise level: a smooth ramp has no noise to find)"
+                                    .into(),
+                            )
+                        })?
+                        .cutoff_hz
                 }
             };
             let y = kinanim_signal::lowpass(
