@@ -23,6 +23,19 @@ pub struct SessionRow {
     pub miss_m: Option<f64>,
 }
 
+impl SessionRow {
+    /// The row as the coordination crate's throw (a missing miss is NaN).
+    pub fn throw(&self) -> Throw {
+        Throw {
+            speed_m_per_s: self.speed_m_per_s,
+            angle_rad: self.angle_deg.to_radians(),
+            height_m: self.height_m,
+            x_m: self.x_m,
+            miss_m: self.miss_m.unwrap_or(f64::NAN),
+        }
+    }
+}
+
 /// The per-session table: release variables, miss and block of every trial.
 pub fn session_rows(analyses: &[Analysis], per_block: usize) -> Result<Vec<SessionRow>, InputError> {
     // A trial without a release keeps its place (its block then says why it could not be
@@ -270,16 +283,7 @@ pub fn coordinate(
     rows: &[SessionRow],
     options: &CoordOptions,
 ) -> Result<(Vec<BlockResult>, Vec<SkippedBlock>), InputError> {
-    let throws: Vec<Throw> = rows
-        .iter()
-        .map(|r| Throw {
-            speed_m_per_s: r.speed_m_per_s,
-            angle_rad: r.angle_deg.to_radians(),
-            height_m: r.height_m,
-            x_m: r.x_m,
-            miss_m: r.miss_m.unwrap_or(f64::NAN),
-        })
-        .collect();
+    let throws: Vec<Throw> = rows.iter().map(SessionRow::throw).collect();
     let mut done = Vec::new();
     let mut skipped = Vec::new();
     for (block, trials, result) in kinanim_coord::analyze_each_block(&throws, options) {
@@ -428,18 +432,7 @@ fn comparisons(rows: &[SessionRow], blocks: &[BlockResult], options: &CoordOptio
     if first.block == last.block {
         return Vec::new();
     }
-    let throws = |b: &BlockResult| -> Vec<Throw> {
-        rows[b.trials.clone()]
-            .iter()
-            .map(|r| Throw {
-                speed_m_per_s: r.speed_m_per_s,
-                angle_rad: r.angle_deg.to_radians(),
-                height_m: r.height_m,
-                x_m: r.x_m,
-                miss_m: r.miss_m.unwrap_or(f64::NAN),
-            })
-            .collect()
-    };
+    let throws = |b: &BlockResult| -> Vec<Throw> { rows[b.trials.clone()].iter().map(SessionRow::throw).collect() };
     let (a, b) = (throws(first), throws(last));
     let permutations = comparison_permutations(options);
     kinanim_coord::compare_blocks((first.block, &a), (last.block, &b), options, permutations)
