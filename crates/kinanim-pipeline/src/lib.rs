@@ -13,6 +13,7 @@
 //! - [`column`]: one column of a table smoothed and differentiated (`kinanim filter`);
 //! - [`export`]: the files `kinanim export` writes, built in memory;
 //! - [`info`]: what a file holds and what each model would match (`kinanim info`);
+//! - [`pictures`]: the animation and the plots written to files (with a progress callback);
 //! - [`shard`]: a run split over machines (`--shard I/N`) and the shards merged back;
 //! - [`text`]: what the program prints for a trial;
 //! - [`demo`]: the built-in session scored against its truth;
@@ -28,6 +29,7 @@ pub mod demo;
 pub mod export;
 pub mod info;
 pub mod inputs;
+pub mod pictures;
 pub mod session;
 pub mod shard;
 pub mod text;

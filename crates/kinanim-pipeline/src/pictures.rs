@@ -1,0 +1,139 @@
+//! Pictures written to files: the animation (GIF, MP4 through ffmpeg, one PNG still, or a
+//! folder of PNG frames) and the session's plots (SVG and PNG). Nothing is half-written: each
+//! file is written whole and renamed into place (ffmpeg's output too).
+
+use std::path::{Path, PathBuf};
+
+use kinanim_render::anim::{encode_gif, encode_mp4, write_png_frames};
+use kinanim_render::plot::{self, Plot};
+use kinanim_render::raster::RenderOptions;
+use kinanim_render::SessionView;
+
+use crate::InputError;
+
+/// What can go wrong writing pictures.
+#[derive(Debug, thiserror::Error)]
+pub enum PictureError {
+    #[error(transparent)]
+    Input(#[from] InputError),
+    #[error(transparent)]
+    Render(#[from] kinanim_render::anim::RenderError),
+    #[error(transparent)]
+    Write(#[from] kinanim_io::WriteError),
+    /// A folder or a rename the system refused, or ffmpeg missing: the message says which.
+    #[error("{0}")]
+    Other(String),
+}
+
+/// Where `kinanim render` writes: a .gif or .mp4 file, one .png still, or a folder of PNG
+/// frames.
+pub enum RenderTarget {
+    Gif(PathBuf),
+    Mp4(PathBuf),
+    /// One frame: the output frame index.
+    Still(PathBuf, usize),
+    Frames(PathBuf),
+}
+
+impl RenderTarget {
+    /// By the path: `.gif`, `.mp4`, `.png` (a still; its frame set later), no extension or an
+    /// existing folder (frames); any other extension is an input error.
+    pub fn from_path(p: &Path) -> Result<RenderTarget, InputError> {
+        if p.is_dir() {
+            return Ok(RenderTarget::Frames(p.to_path_buf()));
+        }
+        // An existing device or FIFO is no picture file and no folder.
+        kinanim_io::check_outputs(&[], &[(p.to_path_buf(), "the picture".into())]).map_err(InputError::Output)?;
+        match p.extension().and_then(|e| e.to_str()).map(str::to_ascii_lowercase).as_deref() {
+            Some("gif") => Ok(RenderTarget::Gif(p.to_path_buf())),
+            Some("mp4") => Ok(RenderTarget::Mp4(p.to_path_buf())),
+            Some("png") => Ok(RenderTarget::Still(p.to_path_buf(), 0)),
+            None => Ok(RenderTarget::Frames(p.to_path_buf())),
+            Some(other) => Err(InputError::Usage {
+                path: p.to_path_buf(),
+                message: format!(
+                    "unknown picture format .{other}: write .gif, .mp4, one .png still, or a folder (no extension) of PNG frames"
+                ),
+            }),
+        }
+    }
+}
+
+/// Renders the session to `target`, with a progress bar; returns the files written.
+/// Renders the session to `target`, calling `progress(done, total)` after each frame.
+pub fn render_to(
+    session: &SessionView,
+    opts: &RenderOptions,
+    target: &RenderTarget,
+    progress: &dyn Fn(usize, usize),
+) -> Result<Vec<PathBuf>, PictureError> {
+    let tick = |done: usize, total: usize| progress(done, total);
+    let written = match target {
+        RenderTarget::Gif(path) => {
+            let bytes = encode_gif(session, opts, tick)?;
+            kinanim_io::write_atomic(path, &bytes)?;
+            vec![path.clone()]
+        }
+        RenderTarget::Mp4(path) => {
+            let ffmpeg = kinanim_render::anim::find_ffmpeg().ok_or_else(|| {
+                PictureError::Other(format!(
+                    "{}: writing MP4 needs ffmpeg on PATH (install it, or write .gif or a folder of PNG frames)",
+                    path.display()
+                ))
+            })?;
+            // ffmpeg writes a temporary file that is renamed into place only when it succeeded.
+            let name = path.file_name().and_then(|n| n.to_str()).unwrap_or("out.mp4");
+            let tmp = path.with_file_name(format!(".{name}.tmp{}.mp4", std::process::id()));
+            let result = encode_mp4(session, opts, &tmp, &ffmpeg, tick);
+            if let Err(e) = result {
+                let _ = std::fs::remove_file(&tmp);
+                return Err(e.into());
+            }
+            std::fs::rename(&tmp, path)
+                .map_err(|e| PictureError::Other(format!("{}: cannot write: {e}", path.display())))?;
+            vec![path.clone()]
+        }
+        RenderTarget::Still(path, k) => {
+            let bytes = kinanim_render::anim::render_still(session, opts, *k)?;
+            kinanim_io::write_atomic(path, &bytes)?;
+            vec![path.clone()]
+        }
+        RenderTarget::Frames(dir) => {
+            std::fs::create_dir_all(dir)
+                .map_err(|e| PictureError::Other(format!("{}: cannot create folder: {e}", dir.display())))?;
+            write_png_frames(session, opts, dir, tick)?
+        }
+    };
+    Ok(written)
+}
+
+/// The session's plots, each as SVG and PNG into `dir`; returns the files written.
+pub fn write_plots(session: &SessionView, extra: &[(String, Plot)], dir: &Path) -> Result<Vec<PathBuf>, PictureError> {
+    std::fs::create_dir_all(dir)
+        .map_err(|e| PictureError::Other(format!("{}: cannot create folder: {e}", dir.display())))?;
+    let mut plots: Vec<(String, Plot)> = Vec::new();
+    for p in plot::theta_plots(session) {
+        let joint = plot::joint_names(session)
+            .into_iter()
+            .find(|j| p.title.contains(j.as_str()))
+            .unwrap_or_else(|| "joint".into());
+        plots.push((format!("theta_{joint}"), p));
+    }
+    for (p, joint) in plot::flexion_plots(session).into_iter().zip(plot::joint_names(session)) {
+        plots.push((format!("flexion_{joint}"), p));
+    }
+    plots.push(("release_speed_angle".into(), plot::release_scatter(session)));
+    plots.push(("learning_curve".into(), plot::learning_curve(session)));
+    plots.push(("segment_lengths".into(), plot::segment_lengths(session)));
+    plots.extend(extra.iter().cloned());
+    let mut written = Vec::new();
+    for (name, p) in &plots {
+        let svg = dir.join(format!("{name}.svg"));
+        kinanim_io::write_atomic(&svg, p.to_svg().as_bytes())?;
+        let png = dir.join(format!("{name}.png"));
+        kinanim_io::write_atomic(&png, &p.to_png(plot::SVG_SIZE.0, plot::SVG_SIZE.1))?;
+        written.push(svg);
+        written.push(png);
+    }
+    Ok(written)
+}
