@@ -15,7 +15,7 @@ use kinanim_ball::{Gravity, Target, TargetPlane};
 use kinanim_signal::trial::{AutoScope, Cleaning, Cutoff};
 use kinanim_signal::Convention;
 
-use kinanim_pipeline::analysis::{analyze_trial, Analysis, AnalyzeSettings, InputError, ReleaseSettings};
+use kinanim_pipeline::analysis::{AnalyzeSettings, InputError, ReleaseSettings};
 use kinanim_pipeline::batch::Batch;
 
 /// Marker coordinates of a human movement into kinematics, ball flight and animation.
@@ -1230,15 +1230,7 @@ fn convert(args: ConvertArgs) -> Result<()> {
 /// Writes the session's trials and truth into `out`; returns the trial paths.
 fn write_session(spec: &SessionSpec, out: &Path) -> Result<(Vec<kinanim_synth::Throw>, Vec<PathBuf>)> {
     create_folder(out)?;
-    let (throws, truth) = kinanim_synth::session(spec);
-    let mut paths = Vec::with_capacity(throws.len());
-    for t in &throws {
-        let p = out.join(&t.truth.file);
-        kinanim_io::write_trial(&p, &t.trial)?;
-        paths.push(p);
-    }
-    write_json(&out.join("truth.json"), &truth)?;
-    Ok((throws, paths))
+    Ok(kinanim_pipeline::demo::write_session(spec, out)?)
 }
 
 fn synth(args: SynthArgs) -> Result<()> {
@@ -1256,118 +1248,26 @@ fn synth(args: SynthArgs) -> Result<()> {
 
 fn demo(args: DemoArgs) -> Result<()> {
     let start = Instant::now();
-    let spec = SessionSpec { seed: args.seed, ..SessionSpec::default() };
-    let session_dir = args.out.join("session");
-    let (throws, paths) = write_session(&spec, &session_dir)?;
-    let settings = AnalyzeSettings {
-        read: ReadOptions::default(),
-        model: Model::arm5(),
-        auto_model: false,
-        kinematics: Options::default(),
-        cleaning: Cleaning { cutoff: Cutoff::Auto, max_gap_frames: 5, ..Cleaning::default() },
-        release: ReleaseSettings::default(),
-    };
-    let kin_dir = args.out.join("kinematics");
-    create_folder(&kin_dir)?;
-    let mut score = kinanim_pipeline::demo::DemoScore::new(throws.len());
-    // The first and the last throw go into an animation together.
-    let mut early_late: Vec<kinanim_export::Character> = Vec::new();
-    let mut analyses: Vec<Analysis> = Vec::with_capacity(throws.len());
-    let bar = crate::pictures::progress(throws.len() as u64, "analyze");
-    for (t, p) in throws.iter().zip(&paths) {
-        bar.inc(1);
-        // Analyze what was written, as a user would.
-        let trial = kinanim_io::read_trial(p, &settings.read)?;
-        let a = analyze_trial(p, trial, &settings)?;
-        let s = kinanim_pipeline::inputs::stem(p);
-        write_json(&kin_dir.join(format!("{s}.json")), &a.report())?;
-        kinanim_io::write_atomic(&kin_dir.join(format!("{s}.angles.csv")), a.angles_csv().as_bytes())?;
-        score.add(&a, t)?;
-        if t.truth.trial == 1 || t.truth.trial == throws.len() {
-            early_late.push(a.character()?);
+    let bars: std::cell::RefCell<Option<indicatif::ProgressBar>> = Default::default();
+    let progress = |what: &str, done: usize, total: usize| {
+        let mut b = bars.borrow_mut();
+        let bar = b.get_or_insert_with(|| crate::pictures::progress(total as u64, what));
+        bar.set_position(done as u64);
+        if done >= total {
+            bar.finish_and_clear();
+            *b = None;
         }
-        analyses.push(a);
-    }
-    bar.finish_and_clear();
-    let rows = kinanim_pipeline::session::session_rows(&analyses, 30)?;
-    let coord_options = kinanim_coord::CoordOptions::default();
-    let (blocks, skipped) = kinanim_pipeline::session::coordinate(&rows, &coord_options)?;
-    // Pictures: early (first block) against late (last block) throws, plots, the report.
-    let session = kinanim_pipeline::view::session_view(&analyses, 30)?;
-    let n_trials = session.trials.len();
-    let pick: Vec<usize> = (0..n_trials.min(10)).chain(n_trials.saturating_sub(10).max(10)..n_trials).collect();
-    let early_late_view = kinanim_render::SessionView {
-        trials: pick.iter().map(|&k| session.trials[k].clone()).collect(),
-        target: session.target,
-        plane: session.plane.clone(),
     };
-    let gif_path = args.out.join("early_late.gif");
-    let render_opts = render_options((640, 360), RenderLayoutArg::Overlay, ColorByArg::Block);
-    crate::pictures::render_to(&early_late_view, &render_opts, &crate::pictures::RenderTarget::Gif(gif_path.clone()))?;
-    let plots_dir = args.out.join("plots");
-    let coord_plots = kinanim_pipeline::view::coord_plots(&blocks);
-    let plot_files = crate::pictures::write_plots(&session, &coord_plots, &plots_dir)?;
-    // Coloured by block, as the GIF: a throw has one colour in every picture of the demo.
-    let mut report_options = kinanim_render::report::ReportOptions {
-        title: "kinanim demo: 150 underhand throws".into(),
-        color_by: kinanim_render::ColorBy::Block,
-        ..Default::default()
-    };
-    report_options.extra_sections.push(kinanim_pipeline::view::coord_section(&blocks, &coord_plots));
-    let report_path = args.out.join("report.html");
-    kinanim_io::write_atomic(&report_path, kinanim_render::report::report_html(&session, &report_options).as_bytes())?;
-    kinanim_io::write_atomic(&args.out.join("session.csv"), kinanim_pipeline::session::session_csv(&rows).as_bytes())?;
-    let coord_json = kinanim_pipeline::session::coord_json(&rows, &blocks, &skipped, &coord_options);
-    write_json(&args.out.join("coord.json"), &coord_json)?;
-    kinanim_io::write_atomic(&args.out.join("summary.csv"), score.summary_csv().as_bytes())?;
-    let glb_path = args.out.join("early_late.glb");
-    let glb_options = kinanim_export::gltf::GlbOptions {
-        layout: kinanim_export::gltf::Layout::Overlay,
-        target: Some(Target::default()),
-        ..Default::default()
-    };
-    let glb = kinanim_export::gltf::to_glb(&early_late, &glb_options)?;
-    kinanim_io::write_atomic(&glb_path, &glb)?;
-    out!("{}", score.text(&spec, throws[0].truth.segment_lengths_m));
-    outln!("  coordination of release variables (fit estimator; ICRV 1000 permutations, UCM standardized):");
-    let indented = kinanim_pipeline::demo::indented;
-    out!("{}", indented(&kinanim_pipeline::session::block_table(&blocks)));
-    out!("{}", indented(&kinanim_pipeline::session::details_text(&coord_json)));
-    if args.sensitivity {
-        let estimators = kinanim_pipeline::session::estimator_sensitivity(&analyses, &coord_options);
-        let noise = kinanim_pipeline::session::noise_study(args.seed, &settings, &coord_options)?;
-        outln!("  coordination under each release estimator (exact ICRV; no bootstrap):");
-        out!("{}", indented(&kinanim_pipeline::session::sensitivity_text(&estimators)));
-        outln!("  exact ICRV against digitizing noise (the same throws re-digitized):");
-        out!("{}", indented(&kinanim_pipeline::session::noise_study_text(&noise)));
-        write_json(
-            &args.out.join("sensitivity.json"),
-            &serde_json::json!({ "estimators": estimators, "noise_study": noise }),
-        )?;
-    }
-    outln!("wrote:");
-    outln!("  {}  ({} trials as CSV, truth.json)", session_dir.display(), throws.len());
-    outln!("  {}  (per-trial .json and .angles.csv)", kin_dir.display());
-    outln!("  {}", args.out.join("summary.csv").display());
-    outln!(
-        "  {}  and coord.json (release variables per trial; indices per block)",
-        args.out.join("session.csv").display()
-    );
-    outln!(
-        "  {}  (throws 1 and {} overlaid: skinned arm, ball, target; open in Blender or any glTF viewer)",
-        glb_path.display(),
-        throws.len()
-    );
-    outln!("  {}  (the first and the last 10 throws overlaid at release, coloured by block)", gif_path.display());
-    if args.sensitivity {
-        outln!(
-            "  {}  (indices under each estimator and against digitizing noise)",
-            args.out.join("sensitivity.json").display()
-        );
-    }
-    outln!("  {}  ({} plots as SVG and PNG: angles per block, release speed against angle, learning curve, segment lengths, coordination)", plots_dir.display(), plot_files.len() / 2);
-    outln!("open:");
-    outln!("  {}  (play the throws, pick any to overlay, angle plots, tables, coordination)", report_path.display());
+    let options =
+        kinanim_pipeline::demo::DemoOptions { out: args.out.clone(), seed: args.seed, sensitivity: args.sensitivity };
+    let text = kinanim_pipeline::demo::run(&options, &progress).map_err(|e| match e {
+        kinanim_pipeline::demo::DemoError::Input(e) => anyhow::Error::from(e),
+        kinanim_pipeline::demo::DemoError::Gltf(e) => e.into(),
+        kinanim_pipeline::demo::DemoError::Write(e) => e.into(),
+        kinanim_pipeline::demo::DemoError::Picture(e) => anyhow::anyhow!(e),
+        kinanim_pipeline::demo::DemoError::Io(m) => anyhow::anyhow!(m),
+    })?;
+    out!("{text}");
     outln!("done in {:.2} s", start.elapsed().as_secs_f64());
     Ok(())
 }

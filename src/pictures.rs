@@ -4,7 +4,6 @@ use std::path::PathBuf;
 
 use anyhow::Result;
 use indicatif::{ProgressBar, ProgressStyle};
-use kinanim_render::plot::Plot;
 use kinanim_render::raster::RenderOptions;
 use kinanim_render::SessionView;
 
@@ -30,11 +29,6 @@ pub fn render_to(session: &SessionView, opts: &RenderOptions, target: &RenderTar
             .map_err(picture_error)?;
     bar.finish_and_clear();
     Ok(written)
-}
-
-/// The plots of a session (and `extra` ones) as SVG and PNG into `dir`.
-pub fn write_plots(session: &SessionView, extra: &[(String, Plot)], dir: &std::path::Path) -> Result<Vec<PathBuf>> {
-    kinanim_pipeline::pictures::write_plots(session, extra, dir).map_err(picture_error)
 }
 
 /// Each error keeps its own kind (the exit code reads it).

@@ -2,6 +2,7 @@
 //! the per-trial summary table and the text the demo prints about it.
 
 use std::fmt::Write;
+use std::path::{Path, PathBuf};
 
 use crate::analysis::{Analysis, InputError};
 
@@ -219,4 +220,216 @@ impl DemoScore {
 /// `text` indented by two spaces, line by line (the demo's sub-tables).
 pub fn indented(text: &str) -> String {
     text.lines().map(|l| format!("  {l}\n")).collect()
+}
+
+/// Where and how the demo runs.
+#[derive(Clone, Debug)]
+pub struct DemoOptions {
+    /// The folder everything goes in (`session/`, `kinematics/`, `plots/`, the report …).
+    pub out: PathBuf,
+    pub seed: u64,
+    /// Also the estimator and noise studies (`sensitivity.json`).
+    pub sensitivity: bool,
+}
+
+/// What can go wrong in the demo.
+#[derive(Debug, thiserror::Error)]
+pub enum DemoError {
+    #[error(transparent)]
+    Input(#[from] InputError),
+    #[error(transparent)]
+    Gltf(#[from] kinanim_export::GltfError),
+    #[error(transparent)]
+    Write(#[from] kinanim_io::WriteError),
+    #[error(transparent)]
+    Picture(#[from] crate::pictures::PictureError),
+    /// A folder the system refused (or a file in its way).
+    #[error("{0}")]
+    Io(String),
+}
+
+fn create_dir(path: &Path) -> Result<(), DemoError> {
+    if path.exists() && !path.is_dir() {
+        return Err(DemoError::Io(format!("{}: cannot create folder: a file is in the way", path.display())));
+    }
+    std::fs::create_dir_all(path).map_err(|e| DemoError::Io(format!("{}: cannot create folder: {e}", path.display())))
+}
+
+fn write_json(path: &Path, value: &impl serde::Serialize) -> Result<(), DemoError> {
+    let mut bytes = serde_json::to_vec_pretty(value).map_err(|e| DemoError::Io(format!("{}: {e}", path.display())))?;
+    bytes.push(b'\n');
+    kinanim_io::write_atomic(path, &bytes)?;
+    Ok(())
+}
+
+/// Writes a synthetic session's trials (CSV) and its truth (`truth.json`) into `out` (which must
+/// exist); returns the throws and their files.
+pub fn write_session(
+    spec: &kinanim_synth::SessionSpec,
+    out: &Path,
+) -> Result<(Vec<kinanim_synth::Throw>, Vec<PathBuf>), kinanim_io::WriteError> {
+    let (throws, truth) = kinanim_synth::session(spec);
+    let mut paths = Vec::with_capacity(throws.len());
+    for t in &throws {
+        let p = out.join(&t.truth.file);
+        kinanim_io::write_trial(&p, &t.trial)?;
+        paths.push(p);
+    }
+    let mut bytes = serde_json::to_vec_pretty(&truth).unwrap_or_default();
+    bytes.push(b'\n');
+    kinanim_io::write_atomic(&out.join("truth.json"), &bytes)?;
+    Ok((throws, paths))
+}
+
+/// The demo (`kinanim demo`): the built-in session synthesized and written as CSV, every throw
+/// read back and analysed as a user's file would be (filter `auto`, gaps up to 5 frames), scored
+/// against its truth; the per-trial outputs, the summary, the session and coordination tables,
+/// the early-against-late GIF and .glb, the plots and the report written into `options.out`.
+/// `progress(what, done, total)` reports the analysis and the rendering. Returns the text the
+/// demo prints.
+pub fn run(options: &DemoOptions, progress: &dyn Fn(&str, usize, usize)) -> Result<String, DemoError> {
+    use crate::analysis::{analyze_trial, Analysis, AnalyzeSettings, ReleaseSettings};
+    use kinanim_ball::Target;
+    use kinanim_io::ReadOptions;
+    use kinanim_kinematics::{Model, Options};
+    use kinanim_signal::trial::{Cleaning, Cutoff};
+    use kinanim_synth::SessionSpec;
+    let spec = SessionSpec { seed: options.seed, ..SessionSpec::default() };
+    let session_dir = options.out.join("session");
+    create_dir(&session_dir)?;
+    let (throws, paths) = write_session(&spec, &session_dir)?;
+    let settings = AnalyzeSettings {
+        read: ReadOptions::default(),
+        model: Model::arm5(),
+        auto_model: false,
+        kinematics: Options::default(),
+        cleaning: Cleaning { cutoff: Cutoff::Auto, max_gap_frames: 5, ..Cleaning::default() },
+        release: ReleaseSettings::default(),
+    };
+    let kin_dir = options.out.join("kinematics");
+    create_dir(&kin_dir)?;
+    let mut score = crate::demo::DemoScore::new(throws.len());
+    // The first and the last throw go into an animation together.
+    let mut early_late: Vec<kinanim_export::Character> = Vec::new();
+    let mut analyses: Vec<Analysis> = Vec::with_capacity(throws.len());
+    let n = throws.len();
+    for (k, (t, p)) in throws.iter().zip(&paths).enumerate() {
+        progress("analyze", k + 1, n);
+        // Analyze what was written, as a user would.
+        let trial = kinanim_io::read_trial(p, &settings.read).map_err(InputError::from)?;
+        let a = analyze_trial(p, trial, &settings)?;
+        let s = crate::inputs::stem(p);
+        write_json(&kin_dir.join(format!("{s}.json")), &a.report())?;
+        kinanim_io::write_atomic(&kin_dir.join(format!("{s}.angles.csv")), a.angles_csv().as_bytes())?;
+        score.add(&a, t)?;
+        if t.truth.trial == 1 || t.truth.trial == throws.len() {
+            early_late.push(a.character()?);
+        }
+        analyses.push(a);
+    }
+    let rows = crate::session::session_rows(&analyses, 30)?;
+    let coord_options = kinanim_coord::CoordOptions::default();
+    let (blocks, skipped) = crate::session::coordinate(&rows, &coord_options)?;
+    // Pictures: early (first block) against late (last block) throws, plots, the report.
+    let session = crate::view::session_view(&analyses, 30)?;
+    let n_trials = session.trials.len();
+    let pick: Vec<usize> = (0..n_trials.min(10)).chain(n_trials.saturating_sub(10).max(10)..n_trials).collect();
+    let early_late_view = kinanim_render::SessionView {
+        trials: pick.iter().map(|&k| session.trials[k].clone()).collect(),
+        target: session.target,
+        plane: session.plane.clone(),
+    };
+    let gif_path = options.out.join("early_late.gif");
+    let render_opts = kinanim_render::raster::RenderOptions {
+        width_px: 640,
+        height_px: 360,
+        layout: kinanim_render::raster::Layout::Overlay,
+        color_by: kinanim_render::ColorBy::Block,
+        ..kinanim_render::raster::RenderOptions::default()
+    };
+    crate::pictures::render_to(
+        &early_late_view,
+        &render_opts,
+        &crate::pictures::RenderTarget::Gif(gif_path.clone()),
+        &|done, total| progress("render", done, total),
+    )?;
+    let plots_dir = options.out.join("plots");
+    let coord_plots = crate::view::coord_plots(&blocks);
+    let plot_files = crate::pictures::write_plots(&session, &coord_plots, &plots_dir)?;
+    // Coloured by block, as the GIF: a throw has one colour in every picture of the demo.
+    let mut report_options = kinanim_render::report::ReportOptions {
+        title: "kinanim demo: 150 underhand throws".into(),
+        color_by: kinanim_render::ColorBy::Block,
+        ..Default::default()
+    };
+    report_options.extra_sections.push(crate::view::coord_section(&blocks, &coord_plots));
+    let report_path = options.out.join("report.html");
+    kinanim_io::write_atomic(&report_path, kinanim_render::report::report_html(&session, &report_options).as_bytes())?;
+    kinanim_io::write_atomic(&options.out.join("session.csv"), crate::session::session_csv(&rows).as_bytes())?;
+    let coord_json = crate::session::coord_json(&rows, &blocks, &skipped, &coord_options);
+    write_json(&options.out.join("coord.json"), &coord_json)?;
+    kinanim_io::write_atomic(&options.out.join("summary.csv"), score.summary_csv().as_bytes())?;
+    let glb_path = options.out.join("early_late.glb");
+    let glb_options = kinanim_export::gltf::GlbOptions {
+        layout: kinanim_export::gltf::Layout::Overlay,
+        target: Some(Target::default()),
+        ..Default::default()
+    };
+    let glb = kinanim_export::gltf::to_glb(&early_late, &glb_options)?;
+    kinanim_io::write_atomic(&glb_path, &glb)?;
+    let mut text = score.text(&spec, throws[0].truth.segment_lengths_m);
+    _ = writeln!(
+        text,
+        "  coordination of release variables (fit estimator; ICRV 1000 permutations, UCM standardized):"
+    );
+    let indented = crate::demo::indented;
+    text.push_str(&indented(&crate::session::block_table(&blocks)));
+    text.push_str(&indented(&crate::session::details_text(&coord_json)));
+    if options.sensitivity {
+        let estimators = crate::session::estimator_sensitivity(&analyses, &coord_options);
+        let noise = crate::session::noise_study(options.seed, &settings, &coord_options)?;
+        _ = writeln!(text, "  coordination under each release estimator (exact ICRV; no bootstrap):");
+        text.push_str(&indented(&crate::session::sensitivity_text(&estimators)));
+        _ = writeln!(text, "  exact ICRV against digitizing noise (the same throws re-digitized):");
+        text.push_str(&indented(&crate::session::noise_study_text(&noise)));
+        write_json(
+            &options.out.join("sensitivity.json"),
+            &serde_json::json!({ "estimators": estimators, "noise_study": noise }),
+        )?;
+    }
+    _ = writeln!(text, "wrote:");
+    _ = writeln!(text, "  {}  ({} trials as CSV, truth.json)", session_dir.display(), throws.len());
+    _ = writeln!(text, "  {}  (per-trial .json and .angles.csv)", kin_dir.display());
+    _ = writeln!(text, "  {}", options.out.join("summary.csv").display());
+    _ = writeln!(
+        text,
+        "  {}  and coord.json (release variables per trial; indices per block)",
+        options.out.join("session.csv").display()
+    );
+    _ = writeln!(
+        text,
+        "  {}  (throws 1 and {} overlaid: skinned arm, ball, target; open in Blender or any glTF viewer)",
+        glb_path.display(),
+        throws.len()
+    );
+    _ = writeln!(
+        text,
+        "  {}  (the first and the last 10 throws overlaid at release, coloured by block)",
+        gif_path.display()
+    );
+    if options.sensitivity {
+        _ = writeln!(
+            text,
+            "  {}  (indices under each estimator and against digitizing noise)",
+            options.out.join("sensitivity.json").display()
+        );
+    }
+    _ = writeln!(text, "  {}  ({} plots as SVG and PNG: angles per block, release speed against angle, learning curve, segment lengths, coordination)", plots_dir.display(), plot_files.len() / 2);
+    _ = writeln!(text, "open:");
+    _ = writeln!(
+        text,
+        "  {}  (play the throws, pick any to overlay, angle plots, tables, coordination)",
+        report_path.display()
+    );
+    Ok(text)
 }
