@@ -675,9 +675,7 @@ pub fn run(cli: Cli) -> Result<()> {
 }
 
 fn write_json(path: &Path, value: &impl serde::Serialize) -> Result<()> {
-    let mut bytes = serde_json::to_vec_pretty(value)?;
-    bytes.push(b'\n');
-    kinanim_io::write_atomic(path, &bytes)?;
+    kinanim_io::write_atomic(path, &kinanim_pipeline::json_file(value)?)?;
     Ok(())
 }
 
@@ -711,16 +709,17 @@ fn analyze(args: AnalyzeArgs) -> Result<()> {
             write_json(json_path, &a.report())?;
             kinanim_io::write_atomic(csv_path, a.angles_csv().as_bytes())?;
         }
+        let rows = kinanim_pipeline::batch::summary_rows(&batch);
         kinanim_io::write_atomic(
             &out.join("session_summary.csv"),
-            kinanim_pipeline::batch::summary_csv(&batch).as_bytes(),
+            kinanim_pipeline::batch::summary_text(&rows).as_bytes(),
         )?;
         if let Some(shard) = args.shard {
             let written: Vec<PathBuf> = outputs[..2 * analyses.len()].iter().map(|o| o.0.clone()).collect();
             let summary = kinanim_pipeline::shard::SummaryPart {
                 file: "session_summary.csv".into(),
                 header: kinanim_pipeline::batch::SUMMARY_HEADER.into(),
-                rows: kinanim_pipeline::batch::summary_rows(&batch),
+                rows,
             };
             write_manifest(out, "analyze", shard, &batch, &written, Some(summary))?;
         }

@@ -317,21 +317,7 @@ fn covariation_cost_is_no_worse_than_exhaustive_search() {
     for n in [4usize, 5, 6] {
         let xs = independent_block(&mut rng, n);
         // Independent brute force: every ordering of angle and height against speed.
-        fn perms(n: usize) -> Vec<Vec<usize>> {
-            if n == 0 {
-                return vec![vec![]];
-            }
-            let mut out = Vec::new();
-            for p in perms(n - 1) {
-                for k in 0..=p.len() {
-                    let mut q = p.clone();
-                    q.insert(k, n - 1);
-                    out.push(q);
-                }
-            }
-            out
-        }
-        let ps = perms(n);
+        let ps = permutations(n);
         let mut best = f64::INFINITY;
         for pa in &ps {
             for ph in &ps {

@@ -95,9 +95,14 @@ pub const SUMMARY_HEADER: &str = "# kinanim summary\nfile,status,frames,sample_r
 
 /// One row per input file, in input order: what was found, or why it failed.
 pub fn summary_csv(batch: &Batch) -> String {
+    summary_text(&summary_rows(batch))
+}
+
+/// The summary from its rows ([`summary_rows`]): the header, then the rows in order.
+pub fn summary_text(rows: &[(usize, String)]) -> String {
     let mut s = String::from(SUMMARY_HEADER);
-    for (_, r) in summary_rows(batch) {
-        s.push_str(&r);
+    for (_, r) in rows {
+        s.push_str(r);
     }
     s
 }

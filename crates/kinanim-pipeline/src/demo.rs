@@ -256,8 +256,7 @@ fn create_dir(path: &Path) -> Result<(), DemoError> {
 }
 
 fn write_json(path: &Path, value: &impl serde::Serialize) -> Result<(), DemoError> {
-    let mut bytes = serde_json::to_vec_pretty(value).map_err(|e| DemoError::Io(format!("{}: {e}", path.display())))?;
-    bytes.push(b'\n');
+    let bytes = crate::json_file(value).map_err(|e| DemoError::Io(format!("{}: {e}", path.display())))?;
     kinanim_io::write_atomic(path, &bytes)?;
     Ok(())
 }
@@ -275,9 +274,10 @@ pub fn write_session(
         kinanim_io::write_trial(&p, &t.trial)?;
         paths.push(p);
     }
-    let mut bytes = serde_json::to_vec_pretty(&truth).unwrap_or_default();
-    bytes.push(b'\n');
-    kinanim_io::write_atomic(&out.join("truth.json"), &bytes)?;
+    let truth_path = out.join("truth.json");
+    let bytes = crate::json_file(&truth)
+        .map_err(|e| kinanim_io::WriteError::Io { path: truth_path.clone(), source: std::io::Error::other(e) })?;
+    kinanim_io::write_atomic(&truth_path, &bytes)?;
     Ok((throws, paths))
 }
 

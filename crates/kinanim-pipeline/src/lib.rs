@@ -37,6 +37,13 @@ pub mod view;
 
 pub use analysis::{analyze_file, analyze_trial, Analysis, AnalyzeSettings, InputError, ReleaseSettings};
 
+/// `value` as pretty JSON with a final newline: the form of every JSON file kinanim writes.
+pub fn json_file(value: &impl serde::Serialize) -> Result<Vec<u8>, serde_json::Error> {
+    let mut bytes = serde_json::to_vec_pretty(value)?;
+    bytes.push(b'\n');
+    Ok(bytes)
+}
+
 /// A message made safe to print: control characters (an ESC from a file's label or a TOML
 /// snippet could drive the terminal) written as escapes.
 pub fn printable(s: &str) -> String {

@@ -73,10 +73,8 @@ fn the_built_in_session_through_the_library() {
 #[test]
 fn a_batch_sets_bad_files_aside_in_order() {
     let dir = scratch("batch");
-    let (throws, _) = kinanim_synth::session(&kinanim_synth::SessionSpec { trials: 2, ..Default::default() });
-    for t in &throws {
-        kinanim_io::write_trial(&dir.join(&t.truth.file), &t.trial).unwrap();
-    }
+    kinanim_pipeline::demo::write_session(&kinanim_synth::SessionSpec { trials: 2, ..Default::default() }, &dir)
+        .unwrap();
     std::fs::write(dir.join("trial_000.csv"), "not,a\ntrial\n").unwrap();
     let files = kinanim_pipeline::inputs::expand_inputs(&[dir.clone()]).unwrap();
     let names: Vec<_> = files.iter().map(|f| f.file_name().unwrap().to_string_lossy().into_owned()).collect();
@@ -131,10 +129,8 @@ fn column_filter_on_pezzack() {
 #[test]
 fn exports_are_built_before_anything_is_written() {
     let dir = scratch("export");
-    let (throws, _) = kinanim_synth::session(&kinanim_synth::SessionSpec { trials: 2, ..Default::default() });
-    for t in &throws {
-        kinanim_io::write_trial(&dir.join(&t.truth.file), &t.trial).unwrap();
-    }
+    kinanim_pipeline::demo::write_session(&kinanim_synth::SessionSpec { trials: 2, ..Default::default() }, &dir)
+        .unwrap();
     let files = kinanim_pipeline::inputs::expand_inputs(&[dir.clone()]).unwrap();
     let batch = kinanim_pipeline::batch::analyze_batch(files, &AnalyzeSettings::default(), &|| {}).unwrap();
     let out = dir.join("out");

@@ -271,7 +271,8 @@ impl Problem {
                 let trace = lambda * ldl.trace_of_inverse_times(&self.ddt);
                 factored = Some((rows, ldl, trace));
             }
-            let (_, ldl, trace) = factored.as_ref().expect("factored above");
+            // Set just above for this run's size.
+            let Some((_, ldl, trace)) = factored.as_ref() else { continue };
             residual_dof += trace;
             // γ from (Σ + λ D Dᵀ) γ = D y.
             let mut gamma: Vec<f64> = (0..rows).map(|i| (0..=m).map(|k| self.diff[k] * run.y[i + k]).sum()).collect();
