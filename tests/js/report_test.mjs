@@ -1,18 +1,22 @@
 // Drives kinanim's HTML report in headless Chromium and checks that it works.
 //
-//   node report_test.mjs REPORT.html SCREENSHOT.png
+//   node report_test.mjs REPORT.html SCREENSHOT.png [PROJECTIONS.json]
+//
+// PROJECTIONS.json (written by the Rust test from kinanim_render::scene::ViewAngle): a list of
+// { yaw_deg, pitch_deg, p: [x, y, z], want: [right, up] }; the page's projection must give
+// the program's to 1e-12 m.
 //
 // Chromium: $CHROMIUM, else `chromium` or `chromium-browser` on PATH. Nothing may be fetched:
 // every request that is not the report's own file fails the test. Checks that playing advances
 // the frame counter, the canvas and the plot cursors; that the keys and the slider move the
 // frame; that the picker decides what is drawn; and that the page reports no error. Saves a
 // full-page screenshot. Exits 1 with a message on a failed check, 2 on a usage error.
-import { existsSync } from 'node:fs';
+import { existsSync, readFileSync } from 'node:fs';
 import { delimiter, join, resolve } from 'node:path';
 import { pathToFileURL } from 'node:url';
 import { chromium } from 'playwright-core';
 
-const [htmlPath, shotPath] = process.argv.slice(2);
+const [htmlPath, shotPath, projectionsPath] = process.argv.slice(2);
 if (!htmlPath || !shotPath) {
   console.error('usage: node report_test.mjs REPORT.html SCREENSHOT.png');
   process.exit(2);
@@ -197,6 +201,31 @@ try {
   await page.locator('#viewer').screenshot({ path: nearShot });
   console.log('screenshot: ' + nearShot);
   await page.selectOption('#zoom', 'scene');
+
+  // The view rotation is a view parameter: the page projects the program's points as the
+  // program does.
+  if (projectionsPath) {
+    const cases = JSON.parse(readFileSync(projectionsPath, 'utf8'));
+    const worst = await page.evaluate((cases) => {
+      let worst = 0;
+      for (const c of cases) {
+        window.kinanimViewer.setViewAngle(c.yaw_deg, c.pitch_deg);
+        const q = window.kinanimViewer.project(c.p);
+        worst = Math.max(worst, Math.abs(q[0] - c.want[0]), Math.abs(q[1] - c.want[1]));
+      }
+      return worst;
+    }, cases);
+    // 1e-12 m: the same formula in two languages, a few roundings of 1e-16 each on metres.
+    check(cases.length > 0 && worst <= 1e-12, `the page projects ${cases.length} points as the program does (worst ${worst} m)`);
+  }
+  await page.selectOption('#view-angle', 'behind');
+  const oblique = await state();
+  check(oblique.pixels !== whole.pixels, 'the view from behind and above redraws the scene');
+  const obliqueShot = shotPath.replace(/\.png$/i, '') + '_oblique.png';
+  await page.locator('#viewer').screenshot({ path: obliqueShot });
+  console.log('screenshot: ' + obliqueShot);
+  await page.selectOption('#view-angle', 'side');
+  check((await state()).pixels === whole.pixels, 'back to the side view, the same picture');
 
   check(errors.length === 0, 'no errors on the page' + (errors.length ? ': ' + errors.join('; ') : ''));
   check(foreign.length === 0, 'nothing fetched' + (foreign.length ? ': ' + foreign.join(', ') : ''));

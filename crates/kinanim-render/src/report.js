@@ -73,56 +73,75 @@
   let playing = false;
   let speed = 1;
 
-  // ---- The scene's extent, from every trial so that the view does not jump: the whole throw
-  // (thrower, flight, target) or the thrower alone. ----
-  function extent(withFlight) {
-    let x0 = Infinity;
-    let x1 = -Infinity;
-    let y1 = -Infinity;
-    const grow = (x, y) => {
-      if (!finite(x) || !finite(y)) return;
-      x0 = Math.min(x0, x);
-      x1 = Math.max(x1, x);
-      y1 = Math.max(y1, y);
-    };
-    const growFlat = (a) => {
-      if (!Array.isArray(a)) return;
-      for (let k = 0; k + 1 < a.length; k += 2) grow(a[k], a[k + 1]);
-    };
-    for (const t of trials) {
-      (t.pose_m || []).forEach(growFlat);
-      (t.markers_m || []).forEach(growFlat);
-      if (withFlight) (t.ball_m || []).forEach(growFlat);
-    }
-    if (withFlight && finite(target.x_m) && finite(target.y_m)) {
-      grow(target.x_m + (target.plane === 'horizontal' ? 0.3 : 0), target.y_m + 0.3);
-      grow(target.x_m, 0);
-    }
-    if (!finite(x0)) {
-      x0 = 0;
-      x1 = 6;
-      y1 = 2;
-    }
-    const pad = withFlight ? 0.35 : 0.12;
-    return { x0: x0 - pad, x1: x1 + pad, y0: -0.05, y1: Math.max(y1, withFlight ? 1 : 0.5) + pad };
+  // ---- The view: the program's scene (scene.stage, each trial's figure_m, markers_m, ball_m,
+  // lab metres in 3-D) seen from a direction. Nothing is laid out here: the page projects the
+  // points orthographically, as kinanim_render::scene::ViewAngle::project does, and paints. ----
+  const stage = scene.stage || {};
+  const views = stage.views || {};
+  const fallbackView = { extent: { min_m: [-0.4, -0.05, -0.4], max_m: [6.4, 2.4, 0.4] }, floor_ticks: [] };
+  let viewName = 'scene';
+  const currentView = () => views[viewName] || views.scene || fallbackView;
+  // Preset directions, degrees: yaw about the vertical (0 = the side view, from +z; negative
+  // behind the thrower, facing the target), pitch above the horizontal. The page paints in a
+  // fixed order without depth sorting, so the presets look at the wall's face, not its back.
+  const VIEW_ANGLES = { side: [0, 0], behind: [-35, 20], above: [0, 90] };
+  const angle = { yaw: 0, pitch: 0, right: [1, 0, 0], up: [0, 1, 0], toward: [0, 0, 1] };
+  function setViewAngle(yawDeg, pitchDeg) {
+    const yaw = (Number(yawDeg) * Math.PI) / 180;
+    const pitch = (clamp(Number(pitchDeg), -90, 90) * Math.PI) / 180;
+    if (!finite(yaw) || !finite(pitch)) return;
+    const sy = Math.sin(yaw);
+    const cy = Math.cos(yaw);
+    const sp = Math.sin(pitch);
+    const cp = Math.cos(pitch);
+    Object.assign(angle, { yaw, pitch, right: [cy, 0, -sy], up: [-sp * sy, cp, -sp * cy], toward: [cp * sy, sp, cp * cy] });
   }
-  const scenes = { scene: extent(true), thrower: extent(false) };
-  let world = scenes.scene;
+  const dot = (a, b) => a[0] * b[0] + a[1] * b[1] + a[2] * b[2];
+  // A lab point in the picture: (right, up), metres.
+  const project = (p) => [dot(angle.right, p), dot(angle.up, p)];
+  const triples = (flat) => {
+    const out = [];
+    if (Array.isArray(flat)) for (let k = 0; k + 2 < flat.length; k += 3) out.push([flat[k], flat[k + 1], flat[k + 2]]);
+    return out;
+  };
+  const present = (p) => !!p && finite(p[0]) && finite(p[1]) && finite(p[2]);
+  const corners = (b) => {
+    const out = [];
+    for (const x of [b.min_m[0], b.max_m[0]]) for (const y of [b.min_m[1], b.max_m[1]]) for (const z of [b.min_m[2], b.max_m[2]]) out.push([x, y, z]);
+    return out;
+  };
+  function projectedBounds(b) {
+    let u0 = Infinity;
+    let u1 = -Infinity;
+    let v0 = Infinity;
+    let v1 = -Infinity;
+    for (const c of corners(b)) {
+      const q = project(c);
+      u0 = Math.min(u0, q[0]);
+      u1 = Math.max(u1, q[0]);
+      v0 = Math.min(v0, q[1]);
+      v1 = Math.max(v1, q[1]);
+    }
+    return { u0, u1, v0, v1 };
+  }
 
   // ---- The viewer ----
   const canvas = $('viewer');
   const ctx = canvas && canvas.getContext ? canvas.getContext('2d') : null;
-  const view = { w: 960, h: 420, dpr: 1, s: 100, ox: 0, oy: 0 };
-  const X = (x) => view.ox + (x - world.x0) * view.s;
-  const Y = (y) => view.oy - (y - world.y0) * view.s;
+  const view = { w: 960, h: 420, dpr: 1, s: 100, ox: 0, oy: 0, u0: 0, v0: 0 };
+  // Lab point → canvas pixel.
+  const P = (p) => {
+    const q = project(p);
+    return [view.ox + (q[0] - view.u0) * view.s, view.oy - (q[1] - view.v0) * view.s];
+  };
   const FONT = 'system-ui, -apple-system, "Segoe UI", Roboto, "DejaVu Sans", sans-serif';
 
   function layout() {
     if (!canvas) return;
     const w = Math.max(320, Math.round(canvas.clientWidth || 960));
-    // The canvas keeps the whole throw's shape; a zoomed view is fitted into it.
-    const whole = scenes.scene;
-    const aspect = clamp((whole.y1 - whole.y0) / (whole.x1 - whole.x0), 0.32, 0.75);
+    // The canvas keeps the side view of the whole throw's shape; other views are fitted into it.
+    const whole = (views.scene || fallbackView).extent;
+    const aspect = clamp((whole.max_m[1] - whole.min_m[1]) / (whole.max_m[0] - whole.min_m[0]), 0.32, 0.75);
     const m = { l: 16, r: 16, t: 40, b: 34 };
     const h = Math.round(w * aspect) + m.t + m.b;
     view.dpr = window.devicePixelRatio || 1;
@@ -133,11 +152,14 @@
     canvas.height = Math.round(h * view.dpr);
     const iw = w - m.l - m.r;
     const ih = h - m.t - m.b;
-    view.s = Math.min(iw / (world.x1 - world.x0), ih / (world.y1 - world.y0));
-    // The whole throw is centred; the thrower stands at the left, the flight's start beside.
-    const spare = iw - (world.x1 - world.x0) * view.s;
-    view.ox = m.l + (world === scenes.thrower ? Math.min(spare, 0.6 * view.s) : spare / 2);
-    view.oy = h - m.b;
+    const b = projectedBounds(currentView().extent);
+    view.s = Math.min(iw / Math.max(1e-6, b.u1 - b.u0), ih / Math.max(1e-6, b.v1 - b.v0));
+    view.u0 = b.u0;
+    view.v0 = b.v0;
+    // Centred; the thrower alone stands at the left, the flight's start beside.
+    const spare = iw - (b.u1 - b.u0) * view.s;
+    view.ox = m.l + (viewName === 'thrower' ? Math.min(spare, 0.6 * view.s) : spare / 2);
+    view.oy = h - m.b - (ih - (b.v1 - b.v0) * view.s) / 2;
   }
 
   function visible() {
@@ -145,101 +167,127 @@
   }
 
   function polyline(points) {
-    // points: [x, y] pairs (null breaks the line).
+    // points: lab [x, y, z] (a missing one breaks the line).
     let pen = false;
     ctx.beginPath();
     for (const p of points) {
-      if (!p || !finite(p[0]) || !finite(p[1])) {
+      if (!present(p)) {
         pen = false;
         continue;
       }
-      if (pen) ctx.lineTo(X(p[0]), Y(p[1]));
-      else ctx.moveTo(X(p[0]), Y(p[1]));
+      const q = P(p);
+      if (pen) ctx.lineTo(q[0], q[1]);
+      else ctx.moveTo(q[0], q[1]);
       pen = true;
     }
     ctx.stroke();
   }
 
-  const pairs = (flat) => {
-    const out = [];
-    if (Array.isArray(flat)) for (let k = 0; k + 1 < flat.length; k += 2) out.push([flat[k], flat[k + 1]]);
-    return out;
-  };
+  // The faces of a box that face the viewer, filled; `outline` strokes the face whose outward
+  // normal is `outline.normal` whether it faces the viewer or not (seen edge-on it is a line).
+  function drawBox(b, fill, outline) {
+    if (!b || !b.min_m || !b.max_m) return;
+    const [x0, y0, z0] = b.min_m;
+    const [x1, y1, z1] = b.max_m;
+    const faces = [
+      [[-1, 0, 0], [[x0, y0, z0], [x0, y1, z0], [x0, y1, z1], [x0, y0, z1]]],
+      [[1, 0, 0], [[x1, y0, z0], [x1, y1, z0], [x1, y1, z1], [x1, y0, z1]]],
+      [[0, -1, 0], [[x0, y0, z0], [x1, y0, z0], [x1, y0, z1], [x0, y0, z1]]],
+      [[0, 1, 0], [[x0, y1, z0], [x1, y1, z0], [x1, y1, z1], [x0, y1, z1]]],
+      [[0, 0, -1], [[x0, y0, z0], [x1, y0, z0], [x1, y1, z0], [x0, y1, z0]]],
+      [[0, 0, 1], [[x0, y0, z1], [x1, y0, z1], [x1, y1, z1], [x0, y1, z1]]],
+    ];
+    const path = (pts) => {
+      ctx.beginPath();
+      pts.forEach((p, j) => {
+        const q = P(p);
+        if (j) ctx.lineTo(q[0], q[1]);
+        else ctx.moveTo(q[0], q[1]);
+      });
+      ctx.closePath();
+    };
+    ctx.fillStyle = fill;
+    for (const [n, pts] of faces) {
+      if (dot(n, angle.toward) <= 1e-9) continue;
+      path(pts);
+      ctx.fill();
+    }
+    if (outline) {
+      for (const [n, pts] of faces) {
+        if (n[0] !== outline.normal[0] || n[1] !== outline.normal[1] || n[2] !== outline.normal[2]) continue;
+        ctx.strokeStyle = outline.colour;
+        ctx.lineWidth = outline.width;
+        path(pts);
+        ctx.stroke();
+      }
+    }
+  }
 
   function drawFloorAndTarget() {
-    const fy = Y(0);
-    // The floor: a band below y = 0 and a line.
-    ctx.fillStyle = C.ground;
-    ctx.fillRect(0, fy, view.w, view.h - fy);
-    ctx.strokeStyle = C.floor;
-    ctx.lineWidth = 1.5;
-    ctx.beginPath();
-    ctx.moveTo(0, fy);
-    ctx.lineTo(view.w, fy);
-    ctx.stroke();
-    // Metre ticks along the floor.
+    // The ground, its top edge nearest the viewer the floor line.
+    const g = stage.ground;
+    drawBox(g, C.ground, null);
+    if (g) {
+      ctx.strokeStyle = C.floor;
+      ctx.lineWidth = 1.5;
+      const zNear = angle.toward[2] >= 0 ? g.max_m[2] : g.min_m[2];
+      polyline([[g.min_m[0], 0, zNear], [g.max_m[0], 0, zNear]]);
+    }
+    // The floor's ticks (the program's), along the plane of motion; labels that would touch
+    // the previous one are left out.
     ctx.fillStyle = '#66707a';
+    ctx.strokeStyle = '#66707a';
     ctx.font = '11px ' + FONT;
     ctx.textAlign = 'center';
     ctx.textBaseline = 'top';
     ctx.lineWidth = 1;
-    const step = [0.1, 0.25, 0.5, 1, 2, 5].find((d) => d * view.s >= 70) || 10;
-    const left = world.x0 - view.ox / view.s; // what the canvas shows, beyond the fitted box
-    const right = world.x0 + (view.w - view.ox) / view.s;
-    const dd = step < 1 ? (step < 0.5 ? 2 : 1) : 0;
-    for (let x = Math.ceil(left / step) * step; x <= right + 1e-9; x += step) {
+    let lastLabel = -Infinity;
+    for (const tick of currentView().floor_ticks || []) {
+      const q = P([tick.x_m, 0, 0]);
+      if (q[0] < 0 || q[0] > view.w) continue;
       ctx.beginPath();
-      ctx.moveTo(X(x), fy);
-      ctx.lineTo(X(x), fy + 5);
+      ctx.moveTo(q[0], q[1]);
+      ctx.lineTo(q[0], q[1] + 5);
       ctx.stroke();
-      ctx.fillText(Math.abs(x) < 1e-9 ? '0' : fmt(x, dd) + ' m', X(x), fy + 8);
+      const wText = ctx.measureText(tick.label).width;
+      if (q[0] - wText / 2 > lastLabel + 6) {
+        ctx.fillText(tick.label, q[0], q[1] + 8);
+        lastLabel = q[0] + wText / 2;
+      }
     }
-    if (!finite(target.x_m) || !finite(target.y_m)) return;
-    if (X(target.x_m) > view.w - 4) {
+    const t = stage.target;
+    if (!t) return;
+    const c = P(t.centre_m);
+    if (c[0] > view.w - 4) {
       // Zoomed in: say where the target is.
       ctx.fillStyle = C.target;
       ctx.textAlign = 'right';
       ctx.textBaseline = 'middle';
       ctx.font = '12px ' + FONT;
-      ctx.fillText('target at x = ' + fmt(target.x_m, 2) + ' m \u2192', view.w - 10, clamp(Y(target.y_m), 50, fy - 14));
+      ctx.fillText('target at x = ' + fmt(t.centre_m[0], 2) + ' m \u2192', view.w - 10, clamp(c[1], 50, P([0, 0, 0])[1] - 14));
       return;
     }
+    if (stage.wall) drawBox(stage.wall, C.wall, { normal: [-1, 0, 0], colour: C.wall_edge, width: 1.5 });
+    const end = (sgn) => t.centre_m.map((v, k) => v + sgn * t.half_m * t.along[k]);
     ctx.lineCap = 'round';
-    if (target.plane === 'horizontal') {
-      ctx.strokeStyle = C.target;
-      ctx.lineWidth = 5;
-      ctx.beginPath();
-      ctx.moveTo(X(target.x_m - 0.1), Y(target.y_m));
-      ctx.lineTo(X(target.x_m + 0.1), Y(target.y_m));
-      ctx.stroke();
-      ctx.fillStyle = C.target;
-      ctx.textBaseline = 'bottom';
-      ctx.fillText('target', X(target.x_m), Y(target.y_m) - 6);
-    } else {
-      // The wall, and the target on it.
-      ctx.fillStyle = C.wall;
-      ctx.fillRect(X(target.x_m), Y(world.y1), Math.max(4, 0.06 * view.s), fy - Y(world.y1));
-      ctx.strokeStyle = C.wall_edge;
+    ctx.strokeStyle = C.target;
+    ctx.lineWidth = Math.max(4, t.bar_m * view.s);
+    polyline([end(-1), end(1)]);
+    ctx.fillStyle = C.target;
+    ctx.font = '12px ' + FONT;
+    if (t.vertical) {
       ctx.lineWidth = 1.5;
       ctx.beginPath();
-      ctx.moveTo(X(target.x_m), fy);
-      ctx.lineTo(X(target.x_m), Y(world.y1));
+      ctx.moveTo(c[0] - 10, c[1]);
+      ctx.lineTo(c[0], c[1]);
       ctx.stroke();
-      ctx.strokeStyle = C.target;
-      ctx.lineWidth = 5;
-      ctx.beginPath();
-      ctx.moveTo(X(target.x_m), Y(target.y_m - 0.1));
-      ctx.lineTo(X(target.x_m), Y(target.y_m + 0.1));
-      ctx.stroke();
-      ctx.lineWidth = 1.5;
-      ctx.beginPath();
-      ctx.moveTo(X(target.x_m) - 10, Y(target.y_m));
-      ctx.lineTo(X(target.x_m), Y(target.y_m));
-      ctx.stroke();
-      ctx.fillStyle = C.target;
       ctx.textAlign = 'right';
       ctx.textBaseline = 'middle';
-      ctx.fillText('target', X(target.x_m) - 14, Y(target.y_m));
+      ctx.fillText('target', c[0] - 14, c[1]);
+    } else {
+      ctx.textAlign = 'center';
+      ctx.textBaseline = 'bottom';
+      ctx.fillText('target', c[0], c[1] - 6);
     }
     ctx.lineCap = 'butt';
   }
@@ -255,42 +303,44 @@
       ctx.strokeStyle = c;
       ctx.lineWidth = 1.4;
       ctx.setLineDash([5, 4]);
-      ctx.globalAlpha = (held ? 0.25 : 0.7);
+      ctx.globalAlpha = held ? 0.25 : 0.7;
       polyline(t.ball_m.slice(t.release ? r : 0));
       ctx.setLineDash([]);
       ctx.globalAlpha = held ? 0.35 : 1;
     }
-    // The silhouette the renderer draws (the program's radii), then the stick figure: the
-    // skeleton's joints (mean segment lengths), and the markers.
-    const whole = !(t.markers_m && t.markers_m[i] && t.markers_m[i].some((v) => !finite(v)));
-    if (t.pose_m && t.pose_m[i] && whole) drawSkin(t, pairs(t.pose_m[i]), c, (held ? 0.35 : 1) * (visible().length > 1 ? 0.16 : 0.42));
-    const pose = t.pose_m && t.pose_m[i] ? pairs(t.pose_m[i]) : pairs(t.markers_m && t.markers_m[i]);
+    // The program's figure for this frame (the pose, or over a gap the markers there are), its
+    // silhouette where the program draws one, and the markers.
+    const figure = triples(t.figure_m && t.figure_m[i]);
+    if (t.skin_frames && t.skin_frames[i]) drawSkin(t, figure, c, (held ? 0.35 : 1) * (visible().length > 1 ? 0.16 : 0.42));
     ctx.strokeStyle = c;
     ctx.lineWidth = 3.5;
     ctx.lineCap = 'round';
     ctx.lineJoin = 'round';
-    polyline(pose);
+    polyline(figure);
     ctx.fillStyle = C.marker;
     ctx.lineWidth = 1.5;
-    for (const p of pose) {
-      if (!finite(p[0]) || !finite(p[1])) continue;
+    for (const p of figure) {
+      if (!present(p)) continue;
+      const q = P(p);
       ctx.beginPath();
-      ctx.arc(X(p[0]), Y(p[1]), 3.6, 0, 2 * Math.PI);
+      ctx.arc(q[0], q[1], 3.6, 0, 2 * Math.PI);
       ctx.fill();
       ctx.stroke();
     }
     ctx.fillStyle = C.text;
-    for (const p of pairs(t.markers_m && t.markers_m[i])) {
-      if (!finite(p[0]) || !finite(p[1])) continue;
+    for (const p of triples(t.markers_m && t.markers_m[i])) {
+      if (!present(p)) continue;
+      const q = P(p);
       ctx.beginPath();
-      ctx.arc(X(p[0]), Y(p[1]), 1.8, 0, 2 * Math.PI);
+      ctx.arc(q[0], q[1], 1.8, 0, 2 * Math.PI);
       ctx.fill();
     }
     // The ball.
     const b = Array.isArray(t.ball_m) ? t.ball_m[i] : null;
-    if (b && finite(b[0]) && finite(b[1])) {
+    if (present(b)) {
+      const q = P(b);
       ctx.beginPath();
-      ctx.arc(X(b[0]), Y(b[1]), Math.max(4.5, 0.04 * view.s), 0, 2 * Math.PI);
+      ctx.arc(q[0], q[1], Math.max(4.5, (stage.ball_radius_m || 0.035) * view.s), 0, 2 * Math.PI);
       // As the renderer: the ball orange, or its block's colour when trials are coloured by block.
       ctx.fillStyle = scene.colour_by === 'block' ? c : C.ball;
       ctx.fill();
@@ -303,12 +353,12 @@
 
   // A capsule per segment (a circle at each end and the outer tangents between) and the head,
   // all wound one way and filled once with the non-zero rule, as raster/skin.rs draws them.
-  function drawSkin(t, pose, colour, alpha) {
+  // `figure`: the figure's lab points (an orthographic view keeps the radii's scale).
+  function drawSkin(t, figure, colour, alpha) {
     const s = t.skin;
-    if (!s || !Array.isArray(s.radii_m) || pose.length < 2) return;
-    if (pose.some((p) => !finite(p[0]) || !finite(p[1]))) return;
+    if (!s || !Array.isArray(s.radii_m) || figure.length < 2 || !figure.every(present)) return;
+    const pose = figure.map(P);
     const k = view.s;
-    const P = (p) => [X(p[0]), Y(p[1])];
     ctx.beginPath();
     const circle = (c, r) => {
       if (!(r > 0)) return;
@@ -349,17 +399,19 @@
       ]);
     };
     for (let j = 0; j + 1 < pose.length && j < s.radii_m.length; j++) {
-      capsule(P(pose[j]), P(pose[j + 1]), s.radii_m[j][0] * k, s.radii_m[j][1] * k);
+      capsule(pose[j], pose[j + 1], s.radii_m[j][0] * k, s.radii_m[j][1] * k);
     }
+    // The head: beyond the trunk's far joint along the trunk, in the lab, then projected.
     const h = s.head;
-    if (h && pose[h.joint + 1]) {
-      const a = pose[h.joint];
-      const b = pose[h.joint + 1];
-      const l = Math.hypot(b[0] - a[0], b[1] - a[1]);
+    if (h && figure[h.joint + 1]) {
+      const a = figure[h.joint];
+      const b = figure[h.joint + 1];
+      const d = [b[0] - a[0], b[1] - a[1], b[2] - a[2]];
+      const l = Math.hypot(d[0], d[1], d[2]);
       if (l > 1e-9) {
-        const c = [b[0] + ((b[0] - a[0]) / l) * h.offset_m, b[1] + ((b[1] - a[1]) / l) * h.offset_m];
-        capsule(P(b), P(c), h.neck_radii_m[0] * k, h.neck_radii_m[1] * k);
-        circle(P(c), h.radius_m * k);
+        const c = P(b.map((v, q) => v + (d[q] / l) * h.offset_m));
+        capsule(pose[h.joint + 1], c, h.neck_radii_m[0] * k, h.neck_radii_m[1] * k);
+        circle(c, h.radius_m * k);
       }
     }
     ctx.save();
@@ -763,7 +815,17 @@
   const zoomSel = $('zoom');
   if (zoomSel) {
     zoomSel.addEventListener('change', () => {
-      world = scenes[zoomSel.value] || scenes.scene;
+      viewName = views[zoomSel.value] ? zoomSel.value : 'scene';
+      layout();
+      draw();
+    });
+  }
+
+  const angleSel = $('view-angle');
+  if (angleSel) {
+    angleSel.addEventListener('change', () => {
+      const a = VIEW_ANGLES[angleSel.value] || VIEW_ANGLES.side;
+      setViewAngle(a[0], a[1]);
       layout();
       draw();
     });
@@ -834,6 +896,15 @@
     pause,
     isPlaying: () => playing,
     visibleTrials: () => visible().map((k) => trials[k].name),
+    // The view direction (degrees) and the projection the viewer draws with: lab metres to the
+    // picture's (right, up), metres.
+    setViewAngle: (yawDeg, pitchDeg) => {
+      setViewAngle(yawDeg, pitchDeg);
+      layout();
+      draw();
+    },
+    viewAngle: () => ({ yaw_deg: (angle.yaw * 180) / Math.PI, pitch_deg: (angle.pitch * 180) / Math.PI }),
+    project: (p) => project(p),
     select: (names) => setSelection(trials.map((t, k) => k).filter((k) => names.includes(trials[k].name))),
   };
 })();

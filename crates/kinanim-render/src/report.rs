@@ -9,18 +9,22 @@
 //! and the style sheet (`report.js`, `report.css` beside this file) are inlined. The
 //! tables are written here as HTML, so they read without JavaScript too.
 //!
-//! The embedded JSON (`"format": "kinanim-report/1"`), lab metres (x toward the target, y up),
+//! The embedded JSON (`"format": "kinanim-report/2"`), lab metres (x toward the target, y up,
+//! z toward the side view's viewer; the scene is `crate::scene`'s: the page only projects it),
 //! degrees, seconds, `null` for missing values:
 //!
 //! ```text
 //! { "format", "title", "plane" (the picture's axes in the lab, in words),
+//!   "scene": { "colours", the plots' axes ("time_s", "angles", "miss_m"), "colour_by",
+//!              "stage": { "ground", "wall" (boxes), "target", "ball_radius_m",
+//!                         "views": { "scene" | "thrower": { "extent", "floor_ticks" } } } },
 //!   "target": null | { "x_m", "y_m", "plane": "vertical" | "horizontal" },
 //!   "trials": [ { "name", "block", "colour", "rate_hz", "n_frames",
 //!       "release": null | { "index" (0-based), "frame" (as the file numbers it), "speed_m_per_s", "angle_deg", "height_m", "x_m",
 //!                           "miss_m", "flight_time_s" },
-//!       "joints": [names],   "pose_m": [per frame [x0, y0, x1, y1, …]] | null,
-//!       "markers": [names],  "markers_m": [per frame [x0, y0, …]],
-//!       "ball_m": [per frame [x, y]] | null,
+//!       "joints": [names],   "figure_m": [per frame [x0, y0, z0, x1, …]], "skin_frames": [bool],
+//!       "markers": [names],  "markers_m": [per frame [x0, y0, z0, …]],
+//!       "ball_m": [per frame [x, y, z]] | null,
 //!       "angles": [names],   "theta_deg", "alpha_deg", "flexion_deg": [per angle [per frame]],
 //!       "segments": [names], "segment_lengths_m": [per segment [per frame]] } ] }
 //! ```
@@ -89,6 +93,9 @@ pub fn report_html(session: &SessionView, options: &ReportOptions) -> String {
          <option value=\"1\" selected>1\u{d7}</option><option value=\"2\">2\u{d7}</option></select></label>\n\
          <label class=\"speed\">view <select id=\"zoom\">\
          <option value=\"scene\" selected>{whole}</option><option value=\"thrower\">{subject}</option></select></label>\n\
+         <label class=\"speed\">seen from <select id=\"view-angle\">\
+         <option value=\"side\" selected>the side</option><option value=\"behind\">behind, above</option>\
+         <option value=\"above\">above</option></select></label>\n\
          <span id=\"frame-label\" class=\"frame-label\">frame \u{2013}</span>\n\
          </div>\n<p class=\"hint\">\u{2190} \u{2192} step one frame \u{b7} space plays or pauses \u{b7} \
          {hint}; a faded figure is holding its first or last frame</p>\n\
@@ -408,7 +415,7 @@ const POS: usize = 4;
 /// 0.01°.
 const DEG: usize = 2;
 
-/// The embedded data (`"format": "kinanim-report/1"`): what `report.js` reads, nothing more.
+/// The embedded data (`"format": "kinanim-report/2"`): what `report.js` reads, nothing more.
 /// The schema is `report.schema.json` beside this file (checked in the tests).
 #[derive(serde::Serialize)]
 struct ReportData<'a> {
@@ -435,6 +442,77 @@ struct SceneData {
     /// `trial` or `block`: the colour rule (by block the balls take their trial's colour too, as
     /// in the renderer).
     colour_by: &'static str,
+    /// The ground, the wall, the target and the views' extents (`scene::stage`), lab metres.
+    stage: StageData,
+}
+
+/// A box, lab metres.
+#[derive(serde::Serialize)]
+struct BoxData {
+    min_m: [Fixed<POS>; 3],
+    max_m: [Fixed<POS>; 3],
+}
+
+fn box_data(c: &crate::scene::Cuboid) -> BoxData {
+    BoxData { min_m: c.min_m.map(Fixed), max_m: c.max_m.map(Fixed) }
+}
+
+#[derive(serde::Serialize)]
+struct StageData {
+    ground: BoxData,
+    wall: Option<BoxData>,
+    target: Option<TargetMarkData>,
+    ball_radius_m: Fixed<POS>,
+    /// `scene` and `thrower`: the box each view fits, and the floor's ticks in it.
+    views: std::collections::BTreeMap<&'static str, ViewData>,
+}
+
+#[derive(serde::Serialize)]
+struct TargetMarkData {
+    centre_m: [Fixed<POS>; 3],
+    /// The bar: `centre ± half_m · along`, `bar_m` wide.
+    along: [Fixed<6>; 3],
+    half_m: Fixed<POS>,
+    bar_m: Fixed<POS>,
+    vertical: bool,
+}
+
+#[derive(serde::Serialize)]
+struct ViewData {
+    extent: BoxData,
+    floor_ticks: Vec<TickData>,
+}
+
+#[derive(serde::Serialize)]
+struct TickData {
+    x_m: Fixed<POS>,
+    label: String,
+}
+
+fn stage_data(session: &SessionView) -> StageData {
+    use crate::scene as sc;
+    let stage = sc::stage(session);
+    StageData {
+        ground: box_data(&stage.ground),
+        wall: stage.wall.as_ref().map(box_data),
+        target: stage.target.map(|t| TargetMarkData {
+            centre_m: t.centre_m.map(Fixed),
+            along: t.along.map(Fixed),
+            half_m: Fixed(sc::TARGET_HALF_M),
+            bar_m: Fixed(sc::TARGET_BAR_M),
+            vertical: t.vertical,
+        }),
+        ball_radius_m: Fixed(sc::BALL_RADIUS_M),
+        views: stage
+            .views
+            .iter()
+            .map(|v| {
+                let floor_ticks =
+                    v.floor_ticks.iter().map(|(x, label)| TickData { x_m: Fixed(*x), label: label.clone() }).collect();
+                (v.name, ViewData { extent: box_data(&v.extent), floor_ticks })
+            })
+            .collect(),
+    }
 }
 
 #[derive(serde::Serialize)]
@@ -538,7 +616,7 @@ fn scene_data(session: &SessionView, by: crate::view::ColorBy) -> SceneData {
         crate::view::ColorBy::Trial => "trial",
         crate::view::ColorBy::Block => "block",
     };
-    SceneData { colours, time_s: axis(t_lo, t_hi, 6), angles, miss_m, colour_by }
+    SceneData { colours, time_s: axis(t_lo, t_hi, 6), angles, miss_m, colour_by, stage: stage_data(session) }
 }
 
 #[derive(serde::Serialize)]
@@ -588,8 +666,11 @@ struct TrialData<'a> {
     joints: Vec<&'a str>,
     /// The silhouette the renderer draws around the pose (`raster::skin_shape`).
     skin: SkinData,
-    /// Per frame `[x0, y0, x1, y1, …]`, or null where the motion cannot give every frame's pose.
-    pose_m: Option<Vec<Vec<Fixed<POS>>>>,
+    /// Per frame the stick figure (`scene::figure`) `[x0, y0, z0, x1, …]`, null where a point
+    /// is not drawn.
+    figure_m: Vec<Vec<Fixed<POS>>>,
+    /// Per frame whether the silhouette is drawn around the figure.
+    skin_frames: Vec<bool>,
     markers: Vec<&'a str>,
     markers_m: Vec<Vec<Fixed<POS>>>,
     ball_m: Option<Vec<Vec<Fixed<POS>>>>,
@@ -605,7 +686,7 @@ struct TrialData<'a> {
 /// the line separators written as `\u00XX` escapes, so no `</` can close the element.
 fn session_json(session: &SessionView, title: &str, by: crate::view::ColorBy) -> String {
     let data = ReportData {
-        format: "kinanim-report/1",
+        format: "kinanim-report/2",
         title,
         plane: &session.plane,
         target: session.target.as_ref().map(|t| TargetData {
@@ -638,15 +719,6 @@ fn script_safe(json: &str) -> String {
     out
 }
 
-/// Whether [`TrialView::joints_at`] can run on every frame (the motion has a rotation series
-/// per non-end joint, each as long as the root's): it indexes without checking.
-fn pose_is_complete(t: &TrialView) -> bool {
-    let n = t.n_frames();
-    let joints = t.character.skeleton.joints.len();
-    let rot = &t.character.motion.rotation_rad;
-    joints > 0 && rot.len() + 1 >= joints && rot.iter().take(joints - 1).all(|r| r.len() >= n)
-}
-
 fn trial_data(t: &TrialView, colour: String) -> TrialData<'_> {
     let n = t.n_frames();
     let per_frame = |series: &Vec<Vec<f64>>, k: usize| -> Vec<f64> {
@@ -657,6 +729,7 @@ fn trial_data(t: &TrialView, colour: String) -> TrialData<'_> {
         (0..t.joint_names.len()).map(|k| rounded(per_frame(series, k).into_iter())).collect()
     };
     let markers = &t.character.markers_m;
+    let figures: Vec<crate::scene::Figure> = (0..n).map(|f| crate::scene::figure(t, f)).collect();
     TrialData {
         name: &t.character.name,
         block: t.block,
@@ -686,25 +759,20 @@ fn trial_data(t: &TrialView, colour: String) -> TrialData<'_> {
                 }),
             }
         },
-        pose_m: pose_is_complete(t)
-            .then(|| (0..n).map(|f| rounded(t.joints_at(f).iter().flatten().copied())).collect()),
+        figure_m: figures
+            .iter()
+            .map(|fig| rounded(fig.points_m.iter().flat_map(|p| p.unwrap_or([f64::NAN; 3]))))
+            .collect(),
+        skin_frames: figures.iter().map(|fig| fig.skin).collect(),
         markers: markers.iter().map(|(name, _)| name.as_str()).collect(),
         markers_m: (0..n)
-            .map(|f| {
-                rounded(markers.iter().flat_map(|(_, ps)| {
-                    let p = ps.get(f).copied().unwrap_or([f64::NAN; 3]);
-                    [p[0], p[1]]
-                }))
-            })
+            .map(|f| rounded(markers.iter().flat_map(|(_, ps)| ps.get(f).copied().unwrap_or([f64::NAN; 3]))))
             .collect(),
-        ball_m: t.character.ball_m.as_ref().map(|ball| {
-            (0..n)
-                .map(|f| {
-                    let p = ball.get(f).copied().unwrap_or([f64::NAN; 3]);
-                    rounded([p[0], p[1]].into_iter())
-                })
-                .collect()
-        }),
+        ball_m: t
+            .character
+            .ball_m
+            .as_ref()
+            .map(|ball| (0..n).map(|f| rounded(ball.get(f).copied().unwrap_or([f64::NAN; 3]).into_iter())).collect()),
         angles: t.joint_names.iter().map(String::as_str).collect(),
         theta_deg: angles(&t.theta_deg),
         alpha_deg: angles(&t.alpha_deg),

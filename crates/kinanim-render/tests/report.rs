@@ -67,7 +67,7 @@ fn embedded_json_has_every_trial_with_its_frames() {
     let s = common::session_view(6, 3.0);
     let html = report_html(&s, &ReportOptions::default());
     let d = data_of(&html);
-    assert_eq!(d["format"], "kinanim-report/1");
+    assert_eq!(d["format"], "kinanim-report/2");
     assert_eq!(d["target"]["x_m"].as_f64(), s.target.map(|t| t.x_m));
     assert_eq!(d["target"]["plane"], "vertical");
     let trials = d["trials"].as_array().unwrap();
@@ -82,18 +82,21 @@ fn embedded_json_has_every_trial_with_its_frames() {
         assert_eq!(v["release"]["index"].as_u64(), Some(r.index as u64));
         assert!((v["release"]["miss_m"].as_f64().unwrap() - r.miss_m).abs() <= 0.5e-4);
         assert!((v["release"]["angle_deg"].as_f64().unwrap() - r.angle_deg).abs() <= 0.5e-2);
-        let pose = v["pose_m"].as_array().unwrap();
-        assert_eq!(pose.len(), n);
+        // Every marker present: the figure is the skeleton's pose, in 3-D, with its skin.
+        let figure = v["figure_m"].as_array().unwrap();
+        assert_eq!(figure.len(), n);
         let joints = v["joints"].as_array().unwrap().len();
-        for (i, frame) in pose.iter().enumerate() {
+        for (i, frame) in figure.iter().enumerate() {
             let frame = frame.as_array().unwrap();
-            assert_eq!(frame.len(), 2 * joints);
-            let want = t.joints_at(i);
+            assert_eq!(frame.len(), 3 * joints);
+            let want = t.character.skeleton.world_positions(&t.character.motion, i);
             for (j, p) in want.iter().enumerate() {
-                // Rounded to 0.1 mm.
-                assert!((frame[2 * j].as_f64().unwrap() - p[0]).abs() <= 0.5e-4 + 1e-12);
-                assert!((frame[2 * j + 1].as_f64().unwrap() - p[1]).abs() <= 0.5e-4 + 1e-12);
+                for c in 0..3 {
+                    // Rounded to 0.1 mm.
+                    assert!((frame[3 * j + c].as_f64().unwrap() - p[c]).abs() <= 0.5e-4 + 1e-12);
+                }
             }
+            assert_eq!(v["skin_frames"][i], true);
         }
         assert_eq!(v["markers_m"].as_array().unwrap().len(), n);
         assert_eq!(v["ball_m"].as_array().unwrap().len(), n);
@@ -132,7 +135,15 @@ fn missing_values_are_null_and_text_is_escaped() {
     let d = data_of(&html);
     assert!(d["trials"][0]["theta_deg"][1][5].is_null());
     assert!(d["trials"][0]["theta_deg"][1][4].is_number());
-    assert!(d["trials"][0]["markers_m"][7][4].is_null() && d["trials"][0]["markers_m"][7][5].is_null());
+    let elbow = &d["trials"][0]["markers_m"][7];
+    assert!(elbow[6].is_null() && elbow[7].is_null() && elbow[8].is_null() && elbow[9].is_number());
+    // A frame with a gap: the markers there are, none at the missing one, no skin.
+    let figure = &d["trials"][0]["figure_m"][7];
+    let marker = |j: usize, c: usize| s.trials[0].character.markers_m[j].1[7][c];
+    assert!((figure[3].as_f64().unwrap() - marker(1, 0)).abs() <= 0.5e-4 + 1e-12);
+    assert!(figure[6].is_null() && figure[7].is_null() && figure[8].is_null());
+    assert_eq!(d["trials"][0]["skin_frames"][7], false);
+    assert_eq!(d["trials"][0]["skin_frames"][6], true);
     assert!(d["trials"][1]["release"]["miss_m"].is_null());
     assert_eq!(d["trials"][1]["name"], "a<b>\"c\"&</script>");
     assert_eq!(d["title"], "Session </script><b>1</b>");
@@ -213,10 +224,23 @@ fn report_plays_in_headless_chromium() {
     let _ = std::fs::remove_file(&shot);
     let options = ReportOptions { title: "kinanim report: 30 synthetic throws".into(), ..Default::default() };
     std::fs::write(&page, report_html(&common::session_view(30, 3.0), &options)).unwrap();
+    // The program's projections for the page to match: points of the scene from several views.
+    let mut cases = Vec::new();
+    for (yaw_deg, pitch_deg) in [(0.0, 0.0), (35.0, 20.0), (90.0, 0.0), (-120.0, -45.0), (0.0, 90.0)] {
+        let view = kinanim_render::scene::ViewAngle::new(f64::to_radians(yaw_deg), f64::to_radians(pitch_deg)).unwrap();
+        for p in [[5.0, 1.0, 0.0], [-0.31, 1.42, 0.27], [2.5, 0.0, -1.0]] {
+            cases.push(
+                serde_json::json!({ "yaw_deg": yaw_deg, "pitch_deg": pitch_deg, "p": p, "want": view.project(p) }),
+            );
+        }
+    }
+    let projections = dir.join("projections.json");
+    std::fs::write(&projections, serde_json::to_string(&cases).unwrap()).unwrap();
     let out = Command::new(node)
         .arg(js.join("report_test.mjs"))
         .arg(&page)
         .arg(&shot)
+        .arg(&projections)
         .env("CHROMIUM", &chromium)
         .output()
         .unwrap();

@@ -32,4 +32,4 @@ pub const MARKER_COLOR: Rgb = [0xff, 0xff, 0xff];
 pub const PALETTE: [Rgb; 9] = kinanim_skeleton::palette::HUES;
 
 /// The ball's radius in the picture, metres (at least 4 px at 360 px high).
-pub const BALL_RADIUS_M: f64 = 0.035;
+pub use crate::scene::BALL_RADIUS_M;

@@ -24,6 +24,7 @@ use ab_glyph::{Font as _, FontRef, OutlineCurve};
 use tiny_skia::{FillRule, LineCap, LineJoin, Paint, Path, PathBuilder, Pixmap, Rect, Stroke, StrokeDash, Transform};
 
 use crate::error::RenderError;
+use crate::scene::{TARGET_BAR_M, TARGET_HALF_M, WALL_THICKNESS_M};
 use crate::view::{SessionView, TrialView};
 
 mod camera;
@@ -68,15 +69,6 @@ pub fn trial_frame(session: &SessionView, trial: usize, k: usize) -> usize {
     let Some(t) = session.trials.get(trial) else { return 0 };
     let f = release_of(t) as i64 + k as i64 - k0 as i64;
     f.clamp(0, t.n_frames().saturating_sub(1) as i64) as usize
-}
-
-/// Whether joint `j`'s marker has a sample at frame `f` (true where the character carries no
-/// marker tracks).
-fn marker_present(trial: &TrialView, j: usize, f: usize) -> bool {
-    match trial.character.markers_m.get(j) {
-        Some((_, m)) => m.get(f).is_some_and(|p| p[0].is_finite() && p[1].is_finite()),
-        None => true,
-    }
 }
 
 /// The output frame that shows trial `trial`'s own frame index `frame` (the inverse of
@@ -232,7 +224,7 @@ impl<'a> Renderer<'a> {
             kinanim_ball::TargetPlane::Vertical => {
                 let (x, fy) = cam.project([t.x_m, 0.0]);
                 let (_, cy) = cam.project([t.x_m, t.y_m]);
-                let thick = (0.08 * s).max(4.0 * u);
+                let thick = (WALL_THICKNESS_M as f32 * s).max(4.0 * u);
                 if let Some(r) = Rect::from_ltrb(x, panel.y, x + thick, fy) {
                     pm.fill_rect(r, &paint(WALL_COLOR, 1.0), Transform::identity(), None);
                 }
@@ -240,8 +232,8 @@ impl<'a> Renderer<'a> {
                     pm.fill_rect(r, &paint(WALL_EDGE_COLOR, 1.0), Transform::identity(), None);
                 }
                 // The target's extent (±15 cm) as a bar on the face, its centre a tick and a dot.
-                let half = (0.15 * s).max(6.0 * u);
-                let bw = (0.035 * s).max(3.0 * u);
+                let half = (TARGET_HALF_M as f32 * s).max(6.0 * u);
+                let bw = (TARGET_BAR_M as f32 * s).max(3.0 * u);
                 if let Some(r) = Rect::from_ltrb(x - bw / 2.0, cy - half, x + bw / 2.0, cy + half) {
                     pm.fill_rect(r, &paint(TARGET_COLOR, 1.0), Transform::identity(), None);
                 }
@@ -259,8 +251,8 @@ impl<'a> Renderer<'a> {
                         pm.stroke_path(&path, &paint(WALL_EDGE_COLOR, 1.0), &st, Transform::identity(), None);
                     }
                 }
-                let half = (0.15 * s).max(6.0 * u);
-                let bh = (0.035 * s).max(3.0 * u);
+                let half = (TARGET_HALF_M as f32 * s).max(6.0 * u);
+                let bh = (TARGET_BAR_M as f32 * s).max(3.0 * u);
                 if let Some(r) = Rect::from_ltrb(x - half, y - bh, x + half, y) {
                     pm.fill_rect(r, &paint(TARGET_COLOR, 1.0), Transform::identity(), None);
                 }
@@ -364,14 +356,19 @@ impl<'a> Renderer<'a> {
             let u = cam.unit();
             // A trial without frames has nothing to draw.
             let range: Vec<usize> = self.panel_trials(p).filter(|&t| self.session.trials[t].n_frames() > 0).collect();
+            // The scene's figures (`scene::figure`: the pose, or over a gap the markers there
+            // are), seen from the side.
+            let side = crate::scene::ViewAngle::SIDE;
+            let figures: Vec<crate::scene::Figure> =
+                (0..n).map(|t| crate::scene::figure(&self.session.trials[t], frames[t])).collect();
             if self.opts.show_skin {
                 for &t in &range {
                     let trial = &self.session.trials[t];
-                    // No skin over a gap: the body is not where the held pose would put it.
-                    if (0..trial.character.skeleton.joints.len()).any(|j| !marker_present(trial, j, frames[t])) {
+                    let fig = &figures[t];
+                    if !fig.skin {
                         continue;
                     }
-                    let joints = trial.joints_at(frames[t]);
+                    let joints: Vec<[f64; 2]> = fig.points_m.iter().flatten().map(|p| side.project(*p)).collect();
                     if let Some(path) = skin_path(cam, trial, &joints) {
                         pm.fill_path(
                             &path,
@@ -387,27 +384,8 @@ impl<'a> Renderer<'a> {
                 let trial = &self.session.trials[t];
                 let f = frames[t];
                 let dark = if multi { self.colors[t] } else { darker(self.colors[t], 0.55) };
-                // Joints whose marker is missing are not drawn, nor the segments at them: a gap
-                // is a gap, not the last pose held while the live markers move on.
-                // A frame with every marker: the skeleton's pose. A frame with a gap: the markers
-                // that are there, where they are (the skeleton's pose is held from the last whole
-                // frame and would put them elsewhere).
-                let joints = trial.joints_at(f);
-                let whole = (0..joints.len()).all(|j| marker_present(trial, j, f));
-                let pts: Vec<Option<(f32, f32)>> = joints
-                    .iter()
-                    .enumerate()
-                    .map(|(j, p)| {
-                        if whole {
-                            cam.project_pt(*p)
-                        } else if marker_present(trial, j, f) {
-                            let m = trial.character.markers_m[j].1[f];
-                            cam.project_pt([m[0], m[1]])
-                        } else {
-                            None
-                        }
-                    })
-                    .collect();
+                let pts: Vec<Option<(f32, f32)>> =
+                    figures[t].points_m.iter().map(|p| p.and_then(|p| cam.project_pt(side.project(p)))).collect();
                 for w in pts.windows(2) {
                     if let [Some(a), Some(b)] = w {
                         if let Some(path) = polyline(&[*a, *b]) {
