@@ -41,11 +41,21 @@ mod output {
 pub use kinanim_pipeline::printable;
 
 mod cli;
-mod pictures;
 
 use std::process::ExitCode;
 
 use clap::Parser;
+use indicatif::{ProgressBar, ProgressStyle};
+
+/// A progress bar on a terminal; hidden when stderr is piped.
+fn progress(len: u64, what: &str) -> ProgressBar {
+    let bar = ProgressBar::new(len);
+    if let Ok(style) = ProgressStyle::with_template("{prefix:>10} [{bar:30}] {pos}/{len} {msg}") {
+        bar.set_style(style.progress_chars("=> "));
+    }
+    bar.set_prefix(what.to_string());
+    bar
+}
 
 fn main() -> ExitCode {
     let args = cli::Cli::parse();

@@ -49,6 +49,18 @@ pub enum Gravity {
     Free,
 }
 
+impl std::str::FromStr for Gravity {
+    type Err = String;
+    /// `fixed` (9.81 m/s², [`G_M_PER_S2`]) or `free`.
+    fn from_str(s: &str) -> Result<Gravity, String> {
+        match s.to_ascii_lowercase().as_str() {
+            "fixed" => Ok(Gravity::Fixed(G_M_PER_S2)),
+            "free" => Ok(Gravity::Free),
+            _ => Err(format!("{s:?}: expected fixed or free")),
+        }
+    }
+}
+
 /// A least-squares projectile.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct ProjectileFit {

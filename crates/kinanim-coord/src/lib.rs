@@ -118,6 +118,19 @@ pub enum Variables {
     WithX,
 }
 
+impl std::str::FromStr for Variables {
+    type Err = String;
+    /// `speed,angle,height` or `speed,angle,height,x` (spaces and case ignored).
+    fn from_str(s: &str) -> Result<Variables, String> {
+        let names: Vec<String> = s.split(',').map(|v| v.trim().to_ascii_lowercase()).collect();
+        match names.iter().map(String::as_str).collect::<Vec<_>>().as_slice() {
+            ["speed", "angle", "height"] => Ok(Variables::SpeedAngleHeight),
+            ["speed", "angle", "height", "x"] => Ok(Variables::WithX),
+            _ => Err(format!("{s:?}: expected speed,angle,height or speed,angle,height,x")),
+        }
+    }
+}
+
 impl Variables {
     pub fn names(self) -> &'static [&'static str] {
         match self {
@@ -286,6 +299,18 @@ pub enum HoldX {
     Own,
     /// The release x is held at the block's mean for every throw (kinanim ≤ 0.1's behaviour).
     Mean,
+}
+
+impl std::str::FromStr for HoldX {
+    type Err = String;
+    /// `own` or `mean`.
+    fn from_str(s: &str) -> Result<HoldX, String> {
+        match s {
+            "own" => Ok(HoldX::Own),
+            "mean" => Ok(HoldX::Mean),
+            _ => Err(format!("{s:?}: expected own or mean")),
+        }
+    }
 }
 
 impl HoldX {

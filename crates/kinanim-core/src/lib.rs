@@ -31,6 +31,14 @@ pub enum LengthUnit {
     Metre,
 }
 
+impl std::str::FromStr for LengthUnit {
+    type Err = String;
+    /// As [`LengthUnit::parse`].
+    fn from_str(s: &str) -> Result<LengthUnit, String> {
+        LengthUnit::parse(s).ok_or_else(|| format!("unknown unit {s:?}; expected mm, cm or m"))
+    }
+}
+
 impl LengthUnit {
     /// Metres per one of this unit.
     pub fn metres_per_unit(self) -> f64 {

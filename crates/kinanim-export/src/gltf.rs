@@ -54,6 +54,19 @@ pub enum Layout {
     SideBySide,
 }
 
+impl std::str::FromStr for Layout {
+    type Err = String;
+    /// `clips`, `overlay` or `side-by-side`.
+    fn from_str(s: &str) -> Result<Layout, String> {
+        match s.to_ascii_lowercase().as_str() {
+            "clips" => Ok(Layout::Clips),
+            "overlay" => Ok(Layout::Overlay),
+            "side-by-side" => Ok(Layout::SideBySide),
+            _ => Err(format!("{s:?}: expected clips, overlay or side-by-side")),
+        }
+    }
+}
+
 /// What goes into the file.
 #[derive(Clone, Debug, PartialEq)]
 pub struct GlbOptions {

@@ -98,6 +98,18 @@ pub enum Side {
     Right,
 }
 
+impl std::str::FromStr for Side {
+    type Err = String;
+    /// `left` or `right` (`l`, `r`; any case).
+    fn from_str(s: &str) -> Result<Side, String> {
+        match s.to_ascii_lowercase().as_str() {
+            "left" | "l" => Ok(Side::Left),
+            "right" | "r" => Ok(Side::Right),
+            _ => Err(format!("{s:?}: expected left or right")),
+        }
+    }
+}
+
 impl Side {
     pub fn name(self) -> &'static str {
         match self {

@@ -235,13 +235,13 @@ pub struct DemoOptions {
 /// What can go wrong in the demo.
 #[derive(Debug, thiserror::Error)]
 pub enum DemoError {
-    #[error(transparent)]
+    #[error("{0}")]
     Input(#[from] InputError),
-    #[error(transparent)]
+    #[error("{0}")]
     Gltf(#[from] kinanim_export::GltfError),
-    #[error(transparent)]
+    #[error("{0}")]
     Write(#[from] kinanim_io::WriteError),
-    #[error(transparent)]
+    #[error("{0}")]
     Picture(#[from] crate::pictures::PictureError),
     /// A folder the system refused (or a file in its way).
     #[error("{0}")]

@@ -30,6 +30,18 @@ impl ExportFormat {
     }
 }
 
+impl std::str::FromStr for ExportFormat {
+    type Err = String;
+    /// `bvh`, `asf`, `glb`, `c3d` or `trc`.
+    fn from_str(s: &str) -> Result<ExportFormat, String> {
+        let all = [ExportFormat::Bvh, ExportFormat::Asf, ExportFormat::Glb, ExportFormat::C3d, ExportFormat::Trc];
+        let lower = s.to_ascii_lowercase();
+        all.into_iter()
+            .find(|f| f.extension() == lower)
+            .ok_or_else(|| format!("{s:?}: expected bvh, asf, glb, c3d or trc"))
+    }
+}
+
 /// How and where.
 #[derive(Clone, Debug)]
 pub struct ExportOptions {
@@ -46,12 +58,33 @@ pub struct ExportOptions {
 /// What can go wrong building the exports.
 #[derive(Debug, thiserror::Error)]
 pub enum ExportError {
-    #[error(transparent)]
+    #[error("{0}")]
     Input(#[from] InputError),
-    #[error(transparent)]
+    #[error("{0}")]
     Gltf(#[from] kinanim_export::GltfError),
-    #[error(transparent)]
+    #[error("{0}")]
     Write(#[from] kinanim_io::WriteError),
+}
+
+impl ExportOptions {
+    /// Refuses what a sharded export cannot be: a .glb (one file of every trial) or an `out`
+    /// that is a file rather than a folder.
+    pub fn check_shard(&self, sharded: bool) -> Result<(), InputError> {
+        let usage = |path: &str, message: &str| Err(InputError::Usage { path: path.into(), message: message.into() });
+        if sharded && self.format == ExportFormat::Glb {
+            return usage(
+                "--shard",
+                "a .glb holds every trial in one file: export it from the whole session, not by shards",
+            );
+        }
+        if sharded && self.out.as_ref().and_then(|o| o.extension()).is_some_and(|e| !e.is_empty()) {
+            return usage(
+                "--out",
+                "with --shard, --out is a folder (each shard writes its trials and a manifest there)",
+            );
+        }
+        Ok(())
+    }
 }
 
 /// The exports of a batch: the folder they go in and every file's path and bytes.

@@ -138,3 +138,16 @@ pub fn read_any(path: &Path, read: &kinanim_io::ReadOptions) -> Result<kinanim_c
     }
     Ok(trial)
 }
+
+/// Warnings for writing `trial` to `output`: a TRC is read back as Y up (OpenSim), so a trial
+/// with another up axis would lose it.
+pub fn conversion_warnings(trial: &kinanim_core::Trial, output: &Path) -> Vec<String> {
+    let to_trc = kinanim_io::Format::from_path(output) == Some(kinanim_io::Format::Trc);
+    match &trial.up_axis {
+        Some((up, _)) if to_trc && *up != kinanim_core::SignedAxis::Y => vec![format!(
+            "the trial's up axis is {up}, but TRC files are read as Y up (OpenSim): analyse the TRC with \
+             --plane, or convert to .csv or .c3d, which keep the up axis"
+        )],
+        _ => Vec::new(),
+    }
+}

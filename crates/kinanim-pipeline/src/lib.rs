@@ -4,6 +4,8 @@
 //!
 //! - [`inputs`]: folders expanded to trial files (never kinanim's own outputs), output names
 //!   that do not collide, outputs refused where they would overwrite an input;
+//! - [`outputs`]: a command's outputs planned, checked and written atomically (the analyses,
+//!   the exports, a shard's manifest, the merged shards, the coordination files);
 //! - [`analysis`]: one trial — read → clean (gaps, filter) → kinematics → release and outcome —
 //!   and its JSON form; the character and view it gives the exporters and the renderer;
 //! - [`session`]: the session on top of the trials — its rows (release variables and misses),
@@ -20,7 +22,7 @@
 //! - [`view`]: the session's view for rendering and the report, and the coordination plots.
 //!
 //! Errors are [`InputError`] (the input's fault: exit code 2 in the program) or the typed errors
-//! of the crates below; nothing here prints, and nothing here uses `anyhow`.
+//! of the crates below ([`is_input_fault`] tells which are the input's); nothing here prints, and nothing here uses `anyhow`.
 
 pub mod analysis;
 pub mod batch;
@@ -29,6 +31,7 @@ pub mod demo;
 pub mod export;
 pub mod info;
 pub mod inputs;
+pub mod outputs;
 pub mod pictures;
 pub mod session;
 pub mod shard;
@@ -56,4 +59,35 @@ pub fn printable(s: &str) -> String {
         }
     }
     out
+}
+
+/// Whether this error (one link of a chain of sources) is the input's fault — the file, the
+/// options — rather than the machine's or kinanim's: the program exits with code 2 for a chain
+/// holding one, 1 otherwise.
+pub fn is_input_fault(c: &(dyn std::error::Error + 'static)) -> bool {
+    c.downcast_ref::<InputError>().is_some()
+            || c.downcast_ref::<kinanim_io::ReadError>().is_some()
+            || c.downcast_ref::<kinanim_kinematics::ModelError>().is_some()
+            || c.downcast_ref::<kinanim_coord::CoordError>().is_some()
+            || c.downcast_ref::<crate::shard::MergeError>().is_some_and(|m| {
+                !matches!(m, crate::shard::MergeError::Write(_))
+            })
+            // What a .glb cannot hold is the input's doing (1e300 coordinates, a rate of 1e-300,
+            // skeletons that differ in a clips layout); only a failed serialisation is ours.
+            || c.downcast_ref::<kinanim_export::GltfError>().is_some_and(|g| {
+                !matches!(g, kinanim_export::GltfError::Json(_) | kinanim_export::GltfError::TooLarge)
+            })
+            || c.downcast_ref::<kinanim_render::anim::RenderError>().is_some_and(|r| {
+                matches!(r, kinanim_render::anim::RenderError::NoFrames | kinanim_render::anim::RenderError::Size { .. })
+            })
+            || c.downcast_ref::<kinanim_io::WriteError>().is_some_and(|w| {
+                matches!(
+                    w,
+                    kinanim_io::WriteError::WouldOverwriteInput { .. }
+                        | kinanim_io::WriteError::NotRegular { .. }
+                        | kinanim_io::WriteError::TwoWriters { .. }
+                        | kinanim_io::WriteError::Unsupported { .. }
+                        | kinanim_io::WriteError::UnknownFormat { .. }
+                )
+            })
 }

@@ -9,16 +9,17 @@ use kinanim_render::plot::{self, Plot};
 use kinanim_render::raster::RenderOptions;
 use kinanim_render::SessionView;
 
+use crate::analysis::Analysis;
 use crate::InputError;
 
 /// What can go wrong writing pictures.
 #[derive(Debug, thiserror::Error)]
 pub enum PictureError {
-    #[error(transparent)]
+    #[error("{0}")]
     Input(#[from] InputError),
-    #[error(transparent)]
+    #[error("{0}")]
     Render(#[from] kinanim_render::anim::RenderError),
-    #[error(transparent)]
+    #[error("{0}")]
     Write(#[from] kinanim_io::WriteError),
     /// A folder or a rename the system refused, or ffmpeg missing: the message says which.
     #[error("{0}")]
@@ -59,8 +60,63 @@ impl RenderTarget {
     }
 }
 
-/// Renders the session to `target`, with a progress bar; returns the files written.
-/// Renders the session to `target`, calling `progress(done, total)` after each frame.
+impl RenderTarget {
+    /// Sets a still's frame: the first trial's frame numbered `frame` in its file, or by default
+    /// its release frame (its middle frame without one). An input error names the frames there
+    /// are. Other targets are left as they are.
+    pub fn choose_still(
+        &mut self,
+        first: &Analysis,
+        session: &SessionView,
+        frame: Option<i64>,
+    ) -> Result<(), InputError> {
+        let RenderTarget::Still(_, k) = self else { return Ok(()) };
+        let numbers = &first.trial.frame_numbers;
+        let index = match frame {
+            Some(f) => numbers.iter().position(|&n| n == f).ok_or_else(|| InputError::Usage {
+                path: "--frame".into(),
+                message: format!(
+                    "{f} is not a frame of {} (frames {} to {})",
+                    first.path.display(),
+                    numbers.first().copied().unwrap_or(0),
+                    numbers.last().copied().unwrap_or(0)
+                ),
+            })?,
+            None => first.release.as_ref().map_or(first.trial.n_frames() / 2, |r| r.index),
+        };
+        *k = kinanim_render::raster::output_frame(session, 0, index);
+        Ok(())
+    }
+
+    /// Refuses an MP4 of an odd width or height (its encoder needs even ones).
+    pub fn check_size(&self, opts: &RenderOptions) -> Result<(), InputError> {
+        match self {
+            RenderTarget::Mp4(_) if opts.width_px % 2 == 1 || opts.height_px % 2 == 1 => {
+                Err(InputError::Usage { path: "--size".into(), message: "MP4 needs an even width and height".into() })
+            }
+            _ => Ok(()),
+        }
+    }
+
+    /// Every file rendering will write, for [`crate::inputs::check_outputs`] (after
+    /// [`RenderTarget::check_size`]).
+    pub fn planned(&self, session: &SessionView, opts: &RenderOptions) -> Result<Vec<(PathBuf, String)>, InputError> {
+        self.check_size(opts)?;
+        match self {
+            RenderTarget::Frames(dir) => {
+                let n = kinanim_render::raster::frame_count(session, opts);
+                let digits = n.to_string().len().max(4);
+                Ok((1..=n).map(|k| (dir.join(format!("frame_{k:0digits$}.png")), "the frames".to_string())).collect())
+            }
+            RenderTarget::Gif(p) | RenderTarget::Mp4(p) | RenderTarget::Still(p, _) => {
+                Ok(vec![(p.clone(), "the picture".to_string())])
+            }
+        }
+    }
+}
+
+/// Renders the session to `target`, calling `progress(done, total)` after each frame; returns
+/// the files written.
 pub fn render_to(
     session: &SessionView,
     opts: &RenderOptions,

@@ -498,6 +498,27 @@ fn aligned(rows: &[Vec<String>], left: &[usize]) -> String {
 
 /// The per-block table as printed text: the Monte Carlo ICRV with its p, the exact index, ΔV
 /// and the three costs.
+/// What `kinanim coord` prints: the run in one line, the table per block, the details, and the
+/// estimator sensitivity when it was asked for.
+pub fn coord_text(c: &Coordination, json: &CoordJson) -> String {
+    use kinanim_coord::{HoldX, Variables};
+    let o = &c.options;
+    let x = match (o.variables, o.hold_x) {
+        (Variables::WithX, _) => "release x a fourth variable (--variables …,x)",
+        (_, HoldX::Own) => "each throw from its own release x",
+        (_, HoldX::Mean) => "release x held at each block's mean (--hold-x mean)",
+    };
+    let (n, per, k, seed, ucm) = (c.rows.len(), o.per_block, o.permutations, o.seed, &json.ucm_variables);
+    let mut out = format!("{n} throws, {per} per block; {x}; ICRV with {k} permutations (seed {seed}); UCM on {ucm}\n");
+    out.push_str(&block_table(&c.blocks));
+    out.push_str(&details_text(json));
+    if let Some(runs) = &json.sensitivity {
+        out.push_str("  the same under each release estimator (no bootstrap):\n");
+        out.push_str(&sensitivity_text(runs));
+    }
+    out
+}
+
 pub fn block_table(blocks: &[BlockResult]) -> String {
     let mut rows = vec![["block", "trials", "miss SD", "ICRV", "p", "exact ICRV", "ΔV", "T cost", "N cost", "C cost"]
         .map(String::from)

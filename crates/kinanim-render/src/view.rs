@@ -12,6 +12,18 @@ pub enum ColorBy {
     Block,
 }
 
+impl std::str::FromStr for ColorBy {
+    type Err = String;
+    /// `trial` or `block`.
+    fn from_str(s: &str) -> Result<ColorBy, String> {
+        match s.to_ascii_lowercase().as_str() {
+            "trial" => Ok(ColorBy::Trial),
+            "block" => Ok(ColorBy::Block),
+            _ => Err(format!("{s:?}: expected trial or block")),
+        }
+    }
+}
+
 /// Trial `i`'s colour under `by`: the one rule every picture of a session follows (the GIF,
 /// the frames, the plots and the report).
 pub fn trial_colour(session: &SessionView, by: ColorBy, i: usize) -> [u8; 3] {

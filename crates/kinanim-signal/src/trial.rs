@@ -43,6 +43,18 @@ pub enum AutoScope {
     Marker,
 }
 
+impl std::str::FromStr for AutoScope {
+    type Err = String;
+    /// `coordinate` or `marker`.
+    fn from_str(s: &str) -> Result<AutoScope, String> {
+        match s.to_ascii_lowercase().as_str() {
+            "coordinate" => Ok(AutoScope::Coordinate),
+            "marker" => Ok(AutoScope::Marker),
+            _ => Err(format!("{s:?}: expected coordinate or marker")),
+        }
+    }
+}
+
 /// How a trial is cleaned before analysis.
 #[derive(Clone, Debug, Default)]
 pub struct Cleaning {

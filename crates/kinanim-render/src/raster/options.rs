@@ -23,6 +23,18 @@ pub enum Layout {
     SideBySide,
 }
 
+impl std::str::FromStr for Layout {
+    type Err = String;
+    /// `overlay` or `side-by-side`.
+    fn from_str(s: &str) -> Result<Layout, String> {
+        match s.to_ascii_lowercase().as_str() {
+            "overlay" => Ok(Layout::Overlay),
+            "side-by-side" => Ok(Layout::SideBySide),
+            _ => Err(format!("{s:?}: expected overlay or side-by-side")),
+        }
+    }
+}
+
 pub use crate::view::ColorBy;
 
 /// What to draw and how big.
