@@ -143,11 +143,16 @@ fn read(path: PathBuf, rate_hz: Option<f64>, units: Option<&str>) -> PyResult<Tr
     Ok(Trial { inner, path })
 }
 
-/// Writes a trial as CSV, TRC or C3D (by the extension), never over an existing input.
+/// Writes a trial as CSV, TRC or C3D (by the extension), never over an existing input. A
+/// UserWarning says what the file cannot keep (a TRC is read back as Y up).
 #[pyfunction]
-fn write(trial: &Trial, path: PathBuf) -> PyResult<()> {
+fn write(py: Python<'_>, trial: &Trial, path: PathBuf) -> PyResult<()> {
     kinanim_io::check_outputs(std::slice::from_ref(&trial.path), &[(path.clone(), "the trial".into())])
         .map_err(input_error)?;
+    for w in kinanim_pipeline::inputs::conversion_warnings(&trial.inner, &path) {
+        let text = std::ffi::CString::new(format!("{}: {w}", path.display())).unwrap_or_default();
+        PyErr::warn(py, &py.get_type::<pyo3::exceptions::PyUserWarning>(), &text, 1)?;
+    }
     kinanim_io::write_trial(&path, &trial.inner).map_err(input_error)
 }
 
@@ -172,13 +177,7 @@ fn settings(
     s.cleaning.cutoff = filter.parse().map_err(input_error)?;
     s.cleaning.max_gap_frames = max_gap;
     s.kinematics.plane = plane.parse::<kinanim_kinematics::PlaneSpec>().map_err(input_error)?;
-    s.kinematics.side = side
-        .map(|v| match v.to_ascii_lowercase().as_str() {
-            "left" | "l" => Ok(kinanim_kinematics::Side::Left),
-            "right" | "r" => Ok(kinanim_kinematics::Side::Right),
-            _ => Err(input_error(format!("side {v:?}: expected left or right"))),
-        })
-        .transpose()?;
+    s.kinematics.side = side.map(str::parse).transpose().map_err(input_error)?;
     s.release.options.method = release_method.map(|m| m.parse()).transpose().map_err(input_error)?;
     if let Some((x, y)) = target.filter(|(x, y)| !(x.is_finite() && y.is_finite())) {
         return Err(input_error(format!("target ({x}, {y}): expected two numbers x, y in metres")));

@@ -230,6 +230,19 @@ def test_write_round_trips_and_never_overwrites_its_input(session, tmp_path):
         kinanim.write(t, t.path)
 
 
+def test_writing_a_z_up_trial_to_trc_warns(shared, tmp_path):
+    """Regression: Python's write to TRC (read back as Y up, as OpenSim does) lost a Z-up C3D's
+    up axis silently, where `kinanim convert` warned."""
+    t = kinanim.read(shared / "data" / "c3d" / "BMClab_Gait.c3d")
+    with pytest.warns(UserWarning, match="up axis is \\+z"):
+        kinanim.write(t, tmp_path / "gait.trc")
+    import warnings
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        kinanim.write(t, tmp_path / "gait.c3d")  # a C3D keeps its up axis: no warning
+
+
 def test_to_pandas(session):
     pd = pytest.importorskip("pandas")
     t = kinanim.read(sorted(session.glob("trial_*.csv"))[0])

@@ -76,9 +76,9 @@ pub enum InputError {
     #[error(transparent)]
     Read(#[from] kinanim_io::ReadError),
     #[error("{}: {source}", path.display())]
-    Kinematics { path: PathBuf, source: kinanim_kinematics::KinematicsError },
+    Kinematics { path: PathBuf, source: Box<kinanim_kinematics::KinematicsError> },
     #[error(transparent)]
-    Model(#[from] kinanim_kinematics::ModelError),
+    Model(Box<kinanim_kinematics::ModelError>),
     #[error("{}: {source}", path.display())]
     Release { path: PathBuf, source: kinanim_ball::release::ReleaseError },
     #[error("{}: {source}", path.display())]
@@ -89,6 +89,12 @@ pub enum InputError {
     Output(kinanim_io::WriteError),
     #[error("{failed} of {total} files failed (listed above)")]
     Batch { failed: usize, total: usize },
+}
+
+impl From<kinanim_kinematics::ModelError> for InputError {
+    fn from(e: kinanim_kinematics::ModelError) -> InputError {
+        InputError::Model(Box::new(e))
+    }
 }
 
 pub fn analyze_file(path: &Path, settings: &AnalyzeSettings) -> Result<Analysis, InputError> {
@@ -111,7 +117,7 @@ pub fn analyze_trial(path: &Path, mut trial: Trial, settings: &AnalyzeSettings) 
     }
     let report =
         clean(&mut trial, &cleaning).map_err(|source| InputError::Signal { path: path.to_path_buf(), source })?;
-    let kin_err = |source| InputError::Kinematics { path: path.to_path_buf(), source };
+    let kin_err = |source| InputError::Kinematics { path: path.to_path_buf(), source: Box::new(source) };
     if settings.model.is_ball() || (settings.auto_model && trial.markers.len() == 1) {
         let ball_settings = AnalyzeSettings { model: Model::ball(), ..settings.clone() };
         return analyze_ball(path, trial, report, &ball_settings);
@@ -170,7 +176,7 @@ fn analyze_ball(
     cleaning: CleaningReport,
     settings: &AnalyzeSettings,
 ) -> Result<Analysis, InputError> {
-    let kin_err = |source| InputError::Kinematics { path: path.to_path_buf(), source };
+    let kin_err = |source| InputError::Kinematics { path: path.to_path_buf(), source: Box::new(source) };
     trial.check().map_err(|e| kin_err(e.into()))?;
     let resolved = settings.model.resolve_side(&trial, None).map_err(|e| kin_err(e.into()))?;
     let k = resolved.indices[0];

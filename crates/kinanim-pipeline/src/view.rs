@@ -104,25 +104,19 @@ pub fn coordination_section(
     per_block: usize,
     permutations: usize,
 ) -> (Option<(String, String)>, Vec<String>) {
-    let mut warnings = Vec::new();
-    let Some(target) = session_target(analyses).filter(|_| per_block >= 3) else { return (None, warnings) };
-    let Ok(rows) = crate::session::session_rows(analyses, per_block) else { return (None, warnings) };
-    let options =
-        kinanim_coord::CoordOptions { per_block, permutations, target, ..kinanim_coord::CoordOptions::default() };
-    match crate::session::coordinate(&rows, &options) {
-        Ok((blocks, skipped)) => {
-            for b in &skipped {
-                warnings.push(format!(
-                    "coordination: block {} (trials {}–{}) not analysed: {}",
-                    b.block, b.first_trial, b.last_trial, b.reason
-                ));
-            }
-            let plots = coord_plots(&blocks);
-            (Some(coord_section(&blocks, &plots)), warnings)
+    // A session of throws at a target only: `coord`'s steps and warnings.
+    if per_block < 3 || session_target(analyses).is_none() {
+        return (None, Vec::new());
+    }
+    let options = kinanim_coord::CoordOptions { per_block, permutations, ..kinanim_coord::CoordOptions::default() };
+    match crate::session::coordination(analyses, options) {
+        Ok(c) => {
+            let warnings = crate::session::coordination_warnings(&c.skipped, per_block)
+                .into_iter()
+                .map(|w| format!("coordination: {w}"))
+                .collect();
+            (Some(coord_section(&c.blocks, &coord_plots(&c.blocks))), warnings)
         }
-        Err(e) => {
-            warnings.push(format!("no coordination section: {e}"));
-            (None, warnings)
-        }
+        Err(e) => (None, vec![format!("no coordination section: {e}")]),
     }
 }
