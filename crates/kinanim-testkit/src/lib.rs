@@ -3,6 +3,8 @@
 //! (printing why) or, under `KINANIM_REQUIRE_TOOLS=1`, fails it. No library crate depends on
 //! this one for its build.
 
+pub mod video;
+
 /// Finding the shared test data and deciding whether a missing tool or file skips or fails.
 ///
 /// Tests read real data from `shared/` beside the workspace (found by walking up from a crate's

@@ -3,14 +3,17 @@
 //! 1. **A score per pixel**, linear in how much of the pixel the marker covers: for white
 //!    markers the smallest of R, G and B (a white marker is bright in every channel; a coloured
 //!    ball, skin or a red shirt is not); for a coloured marker or the ball, the pixel's chroma
-//!    along the colour's (`dot(p − mean(p), c − mean(c)) / |c − mean(c)|`, zero for any grey).
+//!    along the colour's (`dot(p − mean(p), c − mean(c)) / |c − mean(c)|`, zero for any grey),
+//!    a coloured marker at least half as saturated as its colour.
 //! 2. **Local background**: the frame in tiles of 64 × 64 pixels, each tile's median score and
-//!    its spread (the median minus the 16th percentile, σ of Gaussian noise); a pixel is a
-//!    candidate where its score exceeds the tile's median by `max(min_contrast, 6 σ)`.
-//! 3. **Connected components** of candidate pixels (8-connected runs, union–find), kept when
-//!    their area is that of a disk between the radius limits, their second moments are round
-//!    (the axes' ratio at least `min_roundness`) and they fill the ellipse those moments
-//!    describe.
+//!    its noise (σ from neighbouring pixels' differences, which edges hardly move); a pixel is
+//!    a candidate where its score exceeds the tile's median by `max(min_contrast, 6 σ)`.
+//! 3. **Regions at half maximum**: from each candidate peak (brightest first), the pixels at or
+//!    above halfway between the background and the peak (4-connected), first with the tile's
+//!    level, then with the median of a ring just outside that region: round for a marker over
+//!    any background, a bright skin or a dark shirt alike. Kept when its area is that of a disk
+//!    between the radius limits, its second moments are round (the axes' ratio at least
+//!    `min_roundness`) and it fills the ellipse those moments describe.
 //! 4. **Sub-pixel refinement**: the intensity-weighted centroid of the score less the local
 //!    background (the median of a ring just outside the marker), inside a circular window a
 //!    little wider than the marker whose edge pixels count by the fraction inside it,
@@ -124,156 +127,262 @@ pub fn score(rgb: &[u8], colour: MarkerColour) -> Vec<u8> {
 
 const TILE: usize = 64;
 
-/// Per tile: the median score and the noise's σ (median − 16th percentile, at least 1).
+/// Per tile: the median score, and the noise's σ from neighbouring pixels' differences
+/// (1.4826 × their median absolute value / √2: edges and a two-toned tile do not inflate it).
 fn tile_background(s: &[u8], width: usize, height: usize) -> (Vec<(f32, f32)>, usize) {
     let tx = width.div_ceil(TILE);
     let ty = height.div_ceil(TILE);
     let mut out = Vec::with_capacity(tx * ty);
+    let pct = |hist: &[u32; 256], n: u32, q: f64| {
+        let want = ((q * n as f64).ceil() as u32).max(1);
+        let mut acc = 0;
+        for (k, c) in hist.iter().enumerate() {
+            acc += c;
+            if acc >= want {
+                return k as f32;
+            }
+        }
+        255.0
+    };
     for j in 0..ty {
         for i in 0..tx {
             let mut hist = [0u32; 256];
+            let mut diffs = [0u32; 256];
             let (x0, x1) = (i * TILE, ((i + 1) * TILE).min(width));
             let (y0, y1) = (j * TILE, ((j + 1) * TILE).min(height));
+            let mut nd = 0;
             for y in y0..y1 {
-                for &v in &s[y * width + x0..y * width + x1] {
+                let row = &s[y * width + x0..y * width + x1];
+                for &v in row {
                     hist[v as usize] += 1;
+                }
+                for w in row.windows(2) {
+                    diffs[w[0].abs_diff(w[1]) as usize] += 1;
+                    nd += 1;
                 }
             }
             let n = ((x1 - x0) * (y1 - y0)) as u32;
-            let pct = |q: f64| {
-                let want = (q * n as f64).ceil() as u32;
-                let mut acc = 0;
-                for (k, c) in hist.iter().enumerate() {
-                    acc += c;
-                    if acc >= want.max(1) {
-                        return k as f32;
-                    }
-                }
-                255.0
-            };
-            let med = pct(0.5);
-            out.push((med, (med - pct(0.16)).max(1.0)));
+            let med = pct(&hist, n, 0.5);
+            let sigma = if nd > 0 { 1.4826 * pct(&diffs, nd, 0.5) / std::f32::consts::SQRT_2 } else { 1.0 };
+            out.push((med, sigma.max(1.0)));
         }
     }
     (out, tx)
 }
 
-/// A connected component's sums.
-#[derive(Clone, Copy, Default)]
-struct Blob {
-    area: f64,
-    su: f64,
-    sv: f64,
-    suu: f64,
-    svv: f64,
-    suv: f64,
-    peak: u8,
-    bg: f32,
+/// Marks for [`flood`]: a pixel is in the current region when its stamp is the current one.
+struct Stamps {
+    stamp: Vec<u32>,
+    now: u32,
 }
 
-fn find(parent: &mut [usize], mut a: usize) -> usize {
-    while parent[a] != a {
-        parent[a] = parent[parent[a]];
-        a = parent[a];
+/// The pixels of the region around `(x0, y0)` at or above `level` (4-connected), at most
+/// `limit` of them: `Ok` the region, `Err` the pixels reached when it grew past the limit (a
+/// bright area, not a marker).
+fn flood(
+    s: &[u8],
+    width: usize,
+    height: usize,
+    x0: usize,
+    y0: usize,
+    level: f64,
+    limit: usize,
+    marks: &mut Stamps,
+) -> Result<Vec<(usize, usize)>, Vec<(usize, usize)>> {
+    marks.now = marks.now.wrapping_add(1).max(1);
+    let now = marks.now;
+    let mut out = vec![(x0, y0)];
+    marks.stamp[y0 * width + x0] = now;
+    let mut k = 0;
+    while k < out.len() {
+        let (x, y) = out[k];
+        k += 1;
+        let neighbours = [
+            (x > 0).then(|| (x - 1, y)),
+            (x + 1 < width).then(|| (x + 1, y)),
+            (y > 0).then(|| (x, y - 1)),
+            (y + 1 < height).then(|| (x, y + 1)),
+        ];
+        for (nx, ny) in neighbours.into_iter().flatten() {
+            let i = ny * width + nx;
+            if marks.stamp[i] != now && s[i] as f64 >= level {
+                marks.stamp[i] = now;
+                out.push((nx, ny));
+            }
+        }
+        if out.len() > limit {
+            return Err(out);
+        }
     }
-    a
+    Ok(out)
 }
 
-/// The markers in one frame's score image (`width × height`), in no particular order.
+/// The median score on the ring of radii `r0`–`r1` about (`u`, `v`), and its noise (1.4826 ×
+/// the median absolute deviation); none where the ring leaves the frame.
+fn ring_background(s: &[u8], width: usize, height: usize, u: f64, v: f64, r0: f64, r1: f64) -> Option<(f64, f64)> {
+    let (xa, xb) = ((u - r1).floor() as i64, (u + r1).ceil() as i64);
+    let (ya, yb) = ((v - r1).floor() as i64, (v + r1).ceil() as i64);
+    if xa < 0 || ya < 0 || xb >= width as i64 || yb >= height as i64 {
+        return None;
+    }
+    let mut ring: Vec<u8> = Vec::with_capacity(64);
+    for y in ya..=yb {
+        for x in xa..=xb {
+            let d = (x as f64 - u).hypot(y as f64 - v);
+            if (r0..=r1).contains(&d) {
+                ring.push(s[y as usize * width + x as usize]);
+            }
+        }
+    }
+    if ring.len() < 8 {
+        return None;
+    }
+    ring.sort_unstable();
+    let bg = ring[ring.len() / 2] as f64;
+    let mut dev: Vec<f64> = ring.iter().map(|&q| (q as f64 - bg).abs()).collect();
+    dev.sort_by(f64::total_cmp);
+    Some((bg, (1.4826 * dev[dev.len() / 2]).max(0.5)))
+}
+
+/// Area, centroid and the second moments' axes of a pixel region.
+fn shape(region: &[(usize, usize)]) -> (f64, f64, f64, f64, f64) {
+    let n = region.len() as f64;
+    let (mu, mv) =
+        (region.iter().map(|p| p.0 as f64).sum::<f64>() / n, region.iter().map(|p| p.1 as f64).sum::<f64>() / n);
+    let (mut cuu, mut cvv, mut cuv) = (1.0 / 12.0, 1.0 / 12.0, 0.0);
+    for &(x, y) in region {
+        let (du, dv) = (x as f64 - mu, y as f64 - mv);
+        cuu += du * du / n;
+        cvv += dv * dv / n;
+        cuv += du * dv / n;
+    }
+    let tr = cuu + cvv;
+    let disc = ((cuu - cvv).powi(2) / 4.0 + cuv * cuv).sqrt();
+    (n, mu, mv, tr / 2.0 + disc, (tr / 2.0 - disc).max(1e-9))
+}
+
+/// The markers in an RGB frame: found in its score image, white markers refined on its luma
+/// (full resolution in a 4:2:0 video, where the chroma a score mixes in is at half).
+pub fn detect_frame(rgb: &[u8], width: usize, height: usize, o: &DetectOptions) -> Vec<Detection> {
+    let s = score(rgb, o.colour);
+    match o.colour {
+        MarkerColour::White => {
+            let luma: Vec<u8> = rgb
+                .chunks_exact(3)
+                .map(|p| ((77 * p[0] as u32 + 150 * p[1] as u32 + 29 * p[2] as u32 + 128) >> 8) as u8)
+                .collect();
+            detect_with(&s, &luma, width, height, o)
+        }
+        MarkerColour::Rgb(c) => {
+            // At least half the colour's own score: a skin or a wooden floor is warm too, but
+            // far less saturated than an orange ball.
+            let own = score(&c, o.colour).first().copied().unwrap_or(0) as f64;
+            let o = DetectOptions { min_contrast: o.min_contrast.max(0.5 * own), ..*o };
+            detect_with(&s, &s, width, height, &o)
+        }
+    }
+}
+
+/// The markers in one frame's score image (`width × height`), brightest first.
 pub fn detect(s: &[u8], width: usize, height: usize, o: &DetectOptions) -> Vec<Detection> {
-    if width == 0 || height == 0 || s.len() != width * height {
+    detect_with(s, s, width, height, o)
+}
+
+/// Found in `s`, refined on `fine` (both `width × height`).
+fn detect_with(s: &[u8], fine: &[u8], width: usize, height: usize, o: &DetectOptions) -> Vec<Detection> {
+    if width < 3 || height < 3 || s.len() != width * height || fine.len() != s.len() {
         return Vec::new();
     }
     let (tiles, tx) = tile_background(s, width, height);
-    // Runs of candidate pixels, row by row: (row, start, end exclusive, component).
-    let mut runs: Vec<(usize, usize, usize, usize)> = Vec::new();
-    let mut parent: Vec<usize> = Vec::new();
-    let mut prev: std::ops::Range<usize> = 0..0;
-    let thresholds: Vec<f32> = tiles.iter().map(|(m, sd)| m + (o.min_contrast as f32).max(6.0 * sd)).collect();
-    for y in 0..height {
-        let row = &s[y * width..(y + 1) * width];
-        let start_here = runs.len();
+    // Candidate peaks: above their tile's threshold and no lower than any of their neighbours.
+    let mut peaks: Vec<(u8, usize, usize)> = Vec::new();
+    for y in 1..height - 1 {
         let tile_row = (y / TILE) * tx;
-        let mut x = 0;
-        while x < width {
-            let t = thresholds[tile_row + x / TILE];
-            if (row[x] as f32) <= t {
-                x += 1;
+        for x in 1..width - 1 {
+            let v = s[y * width + x];
+            let (m, sd) = tiles[tile_row + x / TILE];
+            if (v as f32) <= m + (o.min_contrast as f32).max(6.0 * sd) {
                 continue;
             }
-            let x0 = x;
-            while x < width && (row[x] as f32) > thresholds[tile_row + x / TILE] {
-                x += 1;
-            }
-            let id = parent.len();
-            parent.push(id);
-            // 8-connected to the previous row's runs overlapping [x0 − 1, x].
-            for r in prev.clone() {
-                let (_, a, b, c) = runs[r];
-                if a <= x && b + 1 > x0 {
-                    let (ra, rb) = (find(&mut parent, c), find(&mut parent, id));
-                    if ra != rb {
-                        parent[ra.max(rb)] = ra.min(rb);
+            let mut top = true;
+            'n: for dy in 0..3 {
+                for dx in 0..3 {
+                    if s[(y + dy - 1) * width + x + dx - 1] > v {
+                        top = false;
+                        break 'n;
                     }
                 }
             }
-            runs.push((y, x0, x, id));
-        }
-        prev = start_here..runs.len();
-    }
-    let mut blobs: std::collections::HashMap<usize, Blob> = std::collections::HashMap::new();
-    for &(y, a, b, c) in &runs {
-        let root = find(&mut parent, c);
-        let bl = blobs.entry(root).or_default();
-        let tile = tiles[(y / TILE) * tx + a / TILE];
-        bl.bg = tile.0;
-        for x in a..b {
-            let (u, v) = (x as f64, y as f64);
-            bl.area += 1.0;
-            bl.su += u;
-            bl.sv += v;
-            bl.suu += u * u;
-            bl.svv += v * v;
-            bl.suv += u * v;
-            bl.peak = bl.peak.max(s[y * width + x]);
+            if top {
+                peaks.push((v, x, y));
+            }
         }
     }
-    let (amin, amax) =
-        (std::f64::consts::PI * o.min_radius_px.powi(2) * 0.5, std::f64::consts::PI * o.max_radius_px.powi(2) * 1.5);
-    let mut keys: Vec<usize> = blobs.keys().copied().collect();
-    keys.sort_unstable();
+    peaks.sort_by(|a, b| b.0.cmp(&a.0).then(a.2.cmp(&b.2)).then(a.1.cmp(&b.1)));
+    let pi = std::f64::consts::PI;
+    let (amin, amax) = ((pi * o.min_radius_px.powi(2) * 0.4).max(3.0), pi * o.max_radius_px.powi(2) * 1.5);
+    let limit = amax.ceil() as usize;
+    let mut taken = vec![false; width * height];
+    let mut marks = Stamps { stamp: vec![0; width * height], now: 0 };
     let mut out = Vec::new();
-    for k in keys {
-        let b = blobs[&k];
-        if b.area < amin.max(3.0) || b.area > amax {
+    for (peak, x, y) in peaks {
+        if taken[y * width + x] {
             continue;
         }
-        let (mu, mv) = (b.su / b.area, b.sv / b.area);
-        // Second moments of the pixel mask (+1/12: each pixel is a unit square).
-        let cuu = b.suu / b.area - mu * mu + 1.0 / 12.0;
-        let cvv = b.svv / b.area - mv * mv + 1.0 / 12.0;
-        let cuv = b.suv / b.area - mu * mv;
-        let tr = cuu + cvv;
-        let disc = ((cuu - cvv).powi(2) / 4.0 + cuv * cuv).sqrt();
-        let (l1, l2) = (tr / 2.0 + disc, (tr / 2.0 - disc).max(1e-9));
+        let tile_bg = tiles[(y / TILE) * tx + x / TILE].0 as f64;
+        // The half-maximum region between the tile's level and the peak, then again between
+        // the ring just outside it and the peak: round for a disk over any background.
+        let first = match flood(s, width, height, x, y, (tile_bg + peak as f64) / 2.0, limit, &mut marks) {
+            Ok(r) => r,
+            Err(big) => {
+                // A bright area: none of its peaks is a marker's.
+                for &(a, b) in &big {
+                    taken[b * width + a] = true;
+                }
+                continue;
+            }
+        };
+        let (n, mu, mv, _, _) = shape(&first);
+        let r = (n / pi).sqrt();
+        let Some((bg, _)) = ring_background(s, width, height, mu, mv, r + 1.5, r + 3.5) else { continue };
+        if (peak as f64) - bg < o.min_contrast {
+            for &(a, b) in &first {
+                taken[b * width + a] = true;
+            }
+            continue;
+        }
+        let region = match flood(s, width, height, x, y, (bg + peak as f64) / 2.0, limit, &mut marks) {
+            Ok(r) => r,
+            Err(big) => {
+                for &(a, b) in &big {
+                    taken[b * width + a] = true;
+                }
+                continue;
+            }
+        };
+        for &(a, b) in &region {
+            taken[b * width + a] = true;
+        }
+        let (area, mu, mv, l1, l2) = shape(&region);
+        if area < amin || area > amax {
+            continue;
+        }
         let roundness = (l2 / l1).sqrt();
-        let fill = b.area / (std::f64::consts::PI * 4.0 * (l1 * l2).sqrt());
+        let fill = area / (pi * 4.0 * (l1 * l2).sqrt());
         if roundness < o.min_roundness || !(0.7..=1.3).contains(&fill) {
             continue;
         }
-        let contrast = b.peak as f64 - b.bg as f64;
-        if contrast < o.min_contrast {
-            continue;
-        }
-        let r_eq = (b.area / std::f64::consts::PI).sqrt();
-        if let Some(d) = refine(s, width, height, mu, mv, r_eq, roundness) {
-            if d.contrast >= o.min_contrast * 0.5 {
+        if let Some(d) = refine(fine, width, height, mu, mv, (area / pi).sqrt(), roundness) {
+            if d.contrast >= o.min_contrast {
                 out.push(d);
             }
         }
     }
     out
 }
+
+/// The share of the marker's contrast below which pixels do not count in the centroid.
+const LEVEL: f64 = 0.3;
 
 /// The refined centre of a marker near (`u0`, `v0`) of about radius `r` (see the module's
 /// step 4); none where the window leaves the frame or holds no signal.
@@ -288,25 +397,9 @@ pub fn refine(s: &[u8], width: usize, height: usize, u0: f64, v0: f64, r: f64, r
         if xa < 0 || ya < 0 || xb >= width as i64 || yb >= height as i64 {
             return None;
         }
-        let mut ring: Vec<u8> = Vec::with_capacity(64);
-        for y in ya..=yb {
-            for x in xa..=xb {
-                let d = ((x as f64 - u).powi(2) + (y as f64 - v).powi(2)).sqrt();
-                if (ring0..=ring1).contains(&d) {
-                    ring.push(s[y as usize * width + x as usize]);
-                }
-            }
-        }
-        if ring.len() < 8 {
-            return None;
-        }
-        ring.sort_unstable();
-        let bg = ring[ring.len() / 2] as f64;
-        let mut dev: Vec<f64> = ring.iter().map(|&q| (q as f64 - bg).abs()).collect();
-        dev.sort_by(f64::total_cmp);
-        let noise = (1.4826 * dev[dev.len() / 2]).max(0.5);
-        let (mut sw, mut su, mut sv, mut peak) = (0.0, 0.0, 0.0, 0.0f64);
-        let mut inside: Vec<(f64, f64)> = Vec::new();
+        let (bg, noise) = ring_background(s, width, height, u, v, ring0, ring1)?;
+        let mut inside: Vec<(f64, f64, f64)> = Vec::new();
+        let mut peak = 0.0f64;
         for y in ya..=yb {
             for x in xa..=xb {
                 let (du, dv) = (x as f64 - u, y as f64 - v);
@@ -314,19 +407,27 @@ pub fn refine(s: &[u8], width: usize, height: usize, u0: f64, v0: f64, r: f64, r
                 if cover <= 0.0 {
                     continue;
                 }
-                let w = (s[y as usize * width + x as usize] as f64 - bg).max(0.0) * cover;
-                sw += w;
-                su += w * x as f64;
-                sv += w * y as f64;
-                peak = peak.max(s[y as usize * width + x as usize] as f64 - bg);
-                inside.push((x as f64, y as f64));
+                let q = s[y as usize * width + x as usize] as f64 - bg;
+                peak = peak.max(q);
+                inside.push((x as f64, y as f64, q * cover));
             }
+        }
+        // Only what rises above a share of the contrast counts: a two-toned background (a
+        // marker where a sleeve meets the skin) stays below it.
+        let floor = LEVEL * peak;
+        let (mut sw, mut su, mut sv) = (0.0, 0.0, 0.0);
+        for &(x, y, q) in &inside {
+            let w = (q - floor).max(0.0);
+            sw += w;
+            su += w * x;
+            sv += w * y;
         }
         if sw <= 0.0 {
             return None;
         }
         let (nu, nv) = (su / sw, sv / sw);
-        let spread: f64 = inside.iter().map(|(x, y)| ((x - nu).powi(2) + (y - nv).powi(2)) / 2.0).sum();
+        let spread: f64 =
+            inside.iter().filter(|p| p.2 > floor).map(|(x, y, _)| ((x - nu).powi(2) + (y - nv).powi(2)) / 2.0).sum();
         let sigma = noise * spread.sqrt() / sw;
         let moved = (nu - u).hypot(nv - v);
         u = nu;

@@ -46,3 +46,132 @@ impl VideoError {
         !matches!(self, VideoError::NoFfmpeg { .. } | VideoError::Io { .. })
     }
 }
+
+use std::path::Path;
+
+use detect::{DetectOptions, Detection};
+use source::{SourceOptions, TimingCheck};
+use track::{Start, Track, TrackOptions};
+
+/// Everything `track` needs.
+#[derive(Clone, Debug, PartialEq)]
+pub struct VideoOptions {
+    pub source: SourceOptions,
+    pub markers: DetectOptions,
+    /// The ball's look (a colour), or no ball.
+    pub ball: Option<DetectOptions>,
+    /// The model's marker names, root first.
+    pub names: Vec<String>,
+    pub start: Start,
+    /// The fastest a marker or the ball moves, pixels per second (default: the frame's width
+    /// twice a second).
+    pub max_speed_px_per_s: Option<f64>,
+    /// A frame time further than half a frame from the fixed rate is an error unless allowed.
+    pub allow_vfr: bool,
+}
+
+/// A tracked video.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Tracked {
+    pub info: source::VideoInfo,
+    pub width: u32,
+    pub height: u32,
+    /// Each frame's presentation time, seconds.
+    pub times_s: Vec<f64>,
+    /// How far the times stray from the fixed rate.
+    pub timing: TimingCheck,
+    pub markers: Vec<Track>,
+    pub ball: Option<Track>,
+    /// The static spots dropped, pixels.
+    pub static_spots: Vec<[f64; 2]>,
+    pub warnings: Vec<String>,
+}
+
+/// Decodes `path`, finds the markers (and the ball) in every frame, drops static spots and
+/// keeps the markers' identities. `progress(frames decoded)` after each frame.
+pub fn track_video(path: &Path, o: &VideoOptions, progress: &dyn Fn(usize)) -> Result<Tracked, VideoError> {
+    let info = source::probe(path, &o.source)?;
+    let frames = source::open(&info)?;
+    let mut times_s = Vec::new();
+    let mut markers: Vec<Vec<Detection>> = Vec::new();
+    let mut balls: Vec<Vec<Detection>> = Vec::new();
+    let (mut width, mut height) = (0, 0);
+    let mut timing = TimingCheck::default();
+    for frame in frames {
+        let frame = frame?;
+        if times_s.is_empty() {
+            (width, height) = (frame.width, frame.height);
+        }
+        let t0 = times_s.first().copied().unwrap_or(frame.time_s);
+        timing.add(frame.index, frame.time_s, t0, info.rate_hz);
+        if timing.max_deviation_s > 0.5 / info.rate_hz && !o.allow_vfr {
+            return Err(VideoError::Decode {
+                path: path.to_path_buf(),
+                frame: timing.at_frame,
+                message: format!(
+                    "the frame times stray {:.1} ms from a fixed {:.3} frames/s (more than half a frame): a variable-rate video; give --allow-vfr to track it anyway",
+                    1e3 * timing.max_deviation_s,
+                    info.rate_hz
+                ),
+            });
+        }
+        times_s.push(frame.time_s);
+        let (w, h) = (frame.width as usize, frame.height as usize);
+        markers.push(detect::detect_frame(&frame.rgb, w, h, &o.markers));
+        if let Some(b) = &o.ball {
+            balls.push(detect::detect_frame(&frame.rgb, w, h, b));
+        }
+        progress(times_s.len());
+    }
+    let mut warnings = Vec::new();
+    if timing.max_deviation_s > 0.1 / info.rate_hz {
+        warnings.push(format!(
+            "variable frame rate: frame {} is {:.1} ms off a fixed {:.3} frames/s; the CSV's time_s has each frame's own time",
+            timing.at_frame,
+            1e3 * timing.max_deviation_s,
+            info.rate_hz
+        ));
+    }
+    let max_speed = o.max_speed_px_per_s.unwrap_or(2.0 * width as f64);
+    let topts = TrackOptions { max_speed_px_per_s: max_speed, rate_hz: info.rate_hz, static_px: 0.5 };
+    let spots = track::static_spots(&markers, topts.static_px);
+    let markers = track::without_static(&markers, &spots);
+    if markers.iter().all(|d| d.is_empty()) {
+        return Err(VideoError::Track {
+            path: path.to_path_buf(),
+            frame: 0,
+            message: if spots.is_empty() {
+                "no markers found in any frame (bright round spots; see --marker-color)".into()
+            } else {
+                format!("no moving markers found (only {} static spot(s))", spots.len())
+            },
+        });
+    }
+    let tracks = track::track(&markers, &o.names, &o.start, &topts).map_err(|(frame, message)| VideoError::Track {
+        path: path.to_path_buf(),
+        frame,
+        message,
+    })?;
+    let ball = o.ball.as_ref().map(|_| {
+        let spots = track::static_spots(&balls, topts.static_px);
+        track::track_one(&track::without_static(&balls, &spots), "ball", &topts)
+    });
+    // A marker the ball overlaps, or comes within a pixel of (the blur mixes their colours),
+    // is partly hidden: its centre would be off, so it is missing.
+    let mut tracks = tracks;
+    if let (Some(b), Some(_)) = (&ball, &o.ball) {
+        for (f, bs) in b.samples.iter().enumerate() {
+            let Some(bs) = bs else { continue };
+            let br = balls[f].iter().find(|d| d.u == bs.u && d.v == bs.v).map_or(0.0, |d| d.radius_px);
+            for t in tracks.iter_mut() {
+                if let Some(m) = t.samples[f] {
+                    let mr = markers[f].iter().find(|d| d.u == m.u && d.v == m.v).map_or(0.0, |d| d.radius_px);
+                    if (m.u - bs.u).hypot(m.v - bs.v) < br + mr + 1.0 {
+                        t.samples[f] = None;
+                    }
+                }
+            }
+        }
+    }
+    Ok(Tracked { info, width, height, times_s, timing, markers: tracks, ball, static_spots: spots, warnings })
+}

@@ -12,11 +12,16 @@
 //!   error asks for `--init`.
 //! - **Each frame**: every track predicts its position (constant velocity from its last two
 //!   sightings); one global assignment (the Hungarian method) of tracks to detections
-//!   minimizes the sum of squared distances to the predictions, each track free instead to be
-//!   missing at one price, higher than any detection in reach; a detection is allowed to a
-//!   track only within the distance the maximum speed covers since the track was last seen. So a hidden marker is
+//!   minimizes the sum of costs: the squared distance to the prediction over its spread (σ =
+//!   0.15 of a frame's maximum travel + 2 px, times the frames since the track was last seen),
+//!   plus, on a chain, how far the detection is from a segment's length (its median so far)
+//!   from each neighbour seen last frame, over 15 % of it + 3 px. Each track is free instead
+//!   to be missing at one price, above any detection's; a detection is allowed to a track only
+//!   within the distance the maximum speed covers since the track was last seen. So a hidden marker is
 //!   missing there — its neighbour's detection is its neighbour's — and is picked up again
 //!   when it reappears within reach.
+//! - **Partly hidden**: a sample whose radius is under 90 % of its track's median (an arm in
+//!   front of it) is dropped: its centre would be off.
 //! - The start frame may be any frame: tracks run forward from it to the end and backward from
 //!   it to the first frame.
 
@@ -41,6 +46,13 @@ pub struct Sample {
     pub v: f64,
     pub quality: f64,
     pub sigma_px: f64,
+    pub radius_px: f64,
+}
+
+impl Sample {
+    fn of(d: &Detection) -> Sample {
+        Sample { u: d.u, v: d.v, quality: d.quality, sigma_px: d.sigma_px, radius_px: d.radius_px }
+    }
 }
 
 /// A named track: one sample (or none) per frame.
@@ -139,60 +151,36 @@ fn each_ordering(n: usize, mut visit: impl FnMut(&[usize])) {
     }
 }
 
-/// The chain's order among frame 0's detections (indices, root first), from the way they
-/// move: markers on one rigid segment keep their distance while every other pair's changes as
-/// the joints turn.
-///
-/// The detections are followed anonymously over the first two seconds; for each pair, the
-/// coefficient of variation of its distance (SD / mean over the frames both are seen in, at
-/// least 5); the chain is the path through all of them of least summed variation (every
-/// ordering tried). It is unambiguous when the next best path varies at least 1.5 times as
-/// much and some pair off the path varies by 3 % or more (the limb moved). The root end: the
-/// direction whose distances fit the model's segment proportions `ratios` better (by 20 %
-/// or more).
-pub fn order_by_motion(frames: &[Vec<Detection>], ratios: &[f64], o: &TrackOptions) -> Result<Vec<usize>, String> {
-    let Some(first) = frames.first() else { return Err("no frames".into()) };
-    let n = first.len();
-    if n < 2 {
-        return Ok((0..n).collect());
-    }
-    if n > 8 {
-        return Err(format!("{n} markers are too many to order by their motion alone"));
-    }
-    if ratios.len() != n - 1 || !ratios.iter().all(|r| r.is_finite() && *r > 0.0) {
-        return Err("the model gives no segment proportions to find its chain's root by".into());
-    }
-    let k = frames.len().min(((2.0 * o.rate_hz).ceil() as usize).max(10));
-    let mut anon: Vec<Track> = (0..n).map(|i| Track { name: i.to_string(), samples: vec![None; k] }).collect();
-    for (t, d) in first.iter().enumerate() {
-        anon[t].samples[0] = Some(Sample { u: d.u, v: d.v, quality: d.quality, sigma_px: d.sigma_px });
-    }
-    run(&frames[..k], 1..k, 0, first, &mut anon, o);
+/// The chain among anonymous tracks over their first `k` frames: the path of least summed
+/// variation of distance (robust: 1.4826 × median absolute deviation over the median), or why
+/// it is not yet clear.
+fn chain_in_window(anon: &[Track], n: usize, k: usize, misfit: &dyn Fn(&[usize]) -> f64) -> Result<Vec<usize>, String> {
     let mut cv = vec![vec![f64::INFINITY; n]; n];
     for i in 0..n {
         for j in i + 1..n {
-            let ds: Vec<f64> = (0..k)
+            let mut ds: Vec<f64> = (0..k)
                 .filter_map(|f| match (anon[i].samples[f], anon[j].samples[f]) {
                     (Some(a), Some(b)) => Some((a.u - b.u).hypot(a.v - b.v)),
                     _ => None,
                 })
                 .collect();
             if ds.len() >= 5 {
-                let m = ds.iter().sum::<f64>() / ds.len() as f64;
-                let sd = (ds.iter().map(|d| (d - m).powi(2)).sum::<f64>() / ds.len() as f64).sqrt();
+                ds.sort_by(f64::total_cmp);
+                let m = ds[ds.len() / 2];
+                let mut dev: Vec<f64> = ds.iter().map(|d| (d - m).abs()).collect();
+                dev.sort_by(f64::total_cmp);
                 if m > 0.0 {
-                    cv[i][j] = sd / m;
-                    cv[j][i] = sd / m;
+                    cv[i][j] = 1.4826 * dev[dev.len() / 2] / m;
+                    cv[j][i] = cv[i][j];
                 }
             }
         }
     }
     let mut best: Vec<(f64, Vec<usize>)> = Vec::new();
     each_ordering(n, |p| {
-        if p[0] > p[n - 1] {
-            return; // a path and its reverse are one
-        }
-        let c: f64 = p.windows(2).map(|w| cv[w[0]][w[1]]).sum();
+        // Rigidity along the path plus the fit of its distances to the model's proportions
+        // (which also tells the root end).
+        let c: f64 = p.windows(2).map(|w| cv[w[0]][w[1]]).sum::<f64>() + misfit(p);
         best.push((c, p.to_vec()));
         best.sort_by(|a, b| a.0.total_cmp(&b.0));
         best.truncate(2);
@@ -205,7 +193,7 @@ pub fn order_by_motion(frames: &[Vec<Detection>], ratios: &[f64], o: &TrackOptio
     let moved = (0..n)
         .flat_map(|i| (i + 1..n).map(move |j| (i, j)))
         .filter(|&(i, j)| !on_path(i, j))
-        .any(|(i, j)| cv[i][j] >= 0.03);
+        .any(|(i, j)| cv[i][j] >= 0.05);
     if !moved {
         return Err(
             "the markers hardly move relative to each other in the first two seconds, so the chain cannot be told"
@@ -214,27 +202,63 @@ pub fn order_by_motion(frames: &[Vec<Detection>], ratios: &[f64], o: &TrackOptio
     }
     if let Some((second, _)) = best.get(1) {
         if *second < 1.5 * c {
-            return Err(format!("the chain's order is ambiguous (summed variations {c:.3} and {second:.3})"));
+            return Err(format!("the chain's order is ambiguous (scores {c:.3} and {second:.3})"));
         }
     }
+    Ok(path)
+}
+
+/// The chain's order among frame 0's detections (indices, root first), from the way they
+/// move: markers on one rigid segment keep their distance while every other pair's changes as
+/// the joints turn.
+///
+/// The detections are followed anonymously over the first two seconds; for each pair, the
+/// robust coefficient of variation of its distance (1.4826 × the median absolute deviation over
+/// the median, over the frames both are seen in, at least 5). The chain is the path through all
+/// of them (every ordering, either way round) of least summed variation plus misfit to the
+/// model's segment proportions `ratios` (`√(Σ (d − s L)² / Σ (s L)²)` at the best scale `s`,
+/// which also tells the root end), taken from the shortest window from the start (10, 13,
+/// 16 … frames) where it is unambiguous: the next best scores at least 1.5 times as much, and
+/// some pair off the path varies by 5 % or more (the limb moved).
+pub fn order_by_motion(frames: &[Vec<Detection>], ratios: &[f64], o: &TrackOptions) -> Result<Vec<usize>, String> {
+    let Some(first) = frames.first() else { return Err("no frames".into()) };
+    let n = first.len();
+    if n < 2 {
+        return Ok((0..n).collect());
+    }
+    if n > 8 {
+        return Err(format!("{n} markers are too many to order by their motion alone"));
+    }
+    if ratios.len() != n - 1 || !ratios.iter().all(|r| r.is_finite() && *r > 0.0) {
+        return Err("the model gives no segment proportions to find its chain's root by".into());
+    }
+    let k_max = frames.len().min(((2.0 * o.rate_hz).ceil() as usize).max(10));
+    let mut anon: Vec<Track> = (0..n).map(|i| Track { name: i.to_string(), samples: vec![None; k_max] }).collect();
+    for (t, d) in first.iter().enumerate() {
+        anon[t].samples[0] = Some(Sample::of(&d));
+    }
+    run(&frames[..k_max], 1..k_max, 0, first, &mut anon, o, false);
+    // The shortest window from the start that tells the chain: fast motion later (a release)
+    // may confuse anonymous tracks, so the first frames that show enough motion decide.
     let pts: Vec<[f64; 2]> = first.iter().map(|d| [d.u, d.v]).collect();
     let misfit = |p: &[usize]| {
         let ds: Vec<f64> =
             p.windows(2).map(|w| (pts[w[0]][0] - pts[w[1]][0]).hypot(pts[w[0]][1] - pts[w[1]][1])).collect();
         let sll: f64 = ratios.iter().map(|l| l * l).sum();
         let s = ds.iter().zip(ratios).map(|(d, l)| d * l).sum::<f64>() / sll;
+        if !(s > 0.0) {
+            return f64::INFINITY;
+        }
         (ds.iter().zip(ratios).map(|(d, l)| (d - s * l).powi(2)).sum::<f64>() / (s * s * sll)).sqrt()
     };
-    let rev: Vec<usize> = path.iter().rev().copied().collect();
-    let (fwd, back) = (misfit(&path), misfit(&rev));
-    if fwd.min(back) * 1.2 > fwd.max(back) {
-        return Err(format!(
-            "which end of the chain is its root is ambiguous (misfits {:.0} % and {:.0} %)",
-            100.0 * fwd,
-            100.0 * back
-        ));
+    let mut why = String::from("too few frames");
+    for k in (10.min(k_max)..=k_max).step_by(3) {
+        match chain_in_window(&anon, n, k, &misfit) {
+            Ok(path) => return Ok(path),
+            Err(e) => why = e,
+        }
     }
-    Ok(if fwd < back { path } else { rev })
+    Err(why)
 }
 
 struct State {
@@ -254,31 +278,64 @@ fn run(
     start: &[Detection],
     tracks: &mut [Track],
     o: &TrackOptions,
+    chain: bool,
 ) {
     let per_frame = o.max_speed_px_per_s / o.rate_hz;
+    // A frame's unknown acceleration moves a marker this far from its prediction (1 σ).
+    let sigma0 = 0.15 * per_frame + 2.0;
     let mut states: Vec<State> =
         start.iter().map(|d| State { p: [d.u, d.v], seen: start_frame, vel: [0.0, 0.0], moving: false }).collect();
-    let missing = 1e12;
+    // Each segment's lengths seen so far (chain neighbours k, k + 1), for its median.
+    let mut lengths: Vec<Vec<f64>> = (0..start.len().saturating_sub(1))
+        .map(|k| vec![(start[k].u - start[k + 1].u).hypot(start[k].v - start[k + 1].v)])
+        .collect();
+    let median = |v: &Vec<f64>| {
+        let mut w = v.clone();
+        w.sort_by(f64::total_cmp);
+        w[w.len() / 2]
+    };
+    let missing = 1e6;
     for f in order {
         let dets = &frames[f];
         let nt = states.len();
         let nd = dets.len();
+        let preds: Vec<([f64; 2], f64)> = states
+            .iter()
+            .map(|s| {
+                let gap = f.abs_diff(s.seen) as f64;
+                ([s.p[0] + s.vel[0] * gap, s.p[1] + s.vel[1] * gap], gap)
+            })
+            .collect();
+        let seg: Vec<f64> = lengths.iter().map(median).collect();
         // Columns: the detections, then one "missing" column per track.
         let cols = nd + nt;
         let mut cost = vec![f64::INFINITY; nt * cols];
         for (t, s) in states.iter().enumerate() {
-            let gap = f.abs_diff(s.seen) as f64;
-            let pred = [s.p[0] + s.vel[0] * gap, s.p[1] + s.vel[1] * gap];
+            let (pred, gap) = preds[t];
             let reach = per_frame * gap + 2.0;
+            let sigma = sigma0 * gap.max(1.0);
             for (k, d) in dets.iter().enumerate() {
-                if (d.u - s.p[0]).hypot(d.v - s.p[1]) <= reach {
-                    cost[t * cols + k] = (d.u - pred[0]).powi(2) + (d.v - pred[1]).powi(2);
+                if (d.u - s.p[0]).hypot(d.v - s.p[1]) > reach {
+                    continue;
                 }
+                let mut c = ((d.u - pred[0]).powi(2) + (d.v - pred[1]).powi(2)) / (sigma * sigma);
+                // On a chain, a marker stays a segment's length from a neighbour seen last
+                // frame: its identity, when it reappears beside another.
+                if chain {
+                    for (j, l) in [(t.wrapping_sub(1), t.wrapping_sub(1)), (t + 1, t)] {
+                        if j < nt && preds[j].1 <= 1.0 {
+                            if let Some(&len) = seg.get(l) {
+                                let dist = (d.u - preds[j].0[0]).hypot(d.v - preds[j].0[1]);
+                                c += ((dist - len) / (0.15 * len + 3.0)).powi(2);
+                            }
+                        }
+                    }
+                }
+                cost[t * cols + k] = c;
             }
-            // One price of missing for every track, above any detection in reach: a track
-            // goes without only when no detection is in its reach or another track's claim
-            // on it is nearer (a stale track's price growing with its gap once let it take a
-            // neighbour's marker).
+            // One price of missing for every track, above any detection's: a track goes
+            // without only when no detection is in its reach or another track's claim on it
+            // is better.
             cost[t * cols + nd + t] = missing;
         }
         let a = assign(&cost, nt, cols);
@@ -292,9 +349,18 @@ fn run(
                     s.moving = true;
                     s.p = [d.u, d.v];
                     s.seen = f;
-                    tracks[t].samples[f] = Some(Sample { u: d.u, v: d.v, quality: d.quality, sigma_px: d.sigma_px });
+                    tracks[t].samples[f] = Some(Sample::of(&d));
                 }
                 _ => tracks[t].samples[f] = None,
+            }
+        }
+        if chain {
+            for (k, l) in lengths.iter_mut().enumerate() {
+                if let (Some(a), Some(b)) = (tracks[k].samples[f], tracks[k + 1].samples[f]) {
+                    if l.len() < 200 {
+                        l.push((a.u - b.u).hypot(a.v - b.v));
+                    }
+                }
             }
         }
     }
@@ -363,22 +429,41 @@ pub fn track(
         }
     };
     for (t, d) in first.iter().enumerate() {
-        tracks[t].samples[f0] = Some(Sample { u: d.u, v: d.v, quality: d.quality, sigma_px: d.sigma_px });
+        tracks[t].samples[f0] = Some(Sample::of(&d));
     }
-    run(frames, f0 + 1..n, f0, &first, &mut tracks, o);
-    run(frames, (0..f0).rev(), f0, &first, &mut tracks, o);
+    run(frames, f0 + 1..n, f0, &first, &mut tracks, o, true);
+    run(frames, (0..f0).rev(), f0, &first, &mut tracks, o, true);
+    for t in &mut tracks {
+        drop_partly_hidden(t);
+    }
     Ok(tracks)
 }
 
+/// A marker partly covered (an arm passing in front) looks smaller and its centre is off: a
+/// sample whose radius is under 90 % of the track's median is dropped (missing).
+pub fn drop_partly_hidden(t: &mut Track) {
+    let mut r: Vec<f64> = t.samples.iter().flatten().map(|s| s.radius_px).collect();
+    if r.len() < 5 {
+        return;
+    }
+    r.sort_by(f64::total_cmp);
+    let median = r[r.len() / 2];
+    for s in t.samples.iter_mut() {
+        if s.is_some_and(|x| x.radius_px < 0.9 * median) {
+            *s = None;
+        }
+    }
+}
+
 /// One object (the ball) through its own detections: from the first frame holding any (the
-/// largest there), each frame the detection nearest the prediction within reach.
+/// one of most contrast there), each frame the detection nearest the prediction within reach.
 pub fn track_one(frames: &[Vec<Detection>], name: &str, o: &TrackOptions) -> Track {
     let n = frames.len();
     let mut tr = vec![Track { name: name.to_string(), samples: vec![None; n] }];
     let Some(f0) = frames.iter().position(|d| !d.is_empty()) else { return tr.remove(0) };
-    let Some(big) = frames[f0].iter().max_by(|a, b| a.radius_px.total_cmp(&b.radius_px)) else { return tr.remove(0) };
-    tr[0].samples[f0] = Some(Sample { u: big.u, v: big.v, quality: big.quality, sigma_px: big.sigma_px });
-    run(frames, f0 + 1..n, f0, &[*big], &mut tr, o);
+    let Some(big) = frames[f0].iter().max_by(|a, b| a.contrast.total_cmp(&b.contrast)) else { return tr.remove(0) };
+    tr[0].samples[f0] = Some(Sample::of(big));
+    run(frames, f0 + 1..n, f0, &[*big], &mut tr, o, false);
     tr.remove(0)
 }
 
