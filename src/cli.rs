@@ -57,6 +57,62 @@ pub enum Command {
     /// Join the folders of a sharded `analyze` or `export` (`--shard I/N`) into what one
     /// unsharded run writes.
     Merge(MergeArgs),
+    /// Track a video's markers and ball (MP4, MOV, AVI …, or a folder of PNG/JPEG frames) and
+    /// calibrate them into metres: a trial ready for `analyze`.
+    Track(TrackArgs),
+}
+
+#[derive(Args, Debug)]
+pub struct TrackArgs {
+    /// The video, or a folder of PNG/JPEG frames (with --rate-hz).
+    #[arg(value_name = "VIDEO|DIR")]
+    pub input: PathBuf,
+    /// The trial to write: .csv (metres, each marker's quality and source, each frame's time)
+    /// or .trc; with --pixels a .csv of image coordinates.
+    #[arg(long, value_name = "FILE")]
+    pub out: PathBuf,
+    /// The markers' model: `arm5` (hip → shoulder → elbow → wrist → finger) or a TOML model.
+    #[arg(long, default_value = "arm5", value_name = "arm5|PATH")]
+    pub model: String,
+    /// The first identities as clicks: CSV `name,frame,u,v` (pixels, one frame), where the
+    /// first frame alone does not tell the markers apart.
+    #[arg(long, value_name = "FILE")]
+    pub init: Option<PathBuf>,
+    /// Pixels per metre in the plane of motion (a camera square to it), with --origin.
+    #[arg(long, value_name = "PX_PER_M", value_parser = |s: &str| real_in(s, 1e-6, 1e9, "a scale in px/m"), requires = "origin")]
+    pub scale: Option<f64>,
+    /// The pixel (u right, v down) of the lab origin.
+    #[arg(long, value_name = "U,V", value_parser = parse_xy, allow_hyphen_values = true)]
+    pub origin: Option<[f64; 2]>,
+    /// The image direction of lab +x (toward the target), pixels; default 1,0 (to the right).
+    #[arg(long, value_name = "DU,DV", value_parser = parse_xy, allow_hyphen_values = true)]
+    pub x_axis: Option<[f64; 2]>,
+    /// A planar calibration file (PLANE.json: a scale or a stick with an origin and a
+    /// direction, or four or more known points for a homography).
+    #[arg(long, value_name = "PLANE.json", conflicts_with_all = ["scale", "origin", "x_axis"])]
+    pub calibration: Option<PathBuf>,
+    /// Write image coordinates (NAME_u, NAME_v in pixels) instead of metres.
+    #[arg(long)]
+    pub pixels: bool,
+    /// The frame rate: needed for a folder of frames; overrides the video's.
+    #[arg(long, value_name = "HZ", value_parser = parse_rate, allow_hyphen_values = true)]
+    pub rate_hz: Option<f64>,
+    /// Track a video whose frame times stray more than half a frame from a fixed rate.
+    #[arg(long)]
+    pub allow_vfr: bool,
+    /// The markers' colour: `white` or a saturated `#rrggbb`.
+    #[arg(long, default_value = "white", value_name = "white|#rrggbb")]
+    pub marker_color: kinanim_video::detect::MarkerColour,
+    /// The ball's colour (`none`: no ball).
+    #[arg(long, default_value = "#ff7f0e", value_name = "#rrggbb|none")]
+    pub ball_color: String,
+    /// The fastest a marker or the ball moves, m/s (with a calibration; else pixels per
+    /// second are twice the frame's width).
+    #[arg(long, default_value_t = 15.0, value_name = "M_PER_S", value_parser = |s: &str| real_in(s, 0.01, 1000.0, "a speed in m/s"))]
+    pub max_speed: f64,
+    /// The markers' smallest and largest radius, pixels.
+    #[arg(long, default_value = "1.5,25", value_name = "MIN,MAX", value_parser = parse_xy)]
+    pub marker_radius: [f64; 2],
 }
 
 #[derive(Args, Debug, Clone)]
@@ -523,7 +579,89 @@ pub fn run(cli: Cli) -> Result<()> {
         Command::Synth(s) => synth(s),
         Command::Demo(d) => demo(d),
         Command::Merge(m) => merge(m),
+        Command::Track(t) => track(t),
     }
+}
+
+fn track(args: TrackArgs) -> Result<()> {
+    use kinanim_video::detect::{DetectOptions, MarkerColour};
+    use kinanim_video::plane::{Calibration, PlaneFile};
+    let usage = |path: &str, message: String| InputError::Usage { path: path.into(), message };
+    let model = Model::load(&args.model)?;
+    let [r_min, r_max] = args.marker_radius;
+    if !(r_min > 0.0 && r_max >= r_min) {
+        anyhow::bail!(usage("--marker-radius", format!("{r_min},{r_max}: expected 0 < MIN ≤ MAX pixels")));
+    }
+    let calibration = match (&args.calibration, args.scale, args.origin) {
+        (Some(p), _, _) => Some(Calibration::load(p)?),
+        (None, Some(s), Some(o)) => {
+            let file = PlaneFile {
+                kinanim_plane: 1,
+                px_per_m: Some(s),
+                origin_px: Some(o),
+                x_axis_px: args.x_axis,
+                ..Default::default()
+            };
+            Some(file.calibration().map_err(|m| usage("--scale", m))?)
+        }
+        _ => None,
+    };
+    let ball = match args.ball_color.trim() {
+        s if s.eq_ignore_ascii_case("none") => None,
+        s => {
+            let colour = s.parse::<MarkerColour>().map_err(|m| usage("--ball-color", m))?;
+            Some(DetectOptions {
+                colour,
+                min_radius_px: 2.0,
+                max_radius_px: 60.0,
+                min_contrast: 40.0,
+                min_roundness: 0.5,
+            })
+        }
+    };
+    let start = match &args.init {
+        Some(p) => kinanim_video::track::Start::Clicks(kinanim_pipeline::track::read_init(p)?),
+        None if model.name == "arm5" => {
+            kinanim_video::track::Start::Geometry(kinanim_pipeline::track::ARM5_PROPORTIONS.to_vec())
+        }
+        None => anyhow::bail!(usage(
+            "--init",
+            format!("model {:?} gives no proportions to tell its markers apart: give --init", model.name)
+        )),
+    };
+    let px_per_m = calibration.as_ref().map(|c| c.1.px_per_m);
+    let video = kinanim_video::VideoOptions {
+        source: kinanim_video::source::SourceOptions { rate_hz: args.rate_hz },
+        markers: DetectOptions {
+            colour: args.marker_color,
+            min_radius_px: r_min,
+            max_radius_px: r_max,
+            ..Default::default()
+        },
+        ball,
+        names: model.chain.clone(),
+        start,
+        max_speed_px_per_s: px_per_m.map(|s| args.max_speed * s),
+        allow_vfr: args.allow_vfr,
+    };
+    let settings = kinanim_pipeline::track::TrackSettings { video, calibration, pixels: args.pixels };
+    let planned = [(args.out.clone(), "the tracked trial".to_string())];
+    kinanim_pipeline::inputs::check_outputs(std::slice::from_ref(&args.input), "arm5", &planned)?;
+    let bar = crate::progress(0, "track");
+    let run = kinanim_pipeline::track::track(&args.input, &settings, &|n| bar.set_position(n as u64))?;
+    bar.finish_and_clear();
+    for w in &run.tracked.warnings {
+        warn(&args.input, w);
+    }
+    let to_trc = kinanim_io::Format::from_path(&args.out) == Some(kinanim_io::Format::Trc);
+    match (&run.trial, to_trc) {
+        (Some(trial), true) => kinanim_io::write_trial(&args.out, trial)?,
+        (None, true) => anyhow::bail!(usage("--out", "image coordinates (--pixels) are written as .csv".into())),
+        _ => kinanim_io::write_atomic(&args.out, &run.csv())?,
+    }
+    out!("{}", run.text());
+    outln!("wrote {}", args.out.display());
+    Ok(())
 }
 
 /// One value as a JSON object, several as an array.

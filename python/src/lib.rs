@@ -5,7 +5,7 @@
 
 use std::path::PathBuf;
 
-use kinanim_core::{LengthUnit, Provenance, Trial as CoreTrial};
+use kinanim_core::{LengthUnit, Trial as CoreTrial};
 use kinanim_pipeline::{AnalyzeSettings, InputError as PipelineError};
 use numpy::ndarray::Array2;
 use numpy::{PyArray1, PyArray2};
@@ -86,20 +86,10 @@ impl Trial {
             Array2::from_shape_vec((m.positions_m.len(), 3), flat).map_err(|e| PyValueError::new_err(e.to_string()))?;
         Ok(PyArray2::from_owned_array(py, a))
     }
-    /// Where each of a marker's samples came from: `raw`, `filtered`, `interpolated` or
-    /// `missing`.
+    /// Where each of a marker's samples came from: `raw`, `filtered`, `interpolated`,
+    /// `tracked`, `manual` or `missing`.
     fn provenance(&self, name: &str) -> PyResult<Vec<&'static str>> {
-        Ok(self
-            .marker(name)?
-            .provenance
-            .iter()
-            .map(|p| match p {
-                Provenance::Raw => "raw",
-                Provenance::Filtered => "filtered",
-                Provenance::Interpolated => "interpolated",
-                Provenance::Missing => "missing",
-            })
-            .collect())
+        Ok(self.marker(name)?.provenance.iter().map(|p| p.name()).collect())
     }
     fn __repr__(&self) -> String {
         format!(

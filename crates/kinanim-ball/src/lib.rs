@@ -566,7 +566,9 @@ fn chain_end_at(chain: &[Vec<[f64; 2]>], r: usize, u: f64, fs: f64) -> Option<([
 /// [`MIN_SAMPLES_FOR_FREE_G`] samples or more), and model the ball still in hand between frames
 /// R and R + 1 as the finger's path interpolated across them (cubic through R − 1 … R + 2, the
 /// finger being tracked on both sides of the release) plus the ball's offset from the finger at
-/// frame R, turned with the hand. The instant is where the flight leaves that path: the time
+/// frame R, turned with the hand; where the finger is missing at R (a tracked video's ball in
+/// the hand hides it), the ball's own in-hand path, the parabola through its samples at
+/// R − 2, R − 1 and R. The instant is where the flight leaves that path: the time
 /// in [t_R, t_(R+1)] that minimizes |B(t) − C(t)|² + (|B′(t) − C′(t)| / fs)², position and
 /// velocity together (the ball leaves with the hand's velocity, and in position alone it
 /// separates only quadratically). The candidate with the least misfit (that, plus the fit's
@@ -607,11 +609,38 @@ pub fn release_instant(
         let Some(fit) = fit_projectile(&samples, t(r as f64), g) else { continue };
         // The ball's offset from the finger at R, and the hand's direction there.
         let Some(ball_r) = ball.get(r).copied().filter(present) else { continue };
-        let Some(finger_r) = finger.get(r).copied().filter(present) else { continue };
-        let offset = [ball_r[0] - finger_r[0], ball_r[1] - finger_r[1]];
+        let finger_r = finger.get(r).copied().filter(present);
+        // A finger the ball hides at R (a tracked video): the ball's own path in the hand
+        // carries it, the parabola through its last three in-hand samples.
+        let in_hand = (r >= 2)
+            .then(|| (ball.get(r - 2).copied().filter(present), ball.get(r - 1).copied().filter(present)))
+            .and_then(|(a, b)| Some((a?, b?)));
+        if finger_r.is_none() && in_hand.is_none() {
+            continue;
+        }
+        // Carried by its own path, R must still be in the hand: off the flight's parabola by
+        // more than the fit's noise (a hand's acceleration is not gravity's).
+        if finger_r.is_none() {
+            let b = fit.state.position_m;
+            let off = (b[0] - ball_r[0]).hypot(b[1] - ball_r[1]);
+            if off <= (3.0 * fit.rms_residual_m).max(0.003) {
+                continue;
+            }
+        }
+        let offset = finger_r.map_or([0.0, 0.0], |f| [ball_r[0] - f[0], ball_r[1] - f[1]]);
         // The finger and the hand's direction between the frames: from the chain's angles where
         // it is given (two or more markers), else the finger's own coordinates.
         let carrier = |u: f64| -> Option<([f64; 2], [f64; 2], Option<(f64, f64)>)> {
+            if finger_r.is_none() {
+                let (a, b) = in_hand?;
+                let c = ball_r;
+                let path = |k: usize| {
+                    let (d1, d2) = (c[k] - b[k], c[k] - 2.0 * b[k] + a[k]);
+                    (c[k] + u * (d1 + d2 / 2.0) + u * u * d2 / 2.0, (d1 + d2 / 2.0 + u * d2) * fs)
+                };
+                let ((x, vx), (y, vy)) = (path(0), path(1));
+                return Some(([x, y], [vx, vy], None));
+            }
             match chain.filter(|c| c.len() >= 2).and_then(|c| chain_end_at(c, r, u, fs)) {
                 Some((p, v, a, w)) => Some((p, v, Some((a, w)))),
                 None => interpolate(finger, r, u, fs).map(|(p, v)| (p, v, None)),

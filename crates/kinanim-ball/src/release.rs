@@ -172,7 +172,14 @@ pub fn analyze_release(input: &ReleaseInput, options: &ReleaseOptions) -> Result
     let mut warnings = Vec::new();
     // The instant between frames, where a tracked flight locates it: around the detected frame,
     // or within the given one.
-    let candidates = if detection == Detection::Given { 0..=0 } else { -1..=1 };
+    // Where the finger is hidden at the frame found (a ball covering it in a tracked video),
+    // the separation that found it came late: three frames back are searched too.
+    let hidden = !input.finger.get(index).is_some_and(|p| p[0].is_finite() && p[1].is_finite());
+    let candidates = match (detection, hidden) {
+        (Detection::Given, _) => 0..=0,
+        (_, true) => -3..=1,
+        _ => -1..=1,
+    };
     let instant = input.ball.filter(|_| options.sub_frame).and_then(|ball| {
         crate::release_instant(
             ball,

@@ -21,6 +21,42 @@ pub enum Provenance {
     Filtered,
     /// Not present: the coordinates are NaN.
     Missing,
+    /// Found in a video's frame by the tracker.
+    Tracked,
+    /// Placed or corrected by hand (digitized in the studio).
+    Manual,
+}
+
+impl Provenance {
+    /// The word files use: `raw`, `interpolated`, `filtered`, `missing`, `tracked`, `manual`.
+    pub fn name(self) -> &'static str {
+        match self {
+            Provenance::Raw => "raw",
+            Provenance::Interpolated => "interpolated",
+            Provenance::Filtered => "filtered",
+            Provenance::Missing => "missing",
+            Provenance::Tracked => "tracked",
+            Provenance::Manual => "manual",
+        }
+    }
+}
+
+impl std::str::FromStr for Provenance {
+    type Err = String;
+    fn from_str(s: &str) -> Result<Provenance, String> {
+        let all = [
+            Provenance::Raw,
+            Provenance::Interpolated,
+            Provenance::Filtered,
+            Provenance::Missing,
+            Provenance::Tracked,
+            Provenance::Manual,
+        ];
+        let lower = s.trim().to_ascii_lowercase();
+        all.into_iter()
+            .find(|p| p.name() == lower)
+            .ok_or_else(|| format!("{s:?}: expected tracked, manual, interpolated, raw, filtered or missing"))
+    }
 }
 
 /// A length unit a file can be written in.
@@ -132,6 +168,8 @@ pub struct Marker {
     pub positions_m: Vec<[f64; 3]>,
     /// Provenance per frame.
     pub provenance: Vec<Provenance>,
+    /// A tracker's quality per frame, 0–1 (NaN where it gives none), when the source has one.
+    pub quality: Option<Vec<f64>>,
 }
 
 impl Marker {
@@ -149,7 +187,7 @@ impl Marker {
                 }
             })
             .collect();
-        Marker { name: name.into(), label: label.into(), positions_m, provenance }
+        Marker { name: name.into(), label: label.into(), positions_m, provenance, quality: None }
     }
 
     /// Whether frame `i` has a sample.
@@ -260,7 +298,7 @@ impl Trial {
             return Err(InvariantError::StartTime { start_time_s: self.start_time_s });
         }
         for m in &self.markers {
-            if m.positions_m.len() != n || m.provenance.len() != n {
+            if m.positions_m.len() != n || m.provenance.len() != n || m.quality.as_ref().is_some_and(|q| q.len() != n) {
                 return Err(InvariantError::Length { marker: m.name.clone(), samples: m.positions_m.len(), frames: n });
             }
         }

@@ -12,6 +12,9 @@
 //!   case-insensitively. Every other column is `NAME_x`, `NAME_y` and optionally `NAME_z`,
 //!   consecutive per marker, the name being everything before the **last** underscore
 //!   (`RKNE_2_x` is marker `RKNE_2`); all markers have the dimension of the first.
+//! * Beside a marker's coordinates, `NAME_q` (a tracker's quality, 0–1, empty where none) and
+//!   `NAME_src` (each sample's source: `tracked`, `manual`, `interpolated`, `raw`, `filtered`;
+//!   empty where missing) are kept: [`kinanim_core::Marker::quality`] and its provenance.
 //! * Cells may be quoted with `"` (`""` inside for a quote); unquoted cells are trimmed.
 //!   Empty and `nan` cells are missing samples. Blank lines may end the file but not interrupt
 //!   the data.
@@ -26,10 +29,30 @@
 
 use std::path::Path;
 
-use kinanim_core::{unique_names, LengthUnit, Marker, Trial};
+use kinanim_core::{unique_names, LengthUnit, Marker, Provenance, Trial};
 
 use crate::lines::{self, ColKind, HeaderCol};
 use crate::{fmt_f64, ReadError, ReadOptions};
+
+/// A tracker's column beside a marker's coordinates.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+enum Extra {
+    /// `NAME_q`: quality 0–1, empty where missing.
+    Quality,
+    /// `NAME_src`: `tracked`, `manual`, `interpolated` … per sample.
+    Source,
+}
+
+/// `NAME_q` or `NAME_src` (the suffix in any case).
+fn extra_of(text: &str) -> Option<(String, Extra)> {
+    let k = text.rfind('_')?;
+    let which = match text[k + 1..].to_ascii_lowercase().as_str() {
+        "q" => Extra::Quality,
+        "src" => Extra::Source,
+        _ => return None,
+    };
+    (k > 0).then(|| (text[..k].to_string(), which))
+}
 
 /// What a non-coordinate header column is.
 #[derive(Clone, Copy, PartialEq)]
@@ -87,6 +110,7 @@ pub fn parse(path: &Path, bytes: &[u8], options: &ReadOptions) -> Result<Trial, 
     let mut header_cols = Vec::with_capacity(cells.len());
     let mut frame_col = None;
     let mut time_col = None;
+    let mut extras: Vec<(usize, String, Extra, usize, String)> = Vec::new();
     for (i, c) in cells.iter().enumerate() {
         let lower = c.text.trim().to_ascii_lowercase();
         let role = match lower.as_str() {
@@ -94,6 +118,15 @@ pub fn parse(path: &Path, bytes: &[u8], options: &ReadOptions) -> Result<Trial, 
             "time_s" | "time" => Some(Role::Time),
             _ => None,
         };
+        // A tracker's quality and source columns (`NAME_q`, `NAME_src`), matched to markers
+        // below.
+        if role.is_none() {
+            if let Some((name, which)) = extra_of(&c.text) {
+                extras.push((i, name, which, c.col, c.text.to_string()));
+                header_cols.push(HeaderCol { kind: ColKind::Other, col: c.col, text: c.text.to_string() });
+                continue;
+            }
+        }
         let kind = match role {
             Some(r) => {
                 let slot = if r == Role::Frame { &mut frame_col } else { &mut time_col };
@@ -128,6 +161,28 @@ pub fn parse(path: &Path, bytes: &[u8], options: &ReadOptions) -> Result<Trial, 
         return Err(lines::syntax(path, header_no, 1, "marker coordinate columns NAME_x,NAME_y[,NAME_z]", header));
     };
     let labels: Vec<String> = groups.iter().map(|g| g.name.clone().unwrap_or_default()).collect();
+    // Each extra column's marker (by the label its coordinates carry), once.
+    let mut extra_cols: Vec<(usize, usize, Extra)> = Vec::new();
+    for (i, name, which, col, text) in &extras {
+        let Some(g) = labels.iter().position(|l| l == name) else {
+            return Err(lines::syntax(
+                path,
+                header_no,
+                *col,
+                "a quality or source column of a marker in the file",
+                text,
+            ));
+        };
+        if extra_cols.iter().any(|(_, g2, w2)| *g2 == g && w2 == which) {
+            return Err(ReadError::DuplicateName {
+                path: path.to_path_buf(),
+                line: header_no,
+                column: *col,
+                name: text.clone(),
+            });
+        }
+        extra_cols.push((*i, g, *which));
+    }
     let (names, rename_warnings) = unique_names(&labels);
     warnings.extend(rename_warnings);
 
@@ -145,6 +200,8 @@ pub fn parse(path: &Path, bytes: &[u8], options: &ReadOptions) -> Result<Trial, 
     // Data rows.
     let ncols = cells.len();
     let mut positions: Vec<Vec<[f64; 3]>> = vec![Vec::new(); groups.len()];
+    let mut quality: Vec<Option<Vec<f64>>> = vec![None; groups.len()];
+    let mut source: Vec<Option<Vec<Option<kinanim_core::Provenance>>>> = vec![None; groups.len()];
     let mut frames: Vec<i64> = Vec::new();
     let mut times: Vec<f64> = Vec::new();
     let mut row_lines: Vec<usize> = Vec::new();
@@ -173,6 +230,44 @@ pub fn parse(path: &Path, bytes: &[u8], options: &ReadOptions) -> Result<Trial, 
         }
         if let Some(k) = time_col {
             times.push(lines::time_cell(path, n, &row[k])?);
+        }
+        for &(k, g, which) in &extra_cols {
+            let cell = &row[k];
+            let text = cell.text.trim();
+            match which {
+                Extra::Quality => {
+                    let q = if text.is_empty() || text.eq_ignore_ascii_case("nan") {
+                        f64::NAN
+                    } else {
+                        match lines::parse_finite(text).filter(|q| (0.0..=1.0).contains(q)) {
+                            Some(q) => q,
+                            None => {
+                                return Err(lines::syntax(path, n, cell.col, "a quality from 0 to 1, or nothing", text))
+                            }
+                        }
+                    };
+                    quality[g].get_or_insert_with(Vec::new).push(q);
+                }
+                Extra::Source => {
+                    let p = if text.is_empty() {
+                        None
+                    } else {
+                        match text.parse::<kinanim_core::Provenance>() {
+                            Ok(p) => Some(p),
+                            Err(_) => {
+                                return Err(lines::syntax(
+                                    path,
+                                    n,
+                                    cell.col,
+                                    "tracked, manual, interpolated, raw or filtered",
+                                    text,
+                                ))
+                            }
+                        }
+                    };
+                    source[g].get_or_insert_with(Vec::new).push(p);
+                }
+            }
         }
         for (g, out) in groups.iter().zip(positions.iter_mut()) {
             let coord = |a: usize| -> Result<f64, ReadError> {
@@ -216,7 +311,22 @@ pub fn parse(path: &Path, bytes: &[u8], options: &ReadOptions) -> Result<Trial, 
         .into_iter()
         .zip(labels)
         .zip(positions)
-        .map(|((name, label), p)| Marker::from_raw(name, label, p))
+        .zip(quality.into_iter().zip(source))
+        .map(|(((name, label), p), (q, src))| {
+            let mut m = Marker::from_raw(name, label, p);
+            // A present sample keeps the source the file names; a missing one stays missing.
+            if let Some(src) = src {
+                for (pr, s) in m.provenance.iter_mut().zip(src) {
+                    if let (true, Some(s)) = (*pr != kinanim_core::Provenance::Missing, s) {
+                        if s != kinanim_core::Provenance::Missing {
+                            *pr = s;
+                        }
+                    }
+                }
+            }
+            m.quality = q;
+            m
+        })
         .collect();
     Ok(Trial {
         dims,
@@ -321,7 +431,15 @@ fn csv_cell(s: &str) -> String {
 /// `frame,time_s,NAME_x,NAME_y[,NAME_z],…` (z only for 3-D trials), then one row per frame,
 /// numbers in shortest round-trip form (rounded to 1e-9 m where the trial was converted from
 /// another unit, see [`crate::fmt_converted`]), missing samples as empty cells, LF line endings.
+/// A marker with a quality has a `NAME_q` column after its coordinates, one with tracked or
+/// hand-placed samples a `NAME_src` column (empty where missing).
 pub fn to_bytes(trial: &Trial) -> Vec<u8> {
+    to_bytes_timed(trial, None)
+}
+
+/// As [`to_bytes`], with each frame's own time (a variable-rate video's) in `time_s` where
+/// given.
+pub fn to_bytes_timed(trial: &Trial, times_s: Option<&[f64]>) -> Vec<u8> {
     use std::fmt::Write;
     let dims = if trial.dims == 2 { 2 } else { 3 };
     let axes = &["x", "y", "z"][..dims];
@@ -335,24 +453,48 @@ pub fn to_bytes(trial: &Trial) -> Vec<u8> {
     }
     out.push('\n');
     let converted = trial.source_unit != LengthUnit::Metre;
+    // A marker from a video or the studio carries its quality and each sample's source.
+    let has_src = |m: &Marker| m.provenance.iter().any(|p| matches!(p, Provenance::Tracked | Provenance::Manual));
     out.push_str("frame,time_s");
     for m in &trial.markers {
         for a in axes {
             out.push(',');
             out.push_str(&csv_cell(&format!("{}_{a}", m.name)));
         }
+        if m.quality.is_some() {
+            out.push(',');
+            out.push_str(&csv_cell(&format!("{}_q", m.name)));
+        }
+        if has_src(m) {
+            out.push(',');
+            out.push_str(&csv_cell(&format!("{}_src", m.name)));
+        }
     }
     out.push('\n');
     for i in 0..trial.n_frames() {
-        let _ = write!(out, "{},{}", trial.frame_numbers[i], fmt_f64(trial.time_s(i)));
+        let t = times_s.and_then(|t| t.get(i).copied()).unwrap_or_else(|| trial.time_s(i));
+        let _ = write!(out, "{},{}", trial.frame_numbers[i], fmt_f64(t));
         for m in &trial.markers {
+            let present = m.is_present(i);
             let p = match m.positions_m.get(i) {
-                Some(p) if m.is_present(i) => *p,
+                Some(p) if present => *p,
                 _ => [f64::NAN; 3],
             };
             for c in &p[..dims] {
                 out.push(',');
                 out.push_str(&if converted { crate::fmt_converted(*c) } else { fmt_f64(*c) });
+            }
+            if let Some(q) = &m.quality {
+                out.push(',');
+                if let Some(q) = q.get(i).filter(|q| present && q.is_finite()) {
+                    out.push_str(&fmt_f64(*q));
+                }
+            }
+            if has_src(m) {
+                out.push(',');
+                if present {
+                    out.push_str(m.provenance[i].name());
+                }
             }
         }
         out.push('\n');
@@ -374,6 +516,43 @@ mod tests {
             Err(ReadError::Syntax { line, column, expected, found, .. }) => (line, column, expected, found),
             other => panic!("expected a syntax error, got {other:?}"),
         }
+    }
+
+    /// A tracker's file (Kinovea and Tracker users get one from `kinanim track`): quality and
+    /// source columns are kept, and written back byte for byte.
+    #[test]
+    fn quality_and_source_columns_round_trip() {
+        let text = "# kinanim units=m sample_rate_hz=30\n\
+                    frame,time_s,hip_x,hip_y,hip_q,hip_src,elbow_x,elbow_y\n\
+                    0,0,0.5,1,0.93,tracked,1,1\n\
+                    1,0.0333,,,,,1,1.5\n\
+                    2,0.0667,0.52,1.01,,manual,1.1,1.4\n";
+        let t = read(text).unwrap();
+        t.check().unwrap();
+        let hip = &t.markers[0];
+        assert_eq!(hip.provenance, [Provenance::Tracked, Provenance::Missing, Provenance::Manual]);
+        let q = hip.quality.as_ref().unwrap();
+        assert_eq!(q[0], 0.93);
+        assert!(q[1].is_nan() && q[2].is_nan());
+        assert_eq!(t.markers[1].quality, None);
+        assert_eq!(t.markers[1].provenance, [Provenance::Raw; 3]);
+        let back = String::from_utf8(to_bytes(&t)).unwrap();
+        assert!(back.contains("hip_x,hip_y,hip_q,hip_src,elbow_x,elbow_y\n"), "{back}");
+        // (NaN ≠ NaN: the trials compare by their bytes.)
+        let again = read(&back).unwrap();
+        assert_eq!(again.markers[0].provenance, hip.provenance);
+        assert_eq!(to_bytes(&again), back.as_bytes());
+    }
+
+    #[test]
+    fn bad_quality_and_source_cells_say_where() {
+        let (l, c, e, f) = syntax_at(read("A_x,A_y,A_q\n1,1,1.5\n"));
+        assert_eq!((l, c, f.as_str()), (2, 5, "1.5"));
+        assert!(e.contains("quality"));
+        let (l, c, _, f) = syntax_at(read("A_x,A_y,A_src\n1,1,guessed\n"));
+        assert_eq!((l, c, f.as_str()), (2, 5, "guessed"));
+        let (l, c, _, f) = syntax_at(read("A_x,A_y,B_q\n1,1,0.5\n"));
+        assert_eq!((l, c, f.as_str()), (1, 9, "B_q"));
     }
 
     #[test]

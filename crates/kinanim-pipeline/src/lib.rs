@@ -18,6 +18,7 @@
 //! - [`pictures`]: the animation and the plots written to files (with a progress callback);
 //! - [`shard`]: a run split over machines (`--shard I/N`) and the shards merged back;
 //! - [`text`]: what the program prints for a trial;
+//! - [`track`]: a video's markers tracked and calibrated into a trial (`kinanim track`);
 //! - [`demo`]: the built-in session scored against its truth;
 //! - [`view`]: the session's view for rendering and the report, and the coordination plots.
 //!
@@ -36,6 +37,7 @@ pub mod pictures;
 pub mod session;
 pub mod shard;
 pub mod text;
+pub mod track;
 pub mod view;
 
 pub use analysis::{analyze_file, analyze_trial, Analysis, AnalyzeSettings, InputError, ReleaseSettings};
@@ -69,6 +71,7 @@ pub fn is_input_fault(c: &(dyn std::error::Error + 'static)) -> bool {
             || c.downcast_ref::<kinanim_io::ReadError>().is_some()
             || c.downcast_ref::<kinanim_kinematics::ModelError>().is_some()
             || c.downcast_ref::<kinanim_coord::CoordError>().is_some()
+            || c.downcast_ref::<kinanim_video::VideoError>().is_some_and(kinanim_video::VideoError::is_input)
             || c.downcast_ref::<crate::shard::MergeError>().is_some_and(|m| {
                 !matches!(m, crate::shard::MergeError::Write(_))
             })

@@ -5,7 +5,7 @@
 //! dark body (trunk, legs, head, the arm's segments as capsules) behind five white markers of
 //! 3–8 px radius (the arm passing in front of the hip's; each drawn by exact coverage, 8 × 8 samples per pixel, a little shaded toward
 //! its rim, and smeared over a 2 ms exposure), the orange ball (in the hand touching the finger's
-//! marker, rolling onto it over the last 0.2 s before release and so covering it, then in
+//! marker, rolling onto the fingertip 0.3–0.1 s before release and so covering it, then in
 //! flight), a static bright lamp on the wall, then optical blur (a Gaussian of σ 0.7 px),
 //! sensor noise (Gaussian, σ 2 of 255 per channel, seeded), and H.264 (libx264, yuv420p, CRF
 //! as asked) through ffmpeg. The finger's marker can also be hidden behind the body's hand for
@@ -195,14 +195,15 @@ pub fn write_throw_video(throw: &Throw, spec: &VideoSpec, path: &Path, ffmpeg: &
             let wrist = px([chain[3][f][0], chain[3][f][1]]);
             let d = [finger[0] - wrist[0], finger[1] - wrist[1]];
             let l = d[0].hypot(d[1]).max(1e-9);
-            // Below the hand (perpendicular, toward +v), touching the marker; the offset shrinks
-            // to nothing over the last 0.2 s before release.
+            // Below the hand (perpendicular, toward +v), touching the marker; the ball rolls
+            // onto the fingertip between 0.3 s and 0.1 s before release and leaves from there
+            // with the fingertip's velocity (the throw's truth).
             let mut nrm = [-d[1] / l, d[0] / l];
             if nrm[1] < 0.0 {
                 nrm = [-nrm[0], -nrm[1]];
             }
             let gap = ball_r + spec.marker_radius_px[4] + 1.0;
-            let fade = ((t_release - t) / 0.2).clamp(0.0, 1.0);
+            let fade = ((t_release - t - 0.1) / 0.2).clamp(0.0, 1.0);
             Some([finger[0] + nrm[0] * gap * fade, finger[1] + nrm[1] * gap * fade])
         } else {
             at(&ball, rate, t).map(px)
