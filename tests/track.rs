@@ -158,3 +158,144 @@ fn bad_videos_fail_with_one_line() {
     assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
     assert_eq!(std::fs::read(&video).unwrap(), bytes, "the video is untouched");
 }
+
+/// The pixel columns of a `--pixels` CSV: per marker its (u, v) per frame (None where missing).
+fn pixel_tracks(path: &Path) -> (Vec<String>, Vec<f64>, Vec<Vec<Option<[f64; 2]>>>) {
+    let text = std::fs::read_to_string(path).unwrap();
+    let mut lines = text.lines().filter(|l| !l.starts_with('#'));
+    let header: Vec<&str> = lines.next().unwrap().split(',').collect();
+    let names: Vec<String> = header.iter().filter_map(|h| h.strip_suffix("_u")).map(String::from).collect();
+    let mut times = Vec::new();
+    let mut tracks = vec![Vec::new(); names.len()];
+    for l in lines {
+        let cells: Vec<&str> = l.split(',').collect();
+        times.push(cells[1].parse().unwrap());
+        for (k, name) in names.iter().enumerate() {
+            let i = header.iter().position(|h| *h == format!("{name}_u")).unwrap();
+            tracks[k].push(match (cells[i].parse::<f64>(), cells[i + 1].parse::<f64>()) {
+                (Ok(u), Ok(v)) => Some([u, v]),
+                _ => None,
+            });
+        }
+    }
+    (names, times, tracks)
+}
+
+fn ffmpeg_ok(ffmpeg: &Path, args: &[&str]) {
+    let o = std::process::Command::new(ffmpeg)
+        .args(["-hide_banner", "-loglevel", "error", "-y"])
+        .args(args)
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "ffmpeg {args:?}: {}", String::from_utf8_lossy(&o.stderr));
+}
+
+/// Frames in: a folder of PNG frames tracks as the video it came from (the same decoded
+/// pixels); a phone's rotation is applied (the frames come upright, the markers where the
+/// rotation puts them); a variable-rate video is refused without --allow-vfr, and with it
+/// warns and keeps each frame's own time.
+#[test]
+fn folders_rotation_and_variable_rates() {
+    let test = "folders_rotation_and_variable_rates";
+    let dir = scratch("track", test);
+    let Some(ffmpeg) = kinanim_testkit::tools::find_or_skip("ffmpeg", test) else { return };
+    let Some((video, _)) = throw_video(&dir, 3, test) else { return };
+    let v = video.to_str().unwrap();
+    let track_px = |input: &str, out: &Path, extra: &[&str]| {
+        let mut args = vec!["track", input, "--pixels", "--out", out.to_str().unwrap()];
+        args.extend_from_slice(extra);
+        kinanim(&args)
+    };
+    let base = dir.join("video.csv");
+    let o = track_px(v, &base, &[]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let (names, times, tracks) = pixel_tracks(&base);
+    assert_eq!(names, ["hip", "shoulder", "elbow", "wrist", "finger", "ball"]);
+    // 30 frames/s from the container: time k/30 (the MP4's time base rounds to 1e-6 s or so).
+    assert!(times.iter().enumerate().all(|(k, t)| (t - k as f64 / 30.0).abs() < 1e-4), "{times:?}");
+
+    // The same frames as PNG files in a folder, at the rate given.
+    let frames = dir.join("frames");
+    std::fs::create_dir_all(&frames).unwrap();
+    ffmpeg_ok(&ffmpeg, &["-i", v, "-start_number", "0", frames.join("f%d.png").to_str().unwrap()]);
+    let folder_csv = dir.join("folder.csv");
+    let o = track_px(frames.to_str().unwrap(), &folder_csv, &["--rate-hz", "30"]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let (_, ftimes, ftracks) = pixel_tracks(&folder_csv);
+    assert_eq!(ftracks, tracks, "the folder's frames are the video's frames (f10 after f9: natural order)");
+    assert_eq!(ftimes.len(), times.len());
+    let o = track_px(frames.to_str().unwrap(), &dir.join("norate.csv"), &[]);
+    assert_eq!(o.status.code(), Some(2), "a folder needs --rate-hz: {}", stderr(&o));
+
+    // A phone's rotation: the display matrix says turn 90°; the frames come 720 × 1280 and each
+    // marker at the turned position (to 1e-9 px: the same pixels, transposed).
+    let rot = dir.join("rotated.mp4");
+    ffmpeg_ok(&ffmpeg, &["-i", v, "-c", "copy", "-metadata:s:v:0", "rotate=90", rot.to_str().unwrap()]);
+    let rot_csv = dir.join("rotated.csv");
+    let o = track_px(rot.to_str().unwrap(), &rot_csv, &[]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert!(String::from_utf8_lossy(&o.stdout).contains("720×1280"), "{}", String::from_utf8_lossy(&o.stdout));
+    let (_, _, rtracks) = pixel_tracks(&rot_csv);
+    // What the display matrix says, by ffprobe: degrees counterclockwise.
+    let probe = std::process::Command::new(ffmpeg.with_file_name("ffprobe"))
+        .args(["-v", "error", "-select_streams", "v:0", "-show_entries", "stream_side_data=rotation", "-of", "csv=p=0"])
+        .arg(&rot)
+        .output()
+        .unwrap();
+    let ccw: f64 = String::from_utf8_lossy(&probe.stdout).trim().trim_matches(',').parse().unwrap();
+    assert!(
+        String::from_utf8_lossy(&o.stdout).contains(&format!("rotated {}°", ccw.abs())),
+        "{}",
+        String::from_utf8_lossy(&o.stdout)
+    );
+    // Turned 90° counterclockwise: (u, v) in 1280 × 720 goes to (v, 1279 − u); clockwise to
+    // (719 − v, u).
+    for (a, b) in tracks.iter().zip(&rtracks) {
+        for (p, q) in a.iter().zip(b) {
+            if let (Some(p), Some(q)) = (p, q) {
+                let want = if ccw > 0.0 { [p[1], 1279.0 - p[0]] } else { [719.0 - p[1], p[0]] };
+                assert!(
+                    (q[0] - want[0]).abs() < 1e-6 && (q[1] - want[1]).abs() < 1e-6,
+                    "{p:?} → {q:?}, rotation {ccw}°"
+                );
+            }
+        }
+    }
+
+    // A variable rate: every other frame 20 ms late (more than half a frame).
+    let vfr = dir.join("vfr.mp4");
+    ffmpeg_ok(
+        &ffmpeg,
+        &[
+            "-i",
+            v,
+            "-vf",
+            "setpts='(N/30+mod(N,2)*0.02)/TB'",
+            "-fps_mode",
+            "passthrough",
+            "-enc_time_base",
+            "1/15360",
+            "-c:v",
+            "libx264",
+            "-crf",
+            "18",
+            "-pix_fmt",
+            "yuv420p",
+            vfr.to_str().unwrap(),
+        ],
+    );
+    let vfr_csv = dir.join("vfr.csv");
+    let o = track_px(vfr.to_str().unwrap(), &vfr_csv, &[]);
+    assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
+    assert!(stderr(&o).contains("--allow-vfr") && stderr(&o).contains("frame "), "{}", stderr(&o));
+    assert!(!vfr_csv.exists());
+    let o = track_px(vfr.to_str().unwrap(), &vfr_csv, &["--allow-vfr"]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert!(stderr(&o).contains("variable frame rate"), "{}", stderr(&o));
+    let (_, vtimes, _) = pixel_tracks(&vfr_csv);
+    for (k, t) in vtimes.iter().enumerate() {
+        let want = k as f64 / 30.0 + if k % 2 == 1 { 0.02 } else { 0.0 };
+        // The MP4's time base (1/15360 s by default here) rounds each time: 1e-4 s.
+        assert!((t - want).abs() < 1e-4, "frame {k}: {t} s, set to {want} s");
+    }
+}

@@ -138,6 +138,11 @@ impl TrackRun {
             t.height,
             t.info.codec
         );
+        let rot = t.info.rotation_deg;
+        if rot.abs() > 0.5 {
+            let way = if rot > 0.0 { "counterclockwise" } else { "clockwise" };
+            let _ = writeln!(out, "  rotated {}° {way}, as the container's display matrix says", rot.abs());
+        }
         if let Some(c) = &self.calibration {
             match (c.kind, c.px_per_m_sd, c.residual_rms_m) {
                 ("homography", _, Some(rms)) => {

@@ -247,7 +247,8 @@ pub fn open(info: &VideoInfo) -> Result<Frames, VideoError> {
             for p in images {
                 let abs = std::fs::canonicalize(p).unwrap_or_else(|_| p.clone());
                 let s = abs.to_string_lossy().replace('\'', "'\\''");
-                list.push_str(&format!("file '{s}'\n"));
+                // The list is read from a pipe: relative to it a bare path would be `pipe:…`.
+                list.push_str(&format!("file 'file:{s}'\n"));
             }
             Some(list)
         }
