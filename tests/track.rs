@@ -6,7 +6,7 @@ mod common;
 
 use std::path::{Path, PathBuf};
 
-use common::{kinanim, scratch, stderr};
+use common::{kinanim, motion, scratch, stderr};
 use kinanim_testkit::video::{write_throw_video, VideoSpec};
 
 /// A throw of the built-in session (noiseless: its samples and truth are the world), rendered.
@@ -16,7 +16,7 @@ fn throw_video(dir: &Path, seed: u64, test: &str) -> Option<(PathBuf, kinanim_sy
     let (mut throws, _) = kinanim_synth::session(&spec);
     let throw = throws.remove(0);
     let path = dir.join(format!("throw_{seed}.mp4"));
-    write_throw_video(&throw, &VideoSpec { seed, ..VideoSpec::default() }, &path, &ffmpeg).unwrap();
+    write_throw_video(&motion(&throw), &VideoSpec { seed, ..VideoSpec::default() }, &path, &ffmpeg).unwrap();
     Some((path, throw))
 }
 
@@ -228,7 +228,7 @@ fn folders_rotation_and_variable_rates() {
     assert_eq!(o.status.code(), Some(2), "a folder needs --rate-hz: {}", stderr(&o));
 
     // A phone's rotation: the display matrix says turn 90°; the frames come 720 × 1280 and each
-    // marker at the turned position (to 1e-9 px: the same pixels, transposed).
+    // marker at the turned position.
     let rot = dir.join("rotated.mp4");
     ffmpeg_ok(&ffmpeg, &["-i", v, "-c", "copy", "-metadata:s:v:0", "rotate=90", rot.to_str().unwrap()]);
     let rot_csv = dir.join("rotated.csv");
@@ -250,17 +250,22 @@ fn folders_rotation_and_variable_rates() {
     );
     // Turned 90° counterclockwise: (u, v) in 1280 × 720 goes to (v, 1279 − u); clockwise to
     // (719 − v, u).
+    let mut worst = 0.0f64;
     for (a, b) in tracks.iter().zip(&rtracks) {
         for (p, q) in a.iter().zip(b) {
             if let (Some(p), Some(q)) = (p, q) {
                 let want = if ccw > 0.0 { [p[1], 1279.0 - p[0]] } else { [719.0 - p[1], p[0]] };
-                assert!(
-                    (q[0] - want[0]).abs() < 1e-6 && (q[1] - want[1]).abs() < 1e-6,
-                    "{p:?} → {q:?}, rotation {ccw}°"
-                );
+                let e = (q[0] - want[0]).hypot(q[1] - want[1]);
+                assert!(e < 0.02, "{p:?} → {q:?}, rotation {ccw}°");
+                worst = worst.max(e);
             }
         }
     }
+
+    // The same pixels, turned, to 0.02 px: the 64 px tiles that set the first threshold lie
+    // elsewhere on a turned frame, so a marker's half-maximum region, and with it the
+    // centroid's window, can differ by a pixel, which moves the centroid by up to 0.015 px.
+    eprintln!("rotated: worst {worst:.4} px from where the rotation puts the markers");
 
     // A variable rate: every other frame 20 ms late (more than half a frame).
     let vfr = dir.join("vfr.mp4");

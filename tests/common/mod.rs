@@ -20,3 +20,16 @@ pub fn scratch(group: &str, name: &str) -> PathBuf {
     std::fs::create_dir_all(&d).unwrap();
     d
 }
+
+/// A synthetic throw's motion for the test videos (kinanim_testkit::video).
+pub fn motion(throw: &kinanim_synth::Throw) -> kinanim_testkit::video::ThrowMotion {
+    let track =
+        |name: &str| throw.trial.markers.iter().find(|m| m.name == name).map(|m| m.positions_m.clone()).unwrap();
+    kinanim_testkit::video::ThrowMotion {
+        rate_hz: throw.trial.sample_rate_hz,
+        chain_m: ["hip", "shoulder", "elbow", "wrist", "finger"].map(track),
+        ball_m: track("ball"),
+        release_frame: (throw.truth.release_frame - 1) as usize,
+        release_time_s: throw.truth.release_time_s,
+    }
+}

@@ -19,7 +19,6 @@ use std::io::Write;
 use std::path::Path;
 use std::process::{Command, Stdio};
 
-use kinanim_synth::Throw;
 use tiny_skia::{FillRule, Paint, PathBuilder, Pixmap, Transform};
 
 /// How the video is made.
@@ -109,19 +108,37 @@ fn at(track: &[[f64; 3]], rate: f64, t: f64) -> Option<[f64; 2]> {
     Some([a[0] + f * (b[0] - a[0]), a[1] + f * (b[1] - a[1])])
 }
 
-/// Writes the throw as an H.264 MP4 at `path` and returns what it drew. The throw should be
-/// noiseless (`noise_mm = 0`): its samples are the truth.
-pub fn write_throw_video(throw: &Throw, spec: &VideoSpec, path: &Path, ffmpeg: &Path) -> Result<VideoTruth, String> {
-    let trial = &throw.trial;
-    let rate = trial.sample_rate_hz;
-    let n = trial.n_frames();
-    let track = |name: &str| trial.markers.iter().find(|m| m.name == name).map(|m| m.positions_m.clone());
+/// A throw's motion in lab metres (x toward the target, y up), sampled at the video's frames:
+/// the five markers hip … finger and the ball (NaN where out of the picture), and the release.
+#[derive(Clone, Debug, PartialEq)]
+pub struct ThrowMotion {
+    pub rate_hz: f64,
+    /// hip, shoulder, elbow, wrist, finger: per frame.
+    pub chain_m: [Vec<[f64; 3]>; 5],
+    pub ball_m: Vec<[f64; 3]>,
+    /// The last frame with the ball in hand (0-based) and the instant it leaves, seconds.
+    pub release_frame: usize,
+    pub release_time_s: f64,
+}
+
+/// Writes the throw as an H.264 MP4 at `path` and returns what it drew. The motion should be
+/// noiseless: its samples are the truth.
+pub fn write_throw_video(
+    motion: &ThrowMotion,
+    spec: &VideoSpec,
+    path: &Path,
+    ffmpeg: &Path,
+) -> Result<VideoTruth, String> {
+    let rate = motion.rate_hz;
+    let n = motion.ball_m.len();
+    if motion.chain_m.iter().any(|c| c.len() != n) {
+        return Err("every marker needs as many frames as the ball".into());
+    }
     let names = ["hip", "shoulder", "elbow", "wrist", "finger"];
-    let chain: Vec<Vec<[f64; 3]>> =
-        names.iter().map(|n| track(n).ok_or(format!("no {n} in the throw"))).collect::<Result<_, _>>()?;
-    let ball = track("ball").ok_or("no ball in the throw")?;
-    let release_frame = (throw.truth.release_frame - 1) as usize;
-    let t_release = throw.truth.release_time_s;
+    let chain: &[Vec<[f64; 3]>] = &motion.chain_m;
+    let ball = &motion.ball_m;
+    let release_frame = motion.release_frame;
+    let t_release = motion.release_time_s;
     let s = spec.px_per_m;
     let px = |p: [f64; 2]| [spec.origin_px[0] + s * p[0], spec.origin_px[1] - s * p[1]];
     let ball_r = BALL_RADIUS_M * s;
@@ -163,7 +180,7 @@ pub fn write_throw_video(throw: &Throw, spec: &VideoSpec, path: &Path, ffmpeg: &
             pm.data().chunks_exact(4).flat_map(|p| [p[0] as f64, p[1] as f64, p[2] as f64]).collect();
         let arm = arm_capsules(&joints, &px, s);
         let mut centres: Vec<Option<([f64; 2], Vec<[f64; 2]>)>> = Vec::new();
-        for c in &chain {
+        for c in chain {
             let instants: Vec<[f64; 2]> =
                 (0..5).filter_map(|q| at(c, rate, t + EXPOSURE_S * (q as f64 / 4.0 - 0.5)).map(px)).collect();
             centres.push((instants.len() == 5).then(|| {
@@ -206,7 +223,7 @@ pub fn write_throw_video(throw: &Throw, spec: &VideoSpec, path: &Path, ffmpeg: &
             let fade = ((t_release - t - 0.1) / 0.2).clamp(0.0, 1.0);
             Some([finger[0] + nrm[0] * gap * fade, finger[1] + nrm[1] * gap * fade])
         } else {
-            at(&ball, rate, t).map(px)
+            at(ball, rate, t).map(px)
         };
         let ball_in_view = ball_at
             .filter(|b| b[0] > -ball_r && b[0] < w as f64 + ball_r && b[1] > -ball_r && b[1] < h as f64 + ball_r);

@@ -17,7 +17,7 @@
 //! 4. **Sub-pixel refinement**: the intensity-weighted centroid of the score less the local
 //!    background (the median of a ring just outside the marker), inside a circular window a
 //!    little wider than the marker whose edge pixels count by the fraction inside it,
-//!    re-centred on the result until it moves less than 0.001 px.
+//!    re-centred on the result until it moves less than 1e-5 px (at most 50 times).
 //!
 //! Each detection carries its radius, contrast, a position uncertainty (the centroid's standard
 //! error from the ring's noise: `σ_noise √Σ(u − û)² / Σw`), and a quality score in 0–1
@@ -106,32 +106,83 @@ pub struct Detection {
 
 /// The score image of a frame: one byte per pixel.
 pub fn score(rgb: &[u8], colour: MarkerColour) -> Vec<u8> {
-    match colour {
-        MarkerColour::White => rgb.chunks_exact(3).map(|p| p[0].min(p[1]).min(p[2])).collect(),
-        MarkerColour::Rgb(c) => {
-            let mean = (c[0] as f32 + c[1] as f32 + c[2] as f32) / 3.0;
-            let d = [c[0] as f32 - mean, c[1] as f32 - mean, c[2] as f32 - mean];
-            let n = (d[0] * d[0] + d[1] * d[1] + d[2] * d[2]).sqrt().max(1e-6);
-            let w = [d[0] / n, d[1] / n, d[2] / n];
-            rgb.chunks_exact(3)
-                .map(|p| {
-                    let m = (p[0] as f32 + p[1] as f32 + p[2] as f32) / 3.0;
-                    let s = w[0] * (p[0] as f32 - m) + w[1] * (p[1] as f32 - m) + w[2] * (p[2] as f32 - m);
-                    // Scaled so the colour itself scores about its chroma, clamped to a byte.
-                    (s * 1.2).clamp(0.0, 255.0) as u8
-                })
-                .collect()
-        }
-    }
+    let img = match colour {
+        MarkerColour::White => Img::White(rgb),
+        MarkerColour::Rgb(c) => Img::Chroma(rgb, chroma_weights(c)),
+    };
+    (0..rgb.len() / 3).map(|i| img.at(i)).collect()
 }
 
 const TILE: usize = 64;
 
-/// Per tile: the median score, and the noise's σ from neighbouring pixels' differences
-/// (1.4826 × their median absolute value / √2: edges and a two-toned tile do not inflate it).
-fn tile_background(s: &[u8], width: usize, height: usize) -> (Vec<(f32, f32)>, usize) {
+/// An image to look at pixel by pixel: a score image, or an RGB frame scored (or its luma
+/// taken) where asked, so a frame is never converted whole.
+#[derive(Clone, Copy)]
+enum Img<'a> {
+    Score(&'a [u8]),
+    White(&'a [u8]),
+    Chroma(&'a [u8], [i32; 3]),
+    Luma(&'a [u8]),
+}
+
+impl Img<'_> {
+    fn len(&self) -> usize {
+        match self {
+            Img::Score(s) => s.len(),
+            Img::White(rgb) | Img::Chroma(rgb, _) | Img::Luma(rgb) => rgb.len() / 3,
+        }
+    }
+
+    #[inline(always)]
+    fn at(&self, i: usize) -> u8 {
+        match *self {
+            Img::Score(s) => s[i],
+            Img::White(rgb) => rgb[3 * i].min(rgb[3 * i + 1]).min(rgb[3 * i + 2]),
+            Img::Chroma(rgb, w) => chroma(&rgb[3 * i..3 * i + 3], w),
+            Img::Luma(rgb) => {
+                let p = &rgb[3 * i..3 * i + 3];
+                ((77 * p[0] as u32 + 150 * p[1] as u32 + 29 * p[2] as u32 + 128) >> 8) as u8
+            }
+        }
+    }
+}
+
+/// A colour's chroma weights, fixed point (× 1024, on 3 × (p − mean(p)), scaled by 1.2 so the
+/// colour itself scores about its chroma).
+fn chroma_weights(c: [u8; 3]) -> [i32; 3] {
+    let mean = (c[0] as f64 + c[1] as f64 + c[2] as f64) / 3.0;
+    let d = [c[0] as f64 - mean, c[1] as f64 - mean, c[2] as f64 - mean];
+    let n = (d[0] * d[0] + d[1] * d[1] + d[2] * d[2]).sqrt().max(1e-6);
+    std::array::from_fn(|k| (1.2 * 1024.0 * d[k] / n / 3.0).round() as i32)
+}
+
+#[inline(always)]
+fn chroma(p: &[u8], w: [i32; 3]) -> u8 {
+    let (r, g, b) = (p[0] as i32, p[1] as i32, p[2] as i32);
+    let sum = r + g + b;
+    ((w[0] * (3 * r - sum) + w[1] * (3 * g - sum) + w[2] * (3 * b - sum)) >> 10).clamp(0, 255) as u8
+}
+
+/// Every other pixel of every other row: the grid the tiles' statistics and the candidates
+/// come from, `(width + 1) / 2` wide.
+fn grid(s: Img, width: usize, height: usize) -> (Vec<u8>, usize) {
+    let gw = width.div_ceil(2);
+    let mut g = Vec::with_capacity(gw * height.div_ceil(2));
+    for y in (0..height).step_by(2) {
+        for x in (0..width).step_by(2) {
+            g.push(s.at(y * width + x));
+        }
+    }
+    (g, gw)
+}
+
+/// Per tile, from the grid: the median score, and the noise's σ from neighbouring samples'
+/// differences (1.4826 × their median absolute value / √2: edges and a two-toned tile do not
+/// inflate it).
+fn tile_background(g: &[u8], gw: usize, width: usize, height: usize) -> (Vec<(f32, f32)>, usize) {
     let tx = width.div_ceil(TILE);
     let ty = height.div_ceil(TILE);
+    let gh = g.len() / gw.max(1);
     let mut out = Vec::with_capacity(tx * ty);
     let pct = |hist: &[u32; 256], n: u32, q: f64| {
         let want = ((q * n as f64).ceil() as u32).max(1);
@@ -144,25 +195,26 @@ fn tile_background(s: &[u8], width: usize, height: usize) -> (Vec<(f32, f32)>, u
         }
         255.0
     };
+    let half = TILE / 2;
     for j in 0..ty {
         for i in 0..tx {
             let mut hist = [0u32; 256];
             let mut diffs = [0u32; 256];
-            let (x0, x1) = (i * TILE, ((i + 1) * TILE).min(width));
-            let (y0, y1) = (j * TILE, ((j + 1) * TILE).min(height));
-            let mut nd = 0;
+            let (x0, x1) = (i * half, ((i + 1) * half).min(gw));
+            let (y0, y1) = (j * half, ((j + 1) * half).min(gh));
+            let (mut n, mut nd) = (0u32, 0u32);
             for y in y0..y1 {
-                let row = &s[y * width + x0..y * width + x1];
+                let row = &g[y * gw + x0..y * gw + x1];
                 for &v in row {
                     hist[v as usize] += 1;
                 }
                 for w in row.windows(2) {
                     diffs[w[0].abs_diff(w[1]) as usize] += 1;
-                    nd += 1;
                 }
+                n += row.len() as u32;
+                nd += row.len().saturating_sub(1) as u32;
             }
-            let n = ((x1 - x0) * (y1 - y0)) as u32;
-            let med = pct(&hist, n, 0.5);
+            let med = pct(&hist, n.max(1), 0.5);
             let sigma = if nd > 0 { 1.4826 * pct(&diffs, nd, 0.5) / std::f32::consts::SQRT_2 } else { 1.0 };
             out.push((med, sigma.max(1.0)));
         }
@@ -170,26 +222,20 @@ fn tile_background(s: &[u8], width: usize, height: usize) -> (Vec<(f32, f32)>, u
     (out, tx)
 }
 
-/// Marks for [`flood`]: a pixel is in the current region when its stamp is the current one.
-struct Stamps {
-    stamp: Vec<u32>,
-    now: u32,
-}
-
 /// The pixels of the region around `(x0, y0)` at or above `level` (4-connected), at most
 /// `limit` of them: `Ok` the region, `Err` the pixels reached when it grew past the limit (a
 /// bright area, not a marker).
 fn flood(
-    s: &[u8],
+    s: Img,
     width: usize,
     height: usize,
     x0: usize,
     y0: usize,
     level: f64,
     limit: usize,
-    marks: &mut Stamps,
+    marks: &mut Marks,
 ) -> Result<Vec<(usize, usize)>, Vec<(usize, usize)>> {
-    marks.now = marks.now.wrapping_add(1).max(1);
+    marks.now += 1;
     let now = marks.now;
     let mut out = vec![(x0, y0)];
     marks.stamp[y0 * width + x0] = now;
@@ -205,7 +251,8 @@ fn flood(
         ];
         for (nx, ny) in neighbours.into_iter().flatten() {
             let i = ny * width + nx;
-            if marks.stamp[i] != now && s[i] as f64 >= level {
+            // Another marker's region is a barrier: touching markers stay two.
+            if marks.stamp[i] != now && marks.stamp[i] != TAKEN && s.at(i) as f64 >= level {
                 marks.stamp[i] = now;
                 out.push((nx, ny));
             }
@@ -217,9 +264,18 @@ fn flood(
     Ok(out)
 }
 
+/// A frame's pixel marks: `stamp == now` is in the region being grown, `stamp == TAKEN` is
+/// part of a region already looked at.
+struct Marks {
+    stamp: Vec<u32>,
+    now: u32,
+}
+
+const TAKEN: u32 = u32::MAX;
+
 /// The median score on the ring of radii `r0`–`r1` about (`u`, `v`), and its noise (1.4826 ×
 /// the median absolute deviation); none where the ring leaves the frame.
-fn ring_background(s: &[u8], width: usize, height: usize, u: f64, v: f64, r0: f64, r1: f64) -> Option<(f64, f64)> {
+fn ring_background(s: Img, width: usize, height: usize, u: f64, v: f64, r0: f64, r1: f64) -> Option<(f64, f64)> {
     let (xa, xb) = ((u - r1).floor() as i64, (u + r1).ceil() as i64);
     let (ya, yb) = ((v - r1).floor() as i64, (v + r1).ceil() as i64);
     if xa < 0 || ya < 0 || xb >= width as i64 || yb >= height as i64 {
@@ -230,7 +286,7 @@ fn ring_background(s: &[u8], width: usize, height: usize, u: f64, v: f64, r0: f6
         for x in xa..=xb {
             let d = (x as f64 - u).hypot(y as f64 - v);
             if (r0..=r1).contains(&d) {
-                ring.push(s[y as usize * width + x as usize]);
+                ring.push(s.at(y as usize * width + x as usize));
             }
         }
     }
@@ -261,60 +317,80 @@ fn shape(region: &[(usize, usize)]) -> (f64, f64, f64, f64, f64) {
     (n, mu, mv, tr / 2.0 + disc, (tr / 2.0 - disc).max(1e-9))
 }
 
-/// The markers in an RGB frame: found in its score image, white markers refined on its luma
-/// (full resolution in a 4:2:0 video, where the chroma a score mixes in is at half).
+/// The markers in an RGB frame (`width × height × 3` bytes), scored where looked at: white
+/// markers refined on the frame's luma (full resolution in a 4:2:0 video, where the chroma a
+/// score mixes in is at half), coloured ones on their score.
 pub fn detect_frame(rgb: &[u8], width: usize, height: usize, o: &DetectOptions) -> Vec<Detection> {
-    let s = score(rgb, o.colour);
     match o.colour {
-        MarkerColour::White => {
-            let luma: Vec<u8> = rgb
-                .chunks_exact(3)
-                .map(|p| ((77 * p[0] as u32 + 150 * p[1] as u32 + 29 * p[2] as u32 + 128) >> 8) as u8)
-                .collect();
-            detect_with(&s, &luma, width, height, o)
-        }
+        MarkerColour::White => detect_with(Img::White(rgb), Img::Luma(rgb), width, height, o),
         MarkerColour::Rgb(c) => {
+            let w = chroma_weights(c);
             // At least half the colour's own score: a skin or a wooden floor is warm too, but
             // far less saturated than an orange ball.
-            let own = score(&c, o.colour).first().copied().unwrap_or(0) as f64;
+            let own = chroma(&c, w) as f64;
             let o = DetectOptions { min_contrast: o.min_contrast.max(0.5 * own), ..*o };
-            detect_with(&s, &s, width, height, &o)
+            detect_with(Img::Chroma(rgb, w), Img::Chroma(rgb, w), width, height, &o)
         }
     }
 }
 
 /// The markers in one frame's score image (`width × height`), brightest first.
 pub fn detect(s: &[u8], width: usize, height: usize, o: &DetectOptions) -> Vec<Detection> {
-    detect_with(s, s, width, height, o)
+    detect_with(Img::Score(s), Img::Score(s), width, height, o)
 }
 
 /// Found in `s`, refined on `fine` (both `width × height`).
-fn detect_with(s: &[u8], fine: &[u8], width: usize, height: usize, o: &DetectOptions) -> Vec<Detection> {
+fn detect_with(s: Img, fine: Img, width: usize, height: usize, o: &DetectOptions) -> Vec<Detection> {
     if width < 3 || height < 3 || s.len() != width * height || fine.len() != s.len() {
         return Vec::new();
     }
-    let (tiles, tx) = tile_background(s, width, height);
-    // Candidate peaks: above their tile's threshold and no lower than any of their neighbours.
+    let (g, gw) = grid(s, width, height);
+    let (tiles, tx) = tile_background(&g, gw, width, height);
+    let thresholds: Vec<u16> = tiles
+        .iter()
+        .map(|(m, sd)| (m + (o.min_contrast as f32).max(6.0 * sd)).floor().clamp(0.0, 256.0) as u16)
+        .collect();
+    // Candidates on the grid (a marker of radius √2 px or more covers one of its pixels), each
+    // climbed to its peak at full resolution.
     let mut peaks: Vec<(u8, usize, usize)> = Vec::new();
-    for y in 1..height - 1 {
+    let mut climbed = std::collections::HashSet::new();
+    for (gy, row) in g.chunks(gw).enumerate() {
+        let y = 2 * gy;
+        if y == 0 || y + 1 >= height {
+            continue;
+        }
         let tile_row = (y / TILE) * tx;
-        for x in 1..width - 1 {
-            let v = s[y * width + x];
-            let (m, sd) = tiles[tile_row + x / TILE];
-            if (v as f32) <= m + (o.min_contrast as f32).max(6.0 * sd) {
+        for (gx, &v) in row.iter().enumerate() {
+            let x = 2 * gx;
+            if x == 0 || x + 1 >= width {
                 continue;
             }
-            let mut top = true;
-            'n: for dy in 0..3 {
-                for dx in 0..3 {
-                    if s[(y + dy - 1) * width + x + dx - 1] > v {
-                        top = false;
-                        break 'n;
+            let t = thresholds[tile_row + x / TILE];
+            if t >= 255 || v as u16 <= t {
+                continue;
+            }
+            let (mut px, mut py) = (x, y);
+            loop {
+                let v = s.at(py * width + px);
+                let mut best = (v, px, py);
+                for (dx, dy) in [(0, 0), (1, 0), (2, 0), (0, 1), (2, 1), (0, 2), (1, 2), (2, 2)] {
+                    let (qx, qy) = (px + dx, py + dy);
+                    if qx < 1 || qy < 1 || qx > width || qy > height {
+                        continue;
+                    }
+                    let (qx, qy) = (qx - 1, qy - 1);
+                    let q = s.at(qy * width + qx);
+                    if q > best.0 {
+                        best = (q, qx, qy);
                     }
                 }
+                if (best.1, best.2) == (px, py) {
+                    break;
+                }
+                (px, py) = (best.1, best.2);
             }
-            if top {
-                peaks.push((v, x, y));
+            if px >= 1 && py >= 1 && px < width - 1 && py < height - 1 && climbed.insert((px, py)) {
+                peaks.push((s.at(py * width + px), px, py));
             }
         }
     }
@@ -322,13 +398,17 @@ fn detect_with(s: &[u8], fine: &[u8], width: usize, height: usize, o: &DetectOpt
     let pi = std::f64::consts::PI;
     let (amin, amax) = ((pi * o.min_radius_px.powi(2) * 0.4).max(3.0), pi * o.max_radius_px.powi(2) * 1.5);
     let limit = amax.ceil() as usize;
-    let mut taken = vec![false; width * height];
-    let mut marks = Stamps { stamp: vec![0; width * height], now: 0 };
+    let mut marks = Marks { stamp: vec![0; width * height], now: 0 };
     let mut out = Vec::new();
     for (peak, x, y) in peaks {
-        if taken[y * width + x] {
+        if marks.stamp[y * width + x] == TAKEN {
             continue;
         }
+        let mark = |marks: &mut Marks, r: &[(usize, usize)]| {
+            for &(a, b) in r {
+                marks.stamp[b * width + a] = TAKEN;
+            }
+        };
         let tile_bg = tiles[(y / TILE) * tx + x / TILE].0 as f64;
         // The half-maximum region between the tile's level and the peak, then again between
         // the ring just outside it and the peak: round for a disk over any background.
@@ -336,9 +416,7 @@ fn detect_with(s: &[u8], fine: &[u8], width: usize, height: usize, o: &DetectOpt
             Ok(r) => r,
             Err(big) => {
                 // A bright area: none of its peaks is a marker's.
-                for &(a, b) in &big {
-                    taken[b * width + a] = true;
-                }
+                mark(&mut marks, &big);
                 continue;
             }
         };
@@ -346,23 +424,17 @@ fn detect_with(s: &[u8], fine: &[u8], width: usize, height: usize, o: &DetectOpt
         let r = (n / pi).sqrt();
         let Some((bg, _)) = ring_background(s, width, height, mu, mv, r + 1.5, r + 3.5) else { continue };
         if (peak as f64) - bg < o.min_contrast {
-            for &(a, b) in &first {
-                taken[b * width + a] = true;
-            }
+            mark(&mut marks, &first);
             continue;
         }
         let region = match flood(s, width, height, x, y, (bg + peak as f64) / 2.0, limit, &mut marks) {
             Ok(r) => r,
             Err(big) => {
-                for &(a, b) in &big {
-                    taken[b * width + a] = true;
-                }
+                mark(&mut marks, &big);
                 continue;
             }
         };
-        for &(a, b) in &region {
-            taken[b * width + a] = true;
-        }
+        mark(&mut marks, &region);
         let (area, mu, mv, l1, l2) = shape(&region);
         if area < amin || area > amax {
             continue;
@@ -372,7 +444,7 @@ fn detect_with(s: &[u8], fine: &[u8], width: usize, height: usize, o: &DetectOpt
         if roundness < o.min_roundness || !(0.7..=1.3).contains(&fill) {
             continue;
         }
-        if let Some(d) = refine(fine, width, height, mu, mv, (area / pi).sqrt(), roundness) {
+        if let Some(d) = refine_on(fine, width, height, mu, mv, (area / pi).sqrt(), roundness) {
             if d.contrast >= o.min_contrast {
                 out.push(d);
             }
@@ -387,11 +459,18 @@ const LEVEL: f64 = 0.3;
 /// The refined centre of a marker near (`u0`, `v0`) of about radius `r` (see the module's
 /// step 4); none where the window leaves the frame or holds no signal.
 pub fn refine(s: &[u8], width: usize, height: usize, u0: f64, v0: f64, r: f64, roundness: f64) -> Option<Detection> {
+    refine_on(Img::Score(s), width, height, u0, v0, r, roundness)
+}
+
+fn refine_on(s: Img, width: usize, height: usize, u0: f64, v0: f64, r: f64, roundness: f64) -> Option<Detection> {
+    if s.len() != width * height {
+        return None;
+    }
     let win = r + 2.0;
     let (ring0, ring1) = (win + 1.0, win + 3.0);
     let (mut u, mut v) = (u0, v0);
     let mut result = None;
-    for _ in 0..20 {
+    for _ in 0..50 {
         let (xa, xb) = ((u - ring1).floor() as i64, (u + ring1).ceil() as i64);
         let (ya, yb) = ((v - ring1).floor() as i64, (v + ring1).ceil() as i64);
         if xa < 0 || ya < 0 || xb >= width as i64 || yb >= height as i64 {
@@ -407,7 +486,7 @@ pub fn refine(s: &[u8], width: usize, height: usize, u0: f64, v0: f64, r: f64, r
                 if cover <= 0.0 {
                     continue;
                 }
-                let q = s[y as usize * width + x as usize] as f64 - bg;
+                let q = s.at(y as usize * width + x as usize) as f64 - bg;
                 peak = peak.max(q);
                 inside.push((x as f64, y as f64, q * cover));
             }
@@ -434,7 +513,7 @@ pub fn refine(s: &[u8], width: usize, height: usize, u0: f64, v0: f64, r: f64, r
         v = nv;
         let quality = roundness.clamp(0.0, 1.0) / (1.0 + sigma / 0.2);
         result = Some(Detection { u, v, radius_px: r, contrast: peak, sigma_px: sigma, roundness, quality });
-        if moved < 1e-3 {
+        if moved < 1e-5 {
             break;
         }
     }

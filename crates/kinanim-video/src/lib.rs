@@ -92,12 +92,38 @@ pub struct Tracked {
 pub fn track_video(path: &Path, o: &VideoOptions, progress: &dyn Fn(usize)) -> Result<Tracked, VideoError> {
     let info = source::probe(path, &o.source)?;
     let frames = source::open(&info)?;
+    // Decoding (ffmpeg, and this reader thread on its pipe) runs ahead of detection by a few
+    // frames; the white markers and the ball are looked for at once.
+    let (tx, rx) = std::sync::mpsc::sync_channel::<Result<source::Frame, VideoError>>(4);
+    let reader = std::thread::spawn(move || {
+        for f in frames {
+            let stop = f.is_err();
+            if tx.send(f).is_err() || stop {
+                break;
+            }
+        }
+    });
+    let result = detect_all(path, &info, rx, o, progress);
+    let _ = reader.join();
+    let (times_s, markers, balls, width, height, timing) = result?;
+    finish(path, info, o, times_s, markers, balls, width, height, timing)
+}
+
+type Detected = (Vec<f64>, Vec<Vec<Detection>>, Vec<Vec<Detection>>, u32, u32, TimingCheck);
+
+fn detect_all(
+    path: &Path,
+    info: &source::VideoInfo,
+    rx: std::sync::mpsc::Receiver<Result<source::Frame, VideoError>>,
+    o: &VideoOptions,
+    progress: &dyn Fn(usize),
+) -> Result<Detected, VideoError> {
     let mut times_s = Vec::new();
     let mut markers: Vec<Vec<Detection>> = Vec::new();
     let mut balls: Vec<Vec<Detection>> = Vec::new();
     let (mut width, mut height) = (0, 0);
     let mut timing = TimingCheck::default();
-    for frame in frames {
+    for frame in rx {
         let frame = frame?;
         if times_s.is_empty() {
             (width, height) = (frame.width, frame.height);
@@ -117,12 +143,32 @@ pub fn track_video(path: &Path, o: &VideoOptions, progress: &dyn Fn(usize)) -> R
         }
         times_s.push(frame.time_s);
         let (w, h) = (frame.width as usize, frame.height as usize);
-        markers.push(detect::detect_frame(&frame.rgb, w, h, &o.markers));
-        if let Some(b) = &o.ball {
-            balls.push(detect::detect_frame(&frame.rgb, w, h, b));
+        let (m, b) = std::thread::scope(|sc| {
+            let ball = o.ball.as_ref().map(|b| sc.spawn(|| detect::detect_frame(&frame.rgb, w, h, b)));
+            let m = detect::detect_frame(&frame.rgb, w, h, &o.markers);
+            (m, ball.map(|t| t.join().unwrap_or_default()))
+        });
+        markers.push(m);
+        if let Some(b) = b {
+            balls.push(b);
         }
         progress(times_s.len());
     }
+    Ok((times_s, markers, balls, width, height, timing))
+}
+
+#[allow(clippy::too_many_arguments)]
+fn finish(
+    path: &Path,
+    info: source::VideoInfo,
+    o: &VideoOptions,
+    times_s: Vec<f64>,
+    markers: Vec<Vec<Detection>>,
+    balls: Vec<Vec<Detection>>,
+    width: u32,
+    height: u32,
+    timing: TimingCheck,
+) -> Result<Tracked, VideoError> {
     let mut warnings = Vec::new();
     if timing.max_deviation_s > 0.1 / info.rate_hz {
         warnings.push(format!(

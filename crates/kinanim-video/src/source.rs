@@ -257,7 +257,18 @@ pub fn open(info: &VideoInfo) -> Result<Frames, VideoError> {
             None
         }
     };
-    cmd.args(["-map", "0:v:0", "-fps_mode", "passthrough", "-vf", "showinfo", "-f", "rawvideo", "-pix_fmt", "rgb24"]);
+    cmd.args([
+        "-map",
+        "0:v:0",
+        "-fps_mode",
+        "passthrough",
+        "-vf",
+        "showinfo=checksum=0",
+        "-f",
+        "rawvideo",
+        "-pix_fmt",
+        "rgb24",
+    ]);
     cmd.arg("pipe:1");
     // The concat list goes in on the standard input; a video reads none (-nostdin).
     cmd.stdin(if list.is_some() { Stdio::piped() } else { Stdio::null() });

@@ -9,6 +9,19 @@ use kinanim_video::detect::{DetectOptions, MarkerColour};
 use kinanim_video::track::Start;
 use kinanim_video::{track_video, Tracked, VideoOptions};
 
+/// A synthetic throw's motion for the test videos.
+fn motion(throw: &kinanim_synth::Throw) -> kinanim_testkit::video::ThrowMotion {
+    let track =
+        |name: &str| throw.trial.markers.iter().find(|m| m.name == name).map(|m| m.positions_m.clone()).unwrap();
+    kinanim_testkit::video::ThrowMotion {
+        rate_hz: throw.trial.sample_rate_hz,
+        chain_m: ["hip", "shoulder", "elbow", "wrist", "finger"].map(track),
+        ball_m: track("ball"),
+        release_frame: (throw.truth.release_frame - 1) as usize,
+        release_time_s: throw.truth.release_time_s,
+    }
+}
+
 fn out_dir(name: &str) -> PathBuf {
     let d = Path::new(env!("CARGO_TARGET_TMPDIR")).join("kinanim-video").join(name);
     std::fs::create_dir_all(&d).unwrap();
@@ -43,7 +56,7 @@ fn video(seed: u64, spec: &VideoSpec, test: &str) -> Option<(PathBuf, VideoTruth
     let (mut throws, _) = kinanim_synth::session(&spec_s);
     let throw = throws.remove(0);
     let path = out_dir(test).join(format!("throw_{seed}.mp4"));
-    let truth = write_throw_video(&throw, spec, &path, &ffmpeg).unwrap();
+    let truth = write_throw_video(&motion(&throw), spec, &path, &ffmpeg).unwrap();
     Some((path, truth, throw))
 }
 

@@ -1,0 +1,57 @@
+//! Frames per second of decoding alone (the frames delivered to kinanim through the pipe, no
+//! tracking) and of decoding with detection, on one video:
+//! `cargo run --release -p kinanim-video --example throughput -- VIDEO`.
+
+use std::time::Instant;
+
+use kinanim_video::detect::{detect_frame, DetectOptions, MarkerColour};
+
+fn main() {
+    let Some(path) = std::env::args().nth(1) else {
+        eprintln!("usage: throughput VIDEO");
+        std::process::exit(2);
+    };
+    let info = match kinanim_video::source::probe(std::path::Path::new(&path), &Default::default()) {
+        Ok(i) => i,
+        Err(e) => {
+            eprintln!("{e}");
+            std::process::exit(2);
+        }
+    };
+    let white = DetectOptions::default();
+    let ball = DetectOptions {
+        colour: MarkerColour::Rgb([255, 127, 14]),
+        min_radius_px: 2.0,
+        max_radius_px: 60.0,
+        min_contrast: 40.0,
+        min_roundness: 0.5,
+    };
+    // Detection alone, on frames in memory.
+    let Ok(frames) = kinanim_video::source::open(&info) else { std::process::exit(1) };
+    let frames: Vec<_> = frames.filter_map(Result::ok).collect();
+    for (name, o) in [("white markers", &white), ("ball", &ball)] {
+        let t0 = Instant::now();
+        let mut found = 0;
+        for f in &frames {
+            found += detect_frame(&f.rgb, f.width as usize, f.height as usize, o).len();
+        }
+        let s = t0.elapsed().as_secs_f64();
+        println!("{name:>16}: {:.2} ms a frame ({found} detections)", 1e3 * s / frames.len() as f64);
+    }
+    for pass in ["decode", "decode + detect"] {
+        let t0 = Instant::now();
+        let mut n = 0usize;
+        let mut found = 0usize;
+        let Ok(frames) = kinanim_video::source::open(&info) else { std::process::exit(1) };
+        for f in frames {
+            let Ok(f) = f else { std::process::exit(1) };
+            if pass != "decode" {
+                let (w, h) = (f.width as usize, f.height as usize);
+                found += detect_frame(&f.rgb, w, h, &white).len() + detect_frame(&f.rgb, w, h, &ball).len();
+            }
+            n += 1;
+        }
+        let s = t0.elapsed().as_secs_f64();
+        println!("{pass:>16}: {n} frames in {s:.3} s, {:.1} frames/s ({found} detections)", n as f64 / s);
+    }
+}
