@@ -2,6 +2,7 @@
 //! tracking) and of decoding with detection, on one video:
 //! `cargo run --release -p kinanim-video --example throughput -- VIDEO`.
 
+use std::io::Write;
 use std::time::Instant;
 
 use kinanim_video::detect::{detect_frame, DetectOptions, MarkerColour};
@@ -36,7 +37,11 @@ fn main() {
             found += detect_frame(&f.rgb, f.width as usize, f.height as usize, o).len();
         }
         let s = t0.elapsed().as_secs_f64();
-        println!("{name:>16}: {:.2} ms a frame ({found} detections)", 1e3 * s / frames.len() as f64);
+        let _ = writeln!(
+            std::io::stdout(),
+            "{name:>16}: {:.2} ms a frame ({found} detections)",
+            1e3 * s / frames.len() as f64
+        );
     }
     for pass in ["decode", "decode + detect"] {
         let t0 = Instant::now();
@@ -52,6 +57,10 @@ fn main() {
             n += 1;
         }
         let s = t0.elapsed().as_secs_f64();
-        println!("{pass:>16}: {n} frames in {s:.3} s, {:.1} frames/s ({found} detections)", n as f64 / s);
+        let _ = writeln!(
+            std::io::stdout(),
+            "{pass:>16}: {n} frames in {s:.3} s, {:.1} frames/s ({found} detections)",
+            n as f64 / s
+        );
     }
 }
