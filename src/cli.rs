@@ -648,7 +648,12 @@ fn track(args: TrackArgs) -> Result<()> {
     let planned = [(args.out.clone(), "the tracked trial".to_string())];
     kinanim_pipeline::inputs::check_outputs(std::slice::from_ref(&args.input), "arm5", &planned)?;
     let bar = crate::progress(0, "track");
-    let run = kinanim_pipeline::track::track(&args.input, &settings, &|n| bar.set_position(n as u64))?;
+    let run = kinanim_pipeline::track::track(&args.input, &settings, &|n, total| {
+        if let Some(t) = total {
+            bar.set_length(t as u64);
+        }
+        bar.set_position(n as u64);
+    })?;
     bar.finish_and_clear();
     for w in &run.tracked.warnings {
         warn(&args.input, w);

@@ -304,3 +304,64 @@ fn folders_rotation_and_variable_rates() {
         assert!((t - want).abs() < 1e-4, "frame {k}: {t} s, set to {want} s");
     }
 }
+
+/// Pixels into metres three ways on one video: `--scale --origin`, a PLANE.json stick (two
+/// pixels 1 m apart, with the origin), and a PLANE.json homography through four known points
+/// of the same square camera. The three CSVs agree to 1e-9 m (the homography's normalized DLT
+/// in double precision; the stick's scale is exact).
+#[test]
+fn a_stick_and_a_homography_calibrate_like_the_scale() {
+    let test = "a_stick_and_a_homography_calibrate_like_the_scale";
+    let dir = scratch("track", test);
+    let Some((video, _)) = throw_video(&dir, 5, test) else { return };
+    let v = video.to_str().unwrap();
+    let run = |out: &Path, extra: &[&str]| {
+        let mut args = vec!["track", v, "--out", out.to_str().unwrap()];
+        args.extend_from_slice(extra);
+        let o = kinanim(&args);
+        assert!(o.status.success(), "{}", stderr(&o));
+        String::from_utf8_lossy(&o.stdout).into_owned()
+    };
+    let base = dir.join("scale.csv");
+    run(&base, &["--scale", "200", "--origin", "200,640"]);
+    let stick = dir.join("stick.json");
+    std::fs::write(&stick, r#"{"kinanim_plane": 1, "stick": {"a_px": [200, 640], "b_px": [400, 640], "length_m": 1.0}, "origin_px": [200, 640]}"#).unwrap();
+    let stick_csv = dir.join("stick.csv");
+    let said = run(&stick_csv, &["--calibration", stick.to_str().unwrap()]);
+    // √2 × 0.5 px over 200 px: ± 0.707 px/m.
+    assert!(said.contains("200.000 ± 0.707 px/m"), "{said}");
+    let homography = dir.join("points.json");
+    std::fs::write(
+        &homography,
+        r#"{"kinanim_plane": 1, "points": [
+            {"u_px": 200, "v_px": 640, "x_m": 0, "y_m": 0}, {"u_px": 1200, "v_px": 640, "x_m": 5, "y_m": 0},
+            {"u_px": 1200, "v_px": 240, "x_m": 5, "y_m": 2}, {"u_px": 200, "v_px": 240, "x_m": 0, "y_m": 2}]}"#,
+    )
+    .unwrap();
+    let h_csv = dir.join("homography.csv");
+    let said = run(&h_csv, &["--calibration", homography.to_str().unwrap()]);
+    assert!(said.contains("homography"), "{said}");
+    let numbers = |p: &Path| -> Vec<Option<f64>> {
+        std::fs::read_to_string(p)
+            .unwrap()
+            .lines()
+            .filter(|l| !l.starts_with('#') && !l.starts_with("frame"))
+            .flat_map(|l| l.split(',').map(|c| c.parse::<f64>().ok()).collect::<Vec<_>>())
+            .collect()
+    };
+    let (a, b, c) = (numbers(&base), numbers(&stick_csv), numbers(&h_csv));
+    assert_eq!(a.len(), b.len());
+    assert_eq!(a.len(), c.len());
+    let worst = |x: &[Option<f64>], y: &[Option<f64>]| {
+        x.iter()
+            .zip(y)
+            .map(|(p, q)| match (p, q) {
+                (Some(p), Some(q)) => (p - q).abs(),
+                (None, None) => 0.0,
+                _ => f64::INFINITY,
+            })
+            .fold(0.0, f64::max)
+    };
+    assert_eq!(worst(&a, &b), 0.0, "the stick gives the scale exactly");
+    assert!(worst(&a, &c) < 1e-9, "the homography: {}", worst(&a, &c));
+}

@@ -49,7 +49,12 @@ pub enum TrackError {
 }
 
 /// Tracks `path` and calibrates it.
-pub fn track(path: &Path, settings: &TrackSettings, progress: &dyn Fn(usize)) -> Result<TrackRun, TrackError> {
+/// `progress(frames decoded, frames the container states)` after each frame.
+pub fn track(
+    path: &Path,
+    settings: &TrackSettings,
+    progress: &dyn Fn(usize, Option<usize>),
+) -> Result<TrackRun, TrackError> {
     if settings.calibration.is_none() && !settings.pixels {
         return Err(InputError::Usage {
             path: "--scale".into(),

@@ -88,8 +88,13 @@ pub struct Tracked {
 }
 
 /// Decodes `path`, finds the markers (and the ball) in every frame, drops static spots and
-/// keeps the markers' identities. `progress(frames decoded)` after each frame.
-pub fn track_video(path: &Path, o: &VideoOptions, progress: &dyn Fn(usize)) -> Result<Tracked, VideoError> {
+/// keeps the markers' identities. `progress(frames decoded, frames the container states)` after
+/// each frame.
+pub fn track_video(
+    path: &Path,
+    o: &VideoOptions,
+    progress: &dyn Fn(usize, Option<usize>),
+) -> Result<Tracked, VideoError> {
     let info = source::probe(path, &o.source)?;
     let frames = source::open(&info)?;
     // Decoding (ffmpeg, and this reader thread on its pipe) runs ahead of detection by a few
@@ -116,7 +121,7 @@ fn detect_all(
     info: &source::VideoInfo,
     rx: std::sync::mpsc::Receiver<Result<source::Frame, VideoError>>,
     o: &VideoOptions,
-    progress: &dyn Fn(usize),
+    progress: &dyn Fn(usize, Option<usize>),
 ) -> Result<Detected, VideoError> {
     let mut times_s = Vec::new();
     let mut markers: Vec<Vec<Detection>> = Vec::new();
@@ -152,7 +157,7 @@ fn detect_all(
         if let Some(b) = b {
             balls.push(b);
         }
-        progress(times_s.len());
+        progress(times_s.len(), info.frames);
     }
     Ok((times_s, markers, balls, width, height, timing))
 }

@@ -145,7 +145,7 @@ fn tracked_markers_match_the_truth() {
     let test = "tracked_markers_match_the_truth";
     for seed in [1, 7] {
         let Some((path, truth, _)) = video(seed, &VideoSpec { seed, ..VideoSpec::default() }, test) else { return };
-        let t = track_video(&path, &options(), &|_| {}).unwrap();
+        let t = track_video(&path, &options(), &|_, _| {}).unwrap();
         assert_eq!((t.width, t.height), (1280, 720));
         let e = compare(&t, &truth);
         eprintln!(
