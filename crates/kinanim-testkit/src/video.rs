@@ -167,7 +167,7 @@ pub fn write_throw_video(
         origin_px: spec.origin_px,
     };
     let (w, h) = (spec.width as usize, spec.height as usize);
-    let background = background(spec);
+    let background = background(spec)?;
     for f in 0..n {
         let t = f as f64 / rate;
         let mut pm = background.clone();
@@ -281,9 +281,9 @@ fn paint(rgb: [u8; 3]) -> Paint<'static> {
     p
 }
 
-fn background(spec: &VideoSpec) -> Pixmap {
+fn background(spec: &VideoSpec) -> Result<Pixmap, String> {
     let (w, h) = (spec.width, spec.height);
-    let mut pm = Pixmap::new(w, h).unwrap_or_else(|| Pixmap::new(1, 1).expect("1 × 1"));
+    let mut pm = Pixmap::new(w, h).ok_or_else(|| format!("a frame of {w} × {h}"))?;
     let floor_v = spec.origin_px[1];
     for y in 0..h {
         for x in 0..w {
@@ -302,7 +302,7 @@ fn background(spec: &VideoSpec) -> Pixmap {
             d[i + 3] = 255;
         }
     }
-    pm
+    Ok(pm)
 }
 
 const CLOTH: [u8; 3] = [52, 56, 70];
