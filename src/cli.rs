@@ -644,6 +644,10 @@ fn track(args: TrackArgs) -> Result<()> {
         max_speed_px_per_s: px_per_m.map(|s| args.max_speed * s),
         allow_vfr: args.allow_vfr,
     };
+    let to_trc = kinanim_io::Format::from_path(&args.out) == Some(kinanim_io::Format::Trc);
+    if to_trc && args.pixels {
+        anyhow::bail!(usage("--out", "image coordinates (--pixels) are written as .csv".into()));
+    }
     let settings = kinanim_pipeline::track::TrackSettings { video, calibration, pixels: args.pixels };
     let planned = [(args.out.clone(), "the tracked trial".to_string())];
     kinanim_pipeline::inputs::check_outputs(std::slice::from_ref(&args.input), "arm5", &planned)?;
@@ -658,10 +662,8 @@ fn track(args: TrackArgs) -> Result<()> {
     for w in &run.tracked.warnings {
         warn(&args.input, w);
     }
-    let to_trc = kinanim_io::Format::from_path(&args.out) == Some(kinanim_io::Format::Trc);
     match (&run.trial, to_trc) {
         (Some(trial), true) => kinanim_io::write_trial(&args.out, trial)?,
-        (None, true) => anyhow::bail!(usage("--out", "image coordinates (--pixels) are written as .csv".into())),
         _ => kinanim_io::write_atomic(&args.out, &run.csv())?,
     }
     out!("{}", run.text());

@@ -144,6 +144,11 @@ fn bad_videos_fail_with_one_line() {
     .unwrap();
     let o = run(&video, &["--init", init.to_str().unwrap()]);
     check(&o, "clicks", "frame 0");
+    // Image coordinates into a TRC (which holds metres): refused before tracking.
+    let trc = dir.join("pixels.trc");
+    let o = kinanim(&["track", video.to_str().unwrap(), "--pixels", "--out", trc.to_str().unwrap()]);
+    assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
+    assert!(stderr(&o).contains("--pixels") && !trc.exists());
     // The input's own name as output: refused before anything.
     let o = kinanim(&[
         "track",
