@@ -650,7 +650,8 @@ fn track(args: TrackArgs) -> Result<()> {
     }
     let settings = kinanim_pipeline::track::TrackSettings { video, calibration, pixels: args.pixels };
     let planned = [(args.out.clone(), "the tracked trial".to_string())];
-    kinanim_pipeline::inputs::check_outputs(std::slice::from_ref(&args.input), "arm5", &planned)?;
+    // The video and a model file are inputs: neither is ever written over.
+    kinanim_pipeline::inputs::check_outputs(std::slice::from_ref(&args.input), &args.model, &planned)?;
     let bar = crate::progress(0, "track");
     let run = kinanim_pipeline::track::track(&args.input, &settings, &|n, total| {
         if let Some(t) = total {

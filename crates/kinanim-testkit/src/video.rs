@@ -416,29 +416,22 @@ fn blur(img: &mut [f64], w: usize, h: usize, sigma: f64) {
     let mut k: Vec<f64> = (-rad..=rad).map(|d| (-(d * d) as f64 / (2.0 * sigma * sigma)).exp()).collect();
     let sum: f64 = k.iter().sum();
     k.iter_mut().for_each(|v| *v /= sum);
+    // Along rows (a step of one pixel), then along columns (a step of a row).
+    let pass = |src: &[f64], dst: &mut [f64], len: usize, step: usize, other: usize, other_step: usize| {
+        for o in 0..other {
+            for i in 0..len {
+                for c in 0..3 {
+                    let mut acc = 0.0;
+                    for (j, kv) in k.iter().enumerate() {
+                        let ii = (i as i64 + j as i64 - rad).clamp(0, len as i64 - 1) as usize;
+                        acc += kv * src[(o * other_step + ii * step) * 3 + c];
+                    }
+                    dst[(o * other_step + i * step) * 3 + c] = acc;
+                }
+            }
+        }
+    };
     let mut tmp = vec![0.0; img.len()];
-    for y in 0..h {
-        for x in 0..w {
-            for c in 0..3 {
-                let mut acc = 0.0;
-                for (j, kv) in k.iter().enumerate() {
-                    let xx = (x as i64 + j as i64 - rad).clamp(0, w as i64 - 1) as usize;
-                    acc += kv * img[(y * w + xx) * 3 + c];
-                }
-                tmp[(y * w + x) * 3 + c] = acc;
-            }
-        }
-    }
-    for y in 0..h {
-        for x in 0..w {
-            for c in 0..3 {
-                let mut acc = 0.0;
-                for (j, kv) in k.iter().enumerate() {
-                    let yy = (y as i64 + j as i64 - rad).clamp(0, h as i64 - 1) as usize;
-                    acc += kv * tmp[(yy * w + x) * 3 + c];
-                }
-                img[(y * w + x) * 3 + c] = acc;
-            }
-        }
-    }
+    pass(img, &mut tmp, w, 1, h, w);
+    pass(&tmp, img, h, w, w, 1);
 }

@@ -104,15 +104,6 @@ pub struct Detection {
     pub quality: f64,
 }
 
-/// The score image of a frame: one byte per pixel.
-pub fn score(rgb: &[u8], colour: MarkerColour) -> Vec<u8> {
-    let img = match colour {
-        MarkerColour::White => Img::White(rgb),
-        MarkerColour::Rgb(c) => Img::Chroma(rgb, chroma_weights(c)),
-    };
-    (0..rgb.len() / 3).map(|i| img.at(i)).collect()
-}
-
 const TILE: usize = 64;
 
 /// An image to look at pixel by pixel: a score image, or an RGB frame scored (or its luma
@@ -458,14 +449,7 @@ const LEVEL: f64 = 0.3;
 
 /// The refined centre of a marker near (`u0`, `v0`) of about radius `r` (see the module's
 /// step 4); none where the window leaves the frame or holds no signal.
-pub fn refine(s: &[u8], width: usize, height: usize, u0: f64, v0: f64, r: f64, roundness: f64) -> Option<Detection> {
-    refine_on(Img::Score(s), width, height, u0, v0, r, roundness)
-}
-
 fn refine_on(s: Img, width: usize, height: usize, u0: f64, v0: f64, r: f64, roundness: f64) -> Option<Detection> {
-    if s.len() != width * height {
-        return None;
-    }
     let win = r + 2.0;
     let (ring0, ring1) = (win + 1.0, win + 3.0);
     let (mut u, mut v) = (u0, v0);

@@ -210,16 +210,12 @@ fn finish(
     // A marker the ball overlaps, or comes within a pixel of (the blur mixes their colours),
     // is partly hidden: its centre would be off, so it is missing.
     let mut tracks = tracks;
-    if let (Some(b), Some(_)) = (&ball, &o.ball) {
+    if let Some(b) = &ball {
         for (f, bs) in b.samples.iter().enumerate() {
             let Some(bs) = bs else { continue };
-            let br = balls[f].iter().find(|d| d.u == bs.u && d.v == bs.v).map_or(0.0, |d| d.radius_px);
             for t in tracks.iter_mut() {
-                if let Some(m) = t.samples[f] {
-                    let mr = markers[f].iter().find(|d| d.u == m.u && d.v == m.v).map_or(0.0, |d| d.radius_px);
-                    if (m.u - bs.u).hypot(m.v - bs.v) < br + mr + 1.0 {
-                        t.samples[f] = None;
-                    }
+                if t.samples[f].is_some_and(|m| (m.u - bs.u).hypot(m.v - bs.v) < bs.radius_px + m.radius_px + 1.0) {
+                    t.samples[f] = None;
                 }
             }
         }
