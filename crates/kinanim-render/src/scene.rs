@@ -185,8 +185,9 @@ pub struct Stage {
 
 /// The session's stage: ground, wall, target, and the extents of its views.
 pub fn stage(session: &SessionView) -> Stage {
-    let whole = view_extent(session, true);
-    let thrower = view_extent(session, false);
+    let body = body_box(session);
+    let whole = view_extent(session, body, true);
+    let thrower = view_extent(session, body, false);
     let span = (whole.min_m[0] - 20.0, whole.max_m[0] + 20.0);
     let ground = Cuboid { min_m: [span.0, -1.0, -STAGE_HALF_DEPTH_M], max_m: [span.1, 0.0, STAGE_HALF_DEPTH_M] };
     let (wall, target) = match &session.target {
@@ -220,10 +221,8 @@ pub fn floor_ticks(x0: f64, x1: f64) -> Vec<(f64, String)> {
         .collect()
 }
 
-/// The box a view fits: every trial's figure and markers over all frames, with the ball's
-/// flight and the target (`with_flight`) or without; padded (0.35 m with the flight, 0.12 m
-/// without), from just below the floor, at least 1 m (0.5 m) high.
-fn view_extent(session: &SessionView, with_flight: bool) -> Cuboid {
+/// Every trial's figure and markers over all frames (what both views hold).
+fn body_box(session: &SessionView) -> Cuboid {
     let mut b = Cuboid::empty();
     for t in &session.trials {
         for f in 0..t.n_frames() {
@@ -236,7 +235,17 @@ fn view_extent(session: &SessionView, with_flight: bool) -> Cuboid {
                 b.add(*p);
             }
         }
-        if with_flight {
+    }
+    b
+}
+
+/// The box a view fits: the body's box (`body_box`), with the ball's flight and the target
+/// (`with_flight`) or without; padded (0.35 m with the flight, 0.12 m without), from just below
+/// the floor, at least 1 m (0.5 m) high.
+fn view_extent(session: &SessionView, body: Cuboid, with_flight: bool) -> Cuboid {
+    let mut b = body;
+    if with_flight {
+        for t in &session.trials {
             for p in t.character.ball_m.iter().flatten() {
                 b.add(*p);
             }

@@ -352,15 +352,15 @@ impl<'a> Renderer<'a> {
         let (skin_alpha, stick_alpha, stick_w, marker_r) =
             if multi { (0.16, 0.8, 1.3, 1.8) } else { (0.42, 0.95, 1.6, 2.6) };
         let frames: Vec<usize> = (0..n).map(|t| self.trial_frame(t, k)).collect();
+        // The scene's figures (`scene::figure`: the pose, or over a gap the markers there are),
+        // once per frame for every panel, seen from the side.
+        let side = crate::scene::ViewAngle::SIDE;
+        let figures: Vec<crate::scene::Figure> =
+            (0..n).map(|t| crate::scene::figure(&self.session.trials[t], frames[t])).collect();
         for (p, cam) in self.cameras.iter().enumerate() {
             let u = cam.unit();
             // A trial without frames has nothing to draw.
             let range: Vec<usize> = self.panel_trials(p).filter(|&t| self.session.trials[t].n_frames() > 0).collect();
-            // The scene's figures (`scene::figure`: the pose, or over a gap the markers there
-            // are), seen from the side.
-            let side = crate::scene::ViewAngle::SIDE;
-            let figures: Vec<crate::scene::Figure> =
-                (0..n).map(|t| crate::scene::figure(&self.session.trials[t], frames[t])).collect();
             if self.opts.show_skin {
                 for &t in &range {
                     let trial = &self.session.trials[t];
