@@ -5,7 +5,7 @@
 use std::io::Write;
 use std::time::Instant;
 
-use kinanim_video::detect::{detect_frame, DetectOptions, MarkerColour};
+use kinanim_video::detect::{DetectOptions, Detector, MarkerColour};
 
 fn main() {
     let Some(path) = std::env::args().nth(1) else {
@@ -30,17 +30,25 @@ fn main() {
     // Detection alone, on frames in memory.
     let Ok(frames) = kinanim_video::source::open(&info) else { std::process::exit(1) };
     let frames: Vec<_> = frames.filter_map(Result::ok).collect();
-    for (name, o) in [("white markers", &white), ("ball", &ball)] {
-        let t0 = Instant::now();
+    let both = [white, ball];
+    // Each the best of three runs: this machine's neighbours make single runs vary by 30 %.
+    for (name, looks) in [("white markers", &both[..1]), ("ball", &both[1..]), ("both in one pass", &both[..])] {
+        let mut best = f64::INFINITY;
         let mut found = 0;
-        for f in &frames {
-            found += detect_frame(&f.rgb, f.width as usize, f.height as usize, o).len();
+        for _ in 0..3 {
+            let t0 = Instant::now();
+            found = 0;
+            let mut detector = Detector::new();
+            for f in &frames {
+                let (w, h) = (f.width as usize, f.height as usize);
+                found += detector.detect_rgb(&f.rgb, w, h, looks).iter().map(Vec::len).sum::<usize>();
+            }
+            best = best.min(t0.elapsed().as_secs_f64());
         }
-        let s = t0.elapsed().as_secs_f64();
         let _ = writeln!(
             std::io::stdout(),
             "{name:>16}: {:.2} ms a frame ({found} detections)",
-            1e3 * s / frames.len() as f64
+            1e3 * best / frames.len() as f64
         );
     }
     for pass in ["decode", "decode + detect"] {
@@ -48,11 +56,12 @@ fn main() {
         let mut n = 0usize;
         let mut found = 0usize;
         let Ok(frames) = kinanim_video::source::open(&info) else { std::process::exit(1) };
+        let mut detector = Detector::new();
         for f in frames {
             let Ok(f) = f else { std::process::exit(1) };
             if pass != "decode" {
                 let (w, h) = (f.width as usize, f.height as usize);
-                found += detect_frame(&f.rgb, w, h, &white).len() + detect_frame(&f.rgb, w, h, &ball).len();
+                found += detector.detect_rgb(&f.rgb, w, h, &both).iter().map(Vec::len).sum::<usize>();
             }
             n += 1;
         }

@@ -106,6 +106,10 @@ pub struct Detection {
 
 const TILE: usize = 64;
 
+/// The grid rows the tiles' statistics read: every fourth (every eighth row of the frame), 32
+/// × 8 samples of a whole tile.
+const STATS_EVERY: usize = 4;
+
 /// An image to look at pixel by pixel: a score image, or an RGB frame scored (or its luma
 /// taken) where asked, so a frame is never converted whole.
 #[derive(Clone, Copy)]
@@ -117,25 +121,26 @@ enum Img<'a> {
 }
 
 impl Img<'_> {
-    fn len(&self) -> usize {
-        match self {
-            Img::Score(s) => s.len(),
-            Img::White(rgb) | Img::Chroma(rgb, _) | Img::Luma(rgb) => rgb.len() / 3,
-        }
-    }
-
     #[inline(always)]
     fn at(&self, i: usize) -> u8 {
         match *self {
             Img::Score(s) => s[i],
-            Img::White(rgb) => rgb[3 * i].min(rgb[3 * i + 1]).min(rgb[3 * i + 2]),
+            Img::White(rgb) => white(rgb, i),
             Img::Chroma(rgb, w) => chroma(&rgb[3 * i..3 * i + 3], w),
-            Img::Luma(rgb) => {
-                let p = &rgb[3 * i..3 * i + 3];
-                ((77 * p[0] as u32 + 150 * p[1] as u32 + 29 * p[2] as u32 + 128) >> 8) as u8
-            }
+            Img::Luma(rgb) => luma(rgb, i),
         }
     }
+}
+
+#[inline(always)]
+fn white(rgb: &[u8], i: usize) -> u8 {
+    rgb[3 * i].min(rgb[3 * i + 1]).min(rgb[3 * i + 2])
+}
+
+#[inline(always)]
+fn luma(rgb: &[u8], i: usize) -> u8 {
+    let p = &rgb[3 * i..3 * i + 3];
+    ((77 * p[0] as u32 + 150 * p[1] as u32 + 29 * p[2] as u32 + 128) >> 8) as u8
 }
 
 /// A colour's chroma weights, fixed point (× 1024, on 3 × (p − mean(p)), scaled by 1.2 so the
@@ -154,22 +159,166 @@ fn chroma(p: &[u8], w: [i32; 3]) -> u8 {
     ((w[0] * (3 * r - sum) + w[1] * (3 * g - sum) + w[2] * (3 * b - sum)) >> 10).clamp(0, 255) as u8
 }
 
-/// Every other pixel of every other row: the grid the tiles' statistics and the candidates
-/// come from, `(width + 1) / 2` wide.
-fn grid(s: Img, width: usize, height: usize) -> (Vec<u8>, usize) {
-    let gw = width.div_ceil(2);
-    let mut g = Vec::with_capacity(gw * height.div_ceil(2));
-    for y in (0..height).step_by(2) {
-        for x in (0..width).step_by(2) {
-            g.push(s.at(y * width + x));
-        }
-    }
-    (g, gw)
+/// How a look scores a pixel.
+#[derive(Clone, Copy)]
+enum Score {
+    White,
+    Chroma([i32; 3]),
 }
 
-/// Per tile, from the grid: the median score, and the noise's σ from neighbouring samples'
-/// differences (1.4826 × their median absolute value / √2: edges and a two-toned tile do not
-/// inflate it).
+impl Score {
+    fn of(c: MarkerColour) -> Score {
+        match c {
+            MarkerColour::White => Score::White,
+            MarkerColour::Rgb(c) => Score::Chroma(chroma_weights(c)),
+        }
+    }
+
+    fn img(self, rgb: &[u8]) -> Img<'_> {
+        match self {
+            Score::White => Img::White(rgb),
+            Score::Chroma(w) => Img::Chroma(rgb, w),
+        }
+    }
+
+    /// The highest score any pixel within these channel bounds can have.
+    fn bound(self, (max, min): Bounds) -> u8 {
+        match self {
+            Score::White => max[0].min(max[1]).min(max[2]),
+            Score::Chroma(w) => {
+                // The score is Σ a_k c_k >> 10 with a_k = 3 w_k − Σ w: linear in the channels.
+                let total: i32 = w.iter().sum();
+                let bound: i32 = (0..3)
+                    .map(|k| {
+                        let a = 3 * w[k] - total;
+                        a * if a > 0 { max[k] as i32 } else { min[k] as i32 }
+                    })
+                    .sum();
+                (bound >> 10).clamp(0, 255) as u8
+            }
+        }
+    }
+
+    /// The scores of every other pixel of one row (`rgb` that row's whole pixels) into `out`.
+    fn row(self, rgb: &[u8], out: &mut [u8]) {
+        let (pairs, last) = rgb.as_chunks::<6>();
+        let (out, rest) = out.split_at_mut(pairs.len().min(out.len()));
+        match self {
+            Score::White => {
+                for (o, p) in out.iter_mut().zip(pairs) {
+                    *o = p[0].min(p[1]).min(p[2]);
+                }
+            }
+            Score::Chroma(w) => {
+                for (o, p) in out.iter_mut().zip(pairs) {
+                    *o = chroma(&p[..3], w);
+                }
+            }
+        }
+        // An odd width's last pixel.
+        if let (Some(o), [r, g, b]) = (rest.first_mut(), last) {
+            *o = match self {
+                Score::White => (*r).min(*g).min(*b),
+                Score::Chroma(w) => chroma(&[*r, *g, *b], w),
+            };
+        }
+    }
+}
+
+/// A frame's grids for each look at once, in one pass over its even rows: of every other
+/// pixel, the rows the tiles' statistics read (every eighth row of the frame) scored; and per
+/// tile, its even rows' largest and smallest value of each channel, which bound any look's
+/// score there (`bounds`, row by row of tiles). `(width + 1) / 2` wide.
+fn grids(
+    rgb: &[u8],
+    width: usize,
+    height: usize,
+    scores: &[Score],
+    out: &mut [Vec<u8>],
+    bounds: &mut Vec<Bounds>,
+) -> usize {
+    let gw = width.div_ceil(2);
+    let gh = height.div_ceil(2);
+    let tx = width.div_ceil(TILE);
+    for g in out.iter_mut() {
+        g.resize(gw * gh, 0);
+    }
+    bounds.clear();
+    let mut acc = vec![Extremes::default(); tx];
+    for gy in 0..gh {
+        let row = &rgb[3 * (2 * gy) * width..3 * (2 * gy + 1) * width];
+        if gy % STATS_EVERY == 0 {
+            for (score, g) in scores.iter().zip(out.iter_mut()) {
+                score.row(row, &mut g[gy * gw..(gy + 1) * gw]);
+            }
+        }
+        for (a, seg) in acc.iter_mut().zip(row.chunks(3 * TILE)) {
+            a.add(seg);
+        }
+        if (gy + 1) % (TILE / 2) == 0 || gy + 1 == gh {
+            bounds.extend(acc.iter().map(Extremes::bounds));
+            acc.iter_mut().for_each(|a| *a = Extremes::default());
+        }
+    }
+    gw
+}
+
+/// A stretch of pixels' largest and smallest value of each channel.
+type Bounds = ([u8; 3], [u8; 3]);
+
+/// Running extremes of RGB pixels, 48 bytes (16 pixels) at a time: byte `j` holds channel
+/// `j % 3`.
+#[derive(Clone, Copy)]
+struct Extremes {
+    hi: [u8; 48],
+    lo: [u8; 48],
+}
+
+impl Default for Extremes {
+    fn default() -> Self {
+        Extremes { hi: [0; 48], lo: [255; 48] }
+    }
+}
+
+impl Extremes {
+    /// Whole RGB pixels.
+    fn add(&mut self, rgb: &[u8]) {
+        let (blocks, rest) = rgb.as_chunks::<48>();
+        for b in blocks {
+            for j in 0..48 {
+                self.hi[j] = self.hi[j].max(b[j]);
+                self.lo[j] = self.lo[j].min(b[j]);
+            }
+        }
+        for (j, &v) in rest.iter().enumerate() {
+            self.hi[j] = self.hi[j].max(v);
+            self.lo[j] = self.lo[j].min(v);
+        }
+    }
+
+    fn bounds(&self) -> Bounds {
+        let (mut max, mut min) = ([0u8; 3], [255u8; 3]);
+        for j in 0..48 {
+            max[j % 3] = max[j % 3].max(self.hi[j]);
+            min[j % 3] = min[j % 3].min(self.lo[j]);
+        }
+        (max, min)
+    }
+}
+
+/// A score image's grid (every other pixel of every other row), `(width + 1) / 2` wide.
+fn grid(s: &[u8], width: usize, height: usize, out: &mut Vec<u8>) -> usize {
+    let gw = width.div_ceil(2);
+    out.clear();
+    for y in (0..height).step_by(2) {
+        out.extend(s[y * width..(y + 1) * width].iter().step_by(2));
+    }
+    gw
+}
+
+/// Per tile, from every fourth row of the grid (32 × 8 samples of a whole tile): the median
+/// score, and the noise's σ from neighbouring samples' differences (1.4826 × their median
+/// absolute value / √2: edges and a two-toned tile do not inflate it).
 fn tile_background(g: &[u8], gw: usize, width: usize, height: usize) -> (Vec<(f32, f32)>, usize) {
     let tx = width.div_ceil(TILE);
     let ty = height.div_ceil(TILE);
@@ -189,22 +338,32 @@ fn tile_background(g: &[u8], gw: usize, width: usize, height: usize) -> (Vec<(f3
     let half = TILE / 2;
     for j in 0..ty {
         for i in 0..tx {
-            let mut hist = [0u32; 256];
-            let mut diffs = [0u32; 256];
+            // Two histograms of each, filled alternately: a flat tile's samples fall in the
+            // same bin, and one histogram's increments would wait on each other.
+            let mut hist = [[0u32; 256]; 2];
+            let mut diffs = [[0u32; 256]; 2];
             let (x0, x1) = (i * half, ((i + 1) * half).min(gw));
             let (y0, y1) = (j * half, ((j + 1) * half).min(gh));
             let (mut n, mut nd) = (0u32, 0u32);
-            for y in y0..y1 {
+            for y in (y0..y1).step_by(STATS_EVERY) {
                 let row = &g[y * gw + x0..y * gw + x1];
-                for &v in row {
-                    hist[v as usize] += 1;
+                let mut pairs = row.chunks_exact(2);
+                for p in &mut pairs {
+                    hist[0][p[0] as usize] += 1;
+                    hist[1][p[1] as usize] += 1;
+                    diffs[0][p[0].abs_diff(p[1]) as usize] += 1;
                 }
-                for w in row.windows(2) {
-                    diffs[w[0].abs_diff(w[1]) as usize] += 1;
+                for &v in pairs.remainder() {
+                    hist[0][v as usize] += 1;
+                }
+                for p in row.get(1..).unwrap_or(&[]).chunks_exact(2) {
+                    diffs[1][p[0].abs_diff(p[1]) as usize] += 1;
                 }
                 n += row.len() as u32;
                 nd += row.len().saturating_sub(1) as u32;
             }
+            let hist: [u32; 256] = std::array::from_fn(|k| hist[0][k] + hist[1][k]);
+            let diffs: [u32; 256] = std::array::from_fn(|k| diffs[0][k] + diffs[1][k]);
             let med = pct(&hist, n.max(1), 0.5);
             let sigma = if nd > 0 { 1.4826 * pct(&diffs, nd, 0.5) / std::f32::consts::SQRT_2 } else { 1.0 };
             out.push((med, sigma.max(1.0)));
@@ -213,13 +372,37 @@ fn tile_background(g: &[u8], gw: usize, width: usize, height: usize) -> (Vec<(f3
     (out, tx)
 }
 
-/// The pixels of the region around `(x0, y0)` at or above `level` (4-connected), at most
-/// `limit` of them: `Ok` the region, `Err` the pixels reached when it grew past the limit (a
-/// bright area, not a marker).
+/// The pixels of the region around `(x0, y0)` at or above `level` (4-connected) inside `rect`
+/// (`[x0, y0, x1, y1)`, within the frame), at most `limit` of them: `Ok` the region, `Err` the
+/// pixels reached when it grew past the limit (a bright area, not a marker).
+#[allow(clippy::too_many_arguments)]
 fn flood(
     s: Img,
     width: usize,
-    height: usize,
+    rect: [usize; 4],
+    x0: usize,
+    y0: usize,
+    level: f64,
+    limit: usize,
+    marks: &mut Marks,
+) -> Result<Vec<(usize, usize)>, Vec<(usize, usize)>> {
+    // The image's kind chosen once, not per pixel.
+    match s {
+        Img::Score(v) => flood_on(|i| v[i], width, rect, x0, y0, level, limit, marks),
+        Img::White(rgb) => flood_on(|i| white(rgb, i), width, rect, x0, y0, level, limit, marks),
+        Img::Chroma(rgb, w) => {
+            flood_on(|i| chroma(&rgb[3 * i..3 * i + 3], w), width, rect, x0, y0, level, limit, marks)
+        }
+        Img::Luma(rgb) => flood_on(|i| luma(rgb, i), width, rect, x0, y0, level, limit, marks),
+    }
+}
+
+#[allow(clippy::too_many_arguments)]
+#[inline(always)]
+fn flood_on(
+    at: impl Fn(usize) -> u8,
+    width: usize,
+    rect: [usize; 4],
     x0: usize,
     y0: usize,
     level: f64,
@@ -227,26 +410,39 @@ fn flood(
     marks: &mut Marks,
 ) -> Result<Vec<(usize, usize)>, Vec<(usize, usize)>> {
     marks.now += 1;
-    let now = marks.now;
-    let mut out = vec![(x0, y0)];
+    let (now, taken) = (marks.now, marks.taken);
+    // A score is an integer: at or above `level` is at or above its ceiling.
+    let level = level.ceil().clamp(0.0, 256.0) as u16;
+    let mut out = Vec::with_capacity(64);
+    out.push((x0, y0));
     marks.stamp[y0 * width + x0] = now;
     let mut k = 0;
-    while k < out.len() {
-        let (x, y) = out[k];
-        k += 1;
-        let neighbours = [
-            (x > 0).then(|| (x - 1, y)),
-            (x + 1 < width).then(|| (x + 1, y)),
-            (y > 0).then(|| (x, y - 1)),
-            (y + 1 < height).then(|| (x, y + 1)),
-        ];
-        for (nx, ny) in neighbours.into_iter().flatten() {
+    // Another marker's region is a barrier: touching markers stay two.
+    macro_rules! visit {
+        ($nx:expr, $ny:expr) => {{
+            let (nx, ny) = ($nx, $ny);
             let i = ny * width + nx;
-            // Another marker's region is a barrier: touching markers stay two.
-            if marks.stamp[i] != now && marks.stamp[i] != TAKEN && s.at(i) as f64 >= level {
+            let st = marks.stamp[i];
+            if st != now && st != taken && at(i) as u16 >= level {
                 marks.stamp[i] = now;
                 out.push((nx, ny));
             }
+        }};
+    }
+    while k < out.len() {
+        let (x, y) = out[k];
+        k += 1;
+        if x > rect[0] {
+            visit!(x - 1, y);
+        }
+        if x + 1 < rect[2] {
+            visit!(x + 1, y);
+        }
+        if y > rect[1] {
+            visit!(x, y - 1);
+        }
+        if y + 1 < rect[3] {
+            visit!(x, y + 1);
         }
         if out.len() > limit {
             return Err(out);
@@ -255,14 +451,32 @@ fn flood(
     Ok(out)
 }
 
-/// A frame's pixel marks: `stamp == now` is in the region being grown, `stamp == TAKEN` is
-/// part of a region already looked at.
+/// Pixel marks, reused from frame to frame: `stamp == now` is in the region being grown,
+/// `stamp == taken` is part of a region already looked at, `stamp == climbed` on a
+/// candidate's climb to its peak (by this look, in this frame); any other value is free, so nothing is
+/// cleared between frames.
+#[derive(Default)]
 struct Marks {
     stamp: Vec<u32>,
     now: u32,
+    taken: u32,
+    climbed: u32,
 }
 
-const TAKEN: u32 = u32::MAX;
+impl Marks {
+    /// A new look at a frame of `len` pixels. A look grows fewer regions than the frame has
+    /// grid samples, far fewer than the stamps left before they wrap.
+    fn begin(&mut self, len: usize) {
+        if self.stamp.len() != len || self.now > u32::MAX - (1 << 26) {
+            self.stamp.clear();
+            self.stamp.resize(len, 0);
+            self.now = 0;
+        }
+        self.climbed = self.now + 1;
+        self.taken = self.now + 2;
+        self.now += 2;
+    }
+}
 
 /// The median score on the ring of radii `r0`–`r1` about (`u`, `v`), and its noise (1.4826 ×
 /// the median absolute deviation); none where the ring leaves the frame.
@@ -275,8 +489,8 @@ fn ring_background(s: Img, width: usize, height: usize, u: f64, v: f64, r0: f64,
     let mut ring: Vec<u8> = Vec::with_capacity(64);
     for y in ya..=yb {
         for x in xa..=xb {
-            let d = (x as f64 - u).hypot(y as f64 - v);
-            if (r0..=r1).contains(&d) {
+            let d2 = (x as f64 - u).powi(2) + (y as f64 - v).powi(2);
+            if (r0 * r0..=r1 * r1).contains(&d2) {
                 ring.push(s.at(y as usize * width + x as usize));
             }
         }
@@ -284,11 +498,13 @@ fn ring_background(s: Img, width: usize, height: usize, u: f64, v: f64, r0: f64,
     if ring.len() < 8 {
         return None;
     }
-    ring.sort_unstable();
-    let bg = ring[ring.len() / 2] as f64;
-    let mut dev: Vec<f64> = ring.iter().map(|&q| (q as f64 - bg).abs()).collect();
-    dev.sort_by(f64::total_cmp);
-    Some((bg, (1.4826 * dev[dev.len() / 2]).max(0.5)))
+    let mid = ring.len() / 2;
+    let bg = *ring.select_nth_unstable(mid).1;
+    for q in ring.iter_mut() {
+        *q = q.abs_diff(bg);
+    }
+    let dev = *ring.select_nth_unstable(mid).1;
+    Some((bg as f64, (1.4826 * dev as f64).max(0.5)))
 }
 
 /// Area, centroid and the second moments' axes of a pixel region.
@@ -308,80 +524,178 @@ fn shape(region: &[(usize, usize)]) -> (f64, f64, f64, f64, f64) {
     (n, mu, mv, tr / 2.0 + disc, (tr / 2.0 - disc).max(1e-9))
 }
 
-/// The markers in an RGB frame (`width × height × 3` bytes), scored where looked at: white
-/// markers refined on the frame's luma (full resolution in a 4:2:0 video, where the chroma a
-/// score mixes in is at half), coloured ones on their score.
-pub fn detect_frame(rgb: &[u8], width: usize, height: usize, o: &DetectOptions) -> Vec<Detection> {
-    match o.colour {
-        MarkerColour::White => detect_with(Img::White(rgb), Img::Luma(rgb), width, height, o),
-        MarkerColour::Rgb(c) => {
-            let w = chroma_weights(c);
-            // At least half the colour's own score: a skin or a wooden floor is warm too, but
-            // far less saturated than an orange ball.
-            let own = chroma(&c, w) as f64;
-            let o = DetectOptions { min_contrast: o.min_contrast.max(0.5 * own), ..*o };
-            detect_with(Img::Chroma(rgb, w), Img::Chroma(rgb, w), width, height, &o)
-        }
+/// Finds markers, keeping its scratch (the grids, the pixel marks) from frame to frame.
+#[derive(Default)]
+pub struct Detector {
+    grids: Vec<Vec<u8>>,
+    bounds: Vec<Bounds>,
+    marks: Marks,
+}
+
+impl Detector {
+    pub fn new() -> Detector {
+        Detector::default()
     }
+
+    /// Each look's markers in an RGB frame (`width × height × 3` bytes), in the looks' order,
+    /// brightest first: every look scored in one pass over the frame, white markers refined on
+    /// the frame's luma (full resolution in a 4:2:0 video, where the chroma a score mixes in is
+    /// at half), coloured ones on their score. Nothing for a frame of the wrong size.
+    pub fn detect_rgb(
+        &mut self,
+        rgb: &[u8],
+        width: usize,
+        height: usize,
+        looks: &[DetectOptions],
+    ) -> Vec<Vec<Detection>> {
+        if width < 3 || height < 3 || width.checked_mul(height).and_then(|n| n.checked_mul(3)) != Some(rgb.len()) {
+            return vec![Vec::new(); looks.len()];
+        }
+        let scores: Vec<Score> = looks.iter().map(|o| Score::of(o.colour)).collect();
+        self.grids.resize_with(looks.len(), Vec::new);
+        let gw = grids(rgb, width, height, &scores, &mut self.grids, &mut self.bounds);
+        let mut out = Vec::with_capacity(looks.len());
+        for ((o, score), g) in looks.iter().zip(&scores).zip(&self.grids) {
+            let (fine, o) = match *score {
+                Score::White => (Img::Luma(rgb), *o),
+                // At least half the colour's own score: a skin or a wooden floor is warm too,
+                // but far less saturated than an orange ball.
+                Score::Chroma(w) => {
+                    let own = match o.colour {
+                        MarkerColour::Rgb(c) => chroma(&c, w) as f64,
+                        MarkerColour::White => 0.0,
+                    };
+                    (Img::Chroma(rgb, w), DetectOptions { min_contrast: o.min_contrast.max(0.5 * own), ..*o })
+                }
+            };
+            let scan = Scan::Rgb { rgb, score: *score, bounds: &self.bounds };
+            out.push(detect_with(g, gw, scan, score.img(rgb), fine, width, height, &o, &mut self.marks));
+        }
+        out
+    }
+
+    /// The markers in one frame's score image (`width × height`), brightest first.
+    pub fn detect_score(&mut self, s: &[u8], width: usize, height: usize, o: &DetectOptions) -> Vec<Detection> {
+        if width < 3 || height < 3 || width.checked_mul(height) != Some(s.len()) {
+            return Vec::new();
+        }
+        self.grids.resize_with(1, Vec::new);
+        let gw = grid(s, width, height, &mut self.grids[0]);
+        detect_with(&self.grids[0], gw, Scan::Grid, Img::Score(s), Img::Score(s), width, height, o, &mut self.marks)
+    }
+}
+
+/// The markers of one look in an RGB frame (see [`Detector::detect_rgb`]).
+pub fn detect_frame(rgb: &[u8], width: usize, height: usize, o: &DetectOptions) -> Vec<Detection> {
+    Detector::new().detect_rgb(rgb, width, height, std::slice::from_ref(o)).pop().unwrap_or_default()
 }
 
 /// The markers in one frame's score image (`width × height`), brightest first.
 pub fn detect(s: &[u8], width: usize, height: usize, o: &DetectOptions) -> Vec<Detection> {
-    detect_with(Img::Score(s), Img::Score(s), width, height, o)
+    Detector::new().detect_score(s, width, height, o)
 }
 
-/// Found in `s`, refined on `fine` (both `width × height`).
-fn detect_with(s: Img, fine: Img, width: usize, height: usize, o: &DetectOptions) -> Vec<Detection> {
-    if width < 3 || height < 3 || s.len() != width * height || fine.len() != s.len() {
-        return Vec::new();
-    }
-    let (g, gw) = grid(s, width, height);
-    let (tiles, tx) = tile_background(&g, gw, width, height);
-    let thresholds: Vec<u16> = tiles
+/// Where a look's candidates are read.
+#[derive(Clone, Copy)]
+enum Scan<'a> {
+    /// A score image's grid, every row filled.
+    Grid,
+    /// An RGB frame's: the grid's rows of the tiles' statistics filled, the rest scored in the
+    /// tiles whose channels' bounds let a score pass the tile's threshold.
+    Rgb { rgb: &'a [u8], score: Score, bounds: &'a [Bounds] },
+}
+
+/// Found on the grid `g` (`gw` wide, as `scan` says) of `s`, refined on `fine` (both
+/// `width × height`).
+#[allow(clippy::too_many_arguments)]
+fn detect_with(
+    g: &[u8],
+    gw: usize,
+    scan: Scan,
+    s: Img,
+    fine: Img,
+    width: usize,
+    height: usize,
+    o: &DetectOptions,
+    marks: &mut Marks,
+) -> Vec<Detection> {
+    let (tiles, tx) = tile_background(g, gw, width, height);
+    let thresholds: Vec<u8> = tiles
         .iter()
-        .map(|(m, sd)| (m + (o.min_contrast as f32).max(6.0 * sd)).floor().clamp(0.0, 256.0) as u16)
+        .map(|(m, sd)| (m + (o.min_contrast as f32).max(6.0 * sd)).floor().clamp(0.0, 255.0) as u8)
         .collect();
     // Candidates on the grid (a marker of radius √2 px or more covers one of its pixels), each
-    // climbed to its peak at full resolution.
+    // climbed to its peak at full resolution. A tile's stretch of a row with nothing above its
+    // threshold (nearly all of them) is passed over at once.
     let mut peaks: Vec<(u8, usize, usize)> = Vec::new();
-    let mut climbed = std::collections::HashSet::new();
+    marks.begin(width * height);
+    let half = TILE / 2;
+    let mut scored = vec![0u8; half];
     for (gy, row) in g.chunks(gw).enumerate() {
         let y = 2 * gy;
         if y == 0 || y + 1 >= height {
             continue;
         }
         let tile_row = (y / TILE) * tx;
-        for (gx, &v) in row.iter().enumerate() {
-            let x = 2 * gx;
-            if x == 0 || x + 1 >= width {
+        for (i, seg) in row.chunks(half).enumerate() {
+            let t = thresholds[tile_row + i];
+            if t == 255 {
                 continue;
             }
-            let t = thresholds[tile_row + x / TILE];
-            if t >= 255 || v as u16 <= t {
-                continue;
-            }
-            let (mut px, mut py) = (x, y);
-            loop {
-                let v = s.at(py * width + px);
-                let mut best = (v, px, py);
-                for (dx, dy) in [(0, 0), (1, 0), (2, 0), (0, 1), (2, 1), (0, 2), (1, 2), (2, 2)] {
-                    let (qx, qy) = (px + dx, py + dy);
-                    if qx < 1 || qy < 1 || qx > width || qy > height {
+            let seg = match scan {
+                Scan::Grid => {
+                    if seg.iter().copied().max().unwrap_or(0) <= t {
                         continue;
                     }
-                    let (qx, qy) = (qx - 1, qy - 1);
-                    let q = s.at(qy * width + qx);
-                    if q > best.0 {
-                        best = (q, qx, qy);
+                    seg
+                }
+                Scan::Rgb { rgb, score, bounds } => {
+                    if score.bound(bounds[tile_row + i]) <= t {
+                        continue;
+                    }
+                    if gy % STATS_EVERY == 0 {
+                        seg
+                    } else {
+                        let (x0, x1) = (i * TILE, ((i + 1) * TILE).min(width));
+                        score.row(&rgb[3 * (y * width + x0)..3 * (y * width + x1)], &mut scored);
+                        &scored[..seg.len()]
                     }
                 }
-                if (best.1, best.2) == (px, py) {
-                    break;
+            };
+            for (k, &v) in seg.iter().enumerate() {
+                let x = 2 * (i * half + k);
+                if x == 0 || x + 1 >= width || v <= t {
+                    continue;
                 }
-                (px, py) = (best.1, best.2);
-            }
-            if px >= 1 && py >= 1 && px < width - 1 && py < height - 1 && climbed.insert((px, py)) {
-                peaks.push((s.at(py * width + px), px, py));
+                // Every pixel a climb passes is stamped: a later climb reaching one would go
+                // on the same way to the same peak, so it stops there.
+                let (mut px, mut py) = (x, y);
+                let new_peak = loop {
+                    let here = py * width + px;
+                    if marks.stamp[here] == marks.climbed {
+                        break false;
+                    }
+                    marks.stamp[here] = marks.climbed;
+                    let mut best = (s.at(here), px, py);
+                    for (dx, dy) in [(0, 0), (1, 0), (2, 0), (0, 1), (2, 1), (0, 2), (1, 2), (2, 2)] {
+                        let (qx, qy) = (px + dx, py + dy);
+                        if qx < 1 || qy < 1 || qx > width || qy > height {
+                            continue;
+                        }
+                        let (qx, qy) = (qx - 1, qy - 1);
+                        let q = s.at(qy * width + qx);
+                        if q > best.0 {
+                            best = (q, qx, qy);
+                        }
+                    }
+                    if (best.1, best.2) == (px, py) {
+                        break true;
+                    }
+                    (px, py) = (best.1, best.2);
+                };
+                if new_peak && px >= 1 && py >= 1 && px < width - 1 && py < height - 1 {
+                    peaks.push((s.at(py * width + px), px, py));
+                }
             }
         }
     }
@@ -389,25 +703,26 @@ fn detect_with(s: Img, fine: Img, width: usize, height: usize, o: &DetectOptions
     let pi = std::f64::consts::PI;
     let (amin, amax) = ((pi * o.min_radius_px.powi(2) * 0.4).max(3.0), pi * o.max_radius_px.powi(2) * 1.5);
     let limit = amax.ceil() as usize;
-    let mut marks = Marks { stamp: vec![0; width * height], now: 0 };
+    let frame = [0, 0, width, height];
     let mut out = Vec::new();
     for (peak, x, y) in peaks {
-        if marks.stamp[y * width + x] == TAKEN {
+        if marks.stamp[y * width + x] == marks.taken {
             continue;
         }
         let mark = |marks: &mut Marks, r: &[(usize, usize)]| {
             for &(a, b) in r {
-                marks.stamp[b * width + a] = TAKEN;
+                marks.stamp[b * width + a] = marks.taken;
             }
         };
         let tile_bg = tiles[(y / TILE) * tx + x / TILE].0 as f64;
         // The half-maximum region between the tile's level and the peak, then again between
         // the ring just outside it and the peak: round for a disk over any background.
-        let first = match flood(s, width, height, x, y, (tile_bg + peak as f64) / 2.0, limit, &mut marks) {
+        let level = (tile_bg + peak as f64) / 2.0;
+        let first = match flood(s, width, frame, x, y, level, limit, marks) {
             Ok(r) => r,
             Err(big) => {
                 // A bright area: none of its peaks is a marker's.
-                mark(&mut marks, &big);
+                mark(marks, &big);
                 continue;
             }
         };
@@ -415,17 +730,17 @@ fn detect_with(s: Img, fine: Img, width: usize, height: usize, o: &DetectOptions
         let r = (n / pi).sqrt();
         let Some((bg, _)) = ring_background(s, width, height, mu, mv, r + 1.5, r + 3.5) else { continue };
         if (peak as f64) - bg < o.min_contrast {
-            mark(&mut marks, &first);
+            mark(marks, &first);
             continue;
         }
-        let region = match flood(s, width, height, x, y, (bg + peak as f64) / 2.0, limit, &mut marks) {
+        let region = match flood(s, width, frame, x, y, (bg + peak as f64) / 2.0, limit, marks) {
             Ok(r) => r,
             Err(big) => {
-                mark(&mut marks, &big);
+                mark(marks, &big);
                 continue;
             }
         };
-        mark(&mut marks, &region);
+        mark(marks, &region);
         let (area, mu, mv, l1, l2) = shape(&region);
         if area < amin || area > amax {
             continue;
@@ -454,6 +769,8 @@ fn refine_on(s: Img, width: usize, height: usize, u0: f64, v0: f64, r: f64, roun
     let (ring0, ring1) = (win + 1.0, win + 3.0);
     let (mut u, mut v) = (u0, v0);
     let mut result = None;
+    let (inner2, outer2) = ((win - 0.5).max(0.0).powi(2), (win + 0.5).powi(2));
+    let mut inside: Vec<(f64, f64, f64)> = Vec::new();
     for _ in 0..50 {
         let (xa, xb) = ((u - ring1).floor() as i64, (u + ring1).ceil() as i64);
         let (ya, yb) = ((v - ring1).floor() as i64, (v + ring1).ceil() as i64);
@@ -461,12 +778,20 @@ fn refine_on(s: Img, width: usize, height: usize, u0: f64, v0: f64, r: f64, roun
             return None;
         }
         let (bg, noise) = ring_background(s, width, height, u, v, ring0, ring1)?;
-        let mut inside: Vec<(f64, f64, f64)> = Vec::new();
+        inside.clear();
         let mut peak = 0.0f64;
         for y in ya..=yb {
             for x in xa..=xb {
                 let (du, dv) = (x as f64 - u, y as f64 - v);
-                let cover = (win + 0.5 - (du * du + dv * dv).sqrt()).clamp(0.0, 1.0);
+                let d2 = du * du + dv * dv;
+                // Whole inside `win − ½`, none outside `win + ½`, the edge by its distance.
+                let cover = if d2 <= inner2 {
+                    1.0
+                } else if d2 >= outer2 {
+                    continue;
+                } else {
+                    (win + 0.5 - d2.sqrt()).clamp(0.0, 1.0)
+                };
                 if cover <= 0.0 {
                     continue;
                 }

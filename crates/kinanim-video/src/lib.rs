@@ -96,19 +96,20 @@ pub fn track_video(
     progress: &dyn Fn(usize, Option<usize>),
 ) -> Result<Tracked, VideoError> {
     let info = source::probe(path, &o.source)?;
-    let frames = source::open(&info)?;
+    let mut frames = source::open(&info)?;
     // Decoding (ffmpeg, and this reader thread on its pipe) runs ahead of detection by a few
-    // frames; the white markers and the ball are looked for at once.
+    // frames; the frames' buffers come back to be read into again.
     let (tx, rx) = std::sync::mpsc::sync_channel::<Result<source::Frame, VideoError>>(4);
+    let (done_tx, done_rx) = std::sync::mpsc::channel::<Vec<u8>>();
     let reader = std::thread::spawn(move || {
-        for f in frames {
+        while let Some(f) = frames.next_into(done_rx.try_recv().unwrap_or_default()) {
             let stop = f.is_err();
             if tx.send(f).is_err() || stop {
                 break;
             }
         }
     });
-    let result = detect_all(path, &info, rx, o, progress);
+    let result = detect_all(path, &info, rx, done_tx, o, progress);
     let _ = reader.join();
     let (times_s, markers, balls, width, height, timing) = result?;
     finish(path, info, o, times_s, markers, balls, width, height, timing)
@@ -120,6 +121,7 @@ fn detect_all(
     path: &Path,
     info: &source::VideoInfo,
     rx: std::sync::mpsc::Receiver<Result<source::Frame, VideoError>>,
+    done: std::sync::mpsc::Sender<Vec<u8>>,
     o: &VideoOptions,
     progress: &dyn Fn(usize, Option<usize>),
 ) -> Result<Detected, VideoError> {
@@ -128,6 +130,9 @@ fn detect_all(
     let mut balls: Vec<Vec<Detection>> = Vec::new();
     let (mut width, mut height) = (0, 0);
     let mut timing = TimingCheck::default();
+    // The white markers and the ball looked for in one pass over each frame.
+    let looks: Vec<DetectOptions> = std::iter::once(o.markers).chain(o.ball).collect();
+    let mut detector = detect::Detector::new();
     for frame in rx {
         let frame = frame?;
         if times_s.is_empty() {
@@ -147,16 +152,14 @@ fn detect_all(
             });
         }
         times_s.push(frame.time_s);
-        let (w, h) = (frame.width as usize, frame.height as usize);
-        let (m, b) = std::thread::scope(|sc| {
-            let ball = o.ball.as_ref().map(|b| sc.spawn(|| detect::detect_frame(&frame.rgb, w, h, b)));
-            let m = detect::detect_frame(&frame.rgb, w, h, &o.markers);
-            (m, ball.map(|t| t.join().unwrap_or_default()))
-        });
-        markers.push(m);
-        if let Some(b) = b {
+        let mut found =
+            detector.detect_rgb(&frame.rgb, frame.width as usize, frame.height as usize, &looks).into_iter();
+        markers.push(found.next().unwrap_or_default());
+        if let Some(b) = found.next() {
             balls.push(b);
         }
+        // The reader may have stopped (at the end): the buffer is then simply dropped.
+        let _ = done.send(frame.rgb);
         progress(times_s.len(), info.frames);
     }
     Ok((times_s, markers, balls, width, height, timing))

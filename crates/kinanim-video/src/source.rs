@@ -283,6 +283,7 @@ pub fn open(info: &VideoInfo) -> Result<Frames, VideoError> {
         let _ = child.kill();
         return Err(VideoError::Io { path: info.path.clone(), message: "ffmpeg's pipes did not open".into() });
     };
+    widen_pipe(&stdout);
     let (tx, rx) = std::sync::mpsc::channel();
     std::thread::spawn(move || {
         for line in BufReader::new(stderr).lines() {
@@ -298,6 +299,20 @@ pub fn open(info: &VideoInfo) -> Result<Frames, VideoError> {
     });
     Ok(Frames { info: info.clone(), child, stdout, lines: rx, errors: Vec::new(), next_index: 0, done: false })
 }
+
+/// A frame is megabytes and a pipe holds 64 KiB: at 1 MiB (Linux's default most a process may
+/// ask for) ffmpeg and the reader hand a 720p frame over in 3 turns instead of 43. Where it is
+/// refused the pipe simply stays as it is.
+#[cfg(target_os = "linux")]
+fn widen_pipe(pipe: &ChildStdout) {
+    use std::os::fd::AsRawFd;
+    // SAFETY: F_SETPIPE_SZ takes an int argument and changes only the pipe's capacity; the
+    // descriptor is the child's standard output, open for as long as `pipe` is borrowed.
+    let _ = unsafe { libc::fcntl(pipe.as_raw_fd(), libc::F_SETPIPE_SZ, 1 << 20) };
+}
+
+#[cfg(not(target_os = "linux"))]
+fn widen_pipe(_: &ChildStdout) {}
 
 impl Frames {
     pub fn info(&self) -> &VideoInfo {
@@ -365,12 +380,21 @@ impl Iterator for Frames {
     type Item = Result<Frame, VideoError>;
 
     fn next(&mut self) -> Option<Self::Item> {
+        self.next_into(Vec::new())
+    }
+}
+
+impl Frames {
+    /// The next frame, its pixels read into `buffer`'s memory (a frame done with, handed back:
+    /// no new allocation, and no fresh pages to fault in, per frame).
+    pub fn next_into(&mut self, buffer: Vec<u8>) -> Option<Result<Frame, VideoError>> {
         if self.done {
             return None;
         }
         let Some((time_s, width, height)) = self.next_header() else { return self.finish() };
         let len = width as usize * height as usize * 3;
-        let mut rgb = vec![0u8; len];
+        let mut rgb = buffer;
+        rgb.resize(len, 0);
         if let Err(e) = self.stdout.read_exact(&mut rgb) {
             self.done = true;
             let _ = self.child.kill();
