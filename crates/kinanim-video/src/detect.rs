@@ -201,8 +201,9 @@ impl Score {
 
     /// The scores of every other pixel of one row (`rgb` that row's whole pixels) into `out`.
     fn row(self, rgb: &[u8], out: &mut [u8]) {
-        let (pairs, last) = rgb.as_chunks::<6>();
-        let (out, rest) = out.split_at_mut(pairs.len().min(out.len()));
+        let pairs = rgb.chunks_exact(6);
+        let last = pairs.remainder();
+        let (out, rest) = out.split_at_mut((rgb.len() / 6).min(out.len()));
         match self {
             Score::White => {
                 for (o, p) in out.iter_mut().zip(pairs) {
@@ -283,11 +284,12 @@ impl Default for Extremes {
 impl Extremes {
     /// Whole RGB pixels.
     fn add(&mut self, rgb: &[u8]) {
-        let (blocks, rest) = rgb.as_chunks::<48>();
+        let blocks = rgb.chunks_exact(48);
+        let rest = blocks.remainder();
         for b in blocks {
-            for j in 0..48 {
-                self.hi[j] = self.hi[j].max(b[j]);
-                self.lo[j] = self.lo[j].min(b[j]);
+            for ((h, l), &v) in self.hi.iter_mut().zip(self.lo.iter_mut()).zip(b) {
+                *h = (*h).max(v);
+                *l = (*l).min(v);
             }
         }
         for (j, &v) in rest.iter().enumerate() {
