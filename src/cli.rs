@@ -78,19 +78,8 @@ pub struct TrackArgs {
     /// first frame alone does not tell the markers apart.
     #[arg(long, value_name = "FILE")]
     pub init: Option<PathBuf>,
-    /// Pixels per metre in the plane of motion (a camera square to it), with --origin.
-    #[arg(long, value_name = "PX_PER_M", value_parser = |s: &str| real_in(s, 1e-6, 1e9, "a scale in px/m"), requires = "origin")]
-    pub scale: Option<f64>,
-    /// The pixel (u right, v down) of the lab origin.
-    #[arg(long, value_name = "U,V", value_parser = parse_xy, allow_hyphen_values = true)]
-    pub origin: Option<[f64; 2]>,
-    /// The image direction of lab +x (toward the target), pixels; default 1,0 (to the right).
-    #[arg(long, value_name = "DU,DV", value_parser = parse_xy, allow_hyphen_values = true)]
-    pub x_axis: Option<[f64; 2]>,
-    /// A planar calibration file (PLANE.json: a scale or a stick with an origin and a
-    /// direction, or four or more known points for a homography).
-    #[arg(long, value_name = "PLANE.json", conflicts_with_all = ["scale", "origin", "x_axis"])]
-    pub calibration: Option<PathBuf>,
+    #[command(flatten)]
+    pub calib: CalibrationArgs,
     /// Write image coordinates (NAME_u, NAME_v in pixels) instead of metres.
     #[arg(long)]
     pub pixels: bool,
@@ -113,6 +102,48 @@ pub struct TrackArgs {
     /// The markers' smallest and largest radius, pixels.
     #[arg(long, default_value = "1.5,25", value_name = "MIN,MAX", value_parser = parse_xy)]
     pub marker_radius: [f64; 2],
+}
+
+/// Pixels into lab metres in the plane of motion.
+#[derive(Args, Debug)]
+pub struct CalibrationArgs {
+    /// Pixels per metre in the plane of motion (a camera square to it), with --origin.
+    #[arg(long, value_name = "PX_PER_M", value_parser = |s: &str| real_in(s, 1e-6, 1e9, "a scale in px/m"), requires = "origin")]
+    pub scale: Option<f64>,
+    /// The pixel (u right, v down) of the lab origin.
+    #[arg(long, value_name = "U,V", value_parser = parse_xy, allow_hyphen_values = true)]
+    pub origin: Option<[f64; 2]>,
+    /// The image direction of lab +x (toward the target), pixels; default 1,0 (to the right).
+    #[arg(long, value_name = "DU,DV", value_parser = parse_xy, allow_hyphen_values = true)]
+    pub x_axis: Option<[f64; 2]>,
+    /// A planar calibration file (PLANE.json: a scale or a stick with an origin and a
+    /// direction, or four or more known points for a homography).
+    #[arg(long, value_name = "PLANE.json", conflicts_with_all = ["scale", "origin", "x_axis"])]
+    pub calibration: Option<PathBuf>,
+}
+
+impl CalibrationArgs {
+    /// The calibration the options give, if any.
+    pub fn calibration(
+        &self,
+    ) -> Result<Option<(kinanim_video::plane::Calibration, kinanim_video::plane::CalibrationReport)>> {
+        use kinanim_video::plane::{Calibration, PlaneFile};
+        Ok(match (&self.calibration, self.scale, self.origin) {
+            (Some(p), _, _) => Some(Calibration::load(p)?),
+            (None, Some(s), Some(o)) => {
+                let file = PlaneFile {
+                    kinanim_plane: 1,
+                    px_per_m: Some(s),
+                    origin_px: Some(o),
+                    x_axis_px: self.x_axis,
+                    ..Default::default()
+                };
+                let usage = |message: String| InputError::Usage { path: "--scale".into(), message };
+                Some(file.calibration().map_err(usage)?)
+            }
+            _ => None,
+        })
+    }
 }
 
 #[derive(Args, Debug, Clone)]
@@ -342,6 +373,14 @@ pub struct RenderArgs {
     /// Trials per practice block (for --color-by block).
     #[arg(long, default_value_t = 30, value_name = "N", value_parser = ranged::<1, 1_000_000>, allow_hyphen_values = true)]
     pub block: usize,
+    /// Draw one tracked trial (a `kinanim track` CSV) over this video's own frames instead: its
+    /// markers and names, the stick figure, low-quality samples in magenta, the ball; MP4 at
+    /// the video's size and rate. Metres become pixels through the calibration `track` used
+    /// (--scale/--origin/--x-axis or --calibration).
+    #[arg(long, value_name = "VIDEO")]
+    pub video: Option<PathBuf>,
+    #[command(flatten)]
+    pub calib: CalibrationArgs,
     #[command(flatten)]
     pub analysis: AnalysisArgs,
 }
@@ -585,27 +624,13 @@ pub fn run(cli: Cli) -> Result<()> {
 
 fn track(args: TrackArgs) -> Result<()> {
     use kinanim_video::detect::{DetectOptions, MarkerColour};
-    use kinanim_video::plane::{Calibration, PlaneFile};
     let usage = |path: &str, message: String| InputError::Usage { path: path.into(), message };
     let model = Model::load(&args.model)?;
     let [r_min, r_max] = args.marker_radius;
     if !(r_min > 0.0 && r_max >= r_min) {
         anyhow::bail!(usage("--marker-radius", format!("{r_min},{r_max}: expected 0 < MIN ≤ MAX pixels")));
     }
-    let calibration = match (&args.calibration, args.scale, args.origin) {
-        (Some(p), _, _) => Some(Calibration::load(p)?),
-        (None, Some(s), Some(o)) => {
-            let file = PlaneFile {
-                kinanim_plane: 1,
-                px_per_m: Some(s),
-                origin_px: Some(o),
-                x_axis_px: args.x_axis,
-                ..Default::default()
-            };
-            Some(file.calibration().map_err(|m| usage("--scale", m))?)
-        }
-        _ => None,
-    };
+    let calibration = args.calib.calibration()?;
     let ball = match args.ball_color.trim() {
         s if s.eq_ignore_ascii_case("none") => None,
         s => {
@@ -798,6 +823,9 @@ fn finish(batch: &Batch) -> Result<()> {
 
 fn render(args: RenderArgs) -> Result<()> {
     use kinanim_pipeline::pictures::RenderTarget;
+    if let Some(video) = &args.video {
+        return render_on_video(video, &args);
+    }
     let settings = args.analysis.settings()?;
     let mut target = RenderTarget::from_path(&args.out)?;
     let opts = kinanim_render::raster::RenderOptions {
@@ -821,6 +849,45 @@ fn render(args: RenderArgs) -> Result<()> {
         many => outln!("wrote {} frames to {}", many.len(), args.out.display()),
     }
     finish(&batch)
+}
+
+/// `render --video`: one tracked trial over the video's frames.
+fn render_on_video(video: &Path, args: &RenderArgs) -> Result<()> {
+    let usage = |path: &Path, message: &str| InputError::Usage { path: path.to_path_buf(), message: message.into() };
+    let [input] = args.analysis.inputs.as_slice() else {
+        anyhow::bail!(usage(video, "--video draws one tracked trial: give one CSV"));
+    };
+    if !args.out.extension().is_some_and(|e| e.eq_ignore_ascii_case("mp4")) {
+        anyhow::bail!(usage(&args.out, "--video writes an .mp4"));
+    }
+    let Some((calibration, _)) = args.calib.calibration()? else {
+        anyhow::bail!(usage(
+            input,
+            "its metres need the calibration track used to be drawn on the video's pixels: give --scale PX_PER_M --origin U,V [--x-axis DU,DV] or --calibration PLANE.json"
+        ));
+    };
+    let model = if args.analysis.model == "auto" { "arm5" } else { args.analysis.model.as_str() };
+    let model = Model::load(model)?;
+    let trial = kinanim_io::read_trial(input, &args.analysis.read.options())?;
+    let planned = [(args.out.clone(), "the video with the tracking drawn on it".to_string())];
+    kinanim_pipeline::inputs::check_outputs(&[video.to_path_buf(), input.clone()], &args.analysis.model, &planned)?;
+    let bar = crate::progress(0, "render");
+    let written = kinanim_pipeline::pictures::render_on_video(
+        video,
+        &trial,
+        &model.chain,
+        &calibration,
+        &args.out,
+        &|n, total| {
+            if let Some(t) = total {
+                bar.set_length(t as u64);
+            }
+            bar.set_position(n as u64);
+        },
+    )?;
+    bar.finish_and_clear();
+    outln!("wrote {}", written.display());
+    Ok(())
 }
 
 fn report(args: ReportArgs) -> Result<()> {

@@ -370,3 +370,77 @@ fn a_stick_and_a_homography_calibrate_like_the_scale() {
     assert_eq!(worst(&a, &b), 0.0, "the stick gives the scale exactly");
     assert!(worst(&a, &c) < 1e-9, "the homography: {}", worst(&a, &c));
 }
+
+/// `render --video` draws the tracking over the video's own frames: the MP4 has the video's
+/// size and every frame, and in a frame mid-throw, ffmpeg (not kinanim) decoding it finds a
+/// ring's colour (green, or magenta for a low-quality sample) where the generator put each
+/// marker, on the ring's radius left of its centre — and not in the plain video there.
+/// Without the calibration, or with two trials, it refuses with one line and writes nothing.
+#[test]
+fn render_video_draws_the_tracking_over_the_frames() {
+    let test = "render_video_draws_the_tracking_over_the_frames";
+    let dir = scratch("track", test);
+    let Some(ffmpeg) = kinanim_testkit::tools::find_or_skip("ffmpeg", test) else { return };
+    let spec = kinanim_synth::SessionSpec { trials: 1, seed: 3, noise_mm: 0.0, ..Default::default() };
+    let (throws, _) = kinanim_synth::session(&spec);
+    let video = dir.join("throw.mp4");
+    let truth = write_throw_video(&motion(&throws[0]), &VideoSpec { seed: 3, ..VideoSpec::default() }, &video, &ffmpeg)
+        .unwrap();
+    let (v, csv, over) = (video.to_str().unwrap(), dir.join("t.csv"), dir.join("over.mp4"));
+    let calib = ["--scale", "200", "--origin", "200,640"];
+    let o = kinanim(&[&["track", v, "--out", csv.to_str().unwrap()][..], &calib].concat());
+    assert!(o.status.success(), "{}", stderr(&o));
+    let c = csv.to_str().unwrap();
+    let o = kinanim(&[&["render", "--video", v, c, "--out", over.to_str().unwrap()][..], &calib].concat());
+    assert!(o.status.success(), "{}", stderr(&o));
+    let frames = truth.markers_px[0].len();
+    let decode = |file: &Path, k: usize| -> Vec<u8> {
+        let o = std::process::Command::new(&ffmpeg)
+            .args(["-hide_banner", "-loglevel", "error", "-i"])
+            .arg(file)
+            .args(["-vf", &format!("select=eq(n\\,{k})"), "-frames:v", "1", "-f", "rawvideo", "-pix_fmt", "rgb24", "-"])
+            .output()
+            .unwrap();
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+        o.stdout
+    };
+    let count = std::process::Command::new(&ffmpeg).arg("-i").arg(&over).args(["-f", "null", "-"]).output().unwrap();
+    let log = String::from_utf8_lossy(&count.stderr);
+    assert!(log.contains("1280x720"), "{log}");
+    assert!(
+        log.contains(&format!("frame={frames:>5}")) || log.contains(&format!("frame={frames} ")),
+        "{frames} frames? {log}"
+    );
+    // A frame mid-throw with the most markers in view away from the ball (whose 18 px ring
+    // is drawn over the markers it is near).
+    let clear = |k: usize, u: f64, v: f64| !truth.ball_px[k].is_some_and(|[bu, bv]| (bu - u).hypot(bv - v) < 40.0);
+    let in_view = |k: usize| truth.markers_px.iter().filter(|t| t[k].is_some_and(|[u, v]| clear(k, u, v))).count();
+    let k = (frames / 4..3 * frames / 4).max_by_key(|&k| (in_view(k), std::cmp::Reverse(k))).unwrap();
+    let (drawn, plain) = (decode(&over, k), decode(&video, k));
+    assert_eq!(drawn.len(), 1280 * 720 * 3);
+    let mut rings = 0;
+    for (name, track) in truth.names.iter().zip(&truth.markers_px) {
+        let Some([u, v]) = track[k].filter(|&[u, v]| clear(k, u, v)) else { continue };
+        // The ring: 6 px at 360 px high, 12 px here, its 3 px line; H.264 blurs it a little.
+        let (x, y) = ((u + 0.5 - 12.0).floor() as usize, (v + 0.5).floor() as usize);
+        let at = |img: &[u8]| {
+            let i = 3 * (y * 1280 + x);
+            [img[i] as i32, img[i + 1] as i32, img[i + 2] as i32]
+        };
+        let ring_coloured = |[r, g, b]: [i32; 3]| (g - r > 60 && g - b > 20) || (r - g > 80 && b - g > 80);
+        assert!(ring_coloured(at(&drawn)), "{name} at frame {k}: {:?} on the ring, plain {:?}", at(&drawn), at(&plain));
+        assert!(!ring_coloured(at(&plain)), "{name}: the plain frame has the ring's colour there already");
+        rings += 1;
+    }
+    assert!(rings >= 4, "only {rings} markers in view at frame {k}");
+    let refused = dir.join("refused.mp4");
+    for args in [
+        vec!["render", "--video", v, c, "--out", refused.to_str().unwrap()],
+        [&["render", "--video", v, c, c, "--out", refused.to_str().unwrap()][..], &calib].concat(),
+    ] {
+        let o = kinanim(&args);
+        assert_eq!(o.status.code(), Some(2), "{args:?}: {}", stderr(&o));
+        assert_eq!(stderr(&o).trim().lines().count(), 1, "{}", stderr(&o));
+        assert!(!refused.exists());
+    }
+}

@@ -193,3 +193,97 @@ pub fn write_plots(session: &SessionView, extra: &[(String, Plot)], dir: &Path) 
     }
     Ok(written)
 }
+
+/// `kinanim render --video`: the trial's markers drawn over the video's own frames
+/// ([`kinanim_render::overlay`]), as H.264 MP4 at the video's size and rate, written to a
+/// temporary file renamed into place. The trial's frame numbers are the video's frame indices
+/// (as `kinanim track` numbers them, from 0); lab metres become pixels through `calibration`.
+/// `chain` names the stick figure's markers in order; a marker named `ball` is the ball.
+/// `progress(frames done, frames the container states)` after each frame.
+pub fn render_on_video(
+    video: &Path,
+    trial: &kinanim_core::Trial,
+    chain: &[String],
+    calibration: &kinanim_video::plane::Calibration,
+    out: &Path,
+    progress: &dyn Fn(usize, Option<usize>),
+) -> Result<PathBuf, PictureError> {
+    use kinanim_core::Provenance;
+    use kinanim_render::overlay::{overlay_rgb, OverlayFrame, OverlayPoint};
+    let ffmpeg = kinanim_render::anim::find_ffmpeg().ok_or_else(|| {
+        PictureError::Other(format!("{}: writing MP4 needs ffmpeg on PATH (install it)", out.display()))
+    })?;
+    let video_error = |e: kinanim_video::VideoError| PictureError::Other(e.to_string());
+    let info = kinanim_video::source::probe(video, &Default::default()).map_err(video_error)?;
+    let sample_of: std::collections::HashMap<i64, usize> =
+        trial.frame_numbers.iter().enumerate().map(|(k, &f)| (f, k)).collect();
+    let point = |m: &kinanim_core::Marker, k: usize| -> Option<OverlayPoint> {
+        let [x, y, _] = m.positions_m[k];
+        if !(x.is_finite() && y.is_finite()) {
+            return None;
+        }
+        let [u, v] = calibration.to_pixel(x, y);
+        Some(OverlayPoint {
+            name: m.name.clone(),
+            u_px: u,
+            v_px: v,
+            quality: m.quality.as_ref().map(|q| q[k]).filter(|q| q.is_finite()),
+            manual: m.provenance.get(k) == Some(&Provenance::Manual),
+        })
+    };
+    let find = |name: &str| trial.markers.iter().find(|m| m.name == name);
+    let chain_markers: Vec<Option<&kinanim_core::Marker>> = chain.iter().map(|n| find(n)).collect();
+    let ball = find("ball");
+    let others: Vec<&kinanim_core::Marker> =
+        trial.markers.iter().filter(|m| m.name != "ball" && !chain.contains(&m.name)).collect();
+    let name = out.file_name().and_then(|n| n.to_str()).unwrap_or("out.mp4");
+    let tmp = out.with_file_name(format!(".{name}.tmp{}.mp4", std::process::id()));
+    let result = (|| -> Result<(), PictureError> {
+        let frames = kinanim_video::source::open(&info).map_err(video_error)?;
+        let mut writer: Option<(kinanim_render::anim::Mp4Writer, (u32, u32))> = None;
+        let mut n = 0usize;
+        for frame in frames {
+            let frame = frame.map_err(video_error)?;
+            let size = (frame.width, frame.height);
+            if writer.is_none() {
+                let (w, h) = kinanim_render::overlay::even_size(frame.width, frame.height);
+                writer = Some((kinanim_render::anim::Mp4Writer::start(&ffmpeg, &tmp, w, h, info.rate_hz)?, size));
+            }
+            let Some((mp4, first)) = writer.as_mut() else { break };
+            if *first != size {
+                return Err(PictureError::Other(format!(
+                    "{}: frame {}: the frame size changes ({}×{} after {}×{})",
+                    video.display(),
+                    frame.index,
+                    size.0,
+                    size.1,
+                    first.0,
+                    first.1
+                )));
+            }
+            let k = sample_of.get(&(frame.index as i64)).copied();
+            let overlay = OverlayFrame {
+                chain: chain_markers.iter().map(|m| m.zip(k).and_then(|(m, k)| point(m, k))).collect(),
+                others: others.iter().filter_map(|m| k.and_then(|k| point(m, k))).collect(),
+                ball: ball.zip(k).and_then(|(m, k)| point(m, k)),
+                label: format!("frame {}  {:.3} s", frame.index, frame.time_s),
+            };
+            let rgba = overlay_rgb(&frame.rgb, frame.width, frame.height, &overlay).ok_or_else(|| {
+                PictureError::Other(format!("{}: frame {}: a frame of no size", video.display(), frame.index))
+            })?;
+            mp4.write(&rgba)?;
+            n += 1;
+            progress(n, info.frames);
+        }
+        match writer {
+            Some((mp4, _)) => Ok(mp4.finish()?),
+            None => Err(PictureError::Other(format!("{}: no frame decoded", video.display()))),
+        }
+    })();
+    if let Err(e) = result {
+        let _ = std::fs::remove_file(&tmp);
+        return Err(e);
+    }
+    std::fs::rename(&tmp, out).map_err(|e| PictureError::Other(format!("{}: cannot write: {e}", out.display())))?;
+    Ok(out.to_path_buf())
+}

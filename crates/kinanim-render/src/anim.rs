@@ -260,9 +260,8 @@ pub fn find_ffmpeg() -> Option<PathBuf> {
     std::env::split_paths(&path).map(|d| d.join("ffmpeg")).find(|p| p.is_file())
 }
 
-/// Encodes the session as H.264 MP4 at `path` by piping raw RGBA frames to `ffmpeg` (`-f
-/// rawvideo -pix_fmt rgba -s WxH -r FPS -i - -c:v libx264 -pix_fmt yuv420p -y path`). yuv420p
-/// needs an even width and height.
+/// Encodes the session as H.264 MP4 at `path` through [`Mp4Writer`]. yuv420p needs an even
+/// width and height.
 pub fn encode_mp4(
     session: &SessionView,
     opts: &RenderOptions,
@@ -270,55 +269,97 @@ pub fn encode_mp4(
     ffmpeg: &Path,
     mut progress: impl FnMut(usize, usize),
 ) -> Result<(), RenderError> {
-    let (w, h) = (opts.width_px, opts.height_px);
-    if w == 0 || h == 0 || w % 2 == 1 || h % 2 == 1 {
-        return Err(RenderError::Size {
-            width: w,
-            height: h,
-            reason: "H.264 (yuv420p) needs an even width and height",
-        });
-    }
-    let fps = raster::fps(session);
-    let mut child = Command::new(ffmpeg)
-        .args(["-hide_banner", "-loglevel", "error", "-f", "rawvideo", "-pix_fmt", "rgba", "-s"])
-        .arg(format!("{w}x{h}"))
-        .arg("-r")
-        .arg(format!("{fps}"))
-        .args(["-i", "-", "-c:v", "libx264", "-pix_fmt", "yuv420p", "-y"])
-        .arg(path)
-        .stdin(Stdio::piped())
-        .stdout(Stdio::null())
-        .stderr(Stdio::piped())
-        .spawn()
-        .map_err(|source| RenderError::FfmpegSpawn { path: ffmpeg.to_path_buf(), source })?;
-    // Read stderr on the side so a chatty ffmpeg never blocks on a full pipe.
-    let stderr = child.stderr.take().map(|mut e| {
-        std::thread::spawn(move || {
-            let mut s = String::new();
-            let _ = e.read_to_string(&mut s);
-            s
-        })
-    });
-    let mut stdin = child.stdin.take();
+    let mut mp4 = Mp4Writer::start(ffmpeg, path, opts.width_px, opts.height_px, raster::fps(session))?;
     let written = render_frames(session, opts, |k, n, pm| {
-        if let Some(pipe) = stdin.as_mut() {
-            // A failed write means ffmpeg has quit: its exit status and message tell why.
-            pipe.write_all(pm.data()).map_err(|source| RenderError::Io { path: ffmpeg.to_path_buf(), source })?;
-        }
+        mp4.write(pm.data())?;
         progress(k + 1, n);
         Ok(())
     });
-    drop(stdin);
-    let status = child.wait().map_err(|source| RenderError::FfmpegSpawn { path: ffmpeg.to_path_buf(), source })?;
-    let message = stderr.and_then(|t| t.join().ok()).unwrap_or_default();
-    if !status.success() {
-        return Err(RenderError::Ffmpeg {
-            path: path.to_path_buf(),
-            status: status.to_string(),
-            stderr: last_lines(&message, 8),
-        });
-    }
+    // ffmpeg's own failure explains a failed write best.
+    mp4.finish()?;
     written.map(|_| ())
+}
+
+/// An H.264 MP4 written by piping raw RGBA frames to `ffmpeg` (`-f rawvideo -pix_fmt rgba -s
+/// WxH -r FPS -i - -c:v libx264 -pix_fmt yuv420p -y path`).
+pub struct Mp4Writer {
+    child: std::process::Child,
+    stdin: Option<std::process::ChildStdin>,
+    stderr: Option<std::thread::JoinHandle<String>>,
+    ffmpeg: PathBuf,
+    path: PathBuf,
+    frame_bytes: usize,
+}
+
+impl Mp4Writer {
+    /// Starts ffmpeg for `width × height` frames (both even: yuv420p) at `fps`.
+    pub fn start(ffmpeg: &Path, path: &Path, width: u32, height: u32, fps: f64) -> Result<Mp4Writer, RenderError> {
+        if width == 0 || height == 0 || width % 2 == 1 || height % 2 == 1 {
+            return Err(RenderError::Size { width, height, reason: "H.264 (yuv420p) needs an even width and height" });
+        }
+        let mut child = Command::new(ffmpeg)
+            .args(["-hide_banner", "-loglevel", "error", "-f", "rawvideo", "-pix_fmt", "rgba", "-s"])
+            .arg(format!("{width}x{height}"))
+            .arg("-r")
+            .arg(format!("{fps}"))
+            .args(["-i", "-", "-c:v", "libx264", "-pix_fmt", "yuv420p", "-y"])
+            .arg(path)
+            .stdin(Stdio::piped())
+            .stdout(Stdio::null())
+            .stderr(Stdio::piped())
+            .spawn()
+            .map_err(|source| RenderError::FfmpegSpawn { path: ffmpeg.to_path_buf(), source })?;
+        // Read stderr on the side so a chatty ffmpeg never blocks on a full pipe.
+        let stderr = child.stderr.take().map(|mut e| {
+            std::thread::spawn(move || {
+                let mut s = String::new();
+                let _ = e.read_to_string(&mut s);
+                s
+            })
+        });
+        let stdin = child.stdin.take();
+        let frame_bytes = 4 * width as usize * height as usize;
+        Ok(Mp4Writer { child, stdin, stderr, ffmpeg: ffmpeg.to_path_buf(), path: path.to_path_buf(), frame_bytes })
+    }
+
+    /// One frame's RGBA bytes.
+    pub fn write(&mut self, rgba: &[u8]) -> Result<(), RenderError> {
+        if rgba.len() != self.frame_bytes {
+            return Err(RenderError::Io {
+                path: self.path.clone(),
+                source: std::io::Error::new(std::io::ErrorKind::InvalidInput, "a frame of another size"),
+            });
+        }
+        if let Some(pipe) = self.stdin.as_mut() {
+            // A failed write means ffmpeg has quit: its exit status and message tell why.
+            pipe.write_all(rgba).map_err(|source| RenderError::Io { path: self.ffmpeg.clone(), source })?;
+        }
+        Ok(())
+    }
+
+    /// Closes the input and waits for ffmpeg; its message where it failed.
+    pub fn finish(mut self) -> Result<(), RenderError> {
+        drop(self.stdin.take());
+        let status =
+            self.child.wait().map_err(|source| RenderError::FfmpegSpawn { path: self.ffmpeg.clone(), source })?;
+        let message = self.stderr.take().and_then(|t| t.join().ok()).unwrap_or_default();
+        if !status.success() {
+            return Err(RenderError::Ffmpeg {
+                path: self.path.clone(),
+                status: status.to_string(),
+                stderr: last_lines(&message, 8),
+            });
+        }
+        Ok(())
+    }
+}
+
+impl Drop for Mp4Writer {
+    fn drop(&mut self) {
+        // Unfinished (an error on the way): ffmpeg stops with its input closed.
+        drop(self.stdin.take());
+        let _ = self.child.wait();
+    }
 }
 
 fn last_lines(s: &str, n: usize) -> String {

@@ -11,6 +11,7 @@
 
 pub mod anim;
 pub mod error;
+pub mod overlay;
 pub mod plot;
 pub mod raster;
 pub mod report;
