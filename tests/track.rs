@@ -261,15 +261,17 @@ fn folders_rotation_and_variable_rates() {
             if let (Some(p), Some(q)) = (p, q) {
                 let want = if ccw > 0.0 { [p[1], 1279.0 - p[0]] } else { [719.0 - p[1], p[0]] };
                 let e = (q[0] - want[0]).hypot(q[1] - want[1]);
-                assert!(e < 0.02, "{p:?} → {q:?}, rotation {ccw}°");
+                assert!(e < 0.05, "{p:?} → {q:?}, rotation {ccw}°");
                 worst = worst.max(e);
             }
         }
     }
 
-    // The same pixels, turned, to 0.02 px: the 64 px tiles that set the first threshold lie
-    // elsewhere on a turned frame, so a marker's half-maximum region, and with it the
-    // centroid's window, can differ by a pixel, which moves the centroid by up to 0.015 px.
+    // The same pixels, turned, to 0.05 px: the 64 px tiles that set the first level lie
+    // elsewhere on a turned frame and their statistics read every eighth row (columns of the
+    // unturned frame), so a marker's first region, the ring its background comes from, and
+    // with them the final region and the centroid's window, can differ by a pixel, which moves
+    // the centroid by up to 0.03 px (0.015 px when the statistics read every other row).
     eprintln!("rotated: worst {worst:.4} px from where the rotation puts the markers");
 
     // A variable rate: every other frame 20 ms late (more than half a frame).
