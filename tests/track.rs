@@ -377,7 +377,8 @@ fn a_stick_and_a_homography_calibrate_like_the_scale() {
 /// size and every frame, and in a frame mid-throw, ffmpeg (not kinanim) decoding it finds a
 /// ring's colour (green, or magenta for a low-quality sample) where the generator put each
 /// marker, on the ring's radius left of its centre — and not in the plain video there.
-/// Without the calibration, or with two trials, it refuses with one line and writes nothing.
+/// Without the calibration, with two trials, or on a file that is not a video, it refuses with
+/// one line (exit 2) and writes nothing.
 #[test]
 fn render_video_draws_the_tracking_over_the_frames() {
     let test = "render_video_draws_the_tracking_over_the_frames";
@@ -436,9 +437,13 @@ fn render_video_draws_the_tracking_over_the_frames() {
     }
     assert!(rings >= 4, "only {rings} markers in view at frame {k}");
     let refused = dir.join("refused.mp4");
+    let not_video = dir.join("not_video.mp4");
+    std::fs::write(&not_video, "frame,u,v\n").unwrap();
+    let nv = not_video.to_str().unwrap();
     for args in [
         vec!["render", "--video", v, c, "--out", refused.to_str().unwrap()],
         [&["render", "--video", v, c, c, "--out", refused.to_str().unwrap()][..], &calib].concat(),
+        [&["render", "--video", nv, c, "--out", refused.to_str().unwrap()][..], &calib].concat(),
     ] {
         let o = kinanim(&args);
         assert_eq!(o.status.code(), Some(2), "{args:?}: {}", stderr(&o));

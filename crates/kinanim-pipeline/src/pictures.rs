@@ -21,6 +21,9 @@ pub enum PictureError {
     Render(#[from] kinanim_render::anim::RenderError),
     #[error("{0}")]
     Write(#[from] kinanim_io::WriteError),
+    /// The video `render --video` draws on.
+    #[error("{0}")]
+    Video(#[from] kinanim_video::VideoError),
     /// A folder or a rename the system refused, or ffmpeg missing: the message says which.
     #[error("{0}")]
     Other(String),
@@ -131,22 +134,9 @@ pub fn render_to(
             vec![path.clone()]
         }
         RenderTarget::Mp4(path) => {
-            let ffmpeg = kinanim_render::anim::find_ffmpeg().ok_or_else(|| {
-                PictureError::Other(format!(
-                    "{}: writing MP4 needs ffmpeg on PATH (install it, or write .gif or a folder of PNG frames)",
-                    path.display()
-                ))
+            mp4_into_place(path, " (install it, or write .gif or a folder of PNG frames)", |ffmpeg, tmp| {
+                Ok(encode_mp4(session, opts, tmp, ffmpeg, tick)?)
             })?;
-            // ffmpeg writes a temporary file that is renamed into place only when it succeeded.
-            let name = path.file_name().and_then(|n| n.to_str()).unwrap_or("out.mp4");
-            let tmp = path.with_file_name(format!(".{name}.tmp{}.mp4", std::process::id()));
-            let result = encode_mp4(session, opts, &tmp, &ffmpeg, tick);
-            if let Err(e) = result {
-                let _ = std::fs::remove_file(&tmp);
-                return Err(e.into());
-            }
-            std::fs::rename(&tmp, path)
-                .map_err(|e| PictureError::Other(format!("{}: cannot write: {e}", path.display())))?;
             vec![path.clone()]
         }
         RenderTarget::Still(path, k) => {
@@ -161,6 +151,24 @@ pub fn render_to(
         }
     };
     Ok(written)
+}
+
+/// An MP4 that ffmpeg (found on PATH; `hint` follows the message where it is not) writes
+/// through `write(ffmpeg, temporary file)`, renamed to `path` only when it succeeded.
+fn mp4_into_place(
+    path: &Path,
+    hint: &str,
+    write: impl FnOnce(&Path, &Path) -> Result<(), PictureError>,
+) -> Result<(), PictureError> {
+    let ffmpeg = kinanim_render::anim::find_ffmpeg()
+        .ok_or_else(|| PictureError::Other(format!("{}: writing MP4 needs ffmpeg on PATH{hint}", path.display())))?;
+    let name = path.file_name().and_then(|n| n.to_str()).unwrap_or("out.mp4");
+    let tmp = path.with_file_name(format!(".{name}.tmp{}.mp4", std::process::id()));
+    if let Err(e) = write(&ffmpeg, &tmp) {
+        let _ = std::fs::remove_file(&tmp);
+        return Err(e);
+    }
+    std::fs::rename(&tmp, path).map_err(|e| PictureError::Other(format!("{}: cannot write: {e}", path.display())))
 }
 
 /// The session's plots, each as SVG and PNG into `dir`; returns the files written.
@@ -210,11 +218,7 @@ pub fn render_on_video(
 ) -> Result<PathBuf, PictureError> {
     use kinanim_core::Provenance;
     use kinanim_render::overlay::{overlay_rgb, OverlayFrame, OverlayPoint};
-    let ffmpeg = kinanim_render::anim::find_ffmpeg().ok_or_else(|| {
-        PictureError::Other(format!("{}: writing MP4 needs ffmpeg on PATH (install it)", out.display()))
-    })?;
-    let video_error = |e: kinanim_video::VideoError| PictureError::Other(e.to_string());
-    let info = kinanim_video::source::probe(video, &Default::default()).map_err(video_error)?;
+    let info = kinanim_video::source::probe(video, &Default::default())?;
     let sample_of: std::collections::HashMap<i64, usize> =
         trial.frame_numbers.iter().enumerate().map(|(k, &f)| (f, k)).collect();
     let point = |m: &kinanim_core::Marker, k: usize| -> Option<OverlayPoint> {
@@ -236,30 +240,25 @@ pub fn render_on_video(
     let ball = find("ball");
     let others: Vec<&kinanim_core::Marker> =
         trial.markers.iter().filter(|m| m.name != "ball" && !chain.contains(&m.name)).collect();
-    let name = out.file_name().and_then(|n| n.to_str()).unwrap_or("out.mp4");
-    let tmp = out.with_file_name(format!(".{name}.tmp{}.mp4", std::process::id()));
-    let result = (|| -> Result<(), PictureError> {
-        let frames = kinanim_video::source::open(&info).map_err(video_error)?;
+    mp4_into_place(out, " (install it)", |ffmpeg, tmp| {
         let mut writer: Option<(kinanim_render::anim::Mp4Writer, (u32, u32))> = None;
-        let mut n = 0usize;
-        for frame in frames {
-            let frame = frame.map_err(video_error)?;
+        for frame in kinanim_video::source::open(&info)? {
+            let frame = frame?;
             let size = (frame.width, frame.height);
-            if writer.is_none() {
-                let (w, h) = kinanim_render::overlay::even_size(frame.width, frame.height);
-                writer = Some((kinanim_render::anim::Mp4Writer::start(&ffmpeg, &tmp, w, h, info.rate_hz)?, size));
-            }
-            let Some((mp4, first)) = writer.as_mut() else { break };
+            let (mp4, first) = match writer.as_mut() {
+                Some(w) => w,
+                None => {
+                    let (w, h) = kinanim_render::overlay::even_size(frame.width, frame.height);
+                    writer.insert((kinanim_render::anim::Mp4Writer::start(ffmpeg, tmp, w, h, info.rate_hz)?, size))
+                }
+            };
             if *first != size {
-                return Err(PictureError::Other(format!(
-                    "{}: frame {}: the frame size changes ({}×{} after {}×{})",
-                    video.display(),
-                    frame.index,
-                    size.0,
-                    size.1,
-                    first.0,
-                    first.1
-                )));
+                return Err(kinanim_video::VideoError::Decode {
+                    path: video.to_path_buf(),
+                    frame: frame.index,
+                    message: format!("the frame size changes ({}×{} after {}×{})", size.0, size.1, first.0, first.1),
+                }
+                .into());
             }
             let k = sample_of.get(&(frame.index as i64)).copied();
             let overlay = OverlayFrame {
@@ -272,18 +271,16 @@ pub fn render_on_video(
                 PictureError::Other(format!("{}: frame {}: a frame of no size", video.display(), frame.index))
             })?;
             mp4.write(&rgba)?;
-            n += 1;
-            progress(n, info.frames);
+            progress(frame.index + 1, info.frames);
         }
         match writer {
             Some((mp4, _)) => Ok(mp4.finish()?),
-            None => Err(PictureError::Other(format!("{}: no frame decoded", video.display()))),
+            None => Err(kinanim_video::VideoError::NotVideo {
+                path: video.to_path_buf(),
+                message: "no frame could be decoded".into(),
+            }
+            .into()),
         }
-    })();
-    if let Err(e) = result {
-        let _ = std::fs::remove_file(&tmp);
-        return Err(e);
-    }
-    std::fs::rename(&tmp, out).map_err(|e| PictureError::Other(format!("{}: cannot write: {e}", out.display())))?;
+    })?;
     Ok(out.to_path_buf())
 }
