@@ -6,8 +6,9 @@
 //!    along the colour's (`dot(p − mean(p), c − mean(c)) / |c − mean(c)|`, zero for any grey),
 //!    a coloured marker at least half as saturated as its colour.
 //! 2. **Local background**: the frame in tiles of 64 × 64 pixels, each tile's median score and
-//!    its noise (σ from neighbouring pixels' differences, which edges hardly move); a pixel is
-//!    a candidate where its score exceeds the tile's median by `max(min_contrast, 6 σ)`.
+//!    its noise (σ from neighbouring pixels' differences, which edges hardly move), from every
+//!    other pixel of every eighth row; a pixel of every other row and column is a candidate
+//!    where its score exceeds the tile's median by `max(min_contrast, 6 σ)`.
 //! 3. **Regions at half maximum**: from each candidate peak (brightest first), the pixels at or
 //!    above halfway between the background and the peak (4-connected), first with the tile's
 //!    level, then with the median of a ring just outside that region: round for a marker over
@@ -199,15 +200,16 @@ impl Score {
         }
     }
 
-    /// The scores of every other pixel of one row (`rgb` that row's whole pixels) into `out`.
+    /// The scores of every other pixel of one row (`rgb` that row's whole pixels) into `out`:
+    /// two pixels at a time (exact chunks, which the loops are fastest over), then an odd
+    /// width's last one.
     fn row(self, rgb: &[u8], out: &mut [u8]) {
         let pairs = rgb.chunks_exact(6);
         let last = pairs.remainder();
-        let (out, rest) = out.split_at_mut((rgb.len() / 6).min(out.len()));
         match self {
             Score::White => {
                 for (o, p) in out.iter_mut().zip(pairs) {
-                    *o = p[0].min(p[1]).min(p[2]);
+                    *o = white(p, 0);
                 }
             }
             Score::Chroma(w) => {
@@ -216,11 +218,10 @@ impl Score {
                 }
             }
         }
-        // An odd width's last pixel.
-        if let (Some(o), [r, g, b]) = (rest.first_mut(), last) {
+        if let (Some(o), [_, _, _]) = (out.get_mut(rgb.len() / 6), last) {
             *o = match self {
-                Score::White => (*r).min(*g).min(*b),
-                Score::Chroma(w) => chroma(&[*r, *g, *b], w),
+                Score::White => white(last, 0),
+                Score::Chroma(w) => chroma(last, w),
             };
         }
     }
@@ -454,8 +455,8 @@ fn flood_on(
 }
 
 /// Pixel marks, reused from frame to frame: `stamp == now` is in the region being grown,
-/// `stamp == taken` is part of a region already looked at, `stamp == climbed` on a
-/// candidate's climb to its peak (by this look, in this frame); any other value is free, so nothing is
+/// `stamp == taken` is part of a region already looked at, `stamp == climbed` on a candidate's
+/// climb to its peak (by this look, in this frame); any other value is free, so nothing is
 /// cleared between frames.
 #[derive(Default)]
 struct Marks {
@@ -558,17 +559,14 @@ impl Detector {
         let gw = grids(rgb, width, height, &scores, &mut self.grids, &mut self.bounds);
         let mut out = Vec::with_capacity(looks.len());
         for ((o, score), g) in looks.iter().zip(&scores).zip(&self.grids) {
-            let (fine, o) = match *score {
-                Score::White => (Img::Luma(rgb), *o),
+            let (fine, o) = match (*score, o.colour) {
                 // At least half the colour's own score: a skin or a wooden floor is warm too,
                 // but far less saturated than an orange ball.
-                Score::Chroma(w) => {
-                    let own = match o.colour {
-                        MarkerColour::Rgb(c) => chroma(&c, w) as f64,
-                        MarkerColour::White => 0.0,
-                    };
+                (Score::Chroma(w), MarkerColour::Rgb(c)) => {
+                    let own = chroma(&c, w) as f64;
                     (Img::Chroma(rgb, w), DetectOptions { min_contrast: o.min_contrast.max(0.5 * own), ..*o })
                 }
+                _ => (Img::Luma(rgb), *o),
             };
             let scan = Scan::Rgb { rgb, score: *score, bounds: &self.bounds };
             out.push(detect_with(g, gw, scan, score.img(rgb), fine, width, height, &o, &mut self.marks));
@@ -627,8 +625,9 @@ fn detect_with(
         .map(|(m, sd)| (m + (o.min_contrast as f32).max(6.0 * sd)).floor().clamp(0.0, 255.0) as u8)
         .collect();
     // Candidates on the grid (a marker of radius √2 px or more covers one of its pixels), each
-    // climbed to its peak at full resolution. A tile's stretch of a row with nothing above its
-    // threshold (nearly all of them) is passed over at once.
+    // climbed to its peak at full resolution. A tile (of a frame) or a tile's stretch of a row
+    // (of a score image) that nothing in it can pass the threshold, nearly all of them, is
+    // passed over at once.
     let mut peaks: Vec<(u8, usize, usize)> = Vec::new();
     marks.begin(width * height);
     let half = TILE / 2;
@@ -871,6 +870,22 @@ mod tests {
             assert!((d[0].u - cu).abs() < 0.02 && (d[0].v - cv).abs() < 0.02, "{:?} vs {cu},{cv}", d[0]);
             assert!((d[0].radius_px - r).abs() < 0.6, "{:?}", d[0]);
         }
+    }
+
+    /// An RGB frame of odd width (its rows end in half a pair of grid pixels): the white disk
+    /// is found at its centre to the same 0.02 px as in the frame one column narrower.
+    #[test]
+    fn an_odd_width_frame_finds_what_an_even_one_does() {
+        let mut found = Vec::new();
+        for w in [96, 97] {
+            let s = disk(w, 60, 84.4, 30.2, 3.0, 60.0, 230.0);
+            let rgb: Vec<u8> = s.iter().flat_map(|&v| [v, v, v]).collect();
+            let d = detect_frame(&rgb, w, 60, &DetectOptions::default());
+            assert_eq!(d.len(), 1, "width {w}: {d:?}");
+            assert!((d[0].u - 84.4).abs() < 0.02 && (d[0].v - 30.2).abs() < 0.02, "width {w}: {:?}", d[0]);
+            found.push(d[0]);
+        }
+        assert_eq!(found[0], found[1]);
     }
 
     #[test]
