@@ -20,6 +20,15 @@ fn throw_video(dir: &Path, seed: u64, test: &str) -> Option<(PathBuf, kinanim_sy
     Some((path, throw))
 }
 
+/// The test videos' camera (`VideoSpec::default()`): 200 px/m, the lab origin at pixel
+/// (200, 640).
+const CAMERA: [&str; 4] = ["--scale", "200", "--origin", "200,640"];
+
+/// `kinanim track VIDEO --out OUT` through the test videos' camera, then `extra`.
+fn track_calibrated(video: &Path, out: &Path, extra: &[&str]) -> std::process::Output {
+    kinanim(&[&["track", video.to_str().unwrap(), "--out", out.to_str().unwrap()][..], &CAMERA, extra].concat())
+}
+
 fn json(out: &std::process::Output) -> serde_json::Value {
     assert!(out.status.success(), "{}", stderr(out));
     serde_json::from_slice(&out.stdout).unwrap()
@@ -35,17 +44,7 @@ fn a_tracked_throw_analyses_like_the_truth() {
     for seed in [1, 4] {
         let Some((video, throw)) = throw_video(&dir, seed, test) else { return };
         let csv = dir.join(format!("throw_{seed}.csv"));
-        // The generator's camera: 200 px/m, the lab origin at pixel (200, 640).
-        let out = kinanim(&[
-            "track",
-            video.to_str().unwrap(),
-            "--scale",
-            "200",
-            "--origin",
-            "200,640",
-            "--out",
-            csv.to_str().unwrap(),
-        ]);
+        let out = track_calibrated(&video, &csv, &[]);
         assert!(out.status.success(), "{}", stderr(&out));
         let a = json(&kinanim(&["analyze", csv.to_str().unwrap(), "--target", "5,1", "--json"]));
         let truth = &throw.truth;
@@ -83,20 +82,7 @@ fn bad_videos_fail_with_one_line() {
     let dir = scratch("track", test);
     let Some(ffmpeg) = kinanim_testkit::tools::find_or_skip("ffmpeg", test) else { return };
     let out_csv = dir.join("out.csv");
-    let run = |input: &Path, extra: &[&str]| {
-        let mut args = vec![
-            "track",
-            input.to_str().unwrap(),
-            "--scale",
-            "200",
-            "--origin",
-            "200,640",
-            "--out",
-            out_csv.to_str().unwrap(),
-        ];
-        args.extend_from_slice(extra);
-        kinanim(&args)
-    };
+    let run = |input: &Path, extra: &[&str]| track_calibrated(input, &out_csv, extra);
     let check = |o: &std::process::Output, name: &str, needle: &str| {
         let e = stderr(o);
         assert_eq!(o.status.code(), Some(2), "{name}: {e}");
@@ -150,16 +136,7 @@ fn bad_videos_fail_with_one_line() {
     assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
     assert!(stderr(&o).contains("--pixels") && !trc.exists());
     // The input's own name as output: refused before anything.
-    let o = kinanim(&[
-        "track",
-        video.to_str().unwrap(),
-        "--scale",
-        "200",
-        "--origin",
-        "200,640",
-        "--out",
-        video.to_str().unwrap(),
-    ]);
+    let o = track_calibrated(&video, &video, &[]);
     assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
     assert_eq!(std::fs::read(&video).unwrap(), bytes, "the video is untouched");
 }
@@ -330,7 +307,7 @@ fn a_stick_and_a_homography_calibrate_like_the_scale() {
         String::from_utf8_lossy(&o.stdout).into_owned()
     };
     let base = dir.join("scale.csv");
-    run(&base, &["--scale", "200", "--origin", "200,640"]);
+    run(&base, &CAMERA);
     let stick = dir.join("stick.json");
     std::fs::write(&stick, r#"{"kinanim_plane": 1, "stick": {"a_px": [200, 640], "b_px": [400, 640], "length_m": 1.0}, "origin_px": [200, 640]}"#).unwrap();
     let stick_csv = dir.join("stick.csv");
@@ -390,11 +367,10 @@ fn render_video_draws_the_tracking_over_the_frames() {
     let truth = write_throw_video(&motion(&throws[0]), &VideoSpec { seed: 3, ..VideoSpec::default() }, &video, &ffmpeg)
         .unwrap();
     let (v, csv, over) = (video.to_str().unwrap(), dir.join("t.csv"), dir.join("over.mp4"));
-    let calib = ["--scale", "200", "--origin", "200,640"];
-    let o = kinanim(&[&["track", v, "--out", csv.to_str().unwrap()][..], &calib].concat());
+    let o = track_calibrated(&video, &csv, &[]);
     assert!(o.status.success(), "{}", stderr(&o));
     let c = csv.to_str().unwrap();
-    let o = kinanim(&[&["render", "--video", v, c, "--out", over.to_str().unwrap()][..], &calib].concat());
+    let o = kinanim(&[&["render", "--video", v, c, "--out", over.to_str().unwrap()][..], &CAMERA].concat());
     assert!(o.status.success(), "{}", stderr(&o));
     let frames = truth.markers_px[0].len();
     let decode = |file: &Path, k: usize| -> Vec<u8> {
@@ -442,8 +418,8 @@ fn render_video_draws_the_tracking_over_the_frames() {
     let nv = not_video.to_str().unwrap();
     for args in [
         vec!["render", "--video", v, c, "--out", refused.to_str().unwrap()],
-        [&["render", "--video", v, c, c, "--out", refused.to_str().unwrap()][..], &calib].concat(),
-        [&["render", "--video", nv, c, "--out", refused.to_str().unwrap()][..], &calib].concat(),
+        [&["render", "--video", v, c, c, "--out", refused.to_str().unwrap()][..], &CAMERA].concat(),
+        [&["render", "--video", nv, c, "--out", refused.to_str().unwrap()][..], &CAMERA].concat(),
     ] {
         let o = kinanim(&args);
         assert_eq!(o.status.code(), Some(2), "{args:?}: {}", stderr(&o));
