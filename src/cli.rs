@@ -102,6 +102,10 @@ pub struct TrackArgs {
     /// The markers' smallest and largest radius, pixels.
     #[arg(long, default_value = "1.5,25", value_name = "MIN,MAX", value_parser = parse_xy)]
     pub marker_radius: [f64; 2],
+    /// The sub-pixel step: the weighted centroid, or a Gaussian fitted after it (the less
+    /// accurate on kinanim's test videos).
+    #[arg(long, default_value = "centroid", value_name = "centroid|gaussian")]
+    pub refine: kinanim_video::detect::Refinement,
 }
 
 /// Pixels into lab metres in the plane of motion.
@@ -641,6 +645,7 @@ fn track(args: TrackArgs) -> Result<()> {
                 max_radius_px: 60.0,
                 min_contrast: 40.0,
                 min_roundness: 0.5,
+                ..Default::default()
             })
         }
     };
@@ -661,6 +666,7 @@ fn track(args: TrackArgs) -> Result<()> {
             colour: args.marker_color,
             min_radius_px: r_min,
             max_radius_px: r_max,
+            refinement: args.refine,
             ..Default::default()
         },
         ball,

@@ -26,6 +26,7 @@ fn main() {
         max_radius_px: 60.0,
         min_contrast: 40.0,
         min_roundness: 0.5,
+        ..Default::default()
     };
     // Detection alone, on frames in memory.
     let Ok(frames) = kinanim_video::source::open(&info) else { std::process::exit(1) };

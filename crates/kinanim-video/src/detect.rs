@@ -18,7 +18,9 @@
 //! 4. **Sub-pixel refinement**: the intensity-weighted centroid of the score less the local
 //!    background (the median of a ring just outside the marker), inside a circular window a
 //!    little wider than the marker whose edge pixels count by the fraction inside it,
-//!    re-centred on the result until it moves less than 1e-5 px (at most 50 times).
+//!    re-centred on the result until it moves less than 1e-5 px (at most 50 times); or, asked
+//!    for ([`Refinement::Gaussian`]), then a Gaussian fitted there (less accurate on the test
+//!    videos: 0.077 against 0.072 px RMS, worst 0.53 against 0.22 px).
 //!
 //! Each detection carries its radius, contrast, a position uncertainty (the centroid's standard
 //! error from the ring's noise: `σ_noise √Σ(u − û)² / Σw`), and a quality score in 0–1
@@ -73,6 +75,8 @@ pub struct DetectOptions {
     pub min_contrast: f64,
     /// The least ratio of the short to the long axis.
     pub min_roundness: f64,
+    /// How the centre is refined to a fraction of a pixel.
+    pub refinement: Refinement,
 }
 
 impl Default for DetectOptions {
@@ -83,6 +87,33 @@ impl Default for DetectOptions {
             max_radius_px: 25.0,
             min_contrast: 40.0,
             min_roundness: 0.6,
+            refinement: Refinement::Centroid,
+        }
+    }
+}
+
+/// The sub-pixel step (the module's step 4). Measured on the test videos (`tests/throws.rs`,
+/// `centroid_against_gaussian_fit`): the centroid is the default because it is the more
+/// accurate there.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum Refinement {
+    /// The intensity-weighted centroid above 30 % of the contrast, re-centred.
+    #[default]
+    Centroid,
+    /// Then a least-squares fit of a round Gaussian on a flat background (centre, height,
+    /// width, background; Levenberg–Marquardt) to the pixels within the marker's radius + 2.5
+    /// px of the centroid; the centroid's σ and quality kept.
+    Gaussian,
+}
+
+impl std::str::FromStr for Refinement {
+    type Err = String;
+    /// `centroid` or `gaussian`.
+    fn from_str(s: &str) -> Result<Refinement, String> {
+        match s.trim().to_ascii_lowercase().as_str() {
+            "centroid" => Ok(Refinement::Centroid),
+            "gaussian" => Ok(Refinement::Gaussian),
+            _ => Err(format!("{s:?}: expected centroid or gaussian")),
         }
     }
 }
@@ -753,7 +784,10 @@ fn detect_with(
         }
         if let Some(d) = refine_on(fine, width, height, mu, mv, (area / pi).sqrt(), roundness) {
             if d.contrast >= o.min_contrast {
-                out.push(d);
+                out.push(match o.refinement {
+                    Refinement::Centroid => d,
+                    Refinement::Gaussian => fit_gaussian(fine, width, height, d).unwrap_or(d),
+                });
             }
         }
     }
@@ -830,6 +864,102 @@ fn refine_on(s: Img, width: usize, height: usize, u0: f64, v0: f64, r: f64, roun
     result
 }
 
+/// The centre of a round Gaussian on a flat background fitted to the pixels near a refined
+/// marker `d` (see [`Refinement::Gaussian`]); none where the window leaves the frame or the fit
+/// does not settle inside it.
+fn fit_gaussian(s: Img, width: usize, height: usize, d: Detection) -> Option<Detection> {
+    let r = d.radius_px + 2.5;
+    let (xa, xb) = ((d.u - r).floor() as i64, (d.u + r).ceil() as i64);
+    let (ya, yb) = ((d.v - r).floor() as i64, (d.v + r).ceil() as i64);
+    if xa < 0 || ya < 0 || xb >= width as i64 || yb >= height as i64 {
+        return None;
+    }
+    let mut px: Vec<(f64, f64, f64)> = Vec::new();
+    for y in ya..=yb {
+        for x in xa..=xb {
+            if (x as f64 - d.u).hypot(y as f64 - d.v) <= r {
+                px.push((x as f64, y as f64, s.at(y as usize * width + x as usize) as f64));
+            }
+        }
+    }
+    // [background, height, u, v, width σ], started from the centroid's.
+    let lowest = px.iter().map(|p| p.2).fold(f64::INFINITY, f64::min);
+    let mut p = [lowest, d.contrast, d.u, d.v, (d.radius_px / 1.6).max(0.6)];
+    let cost_of = |p: &[f64; 5]| -> f64 {
+        px.iter()
+            .map(|&(x, y, z)| {
+                let g = (-((x - p[2]).powi(2) + (y - p[3]).powi(2)) / (2.0 * p[4] * p[4])).exp();
+                (p[0] + p[1] * g - z).powi(2)
+            })
+            .sum()
+    };
+    let mut cost = cost_of(&p);
+    let mut lambda = 1e-3;
+    for _ in 0..100 {
+        let mut jtj = [[0.0; 5]; 5];
+        let mut jtr = [0.0; 5];
+        for &(x, y, z) in &px {
+            let (dx, dy) = (x - p[2], y - p[3]);
+            let s2 = p[4] * p[4];
+            let g = (-(dx * dx + dy * dy) / (2.0 * s2)).exp();
+            let res = p[0] + p[1] * g - z;
+            let j = [1.0, g, p[1] * g * dx / s2, p[1] * g * dy / s2, p[1] * g * (dx * dx + dy * dy) / (s2 * p[4])];
+            for a in 0..5 {
+                jtr[a] += j[a] * res;
+                for b in 0..5 {
+                    jtj[a][b] += j[a] * j[b];
+                }
+            }
+        }
+        let mut a = jtj;
+        for (k, row) in a.iter_mut().enumerate() {
+            row[k] += lambda * jtj[k][k].max(1e-12);
+        }
+        let step = solve5(a, jtr.map(|v| -v))?;
+        let trial: [f64; 5] = std::array::from_fn(|k| p[k] + step[k]);
+        let c = cost_of(&trial);
+        if c.is_finite() && c <= cost && trial[4] > 0.1 {
+            let moved = step[2].hypot(step[3]);
+            p = trial;
+            cost = c;
+            lambda = (lambda / 3.0).max(1e-9);
+            if moved < 1e-6 {
+                break;
+            }
+        } else {
+            lambda *= 4.0;
+            if lambda > 1e9 {
+                break;
+            }
+        }
+    }
+    ((p[2] - d.u).hypot(p[3] - d.v) < d.radius_px).then_some(Detection { u: p[2], v: p[3], ..d })
+}
+
+/// `a x = b` for a 5 × 5 system, by elimination with partial pivoting; none when singular.
+fn solve5(mut a: [[f64; 5]; 5], mut b: [f64; 5]) -> Option<[f64; 5]> {
+    for c in 0..5 {
+        let piv = (c..5).max_by(|&i, &j| a[i][c].abs().total_cmp(&a[j][c].abs()))?;
+        if a[piv][c].abs() < 1e-300 {
+            return None;
+        }
+        a.swap(c, piv);
+        b.swap(c, piv);
+        for r in c + 1..5 {
+            let f = a[r][c] / a[c][c];
+            for k in c..5 {
+                a[r][k] -= f * a[c][k];
+            }
+            b[r] -= f * b[c];
+        }
+    }
+    let mut x = [0.0; 5];
+    for r in (0..5).rev() {
+        x[r] = (b[r] - (r + 1..5).map(|k| a[r][k] * x[k]).sum::<f64>()) / a[r][r];
+    }
+    Some(x)
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -886,6 +1016,25 @@ mod tests {
             found.push(d[0]);
         }
         assert_eq!(found[0], found[1]);
+    }
+
+    /// The Gaussian fit on the same noiseless disks: a round model of a round spot, centred
+    /// where the disk is to the same 0.02 px (the model's shape differs from a disk's, but
+    /// symmetrically, which leaves the centre).
+    #[test]
+    fn a_gaussian_fit_centres_a_disk_too() {
+        let o = DetectOptions { refinement: Refinement::Gaussian, ..Default::default() };
+        for (cu, cv, r) in [(40.3, 31.7, 4.0), (20.55, 22.05, 3.0), (50.0, 40.0, 7.5)] {
+            let s = disk(96, 80, cu, cv, r, 60.0, 230.0);
+            let d = detect(&s, 96, 80, &o);
+            assert_eq!(d.len(), 1, "{d:?}");
+            assert!((d[0].u - cu).abs() < 0.02 && (d[0].v - cv).abs() < 0.02, "{:?} vs {cu},{cv}", d[0]);
+            // Off the pixel grid the two estimates differ in the last digits: the fit ran.
+            let c = detect(&s, 96, 80, &DetectOptions::default());
+            if cu.fract() != 0.0 {
+                assert_ne!((d[0].u, d[0].v), (c[0].u, c[0].v), "the fit moved nothing: it did not run");
+            }
+        }
     }
 
     #[test]

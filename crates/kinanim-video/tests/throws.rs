@@ -5,7 +5,7 @@
 use std::path::{Path, PathBuf};
 
 use kinanim_testkit::video::{write_throw_video, VideoSpec, VideoTruth};
-use kinanim_video::detect::{DetectOptions, MarkerColour};
+use kinanim_video::detect::{DetectOptions, MarkerColour, Refinement};
 use kinanim_video::track::Start;
 use kinanim_video::{track_video, Tracked, VideoOptions};
 
@@ -41,6 +41,7 @@ fn options() -> VideoOptions {
             max_radius_px: 40.0,
             min_contrast: 40.0,
             min_roundness: 0.5,
+            ..Default::default()
         }),
         names: ["hip", "shoulder", "elbow", "wrist", "finger"].map(String::from).to_vec(),
         start: Start::Geometry(ARM5.to_vec()),
@@ -188,4 +189,30 @@ fn tracked_markers_match_the_truth() {
             );
         }
     }
+}
+
+/// Part 2's measurement: the weighted centroid (the default) against a Gaussian fit, on the
+/// same test videos (two throws, the generator's blur, noise and H.264), each marker sample
+/// against the truth. The test holds the default to be the more accurate of the two: were the
+/// fit better, the default would be wrong.
+#[test]
+fn centroid_against_gaussian_fit() {
+    let test = "centroid_against_gaussian_fit";
+    let (mut centroid, mut gaussian) = ((0.0, 0usize), (0.0, 0usize));
+    for seed in [1, 7] {
+        let Some((path, truth, _)) = video(seed, &VideoSpec { seed, ..VideoSpec::default() }, test) else { return };
+        for (refinement, sum) in [(Refinement::Centroid, &mut centroid), (Refinement::Gaussian, &mut gaussian)] {
+            let mut o = options();
+            o.markers.refinement = refinement;
+            let t = track_video(&path, &o, &|_, _| {}).unwrap();
+            let e = compare(&t, &truth);
+            eprintln!("seed {seed}, {refinement:?}: {} samples, RMS {:.4} px, worst {:.4} px", e.n, e.rms, e.worst);
+            assert_eq!(e.swaps, 0, "{refinement:?}: identity swaps");
+            sum.0 += e.rms * e.rms * e.n as f64;
+            sum.1 += e.n;
+        }
+    }
+    let rms = |(s2, n): (f64, usize)| (s2 / n.max(1) as f64).sqrt();
+    eprintln!("both throws: centroid RMS {:.4} px, Gaussian fit RMS {:.4} px", rms(centroid), rms(gaussian));
+    assert!(rms(centroid) <= rms(gaussian), "the Gaussian fit is the more accurate: make it the default");
 }
