@@ -1,5 +1,8 @@
-//! Writes a rendered throw video with its truth, for benchmarks and for trying `kinanim track`:
+//! Writes a rendered throw video and, beside it, its truth, for benchmarks and for trying
+//! `kinanim track`:
 //! `cargo run --release -p kinanim-testkit --example throw_video -- OUT.mp4 [WIDTHxHEIGHT] [SEED]`.
+//! The truth, `OUT.truth.csv`: `frame,name,u_px,v_px` for every marker sample wholly in view
+//! (pixel centres at integers, v down).
 //! The camera: the lab origin 200/720 of the height above the bottom, 200 px/m at 1280 × 720
 //! (scaled with the width).
 
@@ -44,10 +47,25 @@ fn main() {
         release_time_s: throw.truth.release_time_s,
     };
     match kinanim_testkit::video::write_throw_video(&motion, &spec, std::path::Path::new(out), &ffmpeg) {
-        Ok(_) => println!(
-            "wrote {out}: {w}×{h}, {:.1} px/m, origin ({:.0}, {:.0})",
-            spec.px_per_m, spec.origin_px[0], spec.origin_px[1]
-        ),
+        Ok(truth) => {
+            let mut csv = String::from("frame,name,u_px,v_px\n");
+            for (name, track) in truth.names.iter().zip(&truth.markers_px) {
+                for (f, p) in track.iter().enumerate() {
+                    if let Some([u, v]) = p {
+                        csv.push_str(&format!("{f},{name},{u},{v}\n"));
+                    }
+                }
+            }
+            let truth_path = format!("{}.truth.csv", out.trim_end_matches(".mp4"));
+            if let Err(e) = std::fs::write(&truth_path, csv) {
+                eprintln!("{truth_path}: {e}");
+                std::process::exit(1);
+            }
+            println!(
+                "wrote {out} and {truth_path}: {w}×{h}, {:.1} px/m, origin ({:.0}, {:.0})",
+                spec.px_per_m, spec.origin_px[0], spec.origin_px[1]
+            )
+        }
         Err(e) => {
             eprintln!("{e}");
             std::process::exit(1);
