@@ -427,3 +427,60 @@ fn render_video_draws_the_tracking_over_the_frames() {
         assert!(!refused.exists());
     }
 }
+
+/// A camera not square to the plane of motion (the generator draws through a homography: the
+/// image 15 % smaller at the target's end, 5 m away), calibrated by four known points in the
+/// plane: the tracked markers in metres are within 1 mm RMS of the throw's own positions (0.1
+/// px, the tracker's accuracy, is 0.5 mm at the arm's ~195 px/m), where a scale and origin of
+/// the same camera, blind to the perspective, are ten times worse.
+#[test]
+fn a_camera_at_an_angle_calibrates_by_its_homography() {
+    let test = "a_camera_at_an_angle_calibrates_by_its_homography";
+    let dir = scratch("track", test);
+    let Some(ffmpeg) = kinanim_testkit::tools::find_or_skip("ffmpeg", test) else { return };
+    let spec = kinanim_synth::SessionSpec { trials: 1, seed: 2, noise_mm: 0.0, ..Default::default() };
+    let (throws, _) = kinanim_synth::session(&spec);
+    let h = [[200.0, 0.0, 200.0], [0.0, -200.0, 640.0], [0.03, 0.0, 1.0]];
+    let video = dir.join("oblique.mp4");
+    let vspec = VideoSpec { seed: 2, image_from_lab: Some(h), ..VideoSpec::default() };
+    let truth = write_throw_video(&motion(&throws[0]), &vspec, &video, &ffmpeg).unwrap();
+    let pixel = |x: f64, y: f64| {
+        let [u, v, w] = h.map(|r| r[0] * x + r[1] * y + r[2]);
+        [u / w, v / w]
+    };
+    let points: Vec<String> = [[0.0, 0.0], [1.0, 0.0], [4.0, 0.0], [0.0, 1.5], [1.0, 1.5], [4.0, 2.0]]
+        .iter()
+        .map(|&[x, y]| {
+            let [u, v] = pixel(x, y);
+            format!(r#"{{"u_px": {u}, "v_px": {v}, "x_m": {x}, "y_m": {y}}}"#)
+        })
+        .collect();
+    let plane = dir.join("plane.json");
+    std::fs::write(&plane, format!(r#"{{"kinanim_plane": 1, "points": [{}]}}"#, points.join(", "))).unwrap();
+    let error_mm = |calibration: &[&str]| {
+        let csv = dir.join("tracked.csv");
+        let o =
+            kinanim(&[&["track", video.to_str().unwrap(), "--out", csv.to_str().unwrap()][..], calibration].concat());
+        assert!(o.status.success(), "{}", stderr(&o));
+        let tracked = kinanim_io::read_trial(&csv, &Default::default()).unwrap();
+        let (mut s2, mut n) = (0.0, 0);
+        for (k, name) in truth.names.iter().enumerate() {
+            let m = tracked.markers.iter().find(|m| &m.name == name).unwrap();
+            let real = &throws[0].trial.markers.iter().find(|m| &m.name == name).unwrap().positions_m;
+            for (f, p) in m.positions_m.iter().enumerate() {
+                // Wholly in view (a partly hidden marker's centre is off) and tracked.
+                if truth.markers_px[k][f].is_some() && p[0].is_finite() {
+                    s2 += (p[0] - real[f][0]).powi(2) + (p[1] - real[f][1]).powi(2);
+                    n += 1;
+                }
+            }
+        }
+        assert!(n > 250, "{n} samples");
+        1e3 * (s2 / n as f64).sqrt()
+    };
+    let homography = error_mm(&["--calibration", plane.to_str().unwrap()]);
+    let square = error_mm(&CAMERA);
+    eprintln!("at an angle: {homography:.3} mm RMS by the homography, {square:.3} mm by a scale and origin");
+    assert!(homography < 1.0, "{homography} mm");
+    assert!(square > 10.0 * homography, "{square} mm: the perspective does not show");
+}

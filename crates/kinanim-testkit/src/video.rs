@@ -29,6 +29,10 @@ pub struct VideoSpec {
     pub px_per_m: f64,
     /// The pixel of the lab origin (the throwing line on the floor).
     pub origin_px: [f64; 2],
+    /// A camera not square to the plane of motion: the homography from lab (x, y, 1) to image
+    /// (u, v, w), pixels `(u / w, v / w)`, in place of the scale and origin (which still size
+    /// the drawing: the markers, the body, the ball).
+    pub image_from_lab: Option<[[f64; 3]; 3]>,
     /// The markers' radii, hip to finger, pixels.
     pub marker_radius_px: [f64; 5],
     pub noise_sd: f64,
@@ -48,6 +52,7 @@ impl Default for VideoSpec {
             height: 720,
             px_per_m: 200.0,
             origin_px: [200.0, 640.0],
+            image_from_lab: None,
             marker_radius_px: [7.0, 6.0, 5.0, 4.0, 3.0],
             noise_sd: 2.0,
             blur_sigma_px: 0.7,
@@ -140,7 +145,13 @@ pub fn write_throw_video(
     let release_frame = motion.release_frame;
     let t_release = motion.release_time_s;
     let s = spec.px_per_m;
-    let px = |p: [f64; 2]| [spec.origin_px[0] + s * p[0], spec.origin_px[1] - s * p[1]];
+    let px = |p: [f64; 2]| match spec.image_from_lab {
+        None => [spec.origin_px[0] + s * p[0], spec.origin_px[1] - s * p[1]],
+        Some(h) => {
+            let [u, v, w] = h.map(|r| r[0] * p[0] + r[1] * p[1] + r[2]);
+            [u / w, v / w]
+        }
+    };
     let ball_r = BALL_RADIUS_M * s;
 
     let mut child = Command::new(ffmpeg)
