@@ -379,8 +379,8 @@ pub struct RenderArgs {
     pub block: usize,
     /// Draw one tracked trial (a `kinanim track` CSV) over this video's own frames instead: its
     /// markers and names, the stick figure, low-quality samples in magenta, the ball; MP4 at
-    /// the video's size and rate. Metres become pixels through the calibration `track` used
-    /// (--scale/--origin/--x-axis or --calibration).
+    /// the video's size and rate. A `--pixels` CSV is drawn as it is; metres become pixels
+    /// through the calibration `track` used (--scale/--origin/--x-axis or --calibration).
     #[arg(long, value_name = "VIDEO")]
     pub video: Option<PathBuf>,
     #[command(flatten)]
@@ -866,31 +866,30 @@ fn render_on_video(video: &Path, args: &RenderArgs) -> Result<()> {
     if !args.out.extension().is_some_and(|e| e.eq_ignore_ascii_case("mp4")) {
         anyhow::bail!(usage(&args.out, "--video writes an .mp4"));
     }
-    let Some((calibration, _)) = args.calib.calibration()? else {
-        anyhow::bail!(usage(
-            input,
-            "its metres need the calibration track used to be drawn on the video's pixels: give --scale PX_PER_M --origin U,V [--x-axis DU,DV] or --calibration PLANE.json"
-        ));
-    };
     let model = if args.analysis.model == "auto" { "arm5" } else { args.analysis.model.as_str() };
     let model = Model::load(model)?;
-    let trial = kinanim_io::read_trial(input, &args.analysis.read.options())?;
+    let bytes = kinanim_io::read_regular_file(input)?;
+    let tracks = if kinanim_pipeline::track::is_pixel_csv(&bytes) {
+        kinanim_pipeline::track::read_pixel_csv(input, &bytes)?
+    } else {
+        let Some((calibration, _)) = args.calib.calibration()? else {
+            anyhow::bail!(usage(
+                input,
+                "its metres need the calibration track used to be drawn on the video's pixels: give --scale PX_PER_M --origin U,V [--x-axis DU,DV] or --calibration PLANE.json"
+            ));
+        };
+        let trial = kinanim_io::read_trial(input, &args.analysis.read.options())?;
+        kinanim_pipeline::pictures::pixel_tracks(&trial, &calibration)
+    };
     let planned = [(args.out.clone(), "the video with the tracking drawn on it".to_string())];
     kinanim_pipeline::inputs::check_outputs(&[video.to_path_buf(), input.clone()], &args.analysis.model, &planned)?;
     let bar = crate::progress(0, "render");
-    let written = kinanim_pipeline::pictures::render_on_video(
-        video,
-        &trial,
-        &model.chain,
-        &calibration,
-        &args.out,
-        &|n, total| {
-            if let Some(t) = total {
-                bar.set_length(t as u64);
-            }
-            bar.set_position(n as u64);
-        },
-    )?;
+    let written = kinanim_pipeline::pictures::render_on_video(video, &tracks, &model.chain, &args.out, &|n, total| {
+        if let Some(t) = total {
+            bar.set_length(t as u64);
+        }
+        bar.set_position(n as u64);
+    })?;
     bar.finish_and_clear();
     outln!("wrote {}", written.display());
     Ok(())

@@ -354,8 +354,9 @@ fn a_stick_and_a_homography_calibrate_like_the_scale() {
 /// size and every frame, and in a frame mid-throw, ffmpeg (not kinanim) decoding it finds a
 /// ring's colour (green, or magenta for a low-quality sample) where the generator put each
 /// marker, on the ring's radius left of its centre — and not in the plain video there.
-/// Without the calibration, with two trials, or on a file that is not a video, it refuses with
-/// one line (exit 2) and writes nothing.
+/// The same tracking written in pixels draws the same frames. Without the calibration, with two
+/// trials, on a file that is not a video, or from a broken pixel CSV, it refuses with one line
+/// (exit 2) and writes nothing.
 #[test]
 fn render_video_draws_the_tracking_over_the_frames() {
     let test = "render_video_draws_the_tracking_over_the_frames";
@@ -412,11 +413,22 @@ fn render_video_draws_the_tracking_over_the_frames() {
         rings += 1;
     }
     assert!(rings >= 4, "only {rings} markers in view at frame {k}");
+    // The same tracking written in pixels (`--pixels`) is drawn as it is: the same frame.
+    let (px_csv, px_over) = (dir.join("px.csv"), dir.join("px_over.mp4"));
+    let o = kinanim(&["track", v, "--pixels", "--out", px_csv.to_str().unwrap()]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let o = kinanim(&["render", "--video", v, px_csv.to_str().unwrap(), "--out", px_over.to_str().unwrap()]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert!(decode(&px_over, k) == drawn, "frame {k} drawn from pixels differs from the one drawn from metres");
     let refused = dir.join("refused.mp4");
     let not_video = dir.join("not_video.mp4");
     std::fs::write(&not_video, "frame,u,v\n").unwrap();
     let nv = not_video.to_str().unwrap();
+    let broken = dir.join("broken_px.csv");
+    std::fs::write(&broken, "# kinanim pixels sample_rate_hz=30\nframe,time_s,hip_u,hip_v\n0,0,12.5,x\n").unwrap();
+    let bp = broken.to_str().unwrap();
     for args in [
+        vec!["render", "--video", v, bp, "--out", refused.to_str().unwrap()],
         vec!["render", "--video", v, c, "--out", refused.to_str().unwrap()],
         [&["render", "--video", v, c, c, "--out", refused.to_str().unwrap()][..], &CAMERA].concat(),
         [&["render", "--video", nv, c, "--out", refused.to_str().unwrap()][..], &CAMERA].concat(),

@@ -202,44 +202,58 @@ pub fn write_plots(session: &SessionView, extra: &[(String, Plot)], dir: &Path) 
     Ok(written)
 }
 
-/// `kinanim render --video`: the trial's markers drawn over the video's own frames
+/// A trial's markers in pixels: lab metres through `calibration`.
+pub fn pixel_tracks(
+    trial: &kinanim_core::Trial,
+    calibration: &kinanim_video::plane::Calibration,
+) -> Vec<crate::track::PixelTrack> {
+    trial
+        .markers
+        .iter()
+        .map(|m| crate::track::PixelTrack {
+            name: m.name.clone(),
+            frames: trial.frame_numbers.clone(),
+            px: m
+                .positions_m
+                .iter()
+                .map(|&[x, y, _]| (x.is_finite() && y.is_finite()).then(|| calibration.to_pixel(x, y)))
+                .collect(),
+            quality: (0..m.positions_m.len())
+                .map(|k| m.quality.as_ref().and_then(|q| q.get(k).copied()).filter(|q| q.is_finite()))
+                .collect(),
+            manual: m.provenance.iter().map(|p| *p == kinanim_core::Provenance::Manual).collect(),
+        })
+        .collect()
+}
+
+/// `kinanim render --video`: the markers drawn over the video's own frames
 /// ([`kinanim_render::overlay`]), as H.264 MP4 at the video's size and rate, written to a
-/// temporary file renamed into place. The trial's frame numbers are the video's frame indices
-/// (as `kinanim track` numbers them, from 0); lab metres become pixels through `calibration`.
-/// `chain` names the stick figure's markers in order; a marker named `ball` is the ball.
-/// `progress(frames done, frames the container states)` after each frame.
+/// temporary file renamed into place. The tracks' frames are the video's frame indices (as
+/// `kinanim track` numbers them, from 0). `chain` names the stick figure's markers in order; a
+/// marker named `ball` is the ball. `progress(frames done, frames the container states)` after
+/// each frame.
 pub fn render_on_video(
     video: &Path,
-    trial: &kinanim_core::Trial,
+    tracks: &[crate::track::PixelTrack],
     chain: &[String],
-    calibration: &kinanim_video::plane::Calibration,
     out: &Path,
     progress: &dyn Fn(usize, Option<usize>),
 ) -> Result<PathBuf, PictureError> {
-    use kinanim_core::Provenance;
     use kinanim_render::overlay::{overlay_rgb, OverlayFrame, OverlayPoint};
     let info = kinanim_video::source::probe(video, &Default::default())?;
-    let sample_of: std::collections::HashMap<i64, usize> =
-        trial.frame_numbers.iter().enumerate().map(|(k, &f)| (f, k)).collect();
-    let point = |m: &kinanim_core::Marker, k: usize| -> Option<OverlayPoint> {
-        let [x, y, _] = m.positions_m[k];
-        if !(x.is_finite() && y.is_finite()) {
-            return None;
-        }
-        let [u, v] = calibration.to_pixel(x, y);
-        Some(OverlayPoint {
-            name: m.name.clone(),
-            u_px: u,
-            v_px: v,
-            quality: m.quality.as_ref().map(|q| q[k]).filter(|q| q.is_finite()),
-            manual: m.provenance.get(k) == Some(&Provenance::Manual),
-        })
+    let index: Vec<std::collections::HashMap<i64, usize>> =
+        tracks.iter().map(|t| t.frames.iter().enumerate().map(|(k, &f)| (f, k)).collect()).collect();
+    let point = |i: usize, frame: i64| -> Option<OverlayPoint> {
+        let t = &tracks[i];
+        let k = *index[i].get(&frame)?;
+        let [u, v] = t.px[k]?;
+        Some(OverlayPoint { name: t.name.clone(), u_px: u, v_px: v, quality: t.quality[k], manual: t.manual[k] })
     };
-    let find = |name: &str| trial.markers.iter().find(|m| m.name == name);
-    let chain_markers: Vec<Option<&kinanim_core::Marker>> = chain.iter().map(|n| find(n)).collect();
+    let find = |name: &str| tracks.iter().position(|t| t.name == name);
+    let chain_markers: Vec<Option<usize>> = chain.iter().map(|n| find(n)).collect();
     let ball = find("ball");
-    let others: Vec<&kinanim_core::Marker> =
-        trial.markers.iter().filter(|m| m.name != "ball" && !chain.contains(&m.name)).collect();
+    let others: Vec<usize> =
+        (0..tracks.len()).filter(|&i| tracks[i].name != "ball" && !chain.contains(&tracks[i].name)).collect();
     mp4_into_place(out, " (install it)", |ffmpeg, tmp| {
         let mut writer: Option<(kinanim_render::anim::Mp4Writer, (u32, u32))> = None;
         for frame in kinanim_video::source::open(&info)? {
@@ -260,11 +274,11 @@ pub fn render_on_video(
                 }
                 .into());
             }
-            let k = sample_of.get(&(frame.index as i64)).copied();
+            let at = frame.index as i64;
             let overlay = OverlayFrame {
-                chain: chain_markers.iter().map(|m| m.zip(k).and_then(|(m, k)| point(m, k))).collect(),
-                others: others.iter().filter_map(|m| k.and_then(|k| point(m, k))).collect(),
-                ball: ball.zip(k).and_then(|(m, k)| point(m, k)),
+                chain: chain_markers.iter().map(|m| m.and_then(|i| point(i, at))).collect(),
+                others: others.iter().filter_map(|&i| point(i, at)).collect(),
+                ball: ball.and_then(|i| point(i, at)),
                 label: format!("frame {}  {:.3} s", frame.index, frame.time_s),
             };
             let rgba = overlay_rgb(&frame.rgb, frame.width, frame.height, &overlay).ok_or_else(|| {

@@ -212,6 +212,93 @@ pub fn pixels_csv(t: &Tracked) -> Vec<u8> {
     out.into_bytes()
 }
 
+/// One marker's samples in pixels, to draw over a video: per sample its video frame index, its
+/// position (none where missing), quality and whether it was placed by hand.
+#[derive(Clone, Debug, PartialEq)]
+pub struct PixelTrack {
+    pub name: String,
+    pub frames: Vec<i64>,
+    pub px: Vec<Option<[f64; 2]>>,
+    pub quality: Vec<Option<f64>>,
+    pub manual: Vec<bool>,
+}
+
+/// Whether `bytes` are a `--pixels` CSV (its first line `# kinanim pixels …`).
+pub fn is_pixel_csv(bytes: &[u8]) -> bool {
+    bytes.starts_with(b"# kinanim pixels")
+}
+
+/// A `--pixels` CSV (`bytes`, read from `path`) read back ([`pixels_csv`]'s layout:
+/// `frame,time_s`, then per marker `NAME_u,NAME_v` and optionally `NAME_q`; empty where
+/// missing).
+pub fn read_pixel_csv(path: &Path, bytes: &[u8]) -> Result<Vec<PixelTrack>, InputError> {
+    let bad = |line: usize, message: String| InputError::Usage {
+        path: path.to_path_buf(),
+        message: format!("line {line}: {message}"),
+    };
+    let text = std::str::from_utf8(bytes).map_err(|e| bad(1, format!("not UTF-8 text ({e})")))?;
+    let mut lines = text.lines().enumerate().filter(|(_, l)| !l.trim().is_empty() && !l.starts_with('#'));
+    let Some((h, header)) = lines.next() else { return Err(bad(1, "no header line".into())) };
+    let cols: Vec<&str> = header.split(',').map(str::trim).collect();
+    if cols.first() != Some(&"frame") {
+        return Err(bad(h + 1, format!("expected the header frame,time_s,NAME_u,NAME_v…, found {header:?}")));
+    }
+    // Each marker: its u, v and (if any) q columns.
+    let mut markers: Vec<(String, usize, usize, Option<usize>)> = Vec::new();
+    for (i, c) in cols.iter().enumerate() {
+        if let Some(name) = c.strip_suffix("_u") {
+            let v = cols.iter().position(|d| *d == format!("{name}_v"));
+            let Some(v) = v else { return Err(bad(h + 1, format!("{c} has no {name}_v column"))) };
+            markers.push((name.to_string(), i, v, cols.iter().position(|d| *d == format!("{name}_q"))));
+        }
+    }
+    if markers.is_empty() {
+        return Err(bad(h + 1, "no NAME_u, NAME_v columns: not a --pixels CSV".into()));
+    }
+    let mut tracks: Vec<PixelTrack> = markers
+        .iter()
+        .map(|(name, ..)| PixelTrack {
+            name: name.clone(),
+            frames: vec![],
+            px: vec![],
+            quality: vec![],
+            manual: vec![],
+        })
+        .collect();
+    for (n, line) in lines {
+        let cells: Vec<&str> = line.split(',').map(str::trim).collect();
+        if cells.len() != cols.len() {
+            return Err(bad(n + 1, format!("{} cells, the header has {}", cells.len(), cols.len())));
+        }
+        let frame: i64 =
+            cells[0].parse().map_err(|_| bad(n + 1, format!("frame {:?} is not a whole number", cells[0])))?;
+        let num = |i: usize| -> Result<Option<f64>, InputError> {
+            match cells[i] {
+                "" => Ok(None),
+                c => c
+                    .parse::<f64>()
+                    .ok()
+                    .filter(|x| x.is_finite())
+                    .map(Some)
+                    .ok_or_else(|| bad(n + 1, format!("{}: {c:?} is not a number", cols[i]))),
+            }
+        };
+        for ((_, u, v, q), t) in markers.iter().zip(tracks.iter_mut()) {
+            t.frames.push(frame);
+            t.px.push(match (num(*u)?, num(*v)?) {
+                (Some(u), Some(v)) => Some([u, v]),
+                _ => None,
+            });
+            t.quality.push(match q {
+                Some(q) => num(*q)?,
+                None => None,
+            });
+            t.manual.push(false);
+        }
+    }
+    Ok(tracks)
+}
+
 /// `--init FILE`: CSV `name,frame,u,v` (a header line, then one click per marker).
 pub fn read_init(path: &Path) -> Result<Vec<(String, usize, f64, f64)>, InputError> {
     let text = std::fs::read_to_string(path)
