@@ -496,3 +496,48 @@ fn a_camera_at_an_angle_calibrates_by_its_homography() {
     assert!(homography < 1.0, "{homography} mm");
     assert!(square > 10.0 * homography, "{square} mm: the perspective does not show");
 }
+
+/// `--init` on a frame mid-trial (Tracker's and Kinovea's way: click each marker where it is
+/// clear), from the command line: clicks 3 px off the truth on frame 30 name the markers, the
+/// track runs back to frame 0 and on to the end, and every wholly visible sample is its own
+/// marker's, within 0.5 px (the must-show's worst) of the truth — the same tracking as the
+/// chain's geometry gives from frame 0.
+#[test]
+fn clicks_on_a_middle_frame_start_the_tracks_both_ways() {
+    let test = "clicks_on_a_middle_frame_start_the_tracks_both_ways";
+    let dir = scratch("track", test);
+    let Some(ffmpeg) = kinanim_testkit::tools::find_or_skip("ffmpeg", test) else { return };
+    let spec = kinanim_synth::SessionSpec { trials: 1, seed: 6, noise_mm: 0.0, ..Default::default() };
+    let (throws, _) = kinanim_synth::session(&spec);
+    let video = dir.join("throw.mp4");
+    let truth = write_throw_video(&motion(&throws[0]), &VideoSpec { seed: 6, ..VideoSpec::default() }, &video, &ffmpeg)
+        .unwrap();
+    let f0 = 30;
+    let mut clicks = String::from("name,frame,u,v\n");
+    for (name, track) in truth.names.iter().zip(&truth.markers_px) {
+        let [u, v] = track[f0].expect("every marker in view on the clicked frame");
+        clicks.push_str(&format!("{name},{f0},{},{}\n", u + 2.0, v - 2.2));
+    }
+    let init = dir.join("clicks.csv");
+    std::fs::write(&init, clicks).unwrap();
+    let (clicked, geometry) = (dir.join("clicked.csv"), dir.join("geometry.csv"));
+    let v = video.to_str().unwrap();
+    for (out, extra) in [(&clicked, vec!["--init", init.to_str().unwrap()]), (&geometry, vec![])] {
+        let o = kinanim(&[&["track", v, "--pixels", "--out", out.to_str().unwrap()][..], &extra].concat());
+        assert!(o.status.success(), "{}", stderr(&o));
+    }
+    let (names, _, tracks) = pixel_tracks(&clicked);
+    let mut before = 0;
+    for (k, name) in truth.names.iter().enumerate() {
+        let i = names.iter().position(|n| n == name).unwrap();
+        for (f, (s, t)) in tracks[i].iter().zip(&truth.markers_px[k]).enumerate() {
+            if let (Some(s), Some(t)) = (s, t) {
+                let e = (s[0] - t[0]).hypot(s[1] - t[1]);
+                assert!(e < 0.5, "{name} frame {f}: {e:.3} px from its truth");
+                before += usize::from(f < f0);
+            }
+        }
+    }
+    assert!(before > 100, "only {before} samples tracked before the clicked frame");
+    assert_eq!(std::fs::read(&clicked).unwrap(), std::fs::read(&geometry).unwrap(), "clicks and geometry differ");
+}
