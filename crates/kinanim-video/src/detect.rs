@@ -406,6 +406,9 @@ fn tile_background(g: &[u8], gw: usize, width: usize, height: usize) -> (Vec<(f3
     (out, tx)
 }
 
+/// A region's pixels, (x, y).
+type Region = Vec<(usize, usize)>;
+
 /// The pixels of the region around `(x0, y0)` at or above `level` (4-connected) inside `rect`
 /// (`[x0, y0, x1, y1)`, within the frame), at most `limit` of them: `Ok` the region, `Err` the
 /// pixels reached when it grew past the limit (a bright area, not a marker).
@@ -419,7 +422,7 @@ fn flood(
     level: f64,
     limit: usize,
     marks: &mut Marks,
-) -> Result<Vec<(usize, usize)>, Vec<(usize, usize)>> {
+) -> Result<Region, Region> {
     // The image's kind chosen once, not per pixel.
     match s {
         Img::Score(v) => flood_on(|i| v[i], width, rect, x0, y0, level, limit, marks),
@@ -442,7 +445,7 @@ fn flood_on(
     level: f64,
     limit: usize,
     marks: &mut Marks,
-) -> Result<Vec<(usize, usize)>, Vec<(usize, usize)>> {
+) -> Result<Region, Region> {
     marks.now += 1;
     let (now, taken) = (marks.now, marks.taken);
     // A score is an integer: at or above `level` is at or above its ceiling.

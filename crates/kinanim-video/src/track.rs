@@ -235,7 +235,7 @@ pub fn order_by_motion(frames: &[Vec<Detection>], ratios: &[f64], o: &TrackOptio
     let k_max = frames.len().min(((2.0 * o.rate_hz).ceil() as usize).max(10));
     let mut anon: Vec<Track> = (0..n).map(|i| Track { name: i.to_string(), samples: vec![None; k_max] }).collect();
     for (t, d) in first.iter().enumerate() {
-        anon[t].samples[0] = Some(Sample::of(&d));
+        anon[t].samples[0] = Some(Sample::of(d));
     }
     run(&frames[..k_max], 1..k_max, 0, first, &mut anon, o, false);
     // The shortest window from the start that tells the chain: fast motion later (a release)
