@@ -869,7 +869,7 @@ fn render_on_video(video: &Path, args: &RenderArgs) -> Result<()> {
     let model = if args.analysis.model == "auto" { "arm5" } else { args.analysis.model.as_str() };
     let model = Model::load(model)?;
     let bytes = kinanim_io::read_regular_file(input)?;
-    let tracks = if kinanim_pipeline::track::is_pixel_csv(&bytes) {
+    let pixels = if kinanim_pipeline::track::is_pixel_csv(&bytes) {
         kinanim_pipeline::track::read_pixel_csv(input, &bytes)?
     } else {
         let Some((calibration, _)) = args.calib.calibration()? else {
@@ -879,12 +879,12 @@ fn render_on_video(video: &Path, args: &RenderArgs) -> Result<()> {
             ));
         };
         let trial = kinanim_io::read_trial(input, &args.analysis.read.options())?;
-        kinanim_pipeline::pictures::pixel_tracks(&trial, &calibration)
+        kinanim_pipeline::pictures::pixel_trial(&trial, &calibration)
     };
     let planned = [(args.out.clone(), "the video with the tracking drawn on it".to_string())];
     kinanim_pipeline::inputs::check_outputs(&[video.to_path_buf(), input.clone()], &args.analysis.model, &planned)?;
     let bar = crate::progress(0, "render");
-    let written = kinanim_pipeline::pictures::render_on_video(video, &tracks, &model.chain, &args.out, &|n, total| {
+    let written = kinanim_pipeline::pictures::render_on_video(video, &pixels, &model.chain, &args.out, &|n, total| {
         if let Some(t) = total {
             bar.set_length(t as u64);
         }

@@ -203,57 +203,57 @@ pub fn write_plots(session: &SessionView, extra: &[(String, Plot)], dir: &Path) 
 }
 
 /// A trial's markers in pixels: lab metres through `calibration`.
-pub fn pixel_tracks(
+pub fn pixel_trial(
     trial: &kinanim_core::Trial,
     calibration: &kinanim_video::plane::Calibration,
-) -> Vec<crate::track::PixelTrack> {
-    trial
+) -> crate::track::PixelTrial {
+    use crate::track::{PixelMarker, PixelSample};
+    let markers = trial
         .markers
         .iter()
-        .map(|m| crate::track::PixelTrack {
+        .map(|m| PixelMarker {
             name: m.name.clone(),
-            frames: trial.frame_numbers.clone(),
-            px: m
-                .positions_m
-                .iter()
-                .map(|&[x, y, _]| (x.is_finite() && y.is_finite()).then(|| calibration.to_pixel(x, y)))
+            samples: (m.positions_m.iter().enumerate())
+                .map(|(k, &[x, y, _])| {
+                    let [u_px, v_px] = (x.is_finite() && y.is_finite()).then(|| calibration.to_pixel(x, y))?;
+                    let quality = m.quality.as_ref().and_then(|q| q.get(k).copied()).filter(|q| q.is_finite());
+                    let manual = m.provenance.get(k) == Some(&kinanim_core::Provenance::Manual);
+                    Some(PixelSample { u_px, v_px, quality, manual })
+                })
                 .collect(),
-            quality: (0..m.positions_m.len())
-                .map(|k| m.quality.as_ref().and_then(|q| q.get(k).copied()).filter(|q| q.is_finite()))
-                .collect(),
-            manual: m.provenance.iter().map(|p| *p == kinanim_core::Provenance::Manual).collect(),
         })
-        .collect()
+        .collect();
+    crate::track::PixelTrial { frames: trial.frame_numbers.clone(), markers }
 }
 
 /// `kinanim render --video`: the markers drawn over the video's own frames
 /// ([`kinanim_render::overlay`]), as H.264 MP4 at the video's size and rate, written to a
-/// temporary file renamed into place. The tracks' frames are the video's frame indices (as
+/// temporary file renamed into place. The trial's frames are the video's frame indices (as
 /// `kinanim track` numbers them, from 0). `chain` names the stick figure's markers in order; a
 /// marker named `ball` is the ball. `progress(frames done, frames the container states)` after
 /// each frame.
 pub fn render_on_video(
     video: &Path,
-    tracks: &[crate::track::PixelTrack],
+    trial: &crate::track::PixelTrial,
     chain: &[String],
     out: &Path,
     progress: &dyn Fn(usize, Option<usize>),
 ) -> Result<PathBuf, PictureError> {
     use kinanim_render::overlay::{overlay_rgb, OverlayFrame, OverlayPoint};
     let info = kinanim_video::source::probe(video, &Default::default())?;
-    let index: Vec<std::collections::HashMap<i64, usize>> =
-        tracks.iter().map(|t| t.frames.iter().enumerate().map(|(k, &f)| (f, k)).collect()).collect();
+    let sample_of: std::collections::HashMap<i64, usize> =
+        trial.frames.iter().enumerate().map(|(k, &f)| (f, k)).collect();
     let point = |i: usize, frame: i64| -> Option<OverlayPoint> {
-        let t = &tracks[i];
-        let k = *index[i].get(&frame)?;
-        let [u, v] = t.px[k]?;
-        Some(OverlayPoint { name: t.name.clone(), u_px: u, v_px: v, quality: t.quality[k], manual: t.manual[k] })
+        let m = &trial.markers[i];
+        let p = (*m.samples.get(*sample_of.get(&frame)?)?)?;
+        Some(OverlayPoint { name: m.name.clone(), u_px: p.u_px, v_px: p.v_px, quality: p.quality, manual: p.manual })
     };
-    let find = |name: &str| tracks.iter().position(|t| t.name == name);
+    let find = |name: &str| trial.markers.iter().position(|m| m.name == name);
     let chain_markers: Vec<Option<usize>> = chain.iter().map(|n| find(n)).collect();
     let ball = find("ball");
-    let others: Vec<usize> =
-        (0..tracks.len()).filter(|&i| tracks[i].name != "ball" && !chain.contains(&tracks[i].name)).collect();
+    let others: Vec<usize> = (0..trial.markers.len())
+        .filter(|&i| trial.markers[i].name != "ball" && !chain.contains(&trial.markers[i].name))
+        .collect();
     mp4_into_place(out, " (install it)", |ffmpeg, tmp| {
         let mut writer: Option<(kinanim_render::anim::Mp4Writer, (u32, u32))> = None;
         for frame in kinanim_video::source::open(&info)? {

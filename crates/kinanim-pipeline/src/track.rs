@@ -212,15 +212,28 @@ pub fn pixels_csv(t: &Tracked) -> Vec<u8> {
     out.into_bytes()
 }
 
-/// One marker's samples in pixels, to draw over a video: per sample its video frame index, its
-/// position (none where missing), quality and whether it was placed by hand.
-#[derive(Clone, Debug, PartialEq)]
-pub struct PixelTrack {
-    pub name: String,
+/// A trial's markers in pixels, to draw over its video: each sample's video frame index and,
+/// per marker, its samples (none where missing).
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct PixelTrial {
     pub frames: Vec<i64>,
-    pub px: Vec<Option<[f64; 2]>>,
-    pub quality: Vec<Option<f64>>,
-    pub manual: Vec<bool>,
+    pub markers: Vec<PixelMarker>,
+}
+
+#[derive(Clone, Debug, PartialEq)]
+pub struct PixelMarker {
+    pub name: String,
+    pub samples: Vec<Option<PixelSample>>,
+}
+
+/// A marker in one frame, pixels (u right, v down), with its quality where known and whether
+/// it was placed by hand.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct PixelSample {
+    pub u_px: f64,
+    pub v_px: f64,
+    pub quality: Option<f64>,
+    pub manual: bool,
 }
 
 /// Whether `bytes` are a `--pixels` CSV (its first line `# kinanim pixels …`).
@@ -231,7 +244,7 @@ pub fn is_pixel_csv(bytes: &[u8]) -> bool {
 /// A `--pixels` CSV (`bytes`, read from `path`) read back ([`pixels_csv`]'s layout:
 /// `frame,time_s`, then per marker `NAME_u,NAME_v` and optionally `NAME_q`; empty where
 /// missing).
-pub fn read_pixel_csv(path: &Path, bytes: &[u8]) -> Result<Vec<PixelTrack>, InputError> {
+pub fn read_pixel_csv(path: &Path, bytes: &[u8]) -> Result<PixelTrial, InputError> {
     let bad = |line: usize, message: String| InputError::Usage {
         path: path.to_path_buf(),
         message: format!("line {line}: {message}"),
@@ -255,16 +268,10 @@ pub fn read_pixel_csv(path: &Path, bytes: &[u8]) -> Result<Vec<PixelTrack>, Inpu
     if markers.is_empty() {
         return Err(bad(h + 1, "no NAME_u, NAME_v columns: not a --pixels CSV".into()));
     }
-    let mut tracks: Vec<PixelTrack> = markers
-        .iter()
-        .map(|(name, ..)| PixelTrack {
-            name: name.clone(),
-            frames: vec![],
-            px: vec![],
-            quality: vec![],
-            manual: vec![],
-        })
-        .collect();
+    let mut trial = PixelTrial {
+        frames: Vec::new(),
+        markers: markers.iter().map(|(name, ..)| PixelMarker { name: name.clone(), samples: Vec::new() }).collect(),
+    };
     for (n, line) in lines {
         let cells: Vec<&str> = line.split(',').map(str::trim).collect();
         if cells.len() != cols.len() {
@@ -283,20 +290,19 @@ pub fn read_pixel_csv(path: &Path, bytes: &[u8]) -> Result<Vec<PixelTrack>, Inpu
                     .ok_or_else(|| bad(n + 1, format!("{}: {c:?} is not a number", cols[i]))),
             }
         };
-        for ((_, u, v, q), t) in markers.iter().zip(tracks.iter_mut()) {
-            t.frames.push(frame);
-            t.px.push(match (num(*u)?, num(*v)?) {
-                (Some(u), Some(v)) => Some([u, v]),
-                _ => None,
-            });
-            t.quality.push(match q {
+        trial.frames.push(frame);
+        for ((_, u, v, q), m) in markers.iter().zip(trial.markers.iter_mut()) {
+            let quality = match q {
                 Some(q) => num(*q)?,
                 None => None,
+            };
+            m.samples.push(match (num(*u)?, num(*v)?) {
+                (Some(u_px), Some(v_px)) => Some(PixelSample { u_px, v_px, quality, manual: false }),
+                _ => None,
             });
-            t.manual.push(false);
         }
     }
-    Ok(tracks)
+    Ok(trial)
 }
 
 /// `--init FILE`: CSV `name,frame,u,v` (a header line, then one click per marker).

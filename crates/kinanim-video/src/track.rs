@@ -429,7 +429,7 @@ pub fn track(
         }
     };
     for (t, d) in first.iter().enumerate() {
-        tracks[t].samples[f0] = Some(Sample::of(&d));
+        tracks[t].samples[f0] = Some(Sample::of(d));
     }
     run(frames, f0 + 1..n, f0, &first, &mut tracks, o, true);
     run(frames, (0..f0).rev(), f0, &first, &mut tracks, o, true);
