@@ -407,6 +407,13 @@ pub struct ReportArgs {
     /// trial the same colour.
     #[arg(long, default_value = "trial", value_name = "trial|block")]
     pub color_by: kinanim_render::ColorBy,
+    /// Show a tracked trial's own video under its figure in the viewer (its frames resampled
+    /// into the picture plane through the calibration `track` used: --scale/--origin/--x-axis
+    /// or --calibration). Once per trial, in the trials' order.
+    #[arg(long, value_name = "VIDEO")]
+    pub video: Vec<PathBuf>,
+    #[command(flatten)]
+    pub calib: CalibrationArgs,
     #[command(flatten)]
     pub analysis: AnalysisArgs,
 }
@@ -898,7 +905,50 @@ fn render_on_video(video: &Path, args: &RenderArgs) -> Result<()> {
 fn report(args: ReportArgs) -> Result<()> {
     let settings = args.analysis.settings()?;
     let batch = analyze_inputs(&args.analysis.inputs, &settings, None)?;
-    let session = kinanim_pipeline::view::session_view(&batch.analyses, args.block)?;
+    let mut session = kinanim_pipeline::view::session_view(&batch.analyses, args.block)?;
+    let mut inputs = batch.files.clone();
+    inputs.extend(args.video.iter().cloned());
+    let planned = [(args.out.clone(), "the report".to_string())];
+    kinanim_pipeline::inputs::check_outputs(&inputs, &args.analysis.model, &planned)?;
+    if !args.video.is_empty() {
+        let usage = |path: &Path, message: String| InputError::Usage { path: path.to_path_buf(), message };
+        if args.video.len() != batch.files.len() {
+            anyhow::bail!(usage(
+                &args.video[0],
+                format!(
+                    "{} --video for {} trial files: give one video per trial, in the trials' order",
+                    args.video.len(),
+                    batch.files.len()
+                )
+            ));
+        }
+        let Some((calibration, _)) = args.calib.calibration()? else {
+            anyhow::bail!(usage(
+                &args.video[0],
+                "the trials' metres need the calibration track used to place the video: give --scale PX_PER_M --origin U,V [--x-axis DU,DV] or --calibration PLANE.json".into()
+            ));
+        };
+        for (analysis, view) in batch.analyses.iter().zip(&mut session.trials) {
+            // Paired by file: a trial that failed to analyse takes its video with it.
+            let Some(video) = batch.files.iter().position(|f| *f == analysis.path).map(|k| &args.video[k]) else {
+                continue;
+            };
+            let bar = crate::progress(0, "video");
+            let backdrop = kinanim_pipeline::pictures::video_backdrop(video, analysis, &calibration, &|n, total| {
+                if let Some(t) = total {
+                    bar.set_length(t as u64);
+                }
+                bar.set_position(n as u64);
+            })?;
+            bar.finish_and_clear();
+            view.video = Some(backdrop);
+        }
+    } else if args.calib.calibration.is_some() || args.calib.scale.is_some() {
+        anyhow::bail!(InputError::Usage {
+            path: "--scale".into(),
+            message: "a calibration places a trial's video: give --video VIDEO too".into()
+        });
+    }
     let mut options = kinanim_render::report::ReportOptions { color_by: args.color_by, ..Default::default() };
     if let Some(title) = &args.title {
         options.title = title.clone();
@@ -909,8 +959,6 @@ fn report(args: ReportArgs) -> Result<()> {
         eprintln!("kinanim: warning: {w}");
     }
     options.extra_sections.extend(section);
-    let planned = [(args.out.clone(), "the report".to_string())];
-    kinanim_pipeline::inputs::check_outputs(&batch.files, &args.analysis.model, &planned)?;
     kinanim_io::write_atomic(&args.out, kinanim_render::report::report_html(&session, &options).as_bytes())?;
     outln!("wrote {} ({} trials); open it in a browser", args.out.display(), session.trials.len());
     finish(&batch)

@@ -289,7 +289,11 @@ fn a_gait_trial_is_not_a_throw() {
         assert!(body.contains("<h1>Gait</h1>"), "--title names the report");
         assert!(body.contains("<h2>Trials</h2>"));
         // What a reader sees in a browser, the script's own text included.
-        if let Some(seen) = page_in_chromium(&html, &dir.join(format!("r{k}.png")), "a_gait_trial_is_not_a_throw") {
+        if let Some(seen) = common::in_chromium(
+            "page_text.mjs",
+            &[&html, &dir.join(format!("r{k}.png"))],
+            "a_gait_trial_is_not_a_throw",
+        ) {
             let text = seen["text"].as_str().unwrap();
             for word in ["throw", "Throw", "release", "miss", "target"] {
                 assert!(!text.contains(word), "{p}: the page shows {word:?}:\n{text}");
@@ -307,30 +311,6 @@ fn a_gait_trial_is_not_a_throw() {
         let o = kinanim(&["render", "--model", m, "--out", gif.to_str().unwrap(), p]);
         assert!(o.status.success(), "{}", stderr(&o));
     }
-}
-
-/// The page as Chromium shows it (tests/js/page_text.mjs), or `None` after saying why it skips.
-fn page_in_chromium(html: &Path, shot: &Path, test: &str) -> Option<Value> {
-    let node = kinanim_testkit::tools::find_or_skip("node", test)?;
-    let chromium =
-        kinanim_testkit::tools::find("chromium").or_else(|| kinanim_testkit::tools::find_or_skip("chromium", test))?;
-    let js = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/js");
-    if !js.join("node_modules/playwright-core").is_dir() {
-        kinanim_testkit::testdata::skip_or_fail(
-            test,
-            "tests/js/node_modules/playwright-core is missing (npm ci in tests/js)",
-        );
-        return None;
-    }
-    let out = Command::new(node)
-        .arg(js.join("page_text.mjs"))
-        .arg(html)
-        .arg(shot)
-        .env("CHROMIUM", chromium)
-        .output()
-        .unwrap();
-    assert!(out.status.success(), "page_text.mjs: {}{}", String::from_utf8_lossy(&out.stdout), stderr(&out));
-    Some(serde_json::from_slice(&out.stdout).expect("JSON from page_text.mjs"))
 }
 
 /// Regression: `balltoss_tracker.txt` could not be analysed; the `ball` model fits its flight.

@@ -541,3 +541,164 @@ fn clicks_on_a_middle_frame_start_the_tracks_both_ways() {
     assert!(before > 100, "only {before} samples tracked before the clicked frame");
     assert_eq!(std::fs::read(&clicked).unwrap(), std::fs::read(&geometry).unwrap(), "clicks and geometry differ");
 }
+
+/// `report --video`: the trial's own frames under its figure, placed by the calibration. In
+/// Chromium, at canvas points where nothing else is drawn (the canvas there is the sky with the
+/// video switched off), the drawn colour is the video's own at that lab point (the generator's
+/// camera: u = 200 + 200 x, v = 640 − 200 y, decoded by ffmpeg, not kinanim); the static lamp
+/// shows where the generator put it; the page loads nothing. A wrong video, a missing
+/// calibration or one video too many is one line, exit 2, nothing written.
+#[test]
+fn the_report_shows_the_trials_video_under_its_figure() {
+    let test = "the_report_shows_the_trials_video_under_its_figure";
+    let dir = scratch("track", test);
+    let Some(ffmpeg) = kinanim_testkit::tools::find_or_skip("ffmpeg", test) else { return };
+    let spec = kinanim_synth::SessionSpec { trials: 1, seed: 3, noise_mm: 0.0, ..Default::default() };
+    let (throws, _) = kinanim_synth::session(&spec);
+    let video = dir.join("throw.mp4");
+    let vs = VideoSpec { seed: 3, ..VideoSpec::default() };
+    let truth = write_throw_video(&motion(&throws[0]), &vs, &video, &ffmpeg).unwrap();
+    let (v, csv, html) = (video.to_str().unwrap(), dir.join("throw.csv"), dir.join("report.html"));
+    assert!(track_calibrated(&video, &csv, &[]).status.success());
+    let c = csv.to_str().unwrap();
+    let o = kinanim(&[&["report", c, "--video", v, "--out", html.to_str().unwrap()][..], &CAMERA].concat());
+    assert!(o.status.success(), "{}", stderr(&o));
+    let page = std::fs::read_to_string(&html).unwrap();
+    let start = page.find("id=\"kinanim-data\">").unwrap() + "id=\"kinanim-data\">".len();
+    let data: serde_json::Value =
+        serde_json::from_str(&page[start..start + page[start..].find("</script>").unwrap()]).unwrap();
+    let t = &data["trials"][0];
+    let n = t["n_frames"].as_u64().unwrap() as usize;
+    let frames = t["video"]["frames"].as_array().unwrap();
+    assert_eq!(frames.len(), n);
+    assert!(frames.iter().all(|f| f.as_str().is_some_and(|s| s.starts_with("data:image/jpeg;base64,/9j/"))));
+    // The rectangle the 1280 × 720 frame covers: u from −0.5 to 1279.5 px is x from −1.0025
+    // to 5.3975 m; v from 719.5 to −0.5 px is y from −0.3975 to 3.2025 m (0.1 mm rounding).
+    let near = |a: &serde_json::Value, want: f64| (a.as_f64().unwrap() - want).abs() < 1e-4;
+    let (lo, hi) = (&t["video"]["min_m"], &t["video"]["max_m"]);
+    assert!(
+        near(&lo[0], -1.0025) && near(&hi[0], 5.3975) && near(&lo[1], -0.3975) && near(&hi[1], 3.2025),
+        "{lo} {hi}"
+    );
+
+    // Regression: the ball in the hand was drawn at the finger's last position while the hand
+    // hid the finger's marker (frames 31–38 of this throw), not where the video shows it.
+    let text = std::fs::read_to_string(&csv).unwrap();
+    let mut lines = text.lines().filter(|l| !l.starts_with('#'));
+    let header: Vec<&str> = lines.next().unwrap().split(',').collect();
+    let (bx, fx) =
+        (header.iter().position(|h| *h == "ball_x").unwrap(), header.iter().position(|h| *h == "finger_x").unwrap());
+    let mut in_hand_without_finger = 0;
+    for (i, line) in lines.enumerate() {
+        let cells: Vec<&str> = line.split(',').collect();
+        let (Ok(x), Ok(y)) = (cells[bx].parse::<f64>(), cells[bx + 1].parse::<f64>()) else { continue };
+        let drawn = &t["ball_m"][i];
+        // 0.1 mm: the report rounds positions to it.
+        assert!(near(&drawn[0], x) && near(&drawn[1], y), "frame {i}: ball drawn at {drawn}, tracked at ({x}, {y})");
+        in_hand_without_finger +=
+            usize::from(cells[fx].is_empty() && i <= t["release"]["index"].as_u64().unwrap() as usize);
+    }
+    assert!(in_hand_without_finger >= 3, "{in_hand_without_finger} frames of the ball in the hand without the finger");
+
+    // Frame 10 (before release): a grid of lab points, and the lamp.
+    let k = 10;
+    let lamp = truth.lamp_px.unwrap();
+    let lamp_m = [(lamp[0] - 200.0) / 200.0, (640.0 - lamp[1]) / 200.0];
+    let mut points: Vec<[f64; 3]> = vec![[lamp_m[0], lamp_m[1], 0.0]];
+    for i in 0..31 {
+        for j in 0..15 {
+            points.push([-0.9 + 0.2 * i as f64, 0.1 + 0.2 * j as f64, 0.0]);
+        }
+    }
+    let query = dir.join("query.json");
+    std::fs::write(&query, serde_json::json!({ "trial": "throw", "frame": k, "points": points }).to_string()).unwrap();
+    let shot = dir.join("viewer.png");
+    let Some(seen) = common::in_chromium("video_backdrop.mjs", &[&html, &shot, &query], test) else { return };
+    assert_eq!(seen["toggle"], true, "{seen}");
+    assert_eq!(seen["frame"], k, "{seen}");
+    assert_eq!(seen["errors"].as_array().unwrap().len(), 0, "{seen}");
+    assert_eq!(seen["foreign"].as_array().unwrap().len(), 0, "{seen}");
+    let rgb = |v: &serde_json::Value| -> [f64; 3] { std::array::from_fn(|c| v[c].as_f64().unwrap()) };
+    let (on, off) = (seen["on"].as_array().unwrap(), seen["off"].as_array().unwrap());
+    // The frame as ffmpeg decodes it, each point's colour the mean over ±1 px (the canvas
+    // shows about 0.5 video pixels per canvas pixel: a pixel there averages about 2 × 2).
+    let o = std::process::Command::new(&ffmpeg)
+        .args(["-hide_banner", "-loglevel", "error", "-i", v])
+        .args(["-vf", &format!("select=eq(n\\,{k})"), "-frames:v", "1", "-f", "rawvideo", "-pix_fmt", "rgb24", "-"])
+        .output()
+        .unwrap();
+    assert!(o.status.success());
+    let frame = o.stdout;
+    let video_at = |p: &[f64; 3]| -> [f64; 3] {
+        let (u, v) = ((200.0 + 200.0 * p[0]).round() as i64, (640.0 - 200.0 * p[1]).round() as i64);
+        let mut acc = [0.0; 3];
+        for dv in -1..=1 {
+            for du in -1..=1 {
+                let (x, y) = ((u + du).clamp(0, 1279) as usize, (v + dv).clamp(0, 719) as usize);
+                for (c, a) in acc.iter_mut().enumerate() {
+                    *a += frame[3 * (y * 1280 + x) + c] as f64 / 9.0;
+                }
+            }
+        }
+        acc
+    };
+    // The sky: the colour most of the canvas has with the video off.
+    let mut counts: Vec<([f64; 3], usize)> = Vec::new();
+    for b in off {
+        match counts.iter_mut().find(|(c, _)| *c == rgb(b)) {
+            Some((_, n)) => *n += 1,
+            None => counts.push((rgb(b), 1)),
+        }
+    }
+    let sky = counts.iter().max_by_key(|(_, n)| *n).unwrap().0;
+    let (mut errs, mut shifted) = (Vec::new(), Vec::new());
+    for (p, (a, b)) in points.iter().zip(on.iter().zip(off)).skip(1) {
+        if rgb(b) != sky {
+            continue; // the figure, the flight, the floor or a label is drawn here
+        }
+        let want = video_at(p);
+        let got = rgb(a);
+        errs.push((0..3).map(|c| (got[c] - want[c]).abs()).fold(0.0, f64::max));
+        // The same check 5 cm to the side: the wall's stripes make it fail.
+        let aside = video_at(&[p[0] + 0.05, p[1], 0.0]);
+        shifted.push((0..3).map(|c| (got[c] - aside[c]).abs()).fold(0.0, f64::max));
+    }
+    let mean = |v: &[f64]| v.iter().sum::<f64>() / v.len() as f64;
+    eprintln!(
+        "{} points: mean {:.2}, worst {:.1} levels; 5 cm aside: mean {:.2}",
+        errs.len(),
+        mean(&errs),
+        errs.iter().fold(0.0f64, |a, &b| a.max(b)),
+        mean(&shifted)
+    );
+    assert!(errs.len() >= 300, "{} of {} points free of drawing", errs.len(), points.len() - 1);
+    // JPEG at quality 80 and two resamplings (to the backdrop, then to the canvas) on the
+    // generator's noise (σ 2 levels), against a 3 × 3 mean of the frame: under a level on
+    // average (measured 0.8; twice that), where 5 cm aside the wall's stripes give 2.6.
+    assert!(mean(&errs) < 1.6, "mean {:.2} levels", mean(&errs));
+    assert!(mean(&shifted) > 2.0 * mean(&errs), "misplaced by 5 cm, {:.2} levels", mean(&shifted));
+    // The lamp: white on the video, the sky without it.
+    let (lamp_on, lamp_off) = (rgb(&on[0]), rgb(&off[0]));
+    assert!(lamp_on.iter().all(|&c| c > 180.0), "lamp {lamp_on:?}");
+    assert_eq!(lamp_off, sky);
+
+    // Refused: one line, exit 2, nothing written.
+    let other = dir.join("other.mp4");
+    let mut m = motion(&throws[0]);
+    m.chain_m.iter_mut().for_each(|c| c.truncate(20));
+    m.ball_m.truncate(20);
+    write_throw_video(&m, &vs, &other, &ffmpeg).unwrap();
+    let refused = dir.join("refused.html");
+    let r = refused.to_str().unwrap();
+    for args in [
+        [&["report", c, "--video", other.to_str().unwrap(), "--out", r][..], &CAMERA].concat(),
+        vec!["report", c, "--video", v, "--out", r],
+        [&["report", c, "--video", v, "--video", v, "--out", r][..], &CAMERA].concat(),
+        [&["report", c, "--out", r][..], &CAMERA].concat(),
+    ] {
+        let o = kinanim(&args);
+        assert_eq!(o.status.code(), Some(2), "{args:?}: {}", stderr(&o));
+        assert_eq!(stderr(&o).trim().lines().count(), 1, "{}", stderr(&o));
+        assert!(!refused.exists());
+    }
+}

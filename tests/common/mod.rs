@@ -33,3 +33,23 @@ pub fn motion(throw: &kinanim_synth::Throw) -> kinanim_testkit::video::ThrowMoti
         release_time_s: throw.truth.release_time_s,
     }
 }
+
+/// `node tests/js/SCRIPT ARGS…` with Chromium, its standard output as JSON; `None` after
+/// saying why it skips (node, Chromium or playwright-core missing).
+#[allow(dead_code)]
+pub fn in_chromium(script: &str, args: &[&Path], test: &str) -> Option<serde_json::Value> {
+    let node = kinanim_testkit::tools::find_or_skip("node", test)?;
+    let chromium =
+        kinanim_testkit::tools::find("chromium").or_else(|| kinanim_testkit::tools::find_or_skip("chromium", test))?;
+    let js = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/js");
+    if !js.join("node_modules/playwright-core").is_dir() {
+        kinanim_testkit::testdata::skip_or_fail(
+            test,
+            "tests/js/node_modules/playwright-core is missing (npm ci in tests/js)",
+        );
+        return None;
+    }
+    let out = Command::new(node).arg(js.join(script)).args(args).env("CHROMIUM", chromium).output().unwrap();
+    assert!(out.status.success(), "{script}: {}{}", String::from_utf8_lossy(&out.stdout), stderr(&out));
+    Some(serde_json::from_slice(&out.stdout).unwrap_or_else(|e| panic!("JSON from {script}: {e}")))
+}

@@ -759,6 +759,7 @@ impl Analysis {
                 miss_m: r.outcome.map_or(f64::NAN, |o| o.miss_m),
                 flight_time_s: r.outcome.map_or(f64::NAN, |o| o.flight_time_s),
             }),
+            video: None,
         })
     }
 }

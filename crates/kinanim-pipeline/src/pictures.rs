@@ -298,3 +298,157 @@ pub fn render_on_video(
     })?;
     Ok(out.to_path_buf())
 }
+
+/// The largest side of a backdrop frame, pixels: a report of a two-second throw stays a few
+/// megabytes.
+pub const BACKDROP_MAX_PX: u32 = 640;
+
+/// `kinanim report --video`: the analysed trial's own video frames, laid in its picture plane
+/// for the report's viewer ([`kinanim_render::VideoBackdrop`]). Each frame the trial has
+/// (`analysis`'s frame numbers are the video's frame indices, as `kinanim track` numbers them
+/// from 0) is resampled through `calibration` (the one `track` used: pixels to lab x, y) onto
+/// the plane's rectangle the video shows, at most [`BACKDROP_MAX_PX`] on a side (each output
+/// pixel the mean of 2 × 2 bilinear samples), and JPEG-encoded. The trial's picture plane
+/// must be the lab's x–y plane (a tracked trial's); a pixel outside the video is mid-grey.
+pub fn video_backdrop(
+    video: &Path,
+    analysis: &Analysis,
+    calibration: &kinanim_video::plane::Calibration,
+    progress: &dyn Fn(usize, Option<usize>),
+) -> Result<kinanim_render::VideoBackdrop, PictureError> {
+    let o = &analysis.kinematics.orientation;
+    let right = if o.flip_x { o.h.map(|c| -c) } else { o.h };
+    let up = o.v;
+    if right[2].abs() > 1e-9 || up[2].abs() > 1e-9 {
+        return Err(InputError::Usage {
+            path: analysis.path.clone(),
+            message: format!(
+                "the trial is drawn in the plane {}, not the lab's x–y plane a tracked video calibrates: --video needs the x,y plane (--plane x,y)",
+                analysis.plane_words()
+            ),
+        }
+        .into());
+    }
+    let info = kinanim_video::source::probe(video, &Default::default())?;
+    let frames = &analysis.trial.frame_numbers;
+    let wanted: std::collections::HashMap<i64, usize> = frames.iter().enumerate().map(|(k, &f)| (f, k)).collect();
+    let mut jpegs: Vec<Option<Vec<u8>>> = vec![None; frames.len()];
+    // Picture (right, up) → lab (x, y) → pixel, and back.
+    let to_picture = |px: f64, py: f64| {
+        let [x, y] = calibration.to_lab(px, py);
+        [x * right[0] + y * right[1], x * up[0] + y * up[1]]
+    };
+    let mut layout: Option<Layout> = None;
+    let mut found = 0usize;
+    for frame in kinanim_video::source::open(&info)? {
+        let frame = frame?;
+        progress(frame.index + 1, info.frames);
+        let (w, h) = (frame.width, frame.height);
+        let Layout { width_px: bw, height_px: bh, min_m, max_m, frame: size } = match layout {
+            Some(l) => l,
+            None => *layout.insert(backdrop_layout(w, h, &to_picture, analysis)?),
+        };
+        if size != (w, h) {
+            return Err(kinanim_video::VideoError::Decode {
+                path: video.to_path_buf(),
+                frame: frame.index,
+                message: format!("the frame size changes ({w}×{h} after {}×{})", size.0, size.1),
+            }
+            .into());
+        }
+        let Some(&k) = wanted.get(&(frame.index as i64)) else { continue };
+        // Backdrop pixel (i, j) → picture (right, up) → lab (x, y) → the frame's pixel.
+        let (sx, sy) = ((max_m[0] - min_m[0]) / bw as f64, (max_m[1] - min_m[1]) / bh as f64);
+        let picture_from_out = [[sx, 0.0, min_m[0]], [0.0, -sy, max_m[1]], [0.0, 0.0, 1.0]];
+        let lab_from_picture = [[right[0], up[0], 0.0], [right[1], up[1], 0.0], [0.0, 0.0, 1.0]];
+        let mul = kinanim_video::plane::mul;
+        let m = mul(&calibration.pixel_from_lab_matrix(), &mul(&lab_from_picture, &picture_from_out));
+        let rgb = kinanim_video::plane::resample(&frame.rgb, w as usize, h as usize, bw as usize, bh as usize, &m);
+        let mut jpeg = Vec::new();
+        jpeg_encoder::Encoder::new(&mut jpeg, 80)
+            .encode(&rgb, bw as u16, bh as u16, jpeg_encoder::ColorType::Rgb)
+            .map_err(|e| PictureError::Other(format!("{}: frame {}: JPEG: {e}", video.display(), frame.index)))?;
+        jpegs[k] = Some(jpeg);
+        found += 1;
+    }
+    let Some(Layout { width_px, height_px, min_m, max_m, .. }) = layout else {
+        return Err(kinanim_video::VideoError::NotVideo {
+            path: video.to_path_buf(),
+            message: "no frame could be decoded".into(),
+        }
+        .into());
+    };
+    if found < frames.len() {
+        let first_missing = jpegs.iter().position(Option::is_none).map_or(0, |k| frames[k]);
+        return Err(InputError::Usage {
+            path: video.to_path_buf(),
+            message: format!(
+                "has no frame {first_missing} of {} ({} of its {} frames are not in the video): is it this trial's video?",
+                analysis.path.display(),
+                frames.len() - found,
+                frames.len()
+            ),
+        }
+        .into());
+    }
+    let source = video.file_name().map_or_else(|| video.display().to_string(), |n| n.to_string_lossy().into_owned());
+    Ok(kinanim_render::VideoBackdrop { source, width_px, height_px, min_m, max_m, frames_jpeg: jpegs })
+}
+
+/// The backdrop's size and the plane's rectangle it covers, for frames of `frame`'s size.
+#[derive(Clone, Copy)]
+struct Layout {
+    width_px: u32,
+    height_px: u32,
+    min_m: [f64; 2],
+    max_m: [f64; 2],
+    frame: (u32, u32),
+}
+
+/// The video's corners through the calibration, clipped to 5 m around the trial's markers (a
+/// tilted camera's far corners can lie near its horizon).
+fn backdrop_layout(
+    w: u32,
+    h: u32,
+    to_picture: &dyn Fn(f64, f64) -> [f64; 2],
+    analysis: &Analysis,
+) -> Result<Layout, PictureError> {
+    let (wf, hf) = (w as f64 - 0.5, h as f64 - 0.5);
+    let corners = [(-0.5, -0.5), (wf, -0.5), (-0.5, hf), (wf, hf)].map(|(u, v)| to_picture(u, v));
+    let (mut lo, mut hi) = ([f64::INFINITY; 2], [f64::NEG_INFINITY; 2]);
+    for c in corners {
+        for a in 0..2 {
+            lo[a] = lo[a].min(c[a]);
+            hi[a] = hi[a].max(c[a]);
+        }
+    }
+    let (mut mlo, mut mhi) = ([f64::INFINITY; 2], [f64::NEG_INFINITY; 2]);
+    for m in &analysis.kinematics.points_m {
+        for p in m {
+            for a in 0..2 {
+                if p[a].is_finite() {
+                    mlo[a] = mlo[a].min(p[a]);
+                    mhi[a] = mhi[a].max(p[a]);
+                }
+            }
+        }
+    }
+    for a in 0..2 {
+        if mlo[a].is_finite() {
+            lo[a] = lo[a].max(mlo[a] - 5.0);
+            hi[a] = hi[a].min(mhi[a] + 5.0);
+        }
+    }
+    let (ew, eh) = (hi[0] - lo[0], hi[1] - lo[1]);
+    if !(ew.is_finite() && eh.is_finite() && ew > 0.0 && eh > 0.0) {
+        return Err(InputError::Usage {
+            path: analysis.path.clone(),
+            message: "the calibration does not place the video's frame around the trial's markers".into(),
+        }
+        .into());
+    }
+    let long = BACKDROP_MAX_PX.min(w.max(h)) as f64;
+    let (bw, bh) =
+        if ew >= eh { (long, (long * eh / ew).round().max(1.0)) } else { ((long * ew / eh).round().max(1.0), long) };
+    Ok(Layout { width_px: bw as u32, height_px: bh as u32, min_m: lo, max_m: hi, frame: (w, h) })
+}

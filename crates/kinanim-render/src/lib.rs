@@ -18,4 +18,4 @@ pub mod report;
 pub mod scene;
 pub mod view;
 
-pub use view::{trial_colour, ColorBy, ReleaseView, SessionView, TrialView};
+pub use view::{trial_colour, ColorBy, ReleaseView, SessionView, TrialView, VideoBackdrop};

@@ -421,13 +421,54 @@
     ctx.restore();
   }
 
+  // ---- The trials' own video frames, under everything else: each frame an image lying in the
+  // picture plane (z = 0), top left at (min_m[0], max_m[1]); an orthographic view maps that
+  // plane to the canvas affinely, so any view direction draws it with one transform. ----
+  const videoToggle = $('show-video');
+  const videoFrames = new Map();
+  function videoImage(t, i) {
+    const v = t.video;
+    const uri = v && Array.isArray(v.frames) ? v.frames[i] : null;
+    if (typeof uri !== 'string') return null;
+    let img = videoFrames.get(uri);
+    if (!img) {
+      img = new Image();
+      img.onload = () => draw();
+      img.src = uri;
+      videoFrames.set(uri, img);
+    }
+    return img.complete && img.naturalWidth > 0 ? img : null;
+  }
+  function drawVideo(t, g) {
+    const v = t.video;
+    if (!v || !Array.isArray(v.min_m) || !Array.isArray(v.max_m)) return;
+    const img = videoImage(t, frameIn(t, g).i);
+    if (!img) return;
+    const [x0, y0] = v.min_m;
+    const [x1, y1] = v.max_m;
+    const o = P([x0, y1, 0]);
+    const ex = P([x1, y1, 0]);
+    const ey = P([x0, y0, 0]);
+    const d = view.dpr;
+    ctx.save();
+    // Image pixel (a, b) → o + a/W·(ex − o) + b/H·(ey − o), in CSS pixels, then the device's.
+    const W = img.naturalWidth;
+    const H = img.naturalHeight;
+    ctx.setTransform((d * (ex[0] - o[0])) / W, (d * (ex[1] - o[1])) / W, (d * (ey[0] - o[0])) / H, (d * (ey[1] - o[1])) / H, d * o[0], d * o[1]);
+    ctx.imageSmoothingEnabled = true;
+    ctx.drawImage(img, 0, 0);
+    ctx.restore();
+  }
+  const showVideo = () => !videoToggle || videoToggle.checked;
+
   function draw() {
     if (!ctx) return;
     ctx.setTransform(view.dpr, 0, 0, view.dpr, 0, 0);
     ctx.fillStyle = C.sky;
     ctx.fillRect(0, 0, view.w, view.h);
-    drawFloorAndTarget();
     const vis = visible();
+    if (showVideo()) for (const k of vis) drawVideo(trials[k], frame);
+    drawFloorAndTarget();
     for (const k of vis) drawTrial(trials[k], frame);
     // The frame and time, top left.
     ctx.fillStyle = '#1d2228';
@@ -883,6 +924,7 @@
       updateCursors();
     });
   }
+  if (videoToggle) videoToggle.addEventListener('change', () => draw());
   layout();
   setFrame(0);
   setSelection(trials.length <= 2 ? trials.map((t, k) => k) : [0, trials.length - 1]);
@@ -905,6 +947,13 @@
     },
     viewAngle: () => ({ yaw_deg: (angle.yaw * 180) / Math.PI, pitch_deg: (angle.pitch * 180) / Math.PI }),
     project: (p) => project(p),
+    // A lab point's place on the canvas, CSS pixels from its top left corner.
+    canvasPoint: (p) => P(p),
+    // Trial `name`'s own frame index (0-based) at the viewer's frame.
+    trialFrame: (name) => {
+      const t = trials.find((x) => x.name === name);
+      return t ? frameIn(t, frame).i : null;
+    },
     select: (names) => setSelection(trials.map((t, k) => k).filter((k) => names.includes(trials[k].name))),
   };
 })();

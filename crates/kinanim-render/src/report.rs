@@ -26,7 +26,9 @@
 //!       "markers": [names],  "markers_m": [per frame [x0, y0, z0, …]],
 //!       "ball_m": [per frame [x, y, z]] | null,
 //!       "angles": [names],   "theta_deg", "alpha_deg", "flexion_deg": [per angle [per frame]],
-//!       "segments": [names], "segment_lengths_m": [per segment [per frame]] } ] }
+//!       "segments": [names], "segment_lengths_m": [per segment [per frame]],
+//!       "video": null | { "source", "width_px", "height_px", "min_m": [x, y], "max_m": [x, y],
+//!                         "frames": [per frame "data:image/jpeg;base64,…" | null] } } ] }
 //! ```
 //!
 //! Positions are rounded to 0.1 mm, angles to 0.01°, speeds to 1 mm/s, times to 0.1 ms.
@@ -96,11 +98,17 @@ pub fn report_html(session: &SessionView, options: &ReportOptions) -> String {
          <label class=\"speed\">seen from <select id=\"view-angle\">\
          <option value=\"side\" selected>the side</option><option value=\"behind\">behind, above</option>\
          <option value=\"above\">above</option></select></label>\n\
+         {video_toggle}\
          <span id=\"frame-label\" class=\"frame-label\">frame \u{2013}</span>\n\
          </div>\n<p class=\"hint\">\u{2190} \u{2192} step one frame \u{b7} space plays or pauses \u{b7} \
          {hint}; a faded figure is holding its first or last frame</p>\n\
          <div id=\"readout\" class=\"readout\"></div>\n</div>\n",
         aligned = if throws { ", aligned at release" } else { "" },
+        video_toggle = if session.trials.iter().any(|t| t.video.is_some()) {
+            "<label class=\"speed\"><input id=\"show-video\" type=\"checkbox\" checked> video</label>\n"
+        } else {
+            ""
+        },
         whole = if throws { "whole throw" } else { "whole scene" },
         subject = if throws { "thrower" } else { "subject" },
         hint = if throws { "throws are aligned at their release frame (t = 0)" } else { "trials start together (t = 0 at each trial's first frame)" },
@@ -680,6 +688,36 @@ struct TrialData<'a> {
     flexion_deg: Vec<Vec<Fixed<DEG>>>,
     segments: Vec<&'a str>,
     segment_lengths_m: Vec<Vec<Fixed<POS>>>,
+    video: Option<VideoData<'a>>,
+}
+
+#[derive(serde::Serialize)]
+struct VideoData<'a> {
+    source: &'a str,
+    width_px: u32,
+    height_px: u32,
+    min_m: [Fixed<POS>; 2],
+    max_m: [Fixed<POS>; 2],
+    /// Per trial frame a `data:image/jpeg;base64,…` URI, null where the video has no frame.
+    frames: Vec<Option<String>>,
+}
+
+/// `bytes` as standard base64 (RFC 4648 §4, padded).
+fn base64(bytes: &[u8]) -> String {
+    const ABC: &[u8; 64] = b"ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuvwxyz0123456789+/";
+    let mut out = String::with_capacity(bytes.len().div_ceil(3) * 4);
+    for chunk in bytes.chunks(3) {
+        let b = [chunk[0], chunk.get(1).copied().unwrap_or(0), chunk.get(2).copied().unwrap_or(0)];
+        let n = (b[0] as u32) << 16 | (b[1] as u32) << 8 | b[2] as u32;
+        for k in 0..4 {
+            if k <= chunk.len() {
+                out.push(ABC[(n >> (18 - 6 * k) & 63) as usize] as char);
+            } else {
+                out.push('=');
+            }
+        }
+    }
+    out
 }
 
 /// The data as JSON safe inside `<script>`: `<`, `>` and `&` (only ever inside strings) and
@@ -781,6 +819,19 @@ fn trial_data(t: &TrialView, colour: String) -> TrialData<'_> {
         segment_lengths_m: (0..t.segment_names.len())
             .map(|k| rounded(per_frame(&t.segment_lengths_m, k).into_iter()))
             .collect(),
+        video: t.video.as_ref().map(|v| VideoData {
+            source: &v.source,
+            width_px: v.width_px,
+            height_px: v.height_px,
+            min_m: v.min_m.map(Fixed),
+            max_m: v.max_m.map(Fixed),
+            frames: (0..n)
+                .map(|f| {
+                    let jpeg = v.frames_jpeg.get(f)?.as_ref()?;
+                    Some(format!("data:image/jpeg;base64,{}", base64(jpeg)))
+                })
+                .collect(),
+        }),
     }
 }
 
@@ -809,6 +860,23 @@ mod tests {
     fn strings_cannot_close_the_script() {
         let json = serde_json::to_string("a</script>\"\\\n\u{1}&\u{2028}").unwrap();
         assert_eq!(script_safe(&json), "\"a\\u003c/script\\u003e\\\"\\\\\\n\\u0001\\u0026\\u2028\"");
+    }
+
+    #[test]
+    fn base64_is_rfc_4648() {
+        // RFC 4648 §10's test vectors.
+        for (plain, coded) in [
+            ("", ""),
+            ("f", "Zg=="),
+            ("fo", "Zm8="),
+            ("foo", "Zm9v"),
+            ("foob", "Zm9vYg=="),
+            ("fooba", "Zm9vYmE="),
+            ("foobar", "Zm9vYmFy"),
+        ] {
+            assert_eq!(base64(plain.as_bytes()), coded);
+        }
+        assert_eq!(base64(&[0xff, 0xfe, 0xfd]), "//79");
     }
 
     #[test]

@@ -70,6 +70,23 @@ pub struct TrialView {
     pub segment_names: Vec<String>,
     pub segment_lengths_m: Vec<Vec<f64>>,
     pub release: Option<ReleaseView>,
+    /// The trial's own video frames, to show under its figure (the report's viewer).
+    pub video: Option<VideoBackdrop>,
+}
+
+/// A trial's video frames laid in its picture plane: each frame resampled so that the image
+/// (`width_px × height_px`, rows from the top) covers the rectangle `min_m`–`max_m` of the
+/// plane (its right and up, metres, as the figure's points; z = 0), its top left corner at
+/// `(min_m[0], max_m[1])`. JPEG, one per trial frame, `None` where the video has no such frame.
+#[derive(Clone, Debug, PartialEq)]
+pub struct VideoBackdrop {
+    /// The video's file name, as the report names it.
+    pub source: String,
+    pub width_px: u32,
+    pub height_px: u32,
+    pub min_m: [f64; 2],
+    pub max_m: [f64; 2],
+    pub frames_jpeg: Vec<Option<Vec<u8>>>,
 }
 
 impl TrialView {

@@ -147,9 +147,11 @@ impl Skeleton {
     }
 }
 
-/// The ball's path for an animation: at the finger up to and including the release frame; then
-/// the tracked ball where it is tracked, else the projectile from the release state (g =
-/// 9.81 m/s²) up to the target's plane (without a target, the floor y = 0), where it stays.
+/// The ball's path for an animation: the tracked ball wherever it is tracked (in the hand
+/// too: a video's ball is seen while the hand hides the finger's marker); elsewhere at the
+/// finger up to and including the release frame (its last position held over a gap), then
+/// the projectile from the release state (g = 9.81 m/s²) up to the target's plane (without a
+/// target, the floor y = 0), where it stays.
 pub fn ball_track(
     finger_m: &[[f64; 2]],
     tracked_m: Option<&[[f64; 2]]>,
@@ -163,11 +165,11 @@ pub fn ball_track(
     let crossing = kinanim_ball::outcome(release, target.unwrap_or(&floor), kinanim_ball::G_M_PER_S2);
     (0..finger.len())
         .map(|i| {
-            if i <= release_index {
-                return finger[i];
-            }
             if let Some(p) = tracked_m.and_then(|t| t.get(i)).filter(|p| p[0].is_finite() && p[1].is_finite()) {
                 return [p[0], p[1], 0.0];
+            }
+            if i <= release_index {
+                return finger[i];
             }
             let mut t = (i - release_index) as f64 / sample_rate_hz;
             if let Some(c) = crossing {

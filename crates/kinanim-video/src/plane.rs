@@ -183,19 +183,32 @@ impl Calibration {
 
     /// A lab point into pixels.
     pub fn to_pixel(&self, x: f64, y: f64) -> [f64; 2] {
+        self.pixel_from_lab()(x, y)
+    }
+
+    /// [`Calibration::to_pixel`] for many points: the matrix built once.
+    pub fn pixel_from_lab(&self) -> impl Fn(f64, f64) -> [f64; 2] {
+        let g = self.pixel_from_lab_matrix();
+        move |x, y| {
+            let w = g[2][0] * x + g[2][1] * y + g[2][2];
+            [(g[0][0] * x + g[0][1] * y + g[0][2]) / w, (g[1][0] * x + g[1][1] * y + g[1][2]) / w]
+        }
+    }
+
+    /// Lab (x, y, 1) to image (u, v, w), pixels `(u / w, v / w)`: the calibration's inverse as
+    /// one projective matrix (a similarity's last row is 0, 0, 1).
+    pub fn pixel_from_lab_matrix(&self) -> [[f64; 3]; 3] {
         match self {
             Calibration::Similarity { px_per_m, origin_px, x_axis } => {
+                // Lab +y is image up: the perpendicular of e turned counterclockwise on screen.
                 let up = [x_axis[1], -x_axis[0]];
                 [
-                    origin_px[0] + px_per_m * (x * x_axis[0] + y * up[0]),
-                    origin_px[1] + px_per_m * (x * x_axis[1] + y * up[1]),
+                    [px_per_m * x_axis[0], px_per_m * up[0], origin_px[0]],
+                    [px_per_m * x_axis[1], px_per_m * up[1], origin_px[1]],
+                    [0.0, 0.0, 1.0],
                 ]
             }
-            Calibration::Homography { h } => {
-                let g = inverse3(h);
-                let w = g[2][0] * x + g[2][1] * y + g[2][2];
-                [(g[0][0] * x + g[0][1] * y + g[0][2]) / w, (g[1][0] * x + g[1][1] * y + g[1][2]) / w]
-            }
+            Calibration::Homography { h } => inverse3(h),
         }
     }
 
@@ -271,7 +284,8 @@ impl PlaneFile {
 
 type M3 = [[f64; 3]; 3];
 
-fn mul(a: &M3, b: &M3) -> M3 {
+/// The product of two 3 × 3 matrices, `a · b`.
+pub fn mul(a: &M3, b: &M3) -> M3 {
     let mut c = [[0.0; 3]; 3];
     for i in 0..3 {
         for j in 0..3 {
@@ -385,6 +399,29 @@ mod tests {
     /// DLT gives it back; points off the known ones map within 1e-9 m (double precision
     /// through a normalized 9 × 9 eigenproblem).
     #[test]
+    fn resampling_a_ramp_gives_its_mean_over_each_output_pixel() {
+        // Red = 2u + v, green = 100, blue = v: linear, so bilinear samples are exact and an
+        // output pixel is the ramp at the mean of its four quarter points.
+        let (w, h) = (64, 48);
+        let rgb: Vec<u8> = (0..h).flat_map(|v| (0..w).flat_map(move |u| [(2 * u + v) as u8, 100, v as u8])).collect();
+        // Output half the size: (x, y) → (2x − 0.5, 2y − 0.5).
+        let m = [[2.0, 0.0, -0.5], [0.0, 2.0, -0.5], [0.0, 0.0, 1.0]];
+        let out = resample(&rgb, w, h, 32, 24, &m);
+        assert_eq!(out.len(), 32 * 24 * 3);
+        for j in 1..23 {
+            for i in 1..31 {
+                let (u, v) = (2.0 * i as f64 + 0.5, 2.0 * j as f64 + 0.5);
+                let p = &out[3 * (j * 32 + i)..3 * (j * 32 + i) + 3];
+                assert_eq!([p[0], p[1], p[2]], [(2.0 * u + v).round() as u8, 100, v.round() as u8], "({i}, {j})");
+            }
+        }
+        // Outside the frame: mid-grey; a wrong-sized buffer: nothing.
+        let away = [[1.0, 0.0, 1000.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]];
+        assert!(resample(&rgb, w, h, 2, 2, &away).iter().all(|&c| c == 128));
+        assert!(resample(&rgb[1..], w, h, 2, 2, &m).is_empty());
+    }
+
+    #[test]
     fn homography_recovers_a_known_perspective() {
         let truth = [[180.0, 12.0, 640.0], [-8.0, -195.0, 520.0], [0.05, 0.002, 1.0]];
         let to_px = |x: f64, y: f64| {
@@ -427,4 +464,53 @@ mod tests {
         let bad: Result<PlaneFile, _> = serde_json::from_str(r#"{"kinanim_plane": 1, "scale": 3}"#);
         assert!(bad.is_err(), "unknown fields are refused");
     }
+}
+
+/// A frame (`rgb`, `width × height`) resampled through `image_from_out` (output pixel
+/// coordinates (x, y, 1), the output's pixel (i, j) covering [i, i + 1) × [j, j + 1), to image
+/// (u, v, w), the frame's pixel (0, 0) centred at u = v = 0) into `out_width × out_height` RGB:
+/// each output pixel the mean of bilinear samples at its four quarter points; mid-grey where
+/// they fall outside the frame. Empty when the sizes do not match the buffer.
+pub fn resample(
+    rgb: &[u8],
+    width: usize,
+    height: usize,
+    out_width: usize,
+    out_height: usize,
+    image_from_out: &[[f64; 3]; 3],
+) -> Vec<u8> {
+    if width < 2 || height < 2 || width.checked_mul(height).and_then(|n| n.checked_mul(3)) != Some(rgb.len()) {
+        return Vec::new();
+    }
+    let m = image_from_out;
+    let (umax, vmax) = ((width - 1) as f64, (height - 1) as f64);
+    let sample = |u: f64, v: f64| -> [f64; 3] {
+        if !(u >= 0.0 && v >= 0.0 && u <= umax && v <= vmax) {
+            return [128.0; 3];
+        }
+        let (x0, y0) = ((u as usize).min(width - 2), (v as usize).min(height - 2));
+        let (fx, fy) = (u - x0 as f64, v - y0 as f64);
+        let (a, b) = (3 * (y0 * width + x0), 3 * ((y0 + 1) * width + x0));
+        std::array::from_fn(|c| {
+            let top = rgb[a + c] as f64 * (1.0 - fx) + rgb[a + 3 + c] as f64 * fx;
+            let bottom = rgb[b + c] as f64 * (1.0 - fx) + rgb[b + 3 + c] as f64 * fx;
+            top * (1.0 - fy) + bottom * fy
+        })
+    };
+    let mut out = Vec::with_capacity(out_width * out_height * 3);
+    for j in 0..out_height {
+        for i in 0..out_width {
+            let mut acc = [0.0; 3];
+            for (dx, dy) in [(0.25, 0.25), (0.75, 0.25), (0.25, 0.75), (0.75, 0.75)] {
+                let (x, y) = (i as f64 + dx, j as f64 + dy);
+                let w = m[2][0] * x + m[2][1] * y + m[2][2];
+                let s = sample((m[0][0] * x + m[0][1] * y + m[0][2]) / w, (m[1][0] * x + m[1][1] * y + m[1][2]) / w);
+                for c in 0..3 {
+                    acc[c] += s[c];
+                }
+            }
+            out.extend(acc.map(|a| (a / 4.0).round().clamp(0.0, 255.0) as u8));
+        }
+    }
+    out
 }
