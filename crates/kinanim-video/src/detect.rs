@@ -267,6 +267,7 @@ fn grids(
     width: usize,
     height: usize,
     scores: &[Score],
+    scan: Option<(&[bool], &[bool])>,
     out: &mut [Vec<u8>],
     bounds: &mut Vec<Bounds>,
 ) -> usize {
@@ -280,13 +281,29 @@ fn grids(
     let mut acc = vec![Extremes::default(); tx];
     for gy in 0..gh {
         let row = &rgb[3 * (2 * gy) * width..3 * (2 * gy + 1) * width];
+        let tile_row = (2 * gy / TILE) * tx;
         if gy % STATS_EVERY == 0 {
             for (score, g) in scores.iter().zip(out.iter_mut()) {
-                score.row(row, &mut g[gy * gw..(gy + 1) * gw]);
+                let g = &mut g[gy * gw..(gy + 1) * gw];
+                match scan {
+                    None => score.row(row, g),
+                    // Only the tiles whose background is asked for.
+                    Some((_, near)) => {
+                        for (i, (seg, o)) in row.chunks(3 * TILE).zip(g.chunks_mut(TILE / 2)).enumerate() {
+                            if near[tile_row + i] {
+                                score.row(seg, o);
+                            }
+                        }
+                    }
+                }
             }
         }
-        for (a, seg) in acc.iter_mut().zip(row.chunks(3 * TILE)) {
-            a.add(seg);
+        // Only the tiles to be scanned need their extremes; the others keep the empty
+        // bounds, under any threshold.
+        for (i, (a, seg)) in acc.iter_mut().zip(row.chunks(3 * TILE)).enumerate() {
+            if scan.is_none_or(|(m, _)| m[tile_row + i]) {
+                a.add(seg);
+            }
         }
         if (gy + 1) % (TILE / 2) == 0 || gy + 1 == gh {
             bounds.extend(acc.iter().map(Extremes::bounds));
@@ -353,7 +370,13 @@ fn grid(s: &[u8], width: usize, height: usize, out: &mut Vec<u8>) -> usize {
 /// Per tile, from every fourth row of the grid (32 × 8 samples of a whole tile): the median
 /// score, and the noise's σ from neighbouring samples' differences (1.4826 × their median
 /// absolute value / √2: edges and a two-toned tile do not inflate it).
-fn tile_background(g: &[u8], gw: usize, width: usize, height: usize) -> (Vec<(f32, f32)>, usize) {
+fn tile_background(
+    g: &[u8],
+    gw: usize,
+    width: usize,
+    height: usize,
+    near: Option<&[bool]>,
+) -> (Vec<(f32, f32)>, usize) {
     let tx = width.div_ceil(TILE);
     let ty = height.div_ceil(TILE);
     let gh = g.len() / gw.max(1);
@@ -372,6 +395,11 @@ fn tile_background(g: &[u8], gw: usize, width: usize, height: usize) -> (Vec<(f3
     let half = TILE / 2;
     for j in 0..ty {
         for i in 0..tx {
+            if near.is_some_and(|m| !m[j * tx + i]) {
+                // Not asked for: a threshold no score passes.
+                out.push((255.0, 1.0));
+                continue;
+            }
             // Two histograms of each, filled alternately: a flat tile's samples fall in the
             // same bin, and one histogram's increments would wait on each other.
             let mut hist = [[0u32; 256]; 2];
@@ -410,8 +438,9 @@ fn tile_background(g: &[u8], gw: usize, width: usize, height: usize) -> (Vec<(f3
 type Region = Vec<(usize, usize)>;
 
 /// The pixels of the region around `(x0, y0)` at or above `level` (4-connected) inside `rect`
-/// (`[x0, y0, x1, y1)`, within the frame), at most `limit` of them: `Ok` the region, `Err` the
-/// pixels reached when it grew past the limit (a bright area, not a marker).
+/// (`[x0, y0, x1, y1)`, within the frame), at most `limit` of them, into `out` (emptied
+/// first, its room kept from region to region): `true` the region, `false` the pixels reached
+/// when it grew past the limit (a bright area, not a marker).
 #[allow(clippy::too_many_arguments)]
 fn flood(
     s: Img,
@@ -422,15 +451,16 @@ fn flood(
     level: f64,
     limit: usize,
     marks: &mut Marks,
-) -> Result<Region, Region> {
+    out: &mut Region,
+) -> bool {
     // The image's kind chosen once, not per pixel.
     match s {
-        Img::Score(v) => flood_on(|i| v[i], width, rect, x0, y0, level, limit, marks),
-        Img::White(rgb) => flood_on(|i| white(rgb, i), width, rect, x0, y0, level, limit, marks),
+        Img::Score(v) => flood_on(|i| v[i], width, rect, x0, y0, level, limit, marks, out),
+        Img::White(rgb) => flood_on(|i| white(rgb, i), width, rect, x0, y0, level, limit, marks, out),
         Img::Chroma(rgb, w) => {
-            flood_on(|i| chroma(&rgb[3 * i..3 * i + 3], w), width, rect, x0, y0, level, limit, marks)
+            flood_on(|i| chroma(&rgb[3 * i..3 * i + 3], w), width, rect, x0, y0, level, limit, marks, out)
         }
-        Img::Luma(rgb) => flood_on(|i| luma(rgb, i), width, rect, x0, y0, level, limit, marks),
+        Img::Luma(rgb) => flood_on(|i| luma(rgb, i), width, rect, x0, y0, level, limit, marks, out),
     }
 }
 
@@ -445,12 +475,13 @@ fn flood_on(
     level: f64,
     limit: usize,
     marks: &mut Marks,
-) -> Result<Region, Region> {
+    out: &mut Region,
+) -> bool {
     marks.now += 1;
     let (now, taken) = (marks.now, marks.taken);
     // A score is an integer: at or above `level` is at or above its ceiling.
     let level = level.ceil().clamp(0.0, 256.0) as u16;
-    let mut out = Vec::with_capacity(64);
+    out.clear();
     out.push((x0, y0));
     marks.stamp[y0 * width + x0] = now;
     let mut k = 0;
@@ -482,10 +513,10 @@ fn flood_on(
             visit!(x, y + 1);
         }
         if out.len() > limit {
-            return Err(out);
+            return false;
         }
     }
-    Ok(out)
+    true
 }
 
 /// Pixel marks, reused from frame to frame: `stamp == now` is in the region being grown,
@@ -566,7 +597,13 @@ fn shape(region: &[(usize, usize)]) -> (f64, f64, f64, f64, f64) {
 pub struct Detector {
     grids: Vec<Vec<u8>>,
     bounds: Vec<Bounds>,
+    /// Per tile, whether candidates are looked for there, and whether its background is
+    /// measured (a look within areas).
+    scan: Vec<bool>,
+    near: Vec<bool>,
     marks: Marks,
+    /// Room for the regions a look grows.
+    regions: (Region, Region),
 }
 
 impl Detector {
@@ -585,12 +622,50 @@ impl Detector {
         height: usize,
         looks: &[DetectOptions],
     ) -> Vec<Vec<Detection>> {
+        self.detect_rgb_within(rgb, width, height, looks, None)
+    }
+
+    /// [`Detector::detect_rgb`], candidates looked for only in the tiles that the rectangles
+    /// `within` (`[u0, v0, u1, v1]`, pixels) touch, or everywhere (`None`). What is found
+    /// there is what a whole look finds there: every tile's background is still measured, and a
+    /// region grows past the tiles as far as it reaches.
+    pub fn detect_rgb_within(
+        &mut self,
+        rgb: &[u8],
+        width: usize,
+        height: usize,
+        looks: &[DetectOptions],
+        within: Option<&[[f64; 4]]>,
+    ) -> Vec<Vec<Detection>> {
         if width < 3 || height < 3 || width.checked_mul(height).and_then(|n| n.checked_mul(3)) != Some(rgb.len()) {
             return vec![Vec::new(); looks.len()];
         }
         let scores: Vec<Score> = looks.iter().map(|o| Score::of(o.colour)).collect();
         self.grids.resize_with(looks.len(), Vec::new);
-        let gw = grids(rgb, width, height, &scores, &mut self.grids, &mut self.bounds);
+        let scan = within.map(|areas| {
+            let (tx, ty) = (width.div_ceil(TILE), height.div_ceil(TILE));
+            self.scan.clear();
+            self.scan.resize(tx * ty, false);
+            self.near.clear();
+            self.near.resize(tx * ty, false);
+            let fill = |m: &mut Vec<bool>, [x0, y0, x1, y1]: [usize; 4]| {
+                for j in y0..y1.min(ty) {
+                    m[j * tx + x0..j * tx + x1.min(tx)].iter_mut().for_each(|t| *t = true);
+                }
+            };
+            for a in areas {
+                let tile = |p: f64| (p.max(0.0) as usize) / TILE;
+                let [x0, y0, x1, y1] = [tile(a[0]), tile(a[1]), tile(a[2]) + 1, tile(a[3]) + 1];
+                if x0 >= tx || y0 >= ty {
+                    continue;
+                }
+                fill(&mut self.scan, [x0, y0, x1, y1]);
+                // Their neighbours' backgrounds too: a candidate's climb can end there.
+                fill(&mut self.near, [x0.saturating_sub(1), y0.saturating_sub(1), x1 + 1, y1 + 1]);
+            }
+            (&self.scan[..], &self.near[..])
+        });
+        let gw = grids(rgb, width, height, &scores, scan, &mut self.grids, &mut self.bounds);
         let mut out = Vec::with_capacity(looks.len());
         for ((o, score), g) in looks.iter().zip(&scores).zip(&self.grids) {
             let (fine, o) = match (*score, o.colour) {
@@ -602,8 +677,19 @@ impl Detector {
                 }
                 _ => (Img::Luma(rgb), *o),
             };
-            let scan = Scan::Rgb { rgb, score: *score, bounds: &self.bounds };
-            out.push(detect_with(g, gw, scan, score.img(rgb), fine, width, height, &o, &mut self.marks));
+            let scan = Scan::Rgb { rgb, score: *score, bounds: &self.bounds, near: scan.map(|(_, near)| near) };
+            out.push(detect_with(
+                g,
+                gw,
+                scan,
+                score.img(rgb),
+                fine,
+                width,
+                height,
+                &o,
+                &mut self.marks,
+                &mut self.regions,
+            ));
         }
         out
     }
@@ -615,7 +701,18 @@ impl Detector {
         }
         self.grids.resize_with(1, Vec::new);
         let gw = grid(s, width, height, &mut self.grids[0]);
-        detect_with(&self.grids[0], gw, Scan::Grid, Img::Score(s), Img::Score(s), width, height, o, &mut self.marks)
+        detect_with(
+            &self.grids[0],
+            gw,
+            Scan::Grid,
+            Img::Score(s),
+            Img::Score(s),
+            width,
+            height,
+            o,
+            &mut self.marks,
+            &mut self.regions,
+        )
     }
 }
 
@@ -636,7 +733,7 @@ enum Scan<'a> {
     Grid,
     /// An RGB frame's: the grid's rows of the tiles' statistics filled, the rest scored in the
     /// tiles whose channels' bounds let a score pass the tile's threshold.
-    Rgb { rgb: &'a [u8], score: Score, bounds: &'a [Bounds] },
+    Rgb { rgb: &'a [u8], score: Score, bounds: &'a [Bounds], near: Option<&'a [bool]> },
 }
 
 /// Found on the grid `g` (`gw` wide, as `scan` says) of `s`, refined on `fine` (both
@@ -652,8 +749,13 @@ fn detect_with(
     height: usize,
     o: &DetectOptions,
     marks: &mut Marks,
+    regions: &mut (Region, Region),
 ) -> Vec<Detection> {
-    let (tiles, tx) = tile_background(g, gw, width, height);
+    let near = match scan {
+        Scan::Rgb { near, .. } => near,
+        Scan::Grid => None,
+    };
+    let (tiles, tx) = tile_background(g, gw, width, height, near);
     let thresholds: Vec<u8> = tiles
         .iter()
         .map(|(m, sd)| (m + (o.min_contrast as f32).max(6.0 * sd)).floor().clamp(0.0, 255.0) as u8)
@@ -684,7 +786,7 @@ fn detect_with(
                     }
                     seg
                 }
-                Scan::Rgb { rgb, score, bounds } => {
+                Scan::Rgb { rgb, score, bounds, .. } => {
                     if score.bound(bounds[tile_row + i]) <= t {
                         continue;
                     }
@@ -740,6 +842,7 @@ fn detect_with(
     let limit = amax.ceil() as usize;
     let frame = [0, 0, width, height];
     let mut out = Vec::new();
+    let (first, region) = regions;
     for (peak, x, y) in peaks {
         if marks.stamp[y * width + x] == marks.taken {
             continue;
@@ -749,34 +852,33 @@ fn detect_with(
                 marks.stamp[b * width + a] = marks.taken;
             }
         };
-        let tile_bg = tiles[(y / TILE) * tx + x / TILE].0 as f64;
+        let tile = (y / TILE) * tx + x / TILE;
+        if near.is_some_and(|m| !m[tile]) {
+            // A climb over a tile from every scanned one: a bright area's slope, no marker's.
+            continue;
+        }
+        let tile_bg = tiles[tile].0 as f64;
         // The half-maximum region between the tile's level and the peak, then again between
         // the ring just outside it and the peak: round for a disk over any background.
         let level = (tile_bg + peak as f64) / 2.0;
-        let first = match flood(s, width, frame, x, y, level, limit, marks) {
-            Ok(r) => r,
-            Err(big) => {
-                // A bright area: none of its peaks is a marker's.
-                mark(marks, &big);
-                continue;
-            }
-        };
-        let (n, mu, mv, _, _) = shape(&first);
+        if !flood(s, width, frame, x, y, level, limit, marks, first) {
+            // A bright area: none of its peaks is a marker's.
+            mark(marks, first);
+            continue;
+        }
+        let (n, mu, mv, _, _) = shape(first);
         let r = (n / pi).sqrt();
         let Some((bg, _)) = ring_background(s, width, height, mu, mv, r + 1.5, r + 3.5) else { continue };
         if (peak as f64) - bg < o.min_contrast {
-            mark(marks, &first);
+            mark(marks, first);
             continue;
         }
-        let region = match flood(s, width, frame, x, y, (bg + peak as f64) / 2.0, limit, marks) {
-            Ok(r) => r,
-            Err(big) => {
-                mark(marks, &big);
-                continue;
-            }
-        };
-        mark(marks, &region);
-        let (area, mu, mv, l1, l2) = shape(&region);
+        if !flood(s, width, frame, x, y, (bg + peak as f64) / 2.0, limit, marks, region) {
+            mark(marks, region);
+            continue;
+        }
+        mark(marks, region);
+        let (area, mu, mv, l1, l2) = shape(region);
         if area < amin || area > amax {
             continue;
         }

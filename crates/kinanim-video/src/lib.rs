@@ -133,6 +133,7 @@ fn detect_all(
     // The white markers and the ball looked for in one pass over each frame.
     let looks: Vec<DetectOptions> = std::iter::once(o.markers).chain(o.ball).collect();
     let mut detector = detect::Detector::new();
+    let mut near = Nearby::new(o.max_speed_px_per_s, info.rate_hz);
     for frame in rx {
         let frame = frame?;
         if times_s.is_empty() {
@@ -152,8 +153,10 @@ fn detect_all(
             });
         }
         times_s.push(frame.time_s);
-        let mut found =
-            detector.detect_rgb(&frame.rgb, frame.width as usize, frame.height as usize, &looks).into_iter();
+        let (w, h) = (frame.width as usize, frame.height as usize);
+        let found = detector.detect_rgb_within(&frame.rgb, w, h, &looks, near.areas(w).as_deref());
+        near.push(&found, w);
+        let mut found = found.into_iter();
         markers.push(found.next().unwrap_or_default());
         if let Some(b) = found.next() {
             balls.push(b);
@@ -163,6 +166,74 @@ fn detect_all(
         progress(times_s.len(), info.frames);
     }
     Ok((times_s, markers, balls, width, height, timing))
+}
+
+/// Where a frame's markers can be: every [`Nearby::EVERY`]th frame looked at whole, the
+/// others only near the latest sighting of everything found since the last whole look, as far
+/// as it can have moved since (the tracker's fastest speed times the frames since it was seen,
+/// plus twice its radius and a margin). A sighting is superseded by a later one within that
+/// reach, so a marker seen in every frame costs one small area and a hidden one an area that
+/// grows until it is seen again. Something new far from every sighting is found at the next
+/// whole look.
+struct Nearby {
+    max_speed_px_per_s: Option<f64>,
+    rate_hz: f64,
+    /// Frames looked at since the last whole look (that one included).
+    since_whole: usize,
+    /// The latest sightings: (u, v, radius, frames ago).
+    sightings: Vec<(f64, f64, f64, usize)>,
+}
+
+impl Nearby {
+    const EVERY: usize = 8;
+
+    fn new(max_speed_px_per_s: Option<f64>, rate_hz: f64) -> Nearby {
+        Nearby { max_speed_px_per_s, rate_hz, since_whole: 0, sightings: Vec::new() }
+    }
+
+    /// The tracker's own limit, pixels a frame: without a calibration's speed, the frame's
+    /// width twice a second.
+    fn step(&self, width: usize) -> f64 {
+        self.max_speed_px_per_s.unwrap_or(2.0 * width as f64) / self.rate_hz
+    }
+
+    fn reach(step: f64, radius: f64, frames_ago: usize) -> f64 {
+        step * frames_ago as f64 + 2.0 * radius + 8.0
+    }
+
+    /// The next frame's areas, or `None`: look at it whole.
+    fn areas(&self, width: usize) -> Option<Vec<[f64; 4]>> {
+        let step = self.step(width);
+        if self.since_whole == 0 || self.since_whole >= Self::EVERY || !(step.is_finite() && step >= 0.0) {
+            return None;
+        }
+        Some(
+            self.sightings
+                .iter()
+                .map(|&(u, v, r, ago)| {
+                    let reach = Self::reach(step, r, ago + 1);
+                    [u - reach, v - reach, u + reach, v + reach]
+                })
+                .collect(),
+        )
+    }
+
+    /// What the frame (looked at through [`Nearby::areas`]`(width)`) found.
+    fn push(&mut self, found: &[Vec<Detection>], width: usize) {
+        let step = self.step(width);
+        if self.since_whole == 0 || self.since_whole >= Self::EVERY {
+            self.since_whole = 0;
+            self.sightings.clear();
+        }
+        self.since_whole += 1;
+        let found: Vec<&Detection> = found.iter().flatten().collect();
+        self.sightings.retain(|&(u, v, r, ago)| {
+            let reach = Self::reach(step, r, ago + 1);
+            !found.iter().any(|d| (d.u - u).abs() <= reach && (d.v - v).abs() <= reach)
+        });
+        self.sightings.iter_mut().for_each(|s| s.3 += 1);
+        self.sightings.extend(found.iter().map(|d| (d.u, d.v, d.radius_px, 0)));
+    }
 }
 
 #[allow(clippy::too_many_arguments)]
