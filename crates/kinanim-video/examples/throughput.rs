@@ -1,5 +1,5 @@
-//! Frames per second of decoding alone (the frames delivered to kinanim through the pipe, no
-//! tracking) and of decoding with detection, on one video:
+//! Frames per second of decoding alone (the frames delivered to kinanim through the pipe into
+//! one recycled buffer, no tracking) and of decoding with detection, on one video:
 //! `cargo run --release -p kinanim-video --example throughput -- VIDEO`.
 
 use std::io::Write;
@@ -56,15 +56,18 @@ fn main() {
         let t0 = Instant::now();
         let mut n = 0usize;
         let mut found = 0usize;
-        let Ok(frames) = kinanim_video::source::open(&info) else { std::process::exit(1) };
+        let Ok(mut frames) = kinanim_video::source::open(&info) else { std::process::exit(1) };
         let mut detector = Detector::new();
-        for f in frames {
+        // One buffer read into again and again, as `track` recycles its frames' buffers.
+        let mut buffer = Vec::new();
+        while let Some(f) = frames.next_into(buffer) {
             let Ok(f) = f else { std::process::exit(1) };
             if pass != "decode" {
                 let (w, h) = (f.width as usize, f.height as usize);
                 found += detector.detect_rgb(&f.rgb, w, h, &both).iter().map(Vec::len).sum::<usize>();
             }
             n += 1;
+            buffer = f.rgb;
         }
         let s = t0.elapsed().as_secs_f64();
         let _ = writeln!(

@@ -335,12 +335,16 @@ impl Extremes {
     fn add(&mut self, rgb: &[u8]) {
         let blocks = rgb.chunks_exact(48);
         let rest = blocks.remainder();
+        let (mut hi, mut lo) = (self.hi, self.lo);
         for b in blocks {
-            for ((h, l), &v) in self.hi.iter_mut().zip(self.lo.iter_mut()).zip(b) {
-                *h = (*h).max(v);
-                *l = (*l).min(v);
+            // Fixed-size arrays: the loop becomes three 16-byte max and min instructions.
+            let b: &[u8; 48] = b.try_into().unwrap_or(&[0; 48]);
+            for j in 0..48 {
+                hi[j] = hi[j].max(b[j]);
+                lo[j] = lo[j].min(b[j]);
             }
         }
+        (self.hi, self.lo) = (hi, lo);
         for (j, &v) in rest.iter().enumerate() {
             self.hi[j] = self.hi[j].max(v);
             self.lo[j] = self.lo[j].min(v);
