@@ -89,6 +89,11 @@ pub struct TrackArgs {
     /// Track a video whose frame times stray more than half a frame from a fixed rate.
     #[arg(long)]
     pub allow_vfr: bool,
+    /// Look for markers in the whole of every frame. By default every 8th frame is looked at
+    /// whole and the others only as far from the latest sightings as --max-speed reaches, so
+    /// something new far from every marker is found up to 7 frames late.
+    #[arg(long)]
+    pub look_everywhere: bool,
     /// The markers' colour: `white` or a saturated `#rrggbb`.
     #[arg(long, default_value = "white", value_name = "white|#rrggbb")]
     pub marker_color: kinanim_video::detect::MarkerColour,
@@ -681,6 +686,7 @@ fn track(args: TrackArgs) -> Result<()> {
         start,
         max_speed_px_per_s: px_per_m.map(|s| args.max_speed * s),
         allow_vfr: args.allow_vfr,
+        look_everywhere: args.look_everywhere,
     };
     let to_trc = kinanim_io::Format::from_path(&args.out) == Some(kinanim_io::Format::Trc);
     if to_trc && args.pixels {

@@ -46,6 +46,13 @@ fn a_tracked_throw_analyses_like_the_truth() {
         let csv = dir.join(format!("throw_{seed}.csv"));
         let out = track_calibrated(&video, &csv, &[]);
         assert!(out.status.success(), "{}", stderr(&out));
+        // Every frame looked at whole gives the same file.
+        let whole = dir.join(format!("throw_{seed}_whole.csv"));
+        assert!(track_calibrated(&video, &whole, &["--look-everywhere"]).status.success());
+        assert!(
+            std::fs::read(&whole).unwrap() == std::fs::read(&csv).unwrap(),
+            "seed {seed}: --look-everywhere differs"
+        );
         let a = json(&kinanim(&["analyze", csv.to_str().unwrap(), "--target", "5,1", "--json"]));
         let truth = &throw.truth;
         for (j, jt) in a["joints"].as_array().unwrap().iter().zip(&truth.joints) {

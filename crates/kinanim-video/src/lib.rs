@@ -68,6 +68,9 @@ pub struct VideoOptions {
     pub max_speed_px_per_s: Option<f64>,
     /// A frame time further than half a frame from the fixed rate is an error unless allowed.
     pub allow_vfr: bool,
+    /// Look for markers in the whole of every frame, not only near where they were seen
+    /// between whole looks (every 8th frame): for something that may appear anywhere at once.
+    pub look_everywhere: bool,
 }
 
 /// A tracked video.
@@ -154,7 +157,8 @@ fn detect_all(
         }
         times_s.push(frame.time_s);
         let (w, h) = (frame.width as usize, frame.height as usize);
-        let found = detector.detect_rgb_within(&frame.rgb, w, h, &looks, near.areas(w).as_deref());
+        let areas = if o.look_everywhere { None } else { near.areas(w) };
+        let found = detector.detect_rgb_within(&frame.rgb, w, h, &looks, areas.as_deref());
         near.push(&found, w);
         let mut found = found.into_iter();
         markers.push(found.next().unwrap_or_default());
@@ -295,4 +299,64 @@ fn finish(
         }
     }
     Ok(Tracked { info, width, height, times_s, timing, markers: tracks, ball, static_spots: spots, warnings })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn seen(at: &[(f64, f64)]) -> Vec<Vec<Detection>> {
+        let d = |&(u, v): &(f64, f64)| Detection {
+            u,
+            v,
+            radius_px: 5.0,
+            contrast: 100.0,
+            sigma_px: 0.01,
+            roundness: 1.0,
+            quality: 1.0,
+        };
+        vec![at.iter().map(d).collect()]
+    }
+
+    #[test]
+    fn whole_looks_come_every_eighth_frame_and_areas_follow_the_sightings() {
+        // 300 px/s at 30 frames/s: 10 px a frame; a reach is 10 px a frame + 2 r + 8 = 28 px
+        // a frame ago.
+        let mut near = Nearby::new(Some(300.0), 30.0);
+        let mut whole = Vec::new();
+        for frame in 0..20 {
+            let areas = near.areas(1280);
+            if areas.is_none() {
+                whole.push(frame);
+            }
+            // Two markers, the second hidden from frame 3 to 5.
+            let x = 100.0 + 5.0 * frame as f64;
+            let at: Vec<(f64, f64)> =
+                if (3..6).contains(&frame) { vec![(x, 100.0)] } else { vec![(x, 100.0), (600.0, 400.0)] };
+            if let Some(areas) = &areas {
+                // Every visible marker lies in an area.
+                for &(u, v) in &at {
+                    assert!(areas.iter().any(|a| a[0] <= u && u <= a[2] && a[1] <= v && v <= a[3]), "frame {frame}");
+                }
+                // One area per marker: the earlier sightings were superseded.
+                let hidden_for = if (4..=6).contains(&frame) { frame - 3 } else { 0 };
+                assert_eq!(areas.len(), 2, "frame {frame}");
+                let a = areas.iter().find(|a| a[0] <= 600.0 && 600.0 <= a[2]).unwrap();
+                // The hidden one's area grows by 10 px for each frame it has not been seen.
+                let reach = 10.0 * (hidden_for + 1) as f64 + 18.0;
+                assert!(((a[2] - a[0]) / 2.0 - reach).abs() < 1e-9, "frame {frame}: {a:?}, reach {reach}");
+            }
+            near.push(&seen(&at), 1280);
+        }
+        assert_eq!(whole, [0, 8, 16]);
+        // Without a speed, the frame's width twice a second; a rate that gives no finite
+        // step looks at everything.
+        let mut free = Nearby::new(None, 30.0);
+        free.push(&seen(&[(10.0, 10.0)]), 600);
+        let a = free.areas(600).unwrap();
+        assert!(((a[0][2] - a[0][0]) / 2.0 - (40.0 + 18.0)).abs() < 1e-9, "{a:?}");
+        let mut broken = Nearby::new(Some(300.0), 0.0);
+        broken.push(&seen(&[(10.0, 10.0)]), 600);
+        assert!(broken.areas(600).is_none());
+    }
 }

@@ -47,6 +47,7 @@ fn options() -> VideoOptions {
         start: Start::Geometry(ARM5.to_vec()),
         max_speed_px_per_s: Some(15.0 * 200.0),
         allow_vfr: false,
+        look_everywhere: false,
     }
 }
 
@@ -148,6 +149,10 @@ fn tracked_markers_match_the_truth() {
         let Some((path, truth, _)) = video(seed, &VideoSpec { seed, ..VideoSpec::default() }, test) else { return };
         let t = track_video(&path, &options(), &|_, _| {}).unwrap();
         assert_eq!((t.width, t.height), (1280, 720));
+        // Looking only near the latest sightings between whole looks finds exactly what
+        // looking at every frame whole finds.
+        let everywhere = track_video(&path, &VideoOptions { look_everywhere: true, ..options() }, &|_, _| {}).unwrap();
+        assert!(t == everywhere, "seed {seed}: looking near the sightings differs from looking everywhere");
         let e = compare(&t, &truth);
         eprintln!(
             "seed {seed}: {} samples, RMS {:.4} px, worst {:.4} px, swaps {}, hidden filled {}, partly hidden reported {}",
