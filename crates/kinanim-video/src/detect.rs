@@ -166,7 +166,8 @@ impl Img<'_> {
 
 #[inline(always)]
 fn white(rgb: &[u8], i: usize) -> u8 {
-    rgb[3 * i].min(rgb[3 * i + 1]).min(rgb[3 * i + 2])
+    let p = &rgb[3 * i..3 * i + 3];
+    p[0].min(p[1]).min(p[2])
 }
 
 #[inline(always)]
@@ -177,18 +178,21 @@ fn luma(rgb: &[u8], i: usize) -> u8 {
 
 /// A colour's chroma weights, fixed point (× 1024, on 3 × (p − mean(p)), scaled by 1.2 so the
 /// colour itself scores about its chroma).
+///
+/// Returned as the coefficients `a_k = 3 w_k − Σ w` of the channels themselves: the score
+/// `Σ w_k (3 c_k − Σ c) = Σ a_k c_k`, the same integers in fewer steps.
 fn chroma_weights(c: [u8; 3]) -> [i32; 3] {
     let mean = (c[0] as f64 + c[1] as f64 + c[2] as f64) / 3.0;
     let d = [c[0] as f64 - mean, c[1] as f64 - mean, c[2] as f64 - mean];
     let n = (d[0] * d[0] + d[1] * d[1] + d[2] * d[2]).sqrt().max(1e-6);
-    std::array::from_fn(|k| (1.2 * 1024.0 * d[k] / n / 3.0).round() as i32)
+    let w: [i32; 3] = std::array::from_fn(|k| (1.2 * 1024.0 * d[k] / n / 3.0).round() as i32);
+    let total: i32 = w.iter().sum();
+    w.map(|w| 3 * w - total)
 }
 
 #[inline(always)]
-fn chroma(p: &[u8], w: [i32; 3]) -> u8 {
-    let (r, g, b) = (p[0] as i32, p[1] as i32, p[2] as i32);
-    let sum = r + g + b;
-    ((w[0] * (3 * r - sum) + w[1] * (3 * g - sum) + w[2] * (3 * b - sum)) >> 10).clamp(0, 255) as u8
+fn chroma(p: &[u8], a: [i32; 3]) -> u8 {
+    ((a[0] * p[0] as i32 + a[1] * p[1] as i32 + a[2] * p[2] as i32) >> 10).clamp(0, 255) as u8
 }
 
 /// How a look scores a pixel.
@@ -217,15 +221,9 @@ impl Score {
     fn bound(self, (max, min): Bounds) -> u8 {
         match self {
             Score::White => max[0].min(max[1]).min(max[2]),
-            Score::Chroma(w) => {
-                // The score is Σ a_k c_k >> 10 with a_k = 3 w_k − Σ w: linear in the channels.
-                let total: i32 = w.iter().sum();
-                let bound: i32 = (0..3)
-                    .map(|k| {
-                        let a = 3 * w[k] - total;
-                        a * if a > 0 { max[k] as i32 } else { min[k] as i32 }
-                    })
-                    .sum();
+            Score::Chroma(a) => {
+                // The score is Σ a_k c_k >> 10: linear in the channels.
+                let bound: i32 = (0..3).map(|k| a[k] * if a[k] > 0 { max[k] as i32 } else { min[k] as i32 }).sum();
                 (bound >> 10).clamp(0, 255) as u8
             }
         }
@@ -438,8 +436,8 @@ fn tile_background(
     (out, tx)
 }
 
-/// A region's pixels, (x, y).
-type Region = Vec<(usize, usize)>;
+/// A region's pixels, (x, y) (the detector takes no frame 2³² pixels wide or high).
+type Region = Vec<(u32, u32)>;
 
 /// The pixels of the region around `(x0, y0)` at or above `level` (4-connected) inside `rect`
 /// (`[x0, y0, x1, y1)`, within the frame), at most `limit` of them, into `out` (emptied
@@ -486,7 +484,7 @@ fn flood_on(
     // A score is an integer: at or above `level` is at or above its ceiling.
     let level = level.ceil().clamp(0.0, 256.0) as u16;
     out.clear();
-    out.push((x0, y0));
+    out.push((x0 as u32, y0 as u32));
     marks.stamp[y0 * width + x0] = now;
     let mut k = 0;
     // Another marker's region is a barrier: touching markers stay two.
@@ -497,12 +495,12 @@ fn flood_on(
             let st = marks.stamp[i];
             if st != now && st != taken && at(i) as u16 >= level {
                 marks.stamp[i] = now;
-                out.push((nx, ny));
+                out.push((nx as u32, ny as u32));
             }
         }};
     }
     while k < out.len() {
-        let (x, y) = out[k];
+        let (x, y) = (out[k].0 as usize, out[k].1 as usize);
         k += 1;
         if x > rect[0] {
             visit!(x - 1, y);
@@ -580,7 +578,7 @@ fn ring_background(s: Img, width: usize, height: usize, u: f64, v: f64, r0: f64,
 }
 
 /// Area, centroid and the second moments' axes of a pixel region.
-fn shape(region: &[(usize, usize)]) -> (f64, f64, f64, f64, f64) {
+fn shape(region: &[(u32, u32)]) -> (f64, f64, f64, f64, f64) {
     let n = region.len() as f64;
     let (mu, mv) =
         (region.iter().map(|p| p.0 as f64).sum::<f64>() / n, region.iter().map(|p| p.1 as f64).sum::<f64>() / n);
@@ -641,7 +639,12 @@ impl Detector {
         looks: &[DetectOptions],
         within: Option<&[[f64; 4]]>,
     ) -> Vec<Vec<Detection>> {
-        if width < 3 || height < 3 || width.checked_mul(height).and_then(|n| n.checked_mul(3)) != Some(rgb.len()) {
+        let too_big = width > u32::MAX as usize || height > u32::MAX as usize;
+        if width < 3
+            || height < 3
+            || too_big
+            || width.checked_mul(height).and_then(|n| n.checked_mul(3)) != Some(rgb.len())
+        {
             return vec![Vec::new(); looks.len()];
         }
         let scores: Vec<Score> = looks.iter().map(|o| Score::of(o.colour)).collect();
@@ -700,7 +703,8 @@ impl Detector {
 
     /// The markers in one frame's score image (`width × height`), brightest first.
     pub fn detect_score(&mut self, s: &[u8], width: usize, height: usize, o: &DetectOptions) -> Vec<Detection> {
-        if width < 3 || height < 3 || width.checked_mul(height) != Some(s.len()) {
+        let too_big = width > u32::MAX as usize || height > u32::MAX as usize;
+        if width < 3 || height < 3 || too_big || width.checked_mul(height) != Some(s.len()) {
             return Vec::new();
         }
         self.grids.resize_with(1, Vec::new);
@@ -851,9 +855,9 @@ fn detect_with(
         if marks.stamp[y * width + x] == marks.taken {
             continue;
         }
-        let mark = |marks: &mut Marks, r: &[(usize, usize)]| {
+        let mark = |marks: &mut Marks, r: &[(u32, u32)]| {
             for &(a, b) in r {
-                marks.stamp[b * width + a] = marks.taken;
+                marks.stamp[b as usize * width + a as usize] = marks.taken;
             }
         };
         let tile = (y / TILE) * tx + x / TILE;
