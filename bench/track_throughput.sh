@@ -2,7 +2,8 @@
 # Frames per second of decoding alone and of `kinanim track` (decode + detect + track +
 # calibrate + write), on rendered throw videos (10 throws each, H.264, CRF 18) at 1280×720 and
 # 1920×1080, in one run on this machine. Decoding alone is the same route: ffmpeg through the
-# pipe into kinanim-video, frames delivered and dropped (the throughput example's first pass).
+# pipe into kinanim-video, frames delivered into one recycled buffer and dropped (the
+# throughput example with --decode-only). Three alternating runs of each, the best of each.
 #   bench/track_throughput.sh [WORKDIR]
 set -euo pipefail
 cd "$(dirname "$0")/.."
@@ -24,11 +25,19 @@ for size in 1280x720 1920x1080; do
   scale=$(awk "BEGIN { print 200 * $w / 1280 }")
   ox=$(awk "BEGIN { print 200 * $w / 1280 }"); oy=$(awk "BEGIN { print $h - 80 * $w / 1280 }")
   frames=$(ffprobe -v error -count_frames -select_streams v:0 -show_entries stream=nb_read_frames -of csv=p=0 "$video")
-  decode=$(target/release/examples/throughput "$video" | awk '/^ *decode:/ { print $(NF-3) }')
-  start=$(date +%s.%N)
-  target/release/kinanim track "$video" --scale "$scale" --origin "$ox,$oy" --out "$work/out_$size.csv" > /dev/null
-  end=$(date +%s.%N)
-  track=$(awk "BEGIN { printf \"%.1f\", $frames / ($end - $start) }")
-  ratio=$(awk "BEGIN { printf \"%.2f\", $track / $decode }")
-  echo "$size: $frames frames; decode alone $decode frames/s; kinanim track $track frames/s ($ratio× decode)"
+  # Three alternating runs of each: this machine's neighbours make single runs vary by 10 %
+  # or more; the best of each is the figure, every pair's ratio is shown too.
+  best_decode=0; best_track=0; pairs=""
+  for run in 1 2 3; do
+    decode=$(target/release/examples/throughput "$video" --decode-only | awk '/^ *decode:/ { print $(NF-3) }')
+    start=$(date +%s.%N)
+    target/release/kinanim track "$video" --scale "$scale" --origin "$ox,$oy" --out "$work/out_$size.csv" > /dev/null
+    end=$(date +%s.%N)
+    track=$(awk "BEGIN { printf \"%.1f\", $frames / ($end - $start) }")
+    pairs="$pairs $(awk "BEGIN { printf \"%.2f\", $track / $decode }")"
+    best_decode=$(awk "BEGIN { print ($decode > $best_decode) ? $decode : $best_decode }")
+    best_track=$(awk "BEGIN { print ($track > $best_track) ? $track : $best_track }")
+  done
+  ratio=$(awk "BEGIN { printf \"%.2f\", $best_track / $best_decode }")
+  echo "$size: $frames frames; best of 3: decode alone $best_decode frames/s, kinanim track $best_track frames/s ($ratio× decode; run by run:$pairs)"
 done

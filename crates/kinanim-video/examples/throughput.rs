@@ -1,17 +1,20 @@
 //! Frames per second of decoding alone (the frames delivered to kinanim through the pipe into
-//! one recycled buffer, no tracking) and of decoding with detection, on one video:
-//! `cargo run --release -p kinanim-video --example throughput -- VIDEO`.
+//! one recycled buffer, no tracking) and of decoding with detection, on one video, after
+//! detection alone on the frames held in memory:
+//! `cargo run --release -p kinanim-video --example throughput -- VIDEO [--decode-only]`.
 
 use std::io::Write;
 use std::time::Instant;
 
 use kinanim_video::detect::{DetectOptions, Detector, MarkerColour};
+use kinanim_video::source::VideoInfo;
 
 fn main() {
     let Some(path) = std::env::args().nth(1) else {
-        eprintln!("usage: throughput VIDEO");
+        eprintln!("usage: throughput VIDEO [--decode-only]");
         std::process::exit(2);
     };
+    let decode_only = std::env::args().nth(2).as_deref() == Some("--decode-only");
     let info = match kinanim_video::source::probe(std::path::Path::new(&path), &Default::default()) {
         Ok(i) => i,
         Err(e) => {
@@ -28,31 +31,12 @@ fn main() {
         min_roundness: 0.5,
         ..Default::default()
     };
-    // Detection alone, on frames in memory.
-    let Ok(frames) = kinanim_video::source::open(&info) else { std::process::exit(1) };
-    let frames: Vec<_> = frames.filter_map(Result::ok).collect();
     let both = [white, ball];
-    // Each the best of three runs: this machine's neighbours make single runs vary by 30 %.
-    for (name, looks) in [("white markers", &both[..1]), ("ball", &both[1..]), ("both in one pass", &both[..])] {
-        let mut best = f64::INFINITY;
-        let mut found = 0;
-        for _ in 0..3 {
-            let t0 = Instant::now();
-            found = 0;
-            let mut detector = Detector::new();
-            for f in &frames {
-                let (w, h) = (f.width as usize, f.height as usize);
-                found += detector.detect_rgb(&f.rgb, w, h, looks).iter().map(Vec::len).sum::<usize>();
-            }
-            best = best.min(t0.elapsed().as_secs_f64());
-        }
-        let _ = writeln!(
-            std::io::stdout(),
-            "{name:>16}: {:.2} ms a frame ({found} detections)",
-            1e3 * best / frames.len() as f64
-        );
+    if !decode_only {
+        in_memory(&info, &both);
     }
-    for pass in ["decode", "decode + detect"] {
+    let passes: &[&str] = if decode_only { &["decode"] } else { &["decode", "decode + detect"] };
+    for &pass in passes {
         let t0 = Instant::now();
         let mut n = 0usize;
         let mut found = 0usize;
@@ -74,6 +58,32 @@ fn main() {
             std::io::stdout(),
             "{pass:>16}: {n} frames in {s:.3} s, {:.1} frames/s ({found} detections)",
             n as f64 / s
+        );
+    }
+}
+
+/// Detection alone (every frame looked at whole), on the frames in memory; each figure the
+/// best of three runs: this machine's neighbours make single runs vary by 30 %.
+fn in_memory(info: &VideoInfo, both: &[DetectOptions; 2]) {
+    let Ok(frames) = kinanim_video::source::open(info) else { std::process::exit(1) };
+    let frames: Vec<_> = frames.filter_map(Result::ok).collect();
+    for (name, looks) in [("white markers", &both[..1]), ("ball", &both[1..]), ("both in one pass", &both[..])] {
+        let mut best = f64::INFINITY;
+        let mut found = 0;
+        for _ in 0..3 {
+            let t0 = Instant::now();
+            found = 0;
+            let mut detector = Detector::new();
+            for f in &frames {
+                let (w, h) = (f.width as usize, f.height as usize);
+                found += detector.detect_rgb(&f.rgb, w, h, looks).iter().map(Vec::len).sum::<usize>();
+            }
+            best = best.min(t0.elapsed().as_secs_f64());
+        }
+        let _ = writeln!(
+            std::io::stdout(),
+            "{name:>16}: {:.2} ms a frame ({found} detections)",
+            1e3 * best / frames.len() as f64
         );
     }
 }

@@ -812,6 +812,11 @@ fn detect_with(
                 if x == 0 || x + 1 >= width || v <= t {
                     continue;
                 }
+                // Only the row's local maxima on the grid: an isolated marker's brightest grid
+                // sample is one, and climbs to the same peak as any other of its samples.
+                if seg.get(k.wrapping_sub(1)).is_some_and(|&l| l > v) || seg.get(k + 1).is_some_and(|&r| r > v) {
+                    continue;
+                }
                 // Every pixel a climb passes is stamped: a later climb reaching one would go
                 // on the same way to the same peak, so it stops there.
                 let (mut px, mut py) = (x, y);
@@ -916,10 +921,10 @@ fn refine_on(s: Img, width: usize, height: usize, u0: f64, v0: f64, r: f64, roun
     let win = r + 2.0;
     let (ring0, ring1) = (win + 1.0, win + 3.0);
     let (mut u, mut v) = (u0, v0);
-    let mut result = None;
     let (inner2, outer2) = ((win - 0.5).max(0.0).powi(2), (win + 0.5).powi(2));
     let mut inside: Vec<(f64, f64, f64)> = Vec::new();
-    for _ in 0..50 {
+    const PASSES: usize = 50;
+    for pass in 0..PASSES {
         let (xa, xb) = ((u - ring1).floor() as i64, (u + ring1).ceil() as i64);
         let (ya, yb) = ((v - ring1).floor() as i64, (v + ring1).ceil() as i64);
         if xa < 0 || ya < 0 || xb >= width as i64 || yb >= height as i64 {
@@ -962,19 +967,19 @@ fn refine_on(s: Img, width: usize, height: usize, u0: f64, v0: f64, r: f64, roun
             return None;
         }
         let (nu, nv) = (su / sw, sv / sw);
-        let spread: f64 =
-            inside.iter().filter(|p| p.2 > floor).map(|(x, y, _)| ((x - nu).powi(2) + (y - nv).powi(2)) / 2.0).sum();
-        let sigma = noise * spread.sqrt() / sw;
         let moved = (nu - u).hypot(nv - v);
         u = nu;
         v = nv;
-        let quality = roundness.clamp(0.0, 1.0) / (1.0 + sigma / 0.2);
-        result = Some(Detection { u, v, radius_px: r, contrast: peak, sigma_px: sigma, roundness, quality });
-        if moved < 1e-5 {
-            break;
+        // The uncertainty of the last pass only (the one returned).
+        if moved < 1e-5 || pass + 1 == PASSES {
+            let spread: f64 =
+                inside.iter().filter(|p| p.2 > floor).map(|(x, y, _)| ((x - nu).powi(2) + (y - nv).powi(2)) / 2.0).sum();
+            let sigma = noise * spread.sqrt() / sw;
+            let quality = roundness.clamp(0.0, 1.0) / (1.0 + sigma / 0.2);
+            return Some(Detection { u, v, radius_px: r, contrast: peak, sigma_px: sigma, roundness, quality });
         }
     }
-    result
+    None
 }
 
 /// The centre of a round Gaussian on a flat background fitted to the pixels near a refined
