@@ -565,6 +565,12 @@ fn ring_background(s: Img, width: usize, height: usize, u: f64, v: f64, r0: f64,
             }
         }
     }
+    ring_median(&mut ring)
+}
+
+/// A ring's median and its noise (1.4826 × the median absolute deviation, at least 0.5); none
+/// for fewer than 8 values.
+fn ring_median(ring: &mut [u8]) -> Option<(f64, f64)> {
     if ring.len() < 8 {
         return None;
     }
@@ -922,7 +928,8 @@ fn refine_on(s: Img, width: usize, height: usize, u0: f64, v0: f64, r: f64, roun
     let (ring0, ring1) = (win + 1.0, win + 3.0);
     let (mut u, mut v) = (u0, v0);
     let (inner2, outer2) = ((win - 0.5).max(0.0).powi(2), (win + 0.5).powi(2));
-    let mut inside: Vec<(f64, f64, f64)> = Vec::new();
+    let mut inside: Vec<(f64, f64, f64, f64)> = Vec::new();
+    let mut ring: Vec<u8> = Vec::with_capacity(256);
     const PASSES: usize = 50;
     for pass in 0..PASSES {
         let (xa, xb) = ((u - ring1).floor() as i64, (u + ring1).ceil() as i64);
@@ -930,13 +937,18 @@ fn refine_on(s: Img, width: usize, height: usize, u0: f64, v0: f64, r: f64, roun
         if xa < 0 || ya < 0 || xb >= width as i64 || yb >= height as i64 {
             return None;
         }
-        let (bg, noise) = ring_background(s, width, height, u, v, ring0, ring1)?;
+        // One pass over the box: the ring's values (its background, as `ring_background`
+        // takes it) and the window's, by their cover.
         inside.clear();
-        let mut peak = 0.0f64;
+        ring.clear();
         for y in ya..=yb {
             for x in xa..=xb {
                 let (du, dv) = (x as f64 - u, y as f64 - v);
                 let d2 = du * du + dv * dv;
+                let at = || s.at(y as usize * width + x as usize);
+                if (ring0 * ring0..=ring1 * ring1).contains(&d2) {
+                    ring.push(at());
+                }
                 // Whole inside `win − ½`, none outside `win + ½`, the edge by its distance.
                 let cover = if d2 <= inner2 {
                     1.0
@@ -948,16 +960,22 @@ fn refine_on(s: Img, width: usize, height: usize, u0: f64, v0: f64, r: f64, roun
                 if cover <= 0.0 {
                     continue;
                 }
-                let q = s.at(y as usize * width + x as usize) as f64 - bg;
-                peak = peak.max(q);
-                inside.push((x as f64, y as f64, q * cover));
+                inside.push((x as f64, y as f64, at() as f64, cover));
             }
+        }
+        let (bg, noise) = ring_median(&mut ring)?;
+        let mut peak = 0.0f64;
+        for p in inside.iter_mut() {
+            // The value above the background, by its cover.
+            let q = p.2 - bg;
+            peak = peak.max(q);
+            p.2 = q * p.3;
         }
         // Only what rises above a share of the contrast counts: a two-toned background (a
         // marker where a sleeve meets the skin) stays below it.
         let floor = LEVEL * peak;
         let (mut sw, mut su, mut sv) = (0.0, 0.0, 0.0);
-        for &(x, y, q) in &inside {
+        for &(x, y, q, _) in &inside {
             let w = (q - floor).max(0.0);
             sw += w;
             su += w * x;
@@ -973,7 +991,7 @@ fn refine_on(s: Img, width: usize, height: usize, u0: f64, v0: f64, r: f64, roun
         // The uncertainty of the last pass only (the one returned).
         if moved < 1e-5 || pass + 1 == PASSES {
             let spread: f64 =
-                inside.iter().filter(|p| p.2 > floor).map(|(x, y, _)| ((x - nu).powi(2) + (y - nv).powi(2)) / 2.0).sum();
+                inside.iter().filter(|p| p.2 > floor).map(|(x, y, _, _)| ((x - nu).powi(2) + (y - nv).powi(2)) / 2.0).sum();
             let sigma = noise * spread.sqrt() / sw;
             let quality = roundness.clamp(0.0, 1.0) / (1.0 + sigma / 0.2);
             return Some(Detection { u, v, radius_px: r, contrast: peak, sigma_px: sigma, roundness, quality });
