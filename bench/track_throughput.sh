@@ -3,7 +3,8 @@
 # calibrate + write), on rendered throw videos (10 throws each, H.264, CRF 18) at 1280×720 and
 # 1920×1080, in one run on this machine. Decoding alone is the same route: ffmpeg through the
 # pipe into kinanim-video, frames delivered into one recycled buffer and dropped (the
-# throughput example with --decode-only). Three alternating runs of each, the best of each.
+# throughput example with --decode-only), both timed as whole processes. Three alternating
+# runs of each, the best of each.
 #   bench/track_throughput.sh [WORKDIR]
 set -euo pipefail
 cd "$(dirname "$0")/.."
@@ -29,7 +30,11 @@ for size in 1280x720 1920x1080; do
   # or more; the best of each is the figure, every pair's ratio is shown too.
   best_decode=0; best_track=0; pairs=""
   for run in 1 2 3; do
-    decode=$(target/release/examples/throughput "$video" --decode-only | awk '/^ *decode:/ { print $(NF-3) }')
+    # Both timed as whole processes: probing the container, starting ffmpeg, every frame.
+    start=$(date +%s.%N)
+    target/release/examples/throughput "$video" --decode-only > /dev/null
+    end=$(date +%s.%N)
+    decode=$(awk "BEGIN { printf \"%.1f\", $frames / ($end - $start) }")
     start=$(date +%s.%N)
     target/release/kinanim track "$video" --scale "$scale" --origin "$ox,$oy" --out "$work/out_$size.csv" > /dev/null
     end=$(date +%s.%N)
