@@ -370,6 +370,10 @@ pub fn video_backdrop(
             .map_err(|e| PictureError::Other(format!("{}: frame {}: JPEG: {e}", video.display(), frame.index)))?;
         jpegs[k] = Some(jpeg);
         found += 1;
+        if found == frames.len() {
+            // The rest of the video is not the trial's.
+            break;
+        }
     }
     let Some(Layout { width_px, height_px, min_m, max_m, .. }) = layout else {
         return Err(kinanim_video::VideoError::NotVideo {

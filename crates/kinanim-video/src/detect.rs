@@ -635,8 +635,10 @@ impl Detector {
 
     /// [`Detector::detect_rgb`], candidates looked for only in the tiles that the rectangles
     /// `within` (`[u0, v0, u1, v1]`, pixels) touch, or everywhere (`None`). What is found
-    /// there is what a whole look finds there: every tile's background is still measured, and a
-    /// region grows past the tiles as far as it reaches.
+    /// there is what a whole look finds there: the background of those tiles and of the tiles
+    /// around them is measured as a whole look measures it, and a region grows past the tiles
+    /// as far as it reaches (a peak more than a tile from every scanned one, a bright area's
+    /// slope, is passed over).
     pub fn detect_rgb_within(
         &mut self,
         rgb: &[u8],
@@ -669,7 +671,7 @@ impl Detector {
             for a in areas {
                 let tile = |p: f64| (p.max(0.0) as usize) / TILE;
                 let [x0, y0, x1, y1] = [tile(a[0]), tile(a[1]), tile(a[2]) + 1, tile(a[3]) + 1];
-                if x0 >= tx || y0 >= ty {
+                if x0 >= tx || y0 >= ty || x1 <= x0 || y1 <= y0 {
                     continue;
                 }
                 fill(&mut self.scan, [x0, y0, x1, y1]);
@@ -818,9 +820,13 @@ fn detect_with(
                 if x == 0 || x + 1 >= width || v <= t {
                     continue;
                 }
-                // Only the row's local maxima on the grid: an isolated marker's brightest grid
-                // sample is one, and climbs to the same peak as any other of its samples.
-                if seg.get(k.wrapping_sub(1)).is_some_and(|&l| l > v) || seg.get(k + 1).is_some_and(|&r| r > v) {
+                // Only the row's local maxima on the grid, where a brighter neighbour is on
+                // the same rise (the pixel between at least as bright): an isolated marker's
+                // brightest grid sample is one, and a small marker beside a brighter one keeps
+                // its own.
+                let row = y * width;
+                let rises = |n: Option<&u8>, between: usize| n.is_some_and(|&n| n > v) && s.at(row + between) >= v;
+                if rises(seg.get(k.wrapping_sub(1)), x - 1) || rises(seg.get(k + 1), x + 1) {
                     continue;
                 }
                 // Every pixel a climb passes is stamped: a later climb reaching one would go
@@ -990,8 +996,11 @@ fn refine_on(s: Img, width: usize, height: usize, u0: f64, v0: f64, r: f64, roun
         v = nv;
         // The uncertainty of the last pass only (the one returned).
         if moved < 1e-5 || pass + 1 == PASSES {
-            let spread: f64 =
-                inside.iter().filter(|p| p.2 > floor).map(|(x, y, _, _)| ((x - nu).powi(2) + (y - nv).powi(2)) / 2.0).sum();
+            let spread: f64 = inside
+                .iter()
+                .filter(|p| p.2 > floor)
+                .map(|(x, y, _, _)| ((x - nu).powi(2) + (y - nv).powi(2)) / 2.0)
+                .sum();
             let sigma = noise * spread.sqrt() / sw;
             let quality = roundness.clamp(0.0, 1.0) / (1.0 + sigma / 0.2);
             return Some(Detection { u, v, radius_px: r, contrast: peak, sigma_px: sigma, roundness, quality });

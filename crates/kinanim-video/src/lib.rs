@@ -173,23 +173,34 @@ fn detect_all(
 }
 
 /// Where a frame's markers can be: every [`Nearby::EVERY`]th frame looked at whole, the
-/// others only near the latest sighting of everything found since the last whole look, as far
-/// as it can have moved since (the tracker's fastest speed times the frames since it was seen,
-/// plus twice its radius and a margin). A sighting is superseded by a later one within that
-/// reach, so a marker seen in every frame costs one small area and a hidden one an area that
-/// grows until it is seen again. Something new far from every sighting is found at the next
-/// whole look.
+/// others only near the latest sighting of everything found, as far as it can have moved
+/// since (the tracker's fastest speed times the frames since it was seen, plus twice its
+/// radius and a margin). Each detection supersedes one sighting of its own look: the youngest
+/// sightings take their nearest detections first, so a marker seen in every frame costs one
+/// small area and a hidden one keeps an area that grows until it is seen again (at most
+/// [`Nearby::KEEP`] frames; then it is found at a whole look, up to 7 frames late, like
+/// something new far from every sighting).
 struct Nearby {
     max_speed_px_per_s: Option<f64>,
     rate_hz: f64,
     /// Frames looked at since the last whole look (that one included).
     since_whole: usize,
-    /// The latest sightings: (u, v, radius, frames ago).
-    sightings: Vec<(f64, f64, f64, usize)>,
+    /// The latest sightings: look, u, v, radius, frames ago.
+    sightings: Vec<Sighting>,
+}
+
+#[derive(Clone, Copy, Debug)]
+struct Sighting {
+    look: usize,
+    u: f64,
+    v: f64,
+    radius_px: f64,
+    frames_ago: usize,
 }
 
 impl Nearby {
     const EVERY: usize = 8;
+    const KEEP: usize = Self::EVERY;
 
     fn new(max_speed_px_per_s: Option<f64>, rate_hz: f64) -> Nearby {
         Nearby { max_speed_px_per_s, rate_hz, since_whole: 0, sightings: Vec::new() }
@@ -201,8 +212,9 @@ impl Nearby {
         self.max_speed_px_per_s.unwrap_or(2.0 * width as f64) / self.rate_hz
     }
 
-    fn reach(step: f64, radius: f64, frames_ago: usize) -> f64 {
-        step * frames_ago as f64 + 2.0 * radius + 8.0
+    /// How far from a sighting its marker can be in the next frame.
+    fn reach(step: f64, s: &Sighting) -> f64 {
+        step * (s.frames_ago + 1) as f64 + 2.0 * s.radius_px + 8.0
     }
 
     /// The next frame's areas, or `None`: look at it whole.
@@ -214,29 +226,52 @@ impl Nearby {
         Some(
             self.sightings
                 .iter()
-                .map(|&(u, v, r, ago)| {
-                    let reach = Self::reach(step, r, ago + 1);
-                    [u - reach, v - reach, u + reach, v + reach]
+                .map(|s| {
+                    let reach = Self::reach(step, s);
+                    [s.u - reach, s.v - reach, s.u + reach, s.v + reach]
                 })
                 .collect(),
         )
     }
 
-    /// What the frame (looked at through [`Nearby::areas`]`(width)`) found.
+    /// What the frame found, per look.
     fn push(&mut self, found: &[Vec<Detection>], width: usize) {
         let step = self.step(width);
-        if self.since_whole == 0 || self.since_whole >= Self::EVERY {
-            self.since_whole = 0;
-            self.sightings.clear();
-        }
-        self.since_whole += 1;
-        let found: Vec<&Detection> = found.iter().flatten().collect();
-        self.sightings.retain(|&(u, v, r, ago)| {
-            let reach = Self::reach(step, r, ago + 1);
-            !found.iter().any(|d| (d.u - u).abs() <= reach && (d.v - v).abs() <= reach)
+        self.since_whole = if self.since_whole >= Self::EVERY { 1 } else { self.since_whole + 1 };
+        // Youngest sightings first, each taking its nearest free detection of its look within
+        // its reach.
+        self.sightings.sort_by_key(|s| s.frames_ago);
+        let mut taken: Vec<Vec<bool>> = found.iter().map(|f| vec![false; f.len()]).collect();
+        self.sightings.retain(|s| {
+            let (Some(dets), Some(used)) = (found.get(s.look), taken.get_mut(s.look)) else { return true };
+            let reach = Self::reach(step, s);
+            let nearest = (0..dets.len())
+                .filter(|&j| !used[j] && (dets[j].u - s.u).abs() <= reach && (dets[j].v - s.v).abs() <= reach)
+                .min_by(|&a, &b| {
+                    let d = |j: usize| (dets[j].u - s.u).hypot(dets[j].v - s.v);
+                    d(a).total_cmp(&d(b))
+                });
+            match nearest {
+                Some(j) => {
+                    used[j] = true;
+                    false
+                }
+                None => true,
+            }
         });
-        self.sightings.iter_mut().for_each(|s| s.3 += 1);
-        self.sightings.extend(found.iter().map(|d| (d.u, d.v, d.radius_px, 0)));
+        self.sightings.retain_mut(|s| {
+            s.frames_ago += 1;
+            s.frames_ago < Self::KEEP
+        });
+        for (look, dets) in found.iter().enumerate() {
+            self.sightings.extend(dets.iter().map(|d| Sighting {
+                look,
+                u: d.u,
+                v: d.v,
+                radius_px: d.radius_px,
+                frames_ago: 0,
+            }));
+        }
     }
 }
 
@@ -329,20 +364,26 @@ mod tests {
             if areas.is_none() {
                 whole.push(frame);
             }
-            // Two markers, the second hidden from frame 3 to 5.
-            let x = 100.0 + 5.0 * frame as f64;
-            let at: Vec<(f64, f64)> =
-                if (3..6).contains(&frame) { vec![(x, 100.0)] } else { vec![(x, 100.0), (600.0, 400.0)] };
+            // Two markers, the second hidden on frames 3 to 5 and 8 (a whole look) to 12,
+            // the first close enough to take its place if detections were not one to one.
+            let x = 561.0 + 5.0 * frame as f64;
+            let hidden = (3..6).contains(&frame) || (8..13).contains(&frame);
+            let at: Vec<(f64, f64)> = if hidden { vec![(x, 400.0)] } else { vec![(x, 400.0), (600.0, 400.0)] };
             if let Some(areas) = &areas {
                 // Every visible marker lies in an area.
                 for &(u, v) in &at {
                     assert!(areas.iter().any(|a| a[0] <= u && u <= a[2] && a[1] <= v && v <= a[3]), "frame {frame}");
                 }
                 // One area per marker: the earlier sightings were superseded.
-                let hidden_for = if (4..=6).contains(&frame) { frame - 3 } else { 0 };
+                let hidden_for = match frame {
+                    4..=6 => frame - 3,
+                    9..=13 => frame - 8,
+                    _ => 0,
+                };
                 assert_eq!(areas.len(), 2, "frame {frame}");
-                let a = areas.iter().find(|a| a[0] <= 600.0 && 600.0 <= a[2]).unwrap();
-                // The hidden one's area grows by 10 px for each frame it has not been seen.
+                let a = areas.iter().find(|a| ((a[0] + a[2]) / 2.0 - 600.0).abs() < 1e-9).unwrap();
+                // The hidden one's area grows by 10 px for each frame it has not been seen,
+                // across a whole look (frame 8) too.
                 let reach = 10.0 * (hidden_for + 1) as f64 + 18.0;
                 assert!(((a[2] - a[0]) / 2.0 - reach).abs() < 1e-9, "frame {frame}: {a:?}, reach {reach}");
             }

@@ -186,12 +186,21 @@ impl Calibration {
         self.pixel_from_lab()(x, y)
     }
 
-    /// [`Calibration::to_pixel`] for many points: the matrix built once.
-    pub fn pixel_from_lab(&self) -> impl Fn(f64, f64) -> [f64; 2] {
+    /// [`Calibration::to_pixel`] for many points: a homography inverted once.
+    pub fn pixel_from_lab(&self) -> impl Fn(f64, f64) -> [f64; 2] + '_ {
         let g = self.pixel_from_lab_matrix();
-        move |x, y| {
-            let w = g[2][0] * x + g[2][1] * y + g[2][2];
-            [(g[0][0] * x + g[0][1] * y + g[0][2]) / w, (g[1][0] * x + g[1][1] * y + g[1][2]) / w]
+        move |x, y| match self {
+            Calibration::Similarity { px_per_m, origin_px, x_axis } => {
+                let up = [x_axis[1], -x_axis[0]];
+                [
+                    origin_px[0] + px_per_m * (x * x_axis[0] + y * up[0]),
+                    origin_px[1] + px_per_m * (x * x_axis[1] + y * up[1]),
+                ]
+            }
+            Calibration::Homography { .. } => {
+                let w = g[2][0] * x + g[2][1] * y + g[2][2];
+                [(g[0][0] * x + g[0][1] * y + g[0][2]) / w, (g[1][0] * x + g[1][1] * y + g[1][2]) / w]
+            }
         }
     }
 
@@ -470,7 +479,8 @@ mod tests {
 /// coordinates (x, y, 1), the output's pixel (i, j) covering [i, i + 1) × [j, j + 1), to image
 /// (u, v, w), the frame's pixel (0, 0) centred at u = v = 0) into `out_width × out_height` RGB:
 /// each output pixel the mean of bilinear samples at its four quarter points; mid-grey where
-/// they fall outside the frame. Empty when the sizes do not match the buffer.
+/// they fall outside the frame or behind the camera (w of the other sign than at the output's
+/// centre). Empty when the sizes do not match the buffer.
 pub fn resample(
     rgb: &[u8],
     width: usize,
@@ -484,6 +494,10 @@ pub fn resample(
     }
     let m = image_from_out;
     let (umax, vmax) = ((width - 1) as f64, (height - 1) as f64);
+    // A projective map's points behind the camera come out with the other sign of w: they
+    // are outside, not a mirrored copy of the frame. The output's centre is in front.
+    let (cx, cy) = (out_width as f64 / 2.0, out_height as f64 / 2.0);
+    let front = (m[2][0] * cx + m[2][1] * cy + m[2][2]).signum();
     let sample = |u: f64, v: f64| -> [f64; 3] {
         if !(u >= 0.0 && v >= 0.0 && u <= umax && v <= vmax) {
             return [128.0; 3];
@@ -504,7 +518,11 @@ pub fn resample(
             for (dx, dy) in [(0.25, 0.25), (0.75, 0.25), (0.25, 0.75), (0.75, 0.75)] {
                 let (x, y) = (i as f64 + dx, j as f64 + dy);
                 let w = m[2][0] * x + m[2][1] * y + m[2][2];
-                let s = sample((m[0][0] * x + m[0][1] * y + m[0][2]) / w, (m[1][0] * x + m[1][1] * y + m[1][2]) / w);
+                let s = if w * front > 0.0 {
+                    sample((m[0][0] * x + m[0][1] * y + m[0][2]) / w, (m[1][0] * x + m[1][1] * y + m[1][2]) / w)
+                } else {
+                    [128.0; 3]
+                };
                 for c in 0..3 {
                     acc[c] += s[c];
                 }
