@@ -60,6 +60,10 @@ pub enum Command {
     /// Track a video's markers and ball (MP4, MOV, AVI …, or a folder of PNG/JPEG frames) and
     /// calibrate them into metres: a trial ready for `analyze`.
     Track(TrackArgs),
+    /// Open a video in the browser: serves the folder of VIDEO (or FOLDER) on 127.0.0.1 and
+    /// prints its address; the page steps through the video's frames. Nothing is read outside
+    /// that folder, nothing goes to the network. Ctrl-C stops it.
+    Studio(StudioArgs),
 }
 
 #[derive(Args, Debug)]
@@ -111,6 +115,20 @@ pub struct TrackArgs {
     /// accurate on kinanim's test videos).
     #[arg(long, default_value = "centroid", value_name = "centroid|gaussian")]
     pub refine: kinanim_video::detect::Refinement,
+}
+
+#[derive(Args, Debug)]
+pub struct StudioArgs {
+    /// A video (opened first), a trial file or a folder: its folder is what the studio serves.
+    #[arg(value_name = "VIDEO|FILE|DIR", default_value = ".")]
+    pub path: PathBuf,
+    /// The port (0: a free one, printed).
+    #[arg(long, default_value_t = 0, value_name = "N")]
+    pub port: u16,
+    /// Listen on this address instead of 127.0.0.1: other machines can then reach the studio
+    /// and every file in its folder.
+    #[arg(long, value_name = "ADDRESS")]
+    pub host: Option<std::net::IpAddr>,
 }
 
 /// Pixels into lab metres in the plane of motion.
@@ -618,7 +636,8 @@ impl ReadArgs {
 
 /// Whether an error is the input's fault (exit code 2) rather than ours (exit code 1).
 pub fn is_input_error(e: &anyhow::Error) -> bool {
-    e.chain().any(kinanim_pipeline::is_input_fault)
+    // Every reason the studio cannot start is the command line's: a folder, an address, a port.
+    e.chain().any(|c| kinanim_pipeline::is_input_fault(c) || c.downcast_ref::<kinanim_studio::StudioError>().is_some())
 }
 
 pub fn run(cli: Cli) -> Result<()> {
@@ -635,6 +654,7 @@ pub fn run(cli: Cli) -> Result<()> {
         Command::Demo(d) => demo(d),
         Command::Merge(m) => merge(m),
         Command::Track(t) => track(t),
+        Command::Studio(s) => studio(s),
     }
 }
 
@@ -908,6 +928,29 @@ fn render_on_video(video: &Path, args: &RenderArgs) -> Result<()> {
     Ok(())
 }
 
+fn studio(args: StudioArgs) -> Result<()> {
+    let (root, open) = if args.path.is_dir() {
+        (args.path.clone(), None)
+    } else {
+        let parent = args.path.parent().filter(|p| !p.as_os_str().is_empty()).unwrap_or(Path::new("."));
+        (parent.to_path_buf(), args.path.file_name().map(PathBuf::from))
+    };
+    if !args.path.exists() {
+        anyhow::bail!(InputError::Usage { path: args.path.clone(), message: "no such file or folder".into() });
+    }
+    let options = kinanim_studio::StudioOptions {
+        root,
+        open,
+        host: args.host.unwrap_or(std::net::IpAddr::V4(std::net::Ipv4Addr::LOCALHOST)),
+        port: args.port,
+        allow_remote: args.host.is_some(),
+    };
+    let studio = kinanim_studio::Studio::start(&options)?;
+    kinanim_studio::announce(&studio, &mut std::io::stdout())?;
+    studio.serve();
+    Ok(())
+}
+
 fn report(args: ReportArgs) -> Result<()> {
     let settings = args.analysis.settings()?;
     let batch = analyze_inputs(&args.analysis.inputs, &settings, None)?;
@@ -949,9 +992,10 @@ fn report(args: ReportArgs) -> Result<()> {
             bar.finish_and_clear();
             view.video = Some(backdrop);
         }
-    } else if args.calib.calibration.is_some() || args.calib.scale.is_some() {
+    } else if args.calib.calibration.is_some() || args.calib.scale.is_some() || args.calib.x_axis.is_some() {
+        let option = if args.calib.calibration.is_some() { "--calibration" } else { "--scale" };
         anyhow::bail!(InputError::Usage {
-            path: "--scale".into(),
+            path: option.into(),
             message: "a calibration places a trial's video: give --video VIDEO too".into()
         });
     }

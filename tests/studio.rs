@@ -1,0 +1,176 @@
+//! `kinanim studio`: the server as a browser (and a hostile client) sees it, over real TCP.
+
+mod common;
+
+use std::io::{BufRead, BufReader, Read, Write};
+use std::net::TcpStream;
+use std::path::Path;
+use std::process::{Child, Command, Stdio};
+use std::time::Duration;
+
+use common::{kinanim, scratch, stderr};
+
+/// The studio running on `target`, its address; killed when dropped.
+struct Running {
+    child: Child,
+    addr: String,
+}
+
+impl Drop for Running {
+    fn drop(&mut self) {
+        let _ = self.child.kill();
+        let _ = self.child.wait();
+    }
+}
+
+fn start(target: &Path) -> Running {
+    let mut child = Command::new(env!("CARGO_BIN_EXE_kinanim"))
+        .arg("studio")
+        .arg(target)
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    let mut line = String::new();
+    BufReader::new(child.stdout.take().unwrap()).read_line(&mut line).unwrap();
+    // "kinanim studio: http://127.0.0.1:PORT/ (serving …)"
+    let addr =
+        line.split("http://").nth(1).and_then(|r| r.split('/').next()).unwrap_or_else(|| panic!("{line}")).to_string();
+    assert!(addr.starts_with("127.0.0.1:"), "{line}");
+    Running { child, addr }
+}
+
+/// Sends `raw` as it is and returns the status code, the headers and the body.
+fn exchange(addr: &str, raw: &[u8]) -> (u16, String, Vec<u8>) {
+    let mut s = TcpStream::connect(addr).unwrap();
+    s.set_read_timeout(Some(Duration::from_secs(60))).unwrap();
+    s.write_all(raw).unwrap();
+    let mut reply = Vec::new();
+    let _ = s.read_to_end(&mut reply);
+    let split = reply
+        .windows(4)
+        .position(|w| w == b"\r\n\r\n")
+        .unwrap_or_else(|| panic!("{:?}", String::from_utf8_lossy(&reply)));
+    let head = String::from_utf8_lossy(&reply[..split]).to_string();
+    let status = head.split_whitespace().nth(1).and_then(|c| c.parse().ok()).unwrap_or(0);
+    (status, head, reply[split + 4..].to_vec())
+}
+
+fn get(addr: &str, path: &str) -> (u16, String, Vec<u8>) {
+    exchange(addr, format!("GET {path} HTTP/1.1\r\nHost: {addr}\r\nConnection: close\r\n\r\n").as_bytes())
+}
+
+/// The must-show: only the named folder is readable (a `..`, an absolute path, a link leading
+/// out are refused), a malformed request gets an error and the server goes on, frames come
+/// whole and in range; a missing folder is one line, exit 2.
+#[test]
+fn the_studio_serves_its_folder_and_nothing_else() {
+    let test = "the_studio_serves_its_folder_and_nothing_else";
+    let Some(ffmpeg) = kinanim_testkit::tools::find_or_skip("ffmpeg", test) else { return };
+    let dir = scratch("studio", test);
+    let inside = dir.join("in");
+    std::fs::create_dir_all(&inside).unwrap();
+    std::fs::write(dir.join("secret.txt"), "not for the browser").unwrap();
+    let clip = inside.join("clip.mp4");
+    let o = Command::new(&ffmpeg)
+        .args(["-hide_banner", "-loglevel", "error", "-y", "-f", "lavfi", "-i", "testsrc=size=320x240:rate=30"])
+        .args(["-frames:v", "24", "-pix_fmt", "yuv420p"])
+        .arg(&clip)
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    #[cfg(unix)]
+    {
+        let link = inside.join("link.txt");
+        let _ = std::fs::remove_file(&link);
+        std::os::unix::fs::symlink(dir.join("secret.txt"), &link).unwrap();
+    }
+    let studio = start(&clip);
+    let a = studio.addr.as_str();
+
+    let (status, head, body) = get(a, "/");
+    assert_eq!(status, 200, "{head}");
+    assert!(String::from_utf8_lossy(&body).contains("kinanim studio"));
+    assert!(head.contains("Content-Security-Policy: default-src 'self'"), "{head}");
+    let (status, _, body) = get(a, "/api/files");
+    assert_eq!(status, 200);
+    let files: serde_json::Value = serde_json::from_slice(&body).unwrap();
+    assert_eq!(files["open"], "clip.mp4", "{files}");
+    assert!(
+        files["files"].as_array().unwrap().iter().any(|f| f["path"] == "clip.mp4" && f["kind"] == "video"),
+        "{files}"
+    );
+    assert!(!String::from_utf8_lossy(&body).contains("secret"), "a file outside the folder listed: {files}");
+    let (status, _, body) = get(a, "/api/video?path=clip.mp4");
+    assert_eq!(status, 200);
+    let info: serde_json::Value = serde_json::from_slice(&body).unwrap();
+    assert_eq!(
+        (info["width"].as_u64(), info["height"].as_u64(), info["frames"].as_u64()),
+        (Some(320), Some(240), Some(24)),
+        "{info}"
+    );
+    // Frames: JPEG (SOI … EOI), the last one there, one past it not.
+    for k in [5, 0, 23] {
+        let (status, head, jpeg) = get(a, &format!("/api/frame?path=clip.mp4&index={k}"));
+        assert_eq!(status, 200, "{head}");
+        assert!(head.contains("Content-Type: image/jpeg"), "{head}");
+        assert!(jpeg.starts_with(&[0xff, 0xd8]) && jpeg.ends_with(&[0xff, 0xd9]), "frame {k}: not a whole JPEG");
+    }
+    assert_eq!(get(a, "/api/frame?path=clip.mp4&index=24").0, 404);
+
+    // Refused: outside the folder, by any spelling.
+    for path in [
+        "/api/frame?path=../secret.txt&index=0",
+        "/api/video?path=..%2Fsecret.txt",
+        "/api/video?path=%2Fetc%2Fpasswd",
+        "/api/video?path=in%2F..%2F..%2Fsecret.txt",
+        #[cfg(unix)]
+        "/api/video?path=link.txt",
+    ] {
+        let (status, head, body) = get(a, path);
+        assert_eq!(status, 403, "{path}: {head}");
+        assert!(!String::from_utf8_lossy(&body).contains("not for the browser"), "{path}");
+    }
+    assert_eq!(get(a, "/../secret.txt").0, 404);
+    assert_eq!(get(a, "/api/frame?path=clip.mp4&index=-1").0, 400);
+    assert_eq!(get(a, "/api/frame?path=%zz&index=0").0, 400);
+    // Malformed requests: an error each, and the server goes on.
+    let (status, _, _) = exchange(a, b"GARBAGE\r\n\r\n");
+    assert_eq!(status, 400);
+    let (status, _, _) = exchange(a, b"POST / HTTP/1.1\r\nHost: x\r\nContent-Length: 0\r\nConnection: close\r\n\r\n");
+    assert_eq!(status, 405);
+    let (status, _, _) = exchange(a, b"GET / HTTP/1.1\r\nthis line is no header\r\nConnection: close\r\n\r\n");
+    assert_eq!(status, 400);
+    let (status, _, _) = exchange(
+        a,
+        b"GET /api/frame?path=clip.mp4&index=99999999999999999999999 HTTP/1.1\r\nConnection: close\r\n\r\n",
+    );
+    assert_eq!(status, 400);
+    assert_eq!(get(a, "/").0, 200, "the server answers after the malformed requests");
+
+    // The page in Chromium: the first frame, then the keys step, jump and come back; nothing
+    // is fetched from anywhere but the studio.
+    let url = format!("http://{a}/");
+    let shot = dir.join("studio.png");
+    if let Some(seen) = common::in_chromium("studio_step.mjs", &[Path::new(&url), &shot], test) {
+        assert_eq!(seen["first"], 0, "{seen}");
+        let steps: Vec<(String, i64)> = seen["steps"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(|s| (s[0].as_str().unwrap().to_string(), s[1].as_i64().unwrap()))
+            .collect();
+        let want =
+            [("ArrowRight", 1), ("ArrowRight", 2), ("ArrowRight", 3), ("ArrowLeft", 2), ("End", 23), ("Home", 0)];
+        assert_eq!(steps, want.map(|(k, f)| (k.to_string(), f)), "{seen}");
+        assert_eq!(seen["info"]["frames"], 24, "{seen}");
+        assert!(seen["errors"].as_array().unwrap().is_empty(), "{seen}");
+        assert!(seen["foreign"].as_array().unwrap().is_empty(), "{seen}");
+        eprintln!("stepping back to a frame seen: {} ms", seen["back_ms"]);
+    }
+    drop(studio);
+
+    let o = kinanim(&["studio", dir.join("missing").to_str().unwrap()]);
+    assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
+    assert_eq!(stderr(&o).trim().lines().count(), 1, "{}", stderr(&o));
+}
