@@ -6,46 +6,21 @@
 //  "foreign": [requests other than the file], "kinds": {flexion|theta|alpha: the first angle
 //  plot's title after choosing that kind in the "show" switch}}
 // Chromium: $CHROMIUM, else `chromium` on PATH. Exits 2 on a usage error.
-import { existsSync } from 'node:fs';
-import { delimiter, join, resolve } from 'node:path';
+import { resolve } from 'node:path';
 import { pathToFileURL } from 'node:url';
-import { chromium } from 'playwright-core';
+import { guard, launch } from './browser.mjs';
 
 const [htmlPath, shotPath] = process.argv.slice(2);
 if (!htmlPath || !shotPath) {
   console.error('usage: node page_text.mjs REPORT.html SCREENSHOT.png');
   process.exit(2);
 }
-let executablePath = process.env.CHROMIUM || null;
-if (!executablePath) {
-  for (const dir of (process.env.PATH || '').split(delimiter)) {
-    if (existsSync(join(dir, 'chromium'))) executablePath = join(dir, 'chromium');
-  }
-}
-if (!executablePath) {
-  console.error('page_text: no chromium (set CHROMIUM)');
-  process.exit(2);
-}
-const browser = await chromium.launch({
-  executablePath,
-  headless: true,
-  args: ['--no-sandbox', '--disable-gpu', '--disable-background-networking', '--disable-component-update',
-    '--disable-sync', '--no-first-run', '--disable-default-apps', '--disable-extensions'],
-});
+const browser = await launch('page_text');
 try {
   const context = await browser.newContext({ viewport: { width: 1360, height: 1000 } });
   const page = await context.newPage();
-  const errors = [];
-  const foreign = [];
-  page.on('pageerror', (e) => errors.push(e.message));
-  page.on('console', (m) => { if (m.type() === 'error') errors.push(m.text()); });
   const url = pathToFileURL(resolve(htmlPath)).href;
-  await context.route('**/*', (route) => {
-    const u = route.request().url();
-    if (u === url || u.startsWith('data:')) return route.continue();
-    foreign.push(u);
-    return route.abort();
-  });
+  const { foreign, errors } = await guard(context, page, (u) => u === url || u.startsWith('data:'));
   await page.goto(url, { waitUntil: 'load' });
   await page.waitForTimeout(300);
   const text = await page.evaluate(() => document.body.innerText);

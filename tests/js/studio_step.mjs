@@ -7,45 +7,19 @@
 // "info": the page's video info, "errors": [page errors], "foreign": [requests leaving the
 // studio's own address] }. Chromium: $CHROMIUM, else `chromium` on PATH. Exits 2 on a usage
 // error.
-import { existsSync } from 'node:fs';
-import { delimiter, join } from 'node:path';
-import { chromium } from 'playwright-core';
+import { guard, launch } from './browser.mjs';
 
 const [url, shotPath] = process.argv.slice(2);
 if (!url || !shotPath) {
   console.error('usage: node studio_step.mjs URL SCREENSHOT.png');
   process.exit(2);
 }
-let executablePath = process.env.CHROMIUM || null;
-if (!executablePath) {
-  for (const dir of (process.env.PATH || '').split(delimiter)) {
-    if (existsSync(join(dir, 'chromium'))) executablePath = join(dir, 'chromium');
-  }
-}
-if (!executablePath) {
-  console.error('studio_step: no chromium (set CHROMIUM)');
-  process.exit(2);
-}
-const browser = await chromium.launch({
-  executablePath,
-  headless: true,
-  args: ['--no-sandbox', '--disable-gpu', '--disable-background-networking', '--disable-component-update',
-    '--disable-sync', '--no-first-run', '--disable-default-apps', '--disable-extensions'],
-});
+const browser = await launch('studio_step');
 try {
   const context = await browser.newContext({ viewport: { width: 1360, height: 900 }, deviceScaleFactor: 1 });
   const page = await context.newPage();
-  const errors = [];
-  const foreign = [];
-  page.on('pageerror', (e) => errors.push(e.message));
-  page.on('console', (m) => { if (m.type() === 'error') errors.push(m.text()); });
   const origin = new URL(url).origin;
-  await context.route('**/*', (route) => {
-    const u = route.request().url();
-    if (u.startsWith(origin + '/') || u.startsWith('data:') || u.startsWith('blob:')) return route.continue();
-    foreign.push(u);
-    return route.abort();
-  });
+  const { foreign, errors } = await guard(context, page, (u) => u.startsWith(origin + '/') || u.startsWith('data:') || u.startsWith('blob:'));
   await page.goto(url, { waitUntil: 'load' });
   const shownIs = (k) => page.waitForFunction((k) => window.kinanimStudio && window.kinanimStudio.shown() === k, k, { timeout: 30000 });
   await shownIs(0);

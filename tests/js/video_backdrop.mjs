@@ -10,10 +10,10 @@
 //   off], "errors": [page errors], "foreign": [requests other than the file and data URIs] }.
 // Saves the viewer's screenshot with the video on. Chromium: $CHROMIUM, else `chromium` on
 // PATH. Exits 2 on a usage error.
-import { existsSync, readFileSync } from 'node:fs';
-import { delimiter, join, resolve } from 'node:path';
+import { readFileSync } from 'node:fs';
+import { resolve } from 'node:path';
 import { pathToFileURL } from 'node:url';
-import { chromium } from 'playwright-core';
+import { guard, launch } from './browser.mjs';
 
 const [htmlPath, shotPath, queryPath] = process.argv.slice(2);
 if (!htmlPath || !shotPath || !queryPath) {
@@ -21,36 +21,12 @@ if (!htmlPath || !shotPath || !queryPath) {
   process.exit(2);
 }
 const query = JSON.parse(readFileSync(queryPath, 'utf8'));
-let executablePath = process.env.CHROMIUM || null;
-if (!executablePath) {
-  for (const dir of (process.env.PATH || '').split(delimiter)) {
-    if (existsSync(join(dir, 'chromium'))) executablePath = join(dir, 'chromium');
-  }
-}
-if (!executablePath) {
-  console.error('video_backdrop: no chromium (set CHROMIUM)');
-  process.exit(2);
-}
-const browser = await chromium.launch({
-  executablePath,
-  headless: true,
-  args: ['--no-sandbox', '--disable-gpu', '--disable-background-networking', '--disable-component-update',
-    '--disable-sync', '--no-first-run', '--disable-default-apps', '--disable-extensions'],
-});
+const browser = await launch('video_backdrop');
 try {
   const context = await browser.newContext({ viewport: { width: 1360, height: 1000 }, deviceScaleFactor: 1 });
   const page = await context.newPage();
-  const errors = [];
-  const foreign = [];
-  page.on('pageerror', (e) => errors.push(e.message));
-  page.on('console', (m) => { if (m.type() === 'error') errors.push(m.text()); });
   const url = pathToFileURL(resolve(htmlPath)).href;
-  await context.route('**/*', (route) => {
-    const u = route.request().url();
-    if (u === url || u.startsWith('data:')) return route.continue();
-    foreign.push(u);
-    return route.abort();
-  });
+  const { foreign, errors } = await guard(context, page, (u) => u === url || u.startsWith('data:'));
   await page.goto(url, { waitUntil: 'load' });
   const toggle = (await page.locator('#show-video').count()) === 1;
   const shown = await page.evaluate((q) => {

@@ -185,13 +185,9 @@ fn route(state: &State, method: &tiny_http::Method, url: &str) -> Reply {
         ),
         "/api/video" => {
             let Some(rel) = param("path") else { return text(400, "give ?path=FILE") };
-            let file = match resolve(&state.root, rel) {
-                Ok(f) => f,
-                Err(reply) => return reply,
-            };
-            let video = match frames_of(state, &file) {
+            let video = match video_at(state, rel) {
                 Ok(v) => v,
-                Err(e) => return text(422, e),
+                Err(reply) => return reply,
             };
             // The size is the decoded frames'.
             match video.size() {
@@ -213,13 +209,9 @@ fn route(state: &State, method: &tiny_http::Method, url: &str) -> Reply {
             let Ok(index) = index.parse::<usize>() else {
                 return text(400, format!("index {index:?}: expected a frame number from 0"));
             };
-            let file = match resolve(&state.root, rel) {
-                Ok(f) => f,
-                Err(reply) => return reply,
-            };
-            let video = match frames_of(state, &file) {
+            let video = match video_at(state, rel) {
                 Ok(v) => v,
-                Err(e) => return text(422, e),
+                Err(reply) => return reply,
             };
             match video.frame(index) {
                 Ok(jpeg) => (200, "image/jpeg", jpeg),
@@ -370,6 +362,12 @@ impl VideoFrames {
             };
         }
     }
+}
+
+/// The frames of the video the page names, or the reply refusing it.
+fn video_at(state: &State, rel: &str) -> Result<Arc<VideoFrames>, Reply> {
+    let file = resolve(&state.root, rel)?;
+    frames_of(state, &file).map_err(|e| text(422, e))
 }
 
 /// The video's frames, its decoding started on first asking.
