@@ -174,3 +174,65 @@ fn the_studio_serves_its_folder_and_nothing_else() {
     assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
     assert_eq!(stderr(&o).trim().lines().count(), 1, "{}", stderr(&o));
 }
+
+/// Part 3 and 6, first form: the five markers clicked in turn on a frame land where they were
+/// clicked (the page's own pixel, to the 1/s of a frame pixel a CSS pixel is), the page moves
+/// to the next frame after the last, a marker dragged moves (undo and redo too), every change
+/// is saved beside the video, and a reload shows the same samples.
+#[test]
+fn clicks_digitize_and_the_project_survives_a_reload() {
+    let test = "clicks_digitize_and_the_project_survives_a_reload";
+    let Some(ffmpeg) = kinanim_testkit::tools::find_or_skip("ffmpeg", test) else { return };
+    let dir = scratch("studio", test);
+    let clip = dir.join("clip.mp4");
+    let project = dir.join("clip.mp4.kinanim.json");
+    let _ = std::fs::remove_file(&project);
+    let o = Command::new(&ffmpeg)
+        .args(["-hide_banner", "-loglevel", "error", "-y", "-f", "lavfi", "-i", "testsrc=size=640x360:rate=30"])
+        .args(["-frames:v", "12", "-pix_fmt", "yuv420p"])
+        .arg(&clip)
+        .output()
+        .unwrap();
+    assert!(o.status.success());
+    let studio = start(&clip);
+    let clicks = [[100.25, 300.0], [180.0, 200.5], [260.0, 150.0], [330.0, 120.0], [400.0, 100.0]];
+    let query = dir.join("query.json");
+    std::fs::write(&query, serde_json::json!({ "clicks": clicks, "drag": [200.0, 230.0] }).to_string()).unwrap();
+    let url = format!("http://{}/", studio.addr);
+    let shot = dir.join("digitized.png");
+    let Some(seen) = common::in_chromium("studio_digitize.mjs", &[Path::new(&url), &shot, &query], test) else {
+        return;
+    };
+    assert!(seen["errors"].as_array().unwrap().is_empty(), "{seen}");
+    assert!(seen["foreign"].as_array().unwrap().is_empty(), "{seen}");
+    assert_eq!(seen["frame_after_last"], 1, "after the last marker the next frame: {seen}");
+    let names = ["hip", "shoulder", "elbow", "wrist", "finger"];
+    // The canvas shows the 640 px frame on about 1000 CSS px: a click lands within one CSS
+    // pixel, 0.64 frame pixels, of where it was aimed.
+    for ((p, want), name) in seen["placed"].as_array().unwrap().iter().zip(clicks).zip(names) {
+        assert_eq!(p["marker"], name, "{seen}");
+        let (u, v) = (p["u"].as_f64().unwrap(), p["v"].as_f64().unwrap());
+        assert!((u - want[0]).abs() < 0.7 && (v - want[1]).abs() < 0.7, "{name}: ({u}, {v}) for {want:?}");
+    }
+    // The file holds exactly what the page computed: the clicks, the drag, the provenance.
+    let file: serde_json::Value = serde_json::from_slice(&std::fs::read(&project).unwrap()).unwrap();
+    assert_eq!(file["kinanim_project"], 1);
+    assert_eq!(file["video"], "clip.mp4");
+    let sample = |name: &str| file["samples"][name][0].clone();
+    for (k, name) in names.iter().enumerate() {
+        let want = if k == 1 { &seen["dragged"] } else { &seen["placed"][k] };
+        let s = sample(name);
+        assert_eq!(
+            (s[0].as_u64(), &s[1], &s[2], s[3].as_str()),
+            (Some(0), &want["u"], &want["v"], Some("manual")),
+            "{name}: {s}"
+        );
+    }
+    let d = &seen["dragged"];
+    assert!((d["u"].as_f64().unwrap() - 200.0).abs() < 0.7 && (d["v"].as_f64().unwrap() - 230.0).abs() < 0.7, "{d}");
+    // Undo put the elbow back where it was clicked; redo moved it again.
+    assert_eq!(seen["undone"]["shoulder"]["0"][0], seen["placed"][1]["u"], "{seen}");
+    assert_eq!(seen["before"], seen["after"], "the reload shows what was saved");
+    assert_eq!(seen["after"]["shoulder"]["0"][0], d["u"]);
+    drop(studio);
+}

@@ -137,8 +137,22 @@ fn relative_name(root: &Path, path: &Path) -> Option<String> {
 /// A reply: status, content type, body.
 type Reply = (u16, &'static str, Vec<u8>);
 
-fn handle(state: &State, request: tiny_http::Request) {
-    let reply = route(state, request.method(), request.url());
+/// The largest project the page may send.
+const MAX_BODY: u64 = 16 << 20;
+
+fn handle(state: &State, mut request: tiny_http::Request) {
+    let mut body = Vec::new();
+    if *request.method() == tiny_http::Method::Put {
+        use std::io::Read as _;
+        let read = request.as_reader().take(MAX_BODY + 1).read_to_end(&mut body);
+        if read.is_err() || body.len() as u64 > MAX_BODY {
+            let _ = request.respond(
+                tiny_http::Response::from_string("the body is unreadable or over 16 MiB\n").with_status_code(413),
+            );
+            return;
+        }
+    }
+    let reply = route(state, request.method(), request.url(), &body);
     let (status, kind, body) = reply;
     let mut response = tiny_http::Response::from_data(body).with_status_code(status);
     for (name, value) in [
@@ -169,14 +183,65 @@ fn json(value: &serde_json::Value) -> Reply {
     (200, "application/json", serde_json::to_vec(value).unwrap_or_default())
 }
 
-fn route(state: &State, method: &tiny_http::Method, url: &str) -> Reply {
-    if *method != tiny_http::Method::Get && *method != tiny_http::Method::Head {
-        return text(405, format!("{method}: the studio answers GET only"));
-    }
+fn route(state: &State, method: &tiny_http::Method, url: &str, body: &[u8]) -> Reply {
     let (path, query) = url.split_once('?').unwrap_or((url, ""));
+    let put = *method == tiny_http::Method::Put;
+    if !(*method == tiny_http::Method::Get || *method == tiny_http::Method::Head || (put && path == "/api/project")) {
+        return text(405, format!("{method} {path}: the studio answers GET (and PUT of a project)"));
+    }
     let Some(query) = parse_query(query) else { return text(400, "the query is not percent-encoded UTF-8") };
     let param = |name: &str| query.iter().find(|(k, _)| k == name).map(|(_, v)| v.as_str());
     match path {
+        "/api/model" => {
+            let name = param("name").unwrap_or("arm5");
+            // A built-in model, or a TOML model file inside the folder.
+            let spec = if name.eq_ignore_ascii_case("arm5") || name.eq_ignore_ascii_case("ball") {
+                name.to_string()
+            } else {
+                match resolve(&state.root, name) {
+                    Ok(f) => f.display().to_string(),
+                    Err(reply) => return reply,
+                }
+            };
+            match kinanim_kinematics::model::Model::load(&spec) {
+                Ok(m) => json(&serde_json::json!({ "name": name, "markers": m.chain })),
+                Err(e) => text(422, e.to_string()),
+            }
+        }
+        "/api/project" => {
+            let Some(rel) = param("path") else { return text(400, "give ?path=VIDEO") };
+            let video = match resolve(&state.root, rel) {
+                Ok(f) => f,
+                Err(reply) => return reply,
+            };
+            let mut name = video.clone().into_os_string();
+            name.push(".kinanim.json");
+            let file = PathBuf::from(name);
+            if put {
+                let project: Project = match serde_json::from_slice(body) {
+                    Ok(p) => p,
+                    Err(e) => return text(400, format!("the project: {e}")),
+                };
+                if let Err(e) = project.check() {
+                    return text(400, format!("the project: {e}"));
+                }
+                let Ok(mut bytes) = serde_json::to_vec_pretty(&project) else {
+                    return text(500, "the project cannot be written");
+                };
+                bytes.push(b'\n');
+                match kinanim_io::write_atomic(&file, &bytes) {
+                    Ok(()) => text(200, "saved"),
+                    Err(e) => text(500, e.to_string()),
+                }
+            } else {
+                match std::fs::read(&file) {
+                    Ok(bytes) => (200, "application/json", bytes),
+                    // No project yet: `null`, not an error.
+                    Err(e) if e.kind() == std::io::ErrorKind::NotFound => (200, "application/json", b"null".to_vec()),
+                    Err(e) => text(500, format!("{}: {e}", file.display())),
+                }
+            }
+        }
         "/" | "/index.html" => (200, "text/html; charset=utf-8", INDEX.as_bytes().to_vec()),
         "/studio.js" => (200, "text/javascript; charset=utf-8", SCRIPT.as_bytes().to_vec()),
         "/studio.css" => (200, "text/css; charset=utf-8", STYLE.as_bytes().to_vec()),
@@ -220,6 +285,51 @@ fn route(state: &State, method: &tiny_http::Method, url: &str) -> Reply {
             }
         }
         _ => text(404, format!("{path}: no such page")),
+    }
+}
+
+/// A project: the markers digitized on one video, saved beside it as `VIDEO.kinanim.json`.
+///
+/// ```text
+/// { "kinanim_project": 1, "video": file name, "model": "arm5" or a TOML model's path,
+///   "markers": [names], "samples": { name: [[frame, u_px, v_px, "manual" | "tracked"], …] } }
+/// ```
+/// Pixels are the video's: u right, v down, the top-left pixel's centre at (0, 0).
+#[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Project {
+    pub kinanim_project: u32,
+    pub video: String,
+    pub model: String,
+    pub markers: Vec<String>,
+    pub samples: std::collections::BTreeMap<String, Vec<(u64, f64, f64, String)>>,
+}
+
+impl Project {
+    /// Whether it is one this studio writes: version 1, known markers, finite pixels, one
+    /// sample per marker and frame, a known provenance.
+    pub fn check(&self) -> Result<(), String> {
+        if self.kinanim_project != 1 {
+            return Err(format!("kinanim_project {}: this studio reads version 1", self.kinanim_project));
+        }
+        for (name, samples) in &self.samples {
+            if !self.markers.contains(name) {
+                return Err(format!("samples of {name:?}, which is not one of the markers"));
+            }
+            let mut frames = std::collections::BTreeSet::new();
+            for (frame, u, v, src) in samples {
+                if !(u.is_finite() && v.is_finite()) {
+                    return Err(format!("{name}, frame {frame}: the pixel must be two numbers"));
+                }
+                if !matches!(src.as_str(), "manual" | "tracked") {
+                    return Err(format!("{name}, frame {frame}: {src:?} is neither manual nor tracked"));
+                }
+                if !frames.insert(*frame) {
+                    return Err(format!("{name}: frame {frame} twice"));
+                }
+            }
+        }
+        Ok(())
     }
 }
 

@@ -10,7 +10,10 @@
   const label = $('frame-label');
   const numberBox = $('frame-number');
   const playBtn = $('play');
-  const state = { path: null, info: null, frame: 0, playing: false, shown: -1, shownAt: 0 };
+  const state = { path: null, info: null, frame: 0, playing: false, shown: -1, shownAt: 0, shownImg: null };
+  // The digitized markers: per name, frame → [u, v, provenance]; u right, v down, the
+  // top-left pixel's centre at (0, 0), the video's own pixels.
+  const digi = { model: null, markers: [], current: 0, samples: {}, undo: [], redo: [], saves: 0, lastClick: null };
   // Frames kept as decoded images: stepping back is instant.
   const images = new Map();
   // The view: frame pixels to canvas pixels, scale and offset.
@@ -42,7 +45,12 @@
     Object.assign(view, { s, ox: (canvas.width - s * state.info.width) / 2, oy: (canvas.height - s * state.info.height) / 2, fitted: true });
   }
 
+  // A frame pixel's centre on the canvas (canvas pixels): pixel i covers [i − ½, i + ½).
+  const toCanvas = (u, v) => [view.ox + view.s * (u + 0.5), view.oy + view.s * (v + 0.5)];
+  const toFrame = (cx, cy) => [(cx - view.ox) / view.s - 0.5, (cy - view.oy) / view.s - 0.5];
+
   function paint(img) {
+    state.shownImg = img;
     ctx.setTransform(1, 0, 0, 1, 0, 0);
     ctx.fillStyle = '#222';
     ctx.fillRect(0, 0, canvas.width, canvas.height);
@@ -50,6 +58,131 @@
     ctx.setTransform(view.s, 0, 0, view.s, view.ox, view.oy);
     ctx.drawImage(img, 0, 0);
     ctx.setTransform(1, 0, 0, 1, 0, 0);
+    // The frame's markers: a ring and the name, the current marker's in amber.
+    ctx.font = '13px system-ui, sans-serif';
+    digi.markers.forEach((name, k) => {
+      const p = (digi.samples[name] || {})[state.frame];
+      if (!p) return;
+      const [x, y] = toCanvas(p[0], p[1]);
+      ctx.strokeStyle = k === digi.current ? '#ffb000' : p[2] === 'manual' ? '#4aa3ff' : '#3fd26b';
+      ctx.lineWidth = 2;
+      ctx.beginPath();
+      ctx.arc(x, y, 6, 0, 2 * Math.PI);
+      ctx.moveTo(x - 9, y);
+      ctx.lineTo(x + 9, y);
+      ctx.moveTo(x, y - 9);
+      ctx.lineTo(x, y + 9);
+      ctx.stroke();
+      ctx.fillStyle = '#fff';
+      ctx.fillText(name, x + 9, y - 8);
+    });
+  }
+  const repaint = () => { if (state.shownImg) paint(state.shownImg); };
+
+  // ---- Digitizing ----
+  function markerList() {
+    const list = $('marker-list');
+    while (list.firstChild) list.removeChild(list.firstChild);
+    digi.markers.forEach((name, k) => {
+      const li = document.createElement('li');
+      li.textContent = name;
+      li.className = k === digi.current ? 'current' : '';
+      const n = Object.keys(digi.samples[name] || {}).length;
+      const c = document.createElement('span');
+      c.className = 'count';
+      c.textContent = n + (n === 1 ? ' frame' : ' frames');
+      li.appendChild(c);
+      li.addEventListener('click', () => { digi.current = k; markerList(); repaint(); });
+      list.appendChild(li);
+    });
+  }
+  const snapshot = () => JSON.stringify(digi.samples);
+  function change(mutate) {
+    digi.undo.push(snapshot());
+    digi.redo.length = 0;
+    mutate();
+    markerList();
+    repaint();
+    save();
+  }
+  function restore(from, to) {
+    if (!from.length) return;
+    to.push(snapshot());
+    digi.samples = JSON.parse(from.pop());
+    markerList();
+    repaint();
+    save();
+  }
+  let saveTimer = null;
+  function save() {
+    clearTimeout(saveTimer);
+    $('save-state').textContent = 'saving…';
+    saveTimer = setTimeout(async () => {
+      const samples = {};
+      for (const name of digi.markers) {
+        const per = digi.samples[name] || {};
+        const rows = Object.keys(per).map(Number).sort((a, b) => a - b).map((f) => [f, per[f][0], per[f][1], per[f][2]]);
+        if (rows.length) samples[name] = rows;
+      }
+      const project = { kinanim_project: 1, video: state.path.split('/').pop(), model: digi.model, markers: digi.markers, samples };
+      try {
+        const r = await fetch('/api/project?path=' + encodeURIComponent(state.path), { method: 'PUT', body: JSON.stringify(project) });
+        if (!r.ok) throw new Error((await r.text()).trim());
+        digi.saves += 1;
+        $('save-state').textContent = 'saved';
+      } catch (e) {
+        $('save-state').textContent = 'not saved: ' + (e.message || e);
+      }
+    }, 150);
+  }
+  async function loadProject(path) {
+    digi.model = 'arm5';
+    digi.samples = {};
+    digi.undo.length = 0;
+    digi.redo.length = 0;
+    digi.current = 0;
+    // The saved project, or null: none yet.
+    const project = await getJson('/api/project?path=' + encodeURIComponent(path));
+    if (project && project.model) digi.model = project.model;
+    const model = await getJson('/api/model?name=' + encodeURIComponent(digi.model));
+    digi.markers = model.markers;
+    $('model-name').textContent = digi.model;
+    if (project) {
+      for (const [name, rows] of Object.entries(project.samples || {})) {
+        digi.samples[name] = {};
+        for (const [f, u, v, src] of rows) digi.samples[name][f] = [u, v, src];
+      }
+      $('save-state').textContent = 'loaded ' + path + '.kinanim.json';
+    }
+    markerList();
+  }
+  function place(u, v) {
+    const name = digi.markers[digi.current];
+    if (!name) return;
+    change(() => {
+      (digi.samples[name] = digi.samples[name] || {})[state.frame] = [u, v, 'manual'];
+    });
+    // The paper's way: every marker on a frame, then the next frame.
+    if (digi.current + 1 < digi.markers.length) {
+      digi.current += 1;
+      markerList();
+      repaint();
+    } else {
+      digi.current = 0;
+      markerList();
+      show(state.frame + 1);
+    }
+  }
+  function nearest(cx, cy) {
+    let best = null;
+    for (const name of digi.markers) {
+      const p = (digi.samples[name] || {})[state.frame];
+      if (!p) continue;
+      const [x, y] = toCanvas(p[0], p[1]);
+      const d = Math.hypot(x - cx, y - cy);
+      if (d <= 8 && (!best || d < best.d)) best = { name, d };
+    }
+    return best && best.name;
   }
 
   function labelText() {
@@ -90,6 +223,7 @@
     numberBox.max = String(Math.max(0, (state.info.frames || 1) - 1));
     for (const b of document.querySelectorAll('#video-list button')) b.classList.toggle('on', b.dataset.path === path);
     fit();
+    await loadProject(path);
     await show(0);
   }
 
@@ -119,6 +253,25 @@
   numberBox.addEventListener('change', () => { pause(); show(Number(numberBox.value)); });
   document.addEventListener('keydown', (e) => {
     if (e.target === numberBox) return;
+    if ((e.ctrlKey || e.metaKey) && (e.key === 'z' || e.key === 'Z')) {
+      if (e.shiftKey) restore(digi.redo, digi.undo);
+      else restore(digi.undo, digi.redo);
+      e.preventDefault();
+      return;
+    }
+    if (/^[1-9]$/.test(e.key) && Number(e.key) <= digi.markers.length) {
+      digi.current = Number(e.key) - 1;
+      markerList();
+      repaint();
+      e.preventDefault();
+      return;
+    }
+    if (e.key === 'h' || e.key === 'H') {
+      const name = digi.markers[digi.current];
+      if (name && digi.samples[name] && digi.samples[name][state.frame]) change(() => { delete digi.samples[name][state.frame]; });
+      e.preventDefault();
+      return;
+    }
     const steps = { ArrowRight: 1, ArrowLeft: -1, PageDown: 10, PageUp: -10 };
     if (e.key in steps) {
       pause();
@@ -138,13 +291,13 @@
     e.preventDefault();
   });
   // Zoom at the pointer, pan by dragging.
-  const toCanvas = (e) => {
+  const toCanvas_ = (e) => {
     const r = canvas.getBoundingClientRect();
     return [((e.clientX - r.left) * canvas.width) / r.width, ((e.clientY - r.top) * canvas.height) / r.height];
   };
   canvas.addEventListener('wheel', (e) => {
     e.preventDefault();
-    const [cx, cy] = toCanvas(e);
+    const [cx, cy] = toCanvas_(e);
     const k = Math.exp(-e.deltaY * 0.002);
     const s = Math.max(0.05, Math.min(64, view.s * k));
     view.ox = cx - ((cx - view.ox) * s) / view.s;
@@ -153,17 +306,48 @@
     view.fitted = false;
     show(state.frame);
   }, { passive: false });
+  // A press on a marker drags it; elsewhere a press pans, and one that does not move places
+  // the current marker.
   let drag = null;
-  canvas.addEventListener('mousedown', (e) => { drag = toCanvas(e); });
-  window.addEventListener('mouseup', () => { drag = null; });
+  canvas.addEventListener('mousedown', (e) => {
+    const p = toCanvas_(e);
+    const name = nearest(p[0], p[1]);
+    drag = { start: p, last: p, moved: false, marker: name, before: name ? snapshot() : null };
+  });
   window.addEventListener('mousemove', (e) => {
     if (!drag) return;
-    const p = toCanvas(e);
-    view.ox += p[0] - drag[0];
-    view.oy += p[1] - drag[1];
-    drag = p;
-    view.fitted = false;
-    show(state.frame);
+    const p = toCanvas_(e);
+    if (Math.hypot(p[0] - drag.start[0], p[1] - drag.start[1]) > 3) drag.moved = true;
+    if (drag.marker) {
+      const [u, v] = toFrame(p[0], p[1]);
+      digi.samples[drag.marker][state.frame] = [u, v, 'manual'];
+      repaint();
+    } else if (drag.moved) {
+      view.ox += p[0] - drag.last[0];
+      view.oy += p[1] - drag.last[1];
+      view.fitted = false;
+      repaint();
+    }
+    drag.last = p;
+  });
+  window.addEventListener('mouseup', (e) => {
+    if (!drag) return;
+    const d = drag;
+    drag = null;
+    const p = toCanvas_(e);
+    const [u, v] = toFrame(p[0], p[1]);
+    if (d.marker && d.moved) {
+      digi.undo.push(d.before);
+      digi.redo.length = 0;
+      digi.samples[d.marker][state.frame] = [u, v, 'manual'];
+      digi.lastClick = { marker: d.marker, u, v };
+      markerList();
+      repaint();
+      save();
+    } else if (!d.moved && e.target === canvas) {
+      digi.lastClick = { marker: digi.markers[digi.current], u, v };
+      place(u, v);
+    }
   });
 
   (async () => {
@@ -196,7 +380,13 @@
     info: () => state.info,
     show,
     open,
-    // A frame pixel's place on the canvas (canvas pixels), and back.
-    toCanvas: (u, v) => [view.ox + view.s * u, view.oy + view.s * v],
+    // A frame pixel's centre on the canvas (canvas pixels).
+    toCanvas,
+    // The canvas's size on the page, CSS pixels per canvas pixel.
+    cssPerCanvas: () => canvas.getBoundingClientRect().width / canvas.width,
+    samples: () => JSON.parse(snapshot()),
+    current: () => digi.markers[digi.current],
+    saves: () => digi.saves,
+    lastClick: () => digi.lastClick,
   };
 })();
