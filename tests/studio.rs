@@ -236,3 +236,63 @@ fn clicks_digitize_and_the_project_survives_a_reload() {
     assert_eq!(seen["after"]["shoulder"]["0"][0], d["u"]);
     drop(studio);
 }
+
+/// Part 3, "click once and let track follow it": the five markers clicked on frame 0 of a
+/// rendered throw (at the generator's own centres), then T: every frame's tracked sample is
+/// within 0.5 px of the truth where the marker is wholly in view, the hand-placed frame keeps
+/// its clicks and its provenance, and the file holds both kinds.
+#[test]
+fn a_click_on_each_marker_then_track_follows_them() {
+    let test = "a_click_on_each_marker_then_track_follows_them";
+    let Some(ffmpeg) = kinanim_testkit::tools::find_or_skip("ffmpeg", test) else { return };
+    let dir = scratch("studio", test);
+    let video = dir.join("throw.mp4");
+    let _ = std::fs::remove_file(dir.join("throw.mp4.kinanim.json"));
+    let spec = kinanim_synth::SessionSpec { trials: 1, seed: 3, noise_mm: 0.0, ..Default::default() };
+    let (throws, _) = kinanim_synth::session(&spec);
+    let vs = kinanim_testkit::video::VideoSpec { seed: 3, ..Default::default() };
+    let truth = kinanim_testkit::video::write_throw_video(&common::motion(&throws[0]), &vs, &video, &ffmpeg).unwrap();
+    let clicks: Vec<[f64; 2]> =
+        truth.markers_px.iter().map(|m| m[0].expect("every marker in view on frame 0")).collect();
+    let studio = start(&video);
+    let query = dir.join("query.json");
+    std::fs::write(&query, serde_json::json!({ "clicks": clicks, "track": true }).to_string()).unwrap();
+    let url = format!("http://{}/", studio.addr);
+    let shot = dir.join("tracked.png");
+    let Some(seen) = common::in_chromium("studio_digitize.mjs", &[Path::new(&url), &shot, &query], test) else {
+        return;
+    };
+    assert!(seen["errors"].as_array().unwrap().is_empty(), "{seen}");
+    assert!(seen["foreign"].as_array().unwrap().is_empty(), "{seen}");
+    let names = ["hip", "shoulder", "elbow", "wrist", "finger"];
+    let (mut n, mut missed, mut worst) = (0, 0, 0.0f64);
+    for (k, name) in names.iter().enumerate() {
+        let per = &seen["samples"][name];
+        assert_eq!(per["0"][2], "manual", "{name}: {per}");
+        assert_eq!(per["0"][0], seen["placed"][k]["u"], "{name}");
+        for (f, t) in truth.markers_px[k].iter().enumerate().skip(1) {
+            let (Some(t), true) = (t, truth.visible[k][f] >= 1.0) else { continue };
+            let s = &per[f.to_string()];
+            if s.is_null() {
+                // Where the ball touches the finger the tracker leaves a few out (tests/track.rs).
+                missed += 1;
+                continue;
+            }
+            assert_eq!(s[2], "tracked", "{name} frame {f}: {s}");
+            let e = (s[0].as_f64().unwrap() - t[0]).hypot(s[1].as_f64().unwrap() - t[1]);
+            worst = worst.max(e);
+            n += 1;
+        }
+    }
+    eprintln!("{n} tracked samples, {missed} visible ones missed, worst {worst:.3} px from the truth");
+    // The tracker's accuracy on these videos is 0.07 px RMS, 0.22 px worst, and it misses about
+    // 1 % of the wholly visible samples (bench/trackpy_compare.sh: 8 of 683).
+    assert!(n > 250 && worst < 0.5, "{n} samples, worst {worst} px");
+    assert!(missed * 100 <= 3 * (n + missed), "{missed} of {} visible samples missed", n + missed);
+    let file: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(dir.join("throw.mp4.kinanim.json")).unwrap()).unwrap();
+    let rows = file["samples"]["wrist"].as_array().unwrap();
+    assert_eq!(rows[0][3], "manual");
+    assert!(rows.iter().skip(1).all(|r| r[3] == "tracked") && rows.len() > 60, "{}", rows.len());
+    drop(studio);
+}

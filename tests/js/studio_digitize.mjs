@@ -3,7 +3,9 @@
 //   node studio_digitize.mjs URL SCREENSHOT.png QUERY.json
 //
 // QUERY.json: { "clicks": [[u, v] per marker in order, frame pixels], "drag": [u, v] where
-// the second marker is then dragged to, on the same frame }.
+// the second marker is then dragged to, on the same frame } or, with "track": true, the
+// markers tracked from the clicks (T) instead of the drag; then it prints { "placed",
+// "samples", "frame_after_last", "errors", "foreign" }.
 // Clicks each marker in turn on frame 0, steps back to frame 0 (the page moved on after the
 // last marker), drags the second marker, undoes and redoes the drag, waits for the save, and
 // reloads the page. Prints JSON: { "placed": [the page's own clicks], "dragged": the page's
@@ -45,6 +47,20 @@ try {
   const frameAfterLast = await page.evaluate(() => window.kinanimStudio.shown());
   await page.keyboard.press('ArrowLeft');
   await shownIs(0);
+  if (query.track) {
+    // Track from the clicks (T), wait for it and the save.
+    const saves = await page.evaluate(() => window.kinanimStudio.saves());
+    await page.keyboard.press('t');
+    await page.waitForFunction(() => window.kinanimStudio.tracks() > 0, null, { timeout: 120000 });
+    await page.waitForFunction((n) => window.kinanimStudio.saves() > n, saves, { timeout: 10000 });
+    await page.waitForTimeout(400);
+    const samples = await page.evaluate(() => window.kinanimStudio.samples());
+    await page.keyboard.press('ArrowRight');
+    await shownIs(1);
+    await page.screenshot({ path: shotPath, fullPage: true });
+    console.log(JSON.stringify({ placed, samples, frame_after_last: frameAfterLast, errors, foreign }));
+    process.exit(0);
+  }
   // Drag the second marker from where it was placed.
   const from = await at(query.clicks[1][0], query.clicks[1][1]);
   const to = await at(query.drag[0], query.drag[1]);

@@ -142,7 +142,7 @@ const MAX_BODY: u64 = 16 << 20;
 
 fn handle(state: &State, mut request: tiny_http::Request) {
     let mut body = Vec::new();
-    if *request.method() == tiny_http::Method::Put {
+    if matches!(request.method(), tiny_http::Method::Put | tiny_http::Method::Post) {
         use std::io::Read as _;
         let read = request.as_reader().take(MAX_BODY + 1).read_to_end(&mut body);
         if read.is_err() || body.len() as u64 > MAX_BODY {
@@ -186,8 +186,13 @@ fn json(value: &serde_json::Value) -> Reply {
 fn route(state: &State, method: &tiny_http::Method, url: &str, body: &[u8]) -> Reply {
     let (path, query) = url.split_once('?').unwrap_or((url, ""));
     let put = *method == tiny_http::Method::Put;
-    if !(*method == tiny_http::Method::Get || *method == tiny_http::Method::Head || (put && path == "/api/project")) {
-        return text(405, format!("{method} {path}: the studio answers GET (and PUT of a project)"));
+    let post = *method == tiny_http::Method::Post;
+    let get = *method == tiny_http::Method::Get || *method == tiny_http::Method::Head;
+    if !(get || (put && path == "/api/project") || (post && path == "/api/track")) {
+        return text(
+            405,
+            format!("{method} {path}: the studio answers GET, PUT of a project and POST of clicks to track"),
+        );
     }
     let Some(query) = parse_query(query) else { return text(400, "the query is not percent-encoded UTF-8") };
     let param = |name: &str| query.iter().find(|(k, _)| k == name).map(|(_, v)| v.as_str());
@@ -206,6 +211,21 @@ fn route(state: &State, method: &tiny_http::Method, url: &str, body: &[u8]) -> R
             match kinanim_kinematics::model::Model::load(&spec) {
                 Ok(m) => json(&serde_json::json!({ "name": name, "markers": m.chain })),
                 Err(e) => text(422, e.to_string()),
+            }
+        }
+        "/api/track" => {
+            let Some(rel) = param("path") else { return text(400, "give ?path=VIDEO") };
+            let video = match resolve(&state.root, rel) {
+                Ok(f) => f,
+                Err(reply) => return reply,
+            };
+            let clicks: TrackRequest = match serde_json::from_slice(body) {
+                Ok(c) => c,
+                Err(e) => return text(400, format!("the clicks: {e}")),
+            };
+            match track_from_clicks(&video, clicks) {
+                Ok(v) => json(&v),
+                Err(e) => text(422, e),
             }
         }
         "/api/project" => {
@@ -331,6 +351,53 @@ impl Project {
         }
         Ok(())
     }
+}
+
+/// What the page sends to track from: its markers in order and their clicks on one frame
+/// (`[name, frame, u_px, v_px]`).
+#[derive(Debug, serde::Deserialize)]
+#[serde(deny_unknown_fields)]
+struct TrackRequest {
+    markers: Vec<String>,
+    clicks: Vec<(String, usize, f64, f64)>,
+}
+
+/// `kinanim track`'s defaults (white markers of 1.5–25 px radius, an orange ball, the frame's
+/// width twice a second at most) from the clicks: per marker `[frame, u_px, v_px, quality]`
+/// where tracked.
+fn track_from_clicks(video: &Path, r: TrackRequest) -> Result<serde_json::Value, String> {
+    use kinanim_video::detect::{DetectOptions, MarkerColour};
+    if r.markers.is_empty()
+        || r.clicks.iter().any(|c| !r.markers.contains(&c.0) || !(c.2.is_finite() && c.3.is_finite()))
+    {
+        return Err("give the markers and, for each, a click on the frame (name, frame, u, v)".into());
+    }
+    let o = kinanim_video::VideoOptions {
+        source: Default::default(),
+        markers: DetectOptions { min_radius_px: 1.5, max_radius_px: 25.0, ..Default::default() },
+        ball: Some(DetectOptions {
+            colour: MarkerColour::Rgb([255, 127, 14]),
+            min_radius_px: 2.0,
+            max_radius_px: 60.0,
+            min_contrast: 40.0,
+            min_roundness: 0.5,
+            ..Default::default()
+        }),
+        names: r.markers.clone(),
+        start: kinanim_video::track::Start::Clicks(r.clicks),
+        max_speed_px_per_s: None,
+        allow_vfr: true,
+        look_everywhere: false,
+    };
+    let t = kinanim_video::track_video(video, &o, &|_, _| {}).map_err(|e| e.to_string())?;
+    let mut out = serde_json::Map::new();
+    for m in &t.markers {
+        let rows: Vec<serde_json::Value> = (m.samples.iter().enumerate())
+            .filter_map(|(k, s)| s.map(|s| serde_json::json!([k, s.u, s.v, s.quality])))
+            .collect();
+        out.insert(m.name.clone(), serde_json::Value::Array(rows));
+    }
+    Ok(serde_json::json!({ "markers": out }))
 }
 
 /// `a=1&b=x%2Fy` as pairs, percent-decoded (`+` is a space); `None` if it is not UTF-8.

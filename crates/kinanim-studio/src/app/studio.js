@@ -13,7 +13,7 @@
   const state = { path: null, info: null, frame: 0, playing: false, shown: -1, shownAt: 0, shownImg: null };
   // The digitized markers: per name, frame → [u, v, provenance]; u right, v down, the
   // top-left pixel's centre at (0, 0), the video's own pixels.
-  const digi = { model: null, markers: [], current: 0, samples: {}, undo: [], redo: [], saves: 0, lastClick: null };
+  const digi = { model: null, markers: [], current: 0, samples: {}, undo: [], redo: [], saves: 0, tracks: 0, lastClick: null };
   // Frames kept as decoded images: stepping back is instant.
   const images = new Map();
   // The view: frame pixels to canvas pixels, scale and offset.
@@ -173,6 +173,37 @@
       show(state.frame + 1);
     }
   }
+  // Follow the markers clicked on this frame through the video (the studio runs `track`):
+  // tracked samples fill every frame where no sample was placed by hand.
+  async function track() {
+    const clicks = [];
+    for (const name of digi.markers) {
+      const p = (digi.samples[name] || {})[state.frame];
+      if (p) clicks.push([name, state.frame, p[0], p[1]]);
+    }
+    if (clicks.length !== digi.markers.length) {
+      status.textContent = 'click every marker on this frame first (' + clicks.length + ' of ' + digi.markers.length + ')';
+      return;
+    }
+    status.textContent = 'tracking…';
+    try {
+      const r = await fetch('/api/track?path=' + encodeURIComponent(state.path), { method: 'POST', body: JSON.stringify({ markers: digi.markers, clicks }) });
+      if (!r.ok) throw new Error((await r.text()).trim());
+      const tracked = (await r.json()).markers;
+      change(() => {
+        for (const [name, rows] of Object.entries(tracked)) {
+          const per = (digi.samples[name] = digi.samples[name] || {});
+          for (const [f, u, v] of rows) if (!(per[f] && per[f][2] === 'manual')) per[f] = [u, v, 'tracked'];
+        }
+      });
+      digi.tracks += 1;
+      status.textContent = 'tracked ' + Object.keys(tracked).length + ' markers';
+    } catch (e) {
+      status.textContent = 'not tracked: ' + (e.message || e);
+    }
+  }
+  $('track').addEventListener('click', () => track());
+
   function nearest(cx, cy) {
     let best = null;
     for (const name of digi.markers) {
@@ -263,6 +294,11 @@
       digi.current = Number(e.key) - 1;
       markerList();
       repaint();
+      e.preventDefault();
+      return;
+    }
+    if (e.key === 't' || e.key === 'T') {
+      track();
       e.preventDefault();
       return;
     }
@@ -387,6 +423,7 @@
     samples: () => JSON.parse(snapshot()),
     current: () => digi.markers[digi.current],
     saves: () => digi.saves,
+    tracks: () => digi.tracks,
     lastClick: () => digi.lastClick,
   };
 })();
