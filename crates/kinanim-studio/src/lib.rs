@@ -368,7 +368,7 @@ struct TrackRequest {
 fn track_from_clicks(video: &Path, r: TrackRequest) -> Result<serde_json::Value, String> {
     use kinanim_video::detect::{DetectOptions, MarkerColour};
     if r.markers.is_empty()
-        || r.clicks.iter().any(|c| !r.markers.contains(&c.0) || !(c.2.is_finite() && c.3.is_finite()))
+        || r.clicks.iter().any(|c| !(r.markers.contains(&c.0) && c.2.is_finite() && c.3.is_finite()))
     {
         return Err("give the markers and, for each, a click on the frame (name, frame, u, v)".into());
     }
