@@ -296,3 +296,50 @@ fn a_click_on_each_marker_then_track_follows_them() {
     assert!(rows.iter().skip(1).all(|r| r[3] == "tracked") && rows.len() > 60, "{}", rows.len());
     drop(studio);
 }
+
+/// Part 4, first form: a stick's two ends clicked and its length typed, and the origin
+/// clicked, calibrate the plane: the project holds PLANE.json's fields, kinanim's own
+/// calibration of them gives the stick's pixel length over its length (to 1e-12), the page
+/// shows that scale, and a reload keeps it.
+#[test]
+fn a_stick_and_an_origin_clicked_calibrate_the_plane() {
+    let test = "a_stick_and_an_origin_clicked_calibrate_the_plane";
+    let Some(ffmpeg) = kinanim_testkit::tools::find_or_skip("ffmpeg", test) else { return };
+    let dir = scratch("studio", test);
+    let clip = dir.join("clip.mp4");
+    let _ = std::fs::remove_file(dir.join("clip.mp4.kinanim.json"));
+    let o = Command::new(&ffmpeg)
+        .args(["-hide_banner", "-loglevel", "error", "-y", "-f", "lavfi", "-i", "testsrc=size=640x360:rate=30"])
+        .args(["-frames:v", "6", "-pix_fmt", "yuv420p"])
+        .arg(&clip)
+        .output()
+        .unwrap();
+    assert!(o.status.success());
+    let studio = start(&clip);
+    let clicks = [[100.0, 300.0], [180.0, 200.0], [260.0, 150.0], [330.0, 120.0], [400.0, 100.0]];
+    let query = dir.join("query.json");
+    let q = serde_json::json!({ "clicks": clicks, "calibrate": [[50.0, 320.0], [550.0, 320.0], [60.0, 330.0]], "length_m": 2.5 });
+    std::fs::write(&query, q.to_string()).unwrap();
+    let url = format!("http://{}/", studio.addr);
+    let shot = dir.join("calibrated.png");
+    let Some(seen) = common::in_chromium("studio_digitize.mjs", &[Path::new(&url), &shot, &query], test) else {
+        return;
+    };
+    assert!(seen["errors"].as_array().unwrap().is_empty(), "{seen}");
+    let file: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(dir.join("clip.mp4.kinanim.json")).unwrap()).unwrap();
+    let plane: kinanim_video::plane::PlaneFile = serde_json::from_value(file["calibration"].clone()).unwrap();
+    let c = &seen["clicks"];
+    let px = |k: usize| [c[k]["u"].as_f64().unwrap(), c[k]["v"].as_f64().unwrap()];
+    let stick = plane.stick.unwrap();
+    assert_eq!((stick.a_px, stick.b_px, stick.length_m, plane.origin_px), (px(0), px(1), 2.5, Some(px(2))), "{file}");
+    let (calibration, report) = plane.calibration().unwrap();
+    let want = (px(1)[0] - px(0)[0]).hypot(px(1)[1] - px(0)[1]) / 2.5;
+    // The same division in two places: rounding only.
+    assert!((report.px_per_m - want).abs() < 1e-12 * want, "{} against {want}", report.px_per_m);
+    let at_origin = calibration.to_lab(px(2)[0], px(2)[1]);
+    assert!(at_origin[0].abs() < 1e-12 && at_origin[1].abs() < 1e-12, "{at_origin:?}");
+    assert!(seen["label"].as_str().unwrap().starts_with(&format!("{:.2} px/m", report.px_per_m)), "{seen}");
+    assert_eq!(seen["reloaded"]["plane"], seen["calibration"]["plane"], "{seen}");
+    drop(studio);
+}

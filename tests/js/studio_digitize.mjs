@@ -47,6 +47,33 @@ try {
   const frameAfterLast = await page.evaluate(() => window.kinanimStudio.shown());
   await page.keyboard.press('ArrowLeft');
   await shownIs(0);
+  if (query.calibrate) {
+    // The stick: C, its two ends, its length typed and set; the origin: O and a click.
+    const [a, b, o] = query.calibrate.map((p) => p);
+    await page.keyboard.press('c');
+    const pa = await at(a[0], a[1]);
+    await page.mouse.click(pa[0], pa[1]);
+    const clickA = await page.evaluate(() => window.kinanimStudio.lastClick());
+    const pb = await at(b[0], b[1]);
+    await page.mouse.click(pb[0], pb[1]);
+    const clickB = await page.evaluate(() => window.kinanimStudio.lastClick());
+    await page.fill('#calib-length', String(query.length_m));
+    await page.click('#calib-set');
+    await page.keyboard.press('o');
+    const po = await at(o[0], o[1]);
+    await page.mouse.click(po[0], po[1]);
+    const clickO = await page.evaluate(() => window.kinanimStudio.lastClick());
+    await page.waitForFunction(() => window.kinanimStudio.calibration().report, null, { timeout: 10000 });
+    const calibration = await page.evaluate(() => window.kinanimStudio.calibration());
+    const label = await page.evaluate(() => document.getElementById('calib-label').textContent);
+    await page.screenshot({ path: shotPath, fullPage: true });
+    await page.reload({ waitUntil: 'load' });
+    await shownIs(0);
+    await page.waitForTimeout(300);
+    const reloaded = await page.evaluate(() => window.kinanimStudio.calibration());
+    console.log(JSON.stringify({ placed, clicks: [clickA, clickB, clickO], calibration, label, reloaded, errors, foreign }));
+    process.exit(0);
+  }
   if (query.track) {
     // Track from the clicks (T), wait for it and the save.
     const saves = await page.evaluate(() => window.kinanimStudio.saves());

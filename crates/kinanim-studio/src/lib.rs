@@ -249,10 +249,12 @@ fn route(state: &State, method: &tiny_http::Method, url: &str, body: &[u8]) -> R
                     return text(500, "the project cannot be written");
                 };
                 bytes.push(b'\n');
-                match kinanim_io::write_atomic(&file, &bytes) {
-                    Ok(()) => text(200, "saved"),
-                    Err(e) => text(500, e.to_string()),
+                if let Err(e) = kinanim_io::write_atomic(&file, &bytes) {
+                    return text(500, e.to_string());
                 }
+                // What the calibration gives: its scale and uncertainty, for the page to show.
+                let report = project.calibration.as_ref().and_then(|c| c.calibration().ok()).map(|(_, r)| r);
+                json(&serde_json::json!({ "saved": true, "calibration": report }))
             } else {
                 match std::fs::read(&file) {
                     Ok(bytes) => (200, "application/json", bytes),
@@ -323,6 +325,10 @@ pub struct Project {
     pub model: String,
     pub markers: Vec<String>,
     pub samples: std::collections::BTreeMap<String, Vec<(u64, f64, f64, String)>>,
+    /// The plane's calibration, as PLANE.json holds it (`kinanim track --calibration` reads
+    /// that file's fields).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub calibration: Option<kinanim_video::plane::PlaneFile>,
 }
 
 impl Project {
@@ -331,6 +337,9 @@ impl Project {
     pub fn check(&self) -> Result<(), String> {
         if self.kinanim_project != 1 {
             return Err(format!("kinanim_project {}: this studio reads version 1", self.kinanim_project));
+        }
+        if let Some(c) = &self.calibration {
+            c.calibration().map_err(|e| format!("the calibration: {e}"))?;
         }
         for (name, samples) in &self.samples {
             if !self.markers.contains(name) {

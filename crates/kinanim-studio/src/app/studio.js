@@ -14,6 +14,9 @@
   // The digitized markers: per name, frame → [u, v, provenance]; u right, v down, the
   // top-left pixel's centre at (0, 0), the video's own pixels.
   const digi = { model: null, markers: [], current: 0, samples: {}, undo: [], redo: [], saves: 0, tracks: 0, lastClick: null };
+  // The calibration: a stick's two ends and its length, the origin, +x to the right; `mode`
+  // what the next click on the frame sets ('a', 'b', 'origin' or null).
+  const calib = { a: null, b: null, length_m: null, origin: null, mode: null, report: null };
   // Frames kept as decoded images: stepping back is instant.
   const images = new Map();
   // The view: frame pixels to canvas pixels, scale and offset.
@@ -76,6 +79,7 @@
       ctx.fillStyle = '#fff';
       ctx.fillText(name, x + 9, y - 8);
     });
+    paintCalibration();
   }
   const repaint = () => { if (state.shownImg) paint(state.shownImg); };
 
@@ -125,9 +129,14 @@
         if (rows.length) samples[name] = rows;
       }
       const project = { kinanim_project: 1, video: state.path.split('/').pop(), model: digi.model, markers: digi.markers, samples };
+      const plane = planeFile();
+      if (plane) project.calibration = plane;
       try {
         const r = await fetch('/api/project?path=' + encodeURIComponent(state.path), { method: 'PUT', body: JSON.stringify(project) });
         if (!r.ok) throw new Error((await r.text()).trim());
+        const reply = await r.json();
+        calib.report = reply.calibration;
+        calibLabel();
         digi.saves += 1;
         $('save-state').textContent = 'saved';
       } catch (e) {
@@ -147,6 +156,13 @@
     const model = await getJson('/api/model?name=' + encodeURIComponent(digi.model));
     digi.markers = model.markers;
     $('model-name').textContent = digi.model;
+    Object.assign(calib, { a: null, b: null, length_m: null, origin: null, mode: null, report: null });
+    if (project && project.calibration) {
+      const c = project.calibration;
+      if (c.stick) Object.assign(calib, { a: c.stick.a_px, b: c.stick.b_px, length_m: c.stick.length_m });
+      if (c.origin_px) calib.origin = c.origin_px;
+    }
+    calibLabel();
     if (project) {
       for (const [name, rows] of Object.entries(project.samples || {})) {
         digi.samples[name] = {};
@@ -173,6 +189,81 @@
       show(state.frame + 1);
     }
   }
+  // ---- Calibration: the stick and its length, the origin (+x to the right, y up) ----
+  function planeFile() {
+    if (!calib.a || !calib.b || !(calib.length_m > 0) || !calib.origin) return null;
+    return { kinanim_plane: 1, stick: { a_px: calib.a, b_px: calib.b, length_m: calib.length_m }, origin_px: calib.origin, x_axis_px: [1, 0] };
+  }
+  function calibLabel() {
+    const l = $('calib-label');
+    if (calib.mode === 'a') l.textContent = 'click one end of the stick';
+    else if (calib.mode === 'b') l.textContent = 'click its other end';
+    else if (calib.mode === 'origin') l.textContent = 'click the origin';
+    else if (calib.report) l.textContent = calib.report.px_per_m.toFixed(2) + ' px/m' + (calib.report.px_per_m_sd ? ' \u00b1 ' + calib.report.px_per_m_sd.toFixed(2) : '');
+    else if (calib.a && calib.b && !(calib.length_m > 0)) l.textContent = 'type the stick\u2019s length';
+    else if (calib.a && calib.b && !calib.origin) l.textContent = 'click the origin (O)';
+    else l.textContent = 'not calibrated';
+  }
+  function calibrate(mutate) {
+    mutate();
+    calibLabel();
+    repaint();
+    save();
+  }
+  function calibClick(u, v) {
+    if (calib.mode === 'a') {
+      calib.a = [u, v];
+      calib.b = null;
+      calib.mode = 'b';
+      calibLabel();
+      repaint();
+    } else if (calib.mode === 'b') {
+      calib.mode = null;
+      calibrate(() => { calib.b = [u, v]; });
+    } else if (calib.mode === 'origin') {
+      calib.mode = null;
+      calibrate(() => { calib.origin = [u, v]; });
+    }
+  }
+  function setLength() {
+    const m = Number($('calib-length').value);
+    if (m > 0) calibrate(() => { calib.length_m = m; });
+  }
+  $('calib-stick').addEventListener('click', () => { calib.mode = 'a'; calibLabel(); });
+  $('calib-origin').addEventListener('click', () => { calib.mode = 'origin'; calibLabel(); });
+  $('calib-set').addEventListener('click', setLength);
+  $('calib-length').addEventListener('keydown', (e) => { if (e.key === 'Enter') { setLength(); e.preventDefault(); } });
+  function paintCalibration() {
+    ctx.strokeStyle = '#ffd400';
+    ctx.fillStyle = '#ffd400';
+    ctx.lineWidth = 2;
+    if (calib.a) {
+      const a = toCanvas(calib.a[0], calib.a[1]);
+      ctx.beginPath();
+      ctx.arc(a[0], a[1], 4, 0, 2 * Math.PI);
+      if (calib.b) {
+        const b = toCanvas(calib.b[0], calib.b[1]);
+        ctx.moveTo(a[0], a[1]);
+        ctx.lineTo(b[0], b[1]);
+        ctx.moveTo(b[0] + 4, b[1]);
+        ctx.arc(b[0], b[1], 4, 0, 2 * Math.PI);
+        if (calib.report) ctx.fillText(calib.report.px_per_m.toFixed(1) + ' px/m', (a[0] + b[0]) / 2 + 6, (a[1] + b[1]) / 2 - 6);
+      }
+      ctx.stroke();
+    }
+    if (calib.origin) {
+      const o = toCanvas(calib.origin[0], calib.origin[1]);
+      ctx.beginPath();
+      ctx.moveTo(o[0], o[1]);
+      ctx.lineTo(o[0] + 40, o[1]);
+      ctx.moveTo(o[0], o[1]);
+      ctx.lineTo(o[0], o[1] - 40);
+      ctx.stroke();
+      ctx.fillText('x', o[0] + 44, o[1] + 4);
+      ctx.fillText('y', o[0] - 3, o[1] - 44);
+    }
+  }
+
   // Follow the markers clicked on this frame through the video (the studio runs `track`):
   // tracked samples fill every frame where no sample was placed by hand.
   async function track() {
@@ -283,7 +374,8 @@
   $('zoom-reset').addEventListener('click', () => { fit(); show(state.frame); });
   numberBox.addEventListener('change', () => { pause(); show(Number(numberBox.value)); });
   document.addEventListener('keydown', (e) => {
-    if (e.target === numberBox) return;
+    // Typing in a box (the frame number, the stick's length) is not a shortcut.
+    if (e.target instanceof HTMLInputElement) return;
     if ((e.ctrlKey || e.metaKey) && (e.key === 'z' || e.key === 'Z')) {
       if (e.shiftKey) restore(digi.redo, digi.undo);
       else restore(digi.undo, digi.redo);
@@ -294,6 +386,18 @@
       digi.current = Number(e.key) - 1;
       markerList();
       repaint();
+      e.preventDefault();
+      return;
+    }
+    if (e.key === 'c' || e.key === 'C') {
+      calib.mode = 'a';
+      calibLabel();
+      e.preventDefault();
+      return;
+    }
+    if (e.key === 'o' || e.key === 'O') {
+      calib.mode = 'origin';
+      calibLabel();
       e.preventDefault();
       return;
     }
@@ -380,6 +484,9 @@
       markerList();
       repaint();
       save();
+    } else if (!d.moved && e.target === canvas && calib.mode) {
+      digi.lastClick = { calibration: calib.mode, u, v };
+      calibClick(u, v);
     } else if (!d.moved && e.target === canvas) {
       digi.lastClick = { marker: digi.markers[digi.current], u, v };
       place(u, v);
@@ -424,6 +531,7 @@
     current: () => digi.markers[digi.current],
     saves: () => digi.saves,
     tracks: () => digi.tracks,
+    calibration: () => ({ plane: planeFile(), report: calib.report }),
     lastClick: () => digi.lastClick,
   };
 })();
