@@ -671,14 +671,7 @@ fn track(args: TrackArgs) -> Result<()> {
         s if s.eq_ignore_ascii_case("none") => None,
         s => {
             let colour = s.parse::<MarkerColour>().map_err(|m| usage("--ball-color", m))?;
-            Some(DetectOptions {
-                colour,
-                min_radius_px: 2.0,
-                max_radius_px: 60.0,
-                min_contrast: 40.0,
-                min_roundness: 0.5,
-                ..Default::default()
-            })
+            Some(DetectOptions::ball(colour))
         }
     };
     let start = match &args.init {

@@ -40,6 +40,26 @@ fn start(target: &Path) -> Running {
     Running { child, addr }
 }
 
+/// ffmpeg's `testsrc` pattern as an H.264 clip of `size` and `frames` at 30 frames/s.
+fn testsrc(ffmpeg: &Path, clip: &Path, size: &str, frames: usize) {
+    let o = Command::new(ffmpeg)
+        .args([
+            "-hide_banner",
+            "-loglevel",
+            "error",
+            "-y",
+            "-f",
+            "lavfi",
+            "-i",
+            &format!("testsrc=size={size}:rate=30"),
+        ])
+        .args(["-frames:v", &frames.to_string(), "-pix_fmt", "yuv420p"])
+        .arg(clip)
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+}
+
 /// Sends `raw` as it is and returns the status code, the headers and the body.
 fn exchange(addr: &str, raw: &[u8]) -> (u16, String, Vec<u8>) {
     let mut s = TcpStream::connect(addr).unwrap();
@@ -72,13 +92,7 @@ fn the_studio_serves_its_folder_and_nothing_else() {
     std::fs::create_dir_all(&inside).unwrap();
     std::fs::write(dir.join("secret.txt"), "not for the browser").unwrap();
     let clip = inside.join("clip.mp4");
-    let o = Command::new(&ffmpeg)
-        .args(["-hide_banner", "-loglevel", "error", "-y", "-f", "lavfi", "-i", "testsrc=size=320x240:rate=30"])
-        .args(["-frames:v", "24", "-pix_fmt", "yuv420p"])
-        .arg(&clip)
-        .output()
-        .unwrap();
-    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    testsrc(&ffmpeg, &clip, "320x240", 24);
     #[cfg(unix)]
     {
         let link = inside.join("link.txt");
@@ -187,13 +201,7 @@ fn clicks_digitize_and_the_project_survives_a_reload() {
     let clip = dir.join("clip.mp4");
     let project = dir.join("clip.mp4.kinanim.json");
     let _ = std::fs::remove_file(&project);
-    let o = Command::new(&ffmpeg)
-        .args(["-hide_banner", "-loglevel", "error", "-y", "-f", "lavfi", "-i", "testsrc=size=640x360:rate=30"])
-        .args(["-frames:v", "12", "-pix_fmt", "yuv420p"])
-        .arg(&clip)
-        .output()
-        .unwrap();
-    assert!(o.status.success());
+    testsrc(&ffmpeg, &clip, "640x360", 12);
     let studio = start(&clip);
     let clicks = [[100.25, 300.0], [180.0, 200.5], [260.0, 150.0], [330.0, 120.0], [400.0, 100.0]];
     let query = dir.join("query.json");
@@ -308,13 +316,7 @@ fn a_stick_and_an_origin_clicked_calibrate_the_plane() {
     let dir = scratch("studio", test);
     let clip = dir.join("clip.mp4");
     let _ = std::fs::remove_file(dir.join("clip.mp4.kinanim.json"));
-    let o = Command::new(&ffmpeg)
-        .args(["-hide_banner", "-loglevel", "error", "-y", "-f", "lavfi", "-i", "testsrc=size=640x360:rate=30"])
-        .args(["-frames:v", "6", "-pix_fmt", "yuv420p"])
-        .arg(&clip)
-        .output()
-        .unwrap();
-    assert!(o.status.success());
+    testsrc(&ffmpeg, &clip, "640x360", 6);
     let studio = start(&clip);
     let clicks = [[100.0, 300.0], [180.0, 200.0], [260.0, 150.0], [330.0, 120.0], [400.0, 100.0]];
     let query = dir.join("query.json");

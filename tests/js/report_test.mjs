@@ -11,31 +11,14 @@
 // the frame counter, the canvas and the plot cursors; that the keys and the slider move the
 // frame; that the picker decides what is drawn; and that the page reports no error. Saves a
 // full-page screenshot. Exits 1 with a message on a failed check, 2 on a usage error.
-import { existsSync, readFileSync } from 'node:fs';
-import { delimiter, join, resolve } from 'node:path';
+import { readFileSync } from 'node:fs';
+import { resolve } from 'node:path';
 import { pathToFileURL } from 'node:url';
-import { chromium } from 'playwright-core';
+import { launch } from './browser.mjs';
 
 const [htmlPath, shotPath, projectionsPath] = process.argv.slice(2);
 if (!htmlPath || !shotPath) {
   console.error('usage: node report_test.mjs REPORT.html SCREENSHOT.png');
-  process.exit(2);
-}
-
-function findChromium() {
-  if (process.env.CHROMIUM) return process.env.CHROMIUM;
-  for (const dir of (process.env.PATH || '').split(delimiter)) {
-    for (const name of ['chromium', 'chromium-browser']) {
-      const p = join(dir, name);
-      if (existsSync(p)) return p;
-    }
-  }
-  return null;
-}
-
-const executablePath = findChromium();
-if (!executablePath) {
-  console.error('report_test: no chromium on PATH (set CHROMIUM)');
   process.exit(2);
 }
 
@@ -49,22 +32,7 @@ const check = (ok, what) => {
 };
 const sleep = (ms) => new Promise((r) => setTimeout(r, ms));
 
-const browser = await chromium.launch({
-  executablePath,
-  headless: true,
-  args: [
-    '--no-sandbox',
-    '--disable-gpu',
-    '--disable-background-networking',
-    '--disable-component-update',
-    '--disable-sync',
-    '--no-first-run',
-    '--disable-default-apps',
-    '--disable-extensions',
-    '--metrics-recording-only',
-    '--no-default-browser-check',
-  ],
-});
+const browser = await launch('report_test');
 
 let exitCode = 0;
 try {

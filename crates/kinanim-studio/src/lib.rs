@@ -242,9 +242,10 @@ fn route(state: &State, method: &tiny_http::Method, url: &str, body: &[u8]) -> R
                     Ok(p) => p,
                     Err(e) => return text(400, format!("the project: {e}")),
                 };
-                if let Err(e) = project.check() {
-                    return text(400, format!("the project: {e}"));
-                }
+                let report = match project.check() {
+                    Ok(r) => r,
+                    Err(e) => return text(400, format!("the project: {e}")),
+                };
                 let Ok(mut bytes) = serde_json::to_vec_pretty(&project) else {
                     return text(500, "the project cannot be written");
                 };
@@ -253,7 +254,6 @@ fn route(state: &State, method: &tiny_http::Method, url: &str, body: &[u8]) -> R
                     return text(500, e.to_string());
                 }
                 // What the calibration gives: its scale and uncertainty, for the page to show.
-                let report = project.calibration.as_ref().and_then(|c| c.calibration().ok()).map(|(_, r)| r);
                 json(&serde_json::json!({ "saved": true, "calibration": report }))
             } else {
                 match std::fs::read(&file) {
@@ -332,15 +332,17 @@ pub struct Project {
 }
 
 impl Project {
-    /// Whether it is one this studio writes: version 1, known markers, finite pixels, one
-    /// sample per marker and frame, a known provenance.
-    pub fn check(&self) -> Result<(), String> {
+    /// Whether it is one this studio writes: version 1, a calibration that calibrates, known
+    /// markers, finite pixels, one sample per marker and frame, a known provenance. Returns
+    /// what the calibration reports (its scale and uncertainty), if it has one.
+    pub fn check(&self) -> Result<Option<kinanim_video::plane::CalibrationReport>, String> {
         if self.kinanim_project != 1 {
             return Err(format!("kinanim_project {}: this studio reads version 1", self.kinanim_project));
         }
-        if let Some(c) = &self.calibration {
-            c.calibration().map_err(|e| format!("the calibration: {e}"))?;
-        }
+        let report = match &self.calibration {
+            Some(c) => Some(c.calibration().map_err(|e| format!("the calibration: {e}"))?.1),
+            None => None,
+        };
         for (name, samples) in &self.samples {
             if !self.markers.contains(name) {
                 return Err(format!("samples of {name:?}, which is not one of the markers"));
@@ -358,7 +360,7 @@ impl Project {
                 }
             }
         }
-        Ok(())
+        Ok(report)
     }
 }
 
@@ -375,7 +377,7 @@ struct TrackRequest {
 /// width twice a second at most) from the clicks: per marker `[frame, u_px, v_px, quality]`
 /// where tracked.
 fn track_from_clicks(video: &Path, r: TrackRequest) -> Result<serde_json::Value, String> {
-    use kinanim_video::detect::{DetectOptions, MarkerColour};
+    use kinanim_video::detect::{DetectOptions, BALL_ORANGE};
     if r.markers.is_empty()
         || r.clicks.iter().any(|c| !(r.markers.contains(&c.0) && c.2.is_finite() && c.3.is_finite()))
     {
@@ -383,15 +385,8 @@ fn track_from_clicks(video: &Path, r: TrackRequest) -> Result<serde_json::Value,
     }
     let o = kinanim_video::VideoOptions {
         source: Default::default(),
-        markers: DetectOptions { min_radius_px: 1.5, max_radius_px: 25.0, ..Default::default() },
-        ball: Some(DetectOptions {
-            colour: MarkerColour::Rgb([255, 127, 14]),
-            min_radius_px: 2.0,
-            max_radius_px: 60.0,
-            min_contrast: 40.0,
-            min_roundness: 0.5,
-            ..Default::default()
-        }),
+        markers: DetectOptions::default(),
+        ball: Some(DetectOptions::ball(BALL_ORANGE)),
         names: r.markers.clone(),
         start: kinanim_video::track::Start::Clicks(r.clicks),
         max_speed_px_per_s: None,

@@ -6,7 +6,7 @@
 use std::io::Write;
 use std::time::Instant;
 
-use kinanim_video::detect::{DetectOptions, Detector, MarkerColour};
+use kinanim_video::detect::{DetectOptions, Detector, BALL_ORANGE};
 use kinanim_video::source::VideoInfo;
 
 fn main() {
@@ -23,14 +23,7 @@ fn main() {
         }
     };
     let white = DetectOptions::default();
-    let ball = DetectOptions {
-        colour: MarkerColour::Rgb([255, 127, 14]),
-        min_radius_px: 2.0,
-        max_radius_px: 60.0,
-        min_contrast: 40.0,
-        min_roundness: 0.5,
-        ..Default::default()
-    };
+    let ball = DetectOptions::ball(BALL_ORANGE);
     let both = [white, ball];
     if !decode_only {
         in_memory(&info, &both);

@@ -92,6 +92,24 @@ impl Default for DetectOptions {
     }
 }
 
+impl DetectOptions {
+    /// A ball's look, as `kinanim track --ball-color` uses it: a saturated `colour`, 2–60 px in
+    /// radius, 40 over its background, roundness 0.5 (a ball in the hand is partly covered).
+    pub fn ball(colour: MarkerColour) -> DetectOptions {
+        DetectOptions {
+            colour,
+            min_radius_px: 2.0,
+            max_radius_px: 60.0,
+            min_contrast: 40.0,
+            min_roundness: 0.5,
+            ..Default::default()
+        }
+    }
+}
+
+/// `--ball-color`'s default and the test videos' ball: #ff7f0e.
+pub const BALL_ORANGE: MarkerColour = MarkerColour::Rgb([255, 127, 14]);
+
 /// The sub-pixel step (the module's step 4). Measured on the test videos (`tests/throws.rs`,
 /// `centroid_against_gaussian_fit`): the centroid is the default because it is the more
 /// accurate there.
