@@ -208,6 +208,8 @@ pub fn pixel_trial(
     calibration: &kinanim_video::plane::Calibration,
 ) -> crate::track::PixelTrial {
     use crate::track::{PixelMarker, PixelSample};
+    // A homography inverted once, not per sample.
+    let to_pixel = calibration.pixel_from_lab();
     let markers = trial
         .markers
         .iter()
@@ -215,7 +217,7 @@ pub fn pixel_trial(
             name: m.name.clone(),
             samples: (m.positions_m.iter().enumerate())
                 .map(|(k, &[x, y, _])| {
-                    let [u_px, v_px] = (x.is_finite() && y.is_finite()).then(|| calibration.to_pixel(x, y))?;
+                    let [u_px, v_px] = (x.is_finite() && y.is_finite()).then(|| to_pixel(x, y))?;
                     let quality = m.quality.as_ref().and_then(|q| q.get(k).copied()).filter(|q| q.is_finite());
                     let manual = m.provenance.get(k) == Some(&kinanim_core::Provenance::Manual);
                     Some(PixelSample { u_px, v_px, quality, manual })
