@@ -463,6 +463,26 @@ fn parse_xy(s: &str) -> Result<[f64; 2], String> {
     }
 }
 
+/// `side`, `behind`, `above` or YAW,PITCH in degrees (the report's presets by name).
+fn parse_view(s: &str) -> Result<kinanim_render::scene::ViewAngle, String> {
+    let [yaw, pitch] = match s.trim().to_ascii_lowercase().as_str() {
+        "side" => [0.0, 0.0],
+        "behind" => [-35.0, 20.0],
+        "above" => [0.0, 90.0],
+        _ => parse_xy(s).map_err(|_| format!("{s:?}: expected side, behind, above or YAW,PITCH in degrees"))?,
+    };
+    kinanim_render::scene::ViewAngle::new(yaw.to_radians(), pitch.to_radians())
+        .ok_or_else(|| format!("{s:?}: the pitch is within -90 to 90 degrees"))
+}
+
+/// Degrees, finite, at most ten turns either way.
+fn parse_orbit(s: &str) -> Result<f64, String> {
+    match s.trim().parse::<f64>() {
+        Ok(d) if d.is_finite() && d.abs() <= 3600.0 => Ok(d.to_radians()),
+        _ => Err(format!("{s:?}: expected degrees to turn, -3600 to 3600 (360: once around)")),
+    }
+}
+
 #[derive(Args, Debug)]
 pub struct RenderArgs {
     /// `X.gif` (at most 50 frames/s: faster data keep every 2nd, 3rd … frame), `X.mp4` (needs
@@ -486,6 +506,16 @@ pub struct RenderArgs {
     /// Trials per practice block (for --color-by block).
     #[arg(long, default_value_t = 30, value_name = "N", value_parser = ranged::<1, 1_000_000>, allow_hyphen_values = true)]
     pub block: usize,
+    /// The direction the scene is seen from, degrees: `side` (0,0), `behind` (-35,20), `above`
+    /// (0,90), or YAW,PITCH — yaw about the vertical from the side view (positive turns toward
+    /// the target's side, in front of the thrower), pitch above the horizontal (-90 to 90).
+    /// The picture is orthographic, lab metres to pixels at one scale.
+    #[arg(long, default_value = "side", value_parser = parse_view, value_name = "side|behind|above|YAW,PITCH", allow_hyphen_values = true)]
+    pub view: kinanim_render::scene::ViewAngle,
+    /// Turn the view about the vertical by DEG over the animation (360: once around), from
+    /// --view; the picture is fitted to every direction it turns through.
+    #[arg(long, default_value_t = 0.0, value_name = "DEG", value_parser = parse_orbit, allow_hyphen_values = true)]
+    pub orbit: f64,
     /// Draw one tracked trial (a `kinanim track` CSV) over this video's own frames instead: its
     /// markers and names, the stick figure, low-quality samples in magenta, the ball; MP4 at
     /// the video's size and rate. A `--pixels` CSV is drawn as it is; metres become pixels
@@ -1047,6 +1077,12 @@ fn finish(batch: &Batch) -> Result<()> {
 fn render(args: RenderArgs) -> Result<()> {
     use kinanim_pipeline::pictures::RenderTarget;
     if let Some(video) = &args.video {
+        if !(args.view == kinanim_render::scene::ViewAngle::SIDE && args.orbit == 0.0) {
+            anyhow::bail!(InputError::Usage {
+                path: video.clone(),
+                message: "--view and --orbit turn the lab's scene; over a video the camera's own view is drawn".into(),
+            });
+        }
         return render_on_video(video, &args);
     }
     let settings = args.analysis.settings()?;
@@ -1056,6 +1092,8 @@ fn render(args: RenderArgs) -> Result<()> {
         height_px: args.size.1,
         layout: args.layout,
         color_by: args.color_by,
+        view: args.view,
+        orbit_rad: args.orbit,
         ..Default::default()
     };
     target.check_size(&opts)?;

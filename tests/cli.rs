@@ -363,21 +363,6 @@ fn export_of_a_bad_file_writes_nothing() {
     assert!(!out.exists() || std::fs::read_dir(&out).unwrap().next().is_none());
 }
 
-/// Runs the Khronos glTF validator on files the binary wrote (0 errors, 0 warnings).
-fn validate_glb(test: &str, files: &[PathBuf]) {
-    let Some(node) = kinanim_testkit::tools::find_or_skip("node", test) else { return };
-    let js = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/js");
-    if !js.join("node_modules/gltf-validator").is_dir() {
-        kinanim_testkit::testdata::skip_or_fail(
-            test,
-            "tests/js/node_modules/gltf-validator is missing (npm ci in tests/js)",
-        );
-        return;
-    }
-    let o = Command::new(node).arg(js.join("validate.mjs")).args(files).output().unwrap();
-    assert!(o.status.success(), "validator: {}{}", String::from_utf8_lossy(&o.stdout), stderr(&o));
-}
-
 #[test]
 fn glb_files_the_binary_writes_pass_the_khronos_validator() {
     let dir = scratch("glb_validate");
@@ -406,7 +391,7 @@ fn glb_files_the_binary_writes_pass_the_khronos_validator() {
     let o = kinanim(&["demo", "--out", demo.to_str().unwrap()]);
     assert!(o.status.success(), "{}", stderr(&o));
     files.push(demo.join("early_late.glb"));
-    validate_glb("glb_files_the_binary_writes_pass_the_khronos_validator", &files);
+    common::validate_glb("glb_files_the_binary_writes_pass_the_khronos_validator", &files);
 }
 
 #[test]

@@ -10,14 +10,25 @@ use std::time::Duration;
 
 use common::{kinanim, scratch, stderr};
 
-/// The studio running on `target`, its address; killed when dropped.
+/// The studio running on `target`, its address; killed when dropped. Its standard error goes
+/// to a file; when a test fails, the file and (where gdb can attach) every thread's stack are
+/// printed, so a hang shows where the studio waits.
 struct Running {
     child: Child,
     addr: String,
+    stderr_file: std::path::PathBuf,
 }
 
 impl Drop for Running {
     fn drop(&mut self) {
+        if std::thread::panicking() {
+            let said = std::fs::read_to_string(&self.stderr_file).unwrap_or_default();
+            eprintln!("--- the studio's standard error ({}):\n{said}", self.stderr_file.display());
+            let pid = self.child.id().to_string();
+            if let Ok(o) = Command::new("gdb").args(["-p", &pid, "-batch", "-ex", "thread apply all bt"]).output() {
+                eprintln!("--- the studio's threads:\n{}", String::from_utf8_lossy(&o.stdout));
+            }
+        }
         let _ = self.child.kill();
         let _ = self.child.wait();
     }
@@ -33,12 +44,15 @@ fn start(target: &Path) -> Running {
 
 /// The studio on `target` with more options.
 fn start_with(target: &Path, extra: &[&std::ffi::OsStr]) -> Running {
+    let folder = if target.is_dir() { target } else { target.parent().unwrap() };
+    let name = folder.file_name().unwrap().to_string_lossy();
+    let stderr_file = folder.parent().unwrap().join(format!("{name}.studio.stderr"));
     let mut child = Command::new(env!("CARGO_BIN_EXE_kinanim"))
         .arg("studio")
         .arg(target)
         .args(extra)
         .stdout(Stdio::piped())
-        .stderr(Stdio::piped())
+        .stderr(std::fs::File::create(&stderr_file).unwrap())
         .spawn()
         .unwrap();
     let mut line = String::new();
@@ -47,7 +61,7 @@ fn start_with(target: &Path, extra: &[&std::ffi::OsStr]) -> Running {
     let addr =
         line.split("http://").nth(1).and_then(|r| r.split('/').next()).unwrap_or_else(|| panic!("{line}")).to_string();
     assert!(addr.starts_with("127.0.0.1:"), "{line}");
-    Running { child, addr }
+    Running { child, addr, stderr_file }
 }
 
 /// ffmpeg's `testsrc` pattern as an H.264 clip of `size` and `frames` at 30 frames/s.

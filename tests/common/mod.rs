@@ -59,3 +59,18 @@ pub fn ffmpeg_ok(ffmpeg: &Path, args: &[&str]) {
     let o = Command::new(ffmpeg).args(["-hide_banner", "-loglevel", "error", "-y"]).args(args).output().unwrap();
     assert!(o.status.success(), "ffmpeg {args:?}: {}", String::from_utf8_lossy(&o.stderr));
 }
+
+/// Runs the Khronos glTF validator on files the binary wrote (0 errors, 0 warnings).
+pub fn validate_glb(test: &str, files: &[PathBuf]) {
+    let Some(node) = kinanim_testkit::tools::find_or_skip("node", test) else { return };
+    let js = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/js");
+    if !js.join("node_modules/gltf-validator").is_dir() {
+        kinanim_testkit::testdata::skip_or_fail(
+            test,
+            "tests/js/node_modules/gltf-validator is missing (npm ci in tests/js)",
+        );
+        return;
+    }
+    let o = Command::new(node).arg(js.join("validate.mjs")).args(files).output().unwrap();
+    assert!(o.status.success(), "validator: {}{}", String::from_utf8_lossy(&o.stdout), stderr(&o));
+}

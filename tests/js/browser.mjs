@@ -37,6 +37,11 @@ export async function launch(script) {
 export async function guard(context, page, allowed) {
   const foreign = [];
   const errors = [];
+  // Requests sent and not yet answered, with when they were sent: what a hang waits for.
+  const pending = new Map();
+  page.on('request', (r) => pending.set(r, Date.now()));
+  page.on('requestfinished', (r) => pending.delete(r));
+  page.on('requestfailed', (r) => pending.delete(r));
   page.on('pageerror', (e) => errors.push('page error: ' + e.message));
   page.on('console', (m) => { if (m.type() === 'error') errors.push('console error: ' + m.text()); });
   await context.route('**/*', (route) => {
@@ -45,5 +50,21 @@ export async function guard(context, page, allowed) {
     foreign.push(u);
     return route.abort();
   });
-  return { foreign, errors };
+  return { foreign, errors, pending };
+}
+
+// Presses T and waits until the page has tracked; fails with the page's own words, or, when
+// nothing answers, with the requests still waiting (method, path, seconds).
+export async function trackWithT(page, pending) {
+  await page.keyboard.press('t');
+  try {
+    await page.waitForFunction(() => window.kinanimStudio.tracks() > 0 || /^(not tracked|click every)/.test(document.getElementById('status').textContent), null, { timeout: 300000 });
+  } catch (e) {
+    const now = Date.now();
+    const waiting = [...pending].map(([r, t]) => r.method() + ' ' + new URL(r.url()).pathname + new URL(r.url()).search + ' ' + ((now - t) / 1000).toFixed(0) + ' s');
+    throw new Error('no track after 300 s; the page says ' + JSON.stringify(await page.evaluate(() => document.getElementById('status').textContent)) + '; waiting: ' + waiting.join('; '));
+  }
+  if (!(await page.evaluate(() => window.kinanimStudio.tracks() > 0))) {
+    throw new Error('the page did not track: ' + (await page.evaluate(() => document.getElementById('status').textContent)));
+  }
 }

@@ -12,7 +12,7 @@
 // drag, "before": samples before reloading, "after": after, "frame_after_last": the frame
 // shown after the last click, "errors", "foreign" }.
 import { readFileSync } from 'node:fs';
-import { guard, launch } from './browser.mjs';
+import { guard, launch, trackWithT } from './browser.mjs';
 
 const [url, shotPath, queryPath] = process.argv.slice(2);
 if (!url || !shotPath || !queryPath) {
@@ -25,7 +25,7 @@ try {
   const context = await browser.newContext({ viewport: { width: 1600, height: 1000 }, deviceScaleFactor: 1 });
   const page = await context.newPage();
   const origin = new URL(url).origin;
-  const { foreign, errors } = await guard(context, page, (u) => u.startsWith(origin + '/') || u.startsWith('data:') || u.startsWith('blob:'));
+  const { foreign, errors, pending } = await guard(context, page, (u) => u.startsWith(origin + '/') || u.startsWith('data:') || u.startsWith('blob:'));
   await page.goto(url, { waitUntil: 'load' });
   const shownIs = (k) => page.waitForFunction((k) => window.kinanimStudio && window.kinanimStudio.shown() === k, k, { timeout: 60000 });
   await shownIs(0);
@@ -77,11 +77,7 @@ try {
   if (query.track) {
     // Track from the clicks (T), wait for it and the save.
     const saves = await page.evaluate(() => window.kinanimStudio.saves());
-    await page.keyboard.press('t');
-    // Tracked, or the page says why not (then fail with its words).
-    await page.waitForFunction(() => window.kinanimStudio.tracks() > 0 || /^(not tracked|click every)/.test(document.getElementById('status').textContent), null, { timeout: 300000 });
-    const said = await page.evaluate(() => document.getElementById('status').textContent);
-    if (!(await page.evaluate(() => window.kinanimStudio.tracks() > 0))) throw new Error('the page did not track: ' + said);
+    await trackWithT(page, pending);
     await page.waitForFunction((n) => window.kinanimStudio.saves() > n, saves, { timeout: 60000 });
     await page.waitForTimeout(400);
     const samples = await page.evaluate(() => window.kinanimStudio.samples());

@@ -17,7 +17,7 @@
 //   calibration_before, calibration_after, second_tab, warning, final, errors, foreign }.
 import { readFileSync } from 'node:fs';
 import { join } from 'node:path';
-import { guard, launch } from './browser.mjs';
+import { guard, launch, trackWithT } from './browser.mjs';
 
 const [url, shots, queryPath] = process.argv.slice(2);
 if (!url || !shots || !queryPath) {
@@ -30,7 +30,7 @@ try {
   const context = await browser.newContext({ viewport: { width: 1600, height: 1200 }, deviceScaleFactor: 1 });
   const page = await context.newPage();
   const origin = new URL(url).origin;
-  const { foreign, errors } = await guard(context, page, (u) => u.startsWith(origin + '/') || u.startsWith('data:') || u.startsWith('blob:'));
+  const { foreign, errors, pending } = await guard(context, page, (u) => u.startsWith(origin + '/') || u.startsWith('data:') || u.startsWith('blob:'));
   await page.goto(url, { waitUntil: 'load' });
   const shownIs = (p, k) => p.waitForFunction((k) => window.kinanimStudio && window.kinanimStudio.shown() === k, k, { timeout: 60000 });
   const call = (p, name) => p.evaluate((name) => window.kinanimStudio[name](), name);
@@ -61,12 +61,7 @@ try {
   await page.keyboard.press('ArrowLeft');
   await shownIs(page, 0);
   let saves = await call(page, 'saves');
-  await page.keyboard.press('t');
-  // Tracked, or the page says why not (then fail with its words).
-  await page.waitForFunction(() => window.kinanimStudio.tracks() > 0 || /^(not tracked|click every)/.test(document.getElementById('status').textContent), null, { timeout: 300000 });
-  if (!(await page.evaluate(() => window.kinanimStudio.tracks() > 0))) {
-    throw new Error('the page did not track: ' + (await page.evaluate(() => document.getElementById('status').textContent)));
-  }
+  await trackWithT(page, pending);
   await savedAfter(page, saves);
 
   // 2. On frame F, drag one marker where it belongs.

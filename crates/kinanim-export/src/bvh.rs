@@ -466,7 +466,9 @@ pub fn file_name_token(name: &str) -> String {
 }
 
 /// The BVH of one character: root with six channels, three rotations on each other joint, the
-/// last marker as End Site. Rotations in degrees about Z (X and Y are zero).
+/// last marker as End Site. Rotations in degrees, `Zrotation Xrotation Yrotation` (Rz·Rx·Ry):
+/// planar motion about Z (X and Y are zero); a 3-D character's rotations as those Cardan
+/// angles, each series unwrapped (no jump over 180° between frames).
 pub fn from_character(c: &Character) -> Result<Bvh, crate::CharacterError> {
     c.check()?;
     let sk = &c.skeleton;
@@ -488,15 +490,41 @@ pub fn from_character(c: &Character) -> Result<Bvh, crate::CharacterError> {
             end_site: (k == last - 1).then(|| sk.joints[last].rest_offset_m),
         })
         .collect();
+    // Per joint, per frame: Z, X, Y degrees.
+    let angles: Vec<Vec<[f64; 3]>> = match &m.rotation_3d {
+        Some(r3) => r3.iter().map(|series| zxy_degrees(series)).collect(),
+        None => m.rotation_rad.iter().map(|r| r.iter().map(|a| [a.to_degrees(), 0.0, 0.0]).collect()).collect(),
+    };
     let frames = (0..m.n_frames())
         .map(|i| {
             let mut row = Vec::with_capacity(6 + 3 * (last - 1));
             row.extend_from_slice(&m.root_m[i]);
-            for r in &m.rotation_rad {
-                row.extend_from_slice(&[r[i].to_degrees(), 0.0, 0.0]);
+            for a in &angles {
+                row.extend_from_slice(&a[i]);
             }
             row
         })
         .collect();
     Ok(Bvh { joints, frame_time_s: 1.0 / m.sample_rate_hz, frames })
+}
+
+/// Quaternions `[x, y, z, w]` as BVH's `Zrotation Xrotation Yrotation` degrees (intrinsic
+/// Z-X-Y), each angle's series unwrapped.
+fn zxy_degrees(series: &[[f64; 4]]) -> Vec<[f64; 3]> {
+    let zxy = kinanim_kinematics::euler::Sequence::ZXY;
+    let mut per: [Vec<f64>; 3] = Default::default();
+    for q in series {
+        let r = crate::quaternion(*q).to_rotation_matrix();
+        let m = r.matrix();
+        let rows =
+            [[m[(0, 0)], m[(0, 1)], m[(0, 2)]], [m[(1, 0)], m[(1, 1)], m[(1, 2)]], [m[(2, 0)], m[(2, 1)], m[(2, 2)]]];
+        let a = kinanim_kinematics::euler::angles(&rows, zxy, 0.0);
+        for k in 0..3 {
+            per[k].push(a.rad[k]);
+        }
+    }
+    for p in &mut per {
+        kinanim_kinematics::euler::unwrap(p);
+    }
+    (0..series.len()).map(|i| [per[0][i].to_degrees(), per[1][i].to_degrees(), per[2][i].to_degrees()]).collect()
 }

@@ -167,11 +167,20 @@ pub fn to_glb(characters: &[Character], options: &GlbOptions) -> Result<Vec<u8>,
         Layout::Clips => {
             let rig = add_character(&mut b, characters, 0, "", [0.0; 3], options, &mut scene_nodes);
             let rest_angles = segment_angles(first);
+            let in_space = characters.iter().any(|c| c.motion.rotation_3d.is_some());
             for c in characters {
-                let angles = segment_angles(c);
-                // The offset of each segment's absolute angle, skeleton 0 vs character k.
-                let d: Vec<f64> = angles.iter().zip(&rest_angles).map(|(a, a0)| wrap_angle(a - a0)).collect();
-                let corrections: Vec<f64> = (0..d.len()).map(|j| d[j] - if j == 0 { 0.0 } else { d[j - 1] }).collect();
+                let corrections = if in_space {
+                    // Each segment's rest direction, skeleton 0's turned onto character k's.
+                    let d0 = rest_directions(first);
+                    Corrections::Space(
+                        rest_directions(c).iter().zip(&d0).map(|(d, d0)| crate::skeleton::swing(d0, d)).collect(),
+                    )
+                } else {
+                    let angles = segment_angles(c);
+                    // The offset of each segment's absolute angle, skeleton 0 vs character k.
+                    let d: Vec<f64> = angles.iter().zip(&rest_angles).map(|(a, a0)| wrap_angle(a - a0)).collect();
+                    Corrections::Plane((0..d.len()).map(|j| d[j] - if j == 0 { 0.0 } else { d[j - 1] }).collect())
+                };
                 let mut animation = new_animation(&c.name, animation_extras(&[c])?);
                 add_channels(&mut b, &mut animation, c, &rig, &corrections, options.markers);
                 b.root.animations.push(animation);
@@ -193,7 +202,7 @@ pub fn to_glb(characters: &[Character], options: &GlbOptions) -> Result<Vec<u8>,
             let all: Vec<&Character> = characters.iter().collect();
             let mut animation = new_animation(&name, animation_extras(&all)?);
             for (c, rig) in characters.iter().zip(&rigs) {
-                let zeros = vec![0.0; c.skeleton.joints.len() - 1];
+                let zeros = Corrections::Plane(vec![0.0; c.skeleton.joints.len() - 1]);
                 add_channels(&mut b, &mut animation, c, rig, &zeros, options.markers);
             }
             b.root.animations.push(animation);
@@ -273,6 +282,11 @@ fn check(c: &Character) -> Result<(), GltfError> {
         length(&what, r.len(), n)?;
         finite(&what, r)?;
     }
+    if let Some(r3) = &c.motion.rotation_3d {
+        for (k, r) in r3.iter().enumerate() {
+            finite(&format!("the 3-D rotation of joint `{}`", c.skeleton.joints[k].name), r.as_flattened())?;
+        }
+    }
     finite("the root position", c.motion.root_m.as_flattened())?;
     finite("the rest root position", &c.skeleton.rest_root_m)?;
     for j in &c.skeleton.joints {
@@ -292,6 +306,62 @@ fn check(c: &Character) -> Result<(), GltfError> {
         length(&format!("marker `{name}`"), track.len(), n)?;
     }
     Ok(())
+}
+
+/// How a character's rotations are turned onto the rig it drives (the clips layout's rig is
+/// the first character's; its rest directions may differ).
+enum Corrections {
+    /// Planar: each joint's rotation about +Z plus this angle.
+    Plane(Vec<f64>),
+    /// In space: per segment k the world rotation `C_k` taking the rig's rest direction onto
+    /// the character's; the rig's joint rotation is `C_{k−1}⁻¹ · L_k · C_k`.
+    Space(Vec<nalgebra::UnitQuaternion<f64>>),
+}
+
+/// Each segment's unit direction in the rest pose.
+fn rest_directions(c: &Character) -> Vec<nalgebra::Vector3<f64>> {
+    c.skeleton.joints[1..]
+        .iter()
+        .map(|j| nalgebra::Vector3::from(j.rest_offset_m).try_normalize(1e-12).unwrap_or_else(nalgebra::Vector3::x))
+        .collect()
+}
+
+/// Character `c`'s joint `j` rotations per frame as glTF's `[x, y, z, w]` through the rig's
+/// corrections.
+fn joint_rotations(c: &Character, j: usize, corrections: &Corrections) -> Vec<f32> {
+    let planar = &c.motion.rotation_rad[j];
+    match (corrections, &c.motion.rotation_3d) {
+        (Corrections::Plane(d), None) => {
+            let correction = d.get(j).copied().unwrap_or(0.0);
+            planar.iter().flat_map(|r| quat_z(r + correction)).collect()
+        }
+        (corrections, r3) => {
+            let id = nalgebra::UnitQuaternion::identity();
+            let (before, after) = match corrections {
+                Corrections::Space(cs) => {
+                    (if j == 0 { id } else { cs.get(j - 1).copied().unwrap_or(id) }, cs.get(j).copied().unwrap_or(id))
+                }
+                Corrections::Plane(_) => (id, id),
+            };
+            let z = nalgebra::Vector3::z_axis();
+            let mut last = [0.0f64, 0.0, 0.0, 1.0];
+            (0..planar.len())
+                .flat_map(|i| {
+                    let local = match r3 {
+                        Some(r3) => crate::quaternion(r3[j][i]),
+                        None => nalgebra::UnitQuaternion::from_axis_angle(&z, planar[i]),
+                    };
+                    let q = before.inverse() * local * after;
+                    let mut x = [q.i, q.j, q.k, q.w];
+                    if x.iter().zip(&last).map(|(a, b)| a * b).sum::<f64>() < 0.0 {
+                        x = x.map(|v| -v);
+                    }
+                    last = x;
+                    x.map(|v| v as f32)
+                })
+                .collect()
+        }
+    }
 }
 
 /// Each segment's direction in the rest pose, radians from +X (in the XY plane).
@@ -570,7 +640,7 @@ fn add_channels(
     animation: &mut Animation,
     c: &Character,
     rig: &Rig,
-    corrections: &[f64],
+    corrections: &Corrections,
     markers: bool,
 ) {
     let n = c.motion.n_frames();
@@ -593,9 +663,8 @@ fn add_channels(
     let translations = |track: &[[f64; 3]]| track.iter().flat_map(|p| f32x3(*p)).collect::<Vec<f32>>();
 
     channel(b, rig.joints[0], Property::Translation, translations(&c.motion.root_m), Type::Vec3);
-    for (j, series) in c.motion.rotation_rad.iter().enumerate() {
-        let correction = corrections.get(j).copied().unwrap_or(0.0);
-        let values = series.iter().flat_map(|r| quat_z(r + correction)).collect();
+    for j in 0..c.motion.rotation_rad.len() {
+        let values = joint_rotations(c, j, corrections);
         channel(b, rig.joints[j], Property::Rotation, values, Type::Vec4);
     }
     if let (Some(node), Some(ball)) = (rig.ball, &c.ball_m) {

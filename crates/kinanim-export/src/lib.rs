@@ -16,6 +16,6 @@ pub mod gltf;
 pub use gltf::{to_glb, GlbOptions, GltfError, Layout};
 // The character, its skeleton and the palette live below the writers and the renderer.
 pub use kinanim_skeleton::skeleton::{
-    ball_track, chain_markers, from_kinematics, Joint, Motion, Skeleton, SkeletonError,
+    ball_track, chain_markers, from_kinematics, hold, quaternion, BallDepth, Joint, Motion, Skeleton, SkeletonError,
 };
 pub use kinanim_skeleton::{palette, skeleton, Character, CharacterError};

@@ -24,6 +24,9 @@ impl Sequence {
     pub const ALL: [&'static str; 12] =
         ["XYX", "XYZ", "XZX", "XZY", "YXY", "YXZ", "YZX", "YZY", "ZXY", "ZXZ", "ZYX", "ZYZ"];
 
+    /// Z-X-Y: the ISB's elbow and wrist, and BVH's usual channel order.
+    pub const ZXY: Sequence = Sequence([2, 0, 1]);
+
     pub fn axes(self) -> [usize; 3] {
         self.0
     }

@@ -131,6 +131,10 @@ pub struct Kinematics {
     pub labels: Vec<String>,
     /// Chain marker positions in the picture plane, chain order.
     pub points_m: Vec<Vec<[f64; 2]>>,
+    /// A 3-D trial's third coordinate of each chain marker, toward the viewer of the picture
+    /// (along picture right × picture up, so `(points_m, depth_m)` is a right-handed frame;
+    /// see [`plane::depth_point`]); none for planar data.
+    pub depth_m: Option<Vec<Vec<f64>>>,
     pub segments: Vec<SegmentSeries>,
     pub joints: Vec<JointSeries>,
     pub root: RootSeries,
@@ -449,6 +453,12 @@ pub fn analyze(trial: &Trial, model: &Model, options: &Options) -> Result<Kinema
         side: resolved.side,
         labels: chain.iter().map(|&k| trial.markers[k].label.clone()).collect(),
         root: RootSeries { marker: model.chain[0].clone(), position_m: root_pos, translation_m, rotation_rad },
+        depth_m: (trial.dims == 3).then(|| {
+            chain
+                .iter()
+                .map(|&k| trial.markers[k].positions_m.iter().map(|&p| plane::depth_point(&orientation, p)).collect())
+                .collect()
+        }),
         points_m: points,
         segments,
         joints,

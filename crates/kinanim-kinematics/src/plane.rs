@@ -293,6 +293,18 @@ pub fn project_point(o: &PlaneOrientation, p: [f64; 3]) -> [f64; 2] {
     [if o.flip_x { -x } else { x }, dot(p, o.v)]
 }
 
+/// A lab point's coordinate toward the viewer of the picture: along picture right × picture
+/// up (the normal, or its opposite when the horizontal is flipped), so that with
+/// [`project_point`] it makes a right-handed frame.
+pub fn depth_point(o: &PlaneOrientation, p: [f64; 3]) -> f64 {
+    let z = dot(p, o.normal);
+    if o.flip_x {
+        -z
+    } else {
+        z
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

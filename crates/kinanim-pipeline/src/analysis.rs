@@ -235,6 +235,7 @@ fn analyze_ball(
         side: None,
         labels: vec![trial.markers[k].label.clone()],
         points_m: vec![ball.clone()],
+        depth_m: None,
         segments: Vec::new(),
         joints: Vec::new(),
         root: kinanim_kinematics::RootSeries {
@@ -832,7 +833,40 @@ impl Analysis {
         let (skeleton, motion) = kinanim_export::from_kinematics(k, self.trial.sample_rate_hz)
             .map_err(|e| InputError::Usage { path: self.path.clone(), message: e.to_string() })?;
         let finger = k.points_m.last().map(Vec::as_slice).unwrap_or(&[]);
+        // A 3-D trial's ball in depth: the tracked ball's, the finger's, the flight's.
+        let o = &k.orientation;
+        let ball_depth: Option<Vec<f64>> = ball_index(&self.trial).filter(|_| self.trial.dims == 3).map(|b| {
+            self.trial.markers[b].positions_m.iter().map(|&p| kinanim_kinematics::plane::depth_point(o, p)).collect()
+        });
+        let flight = self.flight_3d();
         let ball_m = self.release.as_ref().map(|r| {
+            let depth = match (&k.depth_m, &flight) {
+                (Some(d), Some(f)) => {
+                    let vz = kinanim_kinematics::plane::depth_point(o, f.velocity_m_per_s);
+                    let dt = r.index as f64 / self.trial.sample_rate_hz - r.time_s;
+                    d.last().map(|finger_m| kinanim_export::BallDepth {
+                        finger_m,
+                        tracked_m: ball_depth.as_deref(),
+                        at_release_m: kinanim_kinematics::plane::depth_point(o, f.position_m) + vz * dt,
+                        velocity_m_per_s: vz,
+                    })
+                }
+                // No flight in space (the finger's release, no tracked ball): the finger's depth
+                // and its depth velocity (central difference) at the release frame.
+                (Some(d), None) => d.last().map(|finger_m| {
+                    let z = kinanim_export::hold(finger_m);
+                    let i = r.index.min(z.len().saturating_sub(1));
+                    let (a, b) = (i.saturating_sub(1), (i + 1).min(z.len().saturating_sub(1)));
+                    let vz = if b > a { (z[b] - z[a]) * self.trial.sample_rate_hz / (b - a) as f64 } else { 0.0 };
+                    kinanim_export::BallDepth {
+                        finger_m,
+                        tracked_m: ball_depth.as_deref(),
+                        at_release_m: z[i],
+                        velocity_m_per_s: vz,
+                    }
+                }),
+                _ => None,
+            };
             kinanim_export::ball_track(
                 finger,
                 self.ball_m.as_deref(),
@@ -840,6 +874,7 @@ impl Analysis {
                 &r.state,
                 self.trial.sample_rate_hz,
                 self.release_options.target.as_ref(),
+                depth.as_ref(),
             )
         });
         let markers_m = kinanim_export::chain_markers(k, &skeleton);

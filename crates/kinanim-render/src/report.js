@@ -872,6 +872,30 @@
     });
   }
 
+  // Drag on the viewer to turn the view: across turns it about the vertical (yaw), up and
+  // down tilts it (pitch, within ±90°); half a degree per CSS pixel. The select then says
+  // "dragged" until a preset is chosen again.
+  if (canvas && canvas.addEventListener) {
+    let grab = null;
+    canvas.addEventListener('pointerdown', (e) => {
+      grab = { x: e.clientX, y: e.clientY, yaw: (angle.yaw * 180) / Math.PI, pitch: (angle.pitch * 180) / Math.PI };
+      if (canvas.setPointerCapture) canvas.setPointerCapture(e.pointerId);
+      e.preventDefault();
+    });
+    canvas.addEventListener('pointermove', (e) => {
+      if (!grab) return;
+      setViewAngle(grab.yaw - 0.5 * (e.clientX - grab.x), clamp(grab.pitch + 0.5 * (e.clientY - grab.y), -90, 90));
+      if (angleSel) angleSel.value = 'dragged';
+      layout();
+      draw();
+    });
+    const release = () => {
+      grab = null;
+    };
+    canvas.addEventListener('pointerup', release);
+    canvas.addEventListener('pointercancel', release);
+  }
+
   document.addEventListener('keydown', (e) => {
     if (e.altKey || e.ctrlKey || e.metaKey) return;
     const el = e.target || {};

@@ -97,7 +97,7 @@ pub fn report_html(session: &SessionView, options: &ReportOptions) -> String {
          <option value=\"scene\" selected>{whole}</option><option value=\"thrower\">{subject}</option></select></label>\n\
          <label class=\"speed\">seen from <select id=\"view-angle\">\
          <option value=\"side\" selected>the side</option><option value=\"behind\">behind, above</option>\
-         <option value=\"above\">above</option></select></label>\n\
+         <option value=\"above\">above</option><option value=\"dragged\" disabled>as dragged</option></select></label>\n\
          {video_toggle}\
          <span id=\"frame-label\" class=\"frame-label\">frame \u{2013}</span>\n\
          </div>\n<p class=\"hint\">\u{2190} \u{2192} step one frame \u{b7} space plays or pauses \u{b7} \

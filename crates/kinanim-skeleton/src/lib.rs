@@ -6,7 +6,9 @@ pub mod body;
 pub mod palette;
 pub mod skeleton;
 
-pub use skeleton::{ball_track, chain_markers, from_kinematics, Joint, Motion, Skeleton, SkeletonError};
+pub use skeleton::{
+    ball_track, chain_markers, from_kinematics, quaternion, BallDepth, Joint, Motion, Skeleton, SkeletonError,
+};
 
 /// One character to export: a skeleton, its motion, and what goes with it.
 #[derive(Clone, Debug)]
@@ -32,6 +34,8 @@ pub enum CharacterError {
     Rotations { name: String, rotations: usize, joints: usize, expected: usize },
     #[error("character {name:?}: a rotation series has {found} frames, the root {frames}")]
     Frames { name: String, found: usize, frames: usize },
+    #[error("character {name:?}: a 3-D rotation is not a unit quaternion")]
+    NotUnit { name: String },
     #[error("character {name:?}: sample rate {sample_rate_hz} Hz is not a positive number")]
     SampleRate { name: String, sample_rate_hz: f64 },
 }
@@ -52,6 +56,20 @@ impl Character {
         let frames = self.motion.n_frames();
         if let Some(r) = self.motion.rotation_rad.iter().find(|r| r.len() != frames) {
             return Err(CharacterError::Frames { name, found: r.len(), frames });
+        }
+        if let Some(r3) = &self.motion.rotation_3d {
+            if r3.len() != joints - 1 {
+                return Err(CharacterError::Rotations { name, rotations: r3.len(), joints, expected: joints - 1 });
+            }
+            if let Some(r) = r3.iter().find(|r| r.len() != frames) {
+                return Err(CharacterError::Frames { name, found: r.len(), frames });
+            }
+            if r3.iter().flatten().any(|q| {
+                let n2: f64 = q.iter().map(|c| c * c).sum();
+                !((n2 - 1.0).abs() < 1e-6)
+            }) {
+                return Err(CharacterError::NotUnit { name });
+            }
         }
         let rate = self.motion.sample_rate_hz;
         if !(rate.is_finite() && rate > 0.0) {

@@ -28,13 +28,13 @@ impl Camera {
         let panels = Camera::panels(session, opts);
         match panels.first() {
             Some(c) => *c,
-            None => fit(scene_bounds(session), full_panel(opts), &Insets::for_panel(opts.height_px as f32)).0,
+            None => fit(scene_bounds(session, opts), full_panel(opts), &Insets::for_panel(opts.height_px as f32)).0,
         }
     }
 
     /// One camera per panel: one for an overlay, one per trial side by side (row by row).
     pub fn panels(session: &SessionView, opts: &RenderOptions) -> Vec<Camera> {
-        let bounds = scene_bounds(session);
+        let bounds = scene_bounds(session, opts);
         let full = full_panel(opts);
         match opts.layout {
             Layout::Overlay => vec![fit(bounds, full, &Insets::for_panel(full.height)).0],
@@ -115,39 +115,63 @@ impl Bounds {
     }
 }
 
-/// Everything any frame may draw, over all trials and frames, plus the target and the floor.
-pub(super) fn scene_bounds(session: &SessionView) -> Bounds {
+/// The views a picture's frames are seen from, for fitting them all: the one view, or 73
+/// along an orbit (5° apart for a whole turn: between two of them an orthographic extent grows
+/// by at most 1 − cos 2.5° = 0.1 %, inside the margin).
+pub(super) fn fitted_views(opts: &RenderOptions) -> Vec<crate::scene::ViewAngle> {
+    if opts.orbit_rad == 0.0 {
+        return vec![opts.view];
+    }
+    (0..=72).map(|j| opts.view_at(j, 73)).collect()
+}
+
+/// Everything any frame may draw, over all trials and frames and every view the frames are
+/// seen from, plus the target and the floor (beneath everything, in a view from above).
+pub(super) fn scene_bounds(session: &SessionView, opts: &RenderOptions) -> Bounds {
     let mut b = Bounds([f64::INFINITY, f64::NEG_INFINITY, f64::INFINITY, f64::NEG_INFINITY]);
+    let views = fitted_views(opts);
+    let side = opts.is_side();
+    let add = |b: &mut Bounds, p: [f64; 3]| {
+        for v in &views {
+            b.add(v.project(p));
+            if !side {
+                b.add(v.project([p[0], 0.0, p[2]]));
+            }
+        }
+    };
     match &session.target {
         Some(t) if t.plane == kinanim_ball::TargetPlane::Vertical => {
-            b.add([t.x_m, t.y_m + 0.3]);
-            b.add([t.x_m + 0.1, 0.0]);
+            add(&mut b, [t.x_m, t.y_m + 0.3, 0.0]);
+            add(&mut b, [t.x_m + 0.1, 0.0, 0.0]);
         }
         Some(t) => {
-            b.add([t.x_m - 0.3, t.y_m]);
-            b.add([t.x_m + 0.3, t.y_m + 0.1]);
+            add(&mut b, [t.x_m - 0.3, t.y_m, 0.0]);
+            add(&mut b, [t.x_m + 0.3, t.y_m + 0.1, 0.0]);
         }
         None => {}
     }
     for trial in &session.trials {
         for f in 0..trial.n_frames() {
-            let joints = trial.joints_at(f);
+            let joints = trial.character.skeleton.world_positions(&trial.character.motion, f);
             for p in &joints {
-                b.add(*p);
+                add(&mut b, *p);
             }
-            if let Some((c, _)) = head(trial, &joints) {
-                b.add([c[0] - HEAD_RADIUS_M, c[1] + HEAD_RADIUS_M]);
-                b.add([c[0] + HEAD_RADIUS_M, c[1] + HEAD_RADIUS_M]);
+            for v in &views {
+                let seen: Vec<[f64; 2]> = joints.iter().map(|p| v.project(*p)).collect();
+                if let Some((c, _)) = head(trial, &seen) {
+                    b.add([c[0] - HEAD_RADIUS_M, c[1] + HEAD_RADIUS_M]);
+                    b.add([c[0] + HEAD_RADIUS_M, c[1] + HEAD_RADIUS_M]);
+                }
             }
         }
         if let Some(ball) = &trial.character.ball_m {
             for p in ball {
-                b.add([p[0], p[1]]);
+                add(&mut b, *p);
             }
         }
         for (_, pts) in &trial.character.markers_m {
             for p in pts {
-                b.add([p[0], p[1]]);
+                add(&mut b, *p);
             }
         }
     }

@@ -21,7 +21,9 @@
 use std::sync::OnceLock;
 
 use ab_glyph::{Font as _, FontRef, OutlineCurve};
-use tiny_skia::{FillRule, LineCap, LineJoin, Paint, Path, PathBuilder, Pixmap, Rect, Stroke, StrokeDash, Transform};
+use tiny_skia::{
+    FillRule, LineCap, LineJoin, Mask, Paint, Path, PathBuilder, Pixmap, Rect, Stroke, StrokeDash, Transform,
+};
 
 use crate::error::RenderError;
 use crate::scene::{TARGET_BAR_M, TARGET_HALF_M, WALL_THICKNESS_M};
@@ -109,6 +111,10 @@ pub struct Renderer<'a> {
     k0: usize,
     n_frames: usize,
     colors: Vec<Rgb>,
+    /// Each panel's clip, for a stage drawn with the frame (side by side, another view).
+    masks: Vec<Option<Mask>>,
+    /// The stage drawn with each frame in another view than the side.
+    stage: Option<crate::scene::Stage>,
 }
 
 impl<'a> Renderer<'a> {
@@ -118,7 +124,30 @@ impl<'a> Renderer<'a> {
         let cameras = Camera::panels(session, opts);
         let colors = (0..session.trials.len()).map(|i| trial_color(session, opts, i)).collect();
         let (k0, n_frames) = alignment(session);
-        let r = Renderer { session, opts: opts.clone(), cameras, background: background.clone(), k0, n_frames, colors };
+        let masks = if opts.is_side() || opts.layout == Layout::Overlay {
+            Vec::new()
+        } else {
+            cameras
+                .iter()
+                .map(|c| {
+                    let mut m = Mask::new(w, h)?;
+                    let r = Rect::from_xywh(c.panel.x, c.panel.y, c.panel.width, c.panel.height)?;
+                    m.fill_path(&PathBuilder::from_rect(r), FillRule::Winding, false, Transform::identity());
+                    Some(m)
+                })
+                .collect()
+        };
+        let r = Renderer {
+            session,
+            opts: opts.clone(),
+            cameras,
+            background: background.clone(),
+            k0,
+            n_frames,
+            colors,
+            masks,
+            stage: (!opts.is_side()).then(|| crate::scene::stage(session)),
+        };
         r.draw_background(&mut background);
         Ok(Renderer { background, ..r })
     }
@@ -170,6 +199,11 @@ impl<'a> Renderer<'a> {
             let u = cam.unit();
             let panel = cam.panel;
             let clip = Rect::from_xywh(panel.x, panel.y, panel.width, panel.height);
+            if !self.opts.is_side() {
+                // Another view: the stage is drawn with each frame (an orbit turns it).
+                self.draw_panel_labels(pm, cam, clip);
+                continue;
+            }
             // The ground and the floor line, snapped to whole pixels.
             let (_, fy) = cam.project([0.0, 0.0]);
             let lw = (2.0 * u).round().max(2.0);
@@ -200,16 +234,101 @@ impl<'a> Renderer<'a> {
                     }
                 }
             }
-            if self.opts.show_labels {
-                self.draw_scale_bar(pm, cam);
-                if self.opts.layout == Layout::Overlay {
-                    self.draw_legend(pm, cam);
+            self.draw_panel_labels(pm, cam, clip);
+        }
+    }
+
+    /// The scale bar, the legend (an overlay's) and a side-by-side panel's border.
+    fn draw_panel_labels(&self, pm: &mut Pixmap, cam: &Camera, clip: Option<Rect>) {
+        if self.opts.show_labels {
+            self.draw_scale_bar(pm, cam);
+            if self.opts.layout == Layout::Overlay {
+                self.draw_legend(pm, cam);
+            }
+        }
+        if self.opts.layout == Layout::SideBySide {
+            if let Some(path) = clip.map(PathBuilder::from_rect) {
+                let s = stroke(1.0);
+                pm.stroke_path(&path, &paint(WALL_EDGE_COLOR, 0.8), &s, Transform::identity(), None);
+            }
+        }
+    }
+
+    /// The stage seen from `view` (any but the plain side view, which the background holds):
+    /// the ground's top (below the floor line when seen level), the wall as the outline of its
+    /// box, the target's bar, each trial's faint whole flight path; clipped to the panel.
+    fn draw_stage(&self, pm: &mut Pixmap, cam: &Camera, p: usize, view: crate::scene::ViewAngle, mask: Option<&Mask>) {
+        let u = cam.unit();
+        let panel = cam.panel;
+        let pt = |q: [f64; 3]| cam.project(view.project(q));
+        let fill = |pm: &mut Pixmap, pts: &[(f32, f32)], c: Rgb, a: f32| {
+            if let Some(path) = polygon(pts) {
+                pm.fill_path(&path, &paint(c, a), FillRule::Winding, Transform::identity(), mask);
+            }
+        };
+        let Some(stage) = &self.stage else { return };
+        let ground = stage.ground;
+        let (x0, x1, z0, z1) = (ground.min_m[0], ground.max_m[0], ground.min_m[2], ground.max_m[2]);
+        if view.pitch_rad().abs() < 1e-9 {
+            let (_, fy) = pt([0.0, 0.0, 0.0]);
+            let fy = fy.round();
+            if let Some(r) = Rect::from_ltrb(panel.x, fy, panel.x + panel.width, panel.y + panel.height) {
+                pm.fill_rect(r, &paint(GROUND_COLOR, 1.0), Transform::identity(), mask);
+            }
+            let lw = (2.0 * u).round().max(2.0);
+            if let Some(r) = Rect::from_ltrb(panel.x, fy - lw / 2.0, panel.x + panel.width, fy + lw / 2.0) {
+                pm.fill_rect(r, &paint(FLOOR_COLOR, 1.0), Transform::identity(), mask);
+            }
+        } else {
+            let top = [pt([x0, 0.0, z0]), pt([x1, 0.0, z0]), pt([x1, 0.0, z1]), pt([x0, 0.0, z1])];
+            fill(pm, &top, GROUND_COLOR, 1.0);
+            if let Some(path) = polygon(&top) {
+                pm.stroke_path(&path, &paint(FLOOR_COLOR, 1.0), &stroke(1.5 * u), Transform::identity(), mask);
+            }
+        }
+        if let Some(w) = &stage.wall {
+            let mut corners = Vec::with_capacity(8);
+            for x in [w.min_m[0], w.max_m[0]] {
+                for y in [w.min_m[1], w.max_m[1]] {
+                    for z in [w.min_m[2], w.max_m[2]] {
+                        corners.push(pt([x, y, z]));
+                    }
                 }
             }
-            if self.opts.layout == Layout::SideBySide {
-                if let Some(path) = clip.map(PathBuilder::from_rect) {
-                    let s = stroke(1.0);
-                    pm.stroke_path(&path, &paint(WALL_EDGE_COLOR, 0.8), &s, Transform::identity(), None);
+            let hull = convex_hull(&corners);
+            fill(pm, &hull, WALL_COLOR, 1.0);
+            if let Some(path) = polygon(&hull) {
+                pm.stroke_path(&path, &paint(WALL_EDGE_COLOR, 1.0), &stroke(1.0 * u), Transform::identity(), mask);
+            }
+        }
+        if let Some(t) = &stage.target {
+            let h = TARGET_HALF_M;
+            let c = t.centre_m;
+            let a = pt([c[0] - h * t.along[0], c[1] - h * t.along[1], c[2] - h * t.along[2]]);
+            let b = pt([c[0] + h * t.along[0], c[1] + h * t.along[1], c[2] + h * t.along[2]]);
+            let bw = ((TARGET_BAR_M * cam.scale_px_per_m) as f32).max(3.0 * u);
+            if let Some(path) = polyline(&[a, b]) {
+                let mut st = stroke(bw);
+                st.line_cap = LineCap::Butt;
+                pm.stroke_path(&path, &paint(TARGET_COLOR, 1.0), &st, Transform::identity(), mask);
+            }
+            fill_circle(pm, pt(c), 2.2 * u, MARKER_COLOR, 1.0);
+        }
+        if self.opts.show_flight_path {
+            for t in self.panel_trials(p) {
+                let trial = &self.session.trials[t];
+                let (Some(ball), Some(rel)) = (&trial.character.ball_m, &trial.release) else { continue };
+                let pts: Vec<(f32, f32)> =
+                    ball.iter().skip(rel.index).filter_map(|b| cam.project_pt(view.project(*b))).collect();
+                let (c, a, s) = if self.multi() {
+                    (self.colors[t], 0.4, stroke(0.9 * u))
+                } else {
+                    let mut s = stroke(1.2 * u);
+                    s.dash = StrokeDash::new(vec![4.0 * u, 3.0 * u], 0.0);
+                    (BALL_COLOR, 0.45, s)
+                };
+                if let Some(path) = polyline(&pts) {
+                    pm.stroke_path(&path, &paint(c, a), &s, Transform::identity(), mask);
                 }
             }
         }
@@ -353,12 +472,16 @@ impl<'a> Renderer<'a> {
             if multi { (0.16, 0.8, 1.3, 1.8) } else { (0.42, 0.95, 1.6, 2.6) };
         let frames: Vec<usize> = (0..n).map(|t| self.trial_frame(t, k)).collect();
         // The scene's figures (`scene::figure`: the pose, or over a gap the markers there are),
-        // once per frame for every panel, seen from the side.
-        let side = crate::scene::ViewAngle::SIDE;
+        // once per frame for every panel, seen from this frame's view.
+        let view = self.opts.view_at(k, self.n_frames);
         let figures: Vec<crate::scene::Figure> =
             (0..n).map(|t| crate::scene::figure(&self.session.trials[t], frames[t])).collect();
         for (p, cam) in self.cameras.iter().enumerate() {
             let u = cam.unit();
+            if !self.opts.is_side() {
+                let mask = self.masks.get(p).and_then(Option::as_ref);
+                self.draw_stage(pm, cam, p, view, mask);
+            }
             // A trial without frames has nothing to draw.
             let range: Vec<usize> = self.panel_trials(p).filter(|&t| self.session.trials[t].n_frames() > 0).collect();
             if self.opts.show_skin {
@@ -368,7 +491,7 @@ impl<'a> Renderer<'a> {
                     if !fig.skin {
                         continue;
                     }
-                    let joints: Vec<[f64; 2]> = fig.points_m.iter().flatten().map(|p| side.project(*p)).collect();
+                    let joints: Vec<[f64; 2]> = fig.points_m.iter().flatten().map(|p| view.project(*p)).collect();
                     if let Some(path) = skin_path(cam, trial, &joints) {
                         pm.fill_path(
                             &path,
@@ -385,7 +508,7 @@ impl<'a> Renderer<'a> {
                 let f = frames[t];
                 let dark = if multi { self.colors[t] } else { darker(self.colors[t], 0.55) };
                 let pts: Vec<Option<(f32, f32)>> =
-                    figures[t].points_m.iter().map(|p| p.and_then(|p| cam.project_pt(side.project(p)))).collect();
+                    figures[t].points_m.iter().map(|p| p.and_then(|p| cam.project_pt(view.project(p)))).collect();
                 for w in pts.windows(2) {
                     if let [Some(a), Some(b)] = w {
                         if let Some(path) = polyline(&[*a, *b]) {
@@ -400,7 +523,7 @@ impl<'a> Renderer<'a> {
                 if self.opts.show_markers {
                     let st = stroke(0.9 * u);
                     for (_, m) in &trial.character.markers_m {
-                        if let Some(c) = m.get(f).and_then(|q| cam.project_pt([q[0], q[1]])) {
+                        if let Some(c) = m.get(f).and_then(|q| cam.project_pt(view.project(*q))) {
                             if let Some(path) = circle_path(c, marker_r * u) {
                                 pm.fill_path(
                                     &path,
@@ -423,7 +546,7 @@ impl<'a> Renderer<'a> {
                     if f > rel.index {
                         let mut pb = PathBuilder::new();
                         for b in ball.iter().take(f).skip(rel.index + 1) {
-                            if let Some(c) = cam.project_pt([b[0], b[1]]) {
+                            if let Some(c) = cam.project_pt(view.project(*b)) {
                                 push_circle(&mut pb, c, 1.5 * u);
                             }
                         }
@@ -437,7 +560,7 @@ impl<'a> Renderer<'a> {
             for &t in &range {
                 let trial = &self.session.trials[t];
                 let Some(b) = trial.character.ball_m.as_ref().and_then(|b| b.get(frames[t])) else { continue };
-                if let Some(c) = cam.project_pt([b[0], b[1]]) {
+                if let Some(c) = cam.project_pt(view.project(*b)) {
                     let r = ((BALL_RADIUS_M * cam.scale_px_per_m) as f32).max(4.0 * u);
                     if let Some(path) = circle_path(c, r) {
                         // Coloured by block, the balls take their block's colour too.

@@ -54,6 +54,27 @@ pub struct RenderOptions {
     pub show_labels: bool,
     /// How GIF frames get their 256 colours.
     pub gif_quantizer: GifQuantizer,
+    /// The direction the scene is seen from at the first frame (default: the side).
+    pub view: crate::scene::ViewAngle,
+    /// How far the camera turns about the vertical over the whole animation, radians
+    /// (an orbit: 2π goes once around; 0 keeps the view).
+    pub orbit_rad: f64,
+}
+
+impl RenderOptions {
+    /// The view of output frame `k` of `n`: the yaw turned by `k / (n − 1)` of the orbit.
+    pub fn view_at(&self, k: usize, n: usize) -> crate::scene::ViewAngle {
+        if self.orbit_rad == 0.0 {
+            return self.view;
+        }
+        let turned = self.orbit_rad * k as f64 / n.saturating_sub(1).max(1) as f64;
+        crate::scene::ViewAngle::new(self.view.yaw_rad() + turned, self.view.pitch_rad()).unwrap_or(self.view)
+    }
+
+    /// Whether every frame is the side view (the background then is drawn once).
+    pub fn is_side(&self) -> bool {
+        self.view == crate::scene::ViewAngle::SIDE && self.orbit_rad == 0.0
+    }
 }
 
 impl Default for RenderOptions {
@@ -68,6 +89,8 @@ impl Default for RenderOptions {
             show_skin: true,
             show_labels: true,
             gif_quantizer: GifQuantizer::default(),
+            view: crate::scene::ViewAngle::SIDE,
+            orbit_rad: 0.0,
         }
     }
 }

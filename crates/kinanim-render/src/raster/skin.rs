@@ -143,6 +143,44 @@ pub(crate) fn polyline(pts: &[(f32, f32)]) -> Option<Path> {
     pb.finish()
 }
 
+/// The closed polygon through `pts` (the non-finite ones left out).
+pub(crate) fn polygon(pts: &[(f32, f32)]) -> Option<Path> {
+    let mut it = pts.iter().filter(|p| p.0.is_finite() && p.1.is_finite());
+    let first = it.next()?;
+    let mut pb = PathBuilder::new();
+    pb.move_to(first.0, first.1);
+    for p in it {
+        pb.line_to(p.0, p.1);
+    }
+    pb.close();
+    pb.finish()
+}
+
+/// The convex hull of `pts` (Andrew's monotone chain), counterclockwise in pixel axes.
+pub(crate) fn convex_hull(pts: &[(f32, f32)]) -> Vec<(f32, f32)> {
+    let mut p: Vec<(f32, f32)> = pts.iter().copied().filter(|q| q.0.is_finite() && q.1.is_finite()).collect();
+    p.sort_by(|a, b| a.0.total_cmp(&b.0).then(a.1.total_cmp(&b.1)));
+    p.dedup();
+    if p.len() < 3 {
+        return p;
+    }
+    let cross = |o: (f32, f32), a: (f32, f32), b: (f32, f32)| (a.0 - o.0) * (b.1 - o.1) - (a.1 - o.1) * (b.0 - o.0);
+    let mut hull: Vec<(f32, f32)> = Vec::with_capacity(2 * p.len());
+    for pass in 0..2 {
+        let start = hull.len();
+        let points: Box<dyn Iterator<Item = &(f32, f32)>> =
+            if pass == 0 { Box::new(p.iter()) } else { Box::new(p.iter().rev()) };
+        for &q in points {
+            while hull.len() >= start + 2 && cross(hull[hull.len() - 2], hull[hull.len() - 1], q) <= 0.0 {
+                hull.pop();
+            }
+            hull.push(q);
+        }
+        hull.pop();
+    }
+    hull
+}
+
 pub(crate) fn color(rgb: Rgb, alpha: f32) -> tiny_skia::Color {
     tiny_skia::Color::from_rgba8(rgb[0], rgb[1], rgb[2], (alpha.clamp(0.0, 1.0) * 255.0).round() as u8)
 }
