@@ -15,11 +15,12 @@ const LENGTHS_M: [f64; 4] = [0.50, 0.31, 0.27, 0.09];
 const RATE_HZ: f64 = 120.0;
 const FRAMES: usize = 96;
 const G: f64 = 9.81;
+const RELEASE_S: f64 = (52.0 + 0.37) / RATE_HZ;
 
 /// The arm at time `t`: hip, shoulder, elbow, wrist, finger (lab metres, y up). The hip walks
 /// forward and sways; the trunk leans; the upper arm swings through 206° in a plane tilted
-/// 20–26° off the sagittal one (so it passes more than half a turn from where it started), the
-/// forearm extends, the hand wobbles; every segment keeps its length.
+/// 14–26° and turned 17° off the sagittal one (so it passes more than half a turn from where it
+/// started), the forearm extends, the hand wobbles; every segment keeps its length.
 fn arm(t: f64) -> [[f64; 3]; 5] {
     let span = FRAMES as f64 / RATE_HZ;
     let u = (t / span).clamp(0.0, 1.0);
@@ -28,8 +29,13 @@ fn arm(t: f64) -> [[f64; 3]; 5] {
         let n = (v[0] * v[0] + v[1] * v[1] + v[2] * v[2]).sqrt();
         v.map(|c| c / n)
     };
-    // In the swing plane: angle φ from straight down, the plane tilted τ about x.
-    let swing = |phi: f64, tau: f64| [phi.sin(), -phi.cos() * tau.cos(), -phi.cos() * tau.sin()];
+    // In the swing plane: angle φ from straight down, the plane tilted τ about x and turned
+    // 0.3 rad about the vertical (the ball leaves 17° off the x axis).
+    let swing = |phi: f64, tau: f64| {
+        let (x, y, z) = (phi.sin(), -phi.cos() * tau.cos(), -phi.cos() * tau.sin());
+        let (s, c) = 0.3f64.sin_cos();
+        [x * c + z * s, y, -x * s + z * c]
+    };
     let lean = -0.1 + 0.25 * t;
     let tau = 0.35 + 0.1 * (4.0 * t).sin();
     let phi = -2.3 + 3.6 * s;
@@ -47,15 +53,20 @@ fn arm(t: f64) -> [[f64; 3]; 5] {
     p
 }
 
+/// The finger's position and velocity at the release (a central difference of the analytic
+/// arm, 1 µs each way: its error is 1e-12 m/s).
+fn release() -> ([f64; 3], [f64; 3]) {
+    let h = 1e-6;
+    let (a, b) = (arm(RELEASE_S - h)[4], arm(RELEASE_S + h)[4]);
+    (arm(RELEASE_S)[4], std::array::from_fn(|c| (b[c] - a[c]) / (2.0 * h)))
+}
+
 /// The throw: per marker of [`NAMES`], per frame. The ball is in the hand (at the finger) up
 /// to the release, 0.37 of a frame after frame 52, then flies from there with the finger's
 /// velocity (a central difference of the analytic arm) under gravity.
 fn throw() -> Vec<Vec<[f64; 3]>> {
-    let release_s = (52.0 + 0.37) / RATE_HZ;
-    let at = arm(release_s)[4];
-    let h = 1e-6;
-    let (a, b) = (arm(release_s - h)[4], arm(release_s + h)[4]);
-    let v: [f64; 3] = std::array::from_fn(|c| (b[c] - a[c]) / (2.0 * h));
+    let release_s = RELEASE_S;
+    let (at, v) = release();
     let mut tracks = vec![Vec::with_capacity(FRAMES); 6];
     for i in 0..FRAMES {
         let t = i as f64 / RATE_HZ;
@@ -201,4 +212,94 @@ fn a_throw_in_space_exports_bvh_and_glb_that_blender_poses_on_the_markers() {
     .unwrap();
     let said = blender_check(&blender, "check_glb.py", &glb, &expected, "check_glb");
     assert!(said.contains("check_glb OK"), "{said}");
+}
+
+/// The data of a report page (its `kinanim-data` script).
+fn report_data(html: &str) -> serde_json::Value {
+    let start = html.find("id=\"kinanim-data\">").unwrap() + "id=\"kinanim-data\">".len();
+    let end = start + html[start..].find("</script>").unwrap();
+    serde_json::from_str(&html[start..end]).unwrap()
+}
+
+/// The rest of part 4 on the same arm: the release in space (speed, elevation, azimuth,
+/// height of the generator's flight), the report's figure, markers and ball in depth, and
+/// pictures from another side and orbiting.
+#[test]
+fn a_throw_in_space_keeps_its_depth_in_the_release_the_report_and_the_pictures() {
+    let test = "a_throw_in_space_keeps_its_depth_in_the_release_the_report_and_the_pictures";
+    let dir = scratch("in_space", test);
+    let (trc, tracks) = trial(&dir);
+    let t = trc.to_str().unwrap();
+
+    let o = kinanim(&["analyze", t, "--plane", "x,y", "--json"]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let a: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    let f = &a["release"]["flight_3d"];
+    let (at, v) = release();
+    let speed = (v[0] * v[0] + v[1] * v[1] + v[2] * v[2]).sqrt();
+    let elevation = (v[1] / speed).asin().to_degrees();
+    let azimuth = v[2].atan2(v[0]).to_degrees();
+    let num = |k: &str| f[k].as_f64().unwrap_or_else(|| panic!("{k}: {f}"));
+    eprintln!(
+        "release in space: {:.4} m/s ({speed:.4}), elevation {:.3}° ({elevation:.3}), azimuth {:.3}° ({azimuth:.3}), height {:.4} m ({:.4})",
+        num("speed_m_per_s"),
+        num("elevation_deg"),
+        num("azimuth_deg"),
+        num("height_m"),
+        at[1]
+    );
+    // The flight is exact; what is estimated is the release instant (a fraction of a frame),
+    // which moves the vertical velocity by g per second of error and the height along the path.
+    assert!((num("speed_m_per_s") - speed).abs() < 0.01, "{f}");
+    assert!((num("elevation_deg") - elevation).abs() < 0.1, "{f}");
+    assert!((num("azimuth_deg") - azimuth).abs() < 0.05 && azimuth < -10.0, "{f}");
+    assert!((num("height_m") - at[1]).abs() < 0.002, "{f}");
+
+    let page = dir.join("report.html");
+    let o = kinanim(&["report", t, "--plane", "x,y", "--out", page.to_str().unwrap()]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let d = report_data(&std::fs::read_to_string(&page).unwrap());
+    let trial = &d["trials"][0];
+    let (mut worst, mut depth) = (0.0f64, 0.0f64);
+    for i in 0..FRAMES {
+        let fig = trial["figure_m"][i].as_array().unwrap();
+        let ball = trial["ball_m"][i].as_array().unwrap();
+        for k in 0..5 {
+            for c in 0..3 {
+                worst = worst.max((fig[3 * k + c].as_f64().unwrap() - tracks[k][i][c]).abs());
+            }
+            depth = depth.max(fig[3 * k + 2].as_f64().unwrap().abs());
+        }
+        for c in 0..3 {
+            worst = worst.max((ball[c].as_f64().unwrap() - tracks[5][i][c]).abs());
+        }
+    }
+    // The page holds 0.1 mm.
+    assert!(worst <= 0.5e-4 + 1e-12, "the report's figure and ball are {worst} m from the markers");
+    assert!(depth > 0.2, "no depth in the report's figure ({depth} m)");
+
+    // Pictures from the side, from the front and orbiting: they differ, and the orbit has the
+    // side animation's frames.
+    let pics: Vec<PathBuf> = ["side.png", "front.png", "side.gif", "orbit.gif"].iter().map(|n| dir.join(n)).collect();
+    for (p, extra) in
+        pics.iter().zip([&["--frame", "60"][..], &["--frame", "60", "--view", "90,0"], &[], &["--orbit", "360"]])
+    {
+        let mut args = vec!["render", t, "--plane", "x,y", "--out", p.to_str().unwrap()];
+        args.extend_from_slice(extra);
+        run_ok(&args);
+    }
+    let bytes: Vec<Vec<u8>> = pics.iter().map(|p| std::fs::read(p).unwrap()).collect();
+    assert_ne!(bytes[0], bytes[1], "the front view is the side view");
+    assert_ne!(bytes[2], bytes[3], "the orbit is the side view");
+    if let Some(ffprobe) = kinanim_testkit::tools::find_or_skip("ffprobe", test) {
+        let frames = |p: &Path| {
+            let o = Command::new(&ffprobe)
+                .args(["-v", "error", "-count_frames", "-show_entries", "stream=nb_read_frames", "-of", "csv=p=0"])
+                .arg(p)
+                .output()
+                .unwrap();
+            String::from_utf8_lossy(&o.stdout).trim().to_string()
+        };
+        assert_eq!(frames(&pics[2]), frames(&pics[3]));
+    }
 }

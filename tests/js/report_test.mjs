@@ -195,6 +195,27 @@ try {
   await page.selectOption('#view-angle', 'side');
   check((await state()).pixels === whole.pixels, 'back to the side view, the same picture');
 
+  // Dragging turns the view: 40 px right and 20 px down from the side view is yaw −20°,
+  // pitch +10° (half a degree per CSS pixel).
+  const box = await page.locator('#viewer').boundingBox();
+  const [cx, cy] = [box.x + box.width / 2, box.y + box.height / 2];
+  await page.mouse.move(cx, cy);
+  await page.mouse.down();
+  await page.mouse.move(cx + 20, cy + 10, { steps: 3 });
+  await page.mouse.move(cx + 40, cy + 20, { steps: 3 });
+  await page.mouse.up();
+  const dragged = await page.evaluate(() => window.kinanimViewer.viewAngle());
+  const said = await page.evaluate(() => document.getElementById('view-angle').value);
+  check(Math.abs(dragged.yaw_deg + 20) < 1e-9 && Math.abs(dragged.pitch_deg - 10) < 1e-9 && said === 'dragged',
+    `dragging turns the view (yaw ${dragged.yaw_deg}°, pitch ${dragged.pitch_deg}°, the select says ${said})`);
+  const turned = await state();
+  check(turned.pixels !== whole.pixels, 'the dragged view redraws the scene');
+  const draggedShot = shotPath.replace(/\.png$/i, '') + '_dragged.png';
+  await page.locator('#viewer').screenshot({ path: draggedShot });
+  console.log('screenshot: ' + draggedShot);
+  await page.selectOption('#view-angle', 'side');
+  check((await state()).pixels === whole.pixels, 'a preset after a drag: the side view again');
+
   check(errors.length === 0, 'no errors on the page' + (errors.length ? ': ' + errors.join('; ') : ''));
   check(foreign.length === 0, 'nothing fetched' + (foreign.length ? ': ' + foreign.join(', ') : ''));
 } catch (e) {

@@ -346,16 +346,35 @@ pub fn analyze(trial: &Trial, model: &Model, options: &Options) -> Result<Kinema
                 *l = f64::NAN;
             }
         }
+        let lengths_3d_m: Option<Vec<f64>> = (trial.dims == 3).then(|| {
+            let (a, b) = (&trial.markers[chain[s]].positions_m, &trial.markers[chain[s + 1]].positions_m);
+            (0..n).map(|i| len3(sub3(b[i], a[i]))).collect()
+        });
+        // In space a segment is rigid whatever the plane: a length that varies there is the
+        // markers'; one that varies only in the picture plane is motion out of it.
         let (mean, sd) = mean_sd(lengths_m.iter().copied());
-        if mean > 0.0 && sd / mean > LENGTH_VARIATION_WARNING {
-            warnings.push(format!(
-                "segment {} ({from} → {to}) varies in length by {:.0} % (SD/mean {:.4} m / {:.4} m): a wrong plane \
-                 (see --plane), movement out of the plane, or a swapped or mislabelled marker",
-                model.segments[s],
+        let in_space = lengths_3d_m.as_deref().map(|l| mean_sd(l.iter().copied()));
+        let varies = |(mean, sd): (f64, f64)| mean > 0.0 && sd / mean > LENGTH_VARIATION_WARNING;
+        let segment = format!("segment {} ({from} → {to})", model.segments[s]);
+        match in_space {
+            Some((m3, sd3)) if varies((m3, sd3)) => warnings.push(format!(
+                "{segment} varies in length in space by {:.0} % (SD/mean {sd3:.4} m / {m3:.4} m): a swapped or \
+                 mislabelled marker, or one moving on the skin",
+                100.0 * sd3 / m3
+            )),
+            Some((m3, sd3)) if varies((mean, sd)) => warnings.push(format!(
+                "{segment} varies in length in the picture plane by {:.0} % (SD/mean {sd:.4} m / {mean:.4} m), in \
+                 space by {:.1} %: a wrong plane (see --plane) or movement out of the plane; the planar angles are \
+                 its projection's",
                 100.0 * sd / mean,
-                sd,
-                mean
-            ));
+                100.0 * sd3 / m3
+            )),
+            None if varies((mean, sd)) => warnings.push(format!(
+                "{segment} varies in length by {:.0} % (SD/mean {sd:.4} m / {mean:.4} m): a wrong plane (see \
+                 --plane), movement out of the plane, or a swapped or mislabelled marker",
+                100.0 * sd / mean
+            )),
+            _ => {}
         }
         let raw_angle: Vec<f64> = vectors_m
             .iter()
@@ -363,10 +382,6 @@ pub fn analyze(trial: &Trial, model: &Model, options: &Options) -> Result<Kinema
             .map(|(v, l)| if l.is_finite() { v[1].atan2(v[0]) } else { f64::NAN })
             .collect();
         let angle_rad = unwrap_continuous(&raw_angle);
-        let lengths_3d_m = (trial.dims == 3).then(|| {
-            let (a, b) = (&trial.markers[chain[s]].positions_m, &trial.markers[chain[s + 1]].positions_m);
-            (0..n).map(|i| len3(sub3(b[i], a[i]))).collect()
-        });
         segments.push(SegmentSeries {
             name: model.segments[s].clone(),
             from,
