@@ -15,13 +15,22 @@ const LENGTHS_M: [f64; 4] = [0.50, 0.31, 0.27, 0.09];
 const RATE_HZ: f64 = 120.0;
 const FRAMES: usize = 96;
 const G: f64 = 9.81;
-const RELEASE_S: f64 = (52.0 + 0.37) / RATE_HZ;
+
+/// What varies between throws: the swing plane's turn about the vertical and the release.
+#[derive(Clone, Copy, Debug)]
+struct Spec {
+    yaw_rad: f64,
+    release_s: f64,
+}
+
+/// The throw most tests use: released 0.37 of a frame after frame 52, 17° off the x axis.
+const SPEC: Spec = Spec { yaw_rad: 0.3, release_s: (52.0 + 0.37) / RATE_HZ };
 
 /// The arm at time `t`: hip, shoulder, elbow, wrist, finger (lab metres, y up). The hip walks
 /// forward and sways; the trunk leans; the upper arm swings through 206° in a plane tilted
-/// 14–26° and turned 17° off the sagittal one (so it passes more than half a turn from where it
-/// started), the forearm extends, the hand wobbles; every segment keeps its length.
-fn arm(t: f64) -> [[f64; 3]; 5] {
+/// 14–26° and turned `yaw_rad` off the sagittal one (so it passes more than half a turn from
+/// where it started), the forearm extends, the hand wobbles; every segment keeps its length.
+fn arm(t: f64, yaw_rad: f64) -> [[f64; 3]; 5] {
     let span = FRAMES as f64 / RATE_HZ;
     let u = (t / span).clamp(0.0, 1.0);
     let s = u * u * (3.0 - 2.0 * u);
@@ -30,10 +39,10 @@ fn arm(t: f64) -> [[f64; 3]; 5] {
         v.map(|c| c / n)
     };
     // In the swing plane: angle φ from straight down, the plane tilted τ about x and turned
-    // 0.3 rad about the vertical (the ball leaves 17° off the x axis).
+    // about the vertical.
     let swing = |phi: f64, tau: f64| {
         let (x, y, z) = (phi.sin(), -phi.cos() * tau.cos(), -phi.cos() * tau.sin());
-        let (s, c) = 0.3f64.sin_cos();
+        let (s, c) = yaw_rad.sin_cos();
         [x * c + z * s, y, -x * s + z * c]
     };
     let lean = -0.1 + 0.25 * t;
@@ -55,22 +64,22 @@ fn arm(t: f64) -> [[f64; 3]; 5] {
 
 /// The finger's position and velocity at the release (a central difference of the analytic
 /// arm, 1 µs each way: its error is 1e-12 m/s).
-fn release() -> ([f64; 3], [f64; 3]) {
-    let h = 1e-6;
-    let (a, b) = (arm(RELEASE_S - h)[4], arm(RELEASE_S + h)[4]);
-    (arm(RELEASE_S)[4], std::array::from_fn(|c| (b[c] - a[c]) / (2.0 * h)))
+fn release(spec: Spec) -> ([f64; 3], [f64; 3]) {
+    let (h, r) = (1e-6, spec.release_s);
+    let (a, b) = (arm(r - h, spec.yaw_rad)[4], arm(r + h, spec.yaw_rad)[4]);
+    (arm(r, spec.yaw_rad)[4], std::array::from_fn(|c| (b[c] - a[c]) / (2.0 * h)))
 }
 
 /// The throw: per marker of [`NAMES`], per frame. The ball is in the hand (at the finger) up
-/// to the release, 0.37 of a frame after frame 52, then flies from there with the finger's
-/// velocity (a central difference of the analytic arm) under gravity.
-fn throw() -> Vec<Vec<[f64; 3]>> {
-    let release_s = RELEASE_S;
-    let (at, v) = release();
+/// to the release, then flies from there with the finger's velocity (a central difference of
+/// the analytic arm) under gravity.
+fn throw(spec: Spec) -> Vec<Vec<[f64; 3]>> {
+    let release_s = spec.release_s;
+    let (at, v) = release(spec);
     let mut tracks = vec![Vec::with_capacity(FRAMES); 6];
     for i in 0..FRAMES {
         let t = i as f64 / RATE_HZ;
-        let p = arm(t);
+        let p = arm(t, spec.yaw_rad);
         for k in 0..5 {
             tracks[k].push(p[k]);
         }
@@ -138,7 +147,7 @@ fn blender_check(blender: &Path, script: &str, file: &Path, expected: &Path, pre
 }
 
 fn trial(dir: &Path) -> (PathBuf, Vec<Vec<[f64; 3]>>) {
-    let tracks = throw();
+    let tracks = throw(SPEC);
     let trc = dir.join("throw3d.trc");
     write_trc(&trc, &tracks);
     (trc, tracks)
@@ -235,7 +244,7 @@ fn a_throw_in_space_keeps_its_depth_in_the_release_the_report_and_the_pictures()
     assert!(o.status.success(), "{}", stderr(&o));
     let a: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
     let f = &a["release"]["flight_3d"];
-    let (at, v) = release();
+    let (at, v) = release(SPEC);
     let speed = (v[0] * v[0] + v[1] * v[1] + v[2] * v[2]).sqrt();
     let elevation = (v[1] / speed).asin().to_degrees();
     let azimuth = v[2].atan2(v[0]).to_degrees();
@@ -302,4 +311,56 @@ fn a_throw_in_space_keeps_its_depth_in_the_release_the_report_and_the_pictures()
         };
         assert_eq!(frames(&pics[2]), frames(&pics[3]));
     }
+}
+
+/// Coordination on throws in space: twelve throws at a wall 1.5 m away (target height 0.5 m),
+/// each released at another fraction of another frame and turned another way. Each session
+/// row's miss is the generator's miss at the wall (the flight in space, solved here), and the
+/// paper's ballistic model given the row's speed, elevation, height and x gives that miss
+/// too; `kinanim coord` analyses the block.
+#[test]
+fn coordination_sees_throws_in_space_at_their_miss_in_space() {
+    let test = "coordination_sees_throws_in_space_at_their_miss_in_space";
+    let dir = scratch("in_space", test);
+    let (wall_x, target_y) = (1.5, 0.5);
+    let mut rng = kinanim_testkit::rig::Noise::new(16);
+    let mut truth = Vec::new();
+    for k in 0..12 {
+        let spec = Spec {
+            yaw_rad: -0.35 + 0.7 * rng.uniform(),
+            release_s: (49.0 + 8.0 * rng.uniform()) / RATE_HZ,
+        };
+        write_trc(&dir.join(format!("throw_{:02}.trc", k + 1)), &throw(spec));
+        let (at, v) = release(spec);
+        let t = (wall_x - at[0]) / v[0];
+        truth.push((at[1] + v[1] * t - 0.5 * G * t * t - target_y, at[2] + v[2] * t, v[2].atan2(v[0]).to_degrees()));
+    }
+    let d = dir.to_str().unwrap();
+    let target = format!("{wall_x},{target_y}");
+    let out = dir.join("coord");
+    let o = kinanim(&["coord", d, "--plane", "x,y", "--target", &target, "--block", "12", "--out", out.to_str().unwrap()]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let csv = std::fs::read_to_string(out.join("session.csv")).unwrap();
+    let mut lines = csv.lines().filter(|l| !l.starts_with('#'));
+    let header: Vec<&str> = lines.next().unwrap().split(',').collect();
+    assert_eq!(header.last(), Some(&"lateral_miss_m"), "{csv}");
+    let col = |name: &str| header.iter().position(|h| *h == name).unwrap();
+    let mut n = 0;
+    for (line, (miss, lateral, azimuth)) in lines.zip(&truth) {
+        let v: Vec<f64> = line.split(',').map(|x| x.parse().unwrap_or(f64::NAN)).collect();
+        // The flight is exact and fitted exactly: rounding only.
+        assert!((v[col("miss_m")] - miss).abs() < 1e-9, "{line}: miss {miss}");
+        assert!((v[col("lateral_miss_m")] - lateral).abs() < 1e-9, "{line}: lateral {lateral}");
+        // The azimuth is the flight's, and the flight is exact.
+        assert!((v[col("azimuth_deg")] - azimuth).abs() < 1e-6, "{line}: azimuth {azimuth}");
+        let target = kinanim_ball::Target { x_m: wall_x, y_m: target_y, plane: kinanim_ball::TargetPlane::Vertical };
+        let model = kinanim_coord::Ballistic { release_x_m: v[col("x_m")], target };
+        let predicted =
+            kinanim_coord::ResultFunction::miss(&model, [v[col("speed_m_per_s")], v[col("angle_deg")].to_radians(), v[col("height_m")]]);
+        assert!((predicted - miss).abs() < 1e-9, "{line}: the model says {predicted}, the flight {miss}");
+        n += 1;
+    }
+    assert_eq!(n, 12);
+    let j: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(out.join("coord.json")).unwrap()).unwrap();
+    assert_eq!(j["blocks"].as_array().map(Vec::len), Some(1), "{j}");
 }

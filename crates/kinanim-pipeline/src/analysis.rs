@@ -588,7 +588,7 @@ impl Analysis {
 
     /// The ball's flight in space for a 3-D trial with a tracked ball and a release: see
     /// [`Flight3dJson`].
-    fn flight_3d(&self) -> Option<Flight3dJson> {
+    pub fn flight_3d(&self) -> Option<Flight3dJson> {
         let r = self.release.as_ref()?;
         if self.trial.dims != 3 {
             return None;

@@ -21,6 +21,14 @@ pub struct SessionRow {
     pub height_m: f64,
     pub x_m: f64,
     pub miss_m: Option<f64>,
+    /// A throw in space at a wall: the release's azimuth (degrees from the picture's right
+    /// toward the viewer) and the miss across the picture plane, metres. The row's speed is
+    /// then the speed in space, its angle the elevation, its x where the release would be in
+    /// the flight's own vertical plane for the wall to be as far (see [`session_rows`]).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub azimuth_deg: Option<f64>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub lateral_miss_m: Option<f64>,
 }
 
 impl SessionRow {
@@ -37,6 +45,13 @@ impl SessionRow {
 }
 
 /// The per-session table: release variables, miss and block of every trial.
+///
+/// A 3-D trial whose ball flies in space to a wall gives its release in space: the speed in
+/// space, the elevation, the height, the miss at the wall. The paper's ballistic model (and so
+/// the coordination) sees such a throw in the flight's own vertical plane, where the wall is
+/// (wall x − release x) / cos(azimuth) away (the horizontal speed times the flight's time):
+/// the row's x is the wall's x less that distance, so the model's miss is the miss in space
+/// (tested against a generator's flights).
 pub fn session_rows(analyses: &[Analysis], per_block: usize) -> Result<Vec<SessionRow>, InputError> {
     // A trial without a release keeps its place (its block then says why it could not be
     // analysed); the other blocks go on.
@@ -45,14 +60,29 @@ pub fn session_rows(analyses: &[Analysis], per_block: usize) -> Result<Vec<Sessi
         .enumerate()
         .map(|(k, a)| {
             let r = a.release.as_ref();
-            row(
+            let mut row = row(
                 k + 1,
                 file_name(&a.path),
                 k / per_block.max(1) + 1,
                 r.map_or(0, |r| a.trial.frame_numbers[r.index]),
                 r.map(|r| r.state),
                 r.and_then(|r| r.outcome).map(|o| o.miss_m),
-            )
+            );
+            let wall = a.release_options.target.filter(|t| t.plane == kinanim_ball::TargetPlane::Vertical);
+            if let (Some(wall), Some(f)) = (wall, a.flight_3d()) {
+                if let Some(o) = &f.outcome {
+                    // The horizontal distance flown to the wall: the horizontal speed × the time.
+                    let flown_m = o.flight_time_s * f.speed_m_per_s * f.elevation_deg.to_radians().cos();
+                    row.speed_m_per_s = f.speed_m_per_s;
+                    row.angle_deg = f.elevation_deg;
+                    row.height_m = f.height_m;
+                    row.x_m = wall.x_m - flown_m;
+                    row.miss_m = Some(o.miss_m);
+                    row.azimuth_deg = Some(f.azimuth_deg);
+                    row.lateral_miss_m = Some(o.lateral_miss_m);
+                }
+            }
+            row
         })
         .collect())
 }
@@ -78,6 +108,8 @@ fn row(
         height_m: state.map_or(nan, |s| s.position_m[1]),
         x_m: state.map_or(nan, |s| s.position_m[0]),
         miss_m,
+        azimuth_deg: None,
+        lateral_miss_m: None,
     }
 }
 
@@ -85,13 +117,16 @@ fn file_name(p: &Path) -> String {
     p.file_name().and_then(|n| n.to_str()).unwrap_or("").to_string()
 }
 
+/// The session's CSV; with throws in space, two more columns: `azimuth_deg,lateral_miss_m`.
 pub fn session_csv(rows: &[SessionRow]) -> String {
     let f = kinanim_io::fmt_f64;
+    let space = rows.iter().any(|r| r.azimuth_deg.is_some());
     let mut s =
-        String::from("# kinanim session\ntrial,file,block,release_frame,speed_m_per_s,angle_deg,height_m,x_m,miss_m\n");
+        String::from("# kinanim session\ntrial,file,block,release_frame,speed_m_per_s,angle_deg,height_m,x_m,miss_m");
+    s.push_str(if space { ",azimuth_deg,lateral_miss_m\n" } else { "\n" });
     for r in rows {
         s.push_str(&format!(
-            "{},{},{},{},{},{},{},{},{}\n",
+            "{},{},{},{},{},{},{},{},{}",
             r.trial,
             r.file,
             r.block,
@@ -102,6 +137,11 @@ pub fn session_csv(rows: &[SessionRow]) -> String {
             f(r.x_m),
             r.miss_m.map_or(String::new(), f)
         ));
+        if space {
+            let g = |v: Option<f64>| v.map_or(String::new(), f);
+            s.push_str(&format!(",{},{}", g(r.azimuth_deg), g(r.lateral_miss_m)));
+        }
+        s.push('\n');
     }
     s
 }

@@ -339,7 +339,14 @@ impl Frames {
                         }
                     }
                 }
-                Err(RecvTimeoutError::Disconnected) | Err(RecvTimeoutError::Timeout) => return None,
+                Err(RecvTimeoutError::Disconnected) => return None,
+                Err(RecvTimeoutError::Timeout) => {
+                    // ffmpeg said nothing for two minutes: stopped, not ending. Killed, so that
+                    // waiting for it (`finish`) cannot wait for ever on a pipe nobody reads.
+                    let _ = self.child.kill();
+                    self.errors.push("error: ffmpeg gave no frame for 120 s and was stopped".into());
+                    return None;
+                }
             }
         }
     }
