@@ -326,10 +326,7 @@ fn coordination_sees_throws_in_space_at_their_miss_in_space() {
     let mut rng = kinanim_testkit::rig::Noise::new(16);
     let mut truth = Vec::new();
     for k in 0..12 {
-        let spec = Spec {
-            yaw_rad: -0.35 + 0.7 * rng.uniform(),
-            release_s: (49.0 + 8.0 * rng.uniform()) / RATE_HZ,
-        };
+        let spec = Spec { yaw_rad: -0.35 + 0.7 * rng.uniform(), release_s: (49.0 + 8.0 * rng.uniform()) / RATE_HZ };
         write_trc(&dir.join(format!("throw_{:02}.trc", k + 1)), &throw(spec));
         let (at, v) = release(spec);
         let t = (wall_x - at[0]) / v[0];
@@ -338,7 +335,8 @@ fn coordination_sees_throws_in_space_at_their_miss_in_space() {
     let d = dir.to_str().unwrap();
     let target = format!("{wall_x},{target_y}");
     let out = dir.join("coord");
-    let o = kinanim(&["coord", d, "--plane", "x,y", "--target", &target, "--block", "12", "--out", out.to_str().unwrap()]);
+    let o =
+        kinanim(&["coord", d, "--plane", "x,y", "--target", &target, "--block", "12", "--out", out.to_str().unwrap()]);
     assert!(o.status.success(), "{}", stderr(&o));
     let csv = std::fs::read_to_string(out.join("session.csv")).unwrap();
     let mut lines = csv.lines().filter(|l| !l.starts_with('#'));
@@ -355,8 +353,10 @@ fn coordination_sees_throws_in_space_at_their_miss_in_space() {
         assert!((v[col("azimuth_deg")] - azimuth).abs() < 1e-6, "{line}: azimuth {azimuth}");
         let target = kinanim_ball::Target { x_m: wall_x, y_m: target_y, plane: kinanim_ball::TargetPlane::Vertical };
         let model = kinanim_coord::Ballistic { release_x_m: v[col("x_m")], target };
-        let predicted =
-            kinanim_coord::ResultFunction::miss(&model, [v[col("speed_m_per_s")], v[col("angle_deg")].to_radians(), v[col("height_m")]]);
+        let predicted = kinanim_coord::ResultFunction::miss(
+            &model,
+            [v[col("speed_m_per_s")], v[col("angle_deg")].to_radians(), v[col("height_m")]],
+        );
         assert!((predicted - miss).abs() < 1e-9, "{line}: the model says {predicted}, the flight {miss}");
         n += 1;
     }

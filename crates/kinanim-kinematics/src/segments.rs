@@ -19,6 +19,21 @@
 //! sequence = "ZXY"          # any of the 12 (`XYX` … `ZYZ`)
 //! ```
 //!
+//! Instead of a third marker, the plane axis may follow a joint axis: through two markers
+//! (`along = ["EM", "EL"]`, from the first toward the second, as the line through a joint's
+//! epicondyles) or another segment's axis (`along_axis = "upper_arm.z"`, the axis a hinge
+//! shares with its proximal segment); the plane axis is its part square to `axis`:
+//!
+//! ```toml
+//! [[segment]]
+//! name = "shank"
+//! origin = "ankle_centre"
+//! axis = "y"
+//! toward = "knee_centre"
+//! plane_axis = "z"
+//! along = ["KM", "KL"]      # or: along_axis = "thigh.z"
+//! ```
+//!
 //! A marker's name may also be a point the file defines as the mean of markers, as a joint
 //! centre between two epicondyles (the ISB's definitions use such points):
 //!
@@ -59,7 +74,40 @@ pub struct SegmentDef {
     pub axis: char,
     pub toward: String,
     pub plane_axis: char,
-    pub plane: String,
+    /// The plane axis lies in the plane of origin, toward and this marker, on its side; or
+    /// (exactly one of the three) ...
+    #[serde(default)]
+    pub plane: Option<String>,
+    /// ... along a joint axis through two markers, first to second; or ...
+    #[serde(default)]
+    pub along: Option<Vec<String>>,
+    /// ... along another segment's axis, `SEGMENT.x|y|z` (a segment whose own frame needs no
+    /// other segment's).
+    #[serde(default)]
+    pub along_axis: Option<String>,
+}
+
+/// Where a segment's plane axis comes from.
+enum PlaneFrom<'a> {
+    Marker(&'a str),
+    Line(&'a str, &'a str),
+    Axis(&'a SegmentDef, usize),
+}
+
+impl SegmentDef {
+    fn plane_from<'a>(&'a self, spec: &'a Segments) -> Option<PlaneFrom<'a>> {
+        match (&self.plane, &self.along, &self.along_axis) {
+            (Some(m), None, None) => Some(PlaneFrom::Marker(m)),
+            (None, Some(l), None) if l.len() == 2 => Some(PlaneFrom::Line(&l[0], &l[1])),
+            (None, None, Some(a)) => {
+                let (seg, axis) = a.rsplit_once('.')?;
+                let g = spec.segments.iter().find(|g| g.name == seg)?;
+                let axis = axis_index(axis.chars().next()?).filter(|_| axis.len() == 1)?;
+                Some(PlaneFrom::Axis(g, axis))
+            }
+            _ => None,
+        }
+    }
 }
 
 #[derive(Clone, Debug, Deserialize, PartialEq)]
@@ -131,8 +179,31 @@ impl Segments {
             if a == p {
                 return Err(bad(format!("segment {:?}: axis and plane_axis must differ", g.name)));
             }
-            if [&g.toward, &g.plane].contains(&&g.origin) || g.toward == g.plane {
-                return Err(bad(format!("segment {:?}: origin, toward and plane must be three markers", g.name)));
+            match g.plane_from(&s) {
+                None => {
+                    return Err(bad(format!(
+                        "segment {:?}: give one of plane = \"MARKER\", along = [\"FROM\", \"TO\"] (a joint axis) or \
+                         along_axis = \"SEGMENT.x|y|z\" (another segment's axis)",
+                        g.name
+                    )))
+                }
+                Some(PlaneFrom::Marker(m)) if m == g.origin || m == g.toward || g.toward == g.origin => {
+                    return Err(bad(format!("segment {:?}: origin, toward and plane must be three markers", g.name)));
+                }
+                Some(PlaneFrom::Line(a, b)) if a == b => {
+                    return Err(bad(format!("segment {:?}: along needs two markers", g.name)));
+                }
+                Some(PlaneFrom::Axis(h, _)) if h.name == g.name || h.along_axis.is_some() => {
+                    return Err(bad(format!(
+                        "segment {:?}: along_axis names a segment whose frame needs no other's (not itself, not one \
+                         with along_axis)",
+                        g.name
+                    )));
+                }
+                _ if g.toward == g.origin => {
+                    return Err(bad(format!("segment {:?}: origin and toward must be two markers", g.name)));
+                }
+                _ => {}
             }
             if s.segments.iter().filter(|h| h.name == g.name).count() > 1 {
                 return Err(bad(format!("segment {:?} twice", g.name)));
@@ -180,7 +251,28 @@ pub fn frames(trial: &Trial, spec: &Segments, g: &SegmentDef) -> Result<Vec<Opti
             None => Ok(trial.markers[marker(name)?].positions_m.clone()),
         }
     };
-    let (po_all, pt_all, pp_all) = (track(&g.origin)?, track(&g.toward)?, track(&g.plane)?);
+    let (po_all, pt_all) = (track(&g.origin)?, track(&g.toward)?);
+    // Per frame, the vector whose part square to the long axis is the plane axis.
+    let plane_vectors: Vec<[f64; 3]> = match g.plane_from(spec) {
+        Some(PlaneFrom::Marker(m)) => {
+            let pp = track(m)?;
+            (0..trial.n_frames()).map(|i| std::array::from_fn(|c| pp[i][c] - po_all[i][c])).collect()
+        }
+        Some(PlaneFrom::Line(a, b)) => {
+            let (pa, pb) = (track(a)?, track(b)?);
+            (0..trial.n_frames()).map(|i| std::array::from_fn(|c| pb[i][c] - pa[i][c])).collect()
+        }
+        Some(PlaneFrom::Axis(h, axis)) => frames(trial, spec, h)?
+            .into_iter()
+            .map(|r| r.map_or([f64::NAN; 3], |r| [r[0][axis], r[1][axis], r[2][axis]]))
+            .collect(),
+        None => {
+            return Err(SegmentsError::Invalid {
+                path: PathBuf::from(&g.name),
+                message: "no plane, along or along_axis".into(),
+            })
+        }
+    };
     let (a, b) = (axis_index(g.axis).unwrap_or(0), axis_index(g.plane_axis).unwrap_or(1));
     let c = 3 - a - b;
     // Right-handed: the third axis is e_a × e_b when (a, b) is cyclic, else e_b × e_a.
@@ -195,9 +287,8 @@ pub fn frames(trial: &Trial, spec: &Segments, g: &SegmentDef) -> Result<Vec<Opti
     };
     Ok((0..trial.n_frames())
         .map(|i| {
-            let (po, pt, pp) = (po_all[i], pt_all[i], pp_all[i]);
+            let (po, pt, v) = (po_all[i], pt_all[i], plane_vectors[i]);
             let ea = unit(sub(pt, po))?;
-            let v = sub(pp, po);
             let d = dot(v, ea);
             let eb = unit(sub(v, ea.map(|x| x * d)))?;
             let ec = if cyclic { cross(ea, eb) } else { cross(eb, ea) };

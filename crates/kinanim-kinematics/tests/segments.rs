@@ -161,3 +161,95 @@ plane = "EL"
     let bad = "[[point]]\nname = \"c\"\nmean = []\n[[segment]]\nname = \"s\"\norigin = \"a\"\naxis = \"y\"\ntoward = \"b\"\nplane_axis = \"x\"\nplane = \"c\"\n";
     assert!(Segments::parse(Path::new("b.toml"), bad).unwrap_err().to_string().contains("mean of which"));
 }
+
+/// A marker and a joint axis instead of three markers: a forearm's frame from its long axis
+/// and the line through two epicondyle-like markers (set off along the long axis too, so only
+/// the line's part square to it can give the frame's z), and a hinge's distal frame from the
+/// proximal segment's z axis; both equal the frames the markers were placed in, and the hinge
+/// turns about z only.
+#[test]
+fn a_joint_axis_through_two_markers_or_a_segments_axis_defines_a_frame() {
+    let spec = r#"
+[[segment]]
+name = "upper_arm"
+origin = "uo"
+axis = "y"
+toward = "uy"
+plane_axis = "x"
+plane = "up"
+
+[[segment]]
+name = "forearm"
+origin = "fo"
+axis = "y"
+toward = "fy"
+plane_axis = "z"
+along = ["EM", "EL"]
+
+[[segment]]
+name = "hinged"
+origin = "fo"
+axis = "y"
+toward = "fy"
+plane_axis = "z"
+along_axis = "upper_arm.z"
+
+[[joint]]
+name = "elbow"
+proximal = "upper_arm"
+distal = "hinged"
+sequence = "ZXY"
+"#;
+    let spec = Segments::parse(Path::new("axes.toml"), spec).unwrap();
+    let n = 24;
+    let names = ["uo", "uy", "up", "fo", "fy", "EM", "EL"];
+    let mut tracks = vec![Vec::new(); names.len()];
+    let (mut forearm, mut flexion) = (Vec::new(), Vec::new());
+    for f in 0..n {
+        let s = f as f64 / n as f64;
+        let ru = mul(mul(about(2, 0.4 * s - 0.2), about(0, 0.3 + 0.2 * s)), about(1, 0.5 - s));
+        // A hinge: the forearm turned about the upper arm's z only.
+        let flex = 0.2 + 2.1 * s;
+        let rf = mul(ru, about(2, flex));
+        let elbow = [0.05 * s, 1.0 - 0.1 * s, 0.3];
+        tracks[0].push(elbow);
+        tracks[1].push(at(elbow, ru, [0.0, 0.3, 0.0]));
+        tracks[2].push(at(elbow, ru, [0.04, 0.1, 0.0]));
+        tracks[3].push(elbow);
+        tracks[4].push(at(elbow, rf, [0.0, 0.26, 0.0]));
+        // The epicondyles: 3 and 4 cm either side along z, and off along y by 2 and −1 cm.
+        tracks[5].push(at(elbow, rf, [0.0, 0.02, -0.03]));
+        tracks[6].push(at(elbow, rf, [0.0, -0.01, 0.04]));
+        forearm.push(rf);
+        flexion.push(flex);
+    }
+    let markers = names.iter().zip(tracks).map(|(nm, p)| Marker::from_raw(*nm, *nm, p)).collect();
+    let trial = Trial::new(3, 100.0, (0..n as i64).collect(), 0.0, markers, LengthUnit::Metre).unwrap();
+    for g in [&spec.segments[1], &spec.segments[2]] {
+        let frames = kinanim_kinematics::segments::frames(&trial, &spec, g).unwrap();
+        for (got, want) in frames.iter().zip(&forearm) {
+            let got = got.unwrap();
+            for (a, b) in got.iter().flatten().zip(want.iter().flatten()) {
+                // Built and subtracted in double precision: rounding only.
+                assert!((a - b).abs() < 1e-12, "{}: {got:?} against {want:?}", g.name);
+            }
+        }
+    }
+    let elbow = &joint_angles(&trial, &spec).unwrap()[0];
+    for (i, flex) in flexion.iter().enumerate() {
+        assert!((elbow.rad[0][i] - flex).abs() < 1e-12, "frame {i}: {} against {flex}", elbow.rad[0][i]);
+        assert!(elbow.rad[1][i].abs() < 1e-12 && elbow.rad[2][i].abs() < 1e-12, "frame {i}: not a hinge");
+    }
+    // Exactly one of plane, along, along_axis; along_axis names a segment's axis.
+    let head = "[[segment]]\nname = \"s\"\norigin = \"a\"\naxis = \"y\"\ntoward = \"b\"\nplane_axis = \"x\"\n";
+    for (extra, says) in [
+        ("plane = \"c\"\nalong = [\"c\", \"d\"]\n", "give one of"),
+        ("", "give one of"),
+        ("along_axis = \"t.z\"\n", "give one of"),
+        ("along_axis = \"s.z\"\n", "not itself"),
+        ("along = [\"c\", \"c\"]\n", "two markers"),
+    ] {
+        let e = Segments::parse(Path::new("b.toml"), &format!("{head}{extra}")).unwrap_err().to_string();
+        assert!(e.contains(says), "{extra}: {e}");
+    }
+}
