@@ -91,12 +91,18 @@ pub struct AnglesArgs {
 
 #[derive(Args, Debug)]
 pub struct CalibrateArgs {
-    /// The calibration object: CSV `id,x_m,y_m,z_m`. Its points define the lab frame.
-    #[arg(long, value_name = "POINTS.csv")]
-    pub points: PathBuf,
+    /// The calibration object: CSV `id,x_m,y_m,z_m`. Its points define the lab frame. Without
+    /// it, a wand alone (--wand, --wand-length, --size, --focal-px) places the cameras.
+    #[arg(long, value_name = "POINTS.csv", requires = "cameras")]
+    pub points: Option<PathBuf>,
     /// One camera's pixels of the points: CSV `id,u_px,v_px` (v down); once per camera.
-    #[arg(long = "camera", value_name = "CAM.csv", required = true)]
+    #[arg(long = "camera", value_name = "CAM.csv", requires = "points")]
     pub cameras: Vec<PathBuf>,
+    /// Without a calibration object: the cameras' focal length guessed in pixels (the lens's
+    /// focal length over the sensor's pixel pitch: 12 mm / 5 µm = 2400), refined by the wand.
+    /// One value for every camera, or one per camera in the --wand files' order (`2400,3200,3200`).
+    #[arg(long, value_name = "PX[,PX…]", value_delimiter = ',', value_parser = |s: &str| real_in(s, 1.0, 1e6, "a focal length in pixels"))]
+    pub focal_px: Vec<f64>,
     /// The lens model refined after the modified DLT.
     #[arg(long, default_value = "radial", value_parser = ["none", "radial", "tangential"])]
     pub lens: String,
@@ -793,10 +799,27 @@ fn calibrate(args: CalibrateArgs) -> Result<()> {
         .wand_length
         .filter(|_| !args.wand.is_empty())
         .map(|length_m| kinanim_pipeline::cameras::Wand { files: &args.wand, length_m });
-    let c = kinanim_pipeline::cameras::calibrate(&args.points, &args.cameras, lens, args.size.unwrap_or((0, 0)), wand)?;
+    let c = match (&args.points, wand, args.focal_px.is_empty()) {
+        (Some(points), wand, true) => {
+            kinanim_pipeline::cameras::calibrate(points, &args.cameras, lens, args.size.unwrap_or((0, 0)), wand)?
+        }
+        (None, Some(wand), false) => {
+            kinanim_pipeline::cameras::calibrate_from_wand(wand, lens, args.size.unwrap_or((0, 0)), &args.focal_px)?
+        }
+        (Some(points), _, false) => anyhow::bail!(InputError::Usage {
+            path: points.clone(),
+            message: "--focal-px is for a wand alone; a calibration object gives the focal lengths".into()
+        }),
+        (None, _, _) => anyhow::bail!(InputError::Usage {
+            path: "--points".into(),
+            message: "give a calibration object (--points and --camera per camera), or a wand alone (--wand per \
+                      camera, --wand-length, --size and --focal-px)"
+                .into()
+        }),
+    };
     let mut inputs = args.cameras.clone();
     inputs.extend(args.wand.iter().cloned());
-    inputs.push(args.points.clone());
+    inputs.extend(args.points.iter().cloned());
     let mut planned = vec![(args.out.clone(), "the calibration".to_string())];
     if let Some(d) = &args.dltdv {
         planned.push((d.clone(), "the DLT coefficients".to_string()));

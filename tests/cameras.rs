@@ -463,24 +463,10 @@ fn joint_angles_from_marker_clusters_through_the_command() {
 /// refined by a 0.5 m wand's 600 positions; the throw triangulated with them comes within 10 %
 /// of the large frame's accuracy on the same pixel files, and the wand's length and CV are
 /// printed.
-#[test]
-fn a_wand_through_the_command() {
-    let dir = scratch("cameras", "a_wand_through_the_command");
-    let d = dataset(&dir);
-    let cams = rig::three_cameras(true);
-    let mut noise = Noise::new(1234);
-    let mut cube = String::from("id,x_m,y_m,z_m\n");
-    let points: Vec<(String, [f64; 3])> = (0..27)
-        .map(|k| {
-            let c = |d: usize, lo: f64| lo + 0.3 * ((k / 3usize.pow(d as u32)) % 3) as f64;
-            (format!("c{k}"), [c(0, 0.0), c(1, 0.9), c(2, -0.3)])
-        })
-        .collect();
-    for (id, x) in &points {
-        let _ = writeln!(cube, "{id},{},{},{}", x[0], x[1], x[2]);
-    }
-    std::fs::write(dir.join("cube.csv"), cube).unwrap();
-    let mut args = vec!["calibrate".to_string(), "--points".into(), dir.join("cube.csv").display().to_string()];
+/// A 0.5 m wand waved through the volume at 600 instants (centres spread like a person's
+/// waving, directions uniform), each camera's view of both ends with 0.3 px noise, one file
+/// per camera (`frame,a_u_px,a_v_px,b_u_px,b_v_px`).
+fn wand_views(dir: &std::path::Path, cams: &[rig::TrueCamera], noise: &mut Noise) -> Vec<std::path::PathBuf> {
     let mut wand_files = Vec::new();
     let mut pick = Noise::new(5);
     let mut wand_rows: Vec<String> = vec![String::from("frame,a_u_px,a_v_px,b_u_px,b_v_px\n"); cams.len()];
@@ -508,6 +494,33 @@ fn a_wand_through_the_command() {
         }
     }
     for (k, c) in cams.iter().enumerate() {
+        let w = dir.join(format!("{}_wand.csv", c.name));
+        std::fs::write(&w, &wand_rows[k]).unwrap();
+        wand_files.push(w);
+    }
+    wand_files
+}
+
+#[test]
+fn a_wand_through_the_command() {
+    let dir = scratch("cameras", "a_wand_through_the_command");
+    let d = dataset(&dir);
+    let cams = rig::three_cameras(true);
+    let mut noise = Noise::new(1234);
+    let mut cube = String::from("id,x_m,y_m,z_m\n");
+    let points: Vec<(String, [f64; 3])> = (0..27)
+        .map(|k| {
+            let c = |d: usize, lo: f64| lo + 0.3 * ((k / 3usize.pow(d as u32)) % 3) as f64;
+            (format!("c{k}"), [c(0, 0.0), c(1, 0.9), c(2, -0.3)])
+        })
+        .collect();
+    for (id, x) in &points {
+        let _ = writeln!(cube, "{id},{},{},{}", x[0], x[1], x[2]);
+    }
+    std::fs::write(dir.join("cube.csv"), cube).unwrap();
+    let mut args = vec!["calibrate".to_string(), "--points".into(), dir.join("cube.csv").display().to_string()];
+    let wand_files = wand_views(&dir, &cams, &mut noise);
+    for c in &cams {
         let mut view = String::from("id,u_px,v_px\n");
         for (id, x) in &points {
             if let Some(p) = c.see(*x) {
@@ -519,9 +532,6 @@ fn a_wand_through_the_command() {
         std::fs::write(&f, view).unwrap();
         args.push("--camera".into());
         args.push(f.display().to_string());
-        let w = dir.join(format!("{}_wand.csv", c.name));
-        std::fs::write(&w, &wand_rows[k]).unwrap();
-        wand_files.push(w);
     }
     for w in &wand_files {
         args.push("--wand".into());
@@ -673,4 +683,90 @@ fn marker_clusters_triangulated_give_the_elbows_angles() {
     // Markers good to 0.9 mm on clusters 5–7 cm across: about 0.8° a segment, 1.1° for the
     // two; the axial angle (Y), carried by the clusters' widths alone, is the largest.
     assert!(count >= 60 && rms.iter().all(|r| *r < 2.0), "{rms:?} over {count}");
+}
+
+/// The trial's 3-D RMS error against the truth after the rigid motion that best aligns them
+/// (Kabsch): for a calibration whose lab frame is a camera's, not the truth's.
+fn aligned_error(trial_csv: &std::path::Path, d: &Dataset) -> f64 {
+    use nalgebra::{Matrix3, Vector3};
+    let trial = kinanim_io::read_trial(trial_csv, &Default::default()).unwrap();
+    let mut pairs = Vec::new();
+    for m in &trial.markers {
+        let Some(k) = d.names.iter().position(|n| *n == m.name) else { continue };
+        for (f, p) in m.positions_m.iter().enumerate() {
+            let want = d.truth[k][trial.frame_numbers[f] as usize];
+            if p[0].is_finite() && want[0].is_finite() {
+                pairs.push((Vector3::from(*p), Vector3::from(want)));
+            }
+        }
+    }
+    let n = pairs.len() as f64;
+    let (ca, cb) = pairs.iter().fold((Vector3::zeros(), Vector3::zeros()), |(a, b), (p, q)| (a + p / n, b + q / n));
+    let h: Matrix3<f64> = pairs.iter().map(|(p, q)| (p - ca) * (q - cb).transpose()).sum();
+    let svd = h.svd(true, true);
+    let (u, vt) = (svd.u.unwrap(), svd.v_t.unwrap());
+    let s = Matrix3::from_diagonal(&Vector3::new(1.0, 1.0, (vt.transpose() * u.transpose()).determinant().signum()));
+    let r = vt.transpose() * s * u.transpose();
+    (pairs.iter().map(|(p, q)| (r * (p - ca) + cb - q).norm_squared()).sum::<f64>() / n).sqrt()
+}
+
+/// Part 5 without a calibration frame: three cameras placed from a wand alone (the essential
+/// matrix from guessed focal lengths 10 % off, then the bundle adjustment), the throw
+/// triangulated with them is within 10 % of the frame-calibrated cameras' error once the two
+/// lab frames are aligned (the wand's frame is the first camera's), and the wand's length
+/// comes out as it is.
+#[test]
+fn a_wand_alone_places_the_cameras_by_the_essential_matrix() {
+    let dir = scratch("cameras", "a_wand_alone_places_the_cameras_by_the_essential_matrix");
+    let d = dataset(&dir);
+    let cams = rig::three_cameras(true);
+    let mut noise = Noise::new(77);
+    let wand = wand_views(&dir, &cams, &mut noise);
+    // The true focal lengths are 2400, 3200 and 3200 px: guesses 10 % off either way.
+    let mut args = vec!["calibrate".to_string()];
+    for w in &wand {
+        args.extend(["--wand".to_string(), w.display().to_string()]);
+    }
+    let cal = dir.join("wand_only.json");
+    args.extend(
+        [
+            "--wand-length",
+            "0.5",
+            "--lens",
+            "tangential",
+            "--size",
+            "1920x1080",
+            "--focal-px",
+            "2640,2880,3520",
+            "--out",
+        ]
+        .map(String::from),
+    );
+    args.push(cal.display().to_string());
+    let o = kinanim(&args.iter().map(String::as_str).collect::<Vec<_>>());
+    assert!(o.status.success(), "{}", stderr(&o));
+    let text = String::from_utf8_lossy(&o.stdout).to_string();
+    eprintln!("{text}");
+    assert!(text.contains("essential matrix"), "{text}");
+    let wand_line = text.lines().find(|l| l.starts_with("wand:")).unwrap_or_else(|| panic!("{text}"));
+    assert!(wand_line.contains("length 0.50"), "{wand_line}");
+    let big_cal = dir.join("big_cal.json");
+    assert!(calibrate(&d, &[0, 1, 2], &big_cal, &[]).status.success());
+    let tri = |cal: &std::path::Path, out: &str| {
+        let out = dir.join(out);
+        let mut a = vec!["triangulate".to_string(), "--calibration".into(), cal.display().to_string()];
+        a.extend(d.pixels.iter().map(|p| p.display().to_string()));
+        a.extend([format!("--offset=0,0,{LATE}"), "--out".into(), out.display().to_string()]);
+        let o = kinanim(&a.iter().map(String::as_str).collect::<Vec<_>>());
+        assert!(o.status.success(), "{}", stderr(&o));
+        out
+    };
+    let (e_wand, e_big) =
+        (aligned_error(&tri(&cal, "wand_trial.csv"), &d), error(&tri(&big_cal, "big_trial.csv"), &d).0);
+    eprintln!(
+        "throw: {:.3} mm with the wand alone's cameras (aligned), {:.3} mm with the frame's",
+        1e3 * e_wand,
+        1e3 * e_big
+    );
+    assert!(e_wand <= 1.1 * e_big, "{e_wand} against {e_big}");
 }

@@ -8,6 +8,8 @@
 //!   point's reprojection residual and outliers flagged.
 //! * [`triangulate`]: a marker from two or more cameras, with its residual, uncertainty and the
 //!   cameras dropped.
+//! * [`wand`]: sparse bundle adjustment of the cameras with a wand's positions;
+//!   [`essential`]: cameras from a wand alone (the essential matrix), then adjusted.
 //! * [`file`]: `CAL.json`, DLTdv/easyWand coefficient CSVs, the points' and pixels' CSVs.
 //!
 //! World coordinates are the calibration object's (its points define the lab frame), metres;
@@ -18,6 +20,7 @@ use std::path::PathBuf;
 pub mod calibrate;
 pub mod camera;
 pub mod dlt;
+pub mod essential;
 pub mod file;
 pub mod lm;
 pub mod triangulate;

@@ -122,6 +122,74 @@ pub fn calibrate(
     Ok(Calibrated { file: CalibrationFile::new(named), cameras: reports, wand: wand_report })
 }
 
+/// Cameras from a wand alone (no calibration object): each placed by the essential matrix of
+/// the wand it shares with the first camera, from `focal_px` (a guess, one for all or one per
+/// camera: the lens's focal length over the pixel pitch) and the image's centre, then all
+/// adjusted together. The lab frame is the first camera's, y up its image and z toward it, its
+/// centre the origin.
+pub fn calibrate_from_wand(
+    wand: Wand,
+    lens: Lens,
+    size_px: (u32, u32),
+    focal_px: &[f64],
+) -> Result<Calibrated, InputError> {
+    let Some(first) = wand.files.first() else { return Err(usage(Path::new("--wand"), "one file per camera".into())) };
+    if wand.files.len() < 2 {
+        return Err(usage(first, "a wand calibration needs two cameras or more: one --wand file per camera".into()));
+    }
+    if size_px.0 == 0 || size_px.1 == 0 {
+        return Err(usage(first, "without a calibration object give the images' size (--size WxH)".into()));
+    }
+    let views = wand
+        .files
+        .iter()
+        .map(|p| kinanim_camera::file::read_wand(p, &read_text(p)?).map_err(|e| camera_error(e, p)))
+        .collect::<Result<Vec<_>, _>>()?;
+    let free = match lens {
+        Lens::None => 10,
+        Lens::Radial => 12,
+        Lens::Tangential => 14,
+    };
+    let o = kinanim_camera::wand::WandOptions {
+        length_m: wand.length_m,
+        // One σ for every residual: it weighs them against the length's alone.
+        sigma_px: WAND_ONLY_SIGMA_PX,
+        length_sigma_m: 1e-4 * wand.length_m.max(0.1),
+        free,
+        iterations: 200,
+    };
+    if focal_px.len() != 1 && focal_px.len() != views.len() {
+        return Err(usage(
+            first,
+            format!("{} focal lengths for {} cameras: give one for all or one per camera", focal_px.len(), views.len()),
+        ));
+    }
+    let guesses: Vec<kinanim_camera::essential::Guess> = (0..views.len())
+        .map(|k| kinanim_camera::essential::Guess {
+            focal_px: focal_px[k.min(focal_px.len() - 1)],
+            width_px: size_px.0,
+            height_px: size_px.1,
+        })
+        .collect();
+    let (cameras, report) =
+        kinanim_camera::essential::from_wand(&views, &guesses, o).map_err(|e| camera_error(e, first))?;
+    let named = wand
+        .files
+        .iter()
+        .zip(cameras)
+        .map(|(path, camera)| NamedCamera {
+            name: path.file_stem().map(|s| s.to_string_lossy().into_owned()).unwrap_or_default(),
+            centre_m: Some(camera.centre_m()),
+            camera,
+            rms_px: Some([report.rms_after_px; 2]),
+        })
+        .collect();
+    Ok(Calibrated { file: CalibrationFile::new(named), cameras: Vec::new(), wand: Some(report) })
+}
+
+/// The pixels' σ a wand-only adjustment assumes (the reported RMS is measured, not this).
+pub const WAND_ONLY_SIGMA_PX: f64 = 0.5;
+
 impl Calibrated {
     /// What `calibrate` prints: per camera its reprojection error, position and orientation,
     /// and the points flagged.
@@ -155,6 +223,13 @@ impl Calibrated {
             for r in c.residuals.iter().filter(|r| r.outlier) {
                 let _ = writeln!(out, "  point {} is an outlier: {:.2} px off", r.id, r.px);
             }
+        }
+        if self.cameras.is_empty() {
+            let _ = writeln!(
+                out,
+                "no calibration object: the cameras placed from the wand by the essential matrix; lab frame: the first \
+                 camera's, y up its image, z toward it, origin at its centre"
+            );
         }
         if let Some(w) = &self.wand {
             let _ = writeln!(
