@@ -167,6 +167,11 @@ fn a_throw_in_space_exports_bvh_and_glb_that_blender_poses_on_the_markers() {
     run_ok(&["export", t, "--plane", "x,y", "--format", "bvh", "--out", bvh.to_str().unwrap()]);
     run_ok(&["export", t, "--plane", "x,y", "--format", "glb", "--markers", "--out", glb.to_str().unwrap()]);
     common::validate_glb(test, std::slice::from_ref(&glb));
+    // ASF/AMC is written for planar motion: refused for a trial in space, not flattened.
+    let asf = dir.join("throw3d.asf");
+    let o = kinanim(&["export", t, "--plane", "x,y", "--format", "asf", "--out", asf.to_str().unwrap()]);
+    assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
+    assert!(stderr(&o).contains("moves in space") && !asf.exists(), "{}", stderr(&o));
 
     // kinanim's own BVH reader and forward kinematics.
     let text = std::fs::read_to_string(&bvh).unwrap();

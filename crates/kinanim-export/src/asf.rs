@@ -61,6 +61,9 @@ pub fn from_character(
     sample_rate_hz: f64,
 ) -> Result<(String, String), crate::CharacterError> {
     c.check()?;
+    if c.motion.rotation_3d.is_some() {
+        return Err(crate::CharacterError::PlanarOnly { name: c.name.clone(), format: "ASF/AMC" });
+    }
     let sk = &c.skeleton;
     let bones: Vec<&crate::Joint> = sk.joints.iter().filter(|j| j.segment.is_some()).collect();
     let mut asf = String::new();

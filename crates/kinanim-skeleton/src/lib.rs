@@ -36,6 +36,8 @@ pub enum CharacterError {
     Frames { name: String, found: usize, frames: usize },
     #[error("character {name:?}: a 3-D rotation is not a unit quaternion")]
     NotUnit { name: String },
+    #[error("character {name:?} moves in space: {format} is written for planar motion here (give bvh or glb)")]
+    PlanarOnly { name: String, format: &'static str },
     #[error("character {name:?}: sample rate {sample_rate_hz} Hz is not a positive number")]
     SampleRate { name: String, sample_rate_hz: f64 },
 }
