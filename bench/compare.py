@@ -2,7 +2,8 @@
 """kinanim against the obvious alternatives, in the same run, on the same machine.
 
 - filtering: scipy.signal.filtfilt(butter(2, 6 Hz at 100 Hz)) on N samples vs kinanim's
-  lowpass (the `plain` convention: the same filter);
+  lowpass (the `plain` convention: the same filter); and a (1e6 × 10) array filtered along
+  axis 0 vs kinanim's lowpass_many (its channels four at a time, on every core);
 - angles: numpy arctan2 of the cross and dot products of consecutive segments of a 5-marker
   chain, plus numpy.unwrap, vs kinanim_kinematics::analyze (which also does lengths, the
   paper's unwrapping and the root);
@@ -77,6 +78,11 @@ def main():
     x = signal(n)
     b, a = scipy.signal.butter(2, 6.0 / 50.0)
     rows.append(("filter 1e6 samples (filtfilt, 2nd order)", best(5, lambda: scipy.signal.filtfilt(b, a, x)), kinanim("filter", n, 5), n, "samples"))
+    # (1e6 × 10): channel k is the signal shifted by k samples, as bench_ops builds it.
+    c = 10
+    base = signal(n + c)
+    xs = np.stack([base[k : k + n] for k in range(c)], axis=1)
+    rows.append(("filter (1e6 × 10), filtfilt(axis=0) / lowpass_many", best(3, lambda: scipy.signal.filtfilt(b, a, xs, axis=0)), kinanim("filter_many", f"{n}x{c}", 3), n * c, "samples"))
     frames = 1_000_000
     pts = chain(frames)
     rows.append(("angles of a 5-marker chain, 1e6 frames", best(3, lambda: numpy_angles(pts)), kinanim("angles", frames, 3), frames, "frames"))

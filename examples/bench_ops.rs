@@ -1,7 +1,8 @@
 //! Times one kinanim operation for bench/compare.py, which times numpy/scipy and ezc3d doing
 //! the same in the same run and prints the ratios. Prints the best of REPEAT runs in seconds.
 //!
-//! `bench_ops filter SAMPLES REPEAT` · `bench_ops angles FRAMES REPEAT` · `bench_ops c3d FILE REPEAT`
+//! `bench_ops filter SAMPLES REPEAT` · `bench_ops filter_many SAMPLES×CHANNELS REPEAT` ·
+//! `bench_ops angles FRAMES REPEAT` · `bench_ops c3d FILE REPEAT`
 
 use std::time::Instant;
 
@@ -58,7 +59,7 @@ fn chain_trial(frames: usize) -> Trial {
 
 fn main() -> Result<(), Box<dyn std::error::Error>> {
     let args: Vec<String> = std::env::args().collect();
-    let usage = "usage: bench_ops filter|angles|c3d N|FILE REPEAT";
+    let usage = "usage: bench_ops filter|filter_many|angles|c3d N|NxC|FILE REPEAT";
     let op = args.get(1).ok_or(usage)?;
     let repeat: usize = args.get(3).ok_or(usage)?.parse()?;
     let seconds = match op.as_str() {
@@ -72,6 +73,25 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             best(repeat, || {
                 let y = kinanim_signal::lowpass(&x, &f).unwrap_or_default();
                 std::hint::black_box(y);
+            })
+        }
+        "filter_many" => {
+            // SAMPLESxCHANNELS: every channel the same signal shifted by its index (scipy's
+            // filtfilt(axis=0) gets the same array in bench/compare.py).
+            let (n, c) = args[2].split_once('x').ok_or(usage)?;
+            let (n, c): (usize, usize) = (n.parse()?, c.parse()?);
+            let base = signal(n + c);
+            let xs: Vec<Vec<f64>> = (0..c).map(|k| base[k..k + n].to_vec()).collect();
+            let f = kinanim_signal::Lowpass {
+                cutoff_hz: 6.0,
+                sample_rate_hz: 100.0,
+                convention: kinanim_signal::Convention::Plain,
+            };
+            let threads = std::thread::available_parallelism().map_or(1, |t| t.get());
+            best(repeat, || {
+                let mut ys = xs.clone();
+                let ok = kinanim_signal::lowpass_many(&mut ys, &f, threads).is_ok();
+                std::hint::black_box((ok, ys));
             })
         }
         "angles" => {

@@ -103,7 +103,7 @@ pub struct CalibrateArgs {
     /// One value for every camera, or one per camera in the --wand files' order (`2400,3200,3200`).
     #[arg(long, value_name = "PX[,PX…]", value_delimiter = ',', value_parser = |s: &str| real_in(s, 1.0, 1e6, "a focal length in pixels"))]
     pub focal_px: Vec<f64>,
-    /// The lens model refined after the modified DLT.
+    /// The lens model refined (after the modified DLT, or with a wand alone in the adjustment).
     #[arg(long, default_value = "radial", value_parser = ["none", "radial", "tangential"])]
     pub lens: String,
     /// The images' size, pixels (needed for --dltdv).

@@ -761,12 +761,25 @@ fn a_wand_alone_places_the_cameras_by_the_essential_matrix() {
         assert!(o.status.success(), "{}", stderr(&o));
         out
     };
-    let (e_wand, e_big) =
-        (aligned_error(&tri(&cal, "wand_trial.csv"), &d), error(&tri(&big_cal, "big_trial.csv"), &d).0);
+    // Both aligned to the truth the same way (the frame's cameras are in its axes already: the
+    // alignment moves them by rounding only), so neither gets six free parameters the other lacks.
+    let e_wand = aligned_error(&tri(&cal, "wand_trial.csv"), &d);
+    let e_big = aligned_error(&tri(&big_cal, "big_trial.csv"), &d);
     eprintln!(
-        "throw: {:.3} mm with the wand alone's cameras (aligned), {:.3} mm with the frame's",
+        "throw: {:.3} mm with the wand alone's cameras, {:.3} mm with the frame's (both aligned)",
         1e3 * e_wand,
         1e3 * e_big
     );
     assert!(e_wand <= 1.1 * e_big, "{e_wand} against {e_big}");
+    // The focal lengths the adjustment found, against the rig's 12 and 16 mm over 5 µm.
+    let focal: Vec<f64> = text
+        .lines()
+        .filter(|l| l.contains(" adjusted: "))
+        .map(|l| l.rsplit(", f ").next().and_then(|f| f.trim_end_matches(" px").parse().ok()).unwrap_or(f64::NAN))
+        .collect();
+    assert_eq!(focal.len(), 3, "{text}");
+    for (f, want) in focal.iter().zip([2400.0, 3200.0, 3200.0]) {
+        // Printed to 0.1 px; the README states 0.2 %.
+        assert!((f / want - 1.0).abs() < 0.002, "focal {f} px against {want} px");
+    }
 }

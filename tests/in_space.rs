@@ -115,7 +115,12 @@ fn write_trc(path: &Path, tracks: &[Vec<[f64; 3]>]) {
         s.push_str(&format!("{}\t{}", i + 1, i as f64 / RATE_HZ));
         for t in tracks {
             for c in t[i] {
-                s.push_str(&format!("\t{}", c * 1000.0));
+                // A hidden sample: empty fields, as OpenSim writes them.
+                if c.is_finite() {
+                    s.push_str(&format!("\t{}", c * 1000.0));
+                } else {
+                    s.push('\t');
+                }
             }
         }
         s.push('\n');
@@ -291,6 +296,32 @@ fn a_throw_in_space_keeps_its_depth_in_the_release_the_report_and_the_pictures()
     // The page holds 0.1 mm.
     assert!(worst <= 0.5e-4 + 1e-12, "the report's figure and ball are {worst} m from the markers");
     assert!(depth > 0.2, "no depth in the report's figure ({depth} m)");
+
+    // The ball lost from 14 frames after the release on (beyond the fit): the animation's
+    // ball flies on from the release, in depth too, where the generator's flies. Regression:
+    // it flew on from frame R's time while the state holds at the release instant, 0.37 of a
+    // frame later — 12.5 mm behind here, and planar trials too.
+    let mut lost = throw(SPEC);
+    let r = (SPEC.release_s * RATE_HZ).floor() as usize;
+    for p in &mut lost[5][r + 14..] {
+        *p = [f64::NAN; 3];
+    }
+    let lost_trc = dir.join("lost.trc");
+    write_trc(&lost_trc, &lost);
+    let page = dir.join("lost.html");
+    let o = kinanim(&["report", lost_trc.to_str().unwrap(), "--plane", "x,y", "--out", page.to_str().unwrap()]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let d = report_data(&std::fs::read_to_string(&page).unwrap());
+    let mut flown = 0.0f64;
+    for i in r + 14..FRAMES {
+        let ball = d["trials"][0]["ball_m"][i].as_array().unwrap();
+        for c in 0..3 {
+            flown = flown.max((ball[c].as_f64().unwrap() - tracks[5][i][c]).abs());
+        }
+    }
+    eprintln!("the ball flown on from the release: worst {:.3} mm from the generator's", 1e3 * flown);
+    // The page holds 0.1 mm; the release instant's estimate adds little on an exact flight.
+    assert!(flown < 2e-4, "{flown} m");
 
     // Pictures from the side, from the front and orbiting: they differ, and the orbit has the
     // side animation's frames.

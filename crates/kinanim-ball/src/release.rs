@@ -119,6 +119,18 @@ pub enum ReleaseError {
     Estimator { method: &'static str, index: usize, why: String },
 }
 
+impl ReleaseAnalysis {
+    /// When `state` holds, seconds from the first sample: the release instant, except for the
+    /// paper's estimator, whose differences are taken at frame R (at `sample_rate_hz`).
+    pub fn state_time_s(&self, sample_rate_hz: f64) -> f64 {
+        if self.method == Method::Paper {
+            self.index as f64 / sample_rate_hz
+        } else {
+            self.time_s
+        }
+    }
+}
+
 /// The release analysis of one trial.
 #[derive(Clone, Debug, PartialEq)]
 pub struct ReleaseAnalysis {
@@ -130,7 +142,8 @@ pub struct ReleaseAnalysis {
     pub time_s: f64,
     pub detection: Detection,
     pub method: Method,
-    /// The chosen estimator's state at R's time.
+    /// The chosen estimator's state at [`ReleaseAnalysis::state_time_s`]: the release instant
+    /// (the paper's estimator: frame R's time).
     pub state: ReleaseState,
     /// The paper's estimate and which marker it used (`ball` or `finger`).
     pub paper: Option<(ReleaseState, &'static str)>,

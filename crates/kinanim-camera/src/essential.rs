@@ -61,7 +61,8 @@ pub fn relative_pose(a: &[[f64; 2]], b: &[[f64; 2]]) -> Option<(Matrix3<f64>, Ve
         Matrix3::new(s, 0.0, -s * mx, 0.0, s, -s * my, 0.0, 0.0, 1.0)
     };
     let (ta, tb) = (normalize(a), normalize(b));
-    let mut m = nalgebra::DMatrix::<f64>::zeros(a.len(), 9);
+    // At least 9 rows (zero rows added): a thin SVD of fewer would not give the null vector.
+    let mut m = nalgebra::DMatrix::<f64>::zeros(a.len().max(9), 9);
     for (k, (p, q)) in a.iter().zip(b).enumerate() {
         let x = ta * Vector3::new(p[0], p[1], 1.0);
         let y = tb * Vector3::new(q[0], q[1], 1.0);

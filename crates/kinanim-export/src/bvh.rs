@@ -509,22 +509,87 @@ pub fn from_character(c: &Character) -> Result<Bvh, crate::CharacterError> {
 }
 
 /// Quaternions `[x, y, z, w]` as BVH's `Zrotation Xrotation Yrotation` degrees (intrinsic
-/// Z-X-Y), each angle's series unwrapped.
+/// Z-X-Y), continuous from frame to frame: of the two triples that give each rotation, (a, b,
+/// c) and (a + 180°, 180° − b, c + 180°), the one nearer the last frame's, each angle moved by
+/// whole turns to be nearest too (so an X passing ±90° does not make Z and Y jump by 180°).
 fn zxy_degrees(series: &[[f64; 4]]) -> Vec<[f64; 3]> {
+    use std::f64::consts::{PI, TAU};
     let zxy = kinanim_kinematics::euler::Sequence::ZXY;
-    let mut per: [Vec<f64>; 3] = Default::default();
-    for q in series {
-        let r = crate::quaternion(*q).to_rotation_matrix();
-        let m = r.matrix();
-        let rows =
-            [[m[(0, 0)], m[(0, 1)], m[(0, 2)]], [m[(1, 0)], m[(1, 1)], m[(1, 2)]], [m[(2, 0)], m[(2, 1)], m[(2, 2)]]];
-        let a = kinanim_kinematics::euler::angles(&rows, zxy, 0.0);
-        for k in 0..3 {
-            per[k].push(a.rad[k]);
+    let mut last: Option<[f64; 3]> = None;
+    series
+        .iter()
+        .map(|q| {
+            let r = crate::quaternion(*q).to_rotation_matrix();
+            let m = r.matrix();
+            let rows: [[f64; 3]; 3] = std::array::from_fn(|i| std::array::from_fn(|j| m[(i, j)]));
+            let [a, b, c] = kinanim_kinematics::euler::angles(&rows, zxy, 0.0).rad;
+            let chosen = match last {
+                None => [a, b, c],
+                Some(p) => {
+                    let near = |t: [f64; 3]| -> [f64; 3] {
+                        std::array::from_fn(|k| t[k] - TAU * ((t[k] - p[k]) / TAU).round())
+                    };
+                    let (u, v) = (near([a, b, c]), near([a + PI, PI - b, c + PI]));
+                    let dist = |t: &[f64; 3]| (0..3).map(|k| (t[k] - p[k]).abs()).sum::<f64>();
+                    if dist(&v) < dist(&u) {
+                        v
+                    } else {
+                        u
+                    }
+                }
+            };
+            last = Some(chosen);
+            chosen.map(f64::to_degrees)
+        })
+        .collect()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Regression (review): each angle unwrapped alone jumped Z and Y by 180° where X passed
+    /// ±90°. A turn about a tilted axis taking X through 90° gives continuous angles, each
+    /// frame's Rz·Rx·Ry still the rotation.
+    #[test]
+    fn zxy_angles_stay_continuous_through_x_at_90_degrees() {
+        use nalgebra::{UnitQuaternion, Vector3};
+        // Rz(0.3) · Rx(θ) · Ry(0.2) with θ from 0 to 150° (never exactly 90°): its Z-X-Y angles
+        // are (0.3, θ, 0.2) all along; the principal range alone would jump to (0.3 + π, π − θ,
+        // 0.2 + π) past 90°.
+        let (z, y) = (
+            UnitQuaternion::from_axis_angle(&Vector3::z_axis(), 0.3),
+            UnitQuaternion::from_axis_angle(&Vector3::y_axis(), 0.2),
+        );
+        let thetas: Vec<f64> = (0..200).map(|i| (150.0 * i as f64 / 199.0 + 0.01).to_radians()).collect();
+        let qs: Vec<UnitQuaternion<f64>> =
+            thetas.iter().map(|t| z * UnitQuaternion::from_axis_angle(&Vector3::x_axis(), *t) * y).collect();
+        let stored: Vec<[f64; 4]> = qs.iter().map(|q| [q.i, q.j, q.k, q.w]).collect();
+        let deg = zxy_degrees(&stored);
+        for (d, t) in deg.iter().zip(&thetas) {
+            // Near the lock (within 1°) the split between Z and Y is ill-conditioned.
+            if (t.to_degrees() - 90.0).abs() > 1.0 {
+                assert!(
+                    (d[0] - 0.3f64.to_degrees()).abs() < 1e-6 && (d[1] - t.to_degrees()).abs() < 1e-6,
+                    "{d:?} at θ {t}"
+                );
+            }
+        }
+        for (i, (d, q)) in deg.iter().zip(&qs).enumerate() {
+            let r = kinanim_kinematics::euler::matrix(d.map(f64::to_radians), kinanim_kinematics::euler::Sequence::ZXY);
+            let m = q.to_rotation_matrix();
+            for a in 0..3 {
+                for b in 0..3 {
+                    // Rotation matrices composed in double precision.
+                    assert!((r[a][b] - m[(a, b)]).abs() < 1e-9, "frame {i}");
+                }
+            }
+            if i > 0 {
+                let step = (0..3).map(|k| (d[k] - deg[i - 1][k]).abs()).fold(0.0, f64::max);
+                // 3 rad over 199 frames is 0.86° a frame about the axis; near the lock the
+                // Cardan angles move faster, but never by half a turn.
+                assert!(step < 20.0, "frame {i}: a jump of {step}°");
+            }
         }
     }
-    for p in &mut per {
-        kinanim_kinematics::euler::unwrap(p);
-    }
-    (0..series.len()).map(|i| [per[0][i].to_degrees(), per[1][i].to_degrees(), per[2][i].to_degrees()]).collect()
 }

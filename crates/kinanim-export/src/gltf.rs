@@ -283,8 +283,17 @@ fn check(c: &Character) -> Result<(), GltfError> {
         finite(&what, r)?;
     }
     if let Some(r3) = &c.motion.rotation_3d {
+        length("the 3-D rotations", r3.len(), joints - 1)?;
         for (k, r) in r3.iter().enumerate() {
-            finite(&format!("the 3-D rotation of joint `{}`", c.skeleton.joints[k].name), r.as_flattened())?;
+            let what = format!("the 3-D rotation of joint `{}`", c.skeleton.joints[k].name);
+            length(&what, r.len(), n)?;
+            finite(&what, r.as_flattened())?;
+            if r.iter().any(|q| !((q.iter().map(|v| v * v).sum::<f64>() - 1.0).abs() < 1e-6)) {
+                return Err(GltfError::NonFinite {
+                    character: character(),
+                    what: format!("{what} (not a unit quaternion)"),
+                });
+            }
         }
     }
     finite("the root position", c.motion.root_m.as_flattened())?;
@@ -351,13 +360,8 @@ fn joint_rotations(c: &Character, j: usize, corrections: &Corrections) -> Vec<f3
                         Some(r3) => crate::quaternion(r3[j][i]),
                         None => nalgebra::UnitQuaternion::from_axis_angle(&z, planar[i]),
                     };
-                    let q = before.inverse() * local * after;
-                    let mut x = [q.i, q.j, q.k, q.w];
-                    if x.iter().zip(&last).map(|(a, b)| a * b).sum::<f64>() < 0.0 {
-                        x = x.map(|v| -v);
-                    }
-                    last = x;
-                    x.map(|v| v as f32)
+                    last = crate::skeleton::near(&(before.inverse() * local * after), last);
+                    last.map(|v| v as f32)
                 })
                 .collect()
         }

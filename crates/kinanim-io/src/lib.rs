@@ -261,6 +261,99 @@ pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<(), WriteError> {
     result.map_err(err)
 }
 
+/// Writes many files as [`write_atomic`] writes one, at far fewer flushes: every temporary
+/// file written first, then flushed together (on Linux one `syncfs` per file system the
+/// files are on, elsewhere each file's `sync_all`), then each renamed over its name, then each
+/// folder that received one flushed once. Nothing half-written is ever seen under a final
+/// name (a crash before a rename leaves only the hidden `.NAME.tmpPID` file), and once this
+/// returns every file has reached the disk.
+pub fn write_atomic_all(files: &[(PathBuf, Vec<u8>)]) -> Result<(), WriteError> {
+    use std::io::Write;
+    let mut temps: Vec<PathBuf> = Vec::with_capacity(files.len());
+    let cleanup = |temps: &[PathBuf]| {
+        for t in temps {
+            let _ = std::fs::remove_file(t);
+        }
+    };
+    let folder_of = |path: &Path| match path.parent() {
+        Some(d) if !d.as_os_str().is_empty() => d.to_path_buf(),
+        _ => PathBuf::from("."),
+    };
+    for (path, bytes) in files {
+        if let Ok(meta) = std::fs::metadata(path) {
+            if !meta.is_file() {
+                cleanup(&temps);
+                return Err(WriteError::NotRegular { path: path.to_path_buf(), what: file_kind(&meta) });
+            }
+        }
+        let file_name = path.file_name().and_then(|n| n.to_str()).unwrap_or("out");
+        let tmp = folder_of(path).join(format!(".{file_name}.tmp{}", std::process::id()));
+        let written = std::fs::File::create(&tmp).and_then(|mut f| f.write_all(bytes));
+        temps.push(tmp);
+        if let Err(source) = written {
+            cleanup(&temps);
+            return Err(WriteError::Io { path: path.clone(), source });
+        }
+    }
+    // Each folder once, in order.
+    let mut folders: Vec<PathBuf> = Vec::new();
+    for (path, _) in files {
+        let d = folder_of(path);
+        if !folders.contains(&d) {
+            folders.push(d);
+        }
+    }
+    let flushed = flush_all(&temps, &folders);
+    if let Err((path, source)) = flushed {
+        cleanup(&temps);
+        return Err(WriteError::Io { path, source });
+    }
+    for (k, ((path, _), tmp)) in files.iter().zip(&temps).enumerate() {
+        if let Err(source) = std::fs::rename(tmp, path) {
+            cleanup(&temps[k..]);
+            return Err(WriteError::Io { path: path.clone(), source });
+        }
+    }
+    for d in &folders {
+        // A folder's own flush makes its renames durable; some file systems refuse it.
+        if let Ok(f) = std::fs::File::open(d) {
+            let _ = f.sync_all();
+        }
+    }
+    Ok(())
+}
+
+/// Flushes the temporary files `temps` (in `folders`) to the disk.
+#[cfg(target_os = "linux")]
+fn flush_all(_temps: &[PathBuf], folders: &[PathBuf]) -> Result<(), (PathBuf, std::io::Error)> {
+    use std::os::fd::AsRawFd;
+    use std::os::unix::fs::MetadataExt;
+    // One syncfs per file system: it flushes every dirty page of the file system, these files'
+    // among them.
+    let mut devices = Vec::new();
+    for d in folders {
+        let f = std::fs::File::open(d).map_err(|e| (d.clone(), e))?;
+        let dev = f.metadata().map_err(|e| (d.clone(), e))?.dev();
+        if devices.contains(&dev) {
+            continue;
+        }
+        devices.push(dev);
+        // SAFETY: syncfs takes an open descriptor and only flushes; `f` is open for the call.
+        if unsafe { libc::syncfs(f.as_raw_fd()) } != 0 {
+            return Err((d.clone(), std::io::Error::last_os_error()));
+        }
+    }
+    Ok(())
+}
+
+#[cfg(not(target_os = "linux"))]
+fn flush_all(temps: &[PathBuf], _folders: &[PathBuf]) -> Result<(), (PathBuf, std::io::Error)> {
+    for t in temps {
+        std::fs::OpenOptions::new().write(true).open(t).and_then(|f| f.sync_all()).map_err(|e| (t.clone(), e))?;
+    }
+    Ok(())
+}
+
 /// Formats a coordinate converted from another unit: rounded to 1e-9 of the output unit (the
 /// conversion's last-bit noise, as in `0.44939999999999997` for 44.94 cm, goes), then the
 /// shortest form that reads back to that rounded value. NaN becomes the empty string.

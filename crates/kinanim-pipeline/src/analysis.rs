@@ -840,10 +840,13 @@ impl Analysis {
         });
         let flight = self.flight_3d();
         let ball_m = self.release.as_ref().map(|r| {
+            let fs = self.trial.sample_rate_hz;
+            let state_time_s = r.state_time_s(fs);
             let depth = match (&k.depth_m, &flight) {
                 (Some(d), Some(f)) => {
                     let vz = kinanim_kinematics::plane::depth_point(o, f.velocity_m_per_s);
-                    let dt = r.index as f64 / self.trial.sample_rate_hz - r.time_s;
+                    // The flight's position is at the release instant; the state's time may be R's.
+                    let dt = state_time_s - r.time_s;
                     d.last().map(|finger_m| kinanim_export::BallDepth {
                         finger_m,
                         tracked_m: ball_depth.as_deref(),
@@ -857,11 +860,11 @@ impl Analysis {
                     let z = kinanim_export::hold(finger_m);
                     let i = r.index.min(z.len().saturating_sub(1));
                     let (a, b) = (i.saturating_sub(1), (i + 1).min(z.len().saturating_sub(1)));
-                    let vz = if b > a { (z[b] - z[a]) * self.trial.sample_rate_hz / (b - a) as f64 } else { 0.0 };
+                    let vz = if b > a { (z[b] - z[a]) * fs / (b - a) as f64 } else { 0.0 };
                     kinanim_export::BallDepth {
                         finger_m,
                         tracked_m: ball_depth.as_deref(),
-                        at_release_m: z[i],
+                        at_release_m: z[i] + vz * (state_time_s - i as f64 / fs),
                         velocity_m_per_s: vz,
                     }
                 }),
@@ -872,7 +875,8 @@ impl Analysis {
                 self.ball_m.as_deref(),
                 r.index,
                 &r.state,
-                self.trial.sample_rate_hz,
+                state_time_s,
+                fs,
                 self.release_options.target.as_ref(),
                 depth.as_ref(),
             )

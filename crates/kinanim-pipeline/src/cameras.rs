@@ -94,20 +94,9 @@ pub fn calibrate(
             .iter()
             .map(|p| kinanim_camera::file::read_wand(p, &read_text(p)?).map_err(|e| camera_error(e, p)))
             .collect::<Result<Vec<_>, _>>()?;
-        let free = match lens {
-            Lens::None => 10,
-            Lens::Radial => 12,
-            Lens::Tangential => 14,
-        };
         // The pixels' σ: the object calibration's worst RMS per axis.
         let sigma = reports.iter().map(|c| c.rms_px[0].hypot(c.rms_px[1]) / 2f64.sqrt()).fold(0.0, f64::max).max(0.05);
-        let o = kinanim_camera::wand::WandOptions {
-            length_m: w.length_m,
-            sigma_px: sigma,
-            length_sigma_m: 1e-4 * w.length_m.max(0.1),
-            free,
-            iterations: 100,
-        };
+        let o = wand_options(lens, w.length_m, sigma, 100);
         let start: Vec<kinanim_camera::Camera> = named.iter().map(|n| n.camera.clone()).collect();
         let (refined, report) =
             kinanim_camera::wand::refine(&start, &seen_all, &views, o).map_err(|e| camera_error(e, first))?;
@@ -145,19 +134,8 @@ pub fn calibrate_from_wand(
         .iter()
         .map(|p| kinanim_camera::file::read_wand(p, &read_text(p)?).map_err(|e| camera_error(e, p)))
         .collect::<Result<Vec<_>, _>>()?;
-    let free = match lens {
-        Lens::None => 10,
-        Lens::Radial => 12,
-        Lens::Tangential => 14,
-    };
-    let o = kinanim_camera::wand::WandOptions {
-        length_m: wand.length_m,
-        // One σ for every residual: it weighs them against the length's alone.
-        sigma_px: WAND_ONLY_SIGMA_PX,
-        length_sigma_m: 1e-4 * wand.length_m.max(0.1),
-        free,
-        iterations: 200,
-    };
+    // One σ for every residual: it weighs them against the length's alone.
+    let o = wand_options(lens, wand.length_m, WAND_ONLY_SIGMA_PX, 200);
     if focal_px.len() != 1 && focal_px.len() != views.len() {
         return Err(usage(
             first,
@@ -185,6 +163,17 @@ pub fn calibrate_from_wand(
         })
         .collect();
     Ok(Calibrated { file: CalibrationFile::new(named), cameras: Vec::new(), wand: Some(report) })
+}
+
+/// The adjustment's options: the lens model's free parameters, the wand's length known to 1e-4
+/// of itself (at least 10 µm), the pixels' σ.
+fn wand_options(lens: Lens, length_m: f64, sigma_px: f64, iterations: usize) -> kinanim_camera::wand::WandOptions {
+    let free = match lens {
+        Lens::None => 10,
+        Lens::Radial => 12,
+        Lens::Tangential => 14,
+    };
+    kinanim_camera::wand::WandOptions { length_m, sigma_px, length_sigma_m: 1e-4 * length_m.max(0.1), free, iterations }
 }
 
 /// The pixels' σ a wand-only adjustment assumes (the reported RMS is measured, not this).

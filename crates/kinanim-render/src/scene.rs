@@ -117,6 +117,11 @@ pub fn pose_is_complete(t: &TrialView) -> bool {
         && t.character.motion.root_m.len() >= n
         && rot.len() + 1 >= joints
         && rot.iter().take(joints - 1).all(|r| r.len() >= n)
+        && t.character
+            .motion
+            .rotation_3d
+            .as_ref()
+            .is_none_or(|r3| r3.len() + 1 >= joints && r3.iter().take(joints - 1).all(|r| r.len() >= n))
 }
 
 /// The figure of `trial` at its frame `f` (see [`Figure`]); empty beyond its frames.

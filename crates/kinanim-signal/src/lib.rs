@@ -1,7 +1,8 @@
 //! Signal processing for digitized trajectories.
 //!
 //! - [`lowpass`]: a second-order Butterworth section run forward then backward (zero lag), with
-//!   scipy's `filtfilt` edge handling, on each contiguous run of present samples.
+//!   scipy's `filtfilt` edge handling, on each contiguous run of present samples;
+//!   [`lowpass_many`] for many channels at once (four recurrences interleaved, threads).
 //! - [`residual_curve`] and [`auto_cutoff`]: Winter's residual analysis for an objective cutoff.
 //! - [`fill_gaps`]: cubic-spline filling of short gaps.
 //! - [`derivative`]: central differences, one-sided at the ends of each run.
@@ -179,6 +180,114 @@ pub fn filtfilt(x: &[f64], biquad: &Biquad) -> Vec<f64> {
     ext.truncate(pad + n);
     ext.drain(..pad);
     ext
+}
+
+/// Channels filtered side by side in [`lowpass_many`]: four independent recurrences in one
+/// loop, so each one's latency hides behind the others' (and the compiler packs the lanes into
+/// vector registers). Plain arrays, no SIMD crate: the arithmetic per lane is the scalar
+/// recurrence's, operation for operation, so every channel's result is bit for bit
+/// [`filtfilt`]'s whatever the grouping or the thread count.
+pub const LANES: usize = 4;
+
+/// [`filtfilt`] of [`LANES`] channels of one length (at least `FILTFILT_PADLEN + 1`), in place:
+/// the odd extensions are kept in two small arrays, the forward pass runs over the front one,
+/// the channels and the back one, the backward pass over the back one and the channels (the
+/// front extension's backward values are dropped by `filtfilt` too).
+fn filtfilt_lanes(ch: &mut [&mut [f64]], bq: &Biquad) {
+    const PAD: usize = FILTFILT_PADLEN;
+    let n = ch[0].len();
+    let (b0, b1, b2) = (bq.b[0], bq.b[1], bq.b[2]);
+    let (a1, a2) = (bq.a[1], bq.a[2]);
+    let mut pre = [[0.0; LANES]; PAD];
+    let mut post = [[0.0; LANES]; PAD];
+    for l in 0..LANES {
+        let x = &ch[l];
+        for j in 0..PAD {
+            pre[j][l] = 2.0 * x[0] - x[PAD - j];
+            post[j][l] = 2.0 * x[n - 1] - x[n - 2 - j];
+        }
+    }
+    let zi = bq.step_state();
+    let (mut z0, mut z1) = ([0.0; LANES], [0.0; LANES]);
+    let step = |v: &mut [f64; LANES], z0: &mut [f64; LANES], z1: &mut [f64; LANES]| {
+        for l in 0..LANES {
+            let xn = v[l];
+            let y = b0 * xn + z0[l];
+            z0[l] = b1 * xn - a1 * y + z1[l];
+            z1[l] = b2 * xn - a2 * y;
+            v[l] = y;
+        }
+    };
+    for l in 0..LANES {
+        z0[l] = zi[0] * pre[0][l];
+        z1[l] = zi[1] * pre[0][l];
+    }
+    for v in pre.iter_mut() {
+        step(v, &mut z0, &mut z1);
+    }
+    let [c0, c1, c2, c3] = ch else { return };
+    for i in 0..n {
+        let mut v = [c0[i], c1[i], c2[i], c3[i]];
+        step(&mut v, &mut z0, &mut z1);
+        [c0[i], c1[i], c2[i], c3[i]] = v;
+    }
+    for v in post.iter_mut() {
+        step(v, &mut z0, &mut z1);
+    }
+    for l in 0..LANES {
+        z0[l] = zi[0] * post[PAD - 1][l];
+        z1[l] = zi[1] * post[PAD - 1][l];
+    }
+    for v in post.iter_mut().rev() {
+        step(v, &mut z0, &mut z1);
+    }
+    for i in (0..n).rev() {
+        let mut v = [c0[i], c1[i], c2[i], c3[i]];
+        step(&mut v, &mut z0, &mut z1);
+        [c0[i], c1[i], c2[i], c3[i]] = v;
+    }
+}
+
+/// [`lowpass`] of many channels at once, in place: the ones present throughout are filtered
+/// [`LANES`] at a time on up to `threads` threads (each group's channels of one length), the
+/// others run by run as [`lowpass`] does. Every channel's result equals [`lowpass`]'s bit for
+/// bit, at any thread count.
+pub fn lowpass_many(channels: &mut [Vec<f64>], filter: &Lowpass, threads: usize) -> Result<(), SignalError> {
+    let biquad = filter.biquad()?;
+    // Channels of one length, whole and long enough, grouped by that length.
+    let mut whole: std::collections::BTreeMap<usize, Vec<&mut [f64]>> = Default::default();
+    for x in channels.iter_mut() {
+        if x.len() > FILTFILT_PADLEN && x.iter().all(|v| v.is_finite()) {
+            whole.entry(x.len()).or_default().push(x.as_mut_slice());
+        } else {
+            let y = lowpass(x, filter)?;
+            x.copy_from_slice(&y);
+        }
+    }
+    let mut groups: Vec<Vec<&mut [f64]>> = Vec::new();
+    for (_, mut same) in whole {
+        while same.len() >= LANES {
+            let rest = same.split_off(LANES);
+            groups.push(std::mem::replace(&mut same, rest));
+        }
+        for x in same {
+            let y = filtfilt(x, &biquad);
+            x.copy_from_slice(&y);
+        }
+    }
+    let threads = threads.clamp(1, groups.len().max(1));
+    let per = groups.len().div_ceil(threads);
+    std::thread::scope(|s| {
+        for chunk in groups.chunks_mut(per.max(1)) {
+            let bq = &biquad;
+            s.spawn(move || {
+                for g in chunk.iter_mut() {
+                    filtfilt_lanes(g, bq);
+                }
+            });
+        }
+    });
+    Ok(())
 }
 
 /// The contiguous runs of finite samples, as half-open index ranges.

@@ -3,7 +3,7 @@
 use kinanim_core::{Provenance, Trial};
 
 use crate::spline::{smoothing_spline, HalfOrder, Smoothness, SplineChoice};
-use crate::{auto_cutoff, fill_gaps, lowpass, Convention, Lowpass, ResidualAnalysis, SignalError};
+use crate::{auto_cutoff, fill_gaps, lowpass, lowpass_many, Convention, Lowpass, ResidualAnalysis, SignalError};
 
 /// Which cutoff to use.
 #[derive(Clone, Copy, Debug, PartialEq, Default)]
@@ -153,6 +153,44 @@ pub fn clean(trial: &mut Trial, cleaning: &Cleaning) -> Result<CleaningReport, S
     }
     // The Butterworth convention means nothing to the spline.
     report.convention = (cleaning.cutoff != Cutoff::Gcv).then_some(cleaning.convention);
+    if let Cutoff::Hz(hz) = cleaning.cutoff {
+        // One cutoff for every channel: all filtered together (`lowpass_many`, the same values
+        // as one at a time).
+        let filter = Lowpass { cutoff_hz: hz, sample_rate_hz: fs, convention: cleaning.convention };
+        let chosen: Vec<usize> =
+            (0..trial.markers.len()).filter(|&k| !cleaning.unfiltered.contains(&trial.markers[k].name)).collect();
+        let mut columns: Vec<Vec<f64>> = chosen
+            .iter()
+            .flat_map(|&k| (0..dims).map(move |d| (k, d)))
+            .map(|(k, d)| trial.markers[k].positions_m.iter().map(|p| p[d]).collect())
+            .collect();
+        let samples: usize = columns.iter().map(Vec::len).sum();
+        // Threads pay for themselves on long trials only (a throw is filtered in microseconds).
+        let threads = if samples >= 1 << 18 { std::thread::available_parallelism().map_or(1, |n| n.get()) } else { 1 };
+        lowpass_many(&mut columns, &filter, threads)?;
+        for (j, &k) in chosen.iter().enumerate() {
+            let m = &mut trial.markers[k];
+            for d in 0..dims {
+                for (p, v) in m.positions_m.iter_mut().zip(&columns[j * dims + d]) {
+                    if v.is_finite() {
+                        p[d] = *v;
+                    }
+                }
+            }
+            for p in m.provenance.iter_mut().filter(|p| **p == Provenance::Raw) {
+                *p = Provenance::Filtered;
+            }
+        }
+        for m in &trial.markers {
+            let filtered = !cleaning.unfiltered.contains(&m.name);
+            report.cutoffs.push(MarkerCutoffs {
+                marker: m.name.clone(),
+                cutoff_hz: vec![filtered.then_some(hz); dims],
+                spline: Vec::new(),
+            });
+        }
+        return Ok(report);
+    }
     for m in trial.markers.iter_mut() {
         if cleaning.unfiltered.contains(&m.name) {
             report.cutoffs.push(MarkerCutoffs {

@@ -7,7 +7,7 @@ pub mod palette;
 pub mod skeleton;
 
 pub use skeleton::{
-    ball_track, chain_markers, from_kinematics, quaternion, BallDepth, Joint, Motion, Skeleton, SkeletonError,
+    ball_track, chain_markers, from_kinematics, near, quaternion, BallDepth, Joint, Motion, Skeleton, SkeletonError,
 };
 
 /// One character to export: a skeleton, its motion, and what goes with it.

@@ -213,14 +213,8 @@ fn in_space(kin: &Kinematics, depth: &[Vec<f64>], rest: usize, sample_rate_hz: f
             (0..n)
                 .map(|i| {
                     let local = if s == 0 { world[0][i] } else { world[s - 1][i].inverse() * world[s][i] };
-                    let q = local.quaternion();
-                    let mut x = [q.i, q.j, q.k, q.w];
-                    // q and −q are one rotation: the one nearer the last frame's, for interpolation.
-                    if x.iter().zip(&last).map(|(a, b)| a * b).sum::<f64>() < 0.0 {
-                        x = x.map(|c| -c);
-                    }
-                    last = x;
-                    x
+                    last = near(&local, last);
+                    last
                 })
                 .collect()
         })
@@ -261,15 +255,20 @@ fn chain_names(kin: &Kinematics) -> Vec<String> {
 }
 
 impl Skeleton {
-    /// World positions of every joint at `frame` (forward kinematics), metres.
+    /// World positions of every joint at `frame` (forward kinematics), metres; NaN from a
+    /// joint whose rotation (or the root's position) the motion does not hold at `frame`.
     pub fn world_positions(&self, motion: &Motion, frame: usize) -> Vec<[f64; 3]> {
         let mut out = Vec::with_capacity(self.joints.len());
-        let mut p = motion.root_m[frame];
+        let mut p = motion.root_m.get(frame).copied().unwrap_or([f64::NAN; 3]);
         if let Some(rotations) = &motion.rotation_3d {
             let mut w = UnitQuaternion::identity();
             out.push(p);
             for (k, joint) in self.joints.iter().enumerate().skip(1) {
-                w *= quaternion(rotations[k - 1][frame]);
+                let Some(q) = rotations.get(k - 1).and_then(|r| r.get(frame)) else {
+                    out.push([f64::NAN; 3]);
+                    continue;
+                };
+                w *= quaternion(*q);
                 let o = w * Vector3::from(joint.rest_offset_m);
                 p = [p[0] + o.x, p[1] + o.y, p[2] + o.z];
                 out.push(p);
@@ -279,13 +278,24 @@ impl Skeleton {
         let mut angle = 0.0;
         out.push(p);
         for (k, joint) in self.joints.iter().enumerate().skip(1) {
-            angle += motion.rotation_rad[k - 1][frame];
+            angle += motion.rotation_rad.get(k - 1).and_then(|r| r.get(frame)).copied().unwrap_or(f64::NAN);
             let (s, c) = angle.sin_cos();
             let o = joint.rest_offset_m;
             p = [p[0] + c * o[0] - s * o[1], p[1] + s * o[0] + c * o[1], p[2] + o[2]];
             out.push(p);
         }
         out
+    }
+}
+
+/// `q` as `[x, y, z, w]`, negated if that brings it nearer `last` (q and −q are one rotation;
+/// the nearer one interpolates along the short way).
+pub fn near(q: &UnitQuaternion<f64>, last: [f64; 4]) -> [f64; 4] {
+    let x = [q.i, q.j, q.k, q.w];
+    if x.iter().zip(&last).map(|(a, b)| a * b).sum::<f64>() < 0.0 {
+        x.map(|c| -c)
+    } else {
+        x
     }
 }
 
@@ -297,8 +307,9 @@ pub fn quaternion(q: [f64; 4]) -> UnitQuaternion<f64> {
 /// The ball's path for an animation: the tracked ball wherever it is tracked (in the hand
 /// too: a video's ball is seen while the hand hides the finger's marker); elsewhere at the
 /// finger up to and including the release frame (its last position held over a gap), then
-/// the projectile from the release state (g = 9.81 m/s²) up to the target's plane (without a
-/// target, the floor y = 0), where it stays. A 3-D trial's `depth` gives the third
+/// the projectile from the release state (g = 9.81 m/s²; the state holds at `state_time_s`,
+/// seconds from the first sample: the release instant, between two frames) up to the target's
+/// plane (without a target, the floor y = 0), where it stays. A 3-D trial's `depth` gives the third
 /// coordinate (else it is 0): the tracked ball's and the finger's, and after the release the
 /// flight's, moving on at its depth velocity.
 pub fn ball_track(
@@ -306,6 +317,7 @@ pub fn ball_track(
     tracked_m: Option<&[[f64; 2]]>,
     release_index: usize,
     release: &kinanim_ball::ReleaseState,
+    state_time_s: f64,
     sample_rate_hz: f64,
     target: Option<&kinanim_ball::Target>,
     depth: Option<&BallDepth>,
@@ -327,7 +339,7 @@ pub fn ball_track(
             if i <= release_index {
                 return finger[i];
             }
-            let mut t = (i - release_index) as f64 / sample_rate_hz;
+            let mut t = (i as f64 / sample_rate_hz - state_time_s).max(0.0);
             if let Some(c) = crossing {
                 t = t.min(c.flight_time_s);
             }
@@ -345,7 +357,7 @@ pub struct BallDepth<'a> {
     pub finger_m: &'a [f64],
     /// The tracked ball's depth per frame, where it is tracked.
     pub tracked_m: Option<&'a [f64]>,
-    /// The flight's depth at the release frame, metres.
+    /// The flight's depth when the release state holds (`ball_track`'s `state_time_s`), metres.
     pub at_release_m: f64,
     /// The flight's depth velocity, metres per second.
     pub velocity_m_per_s: f64,

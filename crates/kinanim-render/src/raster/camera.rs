@@ -115,14 +115,21 @@ impl Bounds {
     }
 }
 
-/// The views a picture's frames are seen from, for fitting them all: the one view, or 73
-/// along an orbit (5° apart for a whole turn: between two of them an orthographic extent grows
-/// by at most 1 − cos 2.5° = 0.1 %, inside the margin).
+/// The views a picture's frames are seen from, for fitting them all: the one view, or along
+/// an orbit one every 5° (at most a whole turn's 72: beyond, the views repeat); between two
+/// of them an orthographic extent grows by at most 1 − cos 2.5° = 0.1 %, inside the margin.
 pub(super) fn fitted_views(opts: &RenderOptions) -> Vec<crate::scene::ViewAngle> {
     if opts.orbit_rad == 0.0 {
         return vec![opts.view];
     }
-    (0..=72).map(|j| opts.view_at(j, 73)).collect()
+    let turned = opts.orbit_rad.abs().min(std::f64::consts::TAU);
+    let steps = (turned / 5f64.to_radians()).ceil().max(1.0) as usize;
+    (0..=steps)
+        .filter_map(|j| {
+            let yaw = opts.view.yaw_rad() + opts.orbit_rad.signum() * turned * j as f64 / steps as f64;
+            crate::scene::ViewAngle::new(yaw, opts.view.pitch_rad())
+        })
+        .collect()
 }
 
 /// Everything any frame may draw, over all trials and frames and every view the frames are

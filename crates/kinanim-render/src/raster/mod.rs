@@ -200,8 +200,8 @@ impl<'a> Renderer<'a> {
             let panel = cam.panel;
             let clip = Rect::from_xywh(panel.x, panel.y, panel.width, panel.height);
             if !self.opts.is_side() {
-                // Another view: the stage is drawn with each frame (an orbit turns it).
-                self.draw_panel_labels(pm, cam, clip);
+                // Another view: the stage and the labels over it are drawn with each frame (an
+                // orbit turns it).
                 continue;
             }
             // The ground and the floor line, snapped to whole pixels.
@@ -481,6 +481,8 @@ impl<'a> Renderer<'a> {
             if !self.opts.is_side() {
                 let mask = self.masks.get(p).and_then(Option::as_ref);
                 self.draw_stage(pm, cam, p, view, mask);
+                let panel = cam.panel;
+                self.draw_panel_labels(pm, cam, Rect::from_xywh(panel.x, panel.y, panel.width, panel.height));
             }
             // A trial without frames has nothing to draw.
             let range: Vec<usize> = self.panel_trials(p).filter(|&t| self.session.trials[t].n_frames() > 0).collect();
