@@ -182,25 +182,27 @@ pub fn filtfilt(x: &[f64], biquad: &Biquad) -> Vec<f64> {
     ext
 }
 
-/// Channels filtered side by side in [`lowpass_many`]: four independent recurrences in one
+/// Channels filtered side by side in [`lowpass_many`]: eight independent recurrences in one
 /// loop, so each one's latency hides behind the others' (and the compiler packs the lanes into
 /// vector registers). Plain arrays, no SIMD crate: the arithmetic per lane is the scalar
 /// recurrence's, operation for operation, so every channel's result is bit for bit
 /// [`filtfilt`]'s whatever the grouping or the thread count.
-pub const LANES: usize = 4;
+pub const LANES: usize = 8;
 
-/// [`filtfilt`] of [`LANES`] channels of one length (at least `FILTFILT_PADLEN + 1`), in place:
+/// [`filtfilt`] of `L` channels of one length `n` (at least `FILTFILT_PADLEN + 1`), in place:
 /// the odd extensions are kept in two small arrays, the forward pass runs over the front one,
 /// the channels and the back one, the backward pass over the back one and the channels (the
 /// front extension's backward values are dropped by `filtfilt` too).
-fn filtfilt_lanes(ch: &mut [&mut [f64]], bq: &Biquad) {
+#[inline(always)]
+fn filtfilt_lanes<const L: usize>(ch: [&mut [f64]; L], n: usize, bq: &Biquad) {
     const PAD: usize = FILTFILT_PADLEN;
-    let n = ch[0].len();
+    // Each exactly n long: the loops below index within it.
+    let ch: [&mut [f64]; L] = ch.map(|c| &mut c[..n]);
     let (b0, b1, b2) = (bq.b[0], bq.b[1], bq.b[2]);
     let (a1, a2) = (bq.a[1], bq.a[2]);
-    let mut pre = [[0.0; LANES]; PAD];
-    let mut post = [[0.0; LANES]; PAD];
-    for l in 0..LANES {
+    let mut pre = [[0.0; L]; PAD];
+    let mut post = [[0.0; L]; PAD];
+    for l in 0..L {
         let x = &ch[l];
         for j in 0..PAD {
             pre[j][l] = 2.0 * x[0] - x[PAD - j];
@@ -208,9 +210,9 @@ fn filtfilt_lanes(ch: &mut [&mut [f64]], bq: &Biquad) {
         }
     }
     let zi = bq.step_state();
-    let (mut z0, mut z1) = ([0.0; LANES], [0.0; LANES]);
-    let step = |v: &mut [f64; LANES], z0: &mut [f64; LANES], z1: &mut [f64; LANES]| {
-        for l in 0..LANES {
+    let (mut z0, mut z1) = ([0.0; L], [0.0; L]);
+    let step = |v: &mut [f64; L], z0: &mut [f64; L], z1: &mut [f64; L]| {
+        for l in 0..L {
             let xn = v[l];
             let y = b0 * xn + z0[l];
             z0[l] = b1 * xn - a1 * y + z1[l];
@@ -218,40 +220,138 @@ fn filtfilt_lanes(ch: &mut [&mut [f64]], bq: &Biquad) {
             v[l] = y;
         }
     };
-    for l in 0..LANES {
+    let mut ch = ch;
+    // Samples i0..i0 + len (at most BLOCK) through the recurrence, forward or backward: copied
+    // into a tile on the stack (lanes side by side, in L1), run, copied back. The copies index
+    // slices of a known length and the recurrence a fixed-size array: no bounds checks inside.
+    const BLOCK: usize = 64;
+    let mut tile = [[0.0; L]; BLOCK];
+    let mut sweep = |i0: usize, len: usize, forward: bool, z0: &mut [f64; L], z1: &mut [f64; L]| {
+        let len = len.min(BLOCK);
+        for l in 0..L {
+            for (t, x) in tile[..len].iter_mut().zip(&ch[l][i0..i0 + len]) {
+                t[l] = *x;
+            }
+        }
+        // The state in locals through the block (registers, not memory).
+        let (mut s0, mut s1) = (*z0, *z1);
+        if forward {
+            for v in tile[..len].iter_mut() {
+                step(v, &mut s0, &mut s1);
+            }
+        } else {
+            for v in tile[..len].iter_mut().rev() {
+                step(v, &mut s0, &mut s1);
+            }
+        }
+        (*z0, *z1) = (s0, s1);
+        for l in 0..L {
+            for (t, x) in tile[..len].iter().zip(&mut ch[l][i0..i0 + len]) {
+                *x = t[l];
+            }
+        }
+    };
+    for l in 0..L {
         z0[l] = zi[0] * pre[0][l];
         z1[l] = zi[1] * pre[0][l];
     }
     for v in pre.iter_mut() {
         step(v, &mut z0, &mut z1);
     }
-    let [c0, c1, c2, c3] = ch else { return };
-    for i in 0..n {
-        let mut v = [c0[i], c1[i], c2[i], c3[i]];
-        step(&mut v, &mut z0, &mut z1);
-        [c0[i], c1[i], c2[i], c3[i]] = v;
+    let whole = n / BLOCK * BLOCK;
+    for i0 in (0..whole).step_by(BLOCK) {
+        sweep(i0, BLOCK, true, &mut z0, &mut z1);
     }
+    sweep(whole, n - whole, true, &mut z0, &mut z1);
     for v in post.iter_mut() {
         step(v, &mut z0, &mut z1);
     }
-    for l in 0..LANES {
+    for l in 0..L {
         z0[l] = zi[0] * post[PAD - 1][l];
         z1[l] = zi[1] * post[PAD - 1][l];
     }
     for v in post.iter_mut().rev() {
         step(v, &mut z0, &mut z1);
     }
-    for i in (0..n).rev() {
-        let mut v = [c0[i], c1[i], c2[i], c3[i]];
-        step(&mut v, &mut z0, &mut z1);
-        [c0[i], c1[i], c2[i], c3[i]] = v;
+    sweep(whole, n - whole, false, &mut z0, &mut z1);
+    for i0 in (0..whole).step_by(BLOCK).rev() {
+        sweep(i0, BLOCK, false, &mut z0, &mut z1);
+    }
+}
+
+/// One group of up to [`LANES`] channels of one length, with AVX2's wider registers where the
+/// processor has them (found at run time; AVX2 without FMA: the same operations, the same bits).
+fn filtfilt_group(group: &mut [&mut [f64]], bq: &Biquad) {
+    #[cfg(target_arch = "x86_64")]
+    {
+        if std::arch::is_x86_feature_detected!("avx2") {
+            // SAFETY: the processor has AVX2 (checked just above), all the function needs.
+            unsafe { filtfilt_group_avx2(group, bq) };
+            return;
+        }
+    }
+    filtfilt_group_any(group, bq);
+}
+
+/// [`filtfilt_group_any`] compiled for AVX2.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+unsafe fn filtfilt_group_avx2(group: &mut [&mut [f64]], bq: &Biquad) {
+    filtfilt_group_any(group, bq);
+}
+
+/// One group of up to [`LANES`] channels of one length: eight, four, two or one at a time.
+#[inline(always)]
+fn filtfilt_group_any(group: &mut [&mut [f64]], bq: &Biquad) {
+    let Some(n) = group.first().map(|c| c.len()) else { return };
+    let mut rest: &mut [&mut [f64]] = group;
+    while !rest.is_empty() {
+        let take = GROUPS.into_iter().find(|k| *k <= rest.len()).unwrap_or(1);
+        let (now, later) = rest.split_at_mut(take);
+        match take {
+            8 => lanes::<8>(now, n, bq),
+            4 => lanes::<4>(now, n, bq),
+            2 => lanes::<2>(now, n, bq),
+            _ => lanes::<1>(now, n, bq),
+        }
+        rest = later;
+    }
+}
+
+/// The group sizes, largest first: a group of 8 (two AVX2 registers a variable) costs about
+/// what 4 do (the recurrence's latency, not its arithmetic, bounds both); 16 spill registers.
+const GROUPS: [usize; 4] = [8, 4, 2, 1];
+
+/// A share of `k` channels' time, in a group of 8's (measured on the bench machine: 8, 4, 2,
+/// 1 channels take 1, 0.9, 0.65 and 0.35 of it).
+fn share_cost(mut k: usize) -> f64 {
+    let mut cost = 0.0;
+    while k > 0 {
+        let g = GROUPS.into_iter().find(|g| *g <= k).unwrap_or(1);
+        cost += match g {
+            8 => 1.0,
+            4 => 0.9,
+            2 => 0.65,
+            _ => 0.35,
+        };
+        k -= g;
+    }
+    cost
+}
+
+/// `now`'s `L` channels through [`filtfilt_lanes`].
+#[inline(always)]
+fn lanes<const L: usize>(now: &mut [&mut [f64]], n: usize, bq: &Biquad) {
+    let refs: Vec<&mut [f64]> = now.iter_mut().map(|c| &mut **c).collect();
+    if let Ok(group) = <[&mut [f64]; L]>::try_from(refs) {
+        filtfilt_lanes(group, n, bq);
     }
 }
 
 /// [`lowpass`] of many channels at once, in place: the ones present throughout are filtered
-/// [`LANES`] at a time on up to `threads` threads (each group's channels of one length), the
-/// others run by run as [`lowpass`] does. Every channel's result equals [`lowpass`]'s bit for
-/// bit, at any thread count.
+/// [`LANES`] at a time on up to `threads` threads (channels of one length together, each thread
+/// an even share), the others run by run as [`lowpass`] does. Every channel's result equals
+/// [`lowpass`]'s bit for bit, at any thread count.
 pub fn lowpass_many(channels: &mut [Vec<f64>], filter: &Lowpass, threads: usize) -> Result<(), SignalError> {
     let biquad = filter.biquad()?;
     // Channels of one length, whole and long enough, grouped by that length.
@@ -264,27 +364,40 @@ pub fn lowpass_many(channels: &mut [Vec<f64>], filter: &Lowpass, threads: usize)
             x.copy_from_slice(&y);
         }
     }
-    let mut groups: Vec<Vec<&mut [f64]>> = Vec::new();
+    // Each length's channels split over the threads, each share filtered in groups: an even
+    // split, or shares of whole groups of 8 where that finishes sooner.
+    let threads = threads.max(1);
+    let mut shares: Vec<Vec<&mut [f64]>> = Vec::new();
     for (_, mut same) in whole {
-        while same.len() >= LANES {
-            let rest = same.split_off(LANES);
-            groups.push(std::mem::replace(&mut same, rest));
-        }
-        for x in same {
-            let y = filtfilt(x, &biquad);
-            x.copy_from_slice(&y);
+        let even = same.len().div_ceil(threads).max(1);
+        let whole_groups = even.div_ceil(LANES) * LANES;
+        let longest = |per: usize| {
+            let full = same.len() / per;
+            let rest = same.len() % per;
+            share_cost(per).max(if full < same.len() { share_cost(rest) } else { 0.0 })
+        };
+        let per = if longest(whole_groups) < longest(even) { whole_groups } else { even };
+        while !same.is_empty() {
+            let rest = same.split_off(per.min(same.len()));
+            shares.push(std::mem::replace(&mut same, rest));
         }
     }
-    let threads = threads.clamp(1, groups.len().max(1));
-    let per = groups.len().div_ceil(threads);
+    let bq = &biquad;
     std::thread::scope(|s| {
-        for chunk in groups.chunks_mut(per.max(1)) {
-            let bq = &biquad;
+        let mut shares = shares.into_iter();
+        // The last share on this thread.
+        let last = shares.next_back();
+        for mut share in shares {
             s.spawn(move || {
-                for g in chunk.iter_mut() {
-                    filtfilt_lanes(g, bq);
+                for g in share.chunks_mut(LANES) {
+                    filtfilt_group(g, bq);
                 }
             });
+        }
+        if let Some(mut share) = last {
+            for g in share.chunks_mut(LANES) {
+                filtfilt_group(g, bq);
+            }
         }
     });
     Ok(())
