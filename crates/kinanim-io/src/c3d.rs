@@ -21,7 +21,7 @@
 use std::collections::HashMap;
 use std::path::Path;
 
-use kinanim_core::{unique_names, Analog, LengthUnit, Marker, SignedAxis, Trial};
+use kinanim_core::{unique_names, Analog, LengthUnit, Marker, Provenance, SignedAxis, Trial};
 
 use crate::{ReadError, ReadOptions};
 
@@ -210,6 +210,83 @@ impl Parameter {
 }
 
 /// Text as UTF-8 when it is, else as Latin-1, trailing spaces and NULs trimmed.
+/// Each point's positions over the frames of `data` (`frame_bytes` a frame, the points in its
+/// first `point_bytes`), `W` bytes a point read by `words` into x, y, z and the residual word:
+/// a negative residual (invalid) is missing, the rest divided by `per_m`. Long files are
+/// decoded by every core, each a run of frames, straight into the tracks (allocated zeroed:
+/// the system's fresh pages, nothing written twice).
+fn decode_points<const W: usize>(
+    data: &[u8],
+    frame_bytes: usize,
+    point_bytes: usize,
+    points: usize,
+    frames: usize,
+    words: impl Fn([u8; W]) -> [f64; 4] + Sync,
+    per_m: f64,
+) -> Vec<(Vec<[f64; 3]>, Vec<Provenance>)> {
+    let frames = frames.min(data.len() / frame_bytes.max(1));
+    // Zeroed allocations are the system's untouched pages: advised to huge pages before the
+    // decoding first writes them.
+    let mut positions: Vec<(Vec<[f64; 3]>, Vec<Provenance>)> = (0..points)
+        .map(|_| {
+            let p = vec![[0.0; 3]; frames];
+            crate::advise_huge(&p);
+            (p, vec![Provenance::Raw; frames])
+        })
+        .collect();
+    type Run<'a> = (&'a mut [[f64; 3]], &'a mut [Provenance]);
+    let decode = |data: &[u8], tracks: &mut [Run]| {
+        for (f, frame) in data.chunks_exact(frame_bytes).enumerate() {
+            for ((track, prov), w) in tracks.iter_mut().zip(frame[..point_bytes].chunks_exact(W)) {
+                let Ok(w) = <[u8; W]>::try_from(w) else { continue };
+                let [x, y, z, residual] = words(w);
+                let p = [x / per_m, y / per_m, z / per_m];
+                // The 4th word: high byte camera mask, low byte residual; negative = invalid. A
+                // sample that is not a number is missing too (as Marker::from_raw has it).
+                let present = residual >= 0.0 && p.iter().all(|c| c.is_finite());
+                if let (Some(slot), Some(pr)) = (track.get_mut(f), prov.get_mut(f)) {
+                    if present {
+                        *slot = p;
+                    } else {
+                        *slot = [f64::NAN; 3];
+                        *pr = Provenance::Missing;
+                    }
+                }
+            }
+        }
+    };
+    // Threads for files of 16 MB of points or more (below, spawning costs what it saves).
+    let threads = if frames * point_bytes >= 16 << 20 {
+        std::thread::available_parallelism().map_or(1, |t| t.get()).min(8)
+    } else {
+        1
+    };
+    let per = frames.div_ceil(threads).max(1);
+    // Each track cut into the threads' runs of frames.
+    let mut runs: Vec<Vec<Run>> = (0..threads).map(|_| Vec::with_capacity(points)).collect();
+    for (track, prov) in positions.iter_mut() {
+        for (k, run) in track.chunks_mut(per).zip(prov.chunks_mut(per)).enumerate() {
+            if let Some(r) = runs.get_mut(k) {
+                r.push(run);
+            }
+        }
+    }
+    std::thread::scope(|s| {
+        let decode = &decode;
+        let mut runs = runs.into_iter().enumerate();
+        let last = runs.next_back();
+        for (k, mut tracks) in runs {
+            let bytes = data.get(k * per * frame_bytes..((k + 1) * per).min(frames) * frame_bytes).unwrap_or(&[]);
+            s.spawn(move || decode(bytes, &mut tracks));
+        }
+        if let Some((k, mut tracks)) = last {
+            let bytes = data.get(k * per * frame_bytes..((k + 1) * per).min(frames) * frame_bytes).unwrap_or(&[]);
+            decode(bytes, &mut tracks);
+        }
+    });
+    positions
+}
+
 fn decode_text(b: &[u8]) -> String {
     let s = match std::str::from_utf8(b) {
         Ok(s) => s.to_string(),
@@ -788,31 +865,61 @@ pub fn parse(path: &Path, bytes: &[u8], options: &ReadOptions) -> Result<Trial, 
     let pb = point_bytes as usize;
     let p = info.processor;
     let scale_abs = scale.value.abs();
-    let mut positions: Vec<Vec<[f64; 3]>> = vec![Vec::with_capacity(n); points_n];
-    let sample_words = |w: &[u8]| -> [f64; 4] {
-        if float {
-            let f = |k: usize| p.f32([w[4 * k], w[4 * k + 1], w[4 * k + 2], w[4 * k + 3]]);
-            [f(0), f(1), f(2), f(3)]
-        } else {
-            let i = |k: usize| p.i16([w[2 * k], w[2 * k + 1]]) as f64;
-            [i(0) * scale_abs, i(1) * scale_abs, i(2) * scale_abs, i(3)]
+    // Decoded by a loop made for the file's storage and processor (the word's reading inlined,
+    // nothing decided per sample).
+    let positions: Vec<(Vec<[f64; 3]>, Vec<Provenance>)> = if fb == 0 {
+        vec![(Vec::new(), Vec::new()); points_n]
+    } else {
+        match (float, p) {
+            (true, Processor::Intel) => decode_points(
+                data,
+                fb,
+                pb,
+                points_n,
+                n,
+                |w: [u8; 16]| {
+                    let f = |k: usize| f32::from_le_bytes([w[4 * k], w[4 * k + 1], w[4 * k + 2], w[4 * k + 3]]) as f64;
+                    [f(0), f(1), f(2), f(3)]
+                },
+                per_m,
+            ),
+            (true, p) => decode_points(
+                data,
+                fb,
+                pb,
+                points_n,
+                n,
+                |w: [u8; 16]| {
+                    let f = |k: usize| p.f32([w[4 * k], w[4 * k + 1], w[4 * k + 2], w[4 * k + 3]]);
+                    [f(0), f(1), f(2), f(3)]
+                },
+                per_m,
+            ),
+            (false, p) => decode_points(
+                data,
+                fb,
+                pb,
+                points_n,
+                n,
+                |w: [u8; 8]| {
+                    let i = |k: usize| p.i16([w[2 * k], w[2 * k + 1]]) as f64;
+                    [i(0) * scale_abs, i(1) * scale_abs, i(2) * scale_abs, i(3)]
+                },
+                per_m,
+            ),
         }
     };
-    if fb > 0 {
-        for frame in data.chunks_exact(fb) {
-            for (i, w) in frame[..pb].chunks_exact(4 * word as usize).enumerate() {
-                let [x, y, z, residual] = sample_words(w);
-                // The 4th word: high byte camera mask, low byte residual; negative = invalid.
-                let pos = if residual < 0.0 { [f64::NAN; 3] } else { [x / per_m, y / per_m, z / per_m] };
-                positions[i].push(pos);
-            }
-        }
-    }
     let markers = names
         .into_iter()
         .zip(labels)
         .zip(positions)
-        .map(|((name, label), pos)| Marker::from_raw(name, label, pos))
+        .map(|((name, label), (positions_m, provenance))| Marker {
+            name,
+            label,
+            positions_m,
+            provenance,
+            quality: None,
+        })
         .collect();
 
     // Analog.

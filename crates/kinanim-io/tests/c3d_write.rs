@@ -154,6 +154,16 @@ fn c3d_round_trip_3d_in_mm_cm_and_m() {
     }
 }
 
+/// A long file (38 MB of points) is decoded by every core, each a run of frames: it reads back
+/// as written, samples missing on either side of the runs' boundary (frame 100 000 of 200 000
+/// on two cores) too. (Regression guard for the split decoding; the file's interleaving is the
+/// same for every run.)
+#[test]
+fn a_long_c3d_decoded_on_every_core_reads_back_as_written() {
+    let t = synthetic(3, 12, 200_000, |f, i| (99_998..100_003).contains(&f) && i % 3 == 0 || f == 199_999 && i == 5);
+    assert_round_trip(&t, &parse(&c3d_write::to_bytes(&t)), LengthUnit::Millimetre);
+}
+
 #[test]
 fn c3d_round_trip_2d_writes_z_0() {
     let mut t = synthetic(2, 3, 20, |f, i| f == i);
