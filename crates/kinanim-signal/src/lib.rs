@@ -445,29 +445,130 @@ pub fn residual_curve(
 }
 
 /// One residual curve over several signals together (one cutoff for a marker's coordinates).
+///
+/// The cutoffs are tried [`LANES`] at a time, each lane its own filter over the same run
+/// ([`residuals_lanes`]), the groups shared over the cores: every residual is the one-at-a-time
+/// definition's bit for bit (the same recurrence per lane, the same order of summation).
 pub fn residual_curve_multi(
     xs: &[&[f64]],
     sample_rate_hz: f64,
     convention: Convention,
     cutoffs_hz: &[f64],
 ) -> Result<Vec<f64>, SignalError> {
-    cutoffs_hz
+    let biquads: Vec<Biquad> = cutoffs_hz
         .iter()
-        .map(|&cutoff_hz| {
-            let filter = Lowpass { cutoff_hz, sample_rate_hz, convention };
-            let (mut sum, mut n) = (0.0, 0usize);
-            for x in xs {
-                let y = lowpass(x, &filter)?;
-                for (a, b) in x.iter().zip(&y) {
-                    if a.is_finite() {
-                        sum += (a - b) * (a - b);
-                        n += 1;
+        .map(|&cutoff_hz| Lowpass { cutoff_hz, sample_rate_hz, convention }.biquad())
+        .collect::<Result<_, _>>()?;
+    let present: usize = xs.iter().map(|x| x.iter().filter(|v| v.is_finite()).count()).sum();
+    let samples: usize = xs.iter().map(|x| x.len()).sum();
+    // Threads pay for themselves on long signals only.
+    let threads = if samples * biquads.len() >= 1 << 22 {
+        std::thread::available_parallelism().map_or(1, |t| t.get())
+    } else {
+        1
+    };
+    let groups: Vec<&[Biquad]> = biquads.chunks(LANES).collect();
+    let per = groups.len().div_ceil(threads).max(1);
+    let sums: Vec<f64> = std::thread::scope(|s| {
+        let handles: Vec<_> = groups
+            .chunks(per)
+            .map(|share| {
+                let lanes: usize = share.iter().map(|g| g.len()).sum();
+                (lanes, s.spawn(move || share.iter().flat_map(|g| residual_sums(xs, g)).collect::<Vec<f64>>()))
+            })
+            .collect();
+        // A thread that panicked (no input makes one) leaves its cutoffs' sums NaN.
+        handles.into_iter().flat_map(|(lanes, h)| h.join().unwrap_or_else(|_| vec![f64::NAN; lanes])).collect()
+    });
+    Ok(sums.into_iter().map(|sum| if present == 0 { f64::NAN } else { (sum / present as f64).sqrt() }).collect())
+}
+
+/// Σ (x − y)² over the present samples of every signal, for each filter of `group` (at most
+/// [`LANES`]), in the signals' order and each signal's sample order.
+fn residual_sums(xs: &[&[f64]], group: &[Biquad]) -> Vec<f64> {
+    let mut sums = vec![0.0; group.len()];
+    for x in xs {
+        for run in present_runs(x) {
+            let r = &x[run];
+            let done = match group.len() {
+                8 => residuals_lanes::<8>(r, group, &mut sums),
+                4 => residuals_lanes::<4>(r, group, &mut sums),
+                2 => residuals_lanes::<2>(r, group, &mut sums),
+                _ => false,
+            };
+            if !done {
+                for (s, bq) in sums.iter_mut().zip(group) {
+                    let y = filtfilt(r, bq);
+                    for (a, b) in r.iter().zip(&y) {
+                        *s += (a - b) * (a - b);
                     }
                 }
             }
-            Ok(if n == 0 { f64::NAN } else { (sum / n as f64).sqrt() })
-        })
-        .collect()
+        }
+    }
+    sums
+}
+
+/// Adds to `sums` the residuals of one run of present samples filtered by `L` filters at once,
+/// each a lane ([`filtfilt`]'s recurrence and edges, per lane); false (nothing added) for a run
+/// too short for the full padding (the caller runs [`filtfilt`] then) or a group of another
+/// size. The forward pass's output is kept lane by lane for the backward pass, which
+/// overwrites it; the residuals are then added in sample order, as the one-at-a-time
+/// definition adds them.
+fn residuals_lanes<const L: usize>(x: &[f64], group: &[Biquad], sums: &mut [f64]) -> bool {
+    const PAD: usize = FILTFILT_PADLEN;
+    let n = x.len();
+    if n <= PAD || group.len() != L || sums.len() != L {
+        return false;
+    }
+    let b0: [f64; L] = std::array::from_fn(|l| group[l].b[0]);
+    let b1: [f64; L] = std::array::from_fn(|l| group[l].b[1]);
+    let b2: [f64; L] = std::array::from_fn(|l| group[l].b[2]);
+    let a1: [f64; L] = std::array::from_fn(|l| group[l].a[1]);
+    let a2: [f64; L] = std::array::from_fn(|l| group[l].a[2]);
+    let zi: [[f64; 2]; L] = std::array::from_fn(|l| group[l].step_state());
+    let step = |xn: [f64; L], z0: &mut [f64; L], z1: &mut [f64; L]| -> [f64; L] {
+        let mut y = [0.0; L];
+        for l in 0..L {
+            y[l] = b0[l] * xn[l] + z0[l];
+            z0[l] = b1[l] * xn[l] - a1[l] * y[l] + z1[l];
+            z1[l] = b2[l] * xn[l] - a2[l] * y[l];
+        }
+        y
+    };
+    // The odd extensions, the same for every lane.
+    let pre: [f64; PAD] = std::array::from_fn(|j| 2.0 * x[0] - x[PAD - j]);
+    let post: [f64; PAD] = std::array::from_fn(|j| 2.0 * x[n - 1] - x[n - 2 - j]);
+    let (mut z0, mut z1): ([f64; L], [f64; L]) =
+        (std::array::from_fn(|l| zi[l][0] * pre[0]), std::array::from_fn(|l| zi[l][1] * pre[0]));
+    for v in pre {
+        step([v; L], &mut z0, &mut z1);
+    }
+    let mut y: Vec<[f64; L]> = Vec::with_capacity(n);
+    for &v in x {
+        y.push(step([v; L], &mut z0, &mut z1));
+    }
+    let mut tail = [[0.0; L]; PAD];
+    for (t, &v) in tail.iter_mut().zip(&post) {
+        *t = step([v; L], &mut z0, &mut z1);
+    }
+    let last = tail[PAD - 1];
+    let (mut z0, mut z1): ([f64; L], [f64; L]) =
+        (std::array::from_fn(|l| zi[l][0] * last[l]), std::array::from_fn(|l| zi[l][1] * last[l]));
+    for t in tail.iter().rev() {
+        step(*t, &mut z0, &mut z1);
+    }
+    for v in y.iter_mut().rev() {
+        *v = step(*v, &mut z0, &mut z1);
+    }
+    let mut acc: [f64; L] = std::array::from_fn(|l| sums[l]);
+    for (a, v) in x.iter().zip(&y) {
+        for l in 0..L {
+            acc[l] += (a - v[l]) * (a - v[l]);
+        }
+    }
+    sums.copy_from_slice(&acc);
+    true
 }
 
 /// Settings of the residual analysis.

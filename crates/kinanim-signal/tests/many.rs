@@ -56,3 +56,32 @@ fn many_channels_filter_bit_for_bit_as_one_at_a_time() {
     let bad = Lowpass { cutoff_hz: 80.0, sample_rate_hz: 100.0, convention: Convention::Plain };
     assert!(lowpass_many(&mut channels(1), &bad, 2).is_err());
 }
+
+/// The residual curve, its cutoffs eight at a time on the cores, equals its definition (each
+/// cutoff's `lowpass`, the squared residuals summed signal by signal in sample order) bit for
+/// bit, over signals with gaps and short runs, for a grid of a length no multiple of eight.
+#[test]
+fn the_residual_curve_tried_eight_cutoffs_at_a_time_is_its_definition() {
+    use kinanim_signal::residual_curve_multi;
+    let xs = channels(11);
+    let refs: Vec<&[f64]> = xs.iter().map(|x| x.as_slice()).collect();
+    let cutoffs: Vec<f64> = (1..=45).map(|k| k as f64 * 0.5).collect();
+    for convention in [Convention::Plain, Convention::Winter] {
+        let got = residual_curve_multi(&refs, 100.0, convention, &cutoffs).unwrap();
+        for (k, &cutoff_hz) in cutoffs.iter().enumerate() {
+            let filter = Lowpass { cutoff_hz, sample_rate_hz: 100.0, convention };
+            let (mut sum, mut n) = (0.0, 0usize);
+            for x in &refs {
+                let y = lowpass(x, &filter).unwrap();
+                for (a, b) in x.iter().zip(&y) {
+                    if a.is_finite() {
+                        sum += (a - b) * (a - b);
+                        n += 1;
+                    }
+                }
+            }
+            let want = (sum / n as f64).sqrt();
+            assert_eq!(got[k].to_bits(), want.to_bits(), "{cutoff_hz} Hz: {} vs {want}", got[k]);
+        }
+    }
+}
