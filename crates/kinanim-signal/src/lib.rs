@@ -487,13 +487,15 @@ pub fn residual_curve_multi(
 /// [`LANES`]), in the signals' order and each signal's sample order.
 fn residual_sums(xs: &[&[f64]], group: &[Biquad]) -> Vec<f64> {
     let mut sums = vec![0.0; group.len()];
+    // The forward pass's outputs, kept from run to run (no fresh pages for each).
+    let (mut s8, mut s4, mut s2) = (Vec::new(), Vec::new(), Vec::new());
     for x in xs {
         for run in present_runs(x) {
             let r = &x[run];
             let done = match group.len() {
-                8 => residuals_lanes::<8>(r, group, &mut sums),
-                4 => residuals_lanes::<4>(r, group, &mut sums),
-                2 => residuals_lanes::<2>(r, group, &mut sums),
+                8 => residuals_lanes::<8>(r, group, &mut sums, &mut s8),
+                4 => residuals_lanes::<4>(r, group, &mut sums, &mut s4),
+                2 => residuals_lanes::<2>(r, group, &mut sums, &mut s2),
                 _ => false,
             };
             if !done {
@@ -515,7 +517,7 @@ fn residual_sums(xs: &[&[f64]], group: &[Biquad]) -> Vec<f64> {
 /// size. The forward pass's output is kept lane by lane for the backward pass, which
 /// overwrites it; the residuals are then added in sample order, as the one-at-a-time
 /// definition adds them.
-fn residuals_lanes<const L: usize>(x: &[f64], group: &[Biquad], sums: &mut [f64]) -> bool {
+fn residuals_lanes<const L: usize>(x: &[f64], group: &[Biquad], sums: &mut [f64], scratch: &mut Vec<[f64; L]>) -> bool {
     const PAD: usize = FILTFILT_PADLEN;
     let n = x.len();
     if n <= PAD || group.len() != L || sums.len() != L {
@@ -544,9 +546,10 @@ fn residuals_lanes<const L: usize>(x: &[f64], group: &[Biquad], sums: &mut [f64]
     for v in pre {
         step([v; L], &mut z0, &mut z1);
     }
-    let mut y: Vec<[f64; L]> = Vec::with_capacity(n);
-    for &v in x {
-        y.push(step([v; L], &mut z0, &mut z1));
+    scratch.resize(n, [0.0; L]);
+    let y = &mut scratch[..n];
+    for (slot, &v) in y.iter_mut().zip(x) {
+        *slot = step([v; L], &mut z0, &mut z1);
     }
     let mut tail = [[0.0; L]; PAD];
     for (t, &v) in tail.iter_mut().zip(&post) {
@@ -562,7 +565,7 @@ fn residuals_lanes<const L: usize>(x: &[f64], group: &[Biquad], sums: &mut [f64]
         *v = step(*v, &mut z0, &mut z1);
     }
     let mut acc: [f64; L] = std::array::from_fn(|l| sums[l]);
-    for (a, v) in x.iter().zip(&y) {
+    for (a, v) in x.iter().zip(y.iter()) {
         for l in 0..L {
             acc[l] += (a - v[l]) * (a - v[l]);
         }
