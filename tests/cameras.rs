@@ -463,6 +463,17 @@ fn joint_angles_from_marker_clusters_through_the_command() {
 /// refined by a 0.5 m wand's 600 positions; the throw triangulated with them comes within 10 %
 /// of the large frame's accuracy on the same pixel files, and the wand's length and CV are
 /// printed.
+/// `kinanim triangulate` of the dataset's pixel files with `cal`, the late camera's offset
+/// given; the trial written to `out`.
+fn triangulate_late(d: &Dataset, cal: &std::path::Path, out: &std::path::Path) -> std::path::PathBuf {
+    let mut a = vec!["triangulate".to_string(), "--calibration".into(), cal.display().to_string()];
+    a.extend(d.pixels.iter().map(|p| p.display().to_string()));
+    a.extend([format!("--offset=0,0,{LATE}"), "--out".into(), out.display().to_string()]);
+    let o = kinanim(&a.iter().map(String::as_str).collect::<Vec<_>>());
+    assert!(o.status.success(), "{}", stderr(&o));
+    out.to_path_buf()
+}
+
 /// A 0.5 m wand waved through the volume at 600 instants (centres spread like a person's
 /// waving, directions uniform), each camera's view of both ends with 0.3 px noise, one file
 /// per camera (`frame,a_u_px,a_v_px,b_u_px,b_v_px`).
@@ -549,15 +560,7 @@ fn a_wand_through_the_command() {
     // Triangulated with the wand's cameras and with the large frame's, the same pixel files.
     let big_cal = dir.join("big_cal.json");
     assert!(calibrate(&d, &[0, 1, 2], &big_cal, &[]).status.success());
-    let tri = |cal: &std::path::Path, out: &str| {
-        let out = dir.join(out);
-        let mut a = vec!["triangulate".to_string(), "--calibration".into(), cal.display().to_string()];
-        a.extend(d.pixels.iter().map(|p| p.display().to_string()));
-        a.extend([format!("--offset=0,0,{LATE}"), "--out".into(), out.display().to_string()]);
-        let o = kinanim(&a.iter().map(String::as_str).collect::<Vec<_>>());
-        assert!(o.status.success(), "{}", stderr(&o));
-        error(&out, &d).0
-    };
+    let tri = |cal: &std::path::Path, out: &str| error(&triangulate_late(&d, cal, &dir.join(out)), &d).0;
     let (e_wand, e_big) = (tri(&cal, "wand_trial.csv"), tri(&big_cal, "big_trial.csv"));
     eprintln!("throw: {:.3} mm with the wand's cameras, {:.3} mm with the large frame's", 1e3 * e_wand, 1e3 * e_big);
     assert!(e_wand <= 1.1 * e_big, "{e_wand} against {e_big}");
@@ -752,15 +755,7 @@ fn a_wand_alone_places_the_cameras_by_the_essential_matrix() {
     assert!(wand_line.contains("length 0.50"), "{wand_line}");
     let big_cal = dir.join("big_cal.json");
     assert!(calibrate(&d, &[0, 1, 2], &big_cal, &[]).status.success());
-    let tri = |cal: &std::path::Path, out: &str| {
-        let out = dir.join(out);
-        let mut a = vec!["triangulate".to_string(), "--calibration".into(), cal.display().to_string()];
-        a.extend(d.pixels.iter().map(|p| p.display().to_string()));
-        a.extend([format!("--offset=0,0,{LATE}"), "--out".into(), out.display().to_string()]);
-        let o = kinanim(&a.iter().map(String::as_str).collect::<Vec<_>>());
-        assert!(o.status.success(), "{}", stderr(&o));
-        out
-    };
+    let tri = |cal: &std::path::Path, out: &str| triangulate_late(&d, cal, &dir.join(out));
     // Both aligned to the truth the same way (the frame's cameras are in its axes already: the
     // alignment moves them by rounding only), so neither gets six free parameters the other lacks.
     let e_wand = aligned_error(&tri(&cal, "wand_trial.csv"), &d);

@@ -8,37 +8,18 @@ it back: every coordinate, z too, as ezc3d reads the C3D; filtered as scipy's
 samples on either side.
 """
 
-import os
 import subprocess
-from pathlib import Path
 
 import numpy as np
 import pytest
 
-HERE = Path(__file__).resolve()
-REQUIRE = os.environ.get("KINANIM_REQUIRE_TOOLS") == "1"
+# The program and the KINANIM_REQUIRE_TOOLS rule, found as the other tests find them.
+from test_kinanim import REQUIRE, binary  # noqa: F401
+
 NAMES = ["hip", "shoulder", "elbow", "wrist", "finger"]
 RATE_HZ = 100.0
 FRAMES = 200
 GAP = (80, 90)  # elbow hidden on frames 80..89 (0-based)
-
-
-def _missing(why):
-    if REQUIRE:
-        pytest.fail(f"{why}, and KINANIM_REQUIRE_TOOLS=1")
-    pytest.skip(why)
-
-
-@pytest.fixture(scope="module")
-def binary():
-    if os.environ.get("KINANIM_BIN"):
-        return Path(os.environ["KINANIM_BIN"])
-    for d in HERE.parents:
-        for profile in ("debug", "release"):
-            p = d / "target" / profile / "kinanim"
-            if p.is_file():
-                return p
-    _missing("the kinanim program is not built (cargo build)")
 
 
 def arm():

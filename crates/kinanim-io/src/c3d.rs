@@ -271,17 +271,19 @@ fn decode_points<const W: usize>(
             }
         }
     }
+    // Run k's bytes: its frames.
+    let bytes_of = |k: usize| data.get(k * per * frame_bytes..((k + 1) * per).min(frames) * frame_bytes).unwrap_or(&[]);
     std::thread::scope(|s| {
         let decode = &decode;
         let mut runs = runs.into_iter().enumerate();
+        // The last run on this thread.
         let last = runs.next_back();
         for (k, mut tracks) in runs {
-            let bytes = data.get(k * per * frame_bytes..((k + 1) * per).min(frames) * frame_bytes).unwrap_or(&[]);
+            let bytes = bytes_of(k);
             s.spawn(move || decode(bytes, &mut tracks));
         }
         if let Some((k, mut tracks)) = last {
-            let bytes = data.get(k * per * frame_bytes..((k + 1) * per).min(frames) * frame_bytes).unwrap_or(&[]);
-            decode(bytes, &mut tracks);
+            decode(bytes_of(k), &mut tracks);
         }
     });
     positions

@@ -215,25 +215,7 @@ impl<'a> Renderer<'a> {
                 pm.fill_rect(r, &paint(FLOOR_COLOR, 1.0), Transform::identity(), None);
             }
             self.draw_target(pm, cam);
-            if self.opts.show_flight_path {
-                for t in self.panel_trials(p) {
-                    let trial = &self.session.trials[t];
-                    let (Some(ball), Some(rel)) = (&trial.character.ball_m, &trial.release) else { continue };
-                    let pts: Vec<(f32, f32)> =
-                        ball.iter().skip(rel.index).filter_map(|b| cam.project_pt([b[0], b[1]])).collect();
-                    // One trial: the ball's colour, dashed; an overlay: the trial's colour, thin.
-                    let (c, a, s) = if self.multi() {
-                        (self.colors[t], 0.4, stroke(0.9 * u))
-                    } else {
-                        let mut s = stroke(1.2 * u);
-                        s.dash = StrokeDash::new(vec![4.0 * u, 3.0 * u], 0.0);
-                        (BALL_COLOR, 0.45, s)
-                    };
-                    if let Some(path) = polyline(&pts) {
-                        pm.stroke_path(&path, &paint(c, a), &s, Transform::identity(), None);
-                    }
-                }
-            }
+            self.draw_flight_paths(pm, cam, p, crate::scene::ViewAngle::SIDE, None);
             self.draw_panel_labels(pm, cam, clip);
         }
     }
@@ -314,22 +296,37 @@ impl<'a> Renderer<'a> {
             }
             fill_circle(pm, pt(c), 2.2 * u, MARKER_COLOR, 1.0);
         }
-        if self.opts.show_flight_path {
-            for t in self.panel_trials(p) {
-                let trial = &self.session.trials[t];
-                let (Some(ball), Some(rel)) = (&trial.character.ball_m, &trial.release) else { continue };
-                let pts: Vec<(f32, f32)> =
-                    ball.iter().skip(rel.index).filter_map(|b| cam.project_pt(view.project(*b))).collect();
-                let (c, a, s) = if self.multi() {
-                    (self.colors[t], 0.4, stroke(0.9 * u))
-                } else {
-                    let mut s = stroke(1.2 * u);
-                    s.dash = StrokeDash::new(vec![4.0 * u, 3.0 * u], 0.0);
-                    (BALL_COLOR, 0.45, s)
-                };
-                if let Some(path) = polyline(&pts) {
-                    pm.stroke_path(&path, &paint(c, a), &s, Transform::identity(), mask);
-                }
+        self.draw_flight_paths(pm, cam, p, view, mask);
+    }
+
+    /// Each trial's whole flight path from its release, faint, seen from `view`.
+    fn draw_flight_paths(
+        &self,
+        pm: &mut Pixmap,
+        cam: &Camera,
+        p: usize,
+        view: crate::scene::ViewAngle,
+        mask: Option<&Mask>,
+    ) {
+        if !self.opts.show_flight_path {
+            return;
+        }
+        let u = cam.unit();
+        for t in self.panel_trials(p) {
+            let trial = &self.session.trials[t];
+            let (Some(ball), Some(rel)) = (&trial.character.ball_m, &trial.release) else { continue };
+            let pts: Vec<(f32, f32)> =
+                ball.iter().skip(rel.index).filter_map(|b| cam.project_pt(view.project(*b))).collect();
+            // One trial: the ball's colour, dashed; an overlay: the trial's colour, thin.
+            let (c, a, s) = if self.multi() {
+                (self.colors[t], 0.4, stroke(0.9 * u))
+            } else {
+                let mut s = stroke(1.2 * u);
+                s.dash = StrokeDash::new(vec![4.0 * u, 3.0 * u], 0.0);
+                (BALL_COLOR, 0.45, s)
+            };
+            if let Some(path) = polyline(&pts) {
+                pm.stroke_path(&path, &paint(c, a), &s, Transform::identity(), mask);
             }
         }
     }

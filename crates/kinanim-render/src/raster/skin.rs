@@ -133,27 +133,27 @@ pub(super) fn fill_circle(pm: &mut Pixmap, c: (f32, f32), r: f32, rgb: Rgb, alph
 
 /// An open path through the points (none for fewer than two).
 pub(crate) fn polyline(pts: &[(f32, f32)]) -> Option<Path> {
+    path_through(pts, false)
+}
+
+/// The path through the finite points of `pts`, closed or open.
+fn path_through(pts: &[(f32, f32)], closed: bool) -> Option<Path> {
     let mut it = pts.iter().filter(|p| p.0.is_finite() && p.1.is_finite());
     let first = it.next()?;
     let mut pb = PathBuilder::new();
     pb.move_to(first.0, first.1);
     for p in it {
         pb.line_to(p.0, p.1);
+    }
+    if closed {
+        pb.close();
     }
     pb.finish()
 }
 
 /// The closed polygon through `pts` (the non-finite ones left out).
 pub(crate) fn polygon(pts: &[(f32, f32)]) -> Option<Path> {
-    let mut it = pts.iter().filter(|p| p.0.is_finite() && p.1.is_finite());
-    let first = it.next()?;
-    let mut pb = PathBuilder::new();
-    pb.move_to(first.0, first.1);
-    for p in it {
-        pb.line_to(p.0, p.1);
-    }
-    pb.close();
-    pb.finish()
+    path_through(pts, true)
 }
 
 /// The convex hull of `pts` (Andrew's monotone chain), counterclockwise in pixel axes.
