@@ -453,109 +453,129 @@ pub struct ReleaseInstant {
 /// does not fit a g worth having.
 pub const MIN_SAMPLES_FOR_FREE_G: usize = 8;
 
-/// A point and its rate at a fraction `u` (0 at frame `r`, 1 at `r + 1`) of a track, by
-/// Lagrange interpolation through the present frames r−1..r+2 (cubic), else r−1..r+1 or
-/// r..r+2 (quadratic), else r..r+1 (linear). Rates per second.
-fn interpolate(track: &[[f64; 2]], r: usize, u: f64, fs: f64) -> Option<([f64; 2], [f64; 2])> {
-    let at = |k: isize| -> Option<[f64; 2]> {
-        let i = r as isize + k;
-        if i < 0 {
-            return None;
-        }
-        track.get(i as usize).copied().filter(present)
-    };
-    // Lagrange weights and their derivatives for nodes `ks` at u.
-    let lagrange = |ks: &[isize]| -> Option<([f64; 2], [f64; 2])> {
-        let pts: Vec<[f64; 2]> = ks.iter().map(|&k| at(k)).collect::<Option<_>>()?;
-        let mut p = [0.0; 2];
-        let mut d = [0.0; 2];
-        for (j, &kj) in ks.iter().enumerate() {
-            let xj = kj as f64;
-            let mut w = 1.0;
-            let mut dw = 0.0;
-            for (m, &km) in ks.iter().enumerate() {
-                if m == j {
-                    continue;
-                }
-                let xm = km as f64;
-                // d/du of the product: sum over factors of the others' product.
-                dw = dw * (u - xm) / (xj - xm) + w / (xj - xm);
-                w *= (u - xm) / (xj - xm);
-            }
-            for a in 0..2 {
-                p[a] += w * pts[j][a];
-                d[a] += dw * pts[j][a] * fs;
-            }
-        }
-        Some((p, d))
-    };
-    lagrange(&[-1, 0, 1, 2])
-        .or_else(|| lagrange(&[-1, 0, 1]))
-        .or_else(|| lagrange(&[0, 1, 2]))
-        .or_else(|| lagrange(&[0, 1]))
+/// The Lagrange node sets tried around frame r, in order: cubic through r − 1 … r + 2, then
+/// quadratics, then the line through r and r + 1 — the first whose samples all exist.
+const NODE_SETS: [&[isize]; 4] = [&[-1, 0, 1, 2], &[-1, 0, 1], &[0, 1, 2], &[0, 1]];
+
+/// A quantity's values at the nodes around frame r (see [`NODE_SETS`]), found once and then
+/// evaluated at any fraction u between r and r + 1.
+struct Nodes<T> {
+    ks: &'static [isize],
+    vals: Vec<T>,
 }
 
-/// A scalar series at a fraction `u` between frames r and r + 1, and its rate per second, by
-/// the same Lagrange rule as [`interpolate`]; `at(k)` gives frame r + k.
-fn interpolate_scalar(at: &dyn Fn(isize) -> Option<f64>, u: f64, fs: f64) -> Option<(f64, f64)> {
-    let lagrange = |ks: &[isize]| -> Option<(f64, f64)> {
-        let vals: Vec<f64> = ks.iter().map(|&k| at(k)).collect::<Option<_>>()?;
-        let (mut p, mut d) = (0.0, 0.0);
-        for (j, &kj) in ks.iter().enumerate() {
+impl<T: Copy> Nodes<T> {
+    /// The first node set whose values `at(k)` (frame r + k) all exist.
+    fn find(at: impl Fn(isize) -> Option<T>) -> Option<Nodes<T>> {
+        NODE_SETS.into_iter().find_map(|ks| {
+            let vals: Option<Vec<T>> = ks.iter().map(|&k| at(k)).collect();
+            vals.map(|vals| Nodes { ks, vals })
+        })
+    }
+
+    /// The Lagrange weights at u and their derivatives, node by node.
+    fn weights(&self, u: f64) -> impl Iterator<Item = (f64, f64, T)> + '_ {
+        let ks = self.ks;
+        ks.iter().zip(&self.vals).enumerate().map(move |(j, (&kj, &v))| {
             let xj = kj as f64;
             let (mut w, mut dw) = (1.0, 0.0);
             for (m, &km) in ks.iter().enumerate() {
                 if m != j {
                     let xm = km as f64;
+                    // d/du of the product: sum over factors of the others' product.
                     dw = dw * (u - xm) / (xj - xm) + w / (xj - xm);
                     w *= (u - xm) / (xj - xm);
                 }
             }
-            p += w * vals[j];
-            d += dw * vals[j] * fs;
+            (w, dw, v)
+        })
+    }
+}
+
+impl Nodes<f64> {
+    /// The value at u and its rate per second.
+    fn at(&self, u: f64, fs: f64) -> (f64, f64) {
+        let (mut p, mut d) = (0.0, 0.0);
+        for (w, dw, v) in self.weights(u) {
+            p += w * v;
+            d += dw * v * fs;
         }
-        Some((p, d))
-    };
-    lagrange(&[-1, 0, 1, 2])
-        .or_else(|| lagrange(&[-1, 0, 1]))
-        .or_else(|| lagrange(&[0, 1, 2]))
-        .or_else(|| lagrange(&[0, 1]))
+        (p, d)
+    }
+}
+
+impl Nodes<[f64; 2]> {
+    /// A track's nodes around frame r (present samples only).
+    fn of_track(track: &[[f64; 2]], r: usize) -> Option<Nodes<[f64; 2]>> {
+        Nodes::find(|k| {
+            let i = usize::try_from(r as isize + k).ok()?;
+            track.get(i).copied().filter(present)
+        })
+    }
+
+    /// The point at u and its velocity per second.
+    fn at(&self, u: f64, fs: f64) -> ([f64; 2], [f64; 2]) {
+        let (mut p, mut d) = ([0.0; 2], [0.0; 2]);
+        for (w, dw, v) in self.weights(u) {
+            for a in 0..2 {
+                p[a] += w * v[a];
+                d[a] += dw * v[a] * fs;
+            }
+        }
+        (p, d)
+    }
 }
 
 /// The chain's last marker between frames r and r + 1, rebuilt from the root's position and
 /// each segment's angle and length, each interpolated in time: a turning arm is smooth in its
 /// angles, not in its end point's coordinates (a 0.75 m arm at 9 rad/s moves 3 cm off a straight
-/// line in one frame at 30 Hz). Returns the point, its velocity, and the last segment's angle
-/// and angular rate.
-fn chain_end_at(chain: &[Vec<[f64; 2]>], r: usize, u: f64, fs: f64) -> Option<([f64; 2], [f64; 2], f64, f64)> {
-    let root = chain.first()?;
-    let (mut p, mut v) = interpolate(root, r, u, fs)?;
-    let (mut angle, mut rate) = (0.0, 0.0);
-    for w in chain.windows(2) {
-        let (a, b) = (&w[0], &w[1]);
-        let vec_at = |k: isize| -> Option<[f64; 2]> {
-            let i = usize::try_from(r as isize + k).ok()?;
-            let (pa, pb) = (a.get(i).copied().filter(present)?, b.get(i).copied().filter(present)?);
-            Some([pb[0] - pa[0], pb[1] - pa[1]])
-        };
-        let base = vec_at(0)?;
-        let base_angle = base[1].atan2(base[0]);
-        // Angles unwrapped about frame r's.
-        let ang = |k: isize| -> Option<f64> {
-            let d = vec_at(k)?;
-            let raw = d[1].atan2(d[0]) - base_angle;
-            Some(base_angle + raw - std::f64::consts::TAU * (raw / std::f64::consts::TAU).round())
-        };
-        let len = |k: isize| -> Option<f64> { vec_at(k).map(|d| (d[0] * d[0] + d[1] * d[1]).sqrt()) };
-        let (psi, psi_rate) = interpolate_scalar(&ang, u, fs)?;
-        let (l, l_rate) = interpolate_scalar(&len, u, fs)?;
-        let (sn, cs) = psi.sin_cos();
-        p = [p[0] + l * cs, p[1] + l * sn];
-        v = [v[0] + l_rate * cs - l * psi_rate * sn, v[1] + l_rate * sn + l * psi_rate * cs];
-        angle = psi;
-        rate = psi_rate;
+/// line in one frame at 30 Hz). The nodes are found once for frame r ([`ChainPath::new`]), then
+/// evaluated at any u ([`ChainPath::at`]).
+struct ChainPath {
+    root: Nodes<[f64; 2]>,
+    /// Per segment: its angle (unwrapped about frame r's) and its length.
+    segments: Vec<(Nodes<f64>, Nodes<f64>)>,
+}
+
+impl ChainPath {
+    fn new(chain: &[Vec<[f64; 2]>], r: usize) -> Option<ChainPath> {
+        let root = Nodes::of_track(chain.first()?, r)?;
+        let mut segments = Vec::with_capacity(chain.len().saturating_sub(1));
+        for w in chain.windows(2) {
+            let (a, b) = (&w[0], &w[1]);
+            let vec_at = |k: isize| -> Option<[f64; 2]> {
+                let i = usize::try_from(r as isize + k).ok()?;
+                let (pa, pb) = (a.get(i).copied().filter(present)?, b.get(i).copied().filter(present)?);
+                Some([pb[0] - pa[0], pb[1] - pa[1]])
+            };
+            let base = vec_at(0)?;
+            let base_angle = base[1].atan2(base[0]);
+            let ang = Nodes::find(|k| {
+                let d = vec_at(k)?;
+                let raw = d[1].atan2(d[0]) - base_angle;
+                Some(base_angle + raw - std::f64::consts::TAU * (raw / std::f64::consts::TAU).round())
+            })?;
+            let len = Nodes::find(|k| vec_at(k).map(|d| (d[0] * d[0] + d[1] * d[1]).sqrt()))?;
+            segments.push((ang, len));
+        }
+        Some(ChainPath { root, segments })
     }
-    Some((p, v, angle, rate))
+
+    /// The point, its velocity, and the last segment's angle and angular rate at u.
+    fn at(&self, u: f64, fs: f64) -> ([f64; 2], [f64; 2], f64, f64) {
+        let (mut p, mut v) = self.root.at(u, fs);
+        let (mut angle, mut rate) = (0.0, 0.0);
+        for (ang, len) in &self.segments {
+            let (psi, psi_rate) = ang.at(u, fs);
+            let (l, l_rate) = len.at(u, fs);
+            let (sn, cs) = psi.sin_cos();
+            p = [p[0] + l * cs, p[1] + l * sn];
+            v = [v[0] + l_rate * cs - l * psi_rate * sn, v[1] + l_rate * sn + l * psi_rate * cs];
+            angle = psi;
+            rate = psi_rate;
+        }
+        (p, v, angle, rate)
+    }
 }
 
 /// The release instant from a tracked ball and the finger (and, where given, the marker before
@@ -629,7 +649,10 @@ pub fn release_instant(
         }
         let offset = finger_r.map_or([0.0, 0.0], |f| [ball_r[0] - f[0], ball_r[1] - f[1]]);
         // The finger and the hand's direction between the frames: from the chain's angles where
-        // it is given (two or more markers), else the finger's own coordinates.
+        // it is given (two or more markers), else the finger's own coordinates; their nodes
+        // found once for this R.
+        let path = chain.filter(|c| c.len() >= 2).and_then(|c| ChainPath::new(c, r));
+        let finger_nodes = if path.is_none() { Nodes::of_track(finger, r) } else { None };
         let carrier = |u: f64| -> Option<([f64; 2], [f64; 2], Option<(f64, f64)>)> {
             if finger_r.is_none() {
                 let (a, b) = in_hand?;
@@ -641,9 +664,16 @@ pub fn release_instant(
                 let ((x, vx), (y, vy)) = (path(0), path(1));
                 return Some(([x, y], [vx, vy], None));
             }
-            match chain.filter(|c| c.len() >= 2).and_then(|c| chain_end_at(c, r, u, fs)) {
-                Some((p, v, a, w)) => Some((p, v, Some((a, w)))),
-                None => interpolate(finger, r, u, fs).map(|(p, v)| (p, v, None)),
+            match (&path, &finger_nodes) {
+                (Some(c), _) => {
+                    let (p, v, a, w) = c.at(u, fs);
+                    Some((p, v, Some((a, w))))
+                }
+                (None, Some(f)) => {
+                    let (p, v) = f.at(u, fs);
+                    Some((p, v, None))
+                }
+                (None, None) => None,
             }
         };
         let a0 = carrier(0.0).and_then(|c| c.2).map(|a| a.0);
