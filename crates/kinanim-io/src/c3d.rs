@@ -243,7 +243,8 @@ fn decode_points<const W: usize>(
                 let p = [x / per_m, y / per_m, z / per_m];
                 // The 4th word: high byte camera mask, low byte residual; negative = invalid. A
                 // sample that is not a number is missing too (as Marker::from_raw has it).
-                let present = residual >= 0.0 && p.iter().all(|c| c.is_finite());
+                // (A NaN residual word is not negative: the sample stands, as it always did.)
+                let present = !(residual < 0.0) && p.iter().all(|c| c.is_finite());
                 if let (Some(slot), Some(pr)) = (track.get_mut(f), prov.get_mut(f)) {
                     if present {
                         *slot = p;

@@ -291,7 +291,8 @@ pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<(), WriteError> {
 /// files are on, elsewhere each file's `sync_all`), then each renamed over its name, then each
 /// folder that received one flushed once. Nothing half-written is ever seen under a final
 /// name (a crash before a rename leaves only the hidden `.NAME.tmpPID` file), and once this
-/// returns every file has reached the disk.
+/// returns every file has been flushed (write errors in the flush are reported by Linux 5.8
+/// and later; a folder that refuses its own flush is not an error).
 pub fn write_atomic_all(files: &[(PathBuf, Vec<u8>)]) -> Result<(), WriteError> {
     use std::io::Write;
     let mut temps: Vec<PathBuf> = Vec::with_capacity(files.len());
