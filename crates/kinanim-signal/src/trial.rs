@@ -3,7 +3,7 @@
 use kinanim_core::{Provenance, Trial};
 
 use crate::spline::{smoothing_spline, HalfOrder, Smoothness, SplineChoice};
-use crate::{auto_cutoff, fill_gaps, lowpass, lowpass_many, Convention, Lowpass, ResidualAnalysis, SignalError};
+use crate::{auto_cutoff, fill_gaps, lowpass_many, Convention, Lowpass, ResidualAnalysis, SignalError};
 
 /// Which cutoff to use.
 #[derive(Clone, Copy, Debug, PartialEq, Default)]
@@ -153,45 +153,10 @@ pub fn clean(trial: &mut Trial, cleaning: &Cleaning) -> Result<CleaningReport, S
     }
     // The Butterworth convention means nothing to the spline.
     report.convention = (cleaning.cutoff != Cutoff::Gcv).then_some(cleaning.convention);
-    if let Cutoff::Hz(hz) = cleaning.cutoff {
-        // One cutoff for every channel: all filtered together (`lowpass_many`, the same values
-        // as one at a time).
-        let filter = Lowpass { cutoff_hz: hz, sample_rate_hz: fs, convention: cleaning.convention };
-        let chosen: Vec<usize> =
-            (0..trial.markers.len()).filter(|&k| !cleaning.unfiltered.contains(&trial.markers[k].name)).collect();
-        let mut columns: Vec<Vec<f64>> = chosen
-            .iter()
-            .flat_map(|&k| (0..dims).map(move |d| (k, d)))
-            .map(|(k, d)| trial.markers[k].positions_m.iter().map(|p| p[d]).collect())
-            .collect();
-        let samples: usize = columns.iter().map(Vec::len).sum();
-        // Threads pay for themselves on long trials only (a throw is filtered in microseconds).
-        let threads = if samples >= 1 << 18 { std::thread::available_parallelism().map_or(1, |n| n.get()) } else { 1 };
-        lowpass_many(&mut columns, &filter, threads)?;
-        for (j, &k) in chosen.iter().enumerate() {
-            let m = &mut trial.markers[k];
-            for d in 0..dims {
-                for (p, v) in m.positions_m.iter_mut().zip(&columns[j * dims + d]) {
-                    if v.is_finite() {
-                        p[d] = *v;
-                    }
-                }
-            }
-            for p in m.provenance.iter_mut().filter(|p| **p == Provenance::Raw) {
-                *p = Provenance::Filtered;
-            }
-        }
-        for m in &trial.markers {
-            let filtered = !cleaning.unfiltered.contains(&m.name);
-            report.cutoffs.push(MarkerCutoffs {
-                marker: m.name.clone(),
-                cutoff_hz: vec![filtered.then_some(hz); dims],
-                spline: Vec::new(),
-            });
-        }
-        return Ok(report);
-    }
-    for m in trial.markers.iter_mut() {
+    // The Butterworth channels, filtered together once every marker's cutoffs are known
+    // (`lowpass_many`: the same values as one at a time): marker, coordinate, cutoff, samples.
+    let mut pending: Vec<(usize, usize, f64, Vec<f64>)> = Vec::new();
+    for (k, m) in trial.markers.iter_mut().enumerate() {
         if cleaning.unfiltered.contains(&m.name) {
             report.cutoffs.push(MarkerCutoffs {
                 marker: m.name.clone(),
@@ -234,7 +199,7 @@ pub fn clean(trial: &mut Trial, cleaning: &Cleaning) -> Result<CleaningReport, S
                 }
             }
         };
-        for (d, c) in cutoffs.iter().enumerate() {
+        for (d, (c, column)) in cutoffs.iter().zip(columns).enumerate() {
             let Some(cutoff_hz) = c else {
                 if cleaning.cutoff == Cutoff::Auto && m.present_count() > 0 {
                     report.warnings.push(format!(
@@ -245,15 +210,7 @@ pub fn clean(trial: &mut Trial, cleaning: &Cleaning) -> Result<CleaningReport, S
                 }
                 continue;
             };
-            let y = lowpass(
-                &columns[d],
-                &Lowpass { cutoff_hz: *cutoff_hz, sample_rate_hz: fs, convention: cleaning.convention },
-            )?;
-            for (p, v) in m.positions_m.iter_mut().zip(&y) {
-                if v.is_finite() {
-                    p[d] = *v;
-                }
-            }
+            pending.push((k, d, *cutoff_hz, column));
         }
         if cutoffs.iter().any(Option::is_some) {
             for p in m.provenance.iter_mut().filter(|p| **p == Provenance::Raw) {
@@ -261,6 +218,32 @@ pub fn clean(trial: &mut Trial, cleaning: &Cleaning) -> Result<CleaningReport, S
             }
         }
         report.cutoffs.push(MarkerCutoffs { marker: m.name.clone(), cutoff_hz: cutoffs, spline: Vec::new() });
+    }
+    let samples: usize = pending.iter().map(|p| p.3.len()).sum();
+    // Threads pay for themselves on long trials only (a throw is filtered in microseconds).
+    let threads = if samples >= 1 << 18 { std::thread::available_parallelism().map_or(1, |n| n.get()) } else { 1 };
+    // One call per cutoff, its channels together.
+    let mut cutoffs: Vec<f64> = pending.iter().map(|p| p.2).collect();
+    cutoffs.sort_by(f64::total_cmp);
+    cutoffs.dedup();
+    for cutoff_hz in cutoffs {
+        let of_it: Vec<usize> = (0..pending.len()).filter(|&j| pending[j].2 == cutoff_hz).collect();
+        let mut channels: Vec<Vec<f64>> = of_it.iter().map(|&j| std::mem::take(&mut pending[j].3)).collect();
+        lowpass_many(
+            &mut channels,
+            &Lowpass { cutoff_hz, sample_rate_hz: fs, convention: cleaning.convention },
+            threads,
+        )?;
+        for (&j, y) in of_it.iter().zip(channels) {
+            pending[j].3 = y;
+        }
+    }
+    for (k, d, _, y) in pending {
+        for (p, v) in trial.markers[k].positions_m.iter_mut().zip(&y) {
+            if v.is_finite() {
+                p[d] = *v;
+            }
+        }
     }
     Ok(report)
 }
