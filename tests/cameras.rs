@@ -426,20 +426,8 @@ fn joint_angles_from_marker_clusters_through_the_command() {
     )
     .unwrap();
     let out = dir.join("angles.csv");
-    let o = kinanim(&[
-        "angles",
-        trial.to_str().unwrap(),
-        "--segments",
-        spec.to_str().unwrap(),
-        "--out",
-        out.to_str().unwrap(),
-    ]);
-    assert!(o.status.success(), "{}", stderr(&o));
-    assert!(
-        String::from_utf8_lossy(&o.stdout).contains("elbow (ZXY, 30 of 30 frames)"),
-        "{}",
-        String::from_utf8_lossy(&o.stdout)
-    );
+    let said = angles_command(&trial, &spec, &out);
+    assert!(said.contains("elbow (ZXY, 30 of 30 frames)"), "{said}");
     let text = std::fs::read_to_string(&out).unwrap();
     let mut lines = text.lines();
     assert_eq!(lines.next().unwrap(), "frame,time_s,elbow_Z_deg,elbow_X_deg,elbow_Y_deg,elbow_near_lock");
@@ -463,6 +451,20 @@ fn joint_angles_from_marker_clusters_through_the_command() {
 /// refined by a 0.5 m wand's 600 positions; the throw triangulated with them comes within 10 %
 /// of the large frame's accuracy on the same pixel files, and the wand's length and CV are
 /// printed.
+/// `kinanim angles TRIAL --segments SPEC --out OUT`, asserted to succeed; what it printed.
+fn angles_command(trial: &std::path::Path, spec: &std::path::Path, out: &std::path::Path) -> String {
+    let o = kinanim(&[
+        "angles",
+        trial.to_str().unwrap(),
+        "--segments",
+        spec.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    String::from_utf8_lossy(&o.stdout).into_owned()
+}
+
 /// `kinanim triangulate` of the dataset's pixel files with `cal`, the late camera's offset
 /// given; the trial written to `out`.
 fn triangulate_late(d: &Dataset, cal: &std::path::Path, out: &std::path::Path) -> std::path::PathBuf {
@@ -649,15 +651,7 @@ fn marker_clusters_triangulated_give_the_elbows_angles() {
     .unwrap();
     let angles = |trial: &std::path::Path, out: &str| -> Vec<Vec<f64>> {
         let out = dir.join(out);
-        let o = kinanim(&[
-            "angles",
-            trial.to_str().unwrap(),
-            "--segments",
-            spec.to_str().unwrap(),
-            "--out",
-            out.to_str().unwrap(),
-        ]);
-        assert!(o.status.success(), "{}", stderr(&o));
+        angles_command(trial, &spec, &out);
         std::fs::read_to_string(&out)
             .unwrap()
             .lines()

@@ -31,6 +31,12 @@ const check = (ok, what) => {
   }
 };
 const sleep = (ms) => new Promise((r) => setTimeout(r, ms));
+// The viewer's canvas saved beside the full-page screenshot, as NAME_WHAT.png.
+async function shootViewer(page, what) {
+  const path = shotPath.replace(/\.png$/i, '') + '_' + what + '.png';
+  await page.locator('#viewer').screenshot({ path });
+  console.log('screenshot: ' + path);
+}
 
 const browser = await launch('report_test');
 
@@ -165,9 +171,7 @@ try {
   await page.selectOption('#zoom', 'thrower');
   const near = await state();
   check(near.pixels !== whole.pixels, 'the "thrower" view zooms the drawing');
-  const nearShot = shotPath.replace(/\.png$/i, '') + '_thrower.png';
-  await page.locator('#viewer').screenshot({ path: nearShot });
-  console.log('screenshot: ' + nearShot);
+  await shootViewer(page, 'thrower');
   await page.selectOption('#zoom', 'scene');
 
   // The view rotation is a view parameter: the page projects the program's points as the
@@ -189,9 +193,7 @@ try {
   await page.selectOption('#view-angle', 'behind');
   const oblique = await state();
   check(oblique.pixels !== whole.pixels, 'the view from behind and above redraws the scene');
-  const obliqueShot = shotPath.replace(/\.png$/i, '') + '_oblique.png';
-  await page.locator('#viewer').screenshot({ path: obliqueShot });
-  console.log('screenshot: ' + obliqueShot);
+  await shootViewer(page, 'oblique');
   await page.selectOption('#view-angle', 'side');
   check((await state()).pixels === whole.pixels, 'back to the side view, the same picture');
 
@@ -210,9 +212,7 @@ try {
     `dragging turns the view (yaw ${dragged.yaw_deg}°, pitch ${dragged.pitch_deg}°, the select says ${said})`);
   const turned = await state();
   check(turned.pixels !== whole.pixels, 'the dragged view redraws the scene');
-  const draggedShot = shotPath.replace(/\.png$/i, '') + '_dragged.png';
-  await page.locator('#viewer').screenshot({ path: draggedShot });
-  console.log('screenshot: ' + draggedShot);
+  await shootViewer(page, 'dragged');
   await page.selectOption('#view-angle', 'side');
   check((await state()).pixels === whole.pixels, 'a preset after a drag: the side view again');
 

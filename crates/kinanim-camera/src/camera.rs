@@ -95,6 +95,11 @@ impl Camera {
         Matrix3::from_row_slice(&self.rotation.concat())
     }
 
+    /// A rotation matrix as the rows `rotation` holds ([`Camera::r`]'s inverse).
+    pub(crate) fn rows(m: &Matrix3<f64>) -> [[f64; 3]; 3] {
+        std::array::from_fn(|i| std::array::from_fn(|j| m[(i, j)]))
+    }
+
     /// The camera's centre in the world, metres: `−Rᵀ t`.
     pub fn centre_m(&self) -> [f64; 3] {
         let c = -(self.r().transpose() * Vector3::from(self.translation_m));
@@ -180,11 +185,7 @@ impl Camera {
             fy_px: p.0[1],
             cx_px: p.0[2],
             cy_px: p.0[3],
-            rotation: [
-                [m[(0, 0)], m[(0, 1)], m[(0, 2)]],
-                [m[(1, 0)], m[(1, 1)], m[(1, 2)]],
-                [m[(2, 0)], m[(2, 1)], m[(2, 2)]],
-            ],
+            rotation: Camera::rows(&m),
             translation_m: [p.0[7], p.0[8], p.0[9]],
             distortion: Distortion { k1: p.0[10], k2: p.0[11], p1: p.0[12], p2: p.0[13] },
             ..self.clone()

@@ -157,11 +157,7 @@ pub fn decompose(p: &[[f64; 4]; 3], width_px: u32, height_px: u32) -> Result<(Ca
         cx_px: k[(0, 2)],
         cy_px: k[(1, 2)],
         distortion: Distortion::default(),
-        rotation: [
-            [rot[(0, 0)], rot[(0, 1)], rot[(0, 2)]],
-            [rot[(1, 0)], rot[(1, 1)], rot[(1, 2)]],
-            [rot[(2, 0)], rot[(2, 1)], rot[(2, 2)]],
-        ],
+        rotation: Camera::rows(&rot),
         translation_m: [t.x, t.y, t.z],
     };
     camera.check()?;

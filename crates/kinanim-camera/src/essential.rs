@@ -10,7 +10,7 @@
 //! This is how easyWand and Argus start without a frame; the lab's orientation is then the
 //! first camera's (level it, or give a calibration object for a lab frame of your own).
 
-use nalgebra::{Matrix3, Rotation3, Vector3, SVD};
+use nalgebra::{Matrix3, Vector3, SVD};
 
 use crate::camera::{Camera, Distortion};
 use crate::triangulate::{linear, View};
@@ -36,11 +36,7 @@ impl Guess {
             cx_px: (f64::from(self.width_px) - 1.0) / 2.0,
             cy_px: (f64::from(self.height_px) - 1.0) / 2.0,
             distortion: Distortion::default(),
-            rotation: [
-                [r[(0, 0)], r[(0, 1)], r[(0, 2)]],
-                [r[(1, 0)], r[(1, 1)], r[(1, 2)]],
-                [r[(2, 0)], r[(2, 1)], r[(2, 2)]],
-            ],
+            rotation: Camera::rows(&r),
             translation_m: [t.x, t.y, t.z],
         }
     }
@@ -191,16 +187,7 @@ pub fn from_wand(
             // X_c = R X_w + t, X_w = R0ᵀ (X_cam1 − t0), X_cam1 = F X_lab.
             let r = c.r() * r0.transpose() * f;
             let t = Vector3::from(c.translation_m) - c.r() * r0.transpose() * t0;
-            let r = Rotation3::from_matrix_unchecked(r).matrix().into_owned();
-            Camera {
-                rotation: [
-                    [r[(0, 0)], r[(0, 1)], r[(0, 2)]],
-                    [r[(1, 0)], r[(1, 1)], r[(1, 2)]],
-                    [r[(2, 0)], r[(2, 1)], r[(2, 2)]],
-                ],
-                translation_m: [t.x, t.y, t.z],
-                ..c.clone()
-            }
+            Camera { rotation: Camera::rows(&r), translation_m: [t.x, t.y, t.z], ..c.clone() }
         })
         .collect();
     Ok((out, report))

@@ -168,10 +168,10 @@ pub fn to_glb(characters: &[Character], options: &GlbOptions) -> Result<Vec<u8>,
             let rig = add_character(&mut b, characters, 0, "", [0.0; 3], options, &mut scene_nodes);
             let rest_angles = segment_angles(first);
             let in_space = characters.iter().any(|c| c.motion.rotation_3d.is_some());
+            let d0 = if in_space { rest_directions(first) } else { Vec::new() };
             for c in characters {
                 let corrections = if in_space {
                     // Each segment's rest direction, skeleton 0's turned onto character k's.
-                    let d0 = rest_directions(first);
                     Corrections::Space(
                         rest_directions(c).iter().zip(&d0).map(|(d, d0)| crate::skeleton::swing(d0, d)).collect(),
                     )

@@ -210,6 +210,12 @@ impl Parameter {
 }
 
 /// Text as UTF-8 when it is, else as Latin-1, trailing spaces and NULs trimmed.
+/// A point's four float words (x, y, z, residual), each read by `f`.
+#[inline(always)]
+fn four_floats(w: [u8; 16], f: impl Fn([u8; 4]) -> f64) -> [f64; 4] {
+    std::array::from_fn(|k| f([w[4 * k], w[4 * k + 1], w[4 * k + 2], w[4 * k + 3]]))
+}
+
 /// Each point's positions over the frames of `data` (`frame_bytes` a frame, the points in its
 /// first `point_bytes`), `W` bytes a point read by `words` into x, y, z and the residual word:
 /// a negative residual (invalid) is missing, the rest divided by `per_m`. Long files are
@@ -880,24 +886,10 @@ pub fn parse(path: &Path, bytes: &[u8], options: &ReadOptions) -> Result<Trial, 
                 pb,
                 points_n,
                 n,
-                |w: [u8; 16]| {
-                    let f = |k: usize| f32::from_le_bytes([w[4 * k], w[4 * k + 1], w[4 * k + 2], w[4 * k + 3]]) as f64;
-                    [f(0), f(1), f(2), f(3)]
-                },
+                |w: [u8; 16]| four_floats(w, |b| f32::from_le_bytes(b) as f64),
                 per_m,
             ),
-            (true, p) => decode_points(
-                data,
-                fb,
-                pb,
-                points_n,
-                n,
-                |w: [u8; 16]| {
-                    let f = |k: usize| p.f32([w[4 * k], w[4 * k + 1], w[4 * k + 2], w[4 * k + 3]]);
-                    [f(0), f(1), f(2), f(3)]
-                },
-                per_m,
-            ),
+            (true, p) => decode_points(data, fb, pb, points_n, n, |w: [u8; 16]| four_floats(w, |b| p.f32(b)), per_m),
             (false, p) => decode_points(
                 data,
                 fb,

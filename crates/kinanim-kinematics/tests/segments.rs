@@ -33,6 +33,19 @@ fn at(o: [f64; 3], r: M, local: [f64; 3]) -> [f64; 3] {
     [o[0] + d[0], o[1] + d[1], o[2] + d[2]]
 }
 
+/// Every frame of `got` present and equal to `truth`'s within rounding (positions built and
+/// subtracted in double precision).
+#[track_caller]
+fn assert_frames(got: &[Option<M>], truth: &[M], what: &str) {
+    assert_eq!(got.len(), truth.len(), "{what}");
+    for (got, want) in got.iter().zip(truth) {
+        let got = got.unwrap_or_else(|| panic!("{what}: a frame is missing"));
+        for (g, w) in got.iter().flatten().zip(want.iter().flatten()) {
+            assert!((g - w).abs() < 1e-12, "{what}: {got:?} against {want:?}");
+        }
+    }
+}
+
 const SPEC: &str = r#"
 [[segment]]
 name = "upper_arm"
@@ -150,14 +163,7 @@ plane = "EL"
     }
     let markers = ["EL", "EM", "GH"].iter().zip(tracks).map(|(nm, p)| Marker::from_raw(*nm, *nm, p)).collect();
     let trial = Trial::new(3, 100.0, (0..n as i64).collect(), 0.0, markers, LengthUnit::Metre).unwrap();
-    let frames = kinanim_kinematics::segments::frames(&trial, &spec, &spec.segments[0]).unwrap();
-    for (got, want) in frames.iter().zip(&truth) {
-        let got = got.unwrap();
-        for (g, w) in got.iter().flatten().zip(want.iter().flatten()) {
-            // Positions built and subtracted in double precision: rounding only.
-            assert!((g - w).abs() < 1e-12, "{got:?} against {want:?}");
-        }
-    }
+    assert_frames(&kinanim_kinematics::segments::frames(&trial, &spec, &spec.segments[0]).unwrap(), &truth, "humerus");
     let bad = "[[point]]\nname = \"c\"\nmean = []\n[[segment]]\nname = \"s\"\norigin = \"a\"\naxis = \"y\"\ntoward = \"b\"\nplane_axis = \"x\"\nplane = \"c\"\n";
     assert!(Segments::parse(Path::new("b.toml"), bad).unwrap_err().to_string().contains("mean of which"));
 }
@@ -226,14 +232,7 @@ sequence = "ZXY"
     let markers = names.iter().zip(tracks).map(|(nm, p)| Marker::from_raw(*nm, *nm, p)).collect();
     let trial = Trial::new(3, 100.0, (0..n as i64).collect(), 0.0, markers, LengthUnit::Metre).unwrap();
     for g in [&spec.segments[1], &spec.segments[2]] {
-        let frames = kinanim_kinematics::segments::frames(&trial, &spec, g).unwrap();
-        for (got, want) in frames.iter().zip(&forearm) {
-            let got = got.unwrap();
-            for (a, b) in got.iter().flatten().zip(want.iter().flatten()) {
-                // Built and subtracted in double precision: rounding only.
-                assert!((a - b).abs() < 1e-12, "{}: {got:?} against {want:?}", g.name);
-            }
-        }
+        assert_frames(&kinanim_kinematics::segments::frames(&trial, &spec, g).unwrap(), &forearm, &g.name);
     }
     let elbow = &joint_angles(&trial, &spec).unwrap()[0];
     for (i, flex) in flexion.iter().enumerate() {
