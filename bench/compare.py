@@ -4,9 +4,10 @@
 - filtering: scipy.signal.filtfilt(butter(2, 6 Hz at 100 Hz)) on N samples vs kinanim's
   lowpass (the `plain` convention: the same filter); and a (1e6 × 10) array filtered along
   axis 0 vs kinanim's lowpass_many (its channels four at a time, on every core);
-- angles: numpy arctan2 of the cross and dot products of consecutive segments of a 5-marker
-  chain, plus numpy.unwrap, vs kinanim_kinematics::analyze (which also does lengths, the
-  paper's unwrapping and the root);
+- angles: what kinanim_kinematics::analyze computes for a 5-marker chain (segment vectors,
+  lengths and unwrapped directions; each joint's α, θ by the paper's recurrence and clinical
+  angle; the root's translation and rotation) written in numpy, vs analyze itself; the
+  script first checks that both give the same series;
 - C3D read: ezc3d.c3d(FILE) vs kinanim_io::read_trial(FILE).
 
 Each side reports the best of REPEAT runs. Run from the repository root:
@@ -34,9 +35,24 @@ def best(repeat, f):
     return out
 
 
-def kinanim(*args):
+def kinanim(*args, sums=None):
     r = subprocess.run([EXE, *map(str, args)], check=True, capture_output=True, text=True)
+    if sums is not None:
+        sums.extend(float(x) for x in r.stderr.split())
     return float(r.stdout.strip())
+
+
+def check_same(numpy_out, kinanim_sums):
+    """The numpy script computes what kinanim does: each series' sum over the frames agrees
+    (1e-9 relative: sums of a million values that differ by an ulp or two apiece)."""
+    lengths, directions, joints, translation, rotation = numpy_out
+    ours = [s.sum() for s in lengths] + [s.sum() for s in directions]
+    for alpha, theta, flexion in joints:
+        ours += [alpha.sum(), theta.sum(), flexion.sum()]
+    ours += [translation[:, 0].sum(), translation[:, 1].sum(), rotation.sum()]
+    assert len(ours) == len(kinanim_sums), (len(ours), len(kinanim_sums))
+    for i, (a, b) in enumerate(zip(ours, kinanim_sums)):
+        assert abs(a - b) <= 1e-9 * max(1.0, abs(b)), f"series {i}: numpy {a!r}, kinanim {b!r}"
 
 
 def signal(n):
@@ -59,16 +75,45 @@ def chain(frames):
     return pts
 
 
+def wrap_pi(a):
+    """Into (−π, π]."""
+    w = np.mod(a + np.pi, 2 * np.pi) - np.pi
+    return np.where(w == -np.pi, np.pi, w)
+
+
+def paper_unwrap(alpha):
+    """θ by the paper's recurrence (first frame 0; a step past ±π replaced by the turn through it)."""
+    d = np.diff(alpha)
+    prev = alpha[:-1]
+    step = np.where(np.abs(d) > np.pi, np.sign(prev) * (2 * np.pi - np.abs(alpha[1:]) - np.abs(prev)), d)
+    return np.concatenate([[0.0], np.cumsum(step)])
+
+
 def numpy_angles(pts):
+    """What kinanim_kinematics::analyze computes for a planar 5-marker arm chain, the way numpy
+    would: segment vectors, lengths, directions (unwrapped), the joint angles α, θ and the
+    clinical flexion angle (unwrapped), and the root's translation and rotation."""
     v = [b - a for a, b in zip(pts[:-1], pts[1:])]
     lengths = [np.hypot(s[:, 0], s[:, 1]) for s in v]
+    directions = [np.unwrap(np.arctan2(s[:, 1], s[:, 0])) for s in v]
     out = []
-    for a, b in zip(v[:-1], v[1:]):
+    # arm5's clinical rules: the shoulder aligned, the elbow and wrist straight, all counterclockwise.
+    rules = [("aligned", 1.0), ("straight", 1.0), ("straight", 1.0)]
+    for (a, b), (neutral, sense) in zip(zip(v[:-1], v[1:]), rules):
         cross = -a[:, 0] * b[:, 1] + a[:, 1] * b[:, 0]
         dot = -(a[:, 0] * b[:, 0] + a[:, 1] * b[:, 1])
         alpha = np.arctan2(cross, dot)
-        out.append(np.unwrap(alpha) - alpha[0])
-    return lengths, out
+        alpha = np.where(alpha == -np.pi, np.pi, alpha)
+        theta = paper_unwrap(alpha)
+        base = alpha if neutral == "aligned" else wrap_pi(alpha - np.pi)
+        flexion = np.unwrap(wrap_pi(sense * base))
+        out.append((alpha, theta, flexion))
+    root = pts[0]
+    translation = root - root[0]
+    f = v[0][0]
+    phi = np.arctan2(f[0] * v[0][:, 1] - f[1] * v[0][:, 0], f[0] * v[0][:, 0] + f[1] * v[0][:, 1])
+    rotation = paper_unwrap(np.where(phi == -np.pi, np.pi, phi))
+    return lengths, directions, out, translation, rotation
 
 
 def main():
@@ -85,7 +130,10 @@ def main():
     rows.append(("filter (1e6 × 10), filtfilt(axis=0) / lowpass_many", best(3, lambda: scipy.signal.filtfilt(b, a, xs, axis=0)), kinanim("filter_many", f"{n}x{c}", 3), n * c, "samples"))
     frames = 1_000_000
     pts = chain(frames)
-    rows.append(("angles of a 5-marker chain, 1e6 frames", best(3, lambda: numpy_angles(pts)), kinanim("angles", frames, 3), frames, "frames"))
+    sums = []
+    ours = kinanim("angles", frames, 5, sums=sums)
+    check_same(numpy_angles(pts), sums)
+    rows.append(("angles of a 5-marker chain, 1e6 frames", best(3, lambda: numpy_angles(pts)), ours, frames, "frames"))
     c3d = sys.argv[1] if len(sys.argv) > 1 else None
     if c3d:
         try:

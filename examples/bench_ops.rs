@@ -103,10 +103,24 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         "angles" => {
             let trial = chain_trial(args[2].parse()?);
             let model = kinanim_kinematics::Model::arm5();
-            best(repeat, || {
-                let k = kinanim_kinematics::analyze(&trial, &model, &kinanim_kinematics::Options::default());
+            let options = kinanim_kinematics::Options::default();
+            let seconds = best(repeat, || {
+                let k = kinanim_kinematics::analyze(&trial, &model, &options);
                 std::hint::black_box(k.is_ok());
-            })
+            });
+            // Each series' sum over the frames, for bench/compare.py to check that its numpy
+            // script computes the same.
+            let k = kinanim_kinematics::analyze(&trial, &model, &options)?;
+            let sum = |v: &[f64]| v.iter().sum::<f64>();
+            let mut sums: Vec<f64> = k.segments.iter().map(|s| sum(&s.lengths_m)).collect();
+            sums.extend(k.segments.iter().map(|s| sum(&s.angle_rad)));
+            for j in &k.joints {
+                sums.extend([sum(&j.alpha_rad), sum(&j.theta_rad), sum(&j.flexion_rad)]);
+            }
+            sums.extend([0, 1].map(|c| k.root.translation_m.iter().map(|t| t[c]).sum::<f64>()));
+            sums.push(sum(&k.root.rotation_rad));
+            eprintln!("{}", sums.iter().map(|s| format!("{s:e}")).collect::<Vec<_>>().join(" "));
+            seconds
         }
         "c3d" => {
             let path = std::path::PathBuf::from(&args[2]);

@@ -2,7 +2,7 @@
 
 mod common;
 use common::{kinanim, stderr};
-use std::path::{Path, PathBuf};
+use std::path::PathBuf;
 use std::process::{Command, Output};
 
 use serde_json::Value;

@@ -10,6 +10,9 @@
 
 use std::fmt;
 
+pub mod memory;
+pub mod threads;
+
 /// Where a sample came from.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
 pub enum Provenance {

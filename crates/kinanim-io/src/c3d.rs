@@ -236,7 +236,7 @@ fn decode_points<const W: usize>(
     let mut positions: Vec<(Vec<[f64; 3]>, Vec<Provenance>)> = (0..points)
         .map(|_| {
             let p = vec![[0.0; 3]; frames];
-            crate::advise_huge(&p);
+            kinanim_core::memory::advise_huge(&p);
             (p, vec![Provenance::Raw; frames])
         })
         .collect();

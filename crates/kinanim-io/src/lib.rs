@@ -207,33 +207,9 @@ pub fn read_regular_file(path: &Path) -> Result<Vec<u8>, ReadError> {
     let file = std::fs::File::open(path).map_err(io)?;
     let len = file.metadata().map_err(io)?.len();
     let mut bytes = Vec::with_capacity(usize::try_from(len).unwrap_or(0));
-    advise_huge(&bytes);
+    kinanim_core::memory::advise_huge(&bytes);
     file.take(len).read_to_end(&mut bytes).map_err(io)?;
     Ok(bytes)
-}
-
-/// Asks the system to back `v`'s allocation with huge pages (2 MB on x86-64), before it is
-/// first written: a gigabyte then takes 512 page faults, not 262 144. Only for allocations of
-/// 8 MB or more; a hint, silently refused where the system does not take it.
-pub fn advise_huge<T>(v: &Vec<T>) {
-    #[cfg(target_os = "linux")]
-    {
-        let bytes = v.capacity() * std::mem::size_of::<T>();
-        if bytes < 8 << 20 {
-            return;
-        }
-        // The whole pages inside the allocation.
-        let page = 4096usize;
-        let start = (v.as_ptr() as usize).div_ceil(page) * page;
-        let end = (v.as_ptr() as usize + bytes) / page * page;
-        if end > start {
-            // SAFETY: madvise(MADV_HUGEPAGE) only changes how the kernel backs these pages,
-            // which lie inside `v`'s live allocation; it neither reads nor frees them.
-            let _ = unsafe { libc::madvise(start as *mut libc::c_void, end - start, libc::MADV_HUGEPAGE) };
-        }
-    }
-    #[cfg(not(target_os = "linux"))]
-    let _ = v;
 }
 
 /// Writes a trial, the format chosen by extension (`.csv`, `.trc` or `.c3d`). A trial C3D cannot

@@ -10,6 +10,7 @@
 //! that has the angle, by the paper's recurrence with its rule for passing ±π; and the root's
 //! translation and the trunk's rotation φ relative to its first frame, unwrapped the same way.
 
+pub mod atan2;
 pub mod euler;
 pub mod model;
 pub mod plane;
@@ -67,10 +68,11 @@ pub struct SegmentSeries {
     pub name: String,
     pub from: String,
     pub to: String,
-    /// `p_to − p_from` per frame, metres, NaN where either marker is missing.
-    pub vectors_m: Vec<[f64; 2]>,
+    /// `|p_to − p_from|` per frame in the picture plane, metres (the vector is
+    /// [`Kinematics::segment_vector_m`]); NaN where either marker is missing or the two are
+    /// closer than [`MIN_SEGMENT_LENGTH_M`].
     pub lengths_m: Vec<f64>,
-    /// The direction of `vectors_m`, counterclockwise from the picture's right (seen from the
+    /// The segment's direction, counterclockwise from the picture's right (seen from the
     /// viewer), unwrapped over time from its first present value in (−π, π]; NaN where missing.
     pub angle_rad: Vec<f64>,
     /// For a 3-D trial: the segment's length in space per frame (the plane's `lengths_m` are
@@ -107,9 +109,8 @@ pub struct JointSeries {
 /// The root's motion.
 #[derive(Clone, Debug)]
 pub struct RootSeries {
+    /// Its positions are the chain's first, [`Kinematics::points_m`]`[0]`.
     pub marker: String,
-    /// Root position per frame, metres, in the picture plane.
-    pub position_m: Vec<[f64; 2]>,
     /// Root position minus its first present position.
     pub translation_m: Vec<[f64; 2]>,
     /// Trunk (first segment) rotation since its first present frame, unwrapped.
@@ -141,6 +142,22 @@ pub struct Kinematics {
     pub warnings: Vec<String>,
 }
 
+impl Kinematics {
+    /// Segment `s`'s vector `p_to − p_from` at frame `i` in the picture plane, metres; NaN
+    /// where either marker is missing or past the trial.
+    pub fn segment_vector_m(&self, s: usize, i: usize) -> [f64; 2] {
+        match (self.points_m.get(s).and_then(|p| p.get(i)), self.points_m.get(s + 1).and_then(|p| p.get(i))) {
+            (Some(a), Some(b)) => [b[0] - a[0], b[1] - a[1]],
+            _ => [f64::NAN; 2],
+        }
+    }
+
+    /// The root's position per frame in the picture plane, metres: the chain's first marker.
+    pub fn root_position_m(&self) -> &[[f64; 2]] {
+        self.points_m.first().map_or(&[], Vec::as_slice)
+    }
+}
+
 fn sub3(a: [f64; 3], b: [f64; 3]) -> [f64; 3] {
     [a[0] - b[0], a[1] - b[1], a[2] - b[2]]
 }
@@ -157,14 +174,14 @@ pub fn included_angle(a: [f64; 3], b: [f64; 3]) -> f64 {
     if !(len3(a) > 0.0 && len3(b) > 0.0) {
         return f64::NAN;
     }
-    len3(c).atan2(d)
+    atan2::atan2(len3(c), d)
 }
 
 /// The signed angle from `a` to `b`, in (−π, π].
 pub fn signed_angle(a: [f64; 2], b: [f64; 2]) -> f64 {
     let cross = a[0] * b[1] - a[1] * b[0];
     let dot = a[0] * b[0] + a[1] * b[1];
-    let t = cross.atan2(dot);
+    let t = atan2::atan2(cross, dot);
     if t == -PI {
         PI
     } else {
@@ -192,13 +209,25 @@ fn len(v: [f64; 2]) -> f64 {
 /// (the difference exceeds π). Missing angles (NaN) give NaN; the recurrence carries on across
 /// a gap from the last present angle, and counts from the first present one.
 pub fn unwrap_paper(alpha: &[f64]) -> Vec<f64> {
-    let mut out = vec![f64::NAN; alpha.len()];
-    let mut last: Option<(f64, f64)> = None; // (α, θ) at the last present frame
-    for (i, &a) in alpha.iter().enumerate() {
+    let mut u = PaperUnwrap::default();
+    alpha.iter().map(|&a| u.push(a)).collect()
+}
+
+/// [`unwrap_paper`] one frame at a time.
+#[derive(Clone, Copy, Debug, Default)]
+pub struct PaperUnwrap {
+    /// (α, θ) at the last present frame.
+    last: Option<(f64, f64)>,
+}
+
+impl PaperUnwrap {
+    /// θ for the next frame's α (NaN for a missing one).
+    #[inline]
+    pub fn push(&mut self, a: f64) -> f64 {
         if a.is_nan() {
-            continue;
+            return f64::NAN;
         }
-        let theta = match last {
+        let theta = match self.last {
             None => 0.0,
             Some((prev, theta_prev)) => {
                 let d = a - prev;
@@ -206,29 +235,38 @@ pub fn unwrap_paper(alpha: &[f64]) -> Vec<f64> {
                 theta_prev + step
             }
         };
-        out[i] = theta;
-        last = Some((a, theta));
+        self.last = Some((a, theta));
+        theta
     }
-    out
 }
 
 /// Continues an angle series without jumps: the first present value as it is, then each
 /// present value moved by whole turns to lie within π of the previous present one. NaN stays.
 pub fn unwrap_continuous(angles: &[f64]) -> Vec<f64> {
-    let mut out = vec![f64::NAN; angles.len()];
-    let mut last: Option<f64> = None;
-    for (o, &a) in out.iter_mut().zip(angles) {
+    let mut u = ContinuousUnwrap::default();
+    angles.iter().map(|&a| u.push(a)).collect()
+}
+
+/// [`unwrap_continuous`] one frame at a time.
+#[derive(Clone, Copy, Debug, Default)]
+pub struct ContinuousUnwrap {
+    last: Option<f64>,
+}
+
+impl ContinuousUnwrap {
+    /// The next frame's angle, moved by whole turns to lie within π of the last (NaN stays).
+    #[inline]
+    pub fn push(&mut self, a: f64) -> f64 {
         if a.is_nan() {
-            continue;
+            return f64::NAN;
         }
-        let v = match last {
+        let v = match self.last {
             None => a,
             Some(prev) => prev + model::wrap_pi(a - prev),
         };
-        *o = v;
-        last = Some(v);
+        self.last = Some(v);
+        v
     }
-    out
 }
 
 /// Mean and population SD of the finite values (NaN, NaN when there are none).
@@ -312,10 +350,6 @@ pub fn analyze(trial: &Trial, model: &Model, options: &Options) -> Result<Kinema
     let resolved = model.resolve_side(trial, options.side)?;
     let chain = resolved.indices;
     let (orientation, plane_rule) = project_with_rule(trial, &chain, options)?;
-    let points: Vec<Vec<[f64; 2]>> = chain
-        .iter()
-        .map(|&k| trial.markers[k].positions_m.iter().map(|&p| plane::project_point(&orientation, p)).collect())
-        .collect();
     let n = trial.n_frames();
     let segment_somewhere = chain
         .windows(2)
@@ -326,14 +360,14 @@ pub fn analyze(trial: &Trial, model: &Model, options: &Options) -> Result<Kinema
         });
     }
     let mut warnings = Vec::new();
+    let positions: Vec<&[[f64; 3]]> = chain.iter().map(|&k| trial.markers[k].positions_m.as_slice()).collect();
+    let mut pass = angle_pass(&positions, &orientation, &model.clinical);
+    let points = std::mem::take(&mut pass.points_m);
     let mut segments = Vec::with_capacity(chain.len() - 1);
-    for s in 0..chain.len() - 1 {
-        let (a, b) = (&points[s], &points[s + 1]);
-        let vectors_m: Vec<[f64; 2]> = (0..n).map(|i| [b[i][0] - a[i][0], b[i][1] - a[i][1]]).collect();
-        let mut lengths_m: Vec<f64> = vectors_m.iter().map(|&v| len(v)).collect();
+    let mut mean_lengths_m = Vec::with_capacity(chain.len() - 1);
+    let series = pass.lengths_m.into_iter().zip(pass.segment_angle_rad).zip(pass.counts);
+    for (s, ((lengths_m, angle_rad), (present, coincident))) in series.enumerate() {
         let (from, to) = (trial.markers[chain[s]].name.clone(), trial.markers[chain[s + 1]].name.clone());
-        let coincident = lengths_m.iter().filter(|l| **l < MIN_SEGMENT_LENGTH_M).count();
-        let present = lengths_m.iter().filter(|l| !l.is_nan()).count();
         if present > 0 && coincident == present {
             return Err(KinematicsError::CoincidentEverywhere { segment: model.segments[s].clone(), from, to });
         }
@@ -342,9 +376,6 @@ pub fn analyze(trial: &Trial, model: &Model, options: &Options) -> Result<Kinema
                 "segment {} ({from} → {to}) is shorter than 1e-9 m in {coincident} frame(s): those frames' angles are missing",
                 model.segments[s]
             ));
-            for l in lengths_m.iter_mut().filter(|l| **l < MIN_SEGMENT_LENGTH_M) {
-                *l = f64::NAN;
-            }
         }
         let lengths_3d_m: Option<Vec<f64>> = (trial.dims == 3).then(|| {
             let (a, b) = (&trial.markers[chain[s]].positions_m, &trial.markers[chain[s + 1]].positions_m);
@@ -353,6 +384,7 @@ pub fn analyze(trial: &Trial, model: &Model, options: &Options) -> Result<Kinema
         // In space a segment is rigid whatever the plane: a length that varies there is the
         // markers'; one that varies only in the picture plane is motion out of it.
         let (mean, sd) = mean_sd(lengths_m.iter().copied());
+        mean_lengths_m.push(mean);
         let in_space = lengths_3d_m.as_deref().map(|l| mean_sd(l.iter().copied()));
         let varies = |(mean, sd): (f64, f64)| mean > 0.0 && sd / mean > LENGTH_VARIATION_WARNING;
         let segment = format!("segment {} ({from} → {to})", model.segments[s]);
@@ -376,21 +408,7 @@ pub fn analyze(trial: &Trial, model: &Model, options: &Options) -> Result<Kinema
             )),
             _ => {}
         }
-        let raw_angle: Vec<f64> = vectors_m
-            .iter()
-            .zip(&lengths_m)
-            .map(|(v, l)| if l.is_finite() { v[1].atan2(v[0]) } else { f64::NAN })
-            .collect();
-        let angle_rad = unwrap_continuous(&raw_angle);
-        segments.push(SegmentSeries {
-            name: model.segments[s].clone(),
-            from,
-            to,
-            vectors_m,
-            lengths_m,
-            angle_rad,
-            lengths_3d_m,
-        });
+        segments.push(SegmentSeries { name: model.segments[s].clone(), from, to, lengths_m, angle_rad, lengths_3d_m });
     }
     if let (Some(wanted), None) = (options.side, resolved.side) {
         warnings.push(format!(
@@ -400,21 +418,16 @@ pub fn analyze(trial: &Trial, model: &Model, options: &Options) -> Result<Kinema
         ));
     }
     // A human chain is a metre or two: tens of metres (or millimetres) mean a wrong unit.
-    let chain_length_m: f64 = segments.iter().map(|s| s.length_stats_m().0).filter(|l| l.is_finite()).sum();
+    let chain_length_m: f64 = mean_lengths_m.iter().filter(|l| l.is_finite()).sum();
     if chain_length_m > 5.0 || (chain_length_m > 0.0 && chain_length_m < 0.02) {
         warnings.push(format!(
             "the chain's segments add up to {chain_length_m:.4} m, not a body's size: check the length unit (--units)"
         ));
     }
-    let joints: Vec<JointSeries> = (0..chain.len() - 2)
-        .map(|j| {
-            let alpha_rad: Vec<f64> =
-                (0..n).map(|i| joint_angle(segments[j].vectors_m[i], segments[j + 1].vectors_m[i])).collect();
-            let theta_rad = unwrap_paper(&alpha_rad);
-            let rule = model.clinical[j];
-            let clinical: Vec<f64> =
-                alpha_rad.iter().map(|&a| if a.is_nan() { a } else { rule.angle_rad(a) }).collect();
-            let flexion_rad = unwrap_continuous(&clinical);
+    let joint_series = pass.alpha_rad.into_iter().zip(pass.theta_rad).zip(pass.flexion_rad);
+    let joints: Vec<JointSeries> = joint_series
+        .enumerate()
+        .map(|(j, ((alpha_rad, theta_rad), flexion_rad))| {
             let included_rad = (trial.dims == 3).then(|| {
                 let [p, q, r] = [chain[j], chain[j + 1], chain[j + 2]].map(|k| &trial.markers[k].positions_m);
                 (0..n).map(|i| included_angle(sub3(p[i], q[i]), sub3(r[i], q[i]))).collect()
@@ -422,14 +435,7 @@ pub fn analyze(trial: &Trial, model: &Model, options: &Options) -> Result<Kinema
             JointSeries { name: model.chain[j + 1].clone(), alpha_rad, theta_rad, flexion_rad, included_rad }
         })
         .collect();
-    for j in &joints {
-        let beyond = j.flexion_rad.iter().copied().filter(|f| f.abs() > PI + 1e-9).fold(0.0f64, |m, f| {
-            if f.abs() > m.abs() {
-                f
-            } else {
-                m
-            }
-        });
+    for (j, &beyond) in joints.iter().zip(&pass.beyond_rad) {
         if beyond != 0.0 {
             warnings.push(format!(
                 "joint {}'s clinical angle reaches {:.1}°, past a full fold: swapped or mislabelled markers, the other \
@@ -439,27 +445,8 @@ pub fn analyze(trial: &Trial, model: &Model, options: &Options) -> Result<Kinema
             ));
         }
     }
-    let root_pos = points[0].clone();
-    let first_root = root_pos.iter().find(|p| p[0].is_finite()).copied();
-    let translation_m = root_pos
-        .iter()
-        .map(|p| match first_root {
-            Some(f) => [p[0] - f[0], p[1] - f[1]],
-            None => [f64::NAN; 2],
-        })
-        .collect();
-    let trunk = &segments[0];
-    let first_trunk = trunk.vectors_m.iter().zip(&trunk.lengths_m).find(|(_, l)| l.is_finite()).map(|(v, _)| *v);
-    let phi_raw: Vec<f64> = trunk
-        .vectors_m
-        .iter()
-        .zip(&trunk.lengths_m)
-        .map(|(&v, l)| match first_trunk {
-            Some(f) if l.is_finite() => signed_angle(f, v),
-            _ => f64::NAN,
-        })
-        .collect();
-    let rotation_rad = unwrap_paper(&phi_raw);
+    let translation_m = pass.translation_m;
+    let rotation_rad = pass.rotation_rad;
     Ok(Kinematics {
         model: model.name.clone(),
         chain: model.chain.clone(),
@@ -467,7 +454,7 @@ pub fn analyze(trial: &Trial, model: &Model, options: &Options) -> Result<Kinema
         plane_rule,
         side: resolved.side,
         labels: chain.iter().map(|&k| trial.markers[k].label.clone()).collect(),
-        root: RootSeries { marker: model.chain[0].clone(), position_m: root_pos, translation_m, rotation_rad },
+        root: RootSeries { marker: model.chain[0].clone(), translation_m, rotation_rad },
         depth_m: (trial.dims == 3).then(|| {
             chain
                 .iter()
@@ -479,6 +466,340 @@ pub fn analyze(trial: &Trial, model: &Model, options: &Options) -> Result<Kinema
         joints,
         warnings,
     })
+}
+
+/// Frames the angle pass takes at a time: its scratch stays in the first-level cache.
+const BLOCK: usize = 256;
+
+/// Trials at least this long are shared over the cores (shorter ones are done before a thread
+/// would have started).
+const PARALLEL_FRAMES: usize = 1 << 16;
+
+/// Everything [`analyze`] derives per frame from the chain's markers.
+struct AnglePass {
+    /// The chain's markers in the picture plane.
+    points_m: Vec<Vec<[f64; 2]>>,
+    /// The root's position minus its first present one.
+    translation_m: Vec<[f64; 2]>,
+    /// NaN where missing or shorter than [`MIN_SEGMENT_LENGTH_M`].
+    lengths_m: Vec<Vec<f64>>,
+    /// Per segment: frames with a length, and frames shorter than [`MIN_SEGMENT_LENGTH_M`].
+    counts: Vec<(usize, usize)>,
+    segment_angle_rad: Vec<Vec<f64>>,
+    alpha_rad: Vec<Vec<f64>>,
+    theta_rad: Vec<Vec<f64>>,
+    flexion_rad: Vec<Vec<f64>>,
+    /// Per joint: the clinical angle of largest magnitude beyond π (the first such), or 0.
+    beyond_rad: Vec<f64>,
+    /// The trunk's rotation since its first frame with a length (paper's unwrapping).
+    rotation_rad: Vec<f64>,
+}
+
+/// A zeroed series advised to huge pages before its first write.
+fn zeroed<T: Clone + Default>(n: usize) -> Vec<T> {
+    let v = vec![T::default(); n];
+    kinanim_core::memory::advise_huge(&v);
+    v
+}
+
+/// Every series' part for one run of frames, in the order of [`AnglePass`]'s fields.
+struct Part<'a> {
+    first_frame: usize,
+    points_m: Vec<&'a mut [[f64; 2]]>,
+    translation_m: &'a mut [[f64; 2]],
+    lengths_m: Vec<&'a mut [f64]>,
+    segment_angle_rad: Vec<&'a mut [f64]>,
+    alpha_rad: Vec<&'a mut [f64]>,
+    flexion_rad: Vec<&'a mut [f64]>,
+    rotation_rad: &'a mut [f64],
+}
+
+/// `series` cut into runs of `run` frames, run by run.
+fn cut<T>(series: &mut [Vec<T>], run: usize, runs: usize) -> Vec<Vec<&mut [T]>> {
+    let mut out: Vec<Vec<&mut [T]>> = (0..runs).map(|_| Vec::with_capacity(series.len())).collect();
+    for s in series.iter_mut() {
+        for (r, c) in s.chunks_mut(run).enumerate() {
+            if let Some(o) = out.get_mut(r) {
+                o.push(c);
+            }
+        }
+    }
+    out
+}
+
+/// The chain's per-frame quantities in two steps, each shared over the cores with the same
+/// bits at any number of them:
+/// 1. runs of frames, [`BLOCK`] at a time in cache: segment vectors, lengths and directions,
+///    joint angles, clinical angles and the trunk's rotation from its first vector, the atan2s
+///    of a block in SIMD lanes ([`atan2::atan2_many`]);
+/// 2. series by series, each in frame order: the unwrappings (directions, θ, clinical angles,
+///    the trunk's rotation).
+fn angle_pass(positions: &[&[[f64; 3]]], orientation: &PlaneOrientation, clinical: &[Clinical]) -> AnglePass {
+    let n = positions.first().map_or(0, |p| p.len());
+    let n_seg = positions.len().saturating_sub(1);
+    let n_joint = n_seg.saturating_sub(1).min(clinical.len());
+    let series = |k: usize| -> Vec<Vec<f64>> { (0..k).map(|_| zeroed(n)).collect() };
+    let mut out = AnglePass {
+        points_m: (0..positions.len()).map(|_| zeroed(n)).collect(),
+        translation_m: zeroed(n),
+        lengths_m: series(n_seg),
+        counts: vec![(0, 0); n_seg],
+        segment_angle_rad: series(n_seg),
+        alpha_rad: series(n_joint),
+        theta_rad: series(n_joint),
+        flexion_rad: series(n_joint),
+        beyond_rad: vec![0.0; n_joint],
+        rotation_rad: vec![f64::NAN; n],
+    };
+    if n_seg == 0 || n == 0 {
+        return out;
+    }
+    let project = |p: [f64; 3]| plane::project_point(orientation, p);
+    // The root's translation is measured from its first present position, its rotation from
+    // the trunk's first vector with a length.
+    let first_root = positions[0].iter().map(|&p| project(p)).find(|p| p[0].is_finite());
+    let first_trunk = positions[0].iter().zip(positions[1]).find_map(|(&a, &b)| {
+        let (a, b) = (project(a), project(b));
+        let v = [b[0] - a[0], b[1] - a[1]];
+        let l = len(v);
+        (l.is_finite() && l >= MIN_SEGMENT_LENGTH_M).then_some(v)
+    });
+    let threads = if n >= PARALLEL_FRAMES { kinanim_core::threads::budget() } else { 1 };
+    let run = n.div_ceil(threads);
+    let runs = n.div_ceil(run);
+    let mut points = cut(&mut out.points_m, run, runs).into_iter();
+    let mut translation = out.translation_m.chunks_mut(run);
+    let mut lengths = cut(&mut out.lengths_m, run, runs).into_iter();
+    let mut directions = cut(&mut out.segment_angle_rad, run, runs).into_iter();
+    let mut alpha = cut(&mut out.alpha_rad, run, runs).into_iter();
+    let mut flexion = cut(&mut out.flexion_rad, run, runs).into_iter();
+    let mut rotation = out.rotation_rad.chunks_mut(run);
+    let mut parts = Vec::with_capacity(runs);
+    for r in 0..runs {
+        let (
+            Some(points_m),
+            Some(translation_m),
+            Some(lengths_m),
+            Some(segment_angle_rad),
+            Some(alpha_rad),
+            Some(flexion_rad),
+            Some(rotation_rad),
+        ) = (
+            points.next(),
+            translation.next(),
+            lengths.next(),
+            directions.next(),
+            alpha.next(),
+            flexion.next(),
+            rotation.next(),
+        )
+        else {
+            break;
+        };
+        parts.push(Part {
+            first_frame: r * run,
+            points_m,
+            translation_m,
+            lengths_m,
+            segment_angle_rad,
+            alpha_rad,
+            flexion_rad,
+            rotation_rad,
+        });
+    }
+    let ends = Ends { positions, orientation, first_root, first_trunk };
+    let counts: Vec<Vec<(usize, usize)>> = if parts.len() == 1 {
+        parts.into_iter().map(|p| per_frame(&ends, clinical, p)).collect()
+    } else {
+        std::thread::scope(|scope| {
+            let handles: Vec<_> = parts
+                .into_iter()
+                .map(|p| {
+                    let ends = &ends;
+                    scope.spawn(move || per_frame(ends, clinical, p))
+                })
+                .collect();
+            handles.into_iter().map(|h| h.join().unwrap_or_default()).collect()
+        })
+    };
+    for run_counts in &counts {
+        for (total, c) in out.counts.iter_mut().zip(run_counts) {
+            total.0 += c.0;
+            total.1 += c.1;
+        }
+    }
+    // Step 2: one job per series.
+    enum Job<'a> {
+        Continuous(&'a mut [f64]),
+        Paper(&'a mut [f64]),
+        Theta(&'a [f64], &'a mut [f64]),
+        Flexion(usize, &'a mut [f64]),
+    }
+    let mut jobs: Vec<Job> = Vec::new();
+    jobs.extend(out.segment_angle_rad.iter_mut().map(|s| Job::Continuous(s)));
+    jobs.extend(out.alpha_rad.iter().zip(out.theta_rad.iter_mut()).map(|(a, t)| Job::Theta(a, t)));
+    jobs.extend(out.flexion_rad.iter_mut().enumerate().map(|(j, f)| Job::Flexion(j, f)));
+    jobs.push(Job::Paper(&mut out.rotation_rad));
+    let run_jobs = |jobs: Vec<Job>| -> Vec<(usize, f64)> {
+        let mut beyond = Vec::new();
+        for job in jobs {
+            match job {
+                Job::Continuous(s) => {
+                    let mut u = ContinuousUnwrap::default();
+                    s.iter_mut().for_each(|a| *a = u.push(*a));
+                }
+                Job::Paper(s) => {
+                    let mut u = PaperUnwrap::default();
+                    s.iter_mut().for_each(|a| *a = u.push(*a));
+                }
+                Job::Theta(a, t) => {
+                    let mut u = PaperUnwrap::default();
+                    t.iter_mut().zip(a).for_each(|(t, &a)| *t = u.push(a));
+                }
+                Job::Flexion(j, s) => {
+                    let (mut u, mut worst) = (ContinuousUnwrap::default(), 0.0f64);
+                    for f in s.iter_mut() {
+                        *f = u.push(*f);
+                        if f.abs() > PI + 1e-9 && f.abs() > worst.abs() {
+                            worst = *f;
+                        }
+                    }
+                    beyond.push((j, worst));
+                }
+            }
+        }
+        beyond
+    };
+    let beyond: Vec<(usize, f64)> = if threads == 1 {
+        run_jobs(jobs)
+    } else {
+        // Dealt round the threads, the long-running kinds spread evenly.
+        let mut hands: Vec<Vec<Job>> = (0..threads).map(|_| Vec::new()).collect();
+        for (i, job) in jobs.into_iter().enumerate() {
+            hands[i % threads].push(job);
+        }
+        std::thread::scope(|scope| {
+            let handles: Vec<_> = hands.into_iter().map(|h| scope.spawn(move || run_jobs(h))).collect();
+            handles.into_iter().flat_map(|h| h.join().unwrap_or_default()).collect()
+        })
+    };
+    for (j, worst) in beyond {
+        if let Some(b) = out.beyond_rad.get_mut(j) {
+            *b = worst;
+        }
+    }
+    out
+}
+
+/// Step 1 of [`angle_pass`] on one run of frames; the (present, coincident) counts of each
+/// segment over it. Compiled twice, for AVX2 (found at run time) and without; no FMA either
+/// way, so both give the same bits.
+/// What every run of frames of [`angle_pass`] reads.
+struct Ends<'a> {
+    /// The chain's markers in the lab.
+    positions: &'a [&'a [[f64; 3]]],
+    orientation: &'a PlaneOrientation,
+    first_root: Option<[f64; 2]>,
+    first_trunk: Option<[f64; 2]>,
+}
+
+fn per_frame(ends: &Ends, clinical: &[Clinical], part: Part) -> Vec<(usize, usize)> {
+    #[cfg(target_arch = "x86_64")]
+    {
+        if std::arch::is_x86_feature_detected!("avx2") {
+            // SAFETY: the processor was just found to have AVX2, all this function enables.
+            return unsafe { per_frame_avx2(ends, clinical, part) };
+        }
+    }
+    per_frame_body(ends, clinical, part)
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+unsafe fn per_frame_avx2(ends: &Ends, clinical: &[Clinical], part: Part) -> Vec<(usize, usize)> {
+    per_frame_body(ends, clinical, part)
+}
+
+#[inline(always)]
+fn per_frame_body(ends: &Ends, clinical: &[Clinical], mut part: Part) -> Vec<(usize, usize)> {
+    let first_trunk = ends.first_trunk;
+    let nan = f64::NAN;
+    let n_seg = part.lengths_m.len();
+    let n = part.rotation_rad.len();
+    let mut counts = vec![(0usize, 0usize); n_seg];
+    // The block's segment vectors, segment after segment.
+    let mut vectors = vec![[0.0; 2]; n_seg * BLOCK];
+    let (mut ys, mut xs, mut t) = ([0.0; BLOCK], [0.0; BLOCK], [0.0; BLOCK]);
+    // atan2 in (−π, π]: −π is π.
+    let half_open = |a: f64| if a == -PI { PI } else { a };
+    for b0 in (0..n).step_by(BLOCK) {
+        let m = BLOCK.min(n - b0);
+        let f0 = part.first_frame + b0;
+        for (k, points) in part.points_m.iter_mut().enumerate() {
+            let Some(lab) = ends.positions.get(k).and_then(|p| p.get(f0..f0 + m)) else {
+                return counts;
+            };
+            for (o, &p) in points[b0..b0 + m].iter_mut().zip(lab) {
+                *o = plane::project_point(ends.orientation, p);
+            }
+        }
+        let root = &part.points_m[0][b0..b0 + m];
+        for (t, p) in part.translation_m[b0..b0 + m].iter_mut().zip(root) {
+            *t = match ends.first_root {
+                Some(f) => [p[0] - f[0], p[1] - f[1]],
+                None => [f64::NAN; 2],
+            };
+        }
+        for s in 0..n_seg {
+            let (a, b) = (&part.points_m[s][b0..b0 + m], &part.points_m[s + 1][b0..b0 + m]);
+            let vs = &mut vectors[s * BLOCK..s * BLOCK + m];
+            let ls = &mut part.lengths_m[s][b0..b0 + m];
+            let (present, coincident) = &mut counts[s];
+            for i in 0..m {
+                let v = [b[i][0] - a[i][0], b[i][1] - a[i][1]];
+                let l = len(v);
+                *present += usize::from(!l.is_nan());
+                *coincident += usize::from(l < MIN_SEGMENT_LENGTH_M);
+                let l = if l < MIN_SEGMENT_LENGTH_M { nan } else { l };
+                vs[i] = v;
+                ls[i] = l;
+                ys[i] = if l.is_finite() { v[1] } else { nan };
+                xs[i] = v[0];
+            }
+            atan2::atan2_many_plain(&ys[..m], &xs[..m], &mut part.segment_angle_rad[s][b0..b0 + m]);
+        }
+        for (j, rule) in clinical.iter().enumerate().take(part.alpha_rad.len()) {
+            let (vi, vo) = (&vectors[j * BLOCK..j * BLOCK + m], &vectors[(j + 1) * BLOCK..(j + 1) * BLOCK + m]);
+            let (li, lo) = (&part.lengths_m[j][b0..b0 + m], &part.lengths_m[j + 1][b0..b0 + m]);
+            for i in 0..m {
+                // From the reversed incoming segment to the outgoing one.
+                let a = [-vi[i][0], -vi[i][1]];
+                let ok = li[i] >= MIN_SEGMENT_LENGTH_M && lo[i] >= MIN_SEGMENT_LENGTH_M;
+                ys[i] = if ok { a[0] * vo[i][1] - a[1] * vo[i][0] } else { nan };
+                xs[i] = a[0] * vo[i][0] + a[1] * vo[i][1];
+            }
+            atan2::atan2_many_plain(&ys[..m], &xs[..m], &mut t[..m]);
+            let (alpha, flexion) = (&mut part.alpha_rad[j][b0..b0 + m], &mut part.flexion_rad[j][b0..b0 + m]);
+            for i in 0..m {
+                let a = half_open(t[i]);
+                alpha[i] = a;
+                flexion[i] = if a.is_nan() { a } else { rule.angle_rad(a) };
+            }
+        }
+        if let Some(f) = first_trunk {
+            let (vs, ls) = (&vectors[..m], &part.lengths_m[0][b0..b0 + m]);
+            for i in 0..m {
+                let v = vs[i];
+                ys[i] = if ls[i].is_finite() { f[0] * v[1] - f[1] * v[0] } else { nan };
+                xs[i] = f[0] * v[0] + f[1] * v[1];
+            }
+            atan2::atan2_many_plain(&ys[..m], &xs[..m], &mut t[..m]);
+            for (o, &a) in part.rotation_rad[b0..b0 + m].iter_mut().zip(&t[..m]) {
+                *o = half_open(a);
+            }
+        }
+    }
+    counts
 }
 
 /// The chain rebuilt by forward kinematics from the root, the trunk's rotation, the joint angles
@@ -516,11 +837,11 @@ pub fn forward(root_m: [f64; 2], trunk_direction_rad: f64, alpha_rad: &[f64], le
 /// each marker's RMS error: what the paper's constant-length assumption costs.
 pub fn reconstruct(kin: &Kinematics) -> Reconstruction {
     let lengths_m: Vec<f64> = kin.segments.iter().map(|s| s.length_stats_m().0).collect();
-    let n = kin.root.position_m.len();
+    let n = kin.root_position_m().len();
     let m = kin.points_m.len();
-    let trunk0 = kin.segments.first().and_then(|s| s.vectors_m.iter().zip(&s.lengths_m).find(|(_, l)| l.is_finite()));
-    let base_dir = trunk0.map(|(v, _)| v[1].atan2(v[0])).unwrap_or(f64::NAN);
-    let first_root = kin.root.position_m.iter().find(|p| p[0].is_finite()).copied().unwrap_or([f64::NAN; 2]);
+    let trunk0 = kin.segments.first().and_then(|s| s.lengths_m.iter().position(|l| l.is_finite()));
+    let base_dir = trunk0.map(|i| kin.segment_vector_m(0, i)).map(|v| v[1].atan2(v[0])).unwrap_or(f64::NAN);
+    let first_root = kin.root_position_m().iter().find(|p| p[0].is_finite()).copied().unwrap_or([f64::NAN; 2]);
     let mut points_m: Vec<Vec<[f64; 2]>> = (0..m).map(|_| Vec::with_capacity(n)).collect();
     let mut alpha = vec![0.0; kin.joints.len()];
     for i in 0..n {

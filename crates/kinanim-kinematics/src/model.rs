@@ -62,6 +62,7 @@ impl Default for Clinical {
 
 impl Clinical {
     /// The clinical angle for the paper's α (radians), wrapped into (−π, π].
+    #[inline]
     pub fn angle_rad(&self, alpha_rad: f64) -> f64 {
         let sense = match self.flexion {
             Turn::Counterclockwise => 1.0,
@@ -78,9 +79,14 @@ impl Clinical {
 }
 
 /// Wraps an angle into (−π, π].
+#[inline]
 pub fn wrap_pi(a: f64) -> f64 {
     use std::f64::consts::PI;
-    let w = a - 2.0 * PI * ((a + PI) / (2.0 * PI)).floor();
+    // Inside ±3 the general formula's floor is 0 and it returns `a` itself: skip it.
+    if a.abs() < 3.0 {
+        return a;
+    }
+    let w = a - 2.0 * PI * floor((a + PI) / (2.0 * PI));
     // floor puts −π at −π: (−π, π] wants π.
     if w <= -PI {
         w + 2.0 * PI
@@ -88,6 +94,22 @@ pub fn wrap_pi(a: f64) -> f64 {
         w - 2.0 * PI
     } else {
         w
+    }
+}
+
+/// `f64::floor`, inline: without SSE4.1 the standard one is a call into libm. Equal to it
+/// for every value but −0 (this gives +0), which `wrap_pi` never passes.
+#[inline]
+fn floor(x: f64) -> f64 {
+    // 2⁵²: from there on every double is an integer.
+    if !(x.abs() < 4_503_599_627_370_496.0) {
+        return x;
+    }
+    let i = x as i64 as f64;
+    if i > x {
+        i - 1.0
+    } else {
+        i
     }
 }
 

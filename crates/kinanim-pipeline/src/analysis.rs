@@ -240,7 +240,6 @@ fn analyze_ball(
         joints: Vec::new(),
         root: kinanim_kinematics::RootSeries {
             marker: name,
-            position_m: ball.clone(),
             translation_m: ball.iter().map(|p| [p[0] - ball[first][0], p[1] - ball[first][1]]).collect(),
             rotation_rad: vec![f64::NAN; ball.len()],
         },

@@ -96,7 +96,7 @@ fn hold_points(points: &[[f64; 2]]) -> Vec<[f64; 3]> {
 
 /// The skeleton and motion of a trial's kinematics (in space when it has depths).
 pub fn from_kinematics(kin: &Kinematics, sample_rate_hz: f64) -> Result<(Skeleton, Motion), SkeletonError> {
-    let n = kin.root.position_m.len();
+    let n = kin.root_position_m().len();
     let depth_ok = |k: usize, i: usize| kin.depth_m.as_ref().is_none_or(|d| d[k][i].is_finite());
     let rest = (0..n)
         .find(|&i| {
@@ -112,16 +112,16 @@ pub fn from_kinematics(kin: &Kinematics, sample_rate_hz: f64) -> Result<(Skeleto
         let rest_offset_m = if k == 0 {
             [0.0; 3]
         } else {
-            let v = kin.segments[k - 1].vectors_m[rest];
+            let v = kin.segment_vector_m(k - 1, rest);
             let l = v[0].hypot(v[1]);
             [v[0] / l * lengths[k - 1], v[1] / l * lengths[k - 1], 0.0]
         };
         joints.push(Joint { name, rest_offset_m, segment: kin.segments.get(k).map(|s| s.name.clone()) });
     }
-    let root = kin.root.position_m[rest];
+    let root = kin.root_position_m()[rest];
     let skeleton = Skeleton { name: kin.model.clone(), joints, rest_root_m: [root[0], root[1], 0.0], rest_frame: rest };
     let rotation_rad = planar_rotations(kin, rest);
-    let motion = Motion { sample_rate_hz, root_m: hold_points(&kin.root.position_m), rotation_rad, rotation_3d: None };
+    let motion = Motion { sample_rate_hz, root_m: hold_points(kin.root_position_m()), rotation_rad, rotation_3d: None };
     Ok((skeleton, motion))
 }
 
@@ -159,7 +159,7 @@ pub fn swing(a: &Vector3<f64>, b: &Vector3<f64>) -> UnitQuaternion<f64> {
 /// rotation carried frame to frame from the rest frame outward (held over a gap), the joints'
 /// rotations relative to their parents'.
 fn in_space(kin: &Kinematics, depth: &[Vec<f64>], rest: usize, sample_rate_hz: f64) -> (Skeleton, Motion) {
-    let n = kin.root.position_m.len();
+    let n = kin.root_position_m().len();
     let names = chain_names(kin);
     let n_segments = kin.points_m.len().saturating_sub(1);
     let direction = |s: usize, i: usize| -> Option<Vector3<f64>> {

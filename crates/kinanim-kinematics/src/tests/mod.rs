@@ -484,3 +484,27 @@ fn model_errors_read_cleanly() {
     let msg = model.resolve(&trial).unwrap_err().to_string();
     assert!(msg.contains("needs marker \"a\"; the file has") && !msg.contains("one of []"), "{msg}");
 }
+
+#[test]
+fn wrap_pi_gives_the_general_formulas_bits_inside_its_shortcut_and_its_floor() {
+    // The general formula with the standard library's floor, as wrap_pi was before its
+    // shortcut for |a| < 3 and its inline floor.
+    let general = |a: f64| {
+        let w = a - 2.0 * PI * ((a + PI) / (2.0 * PI)).floor();
+        if w <= -PI {
+            w + 2.0 * PI
+        } else if w > PI {
+            w - 2.0 * PI
+        } else {
+            w
+        }
+    };
+    let mut a = -40.0f64;
+    while a < 40.0 {
+        for x in [a, a + 1e-15, a - 1e-15, PI, -PI, 3.0, -3.0, 3.0 - 4.5e-16, 1e17, -1e300] {
+            assert_eq!(model::wrap_pi(x).to_bits(), general(x).to_bits(), "wrap_pi({x})");
+        }
+        a += 0.001_234_567;
+    }
+    assert!(model::wrap_pi(f64::NAN).is_nan());
+}

@@ -1,0 +1,58 @@
+//! How many threads one long computation may start: one budget for the whole process.
+//!
+//! Long trials share their work over the cores (C3D decoding, filtering, residual analysis,
+//! the angle pass). A batch that already runs several trials at once must not let each of them
+//! start a thread per core again: its workers hand each trial a share of the cores
+//! ([`with_budget`]), and the computations ask [`budget`]. Results never depend on it: every
+//! parallel computation gives the same bits at any thread count.
+
+use std::cell::Cell;
+
+thread_local! {
+    static BUDGET: Cell<Option<usize>> = const { Cell::new(None) };
+}
+
+/// The cores this process may use: `KINANIM_THREADS` if set to a positive number, else what
+/// the system offers.
+pub fn available() -> usize {
+    std::env::var("KINANIM_THREADS")
+        .ok()
+        .and_then(|t| t.trim().parse::<usize>().ok())
+        .filter(|&t| t > 0)
+        .unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |t| t.get()))
+}
+
+/// Threads the current computation may use: the share set by [`with_budget`] on this thread,
+/// else [`available`]. At least 1.
+pub fn budget() -> usize {
+    BUDGET.with(|b| b.get()).unwrap_or_else(available).max(1)
+}
+
+/// Runs `f` with this thread's budget set to `threads` (at least 1), restored afterwards.
+pub fn with_budget<R>(threads: usize, f: impl FnOnce() -> R) -> R {
+    struct Restore(Option<usize>);
+    impl Drop for Restore {
+        fn drop(&mut self) {
+            BUDGET.with(|b| b.set(self.0));
+        }
+    }
+    let _restore = Restore(BUDGET.with(|b| b.replace(Some(threads.max(1)))));
+    f()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_budget_holds_inside_and_is_restored_after() {
+        let outside = budget();
+        with_budget(1, || {
+            assert_eq!(budget(), 1);
+            with_budget(3, || assert_eq!(budget(), 3));
+            assert_eq!(budget(), 1);
+        });
+        assert_eq!(budget(), outside);
+        assert_eq!(with_budget(0, budget), 1);
+    }
+}
