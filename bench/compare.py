@@ -14,6 +14,7 @@ Each side reports the best of REPEAT runs. Run from the repository root:
     python3 bench/compare.py [C3D_FILE]
 It builds `cargo build --release --example bench_ops` first. Needs numpy, scipy, ezc3d.
 """
+import math
 import os
 import subprocess
 import sys
@@ -43,16 +44,20 @@ def kinanim(*args, sums=None):
 
 
 def check_same(numpy_out, kinanim_sums):
-    """The numpy script computes what kinanim does: each series' sum over the frames agrees
-    (1e-9 relative: sums of a million values that differ by an ulp or two apiece)."""
+    """The numpy script computes what kinanim does: each series' sum over the frames agrees to
+    1e-12 a frame. The two atan2s differ by an ulp at times, and θ, the unwrapped directions
+    and the rotation carry such differences on as sums (a random walk of ~1e-16 steps over a
+    million frames: ~1e-13 a frame); a wrong formula is off by whole radians."""
     lengths, directions, joints, translation, rotation = numpy_out
-    ours = [s.sum() for s in lengths] + [s.sum() for s in directions]
+    fsum = math.fsum  # exact sums, as bench_ops's compensated ones: the order of adding is out
+    ours = [fsum(s) for s in lengths] + [fsum(s) for s in directions]
     for alpha, theta, flexion in joints:
-        ours += [alpha.sum(), theta.sum(), flexion.sum()]
-    ours += [translation[:, 0].sum(), translation[:, 1].sum(), rotation.sum()]
+        ours += [fsum(alpha), fsum(theta), fsum(flexion)]
+    ours += [fsum(translation[:, 0]), fsum(translation[:, 1]), fsum(rotation)]
     assert len(ours) == len(kinanim_sums), (len(ours), len(kinanim_sums))
+    frames = len(translation)
     for i, (a, b) in enumerate(zip(ours, kinanim_sums)):
-        assert abs(a - b) <= 1e-9 * max(1.0, abs(b)), f"series {i}: numpy {a!r}, kinanim {b!r}"
+        assert abs(a - b) <= 1e-12 * frames, f"series {i}: numpy {a!r}, kinanim {b!r}"
 
 
 def signal(n):

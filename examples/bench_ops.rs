@@ -111,13 +111,23 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             // Each series' sum over the frames, for bench/compare.py to check that its numpy
             // script computes the same.
             let k = kinanim_kinematics::analyze(&trial, &model, &options)?;
-            let sum = |v: &[f64]| v.iter().sum::<f64>();
+            // Compensated (Neumaier) sums: the order of adding does not matter to ~1 ulp, so
+            // numpy's pairwise sums (math.fsum there) compare.
+            let sum = |v: &[f64]| {
+                let (mut s, mut c) = (0.0f64, 0.0f64);
+                for &x in v {
+                    let t = s + x;
+                    c += if s.abs() >= x.abs() { (s - t) + x } else { (x - t) + s };
+                    s = t;
+                }
+                s + c
+            };
             let mut sums: Vec<f64> = k.segments.iter().map(|s| sum(&s.lengths_m)).collect();
             sums.extend(k.segments.iter().map(|s| sum(&s.angle_rad)));
             for j in &k.joints {
                 sums.extend([sum(&j.alpha_rad), sum(&j.theta_rad), sum(&j.flexion_rad)]);
             }
-            sums.extend([0, 1].map(|c| k.root.translation_m.iter().map(|t| t[c]).sum::<f64>()));
+            sums.extend([0, 1].map(|c| sum(&k.root.translation_m.iter().map(|t| t[c]).collect::<Vec<_>>())));
             sums.push(sum(&k.root.rotation_rad));
             eprintln!("{}", sums.iter().map(|s| format!("{s:e}")).collect::<Vec<_>>().join(" "));
             seconds

@@ -263,11 +263,7 @@ fn decode_points<const W: usize>(
         }
     };
     // Threads for files of 16 MB of points or more (below, spawning costs what it saves).
-    let threads = if frames * point_bytes >= 16 << 20 {
-        std::thread::available_parallelism().map_or(1, |t| t.get()).min(8)
-    } else {
-        1
-    };
+    let threads = if frames * point_bytes >= 16 << 20 { kinanim_core::threads::budget().min(8) } else { 1 };
     let per = frames.div_ceil(threads).max(1);
     // Each track cut into the threads' runs of frames.
     let mut runs: Vec<Vec<Run>> = (0..threads).map(|_| Vec::with_capacity(points)).collect();

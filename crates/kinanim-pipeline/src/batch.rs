@@ -68,11 +68,15 @@ pub fn analyze_part(
     progress: &(dyn Fn() + Sync),
 ) -> Batch {
     use rayon::prelude::*;
+    // One budget of threads: the files analysed at once share the cores, so a long trial's
+    // own threads (decoding, filtering, angles) do not multiply with the batch's.
+    let at_once = rayon::current_num_threads().min(selected.len()).max(1);
+    let share = (kinanim_core::threads::available() / at_once).max(1);
     let results: Vec<(PathBuf, Result<Analysis, InputError>)> = selected
         .par_iter()
         .filter_map(|&k| files.get(k))
         .map(|f| {
-            let r = analyze_file(f, settings);
+            let r = kinanim_core::threads::with_budget(share, || analyze_file(f, settings));
             progress();
             (f.clone(), r)
         })

@@ -462,11 +462,7 @@ pub fn residual_curve_multi(
     let present: usize = xs.iter().map(|x| x.iter().filter(|v| v.is_finite()).count()).sum();
     let samples: usize = xs.iter().map(|x| x.len()).sum();
     // Threads pay for themselves on long signals only.
-    let threads = if samples * biquads.len() >= 1 << 22 {
-        std::thread::available_parallelism().map_or(1, |t| t.get())
-    } else {
-        1
-    };
+    let threads = if samples * biquads.len() >= 1 << 22 { kinanim_core::threads::budget() } else { 1 };
     let groups: Vec<&[Biquad]> = biquads.chunks(LANES).collect();
     let per = groups.len().div_ceil(threads).max(1);
     let sums: Vec<f64> = std::thread::scope(|s| {

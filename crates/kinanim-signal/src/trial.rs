@@ -221,7 +221,7 @@ pub fn clean(trial: &mut Trial, cleaning: &Cleaning) -> Result<CleaningReport, S
     }
     let samples: usize = pending.iter().map(|p| p.3.len()).sum();
     // Threads pay for themselves on long trials only (a throw is filtered in microseconds).
-    let threads = if samples >= 1 << 18 { std::thread::available_parallelism().map_or(1, |n| n.get()) } else { 1 };
+    let threads = if samples >= 1 << 18 { kinanim_core::threads::budget() } else { 1 };
     // One call per cutoff, its channels together.
     let mut cutoffs: Vec<f64> = pending.iter().map(|p| p.2).collect();
     cutoffs.sort_by(f64::total_cmp);
