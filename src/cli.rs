@@ -371,6 +371,7 @@ impl AnalysisArgs {
             kinematics: Options { plane: self.plane, flip_x: self.flip_x, side: self.side, flip_y: self.flip_y },
             cleaning: self.clean.cleaning(),
             release: self.release.settings(),
+            model_markers_only: false,
         })
     }
 }
@@ -975,11 +976,10 @@ fn track(args: TrackArgs) -> Result<()> {
 
 /// One value as a JSON object, several as an array.
 fn print_json<T: serde::Serialize>(items: &[T]) -> Result<()> {
-    let text = match items {
-        [one] => serde_json::to_string_pretty(one)?,
-        many => serde_json::to_string_pretty(many)?,
-    };
-    outln!("{text}");
+    match items {
+        [one] => crate::output::json(one),
+        many => crate::output::json(many),
+    }
     Ok(())
 }
 
@@ -1013,7 +1013,8 @@ fn run_options() -> Vec<String> {
 
 fn analyze(args: AnalyzeArgs) -> Result<()> {
     let shard = shard_run(args.shard, args.out.as_deref())?;
-    let settings = args.analysis.settings()?;
+    // What analyze writes is about the model's markers: it reads and cleans only those.
+    let settings = AnalyzeSettings { model_markers_only: true, ..args.analysis.settings()? };
     // Everything is computed before anything is written: a bad file alone leaves no output; in a
     // batch the good files are written and the bad ones listed at the end.
     let batch = analyze_inputs(&args.analysis.inputs, &settings, args.shard)?;

@@ -14,6 +14,39 @@ mod output {
         }
     }
 
+    /// `value` as pretty JSON and a newline, streamed to standard output (a million frames'
+    /// analysis is a quarter of a gigabyte of text: never held whole).
+    pub fn json<T: serde::Serialize + ?Sized>(value: &T) {
+        /// Keeps the first error of the writer: serde_json reports its own kind of error.
+        struct Keep<W> {
+            inner: W,
+            error: Option<std::io::Error>,
+        }
+        impl<W: Write> Write for Keep<W> {
+            fn write(&mut self, buf: &[u8]) -> std::io::Result<usize> {
+                self.inner.write(buf).inspect_err(|e| {
+                    self.error.get_or_insert_with(|| std::io::Error::new(e.kind(), e.to_string()));
+                })
+            }
+            fn write_all(&mut self, buf: &[u8]) -> std::io::Result<()> {
+                self.inner.write_all(buf).inspect_err(|e| {
+                    self.error.get_or_insert_with(|| std::io::Error::new(e.kind(), e.to_string()));
+                })
+            }
+            fn flush(&mut self) -> std::io::Result<()> {
+                self.inner.flush()
+            }
+        }
+        let mut out = Keep { inner: std::io::BufWriter::with_capacity(1 << 16, std::io::stdout().lock()), error: None };
+        let r = serde_json::to_writer_pretty(&mut out, value)
+            .map_err(|e| out.error.take().unwrap_or_else(|| std::io::Error::other(e)))
+            .and_then(|()| out.write_all(b"\n"))
+            .and_then(|()| out.flush());
+        if let Err(e) = r {
+            failed(out.error.take().unwrap_or(e));
+        }
+    }
+
     /// Flushes standard output at the end (a full disk may only show here).
     pub fn flush() {
         if let Err(e) = std::io::stdout().lock().flush() {

@@ -216,8 +216,9 @@ fn four_floats(w: [u8; 16], f: impl Fn([u8; 4]) -> f64) -> [f64; 4] {
     std::array::from_fn(|k| f([w[4 * k], w[4 * k + 1], w[4 * k + 2], w[4 * k + 3]]))
 }
 
-/// Each point's positions over the frames of `data` (`frame_bytes` a frame, the points in its
-/// first `point_bytes`), `W` bytes a point read by `words` into x, y, z and the residual word:
+/// The positions of the points at `kept` (their indices in the frame) over the frames of `data`
+/// (`frame_bytes` a frame, the points in its first `point_bytes`), `W` bytes a point read by
+/// `words` into x, y, z and the residual word:
 /// a negative residual (invalid) is missing, the rest divided by `per_m`. Long files are
 /// decoded by every core, each a run of frames, straight into the tracks (allocated zeroed:
 /// the system's fresh pages, nothing written twice).
@@ -225,7 +226,7 @@ fn decode_points<const W: usize>(
     data: &[u8],
     frame_bytes: usize,
     point_bytes: usize,
-    points: usize,
+    kept: &[usize],
     frames: usize,
     words: impl Fn([u8; W]) -> [f64; 4] + Sync,
     per_m: f64,
@@ -233,6 +234,7 @@ fn decode_points<const W: usize>(
     let frames = frames.min(data.len() / frame_bytes.max(1));
     // Zeroed allocations are the system's untouched pages: advised to huge pages before the
     // decoding first writes them.
+    let points = kept.len();
     let mut positions: Vec<(Vec<[f64; 3]>, Vec<Provenance>)> = (0..points)
         .map(|_| {
             let p = vec![[0.0; 3]; frames];
@@ -243,8 +245,9 @@ fn decode_points<const W: usize>(
     type Run<'a> = (&'a mut [[f64; 3]], &'a mut [Provenance]);
     let decode = |data: &[u8], tracks: &mut [Run]| {
         for (f, frame) in data.chunks_exact(frame_bytes).enumerate() {
-            for ((track, prov), w) in tracks.iter_mut().zip(frame[..point_bytes].chunks_exact(W)) {
-                let Ok(w) = <[u8; W]>::try_from(w) else { continue };
+            let frame = &frame[..point_bytes];
+            for ((track, prov), &k) in tracks.iter_mut().zip(kept) {
+                let Some(Ok(w)) = frame.get(k * W..(k + 1) * W).map(<[u8; W]>::try_from) else { continue };
                 let [x, y, z, residual] = words(w);
                 let p = [x / per_m, y / per_m, z / per_m];
                 // The 4th word: high byte camera mask, low byte residual; negative = invalid. A
@@ -624,6 +627,17 @@ fn up_axis(info: &C3dInfo, warnings: &mut Vec<String>) -> Option<(SignedAxis, St
 
 /// Parses a trial from the bytes of `path`.
 pub fn parse(path: &Path, bytes: &[u8], options: &ReadOptions) -> Result<Trial, ReadError> {
+    parse_selecting(path, bytes, options, None).map(|(trial, _)| trial)
+}
+
+/// [`parse`], decoding only the points `select` keeps (all without it); also the names of
+/// every point of the file.
+pub fn parse_selecting(
+    path: &Path,
+    bytes: &[u8],
+    options: &ReadOptions,
+    select: Option<crate::Selection>,
+) -> Result<(Trial, Vec<String>), ReadError> {
     let info = read_info(path, bytes)?;
     let r = Reader { path, bytes, processor: info.processor };
     let h = &info.header;
@@ -864,6 +878,16 @@ pub fn parse(path: &Path, bytes: &[u8], options: &ReadOptions) -> Result<Trial, 
     labels.resize(points_n, String::new());
     let (names, name_warnings) = unique_names(&labels);
     warnings.extend(name_warnings);
+    let all_names = names.clone();
+    let keep: Vec<bool> = match select {
+        Some(select) => {
+            let mut keep = select(&names, &labels);
+            keep.resize(points_n, true);
+            keep
+        }
+        None => vec![true; points_n],
+    };
+    let kept: Vec<usize> = (0..points_n).filter(|&k| keep[k]).collect();
 
     // Points.
     let fb = frame_bytes as usize;
@@ -873,24 +897,24 @@ pub fn parse(path: &Path, bytes: &[u8], options: &ReadOptions) -> Result<Trial, 
     // Decoded by a loop made for the file's storage and processor (the word's reading inlined,
     // nothing decided per sample).
     let positions: Vec<(Vec<[f64; 3]>, Vec<Provenance>)> = if fb == 0 {
-        vec![(Vec::new(), Vec::new()); points_n]
+        vec![(Vec::new(), Vec::new()); kept.len()]
     } else {
         match (float, p) {
             (true, Processor::Intel) => decode_points(
                 data,
                 fb,
                 pb,
-                points_n,
+                &kept,
                 n,
                 |w: [u8; 16]| four_floats(w, |b| f32::from_le_bytes(b) as f64),
                 per_m,
             ),
-            (true, p) => decode_points(data, fb, pb, points_n, n, |w: [u8; 16]| four_floats(w, |b| p.f32(b)), per_m),
+            (true, p) => decode_points(data, fb, pb, &kept, n, |w: [u8; 16]| four_floats(w, |b| p.f32(b)), per_m),
             (false, p) => decode_points(
                 data,
                 fb,
                 pb,
-                points_n,
+                &kept,
                 n,
                 |w: [u8; 8]| {
                     let i = |k: usize| p.i16([w[2 * k], w[2 * k + 1]]) as f64;
@@ -903,6 +927,8 @@ pub fn parse(path: &Path, bytes: &[u8], options: &ReadOptions) -> Result<Trial, 
     let markers = names
         .into_iter()
         .zip(labels)
+        .zip(keep)
+        .filter_map(|(named, keep)| keep.then_some(named))
         .zip(positions)
         .map(|((name, label), (positions_m, provenance))| Marker {
             name,
@@ -967,18 +993,21 @@ pub fn parse(path: &Path, bytes: &[u8], options: &ReadOptions) -> Result<Trial, 
 
     let up_axis = up_axis(&info, &mut warnings);
     let first = first_frame as i64;
-    Ok(Trial {
-        dims: 3,
-        sample_rate_hz: rate,
-        frame_numbers: (first..first + n as i64).collect(),
-        start_time_s: 0.0,
-        markers,
-        source_unit: unit,
-        analog,
-        warnings,
-        up_axis,
-        target_m: None,
-    })
+    Ok((
+        Trial {
+            dims: 3,
+            sample_rate_hz: rate,
+            frame_numbers: (first..first + n as i64).collect(),
+            start_time_s: 0.0,
+            markers,
+            source_unit: unit,
+            analog,
+            warnings,
+            up_axis,
+            target_m: None,
+        },
+        all_names,
+    ))
 }
 
 #[cfg(test)]

@@ -146,8 +146,31 @@ fn extension_of(path: &Path) -> String {
     path.extension().and_then(|e| e.to_str()).unwrap_or("").to_string()
 }
 
+/// Which of a file's markers to read: given the names the trial would give them (unique) and
+/// the file's labels, in the file's order, `true` for each to keep (a missing entry keeps).
+pub type Selection<'a> = &'a (dyn Fn(&[String], &[String]) -> Vec<bool> + Sync);
+
 /// Reads a trial, the format chosen by extension.
 pub fn read_trial(path: &Path, options: &ReadOptions) -> Result<Trial, ReadError> {
+    read_trial_with(path, options, None).map(|(trial, _)| trial)
+}
+
+/// [`read_trial`] keeping only the markers `select` picks; a C3D file decodes only those
+/// (a 40-marker file analysed with a 5-marker chain decodes 5). Also returns the names of every
+/// marker in the file, kept or not.
+pub fn read_trial_selecting(
+    path: &Path,
+    options: &ReadOptions,
+    select: Selection,
+) -> Result<(Trial, Vec<String>), ReadError> {
+    read_trial_with(path, options, Some(select))
+}
+
+fn read_trial_with(
+    path: &Path,
+    options: &ReadOptions,
+    select: Option<Selection>,
+) -> Result<(Trial, Vec<String>), ReadError> {
     // What the path is first (a folder or a device has no format to speak of), then its format.
     let meta = std::fs::metadata(path).map_err(|source| ReadError::Io { path: path.to_path_buf(), source })?;
     if !meta.is_file() {
@@ -159,13 +182,27 @@ pub fn read_trial(path: &Path, options: &ReadOptions) -> Result<Trial, ReadError
     if bytes.is_empty() {
         return Err(ReadError::Empty { path: path.to_path_buf() });
     }
-    match format {
+    let mut trial = match format {
         Format::Csv => csv::parse(path, &bytes, options),
         Format::Text => text::parse(path, &bytes, options),
         Format::Trc => trc::parse(path, &bytes, options),
-        Format::C3d => c3d::parse(path, &bytes, options),
+        Format::C3d => {
+            let (trial, names) = c3d::parse_selecting(path, &bytes, options, select)?;
+            return Ok((trial, names));
+        }
         Format::Kva => kinovea::parse_kva(path, &bytes, options),
+    }?;
+    let names: Vec<String> = trial.markers.iter().map(|m| m.name.clone()).collect();
+    if let Some(select) = select {
+        let labels: Vec<String> = trial.markers.iter().map(|m| m.label.clone()).collect();
+        let keep = select(&names, &labels);
+        let mut k = 0;
+        trial.markers.retain(|_| {
+            k += 1;
+            keep.get(k - 1).copied().unwrap_or(true)
+        });
     }
+    Ok((trial, names))
 }
 
 /// What a path that is not a regular file is, in words.

@@ -330,3 +330,49 @@ fn c3d_corrupted_real_files_never_panic() {
         }
     }
 }
+
+/// Part of a file read: the markers asked for (here every third) come out as the whole read
+/// has them, bit for bit, in the file's order, from every storage and processor of the shared
+/// files (Intel, DEC and SGI/MIPS; integer and float); the rest are left out of the trial.
+#[test]
+fn reading_some_markers_gives_the_whole_reads_bits_for_those() {
+    let Some(shared) = testdata::shared_or_skip(env!("CARGO_MANIFEST_DIR"), "reading_some_markers") else { return };
+    let files = [
+        "BMClab_Gait.c3d",
+        "c3dorg_sample_01_Eb015pi.c3d",
+        "c3dorg_sample_01_Eb015sr.c3d",
+        "c3dorg_sample_01_Eb015vr.c3d",
+        "c3dorg_sample_02_pc_real.c3d",
+        "c3dorg_sample_02_sgi_int.c3d",
+        "c3dorg_sample_03_gait-raw.c3d",
+    ];
+    for file in files {
+        let path = c3d_dir(&shared).join(file);
+        let whole = kinanim_io::read_trial(&path, &ReadOptions::default()).unwrap();
+        let asked = std::sync::Mutex::new(None);
+        let select = |names: &[String], labels: &[String]| {
+            *asked.lock().unwrap() = Some((names.to_vec(), labels.to_vec()));
+            (0..names.len()).map(|k| k % 3 == 1).collect()
+        };
+        let (part, names) = kinanim_io::read_trial_selecting(&path, &ReadOptions::default(), &select).unwrap();
+        let all: Vec<String> = whole.markers.iter().map(|m| m.name.clone()).collect();
+        assert_eq!(names, all, "{file}");
+        let (asked_names, asked_labels) = asked.lock().unwrap().take().unwrap();
+        assert_eq!(asked_names, all, "{file}");
+        assert_eq!(asked_labels, whole.markers.iter().map(|m| m.label.clone()).collect::<Vec<_>>(), "{file}");
+        let wanted: Vec<&kinanim_core::Marker> = whole.markers.iter().skip(1).step_by(3).collect();
+        assert!(!wanted.is_empty() && wanted.len() < whole.markers.len(), "{file}");
+        assert_eq!(part.markers.len(), wanted.len(), "{file}");
+        for (got, want) in part.markers.iter().zip(wanted) {
+            assert_eq!(got.name, want.name, "{file}");
+            assert_eq!(got.provenance, want.provenance, "{file} {}", want.name);
+            let bits = |m: &kinanim_core::Marker| -> Vec<u64> {
+                m.positions_m.iter().flat_map(|p| p.map(f64::to_bits)).collect()
+            };
+            assert_eq!(bits(got), bits(want), "{file} {}", want.name);
+        }
+        assert_eq!(part.frame_numbers, whole.frame_numbers, "{file}");
+        assert_eq!(part.sample_rate_hz.to_bits(), whole.sample_rate_hz.to_bits(), "{file}");
+        assert_eq!(part.up_axis, whole.up_axis, "{file}");
+    }
+}

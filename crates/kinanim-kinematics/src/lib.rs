@@ -177,6 +177,27 @@ pub fn included_angle(a: [f64; 3], b: [f64; 3]) -> f64 {
     atan2::atan2(len3(c), d)
 }
 
+/// [`included_angle`] at every frame between `p − q` and `r − q`, a block of frames' atan2s at
+/// a time in SIMD lanes (the same bits).
+fn included_angles(p: &[[f64; 3]], q: &[[f64; 3]], r: &[[f64; 3]]) -> Vec<f64> {
+    let n = p.len().min(q.len()).min(r.len());
+    let mut out = kinanim_core::memory::with_capacity(n);
+    let (mut ys, mut xs, mut t) = ([0.0; BLOCK], [0.0; BLOCK], [0.0; BLOCK]);
+    for b0 in (0..n).step_by(BLOCK) {
+        let m = BLOCK.min(n - b0);
+        for i in 0..m {
+            let (a, b) = (sub3(p[b0 + i], q[b0 + i]), sub3(r[b0 + i], q[b0 + i]));
+            let c = [a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]];
+            let ok = len3(a) > 0.0 && len3(b) > 0.0;
+            ys[i] = if ok { len3(c) } else { f64::NAN };
+            xs[i] = a[0] * b[0] + a[1] * b[1] + a[2] * b[2];
+        }
+        atan2::atan2_many(&ys[..m], &xs[..m], &mut t[..m]);
+        out.extend_from_slice(&t[..m]);
+    }
+    out
+}
+
 /// The signed angle from `a` to `b`, in (−π, π].
 pub fn signed_angle(a: [f64; 2], b: [f64; 2]) -> f64 {
     let cross = a[0] * b[1] - a[1] * b[0];
@@ -335,6 +356,19 @@ pub fn project_with_rule(
 
 /// The kinematics of `trial` under `model`.
 pub fn analyze(trial: &Trial, model: &Model, options: &Options) -> Result<Kinematics, KinematicsError> {
+    analyze_resolved(trial, model, options, None)
+}
+
+/// [`analyze`] with the chain already found: `resolved` (from [`Model::resolve_side`] on the
+/// whole file's labels, its indices into `trial`) for a trial read with only the chain's
+/// markers, where resolving again could differ (a label repeated in the file is no longer
+/// repeated). `None` resolves the chain in `trial`.
+pub fn analyze_resolved(
+    trial: &Trial,
+    model: &Model,
+    options: &Options,
+    resolved: Option<Resolved>,
+) -> Result<Kinematics, KinematicsError> {
     trial.check()?;
     if model.chain.len() < 2
         || model.segments.len() + 1 != model.chain.len()
@@ -347,7 +381,10 @@ pub fn analyze(trial: &Trial, model: &Model, options: &Options) -> Result<Kinema
             rules: model.clinical.len(),
         });
     }
-    let resolved = model.resolve_side(trial, options.side)?;
+    let resolved = match resolved {
+        Some(r) if r.indices.len() == model.chain.len() && r.indices.iter().all(|&k| k < trial.markers.len()) => r,
+        _ => model.resolve_side(trial, options.side)?,
+    };
     let chain = resolved.indices;
     let (orientation, plane_rule) = project_with_rule(trial, &chain, options)?;
     let n = trial.n_frames();
@@ -429,8 +466,8 @@ pub fn analyze(trial: &Trial, model: &Model, options: &Options) -> Result<Kinema
         .enumerate()
         .map(|(j, ((alpha_rad, theta_rad), flexion_rad))| {
             let included_rad = (trial.dims == 3).then(|| {
-                let [p, q, r] = [chain[j], chain[j + 1], chain[j + 2]].map(|k| &trial.markers[k].positions_m);
-                (0..n).map(|i| included_angle(sub3(p[i], q[i]), sub3(r[i], q[i]))).collect()
+                let [p, q, r] = [chain[j], chain[j + 1], chain[j + 2]].map(|k| trial.markers[k].positions_m.as_slice());
+                included_angles(p, q, r)
             });
             JointSeries { name: model.chain[j + 1].clone(), alpha_rad, theta_rad, flexion_rad, included_rad }
         })

@@ -174,3 +174,31 @@ fn a_short_trial_takes_the_same_path_as_before() {
     let k = analyze(&t, &model, &Options::default()).unwrap();
     check_against_definitions(&k, &model);
 }
+
+#[test]
+fn included_angles_in_space_are_the_definitions_bits() {
+    // A 3-D chain: the short trial given depth that varies, and a frame where a marker sits on
+    // the joint (a zero-length side: NaN).
+    let mut t = trial(3_001, 5);
+    t.dims = 3;
+    for (k, m) in t.markers.iter_mut().enumerate() {
+        for (i, p) in m.positions_m.iter_mut().enumerate() {
+            p[2] = 0.1 * ((i as f64) * 0.01 + k as f64).sin();
+        }
+    }
+    t.markers[2].positions_m[100] = t.markers[1].positions_m[100];
+    let model = Model::arm5();
+    let k = analyze(&t, &model, &Options::default()).unwrap();
+    for (j, joint) in k.joints.iter().enumerate() {
+        let [p, q, r] = [j, j + 1, j + 2].map(|m| &t.markers[m].positions_m);
+        let want: Vec<f64> = (0..p.len())
+            .map(|i| {
+                let a = [p[i][0] - q[i][0], p[i][1] - q[i][1], p[i][2] - q[i][2]];
+                let b = [r[i][0] - q[i][0], r[i][1] - q[i][1], r[i][2] - q[i][2]];
+                kinanim_kinematics::included_angle(a, b)
+            })
+            .collect();
+        same_bits(&format!("{} included", joint.name), joint.included_rad.as_deref().unwrap(), &want);
+    }
+    assert!(k.joints[0].included_rad.as_ref().unwrap()[100].is_nan());
+}

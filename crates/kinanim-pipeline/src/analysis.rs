@@ -21,6 +21,9 @@ pub struct AnalyzeSettings {
     pub kinematics: Options,
     pub cleaning: Cleaning,
     pub release: ReleaseSettings,
+    /// Read (a C3D file: decode) and clean only the markers the model uses and the ball;
+    /// `analyze` sets it. Pictures and exports, which draw or write every marker, do not.
+    pub model_markers_only: bool,
 }
 
 impl Default for AnalyzeSettings {
@@ -35,6 +38,7 @@ impl Default for AnalyzeSettings {
             kinematics: Options::default(),
             cleaning: Cleaning::default(),
             release: ReleaseSettings::default(),
+            model_markers_only: false,
         }
     }
 }
@@ -55,6 +59,9 @@ pub struct ReleaseSettings {
 /// A trial with its kinematics.
 pub struct Analysis {
     pub path: PathBuf,
+    /// The names of every marker in the file, read or not (see
+    /// [`AnalyzeSettings::model_markers_only`]).
+    pub file_markers: Vec<String>,
     /// The trial as analysed (gap-filled and filtered when asked).
     pub trial: Trial,
     pub cleaning: CleaningReport,
@@ -98,8 +105,84 @@ impl From<kinanim_kinematics::ModelError> for InputError {
 }
 
 pub fn analyze_file(path: &Path, settings: &AnalyzeSettings) -> Result<Analysis, InputError> {
-    let trial = kinanim_io::read_trial(path, &settings.read)?;
-    analyze_trial(path, trial, settings)
+    if !settings.model_markers_only {
+        let trial = kinanim_io::read_trial(path, &settings.read)?;
+        return analyze_trial(path, trial, settings);
+    }
+    // The chain is found among the whole file's labels (found among the kept ones alone, a
+    // label the file repeats would no longer be repeated), its indices then moved to the kept.
+    let chain = std::sync::Mutex::new(None);
+    let select = |names: &[String], labels: &[String]| {
+        let (keep, resolved) = model_markers(settings, names, labels);
+        if let Ok(mut c) = chain.lock() {
+            *c = resolved.map(|r| (r, keep.clone()));
+        }
+        keep
+    };
+    let (trial, file_markers) = kinanim_io::read_trial_selecting(path, &settings.read, &select)?;
+    let resolved = chain.into_inner().ok().flatten().and_then(|(r, keep)| {
+        let kept_before = |k: usize| keep.iter().take(k).filter(|&&b| b).count();
+        let indices: Option<Vec<usize>> =
+            r.indices.iter().map(|&k| keep.get(k).copied().unwrap_or(false).then(|| kept_before(k))).collect();
+        indices.map(|indices| kinanim_kinematics::Resolved { indices, side: r.side })
+    });
+    let mut analysis = analyze_trial_with(path, trial, settings, resolved)?;
+    analysis.file_markers = file_markers;
+    Ok(analysis)
+}
+
+/// The markers `settings`' model takes from a file with these names and labels, and the ball:
+/// every marker where the model is the ball's or does not find its chain (the analysis then
+/// says why, naming the file's markers).
+fn model_markers(
+    settings: &AnalyzeSettings,
+    names: &[String],
+    labels: &[String],
+) -> (Vec<bool>, Option<kinanim_kinematics::Resolved>) {
+    use kinanim_kinematics::model::normalize_name;
+    let all = vec![true; names.len()];
+    if settings.model.is_ball() || (settings.auto_model && names.len() == 1) {
+        return (all, None);
+    }
+    // Resolving the chain needs only the names and labels: a trial of no frames.
+    let markers = names
+        .iter()
+        .zip(labels)
+        .map(|(name, label)| kinanim_core::Marker {
+            name: name.clone(),
+            label: label.clone(),
+            positions_m: Vec::new(),
+            provenance: Vec::new(),
+            quality: None,
+        })
+        .collect();
+    let bare = Trial {
+        dims: 3,
+        sample_rate_hz: 1.0,
+        frame_numbers: Vec::new(),
+        start_time_s: 0.0,
+        markers,
+        source_unit: kinanim_core::LengthUnit::Metre,
+        analog: None,
+        warnings: Vec::new(),
+        up_axis: None,
+        target_m: None,
+    };
+    let Ok(resolved) = settings.model.resolve_side(&bare, settings.kinematics.side) else {
+        return (all, None);
+    };
+    let mut keep = vec![false; names.len()];
+    for &k in &resolved.indices {
+        if let Some(c) = keep.get_mut(k) {
+            *c = true;
+        }
+    }
+    for (k, (name, label)) in names.iter().zip(labels).enumerate() {
+        if normalize_name(label) == "ball" || normalize_name(name) == "ball" {
+            keep[k] = true;
+        }
+    }
+    (keep, Some(resolved))
 }
 
 /// The trial's ball marker (a name or label `ball`, any case), if any.
@@ -108,7 +191,18 @@ fn ball_index(trial: &Trial) -> Option<usize> {
     trial.markers.iter().position(|m| normalize_name(&m.label) == "ball" || normalize_name(&m.name) == "ball")
 }
 
-pub fn analyze_trial(path: &Path, mut trial: Trial, settings: &AnalyzeSettings) -> Result<Analysis, InputError> {
+pub fn analyze_trial(path: &Path, trial: Trial, settings: &AnalyzeSettings) -> Result<Analysis, InputError> {
+    analyze_trial_with(path, trial, settings, None)
+}
+
+/// [`analyze_trial`] with the chain found beforehand (see
+/// [`kinanim_kinematics::analyze_resolved`]).
+fn analyze_trial_with(
+    path: &Path,
+    mut trial: Trial,
+    settings: &AnalyzeSettings,
+    resolved: Option<kinanim_kinematics::Resolved>,
+) -> Result<Analysis, InputError> {
     let ball = ball_index(&trial);
     let mut cleaning = settings.cleaning.clone();
     if let Some(b) = ball {
@@ -122,7 +216,8 @@ pub fn analyze_trial(path: &Path, mut trial: Trial, settings: &AnalyzeSettings) 
         let ball_settings = AnalyzeSettings { model: Model::ball(), ..settings.clone() };
         return analyze_ball(path, trial, report, &ball_settings);
     }
-    let kinematics = kinanim_kinematics::analyze(&trial, &settings.model, &settings.kinematics).map_err(kin_err)?;
+    let kinematics = kinanim_kinematics::analyze_resolved(&trial, &settings.model, &settings.kinematics, resolved)
+        .map_err(kin_err)?;
     let reconstruction = kinanim_kinematics::reconstruct(&kinematics);
     let ball_m: Option<Vec<[f64; 2]>> = ball.map(|b| {
         trial.markers[b]
@@ -156,6 +251,7 @@ pub fn analyze_trial(path: &Path, mut trial: Trial, settings: &AnalyzeSettings) 
     let release_warnings = release.as_ref().map(|r| r.warnings.clone()).unwrap_or_default();
     Ok(Analysis {
         path: path.to_path_buf(),
+        file_markers: trial.markers.iter().map(|m| m.name.clone()).collect(),
         trial,
         cleaning: report,
         cutoff: settings.cleaning.cutoff,
@@ -249,6 +345,7 @@ fn analyze_ball(
         kinanim_kinematics::Reconstruction { lengths_m: Vec::new(), points_m: vec![ball.clone()], rms_m: vec![0.0] };
     Ok(Analysis {
         path: path.to_path_buf(),
+        file_markers: trial.markers.iter().map(|m| m.name.clone()).collect(),
         trial,
         cleaning,
         cutoff: settings.cleaning.cutoff,
@@ -746,7 +843,7 @@ impl Analysis {
             frames: self.trial.n_frames(),
             sample_rate_hz: self.trial.sample_rate_hz,
             source_unit: self.trial.source_unit.symbol().to_string(),
-            markers: self.trial.markers.iter().map(|m| m.name.clone()).collect(),
+            markers: self.file_markers.clone(),
             model: k.model.clone(),
             side: k.side.map(|s| s.name()),
             chain_labels: k.labels.clone(),

@@ -135,7 +135,7 @@ pub fn summary_rows(batch: &Batch) -> Vec<(usize, String)> {
                 quote(&a.path.display().to_string()),
                 a.trial.n_frames(),
                 f(a.trial.sample_rate_hz),
-                a.trial.markers.len(),
+                a.file_markers.len(),
                 f(worst)
             ),
         ));

@@ -305,6 +305,7 @@ pub fn run(options: &DemoOptions, progress: &dyn Fn(&str, usize, usize)) -> Resu
         kinematics: Options::default(),
         cleaning: Cleaning { cutoff: Cutoff::Auto, max_gap_frames: 5, ..Cleaning::default() },
         release: ReleaseSettings::default(),
+        model_markers_only: true,
     };
     let kin_dir = options.out.join("kinematics");
     create_dir(&kin_dir)?;

@@ -15,8 +15,8 @@ pub fn summary(a: &Analysis) -> String {
         a.trial.n_frames(),
         a.trial.sample_rate_hz,
         k.model,
-        a.trial.markers.len(),
-        if a.trial.markers.len() == 1 { "" } else { "s" }
+        a.file_markers.len(),
+        if a.file_markers.len() == 1 { "" } else { "s" }
     );
     let side = k.side.map(|s| format!(" ({} side)", s.name())).unwrap_or_default();
     // The trial's names (unique: RKNE_2 for a repeated RKNE), root first.

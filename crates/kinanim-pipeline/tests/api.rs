@@ -43,6 +43,29 @@ fn analyze_file_on_a_real_c3d() {
     assert!(a.release.is_none());
     let json = serde_json::to_value(a.report()).unwrap();
     assert!(json.get("release").is_none_or(|r| r.is_null()), "{json}");
+
+    // Reading and cleaning only the model's markers (as `analyze` does) changes nothing of
+    // the chain's kinematics, filtered at 6 Hz with gaps filled; the file's markers are still
+    // listed, and the filter reports the chain's alone.
+    let cleaning = kinanim_signal::trial::Cleaning {
+        cutoff: kinanim_signal::trial::Cutoff::Hz(6.0),
+        max_gap_frames: 10,
+        ..Default::default()
+    };
+    let whole = AnalyzeSettings { cleaning, ..settings.clone() };
+    let some = AnalyzeSettings { model_markers_only: true, ..whole.clone() };
+    let path = s.join("data/c3d/BMClab_Gait.c3d");
+    let (a, b) = (analyze_file(&path, &whole).unwrap(), analyze_file(&path, &some).unwrap());
+    assert_eq!(b.trial.markers.len(), 4);
+    assert_eq!(a.file_markers, b.file_markers);
+    assert_eq!(a.file_markers.len(), a.trial.markers.len());
+    let (ja, jb) = (serde_json::to_value(a.report()).unwrap(), serde_json::to_value(b.report()).unwrap());
+    for key in ["segments", "joints", "root", "plane", "reconstruction_rms_m", "markers", "chain_labels"] {
+        assert_eq!(ja[key], jb[key], "{key}");
+    }
+    let cutoffs = jb["filter"]["cutoffs_hz"].as_object().unwrap();
+    assert_eq!(cutoffs.len(), 4, "{cutoffs:?}");
+    assert!(ja["filter"]["cutoffs_hz"].as_object().unwrap().len() > 30);
 }
 
 /// The built-in session in memory: the release instant and speed within the bounds of

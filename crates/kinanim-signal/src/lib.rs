@@ -470,7 +470,13 @@ pub fn residual_curve_multi(
             .chunks(per)
             .map(|share| {
                 let lanes: usize = share.iter().map(|g| g.len()).sum();
-                (lanes, s.spawn(move || share.iter().flat_map(|g| residual_sums(xs, g)).collect::<Vec<f64>>()))
+                (
+                    lanes,
+                    s.spawn(move || {
+                        let mut scratch = Scratch::default();
+                        share.iter().flat_map(|g| residual_sums(xs, g, &mut scratch)).collect::<Vec<f64>>()
+                    }),
+                )
             })
             .collect();
         // A thread that panicked (no input makes one) leaves its cutoffs' sums NaN.
@@ -479,19 +485,48 @@ pub fn residual_curve_multi(
     Ok(sums.into_iter().map(|sum| if present == 0 { f64::NAN } else { (sum / present as f64).sqrt() }).collect())
 }
 
+/// The forward passes' outputs of [`residuals_lanes`], kept from run to run and group to
+/// group: a million samples' are 64 MB, whose fresh pages cost more than the filtering when
+/// each group took its own.
+#[derive(Default)]
+struct Scratch {
+    s8: Vec<[f64; 8]>,
+    s4: Vec<[f64; 4]>,
+    s2: Vec<[f64; 2]>,
+}
+
 /// Σ (x − y)² over the present samples of every signal, for each filter of `group` (at most
 /// [`LANES`]), in the signals' order and each signal's sample order.
-fn residual_sums(xs: &[&[f64]], group: &[Biquad]) -> Vec<f64> {
+/// Compiled for AVX2 too (found at run time; no FMA, so the same bits).
+fn residual_sums(xs: &[&[f64]], group: &[Biquad], scratch: &mut Scratch) -> Vec<f64> {
+    #[cfg(target_arch = "x86_64")]
+    {
+        if std::arch::is_x86_feature_detected!("avx2") {
+            // SAFETY: the processor has AVX2 (checked just above), all the function needs.
+            return unsafe { residual_sums_avx2(xs, group, scratch) };
+        }
+    }
+    residual_sums_any(xs, group, scratch)
+}
+
+/// [`residual_sums_any`] compiled for AVX2.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+unsafe fn residual_sums_avx2(xs: &[&[f64]], group: &[Biquad], scratch: &mut Scratch) -> Vec<f64> {
+    residual_sums_any(xs, group, scratch)
+}
+
+#[inline(always)]
+fn residual_sums_any(xs: &[&[f64]], group: &[Biquad], scratch: &mut Scratch) -> Vec<f64> {
     let mut sums = vec![0.0; group.len()];
-    // The forward pass's outputs, kept from run to run (no fresh pages for each).
-    let (mut s8, mut s4, mut s2) = (Vec::new(), Vec::new(), Vec::new());
+    let Scratch { s8, s4, s2 } = scratch;
     for x in xs {
         for run in present_runs(x) {
             let r = &x[run];
             let done = match group.len() {
-                8 => residuals_lanes::<8>(r, group, &mut sums, &mut s8),
-                4 => residuals_lanes::<4>(r, group, &mut sums, &mut s4),
-                2 => residuals_lanes::<2>(r, group, &mut sums, &mut s2),
+                8 => residuals_lanes::<8>(r, group, &mut sums, s8),
+                4 => residuals_lanes::<4>(r, group, &mut sums, s4),
+                2 => residuals_lanes::<2>(r, group, &mut sums, s2),
                 _ => false,
             };
             if !done {
@@ -513,6 +548,7 @@ fn residual_sums(xs: &[&[f64]], group: &[Biquad]) -> Vec<f64> {
 /// size. The forward pass's output is kept lane by lane for the backward pass, which
 /// overwrites it; the residuals are then added in sample order, as the one-at-a-time
 /// definition adds them.
+#[inline(always)]
 fn residuals_lanes<const L: usize>(x: &[f64], group: &[Biquad], sums: &mut [f64], scratch: &mut Vec<[f64; L]>) -> bool {
     const PAD: usize = FILTFILT_PADLEN;
     let n = x.len();
@@ -541,6 +577,10 @@ fn residuals_lanes<const L: usize>(x: &[f64], group: &[Biquad], sums: &mut [f64]
         (std::array::from_fn(|l| zi[l][0] * pre[0]), std::array::from_fn(|l| zi[l][1] * pre[0]));
     for v in pre {
         step([v; L], &mut z0, &mut z1);
+    }
+    if scratch.capacity() < n {
+        // Fresh room: huge pages before it is first written.
+        *scratch = kinanim_core::memory::with_capacity(n);
     }
     scratch.resize(n, [0.0; L]);
     let y = &mut scratch[..n];
