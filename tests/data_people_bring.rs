@@ -539,8 +539,8 @@ fn pezzack_by_gcv_from_the_command_line() {
     assert!(text.contains("GCV quintic spline") && !text.contains("convention"), "{text}");
 }
 
-/// `analyze --filter gcv` on Winter's gait table: each coordinate gets the λ the library's GCV
-/// picks for that column of the file, and the JSON says so.
+/// `analyze --filter gcv` on Winter's gait table: each coordinate of the model's markers gets
+/// the λ the library's GCV picks for that column of the file, and the JSON says so.
 #[test]
 fn gcv_spline_through_the_pipeline_on_winters_gait_data() {
     let Some(s) = shared("gcv_spline_through_the_pipeline_on_winters_gait_data") else { return };
@@ -591,7 +591,8 @@ fn gcv_spline_through_the_pipeline_on_winters_gait_data() {
             checked += 1;
         }
     }
-    assert!(checked >= 10, "{checked}");
+    // analyze cleans the markers it analyses: the leg's four, each x and y.
+    assert_eq!(checked, 8, "{checked}");
 }
 
 /// Regression: the README said the BVH reader loads real files, but every command rejected

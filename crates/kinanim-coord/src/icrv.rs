@@ -52,6 +52,77 @@ fn variance_of(n: usize, miss: impl Fn(usize) -> f64, centre: f64) -> f64 {
     ((s2 - s1 * s1 / nf) / nf).max(0.0)
 }
 
+/// A slot basis whose three grids factor: g₀[a][b][c] = `c_only[c]`, g₁[a][b][c] = `b_only[b]`,
+/// g₂[a][b][c] = `ab[a·n + b]` (the ballistic miss: the height above the target, tan θ, and
+/// −g/(2v²cos²θ)). Their sums and cell-wise products have closed forms in n² steps.
+#[derive(Clone, Debug, PartialEq)]
+pub struct FactoredBasis {
+    pub c_only: Vec<f64>,
+    pub b_only: Vec<f64>,
+    pub ab: Vec<f64>,
+}
+
+impl FactoredBasis {
+    /// Each grid's [`GridSums`] and Σ over the cells of gₖ·gₗ, for `n` values a variable.
+    fn sums(&self, n: usize) -> Option<([GridSums; 3], [[f64; 3]; 3])> {
+        let (u, t, q) = (&self.c_only, &self.b_only, &self.ab);
+        if u.len() != n || t.len() != n || q.len() != n * n || n == 0 {
+            return None;
+        }
+        let nf = n as f64;
+        let (su, st) = (sum(u), sum(t));
+        let rows: Vec<f64> = q.chunks_exact(n).map(sum).collect();
+        let mut cols = vec![0.0; n];
+        for row in q.chunks_exact(n) {
+            for (c, v) in cols.iter_mut().zip(row) {
+                *c += v;
+            }
+        }
+        let sq = sum(&rows);
+        let scaled = |x: &[f64], k: f64| -> Vec<f64> { x.iter().map(|v| v * k).collect() };
+        let tiled = |x: &[f64]| -> Vec<f64> { (0..n).flat_map(|_| x.iter().copied()).collect() };
+        let each = |v: f64| vec![v; n];
+        let repeated = |x: &[f64]| -> Vec<f64> { x.iter().flat_map(|&v| std::iter::repeat(v).take(n)).collect() };
+        // g₀ = u[c]: fixing a, b or (a, b) sums over c; fixing c leaves the n or n² other cells.
+        let g0 = GridSums {
+            total: nf * nf * su,
+            sa: each(nf * su),
+            sb: each(nf * su),
+            sc: scaled(u, nf * nf),
+            sab: vec![su; n * n],
+            sac: tiled(&scaled(u, nf)),
+            sbc: tiled(&scaled(u, nf)),
+        };
+        // g₁ = t[b].
+        let g1 = GridSums {
+            total: nf * nf * st,
+            sa: each(nf * st),
+            sb: scaled(t, nf * nf),
+            sc: each(nf * st),
+            sab: tiled(&scaled(t, nf)),
+            sac: vec![st; n * n],
+            sbc: repeated(&scaled(t, nf)),
+        };
+        // g₂ = q[a][b].
+        let g2 = GridSums {
+            total: nf * sq,
+            sa: scaled(&rows, nf),
+            sb: scaled(&cols, nf),
+            sc: each(sq),
+            sab: scaled(q, nf),
+            sac: repeated(&rows),
+            sbc: repeated(&cols),
+        };
+        let tq = nf * dot(t, &cols);
+        let cells = [
+            [nf * nf * dot(u, u), nf * su * st, su * sq],
+            [nf * su * st, nf * nf * dot(t, t), tq],
+            [su * sq, tq, nf * dot(q, q)],
+        ];
+        Some(([g0, g1, g2], cells))
+    }
+}
+
 /// A grid's sums over none, one and two fixed indices, for the inclusion–exclusion.
 struct GridSums {
     total: f64,
@@ -63,6 +134,10 @@ struct GridSums {
     sbc: Vec<f64>,
 }
 
+/// The sums of a grid of `n`³ cells (`(a·n + b)·n + c`): rows along c summed in lanes
+/// ([`sum`]), added element-wise into the (a, c) and (b, c) sums, the one-index sums from the
+/// two-index ones. (Cell by cell, seven running sums in memory made each cell wait on the last
+/// one's: most of a coordination bootstrap's time.)
 fn grid_sums(grid: &[f64], n: usize) -> GridSums {
     let mut g = GridSums {
         total: 0.0,
@@ -73,25 +148,68 @@ fn grid_sums(grid: &[f64], n: usize) -> GridSums {
         sac: vec![0.0; n * n],
         sbc: vec![0.0; n * n],
     };
-    for a in 0..n {
-        for b in 0..n {
-            for c in 0..n {
-                let v = grid[(a * n + b) * n + c];
-                g.total += v;
-                g.sa[a] += v;
-                g.sb[b] += v;
-                g.sc[c] += v;
-                g.sab[a * n + b] += v;
-                g.sac[a * n + c] += v;
-                g.sbc[b * n + c] += v;
-            }
+    if n == 0 {
+        return g;
+    }
+    for (r, row) in grid.chunks_exact(n).take(n * n).enumerate() {
+        let (a, b) = (r / n, r % n);
+        g.sab[r] = sum(row);
+        for (s, v) in g.sac[a * n..(a + 1) * n].iter_mut().zip(row) {
+            *s += v;
+        }
+        for (s, v) in g.sbc[b * n..(b + 1) * n].iter_mut().zip(row) {
+            *s += v;
         }
     }
+    for (a, ab) in g.sab.chunks_exact(n).enumerate() {
+        g.sa[a] = sum(ab);
+        for (s, v) in g.sb.iter_mut().zip(ab) {
+            *s += v;
+        }
+    }
+    for ac in g.sac.chunks_exact(n) {
+        for (s, v) in g.sc.iter_mut().zip(ac) {
+            *s += v;
+        }
+    }
+    g.total = sum(&g.sa);
     g
 }
 
+/// Lanes of partial sums: eight independent running sums the compiler keeps in SIMD registers
+/// (one running sum is a chain of dependent additions, four cycles each), added pairwise.
+const SUM_LANES: usize = 8;
+
+fn fold_lanes(acc: [f64; SUM_LANES], tail: f64) -> f64 {
+    (((acc[0] + acc[4]) + (acc[2] + acc[6])) + ((acc[1] + acc[5]) + (acc[3] + acc[7]))) + tail
+}
+
+/// Σ x, in lanes.
+fn sum(x: &[f64]) -> f64 {
+    let mut acc = [0.0; SUM_LANES];
+    let chunks = x.chunks_exact(SUM_LANES);
+    let tail: f64 = chunks.remainder().iter().sum();
+    for c in chunks {
+        for l in 0..SUM_LANES {
+            acc[l] += c[l];
+        }
+    }
+    fold_lanes(acc, tail)
+}
+
+/// Σ x·y over the shorter's length, in lanes.
 fn dot(x: &[f64], y: &[f64]) -> f64 {
-    x.iter().zip(y).map(|(a, b)| a * b).sum()
+    let n = x.len().min(y.len());
+    let (x, y) = (&x[..n], &y[..n]);
+    let mut acc = [0.0; SUM_LANES];
+    let (xc, yc) = (x.chunks_exact(SUM_LANES), y.chunks_exact(SUM_LANES));
+    let tail: f64 = xc.remainder().iter().zip(yc.remainder()).map(|(a, b)| a * b).sum();
+    for (a, b) in xc.zip(yc) {
+        for l in 0..SUM_LANES {
+            acc[l] += a[l] * b[l];
+        }
+    }
+    fold_lanes(acc, tail)
 }
 
 /// Σ of G[a][b][c]·H[a′][b′][c′] over the cells with a ≠ a′, b ≠ b′, c ≠ c′ (bilinear in G, H),
@@ -156,8 +274,15 @@ pub fn exact_expected_surrogate_variance<F: ResultFunction + ?Sized>(xs: &[[f64;
     let (sum_sq, d_hh, d_ii) = match (0..n).map(|i| f.slot_weights(i)).collect::<Option<Vec<[f64; 3]>>>() {
         // The basis grids hold every combination's basis, so the miss is defined throughout.
         Some(w) => {
-            let basis = f.slot_basis_grids(xs)?;
-            let sums: Vec<GridSums> = basis.iter().map(|g| grid_sums(g, n)).collect();
+            let (sums, cells) = match f.slot_basis_factored(xs).and_then(|b| b.sums(n)) {
+                Some((sums, cells)) => (sums.into_iter().collect::<Vec<_>>(), cells),
+                None => {
+                    let basis = f.slot_basis_grids(xs)?;
+                    let cells: [[f64; 3]; 3] =
+                        std::array::from_fn(|k| std::array::from_fn(|l| dot(&basis[k], &basis[l])));
+                    (basis.iter().map(|g| grid_sums(g, n)).collect(), cells)
+                }
+            };
             let (mut m, mut s) = ([[0.0; 3]; 3], [0.0; 3]);
             for wi in &w {
                 for k in 0..3 {
@@ -172,7 +297,7 @@ pub fn exact_expected_surrogate_variance<F: ResultFunction + ?Sized>(xs: &[[f64;
             for k in 0..3 {
                 for l in k..3 {
                     let twice = if k == l { 1.0 } else { 2.0 };
-                    let cell = dot(&basis[k], &basis[l]);
+                    let cell = cells[k][l];
                     let q = distinct_pairs(&sums[k], &sums[l], cell);
                     sum_sq += twice * m[k][l] * cell;
                     d_hh += twice * s[k] * s[l] * q;

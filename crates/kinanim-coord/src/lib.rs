@@ -244,6 +244,11 @@ pub trait ResultFunction {
     fn slot_weights(&self, _slot: usize) -> Option<[f64; 3]> {
         None
     }
+    /// The slot basis in factors, where its grids factor as [`icrv::FactoredBasis`] says: the
+    /// exact ICRV then takes n² steps, not n³. By default none.
+    fn slot_basis_factored(&self, _xs: &[[f64; 3]]) -> Option<icrv::FactoredBasis> {
+        None
+    }
     /// The slot basis over every combination of the block's values, grid k at
     /// `(a·n + b)·n + c` for (v_a, θ_b, h_c); `None` where a basis is undefined or not finite.
     /// By default cell by cell from [`ResultFunction::slot_basis`].
@@ -287,6 +292,9 @@ impl<F: ResultFunction + ?Sized> ResultFunction for &F {
     }
     fn slot_basis_grids(&self, xs: &[[f64; 3]]) -> Option<[Vec<f64>; 3]> {
         (**self).slot_basis_grids(xs)
+    }
+    fn slot_basis_factored(&self, xs: &[[f64; 3]]) -> Option<icrv::FactoredBasis> {
+        (**self).slot_basis_factored(xs)
     }
 }
 
@@ -363,6 +371,30 @@ impl ResultFunction for BallisticEach {
     fn slot_weights(&self, slot: usize) -> Option<[f64; 3]> {
         let d = self.target.x_m - *self.release_x_m.get(slot)?;
         (d > 0.0 && self.target.plane == kinanim_ball::TargetPlane::Vertical).then_some([1.0, d, d * d])
+    }
+    /// h − Y depends on c only, tan θ on b, −g/(2v²cos²θ) on a and b.
+    fn slot_basis_factored(&self, xs: &[[f64; 3]]) -> Option<icrv::FactoredBasis> {
+        if self.target.plane != kinanim_ball::TargetPlane::Vertical {
+            return None;
+        }
+        let n = xs.len();
+        let cos: Vec<f64> = xs.iter().map(|x| x[1].cos()).collect();
+        let tan: Vec<f64> = xs.iter().map(|x| x[1].tan()).collect();
+        let mut quad = vec![0.0; n * n];
+        for a in 0..n {
+            let v = xs[a][0];
+            for b in 0..n {
+                if !(v * cos[b] > 0.0) {
+                    return None;
+                }
+                quad[a * n + b] = -G_M_PER_S2 / (2.0 * v * v * cos[b] * cos[b]);
+            }
+        }
+        let lift: Vec<f64> = xs.iter().map(|x| x[2] - self.target.y_m).collect();
+        if !(quad.iter().chain(&tan).chain(&lift).all(|v| v.is_finite())) {
+            return None;
+        }
+        Some(icrv::FactoredBasis { c_only: lift, b_only: tan, ab: quad })
     }
     /// The same basis with the trigonometry done once per value (h − Y depends on c only,
     /// tan θ on b, g/(2v²cos²θ) on a and b).
@@ -459,6 +491,12 @@ impl ResultFunction for BlockModel {
         match self {
             BlockModel::Mean(_) => None,
             BlockModel::Own(f) => f.slot_basis_grids(xs),
+        }
+    }
+    fn slot_basis_factored(&self, xs: &[[f64; 3]]) -> Option<icrv::FactoredBasis> {
+        match self {
+            BlockModel::Mean(_) => None,
+            BlockModel::Own(f) => f.slot_basis_factored(xs),
         }
     }
 }
@@ -757,32 +795,54 @@ fn bootstrap_ci(throws: &[Throw], options: &CoordOptions, seed: u64) -> (Option<
     }
     let n = throws.len();
     let mut rng = rng::Rng::new(seed ^ 0xB007_5742_u64);
-    let (mut icrvs, mut dvs) = (Vec::with_capacity(b), Vec::with_capacity(b));
-    let mut sample = throws.to_vec();
-    for _ in 0..b {
-        for s in sample.iter_mut() {
-            *s = throws[rng.below(n as u64) as usize];
-        }
+    // The resamples drawn first, in the stream's order; then computed on the cores, each the
+    // same whichever thread takes it, and kept in the drawing's order.
+    let draws: Vec<Vec<usize>> = (0..b).map(|_| (0..n).map(|_| rng.below(n as u64) as usize).collect()).collect();
+    let one = |draw: &Vec<usize>| -> (Option<f64>, Option<f64>) {
+        let sample: Vec<Throw> = draw.iter().filter_map(|&k| throws.get(k).cloned()).collect();
         let xs: Vec<[f64; 3]> = sample.iter().map(Throw::execution).collect();
         if cloud(&xs).is_err() {
-            continue;
+            return (None, None);
         }
         // Each resampled throw brings its own release x.
         let f = BlockModel::new(&sample, options);
         let misses: Option<Vec<f64>> =
             xs.iter().enumerate().map(|(i, x)| Some(f.miss_at(*x, i)).filter(|m| m.is_finite())).collect();
+        let mut icrv = None;
         if let (Some(m), Some(e)) = (misses, icrv::exact_expected_surrogate_variance(&xs, &f)) {
             let mean = m.iter().sum::<f64>() / n as f64;
             let actual = m.iter().map(|v| (v - mean).powi(2)).sum::<f64>() / n as f64;
             if actual > 0.0 && (e / actual).is_finite() {
-                icrvs.push(e / actual);
+                icrv = Some(e / actual);
             }
         }
-        if let Ok(u) = block_ucm(&sample, options, options.standardize) {
-            dvs.push(u.delta_v);
-        }
-    }
+        (icrv, block_ucm(&sample, options, options.standardize).ok().map(|u| u.delta_v))
+    };
+    let results = parallel_map(&draws, |d| Some(one(d)));
+    let results: Vec<(Option<f64>, Option<f64>)> = results.into_iter().map(|r| r.unwrap_or((None, None))).collect();
+    let icrvs: Vec<f64> = results.iter().filter_map(|r| r.0).collect();
+    let dvs: Vec<f64> = results.iter().filter_map(|r| r.1).collect();
     (percentile_ci95(icrvs, b), percentile_ci95(dvs, b))
+}
+
+/// `f` of every item, in the items' order, shared over the thread budget's cores in runs;
+/// `None` for an item whose run panicked (no input makes one).
+fn parallel_map<T: Sync, R: Send>(items: &[T], f: impl Fn(&T) -> Option<R> + Sync) -> Vec<Option<R>> {
+    let threads = kinanim_core::threads::budget().min(items.len());
+    if threads <= 1 {
+        return items.iter().map(f).collect();
+    }
+    let per = items.len().div_ceil(threads);
+    std::thread::scope(|s| {
+        let f = &f;
+        let handles: Vec<_> =
+            items.chunks(per).map(|part| s.spawn(move || part.iter().map(f).collect::<Vec<_>>())).collect();
+        handles
+            .into_iter()
+            .zip(items.chunks(per))
+            .flat_map(|(h, part)| h.join().unwrap_or_else(|_| (0..part.len()).map(|_| None).collect()))
+            .collect()
+    })
 }
 
 /// The 2.5 % and 97.5 % quantiles of a bootstrap's usable values, or `None` when fewer than
@@ -875,16 +935,24 @@ pub fn compare_blocks(
     let mut pooled: Vec<Throw> = a.1.iter().chain(b.1).copied().collect();
     let na = a.1.len();
     let mut rng = rng::Rng::new(options.seed ^ 0xC0DE_0B10C);
+    // The splits drawn first, in the stream's order (each shuffle of the last); then their
+    // statistics on the cores, each the same whichever thread computes it.
+    let splits: Vec<Vec<Throw>> = (0..permutations)
+        .map(|_| {
+            rng.shuffle(&mut pooled);
+            pooled.clone()
+        })
+        .collect();
+    let split = |p: &Vec<Throw>| -> Option<[f64; 2]> {
+        let (x, y) = (block_statistics(p.get(..na)?, options)?, block_statistics(p.get(na..)?, options)?);
+        Some([y.0 - x.0, y.1 - x.1])
+    };
+    let differences = parallel_map(&splits, split);
     let mut extreme = [0usize; 2];
     let mut done = 0usize;
-    for _ in 0..permutations {
-        rng.shuffle(&mut pooled);
-        let (Some(x), Some(y)) = (block_statistics(&pooled[..na], options), block_statistics(&pooled[na..], options))
-        else {
-            continue;
-        };
+    for d in differences.into_iter().flatten() {
         done += 1;
-        for (k, d) in [y.0 - x.0, y.1 - x.1].iter().enumerate() {
+        for (k, d) in d.iter().enumerate() {
             if d.abs() >= observed[k].abs() * (1.0 - 1e-9) {
                 extreme[k] += 1;
             }
@@ -1002,6 +1070,47 @@ mod tests {
         assert_eq!(blocks(10, 30), vec![0..10]);
         assert!(blocks(0, 30).is_empty());
         assert!(blocks(10, 0).is_empty());
+    }
+
+    /// The factored basis's closed forms give what the n³ grids give (which the icrv module's
+    /// tests check against enumerating the surrogates).
+    #[test]
+    fn the_factored_exact_icrv_equals_the_grids() {
+        /// `BallisticEach` without its factored basis: the n³ grids.
+        struct Grids(BallisticEach);
+        impl ResultFunction for Grids {
+            fn miss(&self, x: [f64; 3]) -> f64 {
+                self.0.miss(x)
+            }
+            fn miss_at(&self, x: [f64; 3], slot: usize) -> f64 {
+                self.0.miss_at(x, slot)
+            }
+            fn per_slot(&self) -> bool {
+                true
+            }
+            fn slot_basis(&self, x: [f64; 3]) -> Option<[f64; 3]> {
+                self.0.slot_basis(x)
+            }
+            fn slot_weights(&self, slot: usize) -> Option<[f64; 3]> {
+                self.0.slot_weights(slot)
+            }
+            fn slot_basis_grids(&self, xs: &[[f64; 3]]) -> Option<[Vec<f64>; 3]> {
+                self.0.slot_basis_grids(xs)
+            }
+        }
+        let mut rng = rng::Rng::new(17);
+        for n in [2, 3, 7, 30] {
+            let xs: Vec<[f64; 3]> = (0..n)
+                .map(|_| [6.0 + 2.0 * rng.uniform(), 0.2 + 0.6 * rng.uniform(), 0.5 + 0.5 * rng.uniform()])
+                .collect();
+            let release_x: Vec<f64> = (0..n).map(|_| 0.2 + 0.3 * rng.uniform()).collect();
+            let f = BallisticEach::new(release_x, Target::default());
+            assert!(f.slot_basis_factored(&xs).is_some());
+            let factored = icrv::exact_expected_surrogate_variance(&xs, &f).unwrap();
+            let grids = icrv::exact_expected_surrogate_variance(&xs, &Grids(f.clone())).unwrap();
+            // The same sums in other orders (n³ terms added, ~1e-16 each): 1e-11 relative.
+            assert!((factored - grids).abs() <= 1e-11 * grids.abs(), "n {n}: {factored} against {grids}");
+        }
     }
 
     #[test]

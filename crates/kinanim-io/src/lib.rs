@@ -252,7 +252,13 @@ pub fn read_regular_file(path: &Path) -> Result<Vec<u8>, ReadError> {
 /// Writes a trial, the format chosen by extension (`.csv`, `.trc` or `.c3d`). A trial C3D cannot
 /// hold ([`c3d_write::check`]) is [`WriteError::Unsupported`].
 pub fn write_trial(path: &Path, trial: &Trial) -> Result<(), WriteError> {
-    let bytes = match Format::from_path(path) {
+    write_atomic(path, &trial_bytes(path, trial)?)
+}
+
+/// The bytes [`write_trial`] writes to `path`, for writing many files together
+/// ([`write_atomic_all`]).
+pub fn trial_bytes(path: &Path, trial: &Trial) -> Result<Vec<u8>, WriteError> {
+    Ok(match Format::from_path(path) {
         Some(Format::Csv) => csv::to_bytes(trial),
         Some(Format::C3d) => {
             c3d_write::check(trial).map_err(|what| WriteError::Unsupported {
@@ -267,8 +273,7 @@ pub fn write_trial(path: &Path, trial: &Trial) -> Result<(), WriteError> {
             trc::to_bytes_named(trial, LengthUnit::Metre, name)
         }
         _ => return Err(WriteError::UnknownFormat { path: path.to_path_buf(), extension: extension_of(path) }),
-    };
-    write_atomic(path, &bytes)
+    })
 }
 
 /// Writes `bytes` to a temporary file beside `path`, then renames it over `path`.

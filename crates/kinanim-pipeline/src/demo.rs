@@ -269,15 +269,18 @@ pub fn write_session(
 ) -> Result<(Vec<kinanim_synth::Throw>, Vec<PathBuf>), kinanim_io::WriteError> {
     let (throws, truth) = kinanim_synth::session(spec);
     let mut paths = Vec::with_capacity(throws.len());
+    let mut files = Vec::with_capacity(throws.len() + 1);
     for t in &throws {
         let p = out.join(&t.truth.file);
-        kinanim_io::write_trial(&p, &t.trial)?;
+        files.push((p.clone(), kinanim_io::trial_bytes(&p, &t.trial)?));
         paths.push(p);
     }
     let truth_path = out.join("truth.json");
     let bytes = crate::json_file(&truth)
         .map_err(|e| kinanim_io::WriteError::Io { path: truth_path.clone(), source: std::io::Error::other(e) })?;
-    kinanim_io::write_atomic(&truth_path, &bytes)?;
+    files.push((truth_path, bytes));
+    // Written, then flushed together (one syncfs), then renamed.
+    kinanim_io::write_atomic_all(&files)?;
     Ok((throws, paths))
 }
 
@@ -314,23 +317,37 @@ pub fn run(options: &DemoOptions, progress: &dyn Fn(&str, usize, usize)) -> Resu
     let mut early_late: Vec<kinanim_export::Character> = Vec::new();
     let mut analyses: Vec<Analysis> = Vec::with_capacity(throws.len());
     let n = throws.len();
-    for (k, (t, p)) in throws.iter().zip(&paths).enumerate() {
+    // Analyze what was written, as a user would: the throws on every core, in order.
+    let analysed: Vec<Result<(Analysis, [(PathBuf, Vec<u8>); 2]), DemoError>> = {
+        use rayon::prelude::*;
+        paths
+            .par_iter()
+            .map(|p| {
+                let trial = kinanim_io::read_trial(p, &settings.read).map_err(InputError::from)?;
+                let a = analyze_trial(p, trial, &settings)?;
+                let s = crate::inputs::stem(p);
+                let json_path = kin_dir.join(format!("{s}.json"));
+                let json = crate::json_file(&a.report())
+                    .map_err(|e| DemoError::Io(format!("{}: {e}", json_path.display())))?;
+                let csv = (kin_dir.join(format!("{s}.angles.csv")), a.angles_csv().into_bytes());
+                Ok((a, [(json_path, json), csv]))
+            })
+            .collect()
+    };
+    let mut files = Vec::with_capacity(2 * n);
+    for (k, (r, t)) in analysed.into_iter().zip(&throws).enumerate() {
         progress("analyze", k + 1, n);
-        // Analyze what was written, as a user would.
-        let trial = kinanim_io::read_trial(p, &settings.read).map_err(InputError::from)?;
-        let a = analyze_trial(p, trial, &settings)?;
-        let s = crate::inputs::stem(p);
-        write_json(&kin_dir.join(format!("{s}.json")), &a.report())?;
-        kinanim_io::write_atomic(&kin_dir.join(format!("{s}.angles.csv")), a.angles_csv().as_bytes())?;
+        let (a, outputs) = r?;
+        files.extend(outputs);
         score.add(&a, t)?;
         if t.truth.trial == 1 || t.truth.trial == throws.len() {
             early_late.push(a.character()?);
         }
         analyses.push(a);
     }
+    kinanim_io::write_atomic_all(&files)?;
     let rows = crate::session::session_rows(&analyses, 30)?;
     let coord_options = kinanim_coord::CoordOptions::default();
-    let (blocks, skipped) = crate::session::coordinate(&rows, &coord_options)?;
     // Pictures: early (first block) against late (last block) throws, plots, the report.
     let session = crate::view::session_view(&analyses, 30)?;
     let n_trials = session.trials.len();
@@ -348,12 +365,28 @@ pub fn run(options: &DemoOptions, progress: &dyn Fn(&str, usize, usize)) -> Resu
         color_by: kinanim_render::ColorBy::Block,
         ..kinanim_render::raster::RenderOptions::default()
     };
-    crate::pictures::render_to(
-        &early_late_view,
-        &render_opts,
-        &crate::pictures::RenderTarget::Gif(gif_path.clone()),
-        &|done, total| progress("render", done, total),
-    )?;
+    // The animation is drawn on one core while the coordination takes the others.
+    let cores = kinanim_core::threads::budget();
+    let (rendered, coordinated) = std::thread::scope(|s| {
+        let gif = s.spawn(|| {
+            crate::pictures::render_to(
+                &early_late_view,
+                &render_opts,
+                &crate::pictures::RenderTarget::Gif(gif_path.clone()),
+                &|_, _| {},
+            )
+        });
+        let coordinated = kinanim_core::threads::with_budget(cores.saturating_sub(1).max(1), || {
+            crate::session::coordinate(&rows, &coord_options)
+        });
+        (gif.join(), coordinated)
+    });
+    let (blocks, skipped) = coordinated?;
+    match rendered {
+        Ok(r) => _ = r?,
+        Err(_) => return Err(DemoError::Io(format!("{}: drawing the animation failed", gif_path.display()))),
+    }
+    progress("render", 1, 1);
     let plots_dir = options.out.join("plots");
     let coord_plots = crate::view::coord_plots(&blocks);
     let plot_files = crate::pictures::write_plots(&session, &coord_plots, &plots_dir)?;
@@ -365,11 +398,10 @@ pub fn run(options: &DemoOptions, progress: &dyn Fn(&str, usize, usize)) -> Resu
     };
     report_options.extra_sections.push(crate::view::coord_section(&blocks, &coord_plots));
     let report_path = options.out.join("report.html");
-    kinanim_io::write_atomic(&report_path, kinanim_render::report::report_html(&session, &report_options).as_bytes())?;
-    kinanim_io::write_atomic(&options.out.join("session.csv"), crate::session::session_csv(&rows).as_bytes())?;
     let coord_json = crate::session::coord_json(&rows, &blocks, &skipped, &coord_options);
-    write_json(&options.out.join("coord.json"), &coord_json)?;
-    kinanim_io::write_atomic(&options.out.join("summary.csv"), score.summary_csv().as_bytes())?;
+    let coord_path = options.out.join("coord.json");
+    let coord_bytes =
+        crate::json_file(&coord_json).map_err(|e| DemoError::Io(format!("{}: {e}", coord_path.display())))?;
     let glb_path = options.out.join("early_late.glb");
     let glb_options = kinanim_export::gltf::GlbOptions {
         layout: kinanim_export::gltf::Layout::Overlay,
@@ -377,7 +409,14 @@ pub fn run(options: &DemoOptions, progress: &dyn Fn(&str, usize, usize)) -> Resu
         ..Default::default()
     };
     let glb = kinanim_export::gltf::to_glb(&early_late, &glb_options)?;
-    kinanim_io::write_atomic(&glb_path, &glb)?;
+    // Written, then flushed together (one syncfs), then renamed.
+    kinanim_io::write_atomic_all(&[
+        (report_path.clone(), kinanim_render::report::report_html(&session, &report_options).into_bytes()),
+        (options.out.join("session.csv"), crate::session::session_csv(&rows).into_bytes()),
+        (coord_path, coord_bytes),
+        (options.out.join("summary.csv"), score.summary_csv().as_bytes().to_vec()),
+        (glb_path.clone(), glb),
+    ])?;
     let mut text = score.text(&spec, throws[0].truth.segment_lengths_m);
     _ = writeln!(
         text,

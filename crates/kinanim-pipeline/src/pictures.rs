@@ -190,16 +190,21 @@ pub fn write_plots(session: &SessionView, extra: &[(String, Plot)], dir: &Path) 
     plots.push(("learning_curve".into(), plot::learning_curve(session)));
     plots.push(("segment_lengths".into(), plot::segment_lengths(session)));
     plots.extend(extra.iter().cloned());
-    let mut written = Vec::new();
-    for (name, p) in &plots {
-        let svg = dir.join(format!("{name}.svg"));
-        kinanim_io::write_atomic(&svg, p.to_svg().as_bytes())?;
-        let png = dir.join(format!("{name}.png"));
-        kinanim_io::write_atomic(&png, &p.to_png(plot::SVG_SIZE.0, plot::SVG_SIZE.1))?;
-        written.push(svg);
-        written.push(png);
-    }
-    Ok(written)
+    // Drawn on every core, then written together (one flush for all).
+    let files: Vec<(PathBuf, Vec<u8>)> = {
+        use rayon::prelude::*;
+        plots
+            .par_iter()
+            .flat_map_iter(|(name, p)| {
+                [
+                    (dir.join(format!("{name}.svg")), p.to_svg().into_bytes()),
+                    (dir.join(format!("{name}.png")), p.to_png(plot::SVG_SIZE.0, plot::SVG_SIZE.1)),
+                ]
+            })
+            .collect()
+    };
+    kinanim_io::write_atomic_all(&files)?;
+    Ok(files.into_iter().map(|(p, _)| p).collect())
 }
 
 /// A trial's markers in pixels: lab metres through `calibration`.

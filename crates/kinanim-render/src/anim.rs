@@ -133,24 +133,60 @@ pub fn encode_gif(
         GifQuantizer::FixedPalette => &fixed.palette,
         GifQuantizer::NeuQuant { .. } => &[],
     };
+    // At most 50 frames/s, by keeping every step-th frame (the data's own samples).
+    let step = gif_frame_step(raster::fps(session));
+    let fps = raster::fps(session) / step as f64;
+    let renderer = Renderer::new(session, opts)?;
+    let all = renderer.frame_count();
+    if all == 0 {
+        return Err(RenderError::NoFrames);
+    }
+    let n = all.div_ceil(step);
+    let delays = gif_delays_cs(n, fps);
+    // Each frame drawn, quantized and LZW-compressed on its own (runs of frames on the cores),
+    // then written in order: the bytes of writing them one by one.
+    let threads = kinanim_core::threads::budget().clamp(1, n);
+    let per = n.div_ceil(threads);
+    let encode_run = |run: std::ops::Range<usize>| -> Result<Vec<gif::Frame<'static>>, RenderError> {
+        let mut pm = renderer.render(0)?;
+        run.map(|k| {
+            renderer.render_into(k * step, &mut pm);
+            let mut frame = gif_frame(&mut pm, w, h, opts.gif_quantizer);
+            frame.delay = delays.get(k).copied().unwrap_or(3);
+            frame.make_lzw_pre_encoded();
+            Ok(frame)
+        })
+        .collect()
+    };
+    let runs: Vec<std::ops::Range<usize>> = (0..n).step_by(per).map(|s| s..(s + per).min(n)).collect();
+    let encoded: Vec<Result<Vec<gif::Frame<'static>>, RenderError>> = if runs.len() <= 1 {
+        runs.into_iter().map(encode_run).collect()
+    } else {
+        std::thread::scope(|s| {
+            let encode_run = &encode_run;
+            let handles: Vec<_> = runs.into_iter().map(|r| s.spawn(move || encode_run(r))).collect();
+            handles
+                .into_iter()
+                .map(|h| {
+                    h.join().unwrap_or_else(|_| {
+                        Err(gif::EncodingError::from(std::io::Error::other("a frame's encoding panicked")).into())
+                    })
+                })
+                .collect()
+        })
+    };
     let mut out = Vec::new();
     {
         let mut enc = gif::Encoder::new(&mut out, w, h, global)?;
         enc.set_repeat(gif::Repeat::Infinite)?;
-        // At most 50 frames/s, by keeping every step-th frame (the data's own samples).
-        let step = gif_frame_step(raster::fps(session));
-        let fps = raster::fps(session) / step as f64;
-        let mut delays: Vec<u16> = Vec::new();
-        render_every(session, opts, step, |k, n, pm| {
-            if delays.is_empty() {
-                delays = gif_delays_cs(n, fps);
+        let mut k = 0;
+        for run in encoded {
+            for frame in run? {
+                enc.write_lzw_pre_encoded_frame(&frame)?;
+                k += 1;
+                progress(k, n);
             }
-            let mut frame = gif_frame(pm, w, h, opts.gif_quantizer);
-            frame.delay = delays.get(k).copied().unwrap_or(3);
-            enc.write_frame(&frame)?;
-            progress(k + 1, n);
-            Ok(())
-        })?;
+        }
     }
     Ok(out)
 }

@@ -400,8 +400,30 @@ impl<const D: usize> Fixed<D> {
     }
 }
 
+impl<const D: usize> Fixed<D> {
+    /// The nearest double of the rounded decimal, without text, where the rounding is not in
+    /// doubt: v·10^D is computed to a relative 2⁻⁵³, so a fraction clear of ½ by more than that
+    /// rounds as the exact decimal expansion does, and r/10^D (both exact) is then the double
+    /// nearest the decimal r·10^−D. `None`: in doubt, or too large; the text decides.
+    fn quick(self) -> Option<f64> {
+        const SCALE: [f64; 7] = [1.0, 1e1, 1e2, 1e3, 1e4, 1e5, 1e6];
+        let scale = *SCALE.get(D)?;
+        let t = self.0 * scale;
+        if !(t.abs() < 1e12) {
+            return None;
+        }
+        let r = t.round();
+        let margin = 1e-9 + t.abs() * 1e-15;
+        ((t - r).abs() < 0.5 - margin).then_some(r / scale)
+    }
+}
+
 impl<const D: usize> serde::Serialize for Fixed<D> {
     fn serialize<S: serde::Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
+        if let Some(q) = self.quick() {
+            // As the text gives it: a whole number as an integer (−0 as 0).
+            return if q == q.trunc() { s.serialize_i64(q as i64) } else { s.serialize_f64(q) };
+        }
         match self.text() {
             None => s.serialize_none(),
             Some(t) if !t.contains('.') => match t.parse::<i64>() {
@@ -838,6 +860,38 @@ fn trial_data(t: &TrialView, colour: String) -> TrialData<'_> {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// The rounded values without text are the text's, on values near every rounding edge.
+    #[test]
+    fn fixed_decimals_without_text_are_the_texts() {
+        fn both<const D: usize>(v: f64) {
+            let quick = serde_json::to_string(&Fixed::<D>(v)).unwrap();
+            let text = match Fixed::<D>(v).text() {
+                None => "null".to_string(),
+                Some(t) if !t.contains('.') => t.parse::<i64>().map(|i| i.to_string()).unwrap(),
+                Some(t) => serde_json::to_string(&t.parse::<f64>().unwrap()).unwrap(),
+            };
+            assert_eq!(quick, text, "{v:e} at {D} decimals");
+        }
+        let mut x = 0x1234_5678_9abc_def0u64;
+        for _ in 0..200_000 {
+            x ^= x << 13;
+            x ^= x >> 7;
+            x ^= x << 17;
+            let u = (x >> 11) as f64 / (1u64 << 53) as f64;
+            let v = (u - 0.5) * 10f64.powi((x % 9) as i32);
+            both::<2>(v);
+            both::<4>(v);
+            // Halfway cases and their neighbours.
+            let h = ((v * 100.0).trunc() + 0.5) / 100.0;
+            both::<2>(h);
+            both::<2>(f64::from_bits(h.to_bits() + 1));
+            both::<2>(f64::from_bits(h.to_bits().saturating_sub(1)));
+        }
+        for v in [0.0, -0.0, 1.0, -1.0, 0.00005, -0.00005, 2.5e-5, 1e13, f64::NAN] {
+            both::<4>(v);
+        }
+    }
 
     fn num<const D: usize>(v: f64) -> String {
         serde_json::to_string(&Fixed::<D>(v)).unwrap()
