@@ -473,8 +473,10 @@ pub fn residual_curve_multi(
                 (
                     lanes,
                     s.spawn(move || {
-                        let mut scratch = Scratch::default();
-                        share.iter().flat_map(|g| residual_sums(xs, g, &mut scratch)).collect::<Vec<f64>>()
+                        let mut scratch = Scratch::take();
+                        let sums = share.iter().flat_map(|g| residual_sums(xs, g, &mut scratch)).collect::<Vec<f64>>();
+                        scratch.give_back();
+                        sums
                     }),
                 )
             })
@@ -495,8 +497,29 @@ struct Scratch {
     s2: Vec<[f64; 2]>,
 }
 
+/// Scratch given back by the last curves, for the next: a trial's coordinates each get a
+/// curve, and fresh pages for each cost a fifth of the analysis of a million frames. At most
+/// [`SCRATCH_KEPT`] are kept (one a thread of the budget: 64 MB each for a million samples).
+static SCRATCH_POOL: std::sync::Mutex<Vec<Scratch>> = std::sync::Mutex::new(Vec::new());
+const SCRATCH_KEPT: usize = 8;
+
+impl Scratch {
+    fn take() -> Scratch {
+        SCRATCH_POOL.lock().ok().and_then(|mut p| p.pop()).unwrap_or_default()
+    }
+
+    fn give_back(self) {
+        if let Ok(mut pool) = SCRATCH_POOL.lock() {
+            if pool.len() < SCRATCH_KEPT {
+                pool.push(self);
+            }
+        }
+    }
+}
+
 /// Σ (x − y)² over the present samples of every signal, for each filter of `group` (at most
-/// [`LANES`]), in the signals' order and each signal's sample order.
+/// [`LANES`]): the signals in order, each signal's runs of present samples in order, each run
+/// from its last sample to its first (the order the backward pass makes them in).
 /// Compiled for AVX2 too (found at run time; no FMA, so the same bits).
 fn residual_sums(xs: &[&[f64]], group: &[Biquad], scratch: &mut Scratch) -> Vec<f64> {
     #[cfg(target_arch = "x86_64")]
@@ -532,7 +555,7 @@ fn residual_sums_any(xs: &[&[f64]], group: &[Biquad], scratch: &mut Scratch) -> 
             if !done {
                 for (s, bq) in sums.iter_mut().zip(group) {
                     let y = filtfilt(r, bq);
-                    for (a, b) in r.iter().zip(&y) {
+                    for (a, b) in r.iter().zip(&y).rev() {
                         *s += (a - b) * (a - b);
                     }
                 }
@@ -545,8 +568,8 @@ fn residual_sums_any(xs: &[&[f64]], group: &[Biquad], scratch: &mut Scratch) -> 
 /// Adds to `sums` the residuals of one run of present samples filtered by `L` filters at once,
 /// each a lane ([`filtfilt`]'s recurrence and edges, per lane); false (nothing added) for a run
 /// too short for the full padding (the caller runs [`filtfilt`] then) or a group of another
-/// size. The forward pass's output is kept lane by lane for the backward pass, which
-/// overwrites it; the residuals are then added in sample order, as the one-at-a-time
+/// size. The forward pass's output is kept lane by lane for the backward pass, which adds the
+/// residuals as it goes, from the run's last sample to its first, as the one-at-a-time
 /// definition adds them.
 #[inline(always)]
 fn residuals_lanes<const L: usize>(x: &[f64], group: &[Biquad], sums: &mut [f64], scratch: &mut Vec<[f64; L]>) -> bool {
@@ -597,13 +620,13 @@ fn residuals_lanes<const L: usize>(x: &[f64], group: &[Biquad], sums: &mut [f64]
     for t in tail.iter().rev() {
         step(*t, &mut z0, &mut z1);
     }
-    for v in y.iter_mut().rev() {
-        *v = step(*v, &mut z0, &mut z1);
-    }
+    // The backward pass adds each residual as it makes the sample: the filtered run is never
+    // stored (half the memory traffic of storing it and reading it back).
     let mut acc: [f64; L] = std::array::from_fn(|l| sums[l]);
-    for (a, v) in x.iter().zip(y.iter()) {
+    for (v, a) in y.iter().zip(x).rev() {
+        let f = step(*v, &mut z0, &mut z1);
         for l in 0..L {
-            acc[l] += (a - v[l]) * (a - v[l]);
+            acc[l] += (a - f[l]) * (a - f[l]);
         }
     }
     sums.copy_from_slice(&acc);

@@ -58,8 +58,9 @@ fn many_channels_filter_bit_for_bit_as_one_at_a_time() {
 }
 
 /// The residual curve, its cutoffs eight at a time on the cores, equals its definition (each
-/// cutoff's `lowpass`, the squared residuals summed signal by signal in sample order) bit for
-/// bit, over signals with gaps and short runs, for a grid of a length no multiple of eight.
+/// cutoff's `lowpass`, the squared residuals summed signal by signal, run of present samples
+/// by run, each run from its last sample to its first) bit for bit, over signals with gaps and
+/// short runs, for a grid of a length no multiple of eight.
 #[test]
 fn the_residual_curve_tried_eight_cutoffs_at_a_time_is_its_definition() {
     use kinanim_signal::residual_curve_multi;
@@ -73,9 +74,19 @@ fn the_residual_curve_tried_eight_cutoffs_at_a_time_is_its_definition() {
             let (mut sum, mut n) = (0.0, 0usize);
             for x in &refs {
                 let y = lowpass(x, &filter).unwrap();
-                for (a, b) in x.iter().zip(&y) {
-                    if a.is_finite() {
-                        sum += (a - b) * (a - b);
+                // Runs of present samples, each added backwards.
+                let mut i = 0;
+                while i < x.len() {
+                    if !x[i].is_finite() {
+                        i += 1;
+                        continue;
+                    }
+                    let start = i;
+                    while i < x.len() && x[i].is_finite() {
+                        i += 1;
+                    }
+                    for k in (start..i).rev() {
+                        sum += (x[k] - y[k]) * (x[k] - y[k]);
                         n += 1;
                     }
                 }
