@@ -53,9 +53,9 @@ fn analyse(spec: &SessionSpec, name: &str, extra: &[&str]) -> Errors {
         if rel["frame"].as_i64().unwrap() != tt.release_frame {
             e.frames_wrong += 1;
         }
-        // frame_time_s is the last in-hand frame's time, at or before the instant.
+        // frame_time_s is the last in-hand frame's time, at or before the instant (exactly).
         let ft = rel["frame_time_s"].as_f64().unwrap();
-        assert!(ft <= rel["time_s"].as_f64().unwrap() + 1e-12);
+        assert!(ft <= rel["time_s"].as_f64().unwrap(), "{}: {ft} after {}", r["file"], rel["time_s"]);
     }
     e
 }
@@ -84,6 +84,17 @@ fn noisy_releases_between_frames_meet_the_rms_bars() {
     assert!(rms(&e.speed) < 0.03, "speed {}", rms(&e.speed));
     assert!(rms(&e.angle) < 0.3, "angle {}", rms(&e.angle));
     assert!(rms(&e.height) < 15e-3, "height {}", rms(&e.height));
+}
+
+/// Regression: an instant at the very end of a frame interval was reported one rounding before
+/// the next frame's time, which it names as the release frame (in 5 of the 300 built-in
+/// throws, e.g. time_s 1.2333333333333327 for frame_time_s 1.2333333333333334; found by the
+/// numpy peer's check).
+#[test]
+fn the_instant_is_never_before_its_frames_time() {
+    let spec = SessionSpec { trials: 300, ..SessionSpec::default() };
+    let e = analyse(&spec, "built_in_300", &[]);
+    assert_eq!(e.time.len(), 300);
 }
 
 /// Regression: with the ball visible for only five frames after release (a side camera's

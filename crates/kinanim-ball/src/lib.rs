@@ -736,8 +736,9 @@ pub fn release_instant(
         // The frame at or before the instant (an instant at the interval's end is the next
         // frame's time: the ball was still in hand there).
         let frame = if u >= 1.0 - 1e-9 { r + 1 } else { r };
-        let instant =
-            ReleaseInstant { time_s: t(r as f64) + tau, frame, fit: ProjectileFit { state, ..fit.clone() }, carried };
+        // Never before that frame's time: t_R + u/fs can round one ulp below t_(R+1).
+        let time_s = (t(r as f64) + tau).max(t(frame as f64));
+        let instant = ReleaseInstant { time_s, frame, fit: ProjectileFit { state, ..fit.clone() }, carried };
         if best.as_ref().is_none_or(|(c, _)| cost < *c) {
             best = Some((cost, instant));
         }
