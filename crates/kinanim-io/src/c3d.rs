@@ -223,15 +223,19 @@ fn four_floats(w: [u8; 16], f: impl Fn([u8; 4]) -> f64) -> [f64; 4] {
 /// decoded by every core, each a run of frames, straight into the tracks (allocated zeroed:
 /// the system's fresh pages, nothing written twice).
 fn decode_points<const W: usize>(
-    data: &[u8],
+    source: Source,
     frame_bytes: usize,
     point_bytes: usize,
     kept: &[usize],
     frames: usize,
     words: impl Fn([u8; W]) -> [f64; 4] + Sync,
     per_m: f64,
-) -> Vec<(Vec<[f64; 3]>, Vec<Provenance>)> {
-    let frames = frames.min(data.len() / frame_bytes.max(1));
+) -> std::io::Result<Vec<(Vec<[f64; 3]>, Vec<Provenance>)>> {
+    let frames = match source {
+        Source::Bytes(data) => frames.min(data.len() / frame_bytes.max(1)),
+        // The caller checked that the file holds them.
+        Source::File { .. } => frames,
+    };
     // Zeroed allocations are the system's untouched pages: advised to huge pages before the
     // decoding first writes them.
     let points = kept.len();
@@ -277,22 +281,46 @@ fn decode_points<const W: usize>(
             }
         }
     }
-    // Run k's bytes: its frames.
-    let bytes_of = |k: usize| data.get(k * per * frame_bytes..((k + 1) * per).min(frames) * frame_bytes).unwrap_or(&[]);
-    std::thread::scope(|s| {
-        let decode = &decode;
+    // Run k: its frames' bytes, from memory or read from the file a part at a time.
+    let decode_run = |k: usize, tracks: &mut [Run]| -> std::io::Result<()> {
+        let (f0, f1) = (k * per, ((k + 1) * per).min(frames));
+        match source {
+            Source::Bytes(data) => {
+                decode(data.get(f0 * frame_bytes..f1 * frame_bytes).unwrap_or(&[]), tracks);
+                Ok(())
+            }
+            Source::File { file, offset } => {
+                let part = (RUN_BYTES / frame_bytes.max(1)).max(1);
+                let mut buf = vec![0u8; part.min(f1.saturating_sub(f0)) * frame_bytes];
+                let mut f = f0;
+                while f < f1 {
+                    let m = part.min(f1 - f);
+                    let b = &mut buf[..m * frame_bytes];
+                    read_at(file, b, offset + (f * frame_bytes) as u64)?;
+                    let (a, z) = (f - f0, f - f0 + m);
+                    let mut sub: Vec<Run> = tracks.iter_mut().map(|(t, p)| (&mut t[a..z], &mut p[a..z])).collect();
+                    decode(b, &mut sub);
+                    f += m;
+                }
+                Ok(())
+            }
+        }
+    };
+    let results: Vec<std::io::Result<()>> = std::thread::scope(|s| {
+        let decode_run = &decode_run;
         let mut runs = runs.into_iter().enumerate();
         // The last run on this thread.
         let last = runs.next_back();
-        for (k, mut tracks) in runs {
-            let bytes = bytes_of(k);
-            s.spawn(move || decode(bytes, &mut tracks));
-        }
-        if let Some((k, mut tracks)) = last {
-            decode(bytes_of(k), &mut tracks);
-        }
+        let handles: Vec<_> = runs.map(|(k, mut tracks)| s.spawn(move || decode_run(k, &mut tracks))).collect();
+        let mine = last.map(|(k, mut tracks)| decode_run(k, &mut tracks));
+        handles
+            .into_iter()
+            .map(|h| h.join().unwrap_or_else(|_| Err(std::io::Error::other("a decoding thread panicked"))))
+            .chain(mine)
+            .collect()
     });
-    positions
+    results.into_iter().collect::<std::io::Result<()>>()?;
+    Ok(positions)
 }
 
 fn decode_text(b: &[u8]) -> String {
@@ -630,6 +658,73 @@ pub fn parse(path: &Path, bytes: &[u8], options: &ReadOptions) -> Result<Trial, 
     parse_selecting(path, bytes, options, None).map(|(trial, _)| trial)
 }
 
+/// The open file a part of which is read ([`read_selecting`]): its points are read from it
+/// run by run, never the whole data section at once.
+#[derive(Clone, Copy)]
+enum Source<'a> {
+    /// The file's bytes, all in memory.
+    Bytes(&'a [u8]),
+    /// The data section of an open file from `offset`, read as it is decoded.
+    File { file: &'a std::fs::File, offset: u64 },
+}
+
+/// Room for this much of a data section at a time, a thread, when it is read from the file.
+const RUN_BYTES: usize = 4 << 20;
+
+/// Reads `buf.len()` bytes at `offset` of `file`.
+fn read_at(file: &std::fs::File, buf: &mut [u8], offset: u64) -> std::io::Result<()> {
+    #[cfg(unix)]
+    {
+        std::os::unix::fs::FileExt::read_exact_at(file, buf, offset)
+    }
+    #[cfg(windows)]
+    {
+        let mut done = 0;
+        while done < buf.len() {
+            match std::os::windows::fs::FileExt::seek_read(file, &mut buf[done..], offset + done as u64)? {
+                0 => return Err(std::io::ErrorKind::UnexpectedEof.into()),
+                k => done += k,
+            }
+        }
+        Ok(())
+    }
+    #[cfg(not(any(unix, windows)))]
+    {
+        let _ = (file, buf, offset);
+        Err(std::io::ErrorKind::Unsupported.into())
+    }
+}
+
+/// [`parse_selecting`] of a file read in parts: its header and parameters first, then only
+/// its points, a run of frames at a time (the data section is never held whole: a 640 MB file
+/// read for 5 of its 40 markers takes the memory of those 5). Analog channels are not read
+/// (the trial has none). `None` where the file's layout does not allow it (no parameter block
+/// count): read it whole then.
+pub fn read_selecting(
+    path: &Path,
+    file: &std::fs::File,
+    options: &ReadOptions,
+    select: crate::Selection,
+) -> Result<Option<(Trial, Vec<String>)>, ReadError> {
+    let io = |source| ReadError::Io { path: path.to_path_buf(), source };
+    let len = file.metadata().map_err(io)?.len();
+    let mut head = vec![0u8; len.min(BLOCK) as usize];
+    read_at(file, &mut head, 0).map_err(io)?;
+    if head.len() < BLOCK as usize || head[1] != KEY || head[0] == 0 {
+        return Ok(None);
+    }
+    let parameter_offset = (head[0] as u64 - 1) * BLOCK;
+    let mut count = [0u8; 1];
+    if parameter_offset + 4 > len || read_at(file, &mut count, parameter_offset + 2).is_err() || count[0] == 0 {
+        return Ok(None);
+    }
+    // The header and the parameter section: everything the parser reads but the samples.
+    let prefix = (parameter_offset + count[0] as u64 * BLOCK).clamp(BLOCK, len);
+    let mut bytes = vec![0u8; prefix as usize];
+    read_at(file, &mut bytes, 0).map_err(io)?;
+    parse_with(path, &bytes, options, Some(select), Some((file, len))).map(Some)
+}
+
 /// [`parse`], decoding only the points `select` keeps (all without it); also the names of
 /// every point of the file.
 pub fn parse_selecting(
@@ -637,6 +732,18 @@ pub fn parse_selecting(
     bytes: &[u8],
     options: &ReadOptions,
     select: Option<crate::Selection>,
+) -> Result<(Trial, Vec<String>), ReadError> {
+    parse_with(path, bytes, options, select, None)
+}
+
+/// The parser: `bytes` the whole file, or with `file` = (the open file, its length) the header
+/// and parameters alone, the points then read from the file.
+fn parse_with(
+    path: &Path,
+    bytes: &[u8],
+    options: &ReadOptions,
+    select: Option<crate::Selection>,
+    file: Option<(&std::fs::File, u64)>,
 ) -> Result<(Trial, Vec<String>), ReadError> {
     let info = read_info(path, bytes)?;
     let r = Reader { path, bytes, processor: info.processor };
@@ -790,7 +897,7 @@ pub fn parse_selecting(
     // section (to within its last block) is the one the samples were written with.
     let header_points = h.point_count as u64;
     if points != header_points && frames > 0 && count(&info, "POINT", "USED").is_some() {
-        let available = r.len().saturating_sub(data_offset);
+        let available = file.map_or(r.len(), |f| f.1).saturating_sub(data_offset);
         let analog_words = analog_used * spf;
         let tight = |p: u64| {
             let fb = p * 4 * word + analog_words * word;
@@ -826,7 +933,7 @@ pub fn parse_selecting(
     if frames > 0 && frame_bytes == 0 {
         return Err(r.err(info.parameter_offset, format!("at least one point or analog channel for {frames} frames")));
     }
-    let len = r.len();
+    let len = file.map_or(r.len(), |f| f.1);
     let available = len.saturating_sub(data_offset);
     let fits = frames.checked_mul(frame_bytes).is_some_and(|need| need <= available);
     if !fits {
@@ -842,11 +949,15 @@ pub fn parse_selecting(
         ));
     }
     let n = frames as usize; // ≤ the file length: checked above
-    let data: &[u8] = if frames == 0 {
+    let data: &[u8] = if frames == 0 || file.is_some() {
         &[]
     } else {
         let (start, end) = (data_offset as usize, (data_offset + frames * frame_bytes) as usize);
         bytes.get(start..end).ok_or_else(|| r.err(data_offset, "the data section inside the file"))?
+    };
+    let source = match file {
+        Some((file, _)) => Source::File { file, offset: data_offset },
+        None => Source::Bytes(data),
     };
 
     // Units.
@@ -901,7 +1012,7 @@ pub fn parse_selecting(
     } else {
         match (float, p) {
             (true, Processor::Intel) => decode_points(
-                data,
+                source,
                 fb,
                 pb,
                 &kept,
@@ -909,9 +1020,9 @@ pub fn parse_selecting(
                 |w: [u8; 16]| four_floats(w, |b| f32::from_le_bytes(b) as f64),
                 per_m,
             ),
-            (true, p) => decode_points(data, fb, pb, &kept, n, |w: [u8; 16]| four_floats(w, |b| p.f32(b)), per_m),
+            (true, p) => decode_points(source, fb, pb, &kept, n, |w: [u8; 16]| four_floats(w, |b| p.f32(b)), per_m),
             (false, p) => decode_points(
-                data,
+                source,
                 fb,
                 pb,
                 &kept,
@@ -923,6 +1034,7 @@ pub fn parse_selecting(
                 per_m,
             ),
         }
+        .map_err(|source| ReadError::Io { path: path.to_path_buf(), source })?
     };
     let markers = names
         .into_iter()
@@ -939,8 +1051,8 @@ pub fn parse_selecting(
         })
         .collect();
 
-    // Analog.
-    let analog = if analog_used == 0 {
+    // Analog (not read from a file read in parts).
+    let analog = if analog_used == 0 || file.is_some() {
         None
     } else {
         let channels = analog_used as usize;

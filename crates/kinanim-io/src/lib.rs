@@ -156,8 +156,9 @@ pub fn read_trial(path: &Path, options: &ReadOptions) -> Result<Trial, ReadError
 }
 
 /// [`read_trial`] keeping only the markers `select` picks; a C3D file decodes only those
-/// (a 40-marker file analysed with a 5-marker chain decodes 5). Also returns the names of every
-/// marker in the file, kept or not.
+/// (a 40-marker file analysed with a 5-marker chain decodes 5), reading its data section a part
+/// at a time and leaving its analog channels out ([`c3d::read_selecting`]). Also returns the
+/// names of every marker in the file, kept or not.
 pub fn read_trial_selecting(
     path: &Path,
     options: &ReadOptions,
@@ -178,6 +179,13 @@ fn read_trial_with(
     }
     let format = Format::from_path(path)
         .ok_or_else(|| ReadError::UnknownFormat { path: path.to_path_buf(), extension: extension_of(path) })?;
+    // A C3D file read in part is read as it is decoded, never whole.
+    if let (Format::C3d, Some(select)) = (format, select) {
+        let file = std::fs::File::open(path).map_err(|source| ReadError::Io { path: path.to_path_buf(), source })?;
+        if let Some(read) = c3d::read_selecting(path, &file, options, select)? {
+            return Ok(read);
+        }
+    }
     let bytes = read_regular_file(path)?;
     if bytes.is_empty() {
         return Err(ReadError::Empty { path: path.to_path_buf() });
