@@ -194,7 +194,11 @@ fn analyze_json(
     units: Option<&str>,
     target: Option<(f64, f64)>,
 ) -> PyResult<String> {
-    let settings = settings(model, filter, max_gap, plane, release_method, side, rate_hz, units, target)?;
+    // As the command: the model's markers read and cleaned, the others named.
+    let settings = AnalyzeSettings {
+        model_markers_only: true,
+        ..settings(model, filter, max_gap, plane, release_method, side, rate_hz, units, target)?
+    };
     let analysis = if let Ok(t) = trial_or_path.downcast::<Trial>() {
         if rate_hz.is_some() || units.is_some() {
             return Err(input_error("rate_hz and units apply when reading a file: give them to kinanim.read"));

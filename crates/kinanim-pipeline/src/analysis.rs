@@ -120,15 +120,18 @@ pub fn analyze_file(path: &Path, settings: &AnalyzeSettings) -> Result<Analysis,
         keep
     };
     let (trial, file_markers) = kinanim_io::read_trial_selecting(path, &settings.read, &select)?;
-    let resolved = chain.into_inner().ok().flatten().and_then(|(r, keep)| {
-        let kept_before = |k: usize| keep.iter().take(k).filter(|&&b| b).count();
-        let indices: Option<Vec<usize>> =
-            r.indices.iter().map(|&k| keep.get(k).copied().unwrap_or(false).then(|| kept_before(k))).collect();
-        indices.map(|indices| kinanim_kinematics::Resolved { indices, side: r.side })
-    });
+    let resolved = chain.into_inner().ok().flatten().and_then(|(r, keep)| kept_chain(&r, &keep));
     let mut analysis = analyze_trial_with(path, trial, settings, resolved)?;
     analysis.file_markers = file_markers;
     Ok(analysis)
+}
+
+/// The chain `r` (indices among all markers) as indices among those `keep` kept.
+fn kept_chain(r: &kinanim_kinematics::Resolved, keep: &[bool]) -> Option<kinanim_kinematics::Resolved> {
+    let kept_before = |k: usize| keep.iter().take(k).filter(|&&b| b).count();
+    let indices: Option<Vec<usize>> =
+        r.indices.iter().map(|&k| keep.get(k).copied().unwrap_or(false).then(|| kept_before(k))).collect();
+    indices.map(|indices| kinanim_kinematics::Resolved { indices, side: r.side })
 }
 
 /// The markers `settings`' model takes from a file with these names and labels, and the ball:
@@ -191,8 +194,24 @@ fn ball_index(trial: &Trial) -> Option<usize> {
     trial.markers.iter().position(|m| normalize_name(&m.label) == "ball" || normalize_name(&m.name) == "ball")
 }
 
-pub fn analyze_trial(path: &Path, trial: Trial, settings: &AnalyzeSettings) -> Result<Analysis, InputError> {
-    analyze_trial_with(path, trial, settings, None)
+/// With [`AnalyzeSettings::model_markers_only`] the trial's other markers are set aside first,
+/// as [`analyze_file`] leaves them unread.
+pub fn analyze_trial(path: &Path, mut trial: Trial, settings: &AnalyzeSettings) -> Result<Analysis, InputError> {
+    if !settings.model_markers_only {
+        return analyze_trial_with(path, trial, settings, None);
+    }
+    let names: Vec<String> = trial.markers.iter().map(|m| m.name.clone()).collect();
+    let labels: Vec<String> = trial.markers.iter().map(|m| m.label.clone()).collect();
+    let (keep, resolved) = model_markers(settings, &names, &labels);
+    let resolved = resolved.and_then(|r| kept_chain(&r, &keep));
+    let mut k = 0;
+    trial.markers.retain(|_| {
+        k += 1;
+        keep.get(k - 1).copied().unwrap_or(true)
+    });
+    let mut analysis = analyze_trial_with(path, trial, settings, resolved)?;
+    analysis.file_markers = names;
+    Ok(analysis)
 }
 
 /// [`analyze_trial`] with the chain found beforehand (see
