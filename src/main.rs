@@ -22,16 +22,20 @@ mod output {
             inner: W,
             error: Option<std::io::Error>,
         }
+        impl<W> Keep<W> {
+            /// The first error that ends the writing (an interrupted write is retried).
+            fn keep(&mut self, e: &std::io::Error) {
+                if e.kind() != std::io::ErrorKind::Interrupted {
+                    self.error.get_or_insert_with(|| std::io::Error::new(e.kind(), e.to_string()));
+                }
+            }
+        }
         impl<W: Write> Write for Keep<W> {
             fn write(&mut self, buf: &[u8]) -> std::io::Result<usize> {
-                self.inner.write(buf).inspect_err(|e| {
-                    self.error.get_or_insert_with(|| std::io::Error::new(e.kind(), e.to_string()));
-                })
+                self.inner.write(buf).inspect_err(|e| self.keep(e))
             }
             fn write_all(&mut self, buf: &[u8]) -> std::io::Result<()> {
-                self.inner.write_all(buf).inspect_err(|e| {
-                    self.error.get_or_insert_with(|| std::io::Error::new(e.kind(), e.to_string()));
-                })
+                self.inner.write_all(buf).inspect_err(|e| self.keep(e))
             }
             fn flush(&mut self) -> std::io::Result<()> {
                 self.inner.flush()
@@ -92,6 +96,9 @@ fn progress(len: u64, what: &str) -> ProgressBar {
 
 fn main() -> ExitCode {
     let args = cli::Cli::parse();
+    // One budget of threads: rayon's pool (a batch's files at once) is as large as the budget
+    // (KINANIM_THREADS, else the cores). A pool already built (never, here) is left as it is.
+    let _ = rayon::ThreadPoolBuilder::new().num_threads(kinanim_core::threads::available()).build_global();
     match cli::run(args) {
         Ok(()) => {
             output::flush();

@@ -396,36 +396,17 @@ impl ResultFunction for BallisticEach {
         }
         Some(icrv::FactoredBasis { c_only: lift, b_only: tan, ab: quad })
     }
-    /// The same basis with the trigonometry done once per value (h − Y depends on c only,
-    /// tan θ on b, g/(2v²cos²θ) on a and b).
+    /// The factored basis ([`ResultFunction::slot_basis_factored`]) spread over the grids.
     fn slot_basis_grids(&self, xs: &[[f64; 3]]) -> Option<[Vec<f64>; 3]> {
-        if self.target.plane != kinanim_ball::TargetPlane::Vertical {
-            return None;
-        }
+        let f = self.slot_basis_factored(xs)?;
         let n = xs.len();
-        let cos: Vec<f64> = xs.iter().map(|x| x[1].cos()).collect();
-        let tan: Vec<f64> = xs.iter().map(|x| x[1].tan()).collect();
-        let mut quad = vec![0.0; n * n];
-        for a in 0..n {
-            let v = xs[a][0];
-            for b in 0..n {
-                if !(v * cos[b] > 0.0) {
-                    return None;
-                }
-                quad[a * n + b] = -G_M_PER_S2 / (2.0 * v * v * cos[b] * cos[b]);
-            }
-        }
-        let lift: Vec<f64> = xs.iter().map(|x| x[2] - self.target.y_m).collect();
-        if !(quad.iter().chain(&tan).chain(&lift).all(|v| v.is_finite())) {
-            return None;
-        }
         let mut grids = [vec![0.0; n * n * n], vec![0.0; n * n * n], vec![0.0; n * n * n]];
         for a in 0..n {
             for b in 0..n {
                 let row = (a * n + b) * n;
-                grids[0][row..row + n].copy_from_slice(&lift);
-                grids[1][row..row + n].fill(tan[b]);
-                grids[2][row..row + n].fill(quad[a * n + b]);
+                grids[0][row..row + n].copy_from_slice(&f.c_only);
+                grids[1][row..row + n].fill(f.b_only[b]);
+                grids[2][row..row + n].fill(f.ab[a * n + b]);
             }
         }
         Some(grids)
@@ -795,9 +776,8 @@ fn bootstrap_ci(throws: &[Throw], options: &CoordOptions, seed: u64) -> (Option<
     }
     let n = throws.len();
     let mut rng = rng::Rng::new(seed ^ 0xB007_5742_u64);
-    // The resamples drawn first, in the stream's order; then computed on the cores, each the
-    // same whichever thread takes it, and kept in the drawing's order.
-    let draws: Vec<Vec<usize>> = (0..b).map(|_| (0..n).map(|_| rng.below(n as u64) as usize).collect()).collect();
+    // The resamples drawn a few hundred at a time in the stream's order, then computed on the
+    // cores, each the same whichever thread takes it, and kept in the drawing's order.
     let one = |draw: &Vec<usize>| -> (Option<f64>, Option<f64>) {
         let sample: Vec<Throw> = draw.iter().filter_map(|&k| throws.get(k).cloned()).collect();
         let xs: Vec<[f64; 3]> = sample.iter().map(Throw::execution).collect();
@@ -818,16 +798,25 @@ fn bootstrap_ci(throws: &[Throw], options: &CoordOptions, seed: u64) -> (Option<
         }
         (icrv, block_ucm(&sample, options, options.standardize).ok().map(|u| u.delta_v))
     };
-    let results = parallel_map(&draws, |d| Some(one(d)));
-    let results: Vec<(Option<f64>, Option<f64>)> = results.into_iter().map(|r| r.unwrap_or((None, None))).collect();
+    let mut results: Vec<(Option<f64>, Option<f64>)> = Vec::with_capacity(b);
+    while results.len() < b {
+        let draws: Vec<Vec<usize>> = (0..DRAWN_AT_ONCE.min(b - results.len()))
+            .map(|_| (0..n).map(|_| rng.below(n as u64) as usize).collect())
+            .collect();
+        results.extend(parallel_map(&draws, one));
+    }
     let icrvs: Vec<f64> = results.iter().filter_map(|r| r.0).collect();
     let dvs: Vec<f64> = results.iter().filter_map(|r| r.1).collect();
     (percentile_ci95(icrvs, b), percentile_ci95(dvs, b))
 }
 
-/// `f` of every item, in the items' order, shared over the thread budget's cores in runs;
-/// `None` for an item whose run panicked (no input makes one).
-fn parallel_map<T: Sync, R: Send>(items: &[T], f: impl Fn(&T) -> Option<R> + Sync) -> Vec<Option<R>> {
+/// Resamples or splits drawn before they are computed on the cores: enough to share, few
+/// enough that their memory does not grow with the count asked for.
+const DRAWN_AT_ONCE: usize = 256;
+
+/// `f` of every item, in the items' order, shared over the thread budget's cores in runs (a
+/// panic in one is the caller's).
+fn parallel_map<T: Sync, R: Send>(items: &[T], f: impl Fn(&T) -> R + Sync) -> Vec<R> {
     let threads = kinanim_core::threads::budget().min(items.len());
     if threads <= 1 {
         return items.iter().map(f).collect();
@@ -837,11 +826,7 @@ fn parallel_map<T: Sync, R: Send>(items: &[T], f: impl Fn(&T) -> Option<R> + Syn
         let f = &f;
         let handles: Vec<_> =
             items.chunks(per).map(|part| s.spawn(move || part.iter().map(f).collect::<Vec<_>>())).collect();
-        handles
-            .into_iter()
-            .zip(items.chunks(per))
-            .flat_map(|(h, part)| h.join().unwrap_or_else(|_| (0..part.len()).map(|_| None).collect()))
-            .collect()
+        handles.into_iter().flat_map(kinanim_core::threads::join).collect()
     })
 }
 
@@ -935,19 +920,22 @@ pub fn compare_blocks(
     let mut pooled: Vec<Throw> = a.1.iter().chain(b.1).copied().collect();
     let na = a.1.len();
     let mut rng = rng::Rng::new(options.seed ^ 0xC0DE_0B10C);
-    // The splits drawn first, in the stream's order (each shuffle of the last); then their
-    // statistics on the cores, each the same whichever thread computes it.
-    let splits: Vec<Vec<Throw>> = (0..permutations)
-        .map(|_| {
-            rng.shuffle(&mut pooled);
-            pooled.clone()
-        })
-        .collect();
+    // The splits drawn a few hundred at a time in the stream's order (each shuffle of the
+    // last); then their statistics on the cores, each the same whichever thread computes it.
     let split = |p: &Vec<Throw>| -> Option<[f64; 2]> {
         let (x, y) = (block_statistics(p.get(..na)?, options)?, block_statistics(p.get(na..)?, options)?);
         Some([y.0 - x.0, y.1 - x.1])
     };
-    let differences = parallel_map(&splits, split);
+    let mut differences: Vec<Option<[f64; 2]>> = Vec::with_capacity(permutations);
+    while differences.len() < permutations {
+        let splits: Vec<Vec<Throw>> = (0..DRAWN_AT_ONCE.min(permutations - differences.len()))
+            .map(|_| {
+                rng.shuffle(&mut pooled);
+                pooled.clone()
+            })
+            .collect();
+        differences.extend(parallel_map(&splits, split));
+    }
     let mut extreme = [0usize; 2];
     let mut done = 0usize;
     for d in differences.into_iter().flatten() {

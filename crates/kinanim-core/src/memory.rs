@@ -39,10 +39,3 @@ pub fn with_capacity<T>(n: usize) -> Vec<T> {
     advise_huge(&v);
     v
 }
-
-/// The items of an iterator of known length, in a vector advised to huge pages.
-pub fn collect<T>(iter: impl ExactSizeIterator<Item = T>) -> Vec<T> {
-    let mut v = with_capacity(iter.len());
-    v.extend(iter);
-    v
-}

@@ -40,6 +40,13 @@ pub fn with_budget<R>(threads: usize, f: impl FnOnce() -> R) -> R {
     f()
 }
 
+/// The result of a scoped thread, its panic passed on to the caller (a thread's share of a
+/// computation is never silently dropped: the parallel work gives its result or the panic the
+/// same work gives on one thread).
+pub fn join<T>(handle: std::thread::ScopedJoinHandle<'_, T>) -> T {
+    handle.join().unwrap_or_else(|panic| std::panic::resume_unwind(panic))
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

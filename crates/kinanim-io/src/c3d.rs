@@ -313,11 +313,7 @@ fn decode_points<const W: usize>(
         let last = runs.next_back();
         let handles: Vec<_> = runs.map(|(k, mut tracks)| s.spawn(move || decode_run(k, &mut tracks))).collect();
         let mine = last.map(|(k, mut tracks)| decode_run(k, &mut tracks));
-        handles
-            .into_iter()
-            .map(|h| h.join().unwrap_or_else(|_| Err(std::io::Error::other("a decoding thread panicked"))))
-            .chain(mine)
-            .collect()
+        handles.into_iter().map(kinanim_core::threads::join).chain(mine).collect()
     });
     results.into_iter().collect::<std::io::Result<()>>()?;
     Ok(positions)

@@ -157,7 +157,8 @@ pub fn read_trial(path: &Path, options: &ReadOptions) -> Result<Trial, ReadError
 
 /// [`read_trial`] keeping only the markers `select` picks; a C3D file decodes only those
 /// (a 40-marker file analysed with a 5-marker chain decodes 5), reading its data section a part
-/// at a time and leaving its analog channels out ([`c3d::read_selecting`]). Also returns the
+/// at a time and leaving its analog channels out ([`c3d::read_selecting`]; a file whose
+/// parameter section does not give its size is read whole, analog included). Also returns the
 /// names of every marker in the file, kept or not.
 pub fn read_trial_selecting(
     path: &Path,

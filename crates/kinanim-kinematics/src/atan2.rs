@@ -22,6 +22,8 @@ use std::f64::consts::{FRAC_PI_2, FRAC_PI_4, PI};
 const T3P8: f64 = 2.414_213_562_373_095_048_80;
 /// π/2 − `FRAC_PI_2` (the double nearest π/2 falls short of it by this).
 const MOREBITS: f64 = 6.123_233_995_736_765_886_130e-17;
+/// 2⁻⁶⁰⁰.
+const TINY: f64 = 2.409_919_865_102_884e-181;
 /// π − `PI`.
 const PI_LO: f64 = 1.224_646_799_147_353_177_226e-16;
 
@@ -43,7 +45,10 @@ const Q: [f64; 5] = [
 /// `atan2(y, x)` in [−π, π], within a few ulp of the standard library's (see the module).
 #[inline(always)]
 pub fn atan2(y: f64, x: f64) -> f64 {
-    let (ay, ax) = (y.abs(), x.abs());
+    // Near the top of the range |y| + |x| would overflow: both scaled by 2⁻⁶⁰⁰ there (exact;
+    // the smaller may flush towards zero, where its share of the angle is below an ulp).
+    let s = if y.abs().max(x.abs()) > 1e300 { TINY } else { 1.0 };
+    let (ay, ax) = (y.abs() * s, x.abs() * s);
     let big = ay > T3P8 * ax;
     let mid = !big && ay > 0.66 * ax;
     let num = if big {
@@ -208,9 +213,18 @@ mod tests {
             assert!(a.to_bits() == b.to_bits() || ulps(a, b) <= 1.0, "atan2({y}, {x}) = {a}, std {b}");
             assert_eq!(a.is_sign_negative(), b.is_sign_negative(), "atan2({y}, {x})");
         }
+        // Near the top of the range (|y| + |x| would overflow).
+        for (y, x) in [(1.7e308, 1e308), (-1e308, -1.7e308), (f64::MAX, f64::MAX), (f64::MAX, 1e-300)] {
+            assert!(ulps(atan2(y, x), y.atan2(x)) <= 2.0, "atan2({y}, {x}) = {}, std {}", atan2(y, x), y.atan2(x));
+        }
         assert!(atan2(f64::NAN, 1.0).is_nan());
         assert!(atan2(1.0, f64::NAN).is_nan());
         assert!(atan2(0.0, f64::NAN).is_nan());
+    }
+
+    #[test]
+    fn tiny_is_two_to_the_minus_600() {
+        assert_eq!(TINY, 2f64.powi(-600));
     }
 
     #[test]

@@ -169,12 +169,18 @@ fn len3(a: [f64; 3]) -> f64 {
 /// The angle between two vectors in space, in [0, π] (`atan2(|a × b|, a · b)`, accurate near 0
 /// and π); NaN where either is missing or of zero length.
 pub fn included_angle(a: [f64; 3], b: [f64; 3]) -> f64 {
+    let (y, x) = included_parts(a, b);
+    atan2::atan2(y, x)
+}
+
+/// [`included_angle`]'s atan2 arguments: |a × b| (NaN where either is missing or of zero
+/// length) and a · b.
+#[inline(always)]
+fn included_parts(a: [f64; 3], b: [f64; 3]) -> (f64, f64) {
     let c = [a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]];
     let d = a[0] * b[0] + a[1] * b[1] + a[2] * b[2];
-    if !(len3(a) > 0.0 && len3(b) > 0.0) {
-        return f64::NAN;
-    }
-    atan2::atan2(len3(c), d)
+    let ok = len3(a) > 0.0 && len3(b) > 0.0;
+    (if ok { len3(c) } else { f64::NAN }, d)
 }
 
 /// [`included_angle`] at every frame between `p − q` and `r − q`, a block of frames' atan2s at
@@ -186,11 +192,7 @@ fn included_angles(p: &[[f64; 3]], q: &[[f64; 3]], r: &[[f64; 3]]) -> Vec<f64> {
     for b0 in (0..n).step_by(BLOCK) {
         let m = BLOCK.min(n - b0);
         for i in 0..m {
-            let (a, b) = (sub3(p[b0 + i], q[b0 + i]), sub3(r[b0 + i], q[b0 + i]));
-            let c = [a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]];
-            let ok = len3(a) > 0.0 && len3(b) > 0.0;
-            ys[i] = if ok { len3(c) } else { f64::NAN };
-            xs[i] = a[0] * b[0] + a[1] * b[1] + a[2] * b[2];
+            (ys[i], xs[i]) = included_parts(sub3(p[b0 + i], q[b0 + i]), sub3(r[b0 + i], q[b0 + i]));
         }
         atan2::atan2_many(&ys[..m], &xs[..m], &mut t[..m]);
         out.extend_from_slice(&t[..m]);
@@ -381,8 +383,11 @@ pub fn analyze_resolved(
             rules: model.clinical.len(),
         });
     }
+    let valid =
+        |r: &Resolved| r.indices.len() == model.chain.len() && r.indices.iter().all(|&k| k < trial.markers.len());
+    debug_assert!(resolved.as_ref().is_none_or(valid), "a chain resolved beforehand does not fit the trial");
     let resolved = match resolved {
-        Some(r) if r.indices.len() == model.chain.len() && r.indices.iter().all(|&k| k < trial.markers.len()) => r,
+        Some(r) if valid(&r) => r,
         _ => model.resolve_side(trial, options.side)?,
     };
     let chain = resolved.indices;
@@ -656,7 +661,7 @@ fn angle_pass(positions: &[&[[f64; 3]]], orientation: &PlaneOrientation, clinica
                     scope.spawn(move || per_frame(ends, clinical, p))
                 })
                 .collect();
-            handles.into_iter().map(|h| h.join().unwrap_or_default()).collect()
+            handles.into_iter().map(kinanim_core::threads::join).collect()
         })
     };
     for run_counts in &counts {
@@ -717,7 +722,7 @@ fn angle_pass(positions: &[&[[f64; 3]]], orientation: &PlaneOrientation, clinica
         }
         std::thread::scope(|scope| {
             let handles: Vec<_> = hands.into_iter().map(|h| scope.spawn(move || run_jobs(h))).collect();
-            handles.into_iter().flat_map(|h| h.join().unwrap_or_default()).collect()
+            handles.into_iter().flat_map(kinanim_core::threads::join).collect()
         })
     };
     for (j, worst) in beyond {
@@ -728,9 +733,6 @@ fn angle_pass(positions: &[&[[f64; 3]]], orientation: &PlaneOrientation, clinica
     out
 }
 
-/// Step 1 of [`angle_pass`] on one run of frames; the (present, coincident) counts of each
-/// segment over it. Compiled twice, for AVX2 (found at run time) and without; no FMA either
-/// way, so both give the same bits.
 /// What every run of frames of [`angle_pass`] reads.
 struct Ends<'a> {
     /// The chain's markers in the lab.
@@ -740,6 +742,9 @@ struct Ends<'a> {
     first_trunk: Option<[f64; 2]>,
 }
 
+/// Step 1 of [`angle_pass`] on one run of frames; the (present, coincident) counts of each
+/// segment over it. Compiled twice, for AVX2 (found at run time) and without; no FMA either
+/// way, so both give the same bits.
 fn per_frame(ends: &Ends, clinical: &[Clinical], part: Part) -> Vec<(usize, usize)> {
     #[cfg(target_arch = "x86_64")]
     {
@@ -877,7 +882,7 @@ pub fn reconstruct(kin: &Kinematics) -> Reconstruction {
     let n = kin.root_position_m().len();
     let m = kin.points_m.len();
     let trunk0 = kin.segments.first().and_then(|s| s.lengths_m.iter().position(|l| l.is_finite()));
-    let base_dir = trunk0.map(|i| kin.segment_vector_m(0, i)).map(|v| v[1].atan2(v[0])).unwrap_or(f64::NAN);
+    let base_dir = trunk0.map(|i| kin.segment_vector_m(0, i)).map(|v| atan2::atan2(v[1], v[0])).unwrap_or(f64::NAN);
     let first_root = kin.root_position_m().iter().find(|p| p[0].is_finite()).copied().unwrap_or([f64::NAN; 2]);
     let mut points_m: Vec<Vec<[f64; 2]>> = (0..m).map(|_| Vec::with_capacity(n)).collect();
     let mut alpha = vec![0.0; kin.joints.len()];

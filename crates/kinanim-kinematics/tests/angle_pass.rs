@@ -163,12 +163,17 @@ fn the_pass_gives_the_same_bits_at_any_thread_count() {
             same_bits("flexion", &a.flexion_rad, &b.flexion_rad);
         }
         same_bits("rotation", &k.root.rotation_rad, &runs[0].root.rotation_rad);
+        let flat = |v: &[[f64; 2]]| -> Vec<f64> { v.iter().flatten().copied().collect() };
+        same_bits("translation", &flat(&k.root.translation_m), &flat(&runs[0].root.translation_m));
+        for (a, b) in k.points_m.iter().zip(&runs[0].points_m) {
+            same_bits("points", &flat(a), &flat(b));
+        }
         assert_eq!(k.warnings, runs[0].warnings);
     }
 }
 
 #[test]
-fn a_short_trial_takes_the_same_path_as_before() {
+fn a_short_trial_on_one_thread_gives_the_definitions_bits() {
     let t = trial(300, 3);
     let model = Model::arm5();
     let k = analyze(&t, &model, &Options::default()).unwrap();

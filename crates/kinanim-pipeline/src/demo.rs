@@ -369,12 +369,14 @@ pub fn run(options: &DemoOptions, progress: &dyn Fn(&str, usize, usize)) -> Resu
     let cores = kinanim_core::threads::budget();
     let (rendered, coordinated) = std::thread::scope(|s| {
         let gif = s.spawn(|| {
-            crate::pictures::render_to(
-                &early_late_view,
-                &render_opts,
-                &crate::pictures::RenderTarget::Gif(gif_path.clone()),
-                &|_, _| {},
-            )
+            kinanim_core::threads::with_budget(1, || {
+                crate::pictures::render_to(
+                    &early_late_view,
+                    &render_opts,
+                    &crate::pictures::RenderTarget::Gif(gif_path.clone()),
+                    &|_, _| {},
+                )
+            })
         });
         let coordinated = kinanim_core::threads::with_budget(cores.saturating_sub(1).max(1), || {
             crate::session::coordinate(&rows, &coord_options)

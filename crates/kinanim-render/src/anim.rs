@@ -165,14 +165,7 @@ pub fn encode_gif(
         std::thread::scope(|s| {
             let encode_run = &encode_run;
             let handles: Vec<_> = runs.into_iter().map(|r| s.spawn(move || encode_run(r))).collect();
-            handles
-                .into_iter()
-                .map(|h| {
-                    h.join().unwrap_or_else(|_| {
-                        Err(gif::EncodingError::from(std::io::Error::other("a frame's encoding panicked")).into())
-                    })
-                })
-                .collect()
+            handles.into_iter().map(kinanim_core::threads::join).collect()
         })
     };
     let mut out = Vec::new();

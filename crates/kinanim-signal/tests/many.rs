@@ -96,3 +96,33 @@ fn the_residual_curve_tried_eight_cutoffs_at_a_time_is_its_definition() {
         }
     }
 }
+
+/// Long enough for the residual curve's groups to be shared over threads (samples × cutoffs ≥
+/// 2²²): the same bits at a budget of 1, 2 and 3 threads.
+#[test]
+fn the_residual_curve_gives_the_same_bits_at_any_thread_budget() {
+    use kinanim_signal::residual_curve_multi;
+    let xs: Vec<Vec<f64>> = (0..3)
+        .map(|k| {
+            let mut x: Vec<f64> = (0..40_000)
+                .map(|i| (i as f64 * 0.013 * (k + 1) as f64).sin() + 0.001 * ((i * 7919 + k) % 101) as f64)
+                .collect();
+            for v in &mut x[1000 + 500 * k..1040 + 500 * k] {
+                *v = f64::NAN;
+            }
+            x
+        })
+        .collect();
+    let refs: Vec<&[f64]> = xs.iter().map(|x| x.as_slice()).collect();
+    let cutoffs: Vec<f64> = (1..=90).map(|k| k as f64 * 0.5).collect();
+    let run = |threads: usize| {
+        kinanim_core::threads::with_budget(threads, || {
+            residual_curve_multi(&refs, 100.0, Convention::Winter, &cutoffs).unwrap()
+        })
+    };
+    let one = run(1);
+    for threads in [2, 3] {
+        let got = run(threads);
+        assert!(got.iter().zip(&one).all(|(a, b)| a.to_bits() == b.to_bits()), "{threads} threads");
+    }
+}
