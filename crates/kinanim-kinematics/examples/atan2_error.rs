@@ -12,14 +12,8 @@ use kinanim_kinematics::atan2::{atan2, atan2_many};
 
 fn main() {
     let n: usize = std::env::args().nth(1).and_then(|a| a.parse().ok()).unwrap_or(100_000_000);
-    let mut s = 0x2545_F491_4F6C_DD1Du64;
-    let mut next = move || {
-        s = s.wrapping_add(0x9E37_79B9_7F4A_7C15);
-        let mut z = s;
-        z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
-        z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
-        z ^ (z >> 31)
-    };
+    let mut rng = kinanim_core::rng::SplitMix64::new(0x2545_F491_4F6C_DD1D);
+    let mut next = move || rng.next_u64();
     let unit = |r: u64| (r >> 11) as f64 / (1u64 << 53) as f64;
     let block = 1 << 16;
     let (mut ys, mut xs) = (vec![0.0; block], vec![0.0; block]);

@@ -137,16 +137,10 @@ mod tests {
         ((a - b) / ulp).abs()
     }
 
-    /// A reproducible stream of pairs over many magnitudes (SplitMix64).
+    /// A reproducible stream of pairs over many magnitudes.
     fn pairs(n: usize) -> Vec<(f64, f64)> {
-        let mut s = 0x9E37_79B9_7F4A_7C15u64;
-        let mut next = move || {
-            s = s.wrapping_add(0x9E37_79B9_7F4A_7C15);
-            let mut z = s;
-            z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
-            z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
-            z ^ (z >> 31)
-        };
+        let mut rng = kinanim_core::rng::SplitMix64::new(0x9E37_79B9_7F4A_7C15);
+        let mut next = move || rng.next_u64();
         (0..n)
             .map(|_| {
                 let mut v = || {

@@ -8,23 +8,10 @@ use kinanim_kinematics::{
     MIN_SEGMENT_LENGTH_M,
 };
 
-/// A reproducible uniform stream in [0, 1) (SplitMix64).
-struct Rng(u64);
-
-impl Rng {
-    fn unit(&mut self) -> f64 {
-        self.0 = self.0.wrapping_add(0x9E37_79B9_7F4A_7C15);
-        let mut z = self.0;
-        z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
-        z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
-        ((z ^ (z >> 31)) >> 11) as f64 / (1u64 << 53) as f64
-    }
-}
-
 /// An arm chain whose joints swing through full turns (α passing ±π both ways), with runs of
 /// missing samples, a few frames where two markers coincide, and noise.
 fn trial(frames: usize, seed: u64) -> Trial {
-    let mut rng = Rng(seed);
+    let mut rng = kinanim_core::rng::SplitMix64::new(seed);
     let lengths = [0.49, 0.32, 0.25, 0.18];
     let mut cols: Vec<Vec<[f64; 3]>> = (0..5).map(|_| Vec::with_capacity(frames)).collect();
     let mut gap_left = [0usize; 5];
@@ -36,13 +23,13 @@ fn trial(frames: usize, seed: u64) -> Trial {
         for (k, (d, l)) in dirs.iter().zip(lengths).enumerate() {
             // Every 997th frame the wrist sits on the elbow: a segment of length 0.
             let l = if k == 2 && i % 997 == 5 { 0.0 } else { l };
-            let noise = if l > 0.0 { 1e-4 * (rng.unit() - 0.5) } else { 0.0 };
+            let noise = if l > 0.0 { 1e-4 * (rng.uniform() - 0.5) } else { 0.0 };
             p = [p[0] + l * d.cos() + noise, p[1] + l * d.sin(), 0.0];
             cols[k + 1].push(p);
         }
         for (k, col) in cols.iter_mut().enumerate() {
-            if gap_left[k] == 0 && rng.unit() < 0.002 {
-                gap_left[k] = 1 + (rng.unit() * 40.0) as usize;
+            if gap_left[k] == 0 && rng.uniform() < 0.002 {
+                gap_left[k] = 1 + (rng.uniform() * 40.0) as usize;
             }
             if gap_left[k] > 0 {
                 gap_left[k] -= 1;
