@@ -814,20 +814,9 @@ fn bootstrap_ci(throws: &[Throw], options: &CoordOptions, seed: u64) -> (Option<
 /// enough that their memory does not grow with the count asked for.
 const DRAWN_AT_ONCE: usize = 256;
 
-/// `f` of every item, in the items' order, shared over the thread budget's cores in runs (a
-/// panic in one is the caller's).
+/// `f` of every item, in order, over the thread budget's cores.
 fn parallel_map<T: Sync, R: Send>(items: &[T], f: impl Fn(&T) -> R + Sync) -> Vec<R> {
-    let threads = kinanim_core::threads::budget().min(items.len());
-    if threads <= 1 {
-        return items.iter().map(f).collect();
-    }
-    let per = items.len().div_ceil(threads);
-    std::thread::scope(|s| {
-        let f = &f;
-        let handles: Vec<_> =
-            items.chunks(per).map(|part| s.spawn(move || part.iter().map(f).collect::<Vec<_>>())).collect();
-        handles.into_iter().flat_map(kinanim_core::threads::join).collect()
-    })
+    kinanim_core::threads::map_in_order(items, kinanim_core::threads::budget(), f)
 }
 
 /// The 2.5 % and 97.5 % quantiles of a bootstrap's usable values, or `None` when fewer than

@@ -33,6 +33,14 @@ pub fn advise_huge<T>(v: &Vec<T>) {
     let _ = v;
 }
 
+/// `n` zeroed items advised to huge pages before their first write (a large zeroed allocation
+/// is the system's untouched pages: nothing is written twice).
+pub fn zeroed<T: Clone + Default>(n: usize) -> Vec<T> {
+    let v = vec![T::default(); n];
+    advise_huge(&v);
+    v
+}
+
 /// An empty vector with room for `n`, advised to huge pages ([`advise_huge`]).
 pub fn with_capacity<T>(n: usize) -> Vec<T> {
     let v = Vec::with_capacity(n);

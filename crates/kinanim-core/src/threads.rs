@@ -47,6 +47,23 @@ pub fn join<T>(handle: std::thread::ScopedJoinHandle<'_, T>) -> T {
     handle.join().unwrap_or_else(|panic| std::panic::resume_unwind(panic))
 }
 
+/// `f` of every item, in the items' order: the items cut into `threads` runs computed at once
+/// (on this thread alone for one thread or one item). Whatever the number of threads, each
+/// item's result is the same and in its place; a panic in one is the caller's.
+pub fn map_in_order<T: Sync, R: Send>(items: &[T], threads: usize, f: impl Fn(&T) -> R + Sync) -> Vec<R> {
+    let threads = threads.min(items.len());
+    if threads <= 1 {
+        return items.iter().map(f).collect();
+    }
+    let per = items.len().div_ceil(threads);
+    std::thread::scope(|s| {
+        let f = &f;
+        let handles: Vec<_> =
+            items.chunks(per).map(|part| s.spawn(move || part.iter().map(f).collect::<Vec<_>>())).collect();
+        handles.into_iter().flat_map(join).collect()
+    })
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -61,5 +78,15 @@ mod tests {
         });
         assert_eq!(budget(), outside);
         assert_eq!(with_budget(0, budget), 1);
+    }
+
+    #[test]
+    fn map_in_order_keeps_the_order_at_any_thread_count() {
+        let items: Vec<u64> = (0..1001).collect();
+        let want: Vec<u64> = items.iter().map(|k| k * k).collect();
+        for threads in [0, 1, 2, 3, 7, 5000] {
+            assert_eq!(map_in_order(&items, threads, |k| k * k), want, "{threads} threads");
+        }
+        assert!(map_in_order(&[] as &[u64], 4, |k| *k).is_empty());
     }
 }

@@ -239,13 +239,8 @@ fn decode_points<const W: usize>(
     // Zeroed allocations are the system's untouched pages: advised to huge pages before the
     // decoding first writes them.
     let points = kept.len();
-    let mut positions: Vec<(Vec<[f64; 3]>, Vec<Provenance>)> = (0..points)
-        .map(|_| {
-            let p = vec![[0.0; 3]; frames];
-            kinanim_core::memory::advise_huge(&p);
-            (p, vec![Provenance::Raw; frames])
-        })
-        .collect();
+    let mut positions: Vec<(Vec<[f64; 3]>, Vec<Provenance>)> =
+        (0..points).map(|_| (kinanim_core::memory::zeroed(frames), vec![Provenance::Raw; frames])).collect();
     type Run<'a> = (&'a mut [[f64; 3]], &'a mut [Provenance]);
     let decode = |data: &[u8], tracks: &mut [Run]| {
         for (f, frame) in data.chunks_exact(frame_bytes).enumerate() {

@@ -202,9 +202,19 @@ fn included_angles(p: &[[f64; 3]], q: &[[f64; 3]], r: &[[f64; 3]]) -> Vec<f64> {
 
 /// The signed angle from `a` to `b`, in (−π, π].
 pub fn signed_angle(a: [f64; 2], b: [f64; 2]) -> f64 {
-    let cross = a[0] * b[1] - a[1] * b[0];
-    let dot = a[0] * b[0] + a[1] * b[1];
-    let t = atan2::atan2(cross, dot);
+    let (cross, dot) = cross_dot(a, b);
+    half_open(atan2::atan2(cross, dot))
+}
+
+/// `a × b` and `a · b`: [`signed_angle`]'s atan2 arguments.
+#[inline(always)]
+fn cross_dot(a: [f64; 2], b: [f64; 2]) -> (f64, f64) {
+    (a[0] * b[1] - a[1] * b[0], a[0] * b[0] + a[1] * b[1])
+}
+
+/// An atan2 result in (−π, π]: −π is π.
+#[inline(always)]
+fn half_open(t: f64) -> f64 {
     if t == -PI {
         PI
     } else {
@@ -537,13 +547,6 @@ struct AnglePass {
     rotation_rad: Vec<f64>,
 }
 
-/// A zeroed series advised to huge pages before its first write.
-fn zeroed<T: Clone + Default>(n: usize) -> Vec<T> {
-    let v = vec![T::default(); n];
-    kinanim_core::memory::advise_huge(&v);
-    v
-}
-
 /// Every series' part for one run of frames, in the order of [`AnglePass`]'s fields.
 struct Part<'a> {
     first_frame: usize,
@@ -580,10 +583,10 @@ fn angle_pass(positions: &[&[[f64; 3]]], orientation: &PlaneOrientation, clinica
     let n = positions.first().map_or(0, |p| p.len());
     let n_seg = positions.len().saturating_sub(1);
     let n_joint = n_seg.saturating_sub(1).min(clinical.len());
-    let series = |k: usize| -> Vec<Vec<f64>> { (0..k).map(|_| zeroed(n)).collect() };
+    let series = |k: usize| -> Vec<Vec<f64>> { (0..k).map(|_| kinanim_core::memory::zeroed(n)).collect() };
     let mut out = AnglePass {
-        points_m: (0..positions.len()).map(|_| zeroed(n)).collect(),
-        translation_m: zeroed(n),
+        points_m: (0..positions.len()).map(|_| kinanim_core::memory::zeroed(n)).collect(),
+        translation_m: kinanim_core::memory::zeroed(n),
         lengths_m: series(n_seg),
         counts: vec![(0, 0); n_seg],
         segment_angle_rad: series(n_seg),
@@ -772,8 +775,6 @@ fn per_frame_body(ends: &Ends, clinical: &[Clinical], mut part: Part) -> Vec<(us
     // The block's segment vectors, segment after segment.
     let mut vectors = vec![[0.0; 2]; n_seg * BLOCK];
     let (mut ys, mut xs, mut t) = ([0.0; BLOCK], [0.0; BLOCK], [0.0; BLOCK]);
-    // atan2 in (−π, π]: −π is π.
-    let half_open = |a: f64| if a == -PI { PI } else { a };
     for b0 in (0..n).step_by(BLOCK) {
         let m = BLOCK.min(n - b0);
         let f0 = part.first_frame + b0;
@@ -814,11 +815,11 @@ fn per_frame_body(ends: &Ends, clinical: &[Clinical], mut part: Part) -> Vec<(us
             let (vi, vo) = (&vectors[j * BLOCK..j * BLOCK + m], &vectors[(j + 1) * BLOCK..(j + 1) * BLOCK + m]);
             let (li, lo) = (&part.lengths_m[j][b0..b0 + m], &part.lengths_m[j + 1][b0..b0 + m]);
             for i in 0..m {
-                // From the reversed incoming segment to the outgoing one.
-                let a = [-vi[i][0], -vi[i][1]];
+                // From the reversed incoming segment to the outgoing one (`joint_angle`).
+                let (cross, dot) = cross_dot([-vi[i][0], -vi[i][1]], vo[i]);
                 let ok = li[i] >= MIN_SEGMENT_LENGTH_M && lo[i] >= MIN_SEGMENT_LENGTH_M;
-                ys[i] = if ok { a[0] * vo[i][1] - a[1] * vo[i][0] } else { nan };
-                xs[i] = a[0] * vo[i][0] + a[1] * vo[i][1];
+                ys[i] = if ok { cross } else { nan };
+                xs[i] = dot;
             }
             atan2::atan2_many_plain(&ys[..m], &xs[..m], &mut t[..m]);
             let (alpha, flexion) = (&mut part.alpha_rad[j][b0..b0 + m], &mut part.flexion_rad[j][b0..b0 + m]);
@@ -831,9 +832,9 @@ fn per_frame_body(ends: &Ends, clinical: &[Clinical], mut part: Part) -> Vec<(us
         if let Some(f) = first_trunk {
             let (vs, ls) = (&vectors[..m], &part.lengths_m[0][b0..b0 + m]);
             for i in 0..m {
-                let v = vs[i];
-                ys[i] = if ls[i].is_finite() { f[0] * v[1] - f[1] * v[0] } else { nan };
-                xs[i] = f[0] * v[0] + f[1] * v[1];
+                let (cross, dot) = cross_dot(f, vs[i]);
+                ys[i] = if ls[i].is_finite() { cross } else { nan };
+                xs[i] = dot;
             }
             atan2::atan2_many_plain(&ys[..m], &xs[..m], &mut t[..m]);
             for (o, &a) in part.rotation_rad[b0..b0 + m].iter_mut().zip(&t[..m]) {

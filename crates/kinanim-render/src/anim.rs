@@ -159,15 +159,7 @@ pub fn encode_gif(
         .collect()
     };
     let runs: Vec<std::ops::Range<usize>> = (0..n).step_by(per).map(|s| s..(s + per).min(n)).collect();
-    let encoded: Vec<Result<Vec<gif::Frame<'static>>, RenderError>> = if runs.len() <= 1 {
-        runs.into_iter().map(encode_run).collect()
-    } else {
-        std::thread::scope(|s| {
-            let encode_run = &encode_run;
-            let handles: Vec<_> = runs.into_iter().map(|r| s.spawn(move || encode_run(r))).collect();
-            handles.into_iter().map(kinanim_core::threads::join).collect()
-        })
-    };
+    let encoded = kinanim_core::threads::map_in_order(&runs, threads, |r| encode_run(r.clone()));
     let mut out = Vec::new();
     {
         let mut enc = gif::Encoder::new(&mut out, w, h, global)?;

@@ -464,27 +464,17 @@ pub fn residual_curve_multi(
     // Threads pay for themselves on long signals only.
     let threads = if samples * biquads.len() >= 1 << 22 { kinanim_core::threads::budget() } else { 1 };
     let groups: Vec<&[Biquad]> = biquads.chunks(LANES).collect();
-    let per = groups.len().div_ceil(threads).max(1);
-    let sums: Vec<f64> = std::thread::scope(|s| {
-        let handles: Vec<_> = groups
-            .chunks(per)
-            .map(|share| {
-                let lanes: usize = share.iter().map(|g| g.len()).sum();
-                (
-                    lanes,
-                    s.spawn(move || {
-                        let mut scratch = Scratch::take();
-                        let sums = share.iter().flat_map(|g| residual_sums(xs, g, &mut scratch)).collect::<Vec<f64>>();
-                        scratch.give_back();
-                        sums
-                    }),
-                )
-            })
-            .collect();
-        // A thread that panicked (no input makes one) leaves its cutoffs' sums NaN.
-        handles.into_iter().flat_map(|(lanes, h)| h.join().unwrap_or_else(|_| vec![f64::NAN; lanes])).collect()
+    let sums = kinanim_core::threads::map_in_order(&groups, threads, |g| {
+        let mut scratch = Scratch::take();
+        let sums = residual_sums(xs, g, &mut scratch);
+        scratch.give_back();
+        sums
     });
-    Ok(sums.into_iter().map(|sum| if present == 0 { f64::NAN } else { (sum / present as f64).sqrt() }).collect())
+    Ok(sums
+        .into_iter()
+        .flatten()
+        .map(|sum| if present == 0 { f64::NAN } else { (sum / present as f64).sqrt() })
+        .collect())
 }
 
 /// The forward passes' outputs of [`residuals_lanes`], kept from run to run and group to
