@@ -245,6 +245,16 @@ pub struct Trial {
 }
 
 impl Trial {
+    /// Keeps the markers whose entry in `keep` (in the markers' order) is true; a marker past
+    /// the end of `keep` stays.
+    pub fn keep_markers(&mut self, keep: &[bool]) {
+        let mut k = 0;
+        self.markers.retain(|_| {
+            k += 1;
+            keep.get(k - 1).copied().unwrap_or(true)
+        });
+    }
+
     /// A trial from its parts, checked ([`Trial::check`]): no analog channels, no warnings, no
     /// stated up axis or target (set those fields afterwards).
     pub fn new(

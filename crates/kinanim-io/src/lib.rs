@@ -204,12 +204,7 @@ fn read_trial_with(
     let names: Vec<String> = trial.markers.iter().map(|m| m.name.clone()).collect();
     if let Some(select) = select {
         let labels: Vec<String> = trial.markers.iter().map(|m| m.label.clone()).collect();
-        let keep = select(&names, &labels);
-        let mut k = 0;
-        trial.markers.retain(|_| {
-            k += 1;
-            keep.get(k - 1).copied().unwrap_or(true)
-        });
+        trial.keep_markers(&select(&names, &labels));
     }
     Ok((trial, names))
 }

@@ -142,36 +142,14 @@ fn model_markers(
     names: &[String],
     labels: &[String],
 ) -> (Vec<bool>, Option<kinanim_kinematics::Resolved>) {
-    use kinanim_kinematics::model::normalize_name;
     let all = vec![true; names.len()];
     if settings.model.is_ball() || (settings.auto_model && names.len() == 1) {
         return (all, None);
     }
     // Resolving the chain needs only the names and labels: a trial of no frames.
-    let markers = names
-        .iter()
-        .zip(labels)
-        .map(|(name, label)| kinanim_core::Marker {
-            name: name.clone(),
-            label: label.clone(),
-            positions_m: Vec::new(),
-            provenance: Vec::new(),
-            quality: None,
-        })
-        .collect();
-    let bare = Trial {
-        dims: 3,
-        sample_rate_hz: 1.0,
-        frame_numbers: Vec::new(),
-        start_time_s: 0.0,
-        markers,
-        source_unit: kinanim_core::LengthUnit::Metre,
-        analog: None,
-        warnings: Vec::new(),
-        up_axis: None,
-        target_m: None,
-    };
-    let Ok(resolved) = settings.model.resolve_side(&bare, settings.kinematics.side) else {
+    let markers = names.iter().zip(labels).map(|(n, l)| kinanim_core::Marker::from_raw(n, l, Vec::new())).collect();
+    let bare = Trial::new(3, 1.0, Vec::new(), 0.0, markers, kinanim_core::LengthUnit::Metre);
+    let Some(resolved) = bare.ok().and_then(|t| settings.model.resolve_side(&t, settings.kinematics.side).ok()) else {
         return (all, None);
     };
     let mut keep = vec![false; names.len()];
@@ -181,7 +159,7 @@ fn model_markers(
         }
     }
     for (k, (name, label)) in names.iter().zip(labels).enumerate() {
-        if normalize_name(label) == "ball" || normalize_name(name) == "ball" {
+        if is_ball(name, label) {
             keep[k] = true;
         }
     }
@@ -190,8 +168,13 @@ fn model_markers(
 
 /// The trial's ball marker (a name or label `ball`, any case), if any.
 fn ball_index(trial: &Trial) -> Option<usize> {
+    trial.markers.iter().position(|m| is_ball(&m.name, &m.label))
+}
+
+/// Whether a marker of this name or label is the ball.
+fn is_ball(name: &str, label: &str) -> bool {
     use kinanim_kinematics::model::normalize_name;
-    trial.markers.iter().position(|m| normalize_name(&m.label) == "ball" || normalize_name(&m.name) == "ball")
+    normalize_name(label) == "ball" || normalize_name(name) == "ball"
 }
 
 /// With [`AnalyzeSettings::model_markers_only`] the trial's other markers are set aside first,
@@ -204,11 +187,7 @@ pub fn analyze_trial(path: &Path, mut trial: Trial, settings: &AnalyzeSettings) 
     let labels: Vec<String> = trial.markers.iter().map(|m| m.label.clone()).collect();
     let (keep, resolved) = model_markers(settings, &names, &labels);
     let resolved = resolved.and_then(|r| kept_chain(&r, &keep));
-    let mut k = 0;
-    trial.markers.retain(|_| {
-        k += 1;
-        keep.get(k - 1).copied().unwrap_or(true)
-    });
+    trial.keep_markers(&keep);
     let mut analysis = analyze_trial_with(path, trial, settings, resolved)?;
     analysis.file_markers = names;
     Ok(analysis)
