@@ -47,6 +47,21 @@ pub fn join<T>(handle: std::thread::ScopedJoinHandle<'_, T>) -> T {
     handle.join().unwrap_or_else(|panic| std::panic::resume_unwind(panic))
 }
 
+/// Every series cut into runs of `run` items, run by run: `runs` lists (the k-th holds each
+/// series' k-th run, in the series' order; lists past the series' end are empty), for threads
+/// that each write their own run of every series.
+pub fn cut_runs<T>(series: &mut [Vec<T>], run: usize, runs: usize) -> Vec<Vec<&mut [T]>> {
+    let mut out: Vec<Vec<&mut [T]>> = (0..runs).map(|_| Vec::with_capacity(series.len())).collect();
+    for s in series.iter_mut() {
+        for (r, c) in s.chunks_mut(run.max(1)).enumerate() {
+            if let Some(o) = out.get_mut(r) {
+                o.push(c);
+            }
+        }
+    }
+    out
+}
+
 /// `f` of every item, in the items' order: the items cut into `threads` runs computed at once
 /// (on this thread alone for one thread or one item). Whatever the number of threads, each
 /// item's result is the same and in its place; a panic in one is the caller's.

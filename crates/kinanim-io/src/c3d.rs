@@ -239,8 +239,8 @@ fn decode_points<const W: usize>(
     // Zeroed allocations are the system's untouched pages: advised to huge pages before the
     // decoding first writes them.
     let points = kept.len();
-    let mut positions: Vec<(Vec<[f64; 3]>, Vec<Provenance>)> =
-        (0..points).map(|_| (kinanim_core::memory::zeroed(frames), vec![Provenance::Raw; frames])).collect();
+    let (mut tracks, mut provenance): (Vec<Vec<[f64; 3]>>, Vec<Vec<Provenance>>) =
+        (0..points).map(|_| (kinanim_core::memory::zeroed(frames), vec![Provenance::Raw; frames])).unzip();
     type Run<'a> = (&'a mut [[f64; 3]], &'a mut [Provenance]);
     let decode = |data: &[u8], tracks: &mut [Run]| {
         for (f, frame) in data.chunks_exact(frame_bytes).enumerate() {
@@ -268,14 +268,12 @@ fn decode_points<const W: usize>(
     let threads = if frames * point_bytes >= 16 << 20 { kinanim_core::threads::budget().min(8) } else { 1 };
     let per = frames.div_ceil(threads).max(1);
     // Each track cut into the threads' runs of frames.
-    let mut runs: Vec<Vec<Run>> = (0..threads).map(|_| Vec::with_capacity(points)).collect();
-    for (track, prov) in positions.iter_mut() {
-        for (k, run) in track.chunks_mut(per).zip(prov.chunks_mut(per)).enumerate() {
-            if let Some(r) = runs.get_mut(k) {
-                r.push(run);
-            }
-        }
-    }
+    use kinanim_core::threads::cut_runs;
+    let runs: Vec<Vec<Run>> = cut_runs(&mut tracks, per, threads)
+        .into_iter()
+        .zip(cut_runs(&mut provenance, per, threads))
+        .map(|(t, p)| t.into_iter().zip(p).collect())
+        .collect();
     // Run k: its frames' bytes, from memory or read from the file a part at a time.
     let decode_run = |k: usize, tracks: &mut [Run]| -> std::io::Result<()> {
         let (f0, f1) = (k * per, ((k + 1) * per).min(frames));
@@ -311,7 +309,7 @@ fn decode_points<const W: usize>(
         handles.into_iter().map(kinanim_core::threads::join).chain(mine).collect()
     });
     results.into_iter().collect::<std::io::Result<()>>()?;
-    Ok(positions)
+    Ok(tracks.into_iter().zip(provenance).collect())
 }
 
 fn decode_text(b: &[u8]) -> String {

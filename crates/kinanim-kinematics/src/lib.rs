@@ -559,19 +559,6 @@ struct Part<'a> {
     rotation_rad: &'a mut [f64],
 }
 
-/// `series` cut into runs of `run` frames, run by run.
-fn cut<T>(series: &mut [Vec<T>], run: usize, runs: usize) -> Vec<Vec<&mut [T]>> {
-    let mut out: Vec<Vec<&mut [T]>> = (0..runs).map(|_| Vec::with_capacity(series.len())).collect();
-    for s in series.iter_mut() {
-        for (r, c) in s.chunks_mut(run).enumerate() {
-            if let Some(o) = out.get_mut(r) {
-                o.push(c);
-            }
-        }
-    }
-    out
-}
-
 /// The chain's per-frame quantities in two steps, each shared over the cores with the same
 /// bits at any number of them:
 /// 1. runs of frames, [`BLOCK`] at a time in cache: segment vectors, lengths and directions,
@@ -612,12 +599,12 @@ fn angle_pass(positions: &[&[[f64; 3]]], orientation: &PlaneOrientation, clinica
     let threads = if n >= PARALLEL_FRAMES { kinanim_core::threads::budget() } else { 1 };
     let run = n.div_ceil(threads);
     let runs = n.div_ceil(run);
-    let mut points = cut(&mut out.points_m, run, runs).into_iter();
+    let mut points = kinanim_core::threads::cut_runs(&mut out.points_m, run, runs).into_iter();
     let mut translation = out.translation_m.chunks_mut(run);
-    let mut lengths = cut(&mut out.lengths_m, run, runs).into_iter();
-    let mut directions = cut(&mut out.segment_angle_rad, run, runs).into_iter();
-    let mut alpha = cut(&mut out.alpha_rad, run, runs).into_iter();
-    let mut flexion = cut(&mut out.flexion_rad, run, runs).into_iter();
+    let mut lengths = kinanim_core::threads::cut_runs(&mut out.lengths_m, run, runs).into_iter();
+    let mut directions = kinanim_core::threads::cut_runs(&mut out.segment_angle_rad, run, runs).into_iter();
+    let mut alpha = kinanim_core::threads::cut_runs(&mut out.alpha_rad, run, runs).into_iter();
+    let mut flexion = kinanim_core::threads::cut_runs(&mut out.flexion_rad, run, runs).into_iter();
     let mut rotation = out.rotation_rad.chunks_mut(run);
     let mut parts = Vec::with_capacity(runs);
     for r in 0..runs {
