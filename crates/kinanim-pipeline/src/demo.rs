@@ -255,8 +255,13 @@ fn create_dir(path: &Path) -> Result<(), DemoError> {
     std::fs::create_dir_all(path).map_err(|e| DemoError::Io(format!("{}: cannot create folder: {e}", path.display())))
 }
 
+/// `value` as the JSON file `path` will hold.
+fn json_bytes(path: &Path, value: &impl serde::Serialize) -> Result<Vec<u8>, DemoError> {
+    crate::json_file(value).map_err(|e| DemoError::Io(format!("{}: {e}", path.display())))
+}
+
 fn write_json(path: &Path, value: &impl serde::Serialize) -> Result<(), DemoError> {
-    let bytes = crate::json_file(value).map_err(|e| DemoError::Io(format!("{}: {e}", path.display())))?;
+    let bytes = json_bytes(path, value)?;
     kinanim_io::write_atomic(path, &bytes)?;
     Ok(())
 }
@@ -327,8 +332,7 @@ pub fn run(options: &DemoOptions, progress: &dyn Fn(&str, usize, usize)) -> Resu
                 let a = analyze_trial(p, trial, &settings)?;
                 let s = crate::inputs::stem(p);
                 let json_path = kin_dir.join(format!("{s}.json"));
-                let json = crate::json_file(&a.report())
-                    .map_err(|e| DemoError::Io(format!("{}: {e}", json_path.display())))?;
+                let json = json_bytes(&json_path, &a.report())?;
                 let csv = (kin_dir.join(format!("{s}.angles.csv")), a.angles_csv().into_bytes());
                 Ok((a, [(json_path, json), csv]))
             })
@@ -402,8 +406,7 @@ pub fn run(options: &DemoOptions, progress: &dyn Fn(&str, usize, usize)) -> Resu
     let report_path = options.out.join("report.html");
     let coord_json = crate::session::coord_json(&rows, &blocks, &skipped, &coord_options);
     let coord_path = options.out.join("coord.json");
-    let coord_bytes =
-        crate::json_file(&coord_json).map_err(|e| DemoError::Io(format!("{}: {e}", coord_path.display())))?;
+    let coord_bytes = json_bytes(&coord_path, &coord_json)?;
     let glb_path = options.out.join("early_late.glb");
     let glb_options = kinanim_export::gltf::GlbOptions {
         layout: kinanim_export::gltf::Layout::Overlay,
