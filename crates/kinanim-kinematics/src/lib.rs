@@ -15,12 +15,14 @@ pub mod euler;
 pub mod model;
 pub mod plane;
 pub mod segments;
+pub mod stream;
 
 use std::f64::consts::PI;
 
 use kinanim_core::Trial;
 pub use model::{Clinical, Model, ModelError, Neutral, Resolved, Side, Turn};
 pub use plane::{PlaneOrientation, PlaneSpec, SignedAxis};
+pub use stream::{Block, Chain, JointStats, SegmentStats, Summary, Want};
 
 /// How a trial is turned into planar kinematics.
 #[derive(Clone, Debug, Default)]
@@ -158,11 +160,11 @@ impl Kinematics {
     }
 }
 
-fn sub3(a: [f64; 3], b: [f64; 3]) -> [f64; 3] {
+pub(crate) fn sub3(a: [f64; 3], b: [f64; 3]) -> [f64; 3] {
     [a[0] - b[0], a[1] - b[1], a[2] - b[2]]
 }
 
-fn len3(a: [f64; 3]) -> f64 {
+pub(crate) fn len3(a: [f64; 3]) -> f64 {
     (a[0] * a[0] + a[1] * a[1] + a[2] * a[2]).sqrt()
 }
 
@@ -176,7 +178,7 @@ pub fn included_angle(a: [f64; 3], b: [f64; 3]) -> f64 {
 /// [`included_angle`]'s atan2 arguments: |a × b| (NaN where either is missing or of zero
 /// length) and a · b.
 #[inline(always)]
-fn included_parts(a: [f64; 3], b: [f64; 3]) -> (f64, f64) {
+pub(crate) fn included_parts(a: [f64; 3], b: [f64; 3]) -> (f64, f64) {
     let c = [a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]];
     let d = a[0] * b[0] + a[1] * b[1] + a[2] * b[2];
     let ok = len3(a) > 0.0 && len3(b) > 0.0;
@@ -233,7 +235,7 @@ pub fn joint_angle(v_in: [f64; 2], v_out: [f64; 2]) -> f64 {
 
 /// Euclidean length. `sqrt(x² + y²)` rather than `hypot`: several times faster, and marker
 /// coordinates (1e-9 m to 1e3 m) are far from where the squares could overflow or underflow.
-fn len(v: [f64; 2]) -> f64 {
+pub(crate) fn len(v: [f64; 2]) -> f64 {
     (v[0] * v[0] + v[1] * v[1]).sqrt()
 }
 
@@ -381,134 +383,63 @@ pub fn analyze_resolved(
     options: &Options,
     resolved: Option<Resolved>,
 ) -> Result<Kinematics, KinematicsError> {
-    trial.check()?;
-    if model.chain.len() < 2
-        || model.segments.len() + 1 != model.chain.len()
-        || model.clinical.len() + 2 != model.chain.len()
-    {
-        return Err(KinematicsError::ShortChain {
-            model: model.name.clone(),
-            markers: model.chain.len(),
-            segments: model.segments.len(),
-            rules: model.clinical.len(),
-        });
-    }
-    let valid =
-        |r: &Resolved| r.indices.len() == model.chain.len() && r.indices.iter().all(|&k| k < trial.markers.len());
-    debug_assert!(resolved.as_ref().is_none_or(valid), "a chain resolved beforehand does not fit the trial");
-    let resolved = match resolved {
-        Some(r) if valid(&r) => r,
-        _ => model.resolve_side(trial, options.side)?,
-    };
-    let chain = resolved.indices;
-    let (orientation, plane_rule) = project_with_rule(trial, &chain, options)?;
+    Chain::new(trial, model, options, resolved)?.kinematics(trial)
+}
+
+/// [`Chain::kinematics`]: every series of the chain's kinematics kept.
+pub(crate) fn materialize(chain: &Chain, trial: &Trial) -> Result<Kinematics, KinematicsError> {
+    let indices = &chain.indices;
     let n = trial.n_frames();
-    let segment_somewhere = chain
-        .windows(2)
-        .any(|w| (0..n).any(|i| trial.markers[w[0]].is_present(i) && trial.markers[w[1]].is_present(i)));
-    if !segment_somewhere {
-        return Err(KinematicsError::NothingPresent {
-            markers: chain.iter().map(|&k| trial.markers[k].name.as_str()).collect::<Vec<_>>().join(", "),
-        });
-    }
-    let mut warnings = Vec::new();
-    let positions: Vec<&[[f64; 3]]> = chain.iter().map(|&k| trial.markers[k].positions_m.as_slice()).collect();
-    let mut pass = angle_pass(&positions, &orientation, &model.clinical);
+    let positions: Vec<&[[f64; 3]]> = indices.iter().map(|&k| trial.markers[k].positions_m.as_slice()).collect();
+    let mut pass = angle_pass(&positions, &chain.orientation, &chain.clinical);
     let points = std::mem::take(&mut pass.points_m);
-    let mut segments = Vec::with_capacity(chain.len() - 1);
-    let mut mean_lengths_m = Vec::with_capacity(chain.len() - 1);
-    let series = pass.lengths_m.into_iter().zip(pass.segment_angle_rad).zip(pass.counts);
-    for (s, ((lengths_m, angle_rad), (present, coincident))) in series.enumerate() {
-        let (from, to) = (trial.markers[chain[s]].name.clone(), trial.markers[chain[s + 1]].name.clone());
-        if present > 0 && coincident == present {
-            return Err(KinematicsError::CoincidentEverywhere { segment: model.segments[s].clone(), from, to });
-        }
-        if coincident > 0 {
-            warnings.push(format!(
-                "segment {} ({from} → {to}) is shorter than 1e-9 m in {coincident} frame(s): those frames' angles are missing",
-                model.segments[s]
-            ));
-        }
+    stream::check_coincident(chain, &pass.counts)?;
+    let mut segments = Vec::with_capacity(indices.len() - 1);
+    let mut stats = Vec::with_capacity(indices.len() - 1);
+    let series = pass.lengths_m.into_iter().zip(pass.segment_angle_rad).zip(&pass.counts);
+    for (s, ((lengths_m, angle_rad), &counts)) in series.enumerate() {
         let lengths_3d_m: Option<Vec<f64>> = (trial.dims == 3).then(|| {
-            let (a, b) = (&trial.markers[chain[s]].positions_m, &trial.markers[chain[s + 1]].positions_m);
+            let (a, b) = (&trial.markers[indices[s]].positions_m, &trial.markers[indices[s + 1]].positions_m);
             (0..n).map(|i| len3(sub3(b[i], a[i]))).collect()
         });
-        // In space a segment is rigid whatever the plane: a length that varies there is the
-        // markers'; one that varies only in the picture plane is motion out of it.
-        let (mean, sd) = mean_sd(lengths_m.iter().copied());
-        mean_lengths_m.push(mean);
-        let in_space = lengths_3d_m.as_deref().map(|l| mean_sd(l.iter().copied()));
-        let varies = |(mean, sd): (f64, f64)| mean > 0.0 && sd / mean > LENGTH_VARIATION_WARNING;
-        let segment = format!("segment {} ({from} → {to})", model.segments[s]);
-        match in_space {
-            Some((m3, sd3)) if varies((m3, sd3)) => warnings.push(format!(
-                "{segment} varies in length in space by {:.0} % (SD/mean {sd3:.4} m / {m3:.4} m): a swapped or \
-                 mislabelled marker, or one moving on the skin",
-                100.0 * sd3 / m3
-            )),
-            Some((m3, sd3)) if varies((mean, sd)) => warnings.push(format!(
-                "{segment} varies in length in the picture plane by {:.0} % (SD/mean {sd:.4} m / {mean:.4} m), in \
-                 space by {:.1} %: a wrong plane (see --plane) or movement out of the plane; the planar angles are \
-                 its projection's",
-                100.0 * sd / mean,
-                100.0 * sd3 / m3
-            )),
-            None if varies((mean, sd)) => warnings.push(format!(
-                "{segment} varies in length by {:.0} % (SD/mean {sd:.4} m / {mean:.4} m): a wrong plane (see \
-                 --plane), movement out of the plane, or a swapped or mislabelled marker",
-                100.0 * sd / mean
-            )),
-            _ => {}
-        }
-        segments.push(SegmentSeries { name: model.segments[s].clone(), from, to, lengths_m, angle_rad, lengths_3d_m });
+        stats.push(stream::stats(&lengths_m, lengths_3d_m.as_deref(), counts));
+        segments.push(SegmentSeries {
+            name: chain.segments[s].clone(),
+            from: chain.names[s].clone(),
+            to: chain.names[s + 1].clone(),
+            lengths_m,
+            angle_rad,
+            lengths_3d_m,
+        });
     }
-    if let (Some(wanted), None) = (options.side, resolved.side) {
-        warnings.push(format!(
-            "--side {} was given, but no label of the chain carries a side ({}): the model names its markers exactly",
-            wanted.name(),
-            chain.iter().map(|&k| trial.markers[k].label.as_str()).collect::<Vec<_>>().join(", ")
-        ));
-    }
-    // A human chain is a metre or two: tens of metres (or millimetres) mean a wrong unit.
-    let chain_length_m: f64 = mean_lengths_m.iter().filter(|l| l.is_finite()).sum();
-    if chain_length_m > 5.0 || (chain_length_m > 0.0 && chain_length_m < 0.02) {
-        warnings.push(format!(
-            "the chain's segments add up to {chain_length_m:.4} m, not a body's size: check the length unit (--units)"
-        ));
-    }
+    let warnings = stream::warnings(chain, &stats, &pass.beyond_rad);
     let joint_series = pass.alpha_rad.into_iter().zip(pass.theta_rad).zip(pass.flexion_rad);
     let joints: Vec<JointSeries> = joint_series
         .enumerate()
         .map(|(j, ((alpha_rad, theta_rad), flexion_rad))| {
             let included_rad = (trial.dims == 3).then(|| {
-                let [p, q, r] = [chain[j], chain[j + 1], chain[j + 2]].map(|k| trial.markers[k].positions_m.as_slice());
+                let [p, q, r] =
+                    [indices[j], indices[j + 1], indices[j + 2]].map(|k| trial.markers[k].positions_m.as_slice());
                 included_angles(p, q, r)
             });
-            JointSeries { name: model.chain[j + 1].clone(), alpha_rad, theta_rad, flexion_rad, included_rad }
+            JointSeries { name: chain.chain[j + 1].clone(), alpha_rad, theta_rad, flexion_rad, included_rad }
         })
         .collect();
-    for (j, &beyond) in joints.iter().zip(&pass.beyond_rad) {
-        if beyond != 0.0 {
-            warnings.push(format!(
-                "joint {}'s clinical angle reaches {:.1}°, past a full fold: swapped or mislabelled markers, the other \
-                 body side, or the wrong plane",
-                j.name,
-                beyond.to_degrees()
-            ));
-        }
-    }
-    let translation_m = pass.translation_m;
-    let rotation_rad = pass.rotation_rad;
+    let orientation = chain.orientation;
     Ok(Kinematics {
-        model: model.name.clone(),
-        chain: model.chain.clone(),
+        model: chain.model.clone(),
+        chain: chain.chain.clone(),
         orientation,
-        plane_rule,
-        side: resolved.side,
-        labels: chain.iter().map(|&k| trial.markers[k].label.clone()).collect(),
-        root: RootSeries { marker: model.chain[0].clone(), translation_m, rotation_rad },
+        plane_rule: chain.plane_rule.clone(),
+        side: chain.side,
+        labels: chain.labels.clone(),
+        root: RootSeries {
+            marker: chain.chain[0].clone(),
+            translation_m: pass.translation_m,
+            rotation_rad: pass.rotation_rad,
+        },
         depth_m: (trial.dims == 3).then(|| {
-            chain
+            indices
                 .iter()
                 .map(|&k| trial.markers[k].positions_m.iter().map(|&p| plane::depth_point(&orientation, p)).collect())
                 .collect()
@@ -521,7 +452,7 @@ pub fn analyze_resolved(
 }
 
 /// Frames the angle pass takes at a time: its scratch stays in the first-level cache.
-const BLOCK: usize = 256;
+pub(crate) const BLOCK: usize = 256;
 
 /// Trials at least this long are shared over the cores (shorter ones are done before a thread
 /// would have started).
@@ -548,15 +479,15 @@ struct AnglePass {
 }
 
 /// Every series' part for one run of frames, in the order of [`AnglePass`]'s fields.
-struct Part<'a> {
-    first_frame: usize,
-    points_m: Vec<&'a mut [[f64; 2]]>,
-    translation_m: &'a mut [[f64; 2]],
-    lengths_m: Vec<&'a mut [f64]>,
-    segment_angle_rad: Vec<&'a mut [f64]>,
-    alpha_rad: Vec<&'a mut [f64]>,
-    flexion_rad: Vec<&'a mut [f64]>,
-    rotation_rad: &'a mut [f64],
+pub(crate) struct Part<'a> {
+    pub(crate) first_frame: usize,
+    pub(crate) points_m: Vec<&'a mut [[f64; 2]]>,
+    pub(crate) translation_m: &'a mut [[f64; 2]],
+    pub(crate) lengths_m: Vec<&'a mut [f64]>,
+    pub(crate) segment_angle_rad: Vec<&'a mut [f64]>,
+    pub(crate) alpha_rad: Vec<&'a mut [f64]>,
+    pub(crate) flexion_rad: Vec<&'a mut [f64]>,
+    pub(crate) rotation_rad: &'a mut [f64],
 }
 
 /// The chain's per-frame quantities in two steps, each shared over the cores with the same
@@ -641,14 +572,14 @@ fn angle_pass(positions: &[&[[f64; 3]]], orientation: &PlaneOrientation, clinica
     }
     let ends = Ends { positions, orientation, first_root, first_trunk };
     let counts: Vec<Vec<(usize, usize)>> = if parts.len() == 1 {
-        parts.into_iter().map(|p| per_frame(&ends, clinical, p)).collect()
+        parts.into_iter().map(|p| per_frame(&ends, clinical, p, Want::ALL)).collect()
     } else {
         std::thread::scope(|scope| {
             let handles: Vec<_> = parts
                 .into_iter()
                 .map(|p| {
                     let ends = &ends;
-                    scope.spawn(move || per_frame(ends, clinical, p))
+                    scope.spawn(move || per_frame(ends, clinical, p, Want::ALL))
                 })
                 .collect();
             handles.into_iter().map(kinanim_core::threads::join).collect()
@@ -692,9 +623,7 @@ fn angle_pass(positions: &[&[[f64; 3]]], orientation: &PlaneOrientation, clinica
                     let (mut u, mut worst) = (ContinuousUnwrap::default(), 0.0f64);
                     for f in s.iter_mut() {
                         *f = u.push(*f);
-                        if f.abs() > PI + 1e-9 && f.abs() > worst.abs() {
-                            worst = *f;
-                        }
+                        stream::track_beyond(&mut worst, *f);
                     }
                     beyond.push((j, worst));
                 }
@@ -724,36 +653,36 @@ fn angle_pass(positions: &[&[[f64; 3]]], orientation: &PlaneOrientation, clinica
 }
 
 /// What every run of frames of [`angle_pass`] reads.
-struct Ends<'a> {
+pub(crate) struct Ends<'a> {
     /// The chain's markers in the lab.
-    positions: &'a [&'a [[f64; 3]]],
-    orientation: &'a PlaneOrientation,
-    first_root: Option<[f64; 2]>,
-    first_trunk: Option<[f64; 2]>,
+    pub(crate) positions: &'a [&'a [[f64; 3]]],
+    pub(crate) orientation: &'a PlaneOrientation,
+    pub(crate) first_root: Option<[f64; 2]>,
+    pub(crate) first_trunk: Option<[f64; 2]>,
 }
 
 /// Step 1 of [`angle_pass`] on one run of frames; the (present, coincident) counts of each
 /// segment over it. Compiled twice, for AVX2 (found at run time) and without; no FMA either
 /// way, so both give the same bits.
-fn per_frame(ends: &Ends, clinical: &[Clinical], part: Part) -> Vec<(usize, usize)> {
+pub(crate) fn per_frame(ends: &Ends, clinical: &[Clinical], part: Part, want: Want) -> Vec<(usize, usize)> {
     #[cfg(target_arch = "x86_64")]
     {
         if std::arch::is_x86_feature_detected!("avx2") {
             // SAFETY: the processor was just found to have AVX2, all this function enables.
-            return unsafe { per_frame_avx2(ends, clinical, part) };
+            return unsafe { per_frame_avx2(ends, clinical, part, want) };
         }
     }
-    per_frame_body(ends, clinical, part)
+    per_frame_body(ends, clinical, part, want)
 }
 
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2")]
-unsafe fn per_frame_avx2(ends: &Ends, clinical: &[Clinical], part: Part) -> Vec<(usize, usize)> {
-    per_frame_body(ends, clinical, part)
+unsafe fn per_frame_avx2(ends: &Ends, clinical: &[Clinical], part: Part, want: Want) -> Vec<(usize, usize)> {
+    per_frame_body(ends, clinical, part, want)
 }
 
 #[inline(always)]
-fn per_frame_body(ends: &Ends, clinical: &[Clinical], mut part: Part) -> Vec<(usize, usize)> {
+fn per_frame_body(ends: &Ends, clinical: &[Clinical], mut part: Part, want: Want) -> Vec<(usize, usize)> {
     let first_trunk = ends.first_trunk;
     let nan = f64::NAN;
     let n_seg = part.lengths_m.len();
@@ -796,9 +725,14 @@ fn per_frame_body(ends: &Ends, clinical: &[Clinical], mut part: Part) -> Vec<(us
                 ys[i] = if l.is_finite() { v[1] } else { nan };
                 xs[i] = v[0];
             }
-            atan2::atan2_many_plain(&ys[..m], &xs[..m], &mut part.segment_angle_rad[s][b0..b0 + m]);
+            if want.wants_direction(s) {
+                atan2::atan2_many_plain(&ys[..m], &xs[..m], &mut part.segment_angle_rad[s][b0..b0 + m]);
+            }
         }
         for (j, rule) in clinical.iter().enumerate().take(part.alpha_rad.len()) {
+            if !want.wants_joint(j) {
+                continue;
+            }
             let (vi, vo) = (&vectors[j * BLOCK..j * BLOCK + m], &vectors[(j + 1) * BLOCK..(j + 1) * BLOCK + m]);
             let (li, lo) = (&part.lengths_m[j][b0..b0 + m], &part.lengths_m[j + 1][b0..b0 + m]);
             for i in 0..m {
@@ -816,7 +750,7 @@ fn per_frame_body(ends: &Ends, clinical: &[Clinical], mut part: Part) -> Vec<(us
                 flexion[i] = if a.is_nan() { a } else { rule.angle_rad(a) };
             }
         }
-        if let Some(f) = first_trunk {
+        if let Some(f) = first_trunk.filter(|_| want.wants_rotation()) {
             let (vs, ls) = (&vectors[..m], &part.lengths_m[0][b0..b0 + m]);
             for i in 0..m {
                 let (cross, dot) = cross_dot(f, vs[i]);

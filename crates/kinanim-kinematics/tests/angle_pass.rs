@@ -4,8 +4,8 @@
 
 use kinanim_core::{LengthUnit, Marker, Trial};
 use kinanim_kinematics::{
-    analyze, joint_angle, signed_angle, unwrap_continuous, unwrap_paper, Kinematics, Model, Options,
-    MIN_SEGMENT_LENGTH_M,
+    analyze, joint_angle, reconstruct, signed_angle, unwrap_continuous, unwrap_paper, Chain, Kinematics, Model,
+    Options, Want, MIN_SEGMENT_LENGTH_M,
 };
 
 /// An arm chain whose joints swing through full turns (α passing ±π both ways), with runs of
@@ -193,4 +193,151 @@ fn included_angles_in_space_are_the_definitions_bits() {
         same_bits(&format!("{} included", joint.name), joint.included_rad.as_deref().unwrap(), &want);
     }
     assert!(k.joints[0].included_rad.as_ref().unwrap()[100].is_nan());
+}
+
+/// A 3-D version of [`trial`]: depth that varies, and a frame where a marker sits on the joint.
+fn trial_3d(frames: usize, seed: u64) -> Trial {
+    let mut t = trial(frames, seed);
+    t.dims = 3;
+    for (k, m) in t.markers.iter_mut().enumerate() {
+        for (i, p) in m.positions_m.iter_mut().enumerate() {
+            p[2] = 0.1 * ((i as f64) * 0.01 + k as f64).sin();
+        }
+    }
+    t.markers[2].positions_m[100] = t.markers[1].positions_m[100];
+    t
+}
+
+/// Every series [`Chain::blocks`] gives, joined in frame order, against the kept series of
+/// [`Chain::kinematics`]; `want` asks for some only (the rest are not compared).
+fn check_blocks(t: &Trial, chain: &Chain, k: &Kinematics, want: Want, parts: (&[usize], &[usize], bool)) {
+    let (segs, joints, rotation) = parts;
+    let n = t.n_frames();
+    let flat = |v: &[[f64; 2]]| -> Vec<f64> { v.iter().flatten().copied().collect() };
+    let (mut points, mut translation) = (vec![Vec::new(); k.points_m.len()], Vec::new());
+    let (mut lengths, mut directions) = (vec![Vec::new(); k.segments.len()], vec![Vec::new(); k.segments.len()]);
+    let mut lengths_3d = vec![Vec::new(); k.segments.len()];
+    let mut joint: Vec<[Vec<f64>; 4]> = (0..k.joints.len()).map(|_| Default::default()).collect();
+    let mut rot = Vec::new();
+    let mut next = 0;
+    chain.blocks(t, want, |b| {
+        assert_eq!(b.first_frame(), next, "blocks in frame order");
+        next += b.len();
+        for (p, all) in points.iter_mut().enumerate() {
+            all.extend(flat(b.points_m(p)));
+        }
+        translation.extend(flat(b.translation_m()));
+        for s in 0..lengths.len() {
+            lengths[s].extend_from_slice(b.lengths_m(s));
+            directions[s].extend_from_slice(b.direction_rad(s));
+            lengths_3d[s].extend_from_slice(b.length_3d_m(s));
+        }
+        for (j, v) in joint.iter_mut().enumerate() {
+            v[0].extend_from_slice(b.alpha_rad(j));
+            v[1].extend_from_slice(b.theta_rad(j));
+            v[2].extend_from_slice(b.flexion_rad(j));
+            v[3].extend_from_slice(b.included_rad(j));
+        }
+        rot.extend_from_slice(b.rotation_rad());
+    });
+    assert_eq!(next, n);
+    for (a, b) in points.iter().zip(&k.points_m) {
+        same_bits("points", a, &flat(b));
+    }
+    same_bits("translation", &translation, &flat(&k.root.translation_m));
+    for (s, seg) in k.segments.iter().enumerate() {
+        same_bits("length", &lengths[s], &seg.lengths_m);
+        if segs.contains(&s) {
+            same_bits(&format!("{} direction", seg.name), &directions[s], &seg.angle_rad);
+        }
+        if let Some(l3) = &seg.lengths_3d_m {
+            same_bits("length in space", &lengths_3d[s], l3);
+        }
+    }
+    for (j, jt) in k.joints.iter().enumerate() {
+        if joints.contains(&j) {
+            same_bits(&format!("{} alpha", jt.name), &joint[j][0], &jt.alpha_rad);
+            same_bits(&format!("{} theta", jt.name), &joint[j][1], &jt.theta_rad);
+            same_bits(&format!("{} flexion", jt.name), &joint[j][2], &jt.flexion_rad);
+        }
+        if let Some(inc) = &jt.included_rad {
+            same_bits(&format!("{} included", jt.name), &joint[j][3], inc);
+        }
+    }
+    if rotation {
+        same_bits("rotation", &rot, &k.root.rotation_rad);
+    }
+}
+
+#[test]
+fn the_blocks_give_the_kept_series_bits() {
+    let model = Model::arm5();
+    for t in [trial(70_001, 13), trial_3d(3_001, 5)] {
+        let chain = Chain::new(&t, &model, &Options::default(), None).unwrap();
+        let k = kinanim_core::threads::with_budget(2, || chain.kinematics(&t)).unwrap();
+        check_blocks(&t, &chain, &k, Want::ALL, (&[0, 1, 2, 3], &[0, 1, 2], true));
+        // One series at a time, as the JSON is written.
+        check_blocks(&t, &chain, &k, Want::LENGTHS.direction(2).in_space(), (&[2], &[], false));
+        check_blocks(&t, &chain, &k, Want::LENGTHS.joint(1).in_space(), (&[], &[1], false));
+        check_blocks(&t, &chain, &k, Want::LENGTHS.rotation().in_space(), (&[], &[], true));
+    }
+}
+
+#[test]
+fn the_summary_is_the_kept_series_summary() {
+    let model = Model::arm5();
+    for t in [trial(70_001, 17), trial_3d(3_001, 5)] {
+        let chain = Chain::new(&t, &model, &Options::default(), None).unwrap();
+        let k = chain.kinematics(&t).unwrap();
+        let summary = chain.summary(&t).unwrap();
+        let bits = |(a, b): (f64, f64)| (a.to_bits(), b.to_bits());
+        for (st, seg) in summary.segments.iter().zip(&k.segments) {
+            assert_eq!(bits(st.length_m), bits(seg.length_stats_m()), "{}", seg.name);
+            let in_space = seg.lengths_3d_m.as_ref().map(|l| bits(kinanim_kinematics::mean_sd(l.iter().copied())));
+            assert_eq!(st.length_3d_m.map(bits), in_space, "{}", seg.name);
+            // Present: both markers there, coincident ones included (their length is NaN).
+            assert_eq!(st.present, seg.lengths_m.iter().filter(|l| !l.is_nan()).count() + st.coincident);
+        }
+        let range = |v: &[f64]| {
+            v.iter().filter(|t| t.is_finite()).fold(None, |acc: Option<(f64, f64)>, &t| match acc {
+                None => Some((t, t)),
+                Some((lo, hi)) => Some((lo.min(t), hi.max(t))),
+            })
+        };
+        for (st, j) in summary.joints.iter().zip(&k.joints) {
+            assert_eq!(st.missing, j.alpha_rad.iter().filter(|a| a.is_nan()).count());
+            assert_eq!(st.flexion_range_rad.map(bits), range(&j.flexion_rad).map(bits));
+            assert_eq!(st.theta_range_rad.map(bits), range(&j.theta_rad).map(bits));
+        }
+        let rms: Vec<u64> = reconstruct(&k).rms_m.iter().map(|e| e.to_bits()).collect();
+        assert_eq!(summary.reconstruction_rms_m.iter().map(|e| e.to_bits()).collect::<Vec<_>>(), rms);
+        assert_eq!(summary.warnings, k.warnings);
+        assert!(!summary.warnings.is_empty(), "the trial has coincident frames: a warning to compare");
+    }
+}
+
+#[test]
+fn a_fold_past_pi_is_warned_of_alike_kept_or_streamed() {
+    // The elbow's clinical angle driven past a full fold: α turning the same way for frames.
+    let model = Model::arm5();
+    let frames = 2_000;
+    let mut cols: Vec<Vec<[f64; 3]>> = (0..5).map(|_| Vec::new()).collect();
+    for i in 0..frames {
+        let turn = 0.004 * i as f64;
+        let dirs = [1.5, -1.5, -1.5 + turn, -1.5 + 2.0 * turn];
+        let mut p = [0.0, 1.0, 0.0];
+        cols[0].push(p);
+        for (k, d) in dirs.iter().enumerate() {
+            p = [p[0] + 0.3 * d.cos(), p[1] + 0.3 * d.sin(), 0.0];
+            cols[k + 1].push(p);
+        }
+    }
+    let mut t = trial(frames, 1);
+    for (m, c) in t.markers.iter_mut().zip(cols) {
+        *m = Marker::from_raw(m.name.clone(), m.label.clone(), c);
+    }
+    let chain = Chain::new(&t, &model, &Options::default(), None).unwrap();
+    let (k, summary) = (chain.kinematics(&t).unwrap(), chain.summary(&t).unwrap());
+    assert!(summary.warnings.iter().any(|w| w.contains("past a full fold")), "{:?}", summary.warnings);
+    assert_eq!(summary.warnings, k.warnings);
 }
