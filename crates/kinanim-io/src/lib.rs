@@ -316,6 +316,21 @@ pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<(), WriteError> {
 /// returns every file has been flushed (write errors in the flush are reported by Linux 5.8
 /// and later; a folder that refuses its own flush is not an error).
 pub fn write_atomic_all(files: &[(PathBuf, Vec<u8>)]) -> Result<(), WriteError> {
+    let writers: Vec<(PathBuf, FileWriter)> = files
+        .iter()
+        .map(|(path, bytes)| {
+            (path.clone(), Box::new(move |w: &mut dyn std::io::Write| w.write_all(bytes)) as FileWriter)
+        })
+        .collect();
+    write_atomic_all_with(&writers)
+}
+
+/// What writes one file's bytes for [`write_atomic_all_with`] (through a buffer).
+pub type FileWriter<'a> = Box<dyn Fn(&mut dyn std::io::Write) -> std::io::Result<()> + 'a>;
+
+/// [`write_atomic_all`] with each file's bytes made as they are written (a long trial's JSON
+/// is never held whole): each function writes its file's temporary copy.
+pub fn write_atomic_all_with(files: &[(PathBuf, FileWriter)]) -> Result<(), WriteError> {
     use std::io::Write;
     let mut temps: Vec<PathBuf> = Vec::with_capacity(files.len());
     let cleanup = |temps: &[PathBuf]| {
@@ -327,7 +342,7 @@ pub fn write_atomic_all(files: &[(PathBuf, Vec<u8>)]) -> Result<(), WriteError> 
         Some(d) if !d.as_os_str().is_empty() => d.to_path_buf(),
         _ => PathBuf::from("."),
     };
-    for (path, bytes) in files {
+    for (path, write) in files {
         if let Ok(meta) = std::fs::metadata(path) {
             if !meta.is_file() {
                 cleanup(&temps);
@@ -336,7 +351,11 @@ pub fn write_atomic_all(files: &[(PathBuf, Vec<u8>)]) -> Result<(), WriteError> 
         }
         let file_name = path.file_name().and_then(|n| n.to_str()).unwrap_or("out");
         let tmp = folder_of(path).join(format!(".{file_name}.tmp{}", std::process::id()));
-        let written = std::fs::File::create(&tmp).and_then(|mut f| f.write_all(bytes));
+        let written = std::fs::File::create(&tmp).and_then(|f| {
+            let mut w = std::io::BufWriter::with_capacity(1 << 16, f);
+            write(&mut w)?;
+            w.flush()
+        });
         temps.push(tmp);
         if let Err(source) = written {
             cleanup(&temps);

@@ -390,6 +390,9 @@ pub fn analyze_resolved(
 pub(crate) fn materialize(chain: &Chain, trial: &Trial) -> Result<Kinematics, KinematicsError> {
     let indices = &chain.indices;
     let n = trial.n_frames();
+    if indices.len() == 1 {
+        return Ok(materialize_single(chain, trial));
+    }
     let positions: Vec<&[[f64; 3]]> = indices.iter().map(|&k| trial.markers[k].positions_m.as_slice()).collect();
     let mut pass = angle_pass(&positions, &chain.orientation, &chain.clinical);
     let points = std::mem::take(&mut pass.points_m);
@@ -449,6 +452,32 @@ pub(crate) fn materialize(chain: &Chain, trial: &Trial) -> Result<Kinematics, Ki
         joints,
         warnings,
     })
+}
+
+/// [`Chain::single`]'s kinematics: the marker's track and translation (no depth: nothing is
+/// drawn in space from a marker alone).
+fn materialize_single(chain: &Chain, trial: &Trial) -> Kinematics {
+    let mut points = Vec::with_capacity(trial.n_frames());
+    let mut translation_m = Vec::with_capacity(trial.n_frames());
+    chain.blocks(trial, Want::LENGTHS, |b| {
+        points.extend_from_slice(b.points_m(0));
+        translation_m.extend_from_slice(b.translation_m());
+    });
+    let name = chain.names.first().cloned().unwrap_or_default();
+    Kinematics {
+        model: chain.model.clone(),
+        chain: vec![name.clone()],
+        orientation: chain.orientation,
+        plane_rule: chain.plane_rule.clone(),
+        side: None,
+        labels: chain.labels.clone(),
+        root: RootSeries { marker: name, rotation_rad: vec![f64::NAN; points.len()], translation_m },
+        points_m: vec![points],
+        depth_m: None,
+        segments: Vec::new(),
+        joints: Vec::new(),
+        warnings: Vec::new(),
+    }
 }
 
 /// Frames the angle pass takes at a time: its scratch stays in the first-level cache.

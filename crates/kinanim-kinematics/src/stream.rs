@@ -340,6 +340,38 @@ impl Chain {
         })
     }
 
+    /// One marker alone (the `ball` model): its track in the plane `orientation` and the
+    /// translation from its first present position; no segments, no joints, no rotation.
+    pub fn single(
+        trial: &Trial,
+        marker: usize,
+        model: &str,
+        orientation: PlaneOrientation,
+        plane_rule: String,
+    ) -> Chain {
+        let m = trial.markers.get(marker);
+        let first_root = m.and_then(|m| {
+            m.positions_m.iter().map(|&p| plane::project_point(&orientation, p)).find(|p| p[0].is_finite())
+        });
+        Chain {
+            model: model.to_string(),
+            chain: m.map(|m| m.name.clone()).into_iter().collect(),
+            indices: vec![marker],
+            names: m.map(|m| m.name.clone()).into_iter().collect(),
+            labels: m.map(|m| m.label.clone()).into_iter().collect(),
+            segments: Vec::new(),
+            clinical: Vec::new(),
+            orientation,
+            plane_rule,
+            side: None,
+            side_not_found: None,
+            dims: trial.dims,
+            n_frames: trial.n_frames(),
+            first_root,
+            first_trunk: None,
+        }
+    }
+
     /// The chain's markers' positions in the lab, root first.
     fn positions<'t>(&self, trial: &'t Trial) -> Vec<&'t [[f64; 3]]> {
         self.indices.iter().map(|&k| trial.markers.get(k).map_or(&[][..], |m| m.positions_m.as_slice())).collect()
@@ -394,7 +426,26 @@ impl Chain {
                 flexion_rad: block.flexion_rad.iter_mut().map(|p| &mut p[..m]).collect(),
                 rotation_rad: &mut block.rotation_rad[..m],
             };
-            let counts = if n_seg == 0 { Vec::new() } else { per_frame(&ends, &self.clinical, part, want) };
+            let counts = if n_seg == 0 {
+                // A marker alone: its track and translation, as the pass makes them.
+                let Part { points_m, translation_m, .. } = part;
+                for (k, points) in points_m.into_iter().enumerate() {
+                    for (o, &p) in points.iter_mut().zip(&positions[k][f0..f0 + m]) {
+                        *o = plane::project_point(&self.orientation, p);
+                    }
+                    if k == 0 {
+                        for (t, p) in translation_m.iter_mut().zip(points.iter()) {
+                            *t = match self.first_root {
+                                Some(f) => [p[0] - f[0], p[1] - f[1]],
+                                None => [f64::NAN; 2],
+                            };
+                        }
+                    }
+                }
+                Vec::new()
+            } else {
+                per_frame(&ends, &self.clinical, part, want)
+            };
             for (c, b) in block.counts.iter_mut().zip(counts.into_iter().chain(std::iter::repeat((0, 0)))) {
                 *c = b;
             }
@@ -537,9 +588,14 @@ impl Chain {
                 beyond_rad: beyond[j],
             })
             .collect();
+        // A marker alone is its own reconstruction.
         let reconstruction_rms_m = errors
             .iter()
-            .map(|&(sum, count)| if count == 0 || n_seg == 0 { f64::NAN } else { (sum / count as f64).sqrt() })
+            .map(|&(sum, count)| match (n_seg, count) {
+                (0, _) => 0.0,
+                (_, 0) => f64::NAN,
+                _ => (sum / count as f64).sqrt(),
+            })
             .collect();
         let warnings = warnings(self, &segments, &beyond);
         Ok(Summary { segments, joints, reconstruction_rms_m, warnings })

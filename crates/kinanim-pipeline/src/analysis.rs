@@ -6,9 +6,10 @@ use kinanim_ball::release::{analyze_release, ReleaseAnalysis, ReleaseInput, Rele
 use kinanim_ball::Gravity;
 use kinanim_core::Trial;
 use kinanim_io::ReadOptions;
-use kinanim_kinematics::{Kinematics, Model, Options, Reconstruction};
+use kinanim_kinematics::{Chain, Kinematics, Model, Options, Summary, Want};
 use kinanim_signal::trial::{clean, Cleaning, CleaningReport, Cutoff};
-use serde::Serialize;
+use serde::ser::SerializeSeq;
+use serde::{Serialize, Serializer};
 
 /// What `analyze` needs to know besides the file.
 #[derive(Clone, Debug)]
@@ -66,15 +67,17 @@ pub struct Analysis {
     pub trial: Trial,
     pub cleaning: CleaningReport,
     pub cutoff: Cutoff,
-    pub kinematics: Kinematics,
-    pub reconstruction: Reconstruction,
+    /// The chain found and the plane chosen: the series are computed from `trial` when they
+    /// are written ([`Analysis::report`], [`Analysis::write_angles_csv`]) or kept on demand
+    /// ([`Analysis::kinematics`]), so a long trial's analysis holds little more than its markers.
+    pub chain: Chain,
+    /// Segment lengths, angle ranges, the reconstruction's error, the kinematics' warnings.
+    pub summary: Summary,
     pub release: Option<ReleaseAnalysis>,
     /// The tracked ball in the picture plane, when the trial has one.
     pub ball_m: Option<Vec<[f64; 2]>>,
     pub release_options: ReleaseOptions,
     pub release_warnings: Vec<String>,
-    /// The model's clinical rule per joint.
-    pub settings_clinical: Vec<kinanim_kinematics::Clinical>,
 }
 
 /// An input problem (exit code 2) with the file it concerns.
@@ -214,14 +217,13 @@ fn analyze_trial_with(
         let ball_settings = AnalyzeSettings { model: Model::ball(), ..settings.clone() };
         return analyze_ball(path, trial, report, &ball_settings);
     }
-    let kinematics = kinanim_kinematics::analyze_resolved(&trial, &settings.model, &settings.kinematics, resolved)
-        .map_err(kin_err)?;
-    let reconstruction = kinanim_kinematics::reconstruct(&kinematics);
+    let chain = Chain::new(&trial, &settings.model, &settings.kinematics, resolved).map_err(kin_err)?;
+    let summary = chain.summary(&trial).map_err(kin_err)?;
     let ball_m: Option<Vec<[f64; 2]>> = ball.map(|b| {
         trial.markers[b]
             .positions_m
             .iter()
-            .map(|&p| kinanim_kinematics::plane::project_point(&kinematics.orientation, p))
+            .map(|&p| kinanim_kinematics::plane::project_point(&chain.orientation, p))
             .collect()
     });
     // The target: as given, else as the file names it.
@@ -238,9 +240,15 @@ fn analyze_trial_with(
         if let Some(f) = settings.release.frame {
             options.release_index = Some(frame_index(path, &trial, f)?);
         }
-        let finger = kinematics.points_m.last().map(Vec::as_slice).unwrap_or(&[]);
-        let chain = Some(kinematics.points_m.as_slice());
-        let input = ReleaseInput { sample_rate_hz: trial.sample_rate_hz, ball: ball_m.as_deref(), finger, chain };
+        // The release reads the chain's points whole (a throw's few seconds).
+        let points = chain.points_m(&trial);
+        let finger = points.last().map(Vec::as_slice).unwrap_or(&[]);
+        let input = ReleaseInput {
+            sample_rate_hz: trial.sample_rate_hz,
+            ball: ball_m.as_deref(),
+            finger,
+            chain: Some(&points),
+        };
         release = Some(
             analyze_release(&input, &options)
                 .map_err(|source| InputError::Release { path: path.to_path_buf(), source })?,
@@ -253,13 +261,12 @@ fn analyze_trial_with(
         trial,
         cleaning: report,
         cutoff: settings.cleaning.cutoff,
-        kinematics,
-        reconstruction,
+        chain,
+        summary,
         release,
         ball_m,
         release_options: options,
         release_warnings,
-        settings_clinical: settings.model.clinical.clone(),
     })
 }
 
@@ -320,40 +327,20 @@ fn analyze_ball(
     if release.gravity.as_ref().is_some_and(|g| g.g_fit_m_per_s2 < 0.0) {
         release_warnings.push("y points down (the flight curves upward, as in image coordinates): use --flip-y".into());
     }
-    let name = trial.markers[k].name.clone();
-    let kinematics = kinanim_kinematics::Kinematics {
-        model: settings.model.name.clone(),
-        chain: vec![name.clone()],
-        orientation,
-        plane_rule,
-        side: None,
-        labels: vec![trial.markers[k].label.clone()],
-        points_m: vec![ball.clone()],
-        depth_m: None,
-        segments: Vec::new(),
-        joints: Vec::new(),
-        root: kinanim_kinematics::RootSeries {
-            marker: name,
-            translation_m: ball.iter().map(|p| [p[0] - ball[first][0], p[1] - ball[first][1]]).collect(),
-            rotation_rad: vec![f64::NAN; ball.len()],
-        },
-        warnings: Vec::new(),
-    };
-    let reconstruction =
-        kinanim_kinematics::Reconstruction { lengths_m: Vec::new(), points_m: vec![ball.clone()], rms_m: vec![0.0] };
+    let chain = Chain::single(&trial, k, &settings.model.name, orientation, plane_rule);
+    let summary = chain.summary(&trial).map_err(kin_err)?;
     Ok(Analysis {
         path: path.to_path_buf(),
         file_markers: trial.markers.iter().map(|m| m.name.clone()).collect(),
         trial,
         cleaning,
         cutoff: settings.cleaning.cutoff,
-        kinematics,
-        reconstruction,
+        chain,
+        summary,
         release: Some(release),
         ball_m: Some(ball),
         release_options: options,
         release_warnings,
-        settings_clinical: Vec::new(),
     })
 }
 
@@ -378,7 +365,7 @@ fn deg(x: f64) -> Option<f64> {
 }
 
 #[derive(Serialize)]
-pub struct Report {
+pub struct Report<'a> {
     pub file: String,
     pub frames: usize,
     pub sample_rate_hz: f64,
@@ -390,9 +377,9 @@ pub struct Report {
     /// The file labels of the chain's markers, root first.
     pub chain_labels: Vec<String>,
     pub plane: PlaneJson,
-    pub segments: Vec<SegmentJson>,
-    pub joints: Vec<JointJson>,
-    pub root: RootJson,
+    pub segments: Vec<SegmentJson<'a>>,
+    pub joints: Vec<JointJson<'a>>,
+    pub root: RootJson<'a>,
     pub reconstruction_rms_m: serde_json::Map<String, serde_json::Value>,
     pub filter: FilterJson,
     pub release: Option<ReleaseJson>,
@@ -556,7 +543,7 @@ pub struct PlaneJson {
 }
 
 #[derive(Serialize)]
-pub struct SegmentJson {
+pub struct SegmentJson<'a> {
     pub name: String,
     pub from: String,
     pub to: String,
@@ -564,7 +551,7 @@ pub struct SegmentJson {
     pub length_sd_m: Option<f64>,
     /// Per frame: the direction of the segment vector (proximal → distal marker),
     /// counterclockwise from the picture's right, unwrapped.
-    pub angle_deg: Vec<Option<f64>>,
+    pub angle_deg: Frames<'a>,
     /// A 3-D trial's length in space (`length_mean_m` is the plane's projection's).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub length_3d_mean_m: Option<Option<f64>>,
@@ -573,26 +560,26 @@ pub struct SegmentJson {
 }
 
 #[derive(Serialize)]
-pub struct JointJson {
+pub struct JointJson<'a> {
     pub name: String,
     /// The clinical angle's zero: `straight` or `aligned`.
     pub neutral: &'static str,
     /// Its positive sense in the picture: `clockwise` or `counterclockwise`.
     pub flexion_sense: &'static str,
-    pub alpha_deg: Vec<Option<f64>>,
-    pub theta_deg: Vec<Option<f64>>,
+    pub alpha_deg: Frames<'a>,
+    pub theta_deg: Frames<'a>,
     /// The clinical angle per frame: zero at the neutral posture, positive in flexion.
-    pub flexion_deg: Vec<Option<f64>>,
+    pub flexion_deg: Frames<'a>,
     /// A 3-D trial's included angle in space per frame, 0–180° (180° straight).
     #[serde(skip_serializing_if = "Option::is_none")]
-    pub included_deg: Option<Vec<Option<f64>>>,
+    pub included_deg: Option<Frames<'a>>,
 }
 
 #[derive(Serialize)]
-pub struct RootJson {
+pub struct RootJson<'a> {
     pub marker: String,
-    pub translation_m: Vec<Option<[f64; 2]>>,
-    pub rotation_deg: Vec<Option<f64>>,
+    pub translation_m: Frames<'a>,
+    pub rotation_deg: Frames<'a>,
 }
 
 impl Analysis {
@@ -602,7 +589,7 @@ impl Analysis {
             .warnings
             .iter()
             .chain(&self.cleaning.warnings)
-            .chain(&self.kinematics.warnings)
+            .chain(&self.summary.warnings)
             .chain(&self.release_warnings)
             .cloned()
             .collect();
@@ -688,7 +675,7 @@ impl Analysis {
             return None;
         }
         let ball = &self.trial.markers[ball_index(&self.trial)?];
-        let o = &self.kinematics.orientation;
+        let o = &self.chain.orientation;
         // Gravity is down the lab's up axis (the file's, else y), whatever the picture plane.
         let up = self.trial.up_axis.as_ref().map_or(kinanim_core::SignedAxis::Y, |(a, _)| *a).unit();
         let right = if o.flip_x { o.h.map(|c| -c) } else { o.h };
@@ -820,92 +807,77 @@ impl Analysis {
         Some((release, outcome))
     }
 
-    pub fn report(&self) -> Report {
-        let k = &self.kinematics;
-        let o = &k.orientation;
+    pub fn report(&self) -> Report<'_> {
+        let c = &self.chain;
+        let o = &c.orientation;
         let (release, outcome) = match self.release_json() {
             Some((r, o)) => (Some(r), o),
             None => (None, None),
         };
         let mut rms = serde_json::Map::new();
-        for (i, e) in self.reconstruction.rms_m.iter().enumerate() {
-            let name = match (k.segments.get(i), i.checked_sub(1).and_then(|p| k.segments.get(p))) {
-                (Some(s), _) => s.from.clone(),
-                (None, Some(s)) => s.to.clone(),
-                (None, None) => k.root.marker.clone(),
-            };
-            rms.insert(name, opt(*e).map_or(serde_json::Value::Null, serde_json::Value::from));
+        for (name, e) in c.names.iter().zip(&self.summary.reconstruction_rms_m) {
+            rms.insert(name.clone(), opt(*e).map_or(serde_json::Value::Null, serde_json::Value::from));
         }
+        let frames = |which| Frames { chain: c, trial: &self.trial, which };
+        let in_space = self.trial.dims == 3;
         Report {
             file: self.path.display().to_string(),
             frames: self.trial.n_frames(),
             sample_rate_hz: self.trial.sample_rate_hz,
             source_unit: self.trial.source_unit.symbol().to_string(),
             markers: self.file_markers.clone(),
-            model: k.model.clone(),
-            side: k.side.map(|s| s.name()),
-            chain_labels: k.labels.clone(),
+            model: c.model.clone(),
+            side: c.side.map(|s| s.name()),
+            chain_labels: c.labels.clone(),
             plane: PlaneJson {
                 axes: kinanim_kinematics::plane::axes_name(o),
-                rule: k.plane_rule.clone(),
+                rule: c.plane_rule.clone(),
                 h: o.h,
                 v: o.v,
                 normal: o.normal,
                 flip_x: o.flip_x,
             },
-            segments: k
+            segments: c
                 .segments
                 .iter()
-                .map(|s| {
-                    let (mean, sd) = s.length_stats_m();
-                    SegmentJson {
-                        name: s.name.clone(),
-                        from: s.from.clone(),
-                        to: s.to.clone(),
-                        length_mean_m: opt(mean),
-                        length_sd_m: opt(sd),
-                        angle_deg: s.angle_rad.iter().map(|a| deg(*a)).collect(),
-                        length_3d_mean_m: s
-                            .lengths_3d_m
-                            .as_ref()
-                            .map(|l| opt(kinanim_kinematics::mean_sd(l.iter().copied()).0)),
-                        length_3d_sd_m: s
-                            .lengths_3d_m
-                            .as_ref()
-                            .map(|l| opt(kinanim_kinematics::mean_sd(l.iter().copied()).1)),
-                    }
+                .zip(&self.summary.segments)
+                .enumerate()
+                .map(|(s, (name, st))| SegmentJson {
+                    name: name.clone(),
+                    from: c.names[s].clone(),
+                    to: c.names[s + 1].clone(),
+                    length_mean_m: opt(st.length_m.0),
+                    length_sd_m: opt(st.length_m.1),
+                    angle_deg: frames(Which::Direction(s)),
+                    length_3d_mean_m: st.length_3d_m.map(|l| opt(l.0)),
+                    length_3d_sd_m: st.length_3d_m.map(|l| opt(l.1)),
                 })
                 .collect(),
-            joints: k
-                .joints
+            joints: c
+                .clinical
                 .iter()
-                .zip(&self.settings_clinical)
-                .map(|(j, c)| JointJson {
-                    name: j.name.clone(),
-                    neutral: match c.neutral {
+                .enumerate()
+                .map(|(j, rule)| JointJson {
+                    name: c.chain[j + 1].clone(),
+                    neutral: match rule.neutral {
                         kinanim_kinematics::Neutral::Straight => "straight",
                         kinanim_kinematics::Neutral::Aligned => "aligned",
                         kinanim_kinematics::Neutral::Perpendicular => "perpendicular",
                     },
-                    flexion_sense: match c.flexion {
+                    flexion_sense: match rule.flexion {
                         kinanim_kinematics::Turn::Clockwise => "clockwise",
                         kinanim_kinematics::Turn::Counterclockwise => "counterclockwise",
                     },
-                    alpha_deg: j.alpha_rad.iter().map(|a| deg(*a)).collect(),
-                    theta_deg: j.theta_rad.iter().map(|a| deg(*a)).collect(),
-                    flexion_deg: j.flexion_rad.iter().map(|a| deg(*a)).collect(),
-                    included_deg: j.included_rad.as_ref().map(|v| v.iter().map(|a| deg(*a)).collect()),
+                    alpha_deg: frames(Which::Alpha(j)),
+                    theta_deg: frames(Which::Theta(j)),
+                    flexion_deg: frames(Which::Flexion(j)),
+                    included_deg: in_space.then(|| frames(Which::Included(j))),
                 })
                 .collect(),
             root: RootJson {
-                marker: k.root.marker.clone(),
-                translation_m: k
-                    .root
-                    .translation_m
-                    .iter()
-                    .map(|t| (t[0].is_finite() && t[1].is_finite()).then_some(*t))
-                    .collect(),
-                rotation_deg: k.root.rotation_rad.iter().map(|a| deg(*a)).collect(),
+                marker: c.chain.first().cloned().unwrap_or_default(),
+                translation_m: frames(Which::Translation),
+                rotation_deg: frames(Which::Rotation),
             },
             reconstruction_rms_m: rms,
             filter: self.filter_json(),
@@ -915,9 +887,17 @@ impl Analysis {
         }
     }
 
+    /// Every series of the kinematics kept (for pictures and exports; the report and the
+    /// angles CSV compute them as they write them).
+    pub fn kinematics(&self) -> Result<Kinematics, InputError> {
+        self.chain
+            .kinematics(&self.trial)
+            .map_err(|source| InputError::Kinematics { path: self.path.clone(), source: Box::new(source) })
+    }
+
     /// The animation character of this trial: skeleton, motion, the ball's path, the markers.
     pub fn character(&self) -> Result<kinanim_export::Character, InputError> {
-        let k = &self.kinematics;
+        let k = &self.kinematics()?;
         if k.segments.is_empty() {
             return Err(InputError::Usage {
                 path: self.path.clone(),
@@ -990,37 +970,110 @@ impl Analysis {
     /// Per-frame angles as CSV, after a `# kinanim angles` line:
     /// `frame,time_s,<joint>_alpha_deg,<joint>_theta_deg,<joint>_flexion_deg,…,<segment>_angle_deg,…,root_dx_m,root_dy_m,root_rotation_deg`.
     pub fn angles_csv(&self) -> String {
-        let k = &self.kinematics;
+        let mut bytes = Vec::new();
+        // Writing to memory cannot fail.
+        let _ = self.write_angles_csv(&mut bytes);
+        String::from_utf8(bytes).unwrap_or_default()
+    }
+
+    /// [`Analysis::angles_csv`] written as it is computed, a block of frames at a time.
+    pub fn write_angles_csv(&self, w: &mut dyn std::io::Write) -> std::io::Result<()> {
+        let c = &self.chain;
+        let n_joint = c.clinical.len();
         let mut s = String::from("# kinanim angles\nframe,time_s");
-        for j in &k.joints {
-            s.push_str(&format!(",{0}_alpha_deg,{0}_theta_deg,{0}_flexion_deg", j.name));
+        for name in c.chain.iter().skip(1).take(n_joint) {
+            s.push_str(&format!(",{0}_alpha_deg,{0}_theta_deg,{0}_flexion_deg", name));
         }
-        for g in &k.segments {
-            s.push_str(&format!(",{}_angle_deg", g.name));
+        for g in &c.segments {
+            s.push_str(&format!(",{}_angle_deg", g));
         }
         s.push_str(",root_dx_m,root_dy_m,root_rotation_deg\n");
-        for i in 0..self.trial.n_frames() {
-            s.push_str(&format!("{},{}", self.trial.frame_numbers[i], kinanim_io::fmt_f64(self.trial.time_s(i))));
-            for j in &k.joints {
+        w.write_all(s.as_bytes())?;
+        let mut result = Ok(());
+        c.blocks(&self.trial, Want::ALL, |b| {
+            if result.is_err() {
+                return;
+            }
+            s.clear();
+            for k in 0..b.len() {
+                let i = b.first_frame() + k;
+                s.push_str(&format!("{},{}", self.trial.frame_numbers[i], kinanim_io::fmt_f64(self.trial.time_s(i))));
+                for j in 0..n_joint {
+                    s.push_str(&format!(
+                        ",{},{},{}",
+                        kinanim_io::fmt_f64(b.alpha_rad(j)[k].to_degrees()),
+                        kinanim_io::fmt_f64(b.theta_rad(j)[k].to_degrees()),
+                        kinanim_io::fmt_f64(b.flexion_rad(j)[k].to_degrees())
+                    ));
+                }
+                for g in 0..c.segments.len() {
+                    s.push_str(&format!(",{}", kinanim_io::fmt_f64(b.direction_rad(g)[k].to_degrees())));
+                }
+                let t = b.translation_m()[k];
                 s.push_str(&format!(
-                    ",{},{},{}",
-                    kinanim_io::fmt_f64(j.alpha_rad[i].to_degrees()),
-                    kinanim_io::fmt_f64(j.theta_rad[i].to_degrees()),
-                    kinanim_io::fmt_f64(j.flexion_rad[i].to_degrees())
+                    ",{},{},{}\n",
+                    kinanim_io::fmt_f64(t[0]),
+                    kinanim_io::fmt_f64(t[1]),
+                    kinanim_io::fmt_f64(b.rotation_rad()[k].to_degrees())
                 ));
             }
-            for g in &k.segments {
-                s.push_str(&format!(",{}", kinanim_io::fmt_f64(g.angle_rad[i].to_degrees())));
+            result = w.write_all(s.as_bytes());
+        });
+        result
+    }
+}
+
+/// A per-frame series of the report, computed from the trial as it is written.
+#[derive(Clone, Copy, Debug)]
+enum Which {
+    Direction(usize),
+    Alpha(usize),
+    Theta(usize),
+    Flexion(usize),
+    Included(usize),
+    Translation,
+    Rotation,
+}
+
+/// One series of [`Report`]: degrees per frame (the translation in metres, `[x, y]`), null
+/// where missing; serialized straight from [`Chain::blocks`], never held.
+pub struct Frames<'a> {
+    chain: &'a Chain,
+    trial: &'a Trial,
+    which: Which,
+}
+
+impl Serialize for Frames<'_> {
+    fn serialize<S: Serializer>(&self, serializer: S) -> Result<S::Ok, S::Error> {
+        let want = match self.which {
+            Which::Direction(s) => Want::LENGTHS.direction(s),
+            Which::Alpha(j) | Which::Theta(j) | Which::Flexion(j) => Want::LENGTHS.joint(j),
+            Which::Included(_) => Want::LENGTHS.in_space(),
+            Which::Translation => Want::LENGTHS,
+            Which::Rotation => Want::LENGTHS.rotation(),
+        };
+        let mut seq = serializer.serialize_seq(Some(self.chain.n_frames()))?;
+        let mut result = Ok(());
+        self.chain.blocks(self.trial, want, |b| {
+            if result.is_err() {
+                return;
             }
-            let t = k.root.translation_m[i];
-            s.push_str(&format!(
-                ",{},{},{}\n",
-                kinanim_io::fmt_f64(t[0]),
-                kinanim_io::fmt_f64(t[1]),
-                kinanim_io::fmt_f64(k.root.rotation_rad[i].to_degrees())
-            ));
-        }
-        s
+            let mut angles = |v: &[f64]| v.iter().try_for_each(|a| seq.serialize_element(&deg(*a)));
+            result = match self.which {
+                Which::Direction(s) => angles(b.direction_rad(s)),
+                Which::Alpha(j) => angles(b.alpha_rad(j)),
+                Which::Theta(j) => angles(b.theta_rad(j)),
+                Which::Flexion(j) => angles(b.flexion_rad(j)),
+                Which::Included(j) => angles(b.included_rad(j)),
+                Which::Rotation => angles(b.rotation_rad()),
+                Which::Translation => b
+                    .translation_m()
+                    .iter()
+                    .try_for_each(|t| seq.serialize_element(&(t[0].is_finite() && t[1].is_finite()).then_some(*t))),
+            };
+        });
+        result?;
+        seq.end()
     }
 }
 
@@ -1032,7 +1085,7 @@ pub fn session_target(analyses: &[Analysis]) -> Option<kinanim_ball::Target> {
 impl Analysis {
     /// The picture's axes in the lab, in words: `right = -x, up = +z, seen from +y`.
     pub fn plane_words(&self) -> String {
-        let o = &self.kinematics.orientation;
+        let o = &self.chain.orientation;
         let axis = |u: [f64; 3]| -> String {
             match (0..3).find(|&a| u[a].abs() == 1.0) {
                 Some(a) => format!("{}{}", if u[a] < 0.0 { "-" } else { "+" }, ["x", "y", "z"][a]),
@@ -1045,7 +1098,7 @@ impl Analysis {
 
     /// What pictures need of this trial; `block` is its practice block (1-based).
     pub fn view(&self, block: usize) -> Result<kinanim_render::TrialView, InputError> {
-        let k = &self.kinematics;
+        let k = &self.kinematics()?;
         Ok(kinanim_render::TrialView {
             character: self.character()?,
             block,

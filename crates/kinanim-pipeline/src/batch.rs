@@ -117,7 +117,7 @@ pub fn summary_rows(batch: &Batch) -> Vec<(usize, String)> {
     let quote = |t: &str| format!("\"{}\"", t.replace('"', "\"\""));
     let mut rows: Vec<(PathBuf, String)> = Vec::with_capacity(batch.total);
     for a in &batch.analyses {
-        let worst = a.reconstruction.rms_m.iter().copied().filter(|e| e.is_finite()).fold(f64::NAN, f64::max);
+        let worst = a.summary.reconstruction_rms_m.iter().copied().filter(|e| e.is_finite()).fold(f64::NAN, f64::max);
         let (frame, speed, angle, height, miss) = match &a.release {
             Some(r) => (
                 a.trial.frame_numbers[r.index].to_string(),

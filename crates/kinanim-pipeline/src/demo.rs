@@ -77,14 +77,15 @@ impl DemoScore {
         for c in &a.cleaning.cutoffs {
             self.cutoffs_hz.extend(c.cutoff_hz.iter().flatten());
         }
-        for (j, (joint, truth)) in a.kinematics.joints.iter().zip(&tt.joints).enumerate().take(3) {
+        let k = a.kinematics()?;
+        for (j, (joint, truth)) in k.joints.iter().zip(&tt.joints).enumerate().take(3) {
             for (got, want) in joint.alpha_rad.iter().zip(&truth.alpha_deg) {
                 self.alpha[j].add(angle_error_deg(*got, *want));
             }
         }
-        let rec = a.reconstruction.rms_m.iter().copied().fold(0.0, f64::max);
+        let rec = a.summary.reconstruction_rms_m.iter().copied().fold(0.0, f64::max);
         self.worst_reconstruction_m = self.worst_reconstruction_m.max(rec);
-        let lengths: Vec<f64> = a.kinematics.segments.iter().map(|s| s.length_stats_m().0).collect();
+        let lengths: Vec<f64> = a.summary.segments.iter().map(|s| s.length_m.0).collect();
         for (sum, l) in self.length_sum_m.iter_mut().zip(&lengths) {
             *sum += l;
         }

@@ -66,9 +66,6 @@ pub fn drop_stale_manifest(out: &Path) -> Result<(), OutputError> {
     }
 }
 
-/// How many bytes of analyses are held before they are written and flushed together.
-const BATCH_BYTES: usize = 64 << 20;
-
 /// `analyze --out DIR`: `<name>.json` and `<name>.angles.csv` per analysed trial and the
 /// session summary; with a shard, its manifest. The folder is made even when no trial analysed
 /// (a shard whose files all failed still writes its summary rows).
@@ -83,27 +80,25 @@ pub fn write_analyses(batch: &Batch, out: &Path, model: &str, shard: Option<&Sha
     outputs.push((out.join("session_summary.csv"), "the session summary".to_string()));
     crate::inputs::check_outputs(&batch.files, model, &outputs)?;
     create_folder(out)?;
-    // Written in batches of up to BATCH_BYTES, each flushed to the disk at once
-    // (`write_atomic_all`): a few flushes for a whole session instead of two per trial.
-    let mut pending: Vec<(PathBuf, Vec<u8>)> = Vec::new();
-    let mut pending_bytes = 0usize;
+    // Every file written as it is computed (a long trial's JSON is never held whole), then
+    // all flushed to the disk at once (`write_atomic_all_with`): one flush for a session
+    // instead of two per trial.
+    let rows = crate::batch::summary_rows(batch);
+    let summary = crate::batch::summary_text(&rows).into_bytes();
+    let mut files: Vec<(PathBuf, kinanim_io::FileWriter)> = Vec::with_capacity(outputs.len());
     for (a, pair) in batch.analyses.iter().zip(outputs.chunks(2)) {
         create_parent(&pair[0].0)?;
-        let json =
-            crate::json_file(&a.report()).map_err(|source| OutputError::Json { path: pair[0].0.clone(), source })?;
-        let csv = a.angles_csv().into_bytes();
-        pending_bytes += json.len() + csv.len();
-        pending.push((pair[0].0.clone(), json));
-        pending.push((pair[1].0.clone(), csv));
-        if pending_bytes >= BATCH_BYTES {
-            kinanim_io::write_atomic_all(&pending)?;
-            pending.clear();
-            pending_bytes = 0;
-        }
+        files.push((
+            pair[0].0.clone(),
+            Box::new(move |w: &mut dyn std::io::Write| {
+                serde_json::to_writer_pretty(&mut *w, &a.report())?;
+                w.write_all(b"\n")
+            }),
+        ));
+        files.push((pair[1].0.clone(), Box::new(move |w: &mut dyn std::io::Write| a.write_angles_csv(w))));
     }
-    let rows = crate::batch::summary_rows(batch);
-    pending.push((out.join("session_summary.csv"), crate::batch::summary_text(&rows).into_bytes()));
-    kinanim_io::write_atomic_all(&pending)?;
+    files.push((out.join("session_summary.csv"), Box::new(|w: &mut dyn std::io::Write| w.write_all(&summary))));
+    kinanim_io::write_atomic_all_with(&files)?;
     if let Some(run) = shard {
         let written: Vec<PathBuf> = outputs[..2 * batch.analyses.len()].iter().map(|o| o.0.clone()).collect();
         let summary =

@@ -323,7 +323,7 @@ pub fn video_backdrop(
     calibration: &kinanim_video::plane::Calibration,
     progress: &dyn Fn(usize, Option<usize>),
 ) -> Result<kinanim_render::VideoBackdrop, PictureError> {
-    let o = &analysis.kinematics.orientation;
+    let o = &analysis.chain.orientation;
     let right = if o.flip_x { o.h.map(|c| -c) } else { o.h };
     let up = o.v;
     if right[2].abs() > 1e-9 || up[2].abs() > 1e-9 {
@@ -434,7 +434,7 @@ fn backdrop_layout(
         }
     }
     let (mut mlo, mut mhi) = ([f64::INFINITY; 2], [f64::NEG_INFINITY; 2]);
-    for m in &analysis.kinematics.points_m {
+    for m in &analysis.chain.points_m(&analysis.trial) {
         for p in m {
             for a in 0..2 {
                 if p[a].is_finite() {

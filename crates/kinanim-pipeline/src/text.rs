@@ -7,48 +7,40 @@ use crate::analysis::Analysis;
 pub fn summary(a: &Analysis) -> String {
     use std::fmt::Write;
     let mut out = String::new();
-    let k = &a.kinematics;
+    let c = &a.chain;
     _ = writeln!(
         out,
         "{}: {} frames at {} Hz, model {}, {} marker{} in file",
         a.path.display(),
         a.trial.n_frames(),
         a.trial.sample_rate_hz,
-        k.model,
+        c.model,
         a.file_markers.len(),
         if a.file_markers.len() == 1 { "" } else { "s" }
     );
-    let side = k.side.map(|s| format!(" ({} side)", s.name())).unwrap_or_default();
+    let side = c.side.map(|s| format!(" ({} side)", s.name())).unwrap_or_default();
     // The trial's names (unique: RKNE_2 for a repeated RKNE), root first.
-    let names: Vec<&str> = match k.segments.first() {
-        Some(first) => std::iter::once(first.from.as_str()).chain(k.segments.iter().map(|s| s.to.as_str())).collect(),
-        None => k.labels.iter().map(String::as_str).collect(),
-    };
+    let names: Vec<&str> =
+        if c.segments.is_empty() { &c.labels } else { &c.names }.iter().map(String::as_str).collect();
     _ = writeln!(out, "  chain{side}: {}", names.join(" → "));
-    let axes = kinanim_kinematics::plane::axes_name(&k.orientation);
-    _ = writeln!(out, "  plane {}: {}", axes.as_deref().unwrap_or("oblique"), k.plane_rule);
-    for s in &k.segments {
-        let (mean, sd) = s.length_stats_m();
+    let axes = kinanim_kinematics::plane::axes_name(&c.orientation);
+    _ = writeln!(out, "  plane {}: {}", axes.as_deref().unwrap_or("oblique"), c.plane_rule);
+    for (name, s) in c.segments.iter().zip(&a.summary.segments) {
+        let (mean, sd) = s.length_m;
         if mean.is_finite() {
-            _ = writeln!(out, "  segment {:<10} {:>8.4} m  (SD {:.4} m)", s.name, mean, sd);
+            _ = writeln!(out, "  segment {:<10} {:>8.4} m  (SD {:.4} m)", name, mean, sd);
         } else {
-            _ = writeln!(out, "  segment {:<10}  no frame has both markers", s.name);
+            _ = writeln!(out, "  segment {:<10}  no frame has both markers", name);
         }
     }
-    let range = |v: &[f64]| {
-        v.iter().filter(|t| t.is_finite()).fold(None, |acc: Option<(f64, f64)>, &t| match acc {
-            None => Some((t, t)),
-            Some((lo, hi)) => Some((lo.min(t), hi.max(t))),
-        })
-    };
-    for j in &k.joints {
-        let missing = j.alpha_rad.iter().filter(|a| a.is_nan()).count();
-        match (range(&j.flexion_rad), range(&j.theta_rad)) {
+    for (name, j) in c.chain.iter().skip(1).zip(&a.summary.joints) {
+        let missing = j.missing;
+        match (j.flexion_range_rad, j.theta_range_rad) {
             (Some((flo, fhi)), Some((lo, hi))) => {
                 _ = writeln!(
                     out,
                     "  joint   {:<10} flexion {:>7.2}° to {:>7.2}°, θ {:>8.2}° to {:>8.2}°  ({} frames missing)",
-                    j.name,
+                    name,
                     flo.to_degrees(),
                     fhi.to_degrees(),
                     lo.to_degrees(),
@@ -56,11 +48,11 @@ pub fn summary(a: &Analysis) -> String {
                     missing
                 )
             }
-            _ => _ = writeln!(out, "  joint   {:<10} no frame has the angle", j.name),
+            _ => _ = writeln!(out, "  joint   {:<10} no frame has the angle", name),
         }
     }
-    if !k.segments.is_empty() {
-        let worst = a.reconstruction.rms_m.iter().copied().filter(|e| e.is_finite()).fold(0.0, f64::max);
+    if !c.segments.is_empty() {
+        let worst = a.summary.reconstruction_rms_m.iter().copied().filter(|e| e.is_finite()).fold(0.0, f64::max);
         _ = writeln!(out, "  reconstruction with mean segment lengths: worst marker RMS {:.4} mm", worst * 1e3);
     }
     let cut: Vec<f64> = a.cleaning.cutoffs.iter().flat_map(|c| c.cutoff_hz.iter().flatten().copied()).collect();

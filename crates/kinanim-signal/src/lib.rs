@@ -482,9 +482,8 @@ pub fn residual_curve_multi(
 /// each group took its own.
 #[derive(Default)]
 struct Scratch {
-    s8: Vec<[f64; 8]>,
-    s4: Vec<[f64; 4]>,
-    s2: Vec<[f64; 2]>,
+    /// One buffer for every group size (a group of 8 lanes needs eight values a sample).
+    values: Vec<f64>,
 }
 
 /// Scratch given back by the last curves, for the next: a trial's coordinates each get a
@@ -492,6 +491,14 @@ struct Scratch {
 /// [`SCRATCH_KEPT`] are kept (one a thread of the budget: 64 MB each for a million samples).
 static SCRATCH_POOL: std::sync::Mutex<Vec<Scratch>> = std::sync::Mutex::new(Vec::new());
 const SCRATCH_KEPT: usize = 8;
+
+/// Frees the scratch the residual curves keep for the next (64 MB a thread for a million
+/// samples): [`trial::clean`] calls it once its cutoffs are found.
+pub fn release_scratch() {
+    if let Ok(mut pool) = SCRATCH_POOL.lock() {
+        pool.clear();
+    }
+}
 
 impl Scratch {
     fn take() -> Scratch {
@@ -532,14 +539,14 @@ unsafe fn residual_sums_avx2(xs: &[&[f64]], group: &[Biquad], scratch: &mut Scra
 #[inline(always)]
 fn residual_sums_any(xs: &[&[f64]], group: &[Biquad], scratch: &mut Scratch) -> Vec<f64> {
     let mut sums = vec![0.0; group.len()];
-    let Scratch { s8, s4, s2 } = scratch;
+    let values = &mut scratch.values;
     for x in xs {
         for run in present_runs(x) {
             let r = &x[run];
             let done = match group.len() {
-                8 => residuals_lanes::<8>(r, group, &mut sums, s8),
-                4 => residuals_lanes::<4>(r, group, &mut sums, s4),
-                2 => residuals_lanes::<2>(r, group, &mut sums, s2),
+                8 => residuals_lanes::<8>(r, group, &mut sums, values),
+                4 => residuals_lanes::<4>(r, group, &mut sums, values),
+                2 => residuals_lanes::<2>(r, group, &mut sums, values),
                 _ => false,
             };
             if !done {
@@ -562,7 +569,7 @@ fn residual_sums_any(xs: &[&[f64]], group: &[Biquad], scratch: &mut Scratch) -> 
 /// residuals as it goes, from the run's last sample to its first, as the one-at-a-time
 /// definition adds them.
 #[inline(always)]
-fn residuals_lanes<const L: usize>(x: &[f64], group: &[Biquad], sums: &mut [f64], scratch: &mut Vec<[f64; L]>) -> bool {
+fn residuals_lanes<const L: usize>(x: &[f64], group: &[Biquad], sums: &mut [f64], scratch: &mut Vec<f64>) -> bool {
     const PAD: usize = FILTFILT_PADLEN;
     let n = x.len();
     if n <= PAD || group.len() != L || sums.len() != L {
@@ -591,12 +598,14 @@ fn residuals_lanes<const L: usize>(x: &[f64], group: &[Biquad], sums: &mut [f64]
     for v in pre {
         step([v; L], &mut z0, &mut z1);
     }
-    if scratch.capacity() < n {
+    if scratch.capacity() < n * L {
         // Fresh room: huge pages before it is first written.
-        *scratch = kinanim_core::memory::with_capacity(n);
+        *scratch = kinanim_core::memory::with_capacity(n * L);
     }
-    scratch.resize(n, [0.0; L]);
-    let y = &mut scratch[..n];
+    scratch.resize(n * L, 0.0);
+    // SAFETY: `[f64; L]` has the alignment of `f64` and the size of L of them, and the buffer
+    // holds n × L initialized values, borrowed mutably for as long as `y` lives.
+    let y: &mut [[f64; L]] = unsafe { std::slice::from_raw_parts_mut(scratch.as_mut_ptr().cast::<[f64; L]>(), n) };
     for (slot, &v) in y.iter_mut().zip(x) {
         *slot = step([v; L], &mut z0, &mut z1);
     }

@@ -154,8 +154,11 @@ pub fn clean(trial: &mut Trial, cleaning: &Cleaning) -> Result<CleaningReport, S
     // The Butterworth convention means nothing to the spline.
     report.convention = (cleaning.cutoff != Cutoff::Gcv).then_some(cleaning.convention);
     // The Butterworth channels, filtered together once every marker's cutoffs are known
-    // (`lowpass_many`: the same values as one at a time): marker, coordinate, cutoff, samples.
-    let mut pending: Vec<(usize, usize, f64, Vec<f64>)> = Vec::new();
+    // (`lowpass_many`: the same values as one at a time): marker, coordinate, cutoff. A
+    // coordinate is copied out only while it is looked at or filtered (a long trial's
+    // coordinates are never all copied at once).
+    let mut pending: Vec<(usize, usize, f64)> = Vec::new();
+    let column = |m: &kinanim_core::Marker, d: usize| -> Vec<f64> { m.positions_m.iter().map(|p| p[d]).collect() };
     for (k, m) in trial.markers.iter_mut().enumerate() {
         if cleaning.unfiltered.contains(&m.name) {
             report.cutoffs.push(MarkerCutoffs {
@@ -165,8 +168,8 @@ pub fn clean(trial: &mut Trial, cleaning: &Cleaning) -> Result<CleaningReport, S
             });
             continue;
         }
-        let columns: Vec<Vec<f64>> = (0..dims).map(|d| m.positions_m.iter().map(|p| p[d]).collect()).collect();
         if cleaning.cutoff == Cutoff::Gcv {
+            let columns: Vec<Vec<f64>> = (0..dims).map(|d| column(m, d)).collect();
             let choices = smooth_by_gcv(m, &columns, fs, cleaning.scope)?;
             if m.present_count() > 0 && choices.iter().all(Option::is_none) {
                 report.warnings.push(format!(
@@ -188,18 +191,18 @@ pub fn clean(trial: &mut Trial, cleaning: &Cleaning) -> Result<CleaningReport, S
             Cutoff::Auto => {
                 let settings = ResidualAnalysis::new(fs, cleaning.convention);
                 match cleaning.scope {
-                    AutoScope::Coordinate => columns
-                        .iter()
-                        .map(|c| auto_cutoff(&[c.as_slice()], &settings).map(|o| o.map(|c| c.cutoff_hz)))
+                    AutoScope::Coordinate => (0..dims)
+                        .map(|d| auto_cutoff(&[column(m, d).as_slice()], &settings).map(|o| o.map(|c| c.cutoff_hz)))
                         .collect::<Result<_, _>>()?,
                     AutoScope::Marker => {
+                        let columns: Vec<Vec<f64>> = (0..dims).map(|d| column(m, d)).collect();
                         let refs: Vec<&[f64]> = columns.iter().map(|c| c.as_slice()).collect();
                         vec![auto_cutoff(&refs, &settings)?.map(|c| c.cutoff_hz); dims]
                     }
                 }
             }
         };
-        for (d, (c, column)) in cutoffs.iter().zip(columns).enumerate() {
+        for (d, c) in cutoffs.iter().enumerate() {
             let Some(cutoff_hz) = c else {
                 if cleaning.cutoff == Cutoff::Auto && m.present_count() > 0 {
                     report.warnings.push(format!(
@@ -210,7 +213,7 @@ pub fn clean(trial: &mut Trial, cleaning: &Cleaning) -> Result<CleaningReport, S
                 }
                 continue;
             };
-            pending.push((k, d, *cutoff_hz, column));
+            pending.push((k, d, *cutoff_hz));
         }
         if cutoffs.iter().any(Option::is_some) {
             for p in m.provenance.iter_mut().filter(|p| **p == Provenance::Raw) {
@@ -219,29 +222,30 @@ pub fn clean(trial: &mut Trial, cleaning: &Cleaning) -> Result<CleaningReport, S
         }
         report.cutoffs.push(MarkerCutoffs { marker: m.name.clone(), cutoff_hz: cutoffs, spline: Vec::new() });
     }
-    let samples: usize = pending.iter().map(|p| p.3.len()).sum();
+    // The residual analysis's scratch is not needed for the filtering.
+    crate::release_scratch();
+    let samples: usize = pending.len() * trial.n_frames();
     // Threads pay for themselves on long trials only (a throw is filtered in microseconds).
     let threads = if samples >= 1 << 18 { kinanim_core::threads::budget() } else { 1 };
-    // One call per cutoff, its channels together.
+    // One call per cutoff and up to a lane group per thread of its channels.
     let mut cutoffs: Vec<f64> = pending.iter().map(|p| p.2).collect();
     cutoffs.sort_by(f64::total_cmp);
     cutoffs.dedup();
     for cutoff_hz in cutoffs {
-        let of_it: Vec<usize> = (0..pending.len()).filter(|&j| pending[j].2 == cutoff_hz).collect();
-        let mut channels: Vec<Vec<f64>> = of_it.iter().map(|&j| std::mem::take(&mut pending[j].3)).collect();
-        lowpass_many(
-            &mut channels,
-            &Lowpass { cutoff_hz, sample_rate_hz: fs, convention: cleaning.convention },
-            threads,
-        )?;
-        for (&j, y) in of_it.iter().zip(channels) {
-            pending[j].3 = y;
-        }
-    }
-    for (k, d, _, y) in pending {
-        for (p, v) in trial.markers[k].positions_m.iter_mut().zip(&y) {
-            if v.is_finite() {
-                p[d] = *v;
+        let of_it: Vec<(usize, usize)> = pending.iter().filter(|p| p.2 == cutoff_hz).map(|p| (p.0, p.1)).collect();
+        for chunk in of_it.chunks(crate::LANES * threads) {
+            let mut channels: Vec<Vec<f64>> = chunk.iter().map(|&(k, d)| column(&trial.markers[k], d)).collect();
+            lowpass_many(
+                &mut channels,
+                &Lowpass { cutoff_hz, sample_rate_hz: fs, convention: cleaning.convention },
+                threads,
+            )?;
+            for (&(k, d), y) in chunk.iter().zip(channels) {
+                for (p, v) in trial.markers[k].positions_m.iter_mut().zip(&y) {
+                    if v.is_finite() {
+                        p[d] = *v;
+                    }
+                }
             }
         }
     }
