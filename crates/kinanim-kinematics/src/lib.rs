@@ -459,7 +459,7 @@ pub(crate) fn materialize(chain: &Chain, trial: &Trial) -> Result<Kinematics, Ki
 fn materialize_single(chain: &Chain, trial: &Trial) -> Kinematics {
     let mut points = Vec::with_capacity(trial.n_frames());
     let mut translation_m = Vec::with_capacity(trial.n_frames());
-    chain.blocks(trial, Want::LENGTHS, |b| {
+    chain.blocks(trial, Want::NONE.points(), |b| {
         points.extend_from_slice(b.points_m(0));
         translation_m.extend_from_slice(b.translation_m());
     });
@@ -485,7 +485,7 @@ pub(crate) const BLOCK: usize = 256;
 
 /// Trials at least this long are shared over the cores (shorter ones are done before a thread
 /// would have started).
-const PARALLEL_FRAMES: usize = 1 << 16;
+pub(crate) const PARALLEL_FRAMES: usize = 1 << 16;
 
 /// Everything [`analyze`] derives per frame from the chain's markers.
 struct AnglePass {
@@ -724,6 +724,9 @@ fn per_frame_body(ends: &Ends, clinical: &[Clinical], mut part: Part, want: Want
         let m = BLOCK.min(n - b0);
         let f0 = part.first_frame + b0;
         for (k, points) in part.points_m.iter_mut().enumerate() {
+            if !want.needs_marker(k) {
+                continue;
+            }
             let Some(lab) = ends.positions.get(k).and_then(|p| p.get(f0..f0 + m)) else {
                 return counts;
             };
@@ -739,6 +742,9 @@ fn per_frame_body(ends: &Ends, clinical: &[Clinical], mut part: Part, want: Want
             };
         }
         for s in 0..n_seg {
+            if !want.needs_segment(s) {
+                continue;
+            }
             let (a, b) = (&part.points_m[s][b0..b0 + m], &part.points_m[s + 1][b0..b0 + m]);
             let vs = &mut vectors[s * BLOCK..s * BLOCK + m];
             let ls = &mut part.lengths_m[s][b0..b0 + m];

@@ -45,22 +45,29 @@ pub struct Chain {
     first_trunk: Option<[f64; 2]>,
 }
 
-/// Which series [`Chain::blocks`] computes besides the points, the root's translation and the
-/// segments' lengths, which it always does. A segment or joint past the 64th is always
-/// computed.
+/// Which series [`Chain::blocks`] computes. The root's translation always; the points and
+/// lengths of the markers and segments the asked-for series are made from (all with
+/// [`Want::points`]). A segment or joint past the 64th is always computed.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub struct Want {
     directions: u64,
     joints: u64,
     rotation: bool,
     in_space: bool,
+    points: bool,
 }
 
 impl Want {
     /// Every series.
-    pub const ALL: Want = Want { directions: u64::MAX, joints: u64::MAX, rotation: true, in_space: true };
-    /// The points, the translation and the lengths only.
-    pub const LENGTHS: Want = Want { directions: 0, joints: 0, rotation: false, in_space: false };
+    pub const ALL: Want = Want { directions: u64::MAX, joints: u64::MAX, rotation: true, in_space: true, points: true };
+    /// The root's translation only.
+    pub const NONE: Want = Want { directions: 0, joints: 0, rotation: false, in_space: false, points: false };
+
+    /// Every marker's points and every segment's length too.
+    pub fn points(mut self) -> Want {
+        self.points = true;
+        self
+    }
 
     /// Segment `s`'s direction too.
     pub fn direction(mut self, s: usize) -> Want {
@@ -99,6 +106,22 @@ impl Want {
     #[inline]
     pub(crate) fn wants_rotation(&self) -> bool {
         self.rotation
+    }
+
+    /// Whether segment `s`'s vector and length are needed.
+    #[inline]
+    pub(crate) fn needs_segment(&self, s: usize) -> bool {
+        self.points
+            || self.wants_direction(s)
+            || self.wants_joint(s)
+            || (s > 0 && self.wants_joint(s - 1))
+            || (s == 0 && self.rotation)
+    }
+
+    /// Whether marker `k` is needed in the plane (the root always: its translation).
+    #[inline]
+    pub(crate) fn needs_marker(&self, k: usize) -> bool {
+        k == 0 || self.needs_segment(k) || self.needs_segment(k - 1)
     }
 }
 
@@ -153,7 +176,8 @@ impl Block {
         self.len == 0
     }
 
-    /// Chain marker `k` in the picture plane ([`Kinematics::points_m`]).
+    /// Chain marker `k` in the picture plane ([`Kinematics::points_m`]); stale unless asked
+    /// for ([`Want::points`]) or needed by a series asked for.
     pub fn points_m(&self, k: usize) -> &[[f64; 2]] {
         self.points_m.get(k).map_or(&[], |p| &p[..self.len])
     }
@@ -163,7 +187,8 @@ impl Block {
         &self.translation_m[..self.len]
     }
 
-    /// Segment `s`'s length ([`crate::SegmentSeries::lengths_m`]).
+    /// Segment `s`'s length ([`crate::SegmentSeries::lengths_m`]); stale unless asked for or
+    /// needed, as the points.
     pub fn lengths_m(&self, s: usize) -> &[f64] {
         self.lengths_m.get(s).map_or(&[], |p| &p[..self.len])
     }
@@ -480,6 +505,58 @@ impl Chain {
         }
     }
 
+    /// [`Chain::blocks`] on another thread, ahead of `consume`: `fill` draws values from each
+    /// block (in frame order), `consume` is given them in order, some thousands at a time, on
+    /// this thread. For a long trial (at least 2¹⁶ frames) and a thread budget of two or more;
+    /// otherwise all on this thread. The first error of `consume` ends it and is returned.
+    pub fn values_ahead<E>(
+        &self,
+        trial: &Trial,
+        want: Want,
+        fill: impl Fn(&Block, &mut Vec<f64>) + Sync,
+        mut consume: impl FnMut(&[f64]) -> Result<(), E>,
+    ) -> Result<(), E> {
+        const CHUNK: usize = 1 << 14;
+        let produce = |send: &mut dyn FnMut(Vec<f64>) -> bool| {
+            let mut buf = Vec::with_capacity(2 * CHUNK);
+            let mut open = true;
+            self.blocks(trial, want, |b| {
+                if open {
+                    fill(b, &mut buf);
+                    if buf.len() >= CHUNK {
+                        open = send(std::mem::replace(&mut buf, Vec::with_capacity(2 * CHUNK)));
+                    }
+                }
+            });
+            if open && !buf.is_empty() {
+                send(buf);
+            }
+        };
+        if self.n_frames < crate::PARALLEL_FRAMES || kinanim_core::threads::budget() < 2 {
+            let mut result = Ok(());
+            produce(&mut |v| {
+                result = consume(&v);
+                result.is_ok()
+            });
+            return result;
+        }
+        let (tx, rx) = std::sync::mpsc::sync_channel::<Vec<f64>>(4);
+        std::thread::scope(|scope| {
+            let ahead = scope.spawn(move || produce(&mut |v| tx.send(v).is_ok()));
+            let mut result = Ok(());
+            for v in rx.iter() {
+                result = consume(&v);
+                if result.is_err() {
+                    break;
+                }
+            }
+            // The computing thread stops at its next block once nothing receives.
+            drop(rx);
+            kinanim_core::threads::join(ahead);
+            result
+        })
+    }
+
     /// The trial's summary from two passes of [`Chain::blocks`]: the same numbers as
     /// [`Chain::kinematics`] and [`crate::reconstruct`] give, without keeping a series.
     pub fn summary(&self, trial: &Trial) -> Result<Summary, KinematicsError> {
@@ -532,7 +609,7 @@ impl Chain {
         let mut errors = vec![(0.0f64, 0usize); markers];
         let base_dir = self.first_trunk.map_or(f64::NAN, |v| atan2::atan2(v[1], v[0]));
         let first_root = self.first_root.unwrap_or([f64::NAN; 2]);
-        let mut want = Want::LENGTHS.rotation();
+        let mut want = Want::NONE.points().rotation();
         for j in 0..n_joint {
             want = want.joint(j);
         }

@@ -209,7 +209,8 @@ fn trial_3d(frames: usize, seed: u64) -> Trial {
 }
 
 /// Every series [`Chain::blocks`] gives, joined in frame order, against the kept series of
-/// [`Chain::kinematics`]; `want` asks for some only (the rest are not compared).
+/// [`Chain::kinematics`]; `want` asks for some only (the rest are not compared, nor the points
+/// and lengths unless all are asked for).
 fn check_blocks(t: &Trial, chain: &Chain, k: &Kinematics, want: Want, parts: (&[usize], &[usize], bool)) {
     let (segs, joints, rotation) = parts;
     let n = t.n_frames();
@@ -241,12 +242,15 @@ fn check_blocks(t: &Trial, chain: &Chain, k: &Kinematics, want: Want, parts: (&[
         rot.extend_from_slice(b.rotation_rad());
     });
     assert_eq!(next, n);
-    for (a, b) in points.iter().zip(&k.points_m) {
+    let all_points = want == Want::ALL;
+    for (a, b) in points.iter().zip(&k.points_m).filter(|_| all_points) {
         same_bits("points", a, &flat(b));
     }
     same_bits("translation", &translation, &flat(&k.root.translation_m));
     for (s, seg) in k.segments.iter().enumerate() {
-        same_bits("length", &lengths[s], &seg.lengths_m);
+        if all_points {
+            same_bits("length", &lengths[s], &seg.lengths_m);
+        }
         if segs.contains(&s) {
             same_bits(&format!("{} direction", seg.name), &directions[s], &seg.angle_rad);
         }
@@ -277,9 +281,9 @@ fn the_blocks_give_the_kept_series_bits() {
         let k = kinanim_core::threads::with_budget(2, || chain.kinematics(&t)).unwrap();
         check_blocks(&t, &chain, &k, Want::ALL, (&[0, 1, 2, 3], &[0, 1, 2], true));
         // One series at a time, as the JSON is written.
-        check_blocks(&t, &chain, &k, Want::LENGTHS.direction(2).in_space(), (&[2], &[], false));
-        check_blocks(&t, &chain, &k, Want::LENGTHS.joint(1).in_space(), (&[], &[1], false));
-        check_blocks(&t, &chain, &k, Want::LENGTHS.rotation().in_space(), (&[], &[], true));
+        check_blocks(&t, &chain, &k, Want::NONE.direction(2).in_space(), (&[2], &[], false));
+        check_blocks(&t, &chain, &k, Want::NONE.joint(1).in_space(), (&[], &[1], false));
+        check_blocks(&t, &chain, &k, Want::NONE.rotation().in_space(), (&[], &[], true));
     }
 }
 
@@ -340,4 +344,36 @@ fn a_fold_past_pi_is_warned_of_alike_kept_or_streamed() {
     let (k, summary) = (chain.kinematics(&t).unwrap(), chain.summary(&t).unwrap());
     assert!(summary.warnings.iter().any(|w| w.contains("past a full fold")), "{:?}", summary.warnings);
     assert_eq!(summary.warnings, k.warnings);
+}
+
+#[test]
+fn values_drawn_ahead_on_another_thread_are_the_blocks_in_order() {
+    let t = trial(70_001, 19);
+    let chain = Chain::new(&t, &Model::arm5(), &Options::default(), None).unwrap();
+    let fill = |b: &kinanim_kinematics::Block, out: &mut Vec<f64>| {
+        out.extend_from_slice(b.theta_rad(1));
+        out.push(b.first_frame() as f64);
+    };
+    let mut inline = Vec::new();
+    chain.blocks(&t, Want::NONE.joint(1), |b| fill(b, &mut inline));
+    for threads in [1, 2] {
+        let mut got = Vec::new();
+        let r: Result<(), ()> = kinanim_core::threads::with_budget(threads, || {
+            chain.values_ahead(&t, Want::NONE.joint(1), fill, |v| {
+                got.extend_from_slice(v);
+                Ok(())
+            })
+        });
+        assert!(r.is_ok());
+        same_bits(&format!("{threads} thread(s)"), &got, &inline);
+    }
+    // A consumer's error ends it (and the thread computing ahead) and is the result.
+    let mut calls = 0;
+    let r = kinanim_core::threads::with_budget(2, || {
+        chain.values_ahead(&t, Want::ALL, fill, |_| {
+            calls += 1;
+            Err("closed pipe")
+        })
+    });
+    assert_eq!((r, calls), (Err("closed pipe"), 1));
 }

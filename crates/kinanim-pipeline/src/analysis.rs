@@ -989,37 +989,31 @@ impl Analysis {
         }
         s.push_str(",root_dx_m,root_dy_m,root_rotation_deg\n");
         w.write_all(s.as_bytes())?;
-        let mut result = Ok(());
-        c.blocks(&self.trial, Want::ALL, |b| {
-            if result.is_err() {
-                return;
-            }
-            s.clear();
+        let width = 3 * n_joint + c.segments.len() + 3;
+        let fill = |b: &kinanim_kinematics::Block, out: &mut Vec<f64>| {
             for k in 0..b.len() {
-                let i = b.first_frame() + k;
-                s.push_str(&format!("{},{}", self.trial.frame_numbers[i], kinanim_io::fmt_f64(self.trial.time_s(i))));
                 for j in 0..n_joint {
-                    s.push_str(&format!(
-                        ",{},{},{}",
-                        kinanim_io::fmt_f64(b.alpha_rad(j)[k].to_degrees()),
-                        kinanim_io::fmt_f64(b.theta_rad(j)[k].to_degrees()),
-                        kinanim_io::fmt_f64(b.flexion_rad(j)[k].to_degrees())
-                    ));
+                    out.extend([b.alpha_rad(j)[k], b.theta_rad(j)[k], b.flexion_rad(j)[k]].map(f64::to_degrees));
                 }
-                for g in 0..c.segments.len() {
-                    s.push_str(&format!(",{}", kinanim_io::fmt_f64(b.direction_rad(g)[k].to_degrees())));
-                }
+                out.extend((0..c.segments.len()).map(|g| b.direction_rad(g)[k].to_degrees()));
                 let t = b.translation_m()[k];
-                s.push_str(&format!(
-                    ",{},{},{}\n",
-                    kinanim_io::fmt_f64(t[0]),
-                    kinanim_io::fmt_f64(t[1]),
-                    kinanim_io::fmt_f64(b.rotation_rad()[k].to_degrees())
-                ));
+                out.extend([t[0], t[1], b.rotation_rad()[k].to_degrees()]);
             }
-            result = w.write_all(s.as_bytes());
-        });
-        result
+        };
+        let mut i = 0;
+        c.values_ahead(&self.trial, Want::ALL, fill, |values| {
+            s.clear();
+            for row in values.chunks_exact(width) {
+                s.push_str(&format!("{},{}", self.trial.frame_numbers[i], kinanim_io::fmt_f64(self.trial.time_s(i))));
+                for v in row {
+                    s.push(',');
+                    s.push_str(&kinanim_io::fmt_f64(*v));
+                }
+                s.push('\n');
+                i += 1;
+            }
+            w.write_all(s.as_bytes())
+        })
     }
 }
 
@@ -1046,33 +1040,29 @@ pub struct Frames<'a> {
 impl Serialize for Frames<'_> {
     fn serialize<S: Serializer>(&self, serializer: S) -> Result<S::Ok, S::Error> {
         let want = match self.which {
-            Which::Direction(s) => Want::LENGTHS.direction(s),
-            Which::Alpha(j) | Which::Theta(j) | Which::Flexion(j) => Want::LENGTHS.joint(j),
-            Which::Included(_) => Want::LENGTHS.in_space(),
-            Which::Translation => Want::LENGTHS,
-            Which::Rotation => Want::LENGTHS.rotation(),
+            Which::Direction(s) => Want::NONE.direction(s),
+            Which::Alpha(j) | Which::Theta(j) | Which::Flexion(j) => Want::NONE.joint(j),
+            Which::Included(_) => Want::NONE.in_space(),
+            Which::Translation => Want::NONE,
+            Which::Rotation => Want::NONE.rotation(),
         };
         let mut seq = serializer.serialize_seq(Some(self.chain.n_frames()))?;
-        let mut result = Ok(());
-        self.chain.blocks(self.trial, want, |b| {
-            if result.is_err() {
-                return;
-            }
-            let mut angles = |v: &[f64]| v.iter().try_for_each(|a| seq.serialize_element(&deg(*a)));
-            result = match self.which {
-                Which::Direction(s) => angles(b.direction_rad(s)),
-                Which::Alpha(j) => angles(b.alpha_rad(j)),
-                Which::Theta(j) => angles(b.theta_rad(j)),
-                Which::Flexion(j) => angles(b.flexion_rad(j)),
-                Which::Included(j) => angles(b.included_rad(j)),
-                Which::Rotation => angles(b.rotation_rad()),
-                Which::Translation => b
-                    .translation_m()
-                    .iter()
-                    .try_for_each(|t| seq.serialize_element(&(t[0].is_finite() && t[1].is_finite()).then_some(*t))),
-            };
-        });
-        result?;
+        let which = self.which;
+        let fill = |b: &kinanim_kinematics::Block, out: &mut Vec<f64>| match which {
+            Which::Direction(s) => out.extend_from_slice(b.direction_rad(s)),
+            Which::Alpha(j) => out.extend_from_slice(b.alpha_rad(j)),
+            Which::Theta(j) => out.extend_from_slice(b.theta_rad(j)),
+            Which::Flexion(j) => out.extend_from_slice(b.flexion_rad(j)),
+            Which::Included(j) => out.extend_from_slice(b.included_rad(j)),
+            Which::Rotation => out.extend_from_slice(b.rotation_rad()),
+            Which::Translation => out.extend(b.translation_m().iter().flatten()),
+        };
+        self.chain.values_ahead(self.trial, want, fill, |values| match which {
+            Which::Translation => values.chunks_exact(2).try_for_each(|t| {
+                seq.serialize_element(&(t[0].is_finite() && t[1].is_finite()).then_some([t[0], t[1]]))
+            }),
+            _ => values.iter().try_for_each(|a| seq.serialize_element(&deg(*a))),
+        })?;
         seq.end()
     }
 }
