@@ -2,7 +2,8 @@
 //! the same in the same run and prints the ratios. Prints the best of REPEAT runs in seconds.
 //!
 //! `bench_ops filter SAMPLES REPEAT` · `bench_ops filter_many SAMPLES×CHANNELS REPEAT` ·
-//! `bench_ops angles FRAMES REPEAT` · `bench_ops c3d FILE REPEAT`
+//! `bench_ops angles FRAMES REPEAT` · `bench_ops c3d FILE REPEAT` · `bench_ops residual SAMPLES REPEAT`
+//! (one residual curve, `--filter auto`'s 90 cutoffs at 100 Hz; threads from `KINANIM_THREADS`)
 
 use std::time::Instant;
 
@@ -98,6 +99,14 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             best(repeat, || {
                 let ok = kinanim_signal::lowpass_many(&mut ys, &f, threads).is_ok();
                 std::hint::black_box(ok);
+            })
+        }
+        "residual" => {
+            let x = signal(args[2].parse()?);
+            let cutoffs_hz: Vec<f64> = (1..=90).map(|k| k as f64 * 0.5).collect();
+            best(repeat, || {
+                let r = kinanim_signal::residual_curve(&x, 100.0, kinanim_signal::Convention::Winter, &cutoffs_hz);
+                std::hint::black_box(r.is_ok());
             })
         }
         "angles" => {

@@ -447,7 +447,7 @@ pub fn residual_curve(
 /// One residual curve over several signals together (one cutoff for a marker's coordinates).
 ///
 /// The cutoffs are tried [`LANES`] at a time, each lane its own filter over the same run
-/// ([`residuals_lanes`]), the groups shared over the cores: every residual is the one-at-a-time
+/// ([`residuals_lanes`]), in as many even parts as threads ([`lane_groups`]): every residual is the one-at-a-time
 /// definition's bit for bit (the same recurrence per lane, the same order of summation).
 pub fn residual_curve_multi(
     xs: &[&[f64]],
@@ -463,11 +463,11 @@ pub fn residual_curve_multi(
     let samples: usize = xs.iter().map(|x| x.len()).sum();
     // Threads pay for themselves on long signals only.
     let threads = if samples * biquads.len() >= 1 << 22 { kinanim_core::threads::budget() } else { 1 };
-    let groups: Vec<&[Biquad]> = biquads.chunks(LANES).collect();
-    let sums = kinanim_core::threads::map_in_order(&groups, threads, |g| {
-        let mut scratch = Scratch::take();
-        let sums = residual_sums(xs, g, &mut scratch);
-        scratch.give_back();
+    let groups = lane_groups(&biquads, threads);
+    let runs: Vec<Vec<std::ops::Range<usize>>> = xs.iter().map(|x| present_runs(x)).collect();
+    let sums = kinanim_core::threads::map_in_order(&groups, threads, |(g, real)| {
+        let mut sums = residual_sums(xs, &runs, g);
+        sums.truncate(*real);
         sums
     });
     Ok(sums
@@ -477,76 +477,66 @@ pub fn residual_curve_multi(
         .collect())
 }
 
-/// The forward passes' outputs of [`residuals_lanes`], kept from run to run and group to
-/// group: a million samples' are 64 MB, whose fresh pages cost more than the filtering when
-/// each group took its own.
-#[derive(Default)]
-struct Scratch {
-    /// One buffer for every group size (a group of 8 lanes needs eight values a sample).
-    values: Vec<f64>,
-}
-
-/// Scratch given back by the last curves, for the next: a trial's coordinates each get a
-/// curve, and fresh pages for each cost a fifth of the analysis of a million frames. At most
-/// [`SCRATCH_KEPT`] are kept (one a thread of the budget: 64 MB each for a million samples).
-static SCRATCH_POOL: std::sync::Mutex<Vec<Scratch>> = std::sync::Mutex::new(Vec::new());
-const SCRATCH_KEPT: usize = 8;
-
-/// Frees the scratch the residual curves keep for the next (64 MB a thread for a million
-/// samples): [`trial::clean`] calls it once its cutoffs are found.
-pub fn release_scratch() {
-    if let Ok(mut pool) = SCRATCH_POOL.lock() {
-        pool.clear();
-    }
-}
-
-impl Scratch {
-    fn take() -> Scratch {
-        SCRATCH_POOL.lock().ok().and_then(|mut p| p.pop()).unwrap_or_default()
-    }
-
-    fn give_back(self) {
-        if let Ok(mut pool) = SCRATCH_POOL.lock() {
-            if pool.len() < SCRATCH_KEPT {
-                pool.push(self);
+/// The cutoffs' filters in groups for [`residuals_lanes`], in order: as many even, contiguous
+/// parts as `threads` (one a thread, so the threads finish together), each part in groups of
+/// [`LANES`], its last group made up to 8, 4 or 2 lanes with copies of its last filter, whose
+/// sums are dropped; with the number of real lanes of each. (Sixteen lanes at a time were no
+/// faster: the two threads share the processor's arithmetic.)
+fn lane_groups(biquads: &[Biquad], threads: usize) -> Vec<(Vec<Biquad>, usize)> {
+    const WIDE: usize = LANES;
+    let parts = threads.clamp(1, biquads.len().div_ceil(WIDE).max(1));
+    let mut groups = Vec::new();
+    let mut start = 0;
+    for p in 0..parts {
+        let end = biquads.len() * (p + 1) / parts;
+        for g in biquads[start..end].chunks(WIDE) {
+            let lanes = [2, 4, WIDE].into_iter().find(|&l| l >= g.len()).unwrap_or(WIDE);
+            let mut group = g.to_vec();
+            if let Some(&last) = g.last() {
+                group.resize(lanes, last);
             }
+            groups.push((group, g.len()));
         }
+        start = end;
     }
+    groups
 }
 
 /// Σ (x − y)² over the present samples of every signal, for each filter of `group` (at most
 /// [`LANES`]): the signals in order, each signal's runs of present samples in order, each run
 /// from its last sample to its first (the order the backward pass makes them in).
 /// Compiled for AVX2 too (found at run time; no FMA, so the same bits).
-fn residual_sums(xs: &[&[f64]], group: &[Biquad], scratch: &mut Scratch) -> Vec<f64> {
+fn residual_sums(xs: &[&[f64]], runs: &[Vec<std::ops::Range<usize>>], group: &[Biquad]) -> Vec<f64> {
     #[cfg(target_arch = "x86_64")]
     {
         if std::arch::is_x86_feature_detected!("avx2") {
             // SAFETY: the processor has AVX2 (checked just above), all the function needs.
-            return unsafe { residual_sums_avx2(xs, group, scratch) };
+            return unsafe { residual_sums_avx2(xs, runs, group) };
         }
     }
-    residual_sums_any(xs, group, scratch)
+    residual_sums_any(xs, runs, group)
 }
 
 /// [`residual_sums_any`] compiled for AVX2.
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2")]
-unsafe fn residual_sums_avx2(xs: &[&[f64]], group: &[Biquad], scratch: &mut Scratch) -> Vec<f64> {
-    residual_sums_any(xs, group, scratch)
+unsafe fn residual_sums_avx2(xs: &[&[f64]], runs: &[Vec<std::ops::Range<usize>>], group: &[Biquad]) -> Vec<f64> {
+    residual_sums_any(xs, runs, group)
 }
 
 #[inline(always)]
-fn residual_sums_any(xs: &[&[f64]], group: &[Biquad], scratch: &mut Scratch) -> Vec<f64> {
+fn residual_sums_any(xs: &[&[f64]], runs: &[Vec<std::ops::Range<usize>>], group: &[Biquad]) -> Vec<f64> {
     let mut sums = vec![0.0; group.len()];
-    let values = &mut scratch.values;
-    for x in xs {
-        for run in present_runs(x) {
+    // The forward passes' states at their checkpoints, for every run (a million samples' are
+    // half a megabyte at 8 lanes).
+    let mut values = Vec::new();
+    for (x, runs) in xs.iter().zip(runs) {
+        for run in runs.iter().cloned() {
             let r = &x[run];
             let done = match group.len() {
-                8 => residuals_lanes::<8>(r, group, &mut sums, values),
-                4 => residuals_lanes::<4>(r, group, &mut sums, values),
-                2 => residuals_lanes::<2>(r, group, &mut sums, values),
+                8 => residuals_lanes::<8>(r, group, &mut sums, &mut values),
+                4 => residuals_lanes::<4>(r, group, &mut sums, &mut values),
+                2 => residuals_lanes::<2>(r, group, &mut sums, &mut values),
                 _ => false,
             };
             if !done {
@@ -565,9 +555,12 @@ fn residual_sums_any(xs: &[&[f64]], group: &[Biquad], scratch: &mut Scratch) -> 
 /// Adds to `sums` the residuals of one run of present samples filtered by `L` filters at once,
 /// each a lane ([`filtfilt`]'s recurrence and edges, per lane); false (nothing added) for a run
 /// too short for the full padding (the caller runs [`filtfilt`] then) or a group of another
-/// size. The forward pass's output is kept lane by lane for the backward pass, which adds the
-/// residuals as it goes, from the run's last sample to its first, as the one-at-a-time
-/// definition adds them.
+/// size. The forward pass keeps only its state every 256 samples (in `scratch`); the backward
+/// pass makes each block's forward outputs again from there as it comes to them (the block
+/// before computed in the same loop: two independent recurrences the processor overlaps) and
+/// adds the residuals as it goes, from the run's last sample to its first, as the
+/// one-at-a-time definition adds them. The same bits as storing the forward pass, without a
+/// run-long buffer to write and read back.
 #[inline(always)]
 fn residuals_lanes<const L: usize>(x: &[f64], group: &[Biquad], sums: &mut [f64], scratch: &mut Vec<f64>) -> bool {
     const PAD: usize = FILTFILT_PADLEN;
@@ -598,16 +591,20 @@ fn residuals_lanes<const L: usize>(x: &[f64], group: &[Biquad], sums: &mut [f64]
     for v in pre {
         step([v; L], &mut z0, &mut z1);
     }
-    if scratch.capacity() < n * L {
-        // Fresh room: huge pages before it is first written.
-        *scratch = kinanim_core::memory::with_capacity(n * L);
-    }
-    scratch.resize(n * L, 0.0);
-    // SAFETY: `[f64; L]` has the alignment of `f64` and the size of L of them, and the buffer
-    // holds n × L initialized values, borrowed mutably for as long as `y` lives.
-    let y: &mut [[f64; L]] = unsafe { std::slice::from_raw_parts_mut(scratch.as_mut_ptr().cast::<[f64; L]>(), n) };
-    for (slot, &v) in y.iter_mut().zip(x) {
-        *slot = step([v; L], &mut z0, &mut z1);
+    // The forward pass keeps its state every CHECKPOINT samples only; the backward pass
+    // makes the forward pass's outputs again from those, a block at a time in the first-level
+    // cache, as it goes back through them (three filter steps a sample instead of two, but no
+    // run-long buffer to write and read back: memory traffic is what bounded this).
+    const CHECKPOINT: usize = 256;
+    let blocks = n.div_ceil(CHECKPOINT);
+    scratch.clear();
+    scratch.reserve(blocks * 2 * L);
+    for (k, &v) in x.iter().enumerate() {
+        if k % CHECKPOINT == 0 {
+            scratch.extend_from_slice(&z0);
+            scratch.extend_from_slice(&z1);
+        }
+        step([v; L], &mut z0, &mut z1);
     }
     let mut tail = [[0.0; L]; PAD];
     for (t, &v) in tail.iter_mut().zip(&post) {
@@ -620,12 +617,52 @@ fn residuals_lanes<const L: usize>(x: &[f64], group: &[Biquad], sums: &mut [f64]
         step(*t, &mut z0, &mut z1);
     }
     // The backward pass adds each residual as it makes the sample: the filtered run is never
-    // stored (half the memory traffic of storing it and reading it back).
+    // stored.
     let mut acc: [f64; L] = std::array::from_fn(|l| sums[l]);
-    for (v, a) in y.iter().zip(x).rev() {
-        let f = step(*v, &mut z0, &mut z1);
-        for l in 0..L {
-            acc[l] += (a - f[l]) * (a - f[l]);
+    // Block b's outputs are made again while block b + 1 is gone back through: two
+    // independent recurrences in one loop, which the processor overlaps.
+    let state_at = |b: usize| -> ([f64; L], [f64; L]) {
+        let state = &scratch[b * 2 * L..(b + 1) * 2 * L];
+        (std::array::from_fn(|l| state[l]), std::array::from_fn(|l| state[L + l]))
+    };
+    let block = |b: usize| &x[b * CHECKPOINT..((b + 1) * CHECKPOINT).min(n)];
+    let mut ys = [[[0.0; L]; CHECKPOINT]; 2];
+    let (mut f0, mut f1) = state_at(blocks - 1);
+    for (slot, &v) in ys[0].iter_mut().zip(block(blocks - 1)) {
+        *slot = step([v; L], &mut f0, &mut f1);
+    }
+    for b in (0..blocks).rev() {
+        let xs = block(b);
+        let [cur, next] = if (blocks - 1 - b) % 2 == 0 {
+            let [c, nx] = &mut ys;
+            [c, nx]
+        } else {
+            let [nx, c] = &mut ys;
+            [c, nx]
+        };
+        if b == 0 {
+            for (v, a) in cur[..xs.len()].iter().zip(xs).rev() {
+                let f = step(*v, &mut z0, &mut z1);
+                for l in 0..L {
+                    acc[l] += (a - f[l]) * (a - f[l]);
+                }
+            }
+            break;
+        }
+        // Block b − 1 is whole (only the last block can be short).
+        let before = block(b - 1);
+        let (mut f0, mut f1) = state_at(b - 1);
+        let m = xs.len();
+        for k in 0..m {
+            let f = step(cur[m - 1 - k], &mut z0, &mut z1);
+            let a = xs[m - 1 - k];
+            for l in 0..L {
+                acc[l] += (a - f[l]) * (a - f[l]);
+            }
+            next[k] = step([before[k]; L], &mut f0, &mut f1);
+        }
+        for k in m..before.len() {
+            next[k] = step([before[k]; L], &mut f0, &mut f1);
         }
     }
     sums.copy_from_slice(&acc);

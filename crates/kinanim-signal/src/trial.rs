@@ -222,8 +222,6 @@ pub fn clean(trial: &mut Trial, cleaning: &Cleaning) -> Result<CleaningReport, S
         }
         report.cutoffs.push(MarkerCutoffs { marker: m.name.clone(), cutoff_hz: cutoffs, spline: Vec::new() });
     }
-    // The residual analysis's scratch is not needed for the filtering.
-    crate::release_scratch();
     let samples: usize = pending.len() * trial.n_frames();
     // Threads pay for themselves on long trials only (a throw is filtered in microseconds).
     let threads = if samples >= 1 << 18 { kinanim_core::threads::budget() } else { 1 };

@@ -57,24 +57,16 @@ fn many_channels_filter_bit_for_bit_as_one_at_a_time() {
     assert!(lowpass_many(&mut channels(1), &bad, 2).is_err());
 }
 
-/// The residual curve, its cutoffs eight at a time on the cores, equals its definition (each
-/// cutoff's `lowpass`, the squared residuals summed signal by signal, run of present samples
-/// by run, each run from its last sample to its first) bit for bit, over signals with gaps and
-/// short runs, for a grid of a length no multiple of eight.
-#[test]
-fn the_residual_curve_tried_eight_cutoffs_at_a_time_is_its_definition() {
-    use kinanim_signal::residual_curve_multi;
-    let xs = channels(11);
-    let refs: Vec<&[f64]> = xs.iter().map(|x| x.as_slice()).collect();
-    let cutoffs: Vec<f64> = (1..=45).map(|k| k as f64 * 0.5).collect();
-    for convention in [Convention::Plain, Convention::Winter] {
-        let got = residual_curve_multi(&refs, 100.0, convention, &cutoffs).unwrap();
-        for (k, &cutoff_hz) in cutoffs.iter().enumerate() {
+/// The residual curve's definition: each cutoff's `lowpass`, the squared residuals summed
+/// signal by signal, run of present samples by run, each run from its last sample to its first.
+fn residual_definition(refs: &[&[f64]], convention: Convention, cutoffs: &[f64]) -> Vec<f64> {
+    cutoffs
+        .iter()
+        .map(|&cutoff_hz| {
             let filter = Lowpass { cutoff_hz, sample_rate_hz: 100.0, convention };
             let (mut sum, mut n) = (0.0, 0usize);
-            for x in &refs {
+            for x in refs {
                 let y = lowpass(x, &filter).unwrap();
-                // Runs of present samples, each added backwards.
                 let mut i = 0;
                 while i < x.len() {
                     if !x[i].is_finite() {
@@ -91,9 +83,30 @@ fn the_residual_curve_tried_eight_cutoffs_at_a_time_is_its_definition() {
                     }
                 }
             }
-            let want = (sum / n as f64).sqrt();
-            assert_eq!(got[k].to_bits(), want.to_bits(), "{cutoff_hz} Hz: {} vs {want}", got[k]);
-        }
+            (sum / n as f64).sqrt()
+        })
+        .collect()
+}
+
+fn same_curve(got: &[f64], want: &[f64], what: &str) {
+    assert_eq!(got.len(), want.len(), "{what}");
+    for (k, (g, w)) in got.iter().zip(want).enumerate() {
+        assert_eq!(g.to_bits(), w.to_bits(), "{what}, cutoff {k}: {g} vs {w}");
+    }
+}
+
+/// The residual curve, its cutoffs eight at a time (the last group made up with copies),
+/// equals its definition bit for bit, over signals with gaps and short runs, for a grid of a
+/// length no multiple of eight.
+#[test]
+fn the_residual_curve_tried_eight_cutoffs_at_a_time_is_its_definition() {
+    use kinanim_signal::residual_curve_multi;
+    let xs = channels(11);
+    let refs: Vec<&[f64]> = xs.iter().map(|x| x.as_slice()).collect();
+    let cutoffs: Vec<f64> = (1..=45).map(|k| k as f64 * 0.5).collect();
+    for convention in [Convention::Plain, Convention::Winter] {
+        let got = residual_curve_multi(&refs, 100.0, convention, &cutoffs).unwrap();
+        same_curve(&got, &residual_definition(&refs, convention, &cutoffs), &format!("{convention:?}"));
     }
 }
 
@@ -120,9 +133,10 @@ fn the_residual_curve_gives_the_same_bits_at_any_thread_budget() {
             residual_curve_multi(&refs, 100.0, Convention::Winter, &cutoffs).unwrap()
         })
     };
-    let one = run(1);
-    for threads in [2, 3] {
-        let got = run(threads);
-        assert!(got.iter().zip(&one).all(|(a, b)| a.to_bits() == b.to_bits()), "{threads} threads");
+    // Runs longer than the forward pass's 256-sample checkpoints, none a multiple of them; the
+    // grid cut into as many parts as threads, each part's last group made up with copies.
+    let want = residual_definition(&refs, Convention::Winter, &cutoffs);
+    for threads in [1, 2, 3] {
+        same_curve(&run(threads), &want, &format!("{threads} threads"));
     }
 }
