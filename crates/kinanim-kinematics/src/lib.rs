@@ -62,6 +62,8 @@ pub enum KinematicsError {
     ShortChain { model: String, markers: usize, segments: usize, rules: usize },
     #[error("no frame has both markers of any segment of the chain ({markers}): nothing to analyse")]
     NothingPresent { markers: String },
+    #[error("the trial is not the one the chain was found in (its markers or frames differ)")]
+    OtherTrial,
 }
 
 /// One segment's vectors over the trial.
@@ -178,7 +180,7 @@ pub fn included_angle(a: [f64; 3], b: [f64; 3]) -> f64 {
 /// [`included_angle`]'s atan2 arguments: |a × b| (NaN where either is missing or of zero
 /// length) and a · b.
 #[inline(always)]
-pub(crate) fn included_parts(a: [f64; 3], b: [f64; 3]) -> (f64, f64) {
+fn included_parts(a: [f64; 3], b: [f64; 3]) -> (f64, f64) {
     let c = [a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]];
     let d = a[0] * b[0] + a[1] * b[1] + a[2] * b[2];
     let ok = len3(a) > 0.0 && len3(b) > 0.0;
@@ -190,16 +192,24 @@ pub(crate) fn included_parts(a: [f64; 3], b: [f64; 3]) -> (f64, f64) {
 fn included_angles(p: &[[f64; 3]], q: &[[f64; 3]], r: &[[f64; 3]]) -> Vec<f64> {
     let n = p.len().min(q.len()).min(r.len());
     let mut out = kinanim_core::memory::with_capacity(n);
-    let (mut ys, mut xs, mut t) = ([0.0; BLOCK], [0.0; BLOCK], [0.0; BLOCK]);
+    let mut t = [0.0; BLOCK];
     for b0 in (0..n).step_by(BLOCK) {
         let m = BLOCK.min(n - b0);
-        for i in 0..m {
-            (ys[i], xs[i]) = included_parts(sub3(p[b0 + i], q[b0 + i]), sub3(r[b0 + i], q[b0 + i]));
-        }
-        atan2::atan2_many(&ys[..m], &xs[..m], &mut t[..m]);
+        included_block(&p[b0..b0 + m], &q[b0..b0 + m], &r[b0..b0 + m], &mut t[..m]);
         out.extend_from_slice(&t[..m]);
     }
     out
+}
+
+/// [`included_angle`] between `p − q` and `r − q` for up to [`BLOCK`] frames, into `out`
+/// (its length: how many).
+pub(crate) fn included_block(p: &[[f64; 3]], q: &[[f64; 3]], r: &[[f64; 3]], out: &mut [f64]) {
+    let (mut ys, mut xs) = ([0.0; BLOCK], [0.0; BLOCK]);
+    let m = out.len().min(BLOCK).min(p.len()).min(q.len()).min(r.len());
+    for i in 0..m {
+        (ys[i], xs[i]) = included_parts(sub3(p[i], q[i]), sub3(r[i], q[i]));
+    }
+    atan2::atan2_many(&ys[..m], &xs[..m], &mut out[..m]);
 }
 
 /// The signed angle from `a` to `b`, in (−π, π].
@@ -388,28 +398,32 @@ pub fn analyze_resolved(
 
 /// [`Chain::kinematics`]: every series of the chain's kinematics kept.
 pub(crate) fn materialize(chain: &Chain, trial: &Trial) -> Result<Kinematics, KinematicsError> {
-    let indices = &chain.indices;
+    let indices = chain.indices();
     let n = trial.n_frames();
+    if !chain.fits(trial) {
+        return Err(KinematicsError::OtherTrial);
+    }
     if indices.len() == 1 {
         return Ok(materialize_single(chain, trial));
     }
     let positions: Vec<&[[f64; 3]]> = indices.iter().map(|&k| trial.markers[k].positions_m.as_slice()).collect();
-    let mut pass = angle_pass(&positions, &chain.orientation, &chain.clinical);
+    let mut pass = angle_pass(&chain.ends(&positions), chain.clinical());
     let points = std::mem::take(&mut pass.points_m);
     stream::check_coincident(chain, &pass.counts)?;
+    let name = |k: usize| chain.names().get(k).cloned().unwrap_or_default();
     let mut segments = Vec::with_capacity(indices.len() - 1);
     let mut stats = Vec::with_capacity(indices.len() - 1);
     let series = pass.lengths_m.into_iter().zip(pass.segment_angle_rad).zip(&pass.counts);
     for (s, ((lengths_m, angle_rad), &counts)) in series.enumerate() {
         let lengths_3d_m: Option<Vec<f64>> = (trial.dims == 3).then(|| {
-            let (a, b) = (&trial.markers[indices[s]].positions_m, &trial.markers[indices[s + 1]].positions_m);
+            let (a, b) = (positions[s], positions[s + 1]);
             (0..n).map(|i| len3(sub3(b[i], a[i]))).collect()
         });
         stats.push(stream::stats(&lengths_m, lengths_3d_m.as_deref(), counts));
         segments.push(SegmentSeries {
-            name: chain.segments[s].clone(),
-            from: chain.names[s].clone(),
-            to: chain.names[s + 1].clone(),
+            name: chain.segments().get(s).cloned().unwrap_or_default(),
+            from: name(s),
+            to: name(s + 1),
             lengths_m,
             angle_rad,
             lengths_3d_m,
@@ -420,32 +434,26 @@ pub(crate) fn materialize(chain: &Chain, trial: &Trial) -> Result<Kinematics, Ki
     let joints: Vec<JointSeries> = joint_series
         .enumerate()
         .map(|(j, ((alpha_rad, theta_rad), flexion_rad))| {
-            let included_rad = (trial.dims == 3).then(|| {
-                let [p, q, r] =
-                    [indices[j], indices[j + 1], indices[j + 2]].map(|k| trial.markers[k].positions_m.as_slice());
-                included_angles(p, q, r)
-            });
-            JointSeries { name: chain.chain[j + 1].clone(), alpha_rad, theta_rad, flexion_rad, included_rad }
+            let included_rad =
+                (trial.dims == 3).then(|| included_angles(positions[j], positions[j + 1], positions[j + 2]));
+            JointSeries { name: chain.joint_name(j).to_string(), alpha_rad, theta_rad, flexion_rad, included_rad }
         })
         .collect();
-    let orientation = chain.orientation;
+    let orientation = *chain.orientation();
     Ok(Kinematics {
-        model: chain.model.clone(),
-        chain: chain.chain.clone(),
+        model: chain.model().to_string(),
+        chain: chain.chain().to_vec(),
         orientation,
-        plane_rule: chain.plane_rule.clone(),
-        side: chain.side,
-        labels: chain.labels.clone(),
+        plane_rule: chain.plane_rule().to_string(),
+        side: chain.side(),
+        labels: chain.labels().to_vec(),
         root: RootSeries {
-            marker: chain.chain[0].clone(),
+            marker: chain.chain().first().cloned().unwrap_or_default(),
             translation_m: pass.translation_m,
             rotation_rad: pass.rotation_rad,
         },
         depth_m: (trial.dims == 3).then(|| {
-            indices
-                .iter()
-                .map(|&k| trial.markers[k].positions_m.iter().map(|&p| plane::depth_point(&orientation, p)).collect())
-                .collect()
+            positions.iter().map(|p| p.iter().map(|&p| plane::depth_point(&orientation, p)).collect()).collect()
         }),
         points_m: points,
         segments,
@@ -463,14 +471,14 @@ fn materialize_single(chain: &Chain, trial: &Trial) -> Kinematics {
         points.extend_from_slice(b.points_m(0));
         translation_m.extend_from_slice(b.translation_m());
     });
-    let name = chain.names.first().cloned().unwrap_or_default();
+    let name = chain.names().first().cloned().unwrap_or_default();
     Kinematics {
-        model: chain.model.clone(),
+        model: chain.model().to_string(),
         chain: vec![name.clone()],
-        orientation: chain.orientation,
-        plane_rule: chain.plane_rule.clone(),
+        orientation: *chain.orientation(),
+        plane_rule: chain.plane_rule().to_string(),
         side: None,
-        labels: chain.labels.clone(),
+        labels: chain.labels().to_vec(),
         root: RootSeries { marker: name, rotation_rad: vec![f64::NAN; points.len()], translation_m },
         points_m: vec![points],
         depth_m: None,
@@ -526,7 +534,8 @@ pub(crate) struct Part<'a> {
 ///    of a block in SIMD lanes ([`atan2::atan2_many`]);
 /// 2. series by series, each in frame order: the unwrappings (directions, θ, clinical angles,
 ///    the trunk's rotation).
-fn angle_pass(positions: &[&[[f64; 3]]], orientation: &PlaneOrientation, clinical: &[Clinical]) -> AnglePass {
+fn angle_pass(ends: &Ends, clinical: &[Clinical]) -> AnglePass {
+    let positions = ends.positions;
     let n = positions.first().map_or(0, |p| p.len());
     let n_seg = positions.len().saturating_sub(1);
     let n_joint = n_seg.saturating_sub(1).min(clinical.len());
@@ -546,16 +555,6 @@ fn angle_pass(positions: &[&[[f64; 3]]], orientation: &PlaneOrientation, clinica
     if n_seg == 0 || n == 0 {
         return out;
     }
-    let project = |p: [f64; 3]| plane::project_point(orientation, p);
-    // The root's translation is measured from its first present position, its rotation from
-    // the trunk's first vector with a length.
-    let first_root = positions[0].iter().map(|&p| project(p)).find(|p| p[0].is_finite());
-    let first_trunk = positions[0].iter().zip(positions[1]).find_map(|(&a, &b)| {
-        let (a, b) = (project(a), project(b));
-        let v = [b[0] - a[0], b[1] - a[1]];
-        let l = len(v);
-        (l.is_finite() && l >= MIN_SEGMENT_LENGTH_M).then_some(v)
-    });
     let threads = if n >= PARALLEL_FRAMES { kinanim_core::threads::budget() } else { 1 };
     let run = n.div_ceil(threads);
     let runs = n.div_ceil(run);
@@ -599,7 +598,6 @@ fn angle_pass(positions: &[&[[f64; 3]]], orientation: &PlaneOrientation, clinica
             rotation_rad,
         });
     }
-    let ends = Ends { positions, orientation, first_root, first_trunk };
     let counts: Vec<Vec<(usize, usize)>> = if parts.len() == 1 {
         parts.into_iter().map(|p| per_frame(&ends, clinical, p, Want::ALL)).collect()
     } else {

@@ -10,31 +10,28 @@ use kinanim_core::Trial;
 
 use crate::model::Clinical;
 use crate::{
-    atan2, included_parts, len3, mean_sd, per_frame, plane, sub3, ContinuousUnwrap, Ends, Kinematics, KinematicsError,
-    Model, Options, PaperUnwrap, Part, PlaneOrientation, Resolved, Side, BLOCK, LENGTH_VARIATION_WARNING,
-    MIN_SEGMENT_LENGTH_M,
+    atan2, len3, mean_sd, per_frame, plane, sub3, ContinuousUnwrap, Ends, Kinematics, KinematicsError, Model, Options,
+    PaperUnwrap, Part, PlaneOrientation, Resolved, Side, BLOCK, LENGTH_VARIATION_WARNING, MIN_SEGMENT_LENGTH_M,
 };
 
 /// A trial's chain found and its picture plane chosen: what the per-frame kinematics need
 /// besides the frames. It holds no frames; its functions take the trial it was made from.
 #[derive(Clone, Debug)]
 pub struct Chain {
-    pub model: String,
+    model: String,
     /// The model's names of the chain's markers, root first.
-    pub chain: Vec<String>,
+    chain: Vec<String>,
     /// The chain's markers' indices in the trial, root first.
-    pub indices: Vec<usize>,
+    indices: Vec<usize>,
     /// The trial's (unique) names of the chain's markers, root first.
-    pub names: Vec<String>,
+    names: Vec<String>,
     /// The file labels of the chain's markers.
-    pub labels: Vec<String>,
-    pub segments: Vec<String>,
-    pub clinical: Vec<Clinical>,
-    pub orientation: PlaneOrientation,
-    /// How the plane was chosen, in words.
-    pub plane_rule: String,
-    /// The side the chain was taken from, if its labels carry one.
-    pub side: Option<Side>,
+    labels: Vec<String>,
+    segments: Vec<String>,
+    clinical: Vec<Clinical>,
+    orientation: PlaneOrientation,
+    plane_rule: String,
+    side: Option<Side>,
     /// `--side` as given, when the chain's labels carry none (a warning).
     side_not_found: Option<Side>,
     dims: usize,
@@ -43,6 +40,70 @@ pub struct Chain {
     first_root: Option<[f64; 2]>,
     /// The trunk's first vector with a length.
     first_trunk: Option<[f64; 2]>,
+}
+
+/// What a [`Chain`] is, read only (its constructors keep its parts consistent: one more
+/// marker than segments, one joint per inner marker).
+impl Chain {
+    /// The model's name.
+    pub fn model(&self) -> &str {
+        &self.model
+    }
+
+    /// The model's names of the chain's markers, root first.
+    pub fn chain(&self) -> &[String] {
+        &self.chain
+    }
+
+    /// The chain's markers' indices in the trial, root first.
+    pub fn indices(&self) -> &[usize] {
+        &self.indices
+    }
+
+    /// The trial's (unique) names of the chain's markers, root first.
+    pub fn names(&self) -> &[String] {
+        &self.names
+    }
+
+    /// The file labels of the chain's markers, root first.
+    pub fn labels(&self) -> &[String] {
+        &self.labels
+    }
+
+    /// The segments' names, root first.
+    pub fn segments(&self) -> &[String] {
+        &self.segments
+    }
+
+    /// Each joint's clinical rule ([`Chain::n_joints`] of them).
+    pub fn clinical(&self) -> &[Clinical] {
+        &self.clinical[..self.n_joints()]
+    }
+
+    /// The joints: the inner markers.
+    pub fn n_joints(&self) -> usize {
+        self.clinical.len().min(self.segments.len().saturating_sub(1))
+    }
+
+    /// The joint `j`'s name (the model's name of its marker).
+    pub fn joint_name(&self, j: usize) -> &str {
+        self.chain.get(j + 1).map_or("", String::as_str)
+    }
+
+    /// The picture plane.
+    pub fn orientation(&self) -> &PlaneOrientation {
+        &self.orientation
+    }
+
+    /// How the plane was chosen, in words.
+    pub fn plane_rule(&self) -> &str {
+        &self.plane_rule
+    }
+
+    /// The side the chain was taken from, if its labels carry one.
+    pub fn side(&self) -> Option<Side> {
+        self.side
+    }
 }
 
 /// Which series [`Chain::blocks`] computes. The root's translation always; the points and
@@ -268,7 +329,8 @@ pub struct JointStats {
 pub struct Summary {
     pub segments: Vec<SegmentStats>,
     pub joints: Vec<JointStats>,
-    /// [`crate::reconstruct`]'s RMS error per chain marker, metres.
+    /// [`crate::reconstruct`]'s RMS error per chain marker, metres (0 for a marker alone,
+    /// [`Chain::single`]: it is its own reconstruction).
     pub reconstruction_rms_m: Vec<f64>,
     /// [`Kinematics::warnings`].
     pub warnings: Vec<String>,
@@ -406,6 +468,13 @@ impl Chain {
         Ends { positions, orientation: &self.orientation, first_root: self.first_root, first_trunk: self.first_trunk }
     }
 
+    /// Whether `trial` has the chain's markers over the chain's frames (the one it was found
+    /// in, or one like it).
+    pub fn fits(&self, trial: &Trial) -> bool {
+        trial.n_frames() == self.n_frames
+            && self.indices.iter().all(|&k| trial.markers.get(k).is_some_and(|m| m.positions_m.len() == self.n_frames))
+    }
+
     /// Frames of the trial.
     pub fn n_frames(&self) -> usize {
         self.n_frames
@@ -420,8 +489,17 @@ impl Chain {
     }
 
     /// Calls `f` with every [`BLOCK`] frames of the series `want` asks for, in frame order:
-    /// the same bits as [`Chain::kinematics`]'s series.
+    /// the same bits as [`Chain::kinematics`]'s series. (Given a trial the chain does not fit,
+    /// [`Chain::fits`], only the frames every chain marker has.)
     pub fn blocks(&self, trial: &Trial, want: Want, mut f: impl FnMut(&Block)) {
+        self.blocks_while(trial, want, |b| {
+            f(b);
+            true
+        });
+    }
+
+    /// [`Chain::blocks`] until `f` says false.
+    fn blocks_while(&self, trial: &Trial, want: Want, mut f: impl FnMut(&Block) -> bool) {
         let positions = self.positions(trial);
         let n = positions.iter().map(|p| p.len()).min().unwrap_or(0).min(self.n_frames);
         let (n_seg, n_joint) = (self.indices.len().saturating_sub(1), self.clinical.len());
@@ -433,7 +511,6 @@ impl Chain {
         let mut flexion = vec![ContinuousUnwrap::default(); n_joint];
         let mut rotation = PaperUnwrap::default();
         let in_space = want.in_space && self.dims == 3;
-        let (mut ys, mut xs) = ([0.0; BLOCK], [0.0; BLOCK]);
         for f0 in (0..n).step_by(BLOCK) {
             let m = BLOCK.min(n - f0);
             block.first_frame = f0;
@@ -451,26 +528,7 @@ impl Chain {
                 flexion_rad: block.flexion_rad.iter_mut().map(|p| &mut p[..m]).collect(),
                 rotation_rad: &mut block.rotation_rad[..m],
             };
-            let counts = if n_seg == 0 {
-                // A marker alone: its track and translation, as the pass makes them.
-                let Part { points_m, translation_m, .. } = part;
-                for (k, points) in points_m.into_iter().enumerate() {
-                    for (o, &p) in points.iter_mut().zip(&positions[k][f0..f0 + m]) {
-                        *o = plane::project_point(&self.orientation, p);
-                    }
-                    if k == 0 {
-                        for (t, p) in translation_m.iter_mut().zip(points.iter()) {
-                            *t = match self.first_root {
-                                Some(f) => [p[0] - f[0], p[1] - f[1]],
-                                None => [f64::NAN; 2],
-                            };
-                        }
-                    }
-                }
-                Vec::new()
-            } else {
-                per_frame(&ends, &self.clinical, part, want)
-            };
+            let counts = per_frame(&ends, &self.clinical, part, want);
             for (c, b) in block.counts.iter_mut().zip(counts.into_iter().chain(std::iter::repeat((0, 0)))) {
                 *c = b;
             }
@@ -495,13 +553,12 @@ impl Chain {
                 }
                 for j in 0..n_joint {
                     let [p, q, r] = [j, j + 1, j + 2].map(|k| &positions[k][f0..f0 + m]);
-                    for i in 0..m {
-                        (ys[i], xs[i]) = included_parts(sub3(p[i], q[i]), sub3(r[i], q[i]));
-                    }
-                    atan2::atan2_many(&ys[..m], &xs[..m], &mut block.included_rad[j][..m]);
+                    crate::included_block(p, q, r, &mut block.included_rad[j][..m]);
                 }
             }
-            f(&block);
+            if !f(&block) {
+                return;
+            }
         }
     }
 
@@ -520,13 +577,12 @@ impl Chain {
         let produce = |send: &mut dyn FnMut(Vec<f64>) -> bool| {
             let mut buf = Vec::with_capacity(2 * CHUNK);
             let mut open = true;
-            self.blocks(trial, want, |b| {
-                if open {
-                    fill(b, &mut buf);
-                    if buf.len() >= CHUNK {
-                        open = send(std::mem::replace(&mut buf, Vec::with_capacity(2 * CHUNK)));
-                    }
+            self.blocks_while(trial, want, |b| {
+                fill(b, &mut buf);
+                if buf.len() >= CHUNK {
+                    open = send(std::mem::replace(&mut buf, Vec::with_capacity(2 * CHUNK)));
                 }
+                open
             });
             if open && !buf.is_empty() {
                 send(buf);
@@ -550,7 +606,7 @@ impl Chain {
                     break;
                 }
             }
-            // The computing thread stops at its next block once nothing receives.
+            // The computing thread stops at its next chunk once nothing receives.
             drop(rx);
             kinanim_core::threads::join(ahead);
             result
@@ -560,6 +616,9 @@ impl Chain {
     /// The trial's summary from two passes of [`Chain::blocks`]: the same numbers as
     /// [`Chain::kinematics`] and [`crate::reconstruct`] give, without keeping a series.
     pub fn summary(&self, trial: &Trial) -> Result<Summary, KinematicsError> {
+        if !self.fits(trial) {
+            return Err(KinematicsError::OtherTrial);
+        }
         let (n_seg, n_joint) = (self.indices.len().saturating_sub(1), self.clinical.len());
         let n_joint = n_joint.min(n_seg.saturating_sub(1));
         let in_space = self.dims == 3;

@@ -223,7 +223,7 @@ fn analyze_trial_with(
         trial.markers[b]
             .positions_m
             .iter()
-            .map(|&p| kinanim_kinematics::plane::project_point(&chain.orientation, p))
+            .map(|&p| kinanim_kinematics::plane::project_point(chain.orientation(), p))
             .collect()
     });
     // The target: as given, else as the file names it.
@@ -675,7 +675,7 @@ impl Analysis {
             return None;
         }
         let ball = &self.trial.markers[ball_index(&self.trial)?];
-        let o = &self.chain.orientation;
+        let o = &self.chain.orientation();
         // Gravity is down the lab's up axis (the file's, else y), whatever the picture plane.
         let up = self.trial.up_axis.as_ref().map_or(kinanim_core::SignedAxis::Y, |(a, _)| *a).unit();
         let right = if o.flip_x { o.h.map(|c| -c) } else { o.h };
@@ -809,13 +809,13 @@ impl Analysis {
 
     pub fn report(&self) -> Report<'_> {
         let c = &self.chain;
-        let o = &c.orientation;
+        let o = &c.orientation();
         let (release, outcome) = match self.release_json() {
             Some((r, o)) => (Some(r), o),
             None => (None, None),
         };
         let mut rms = serde_json::Map::new();
-        for (name, e) in c.names.iter().zip(&self.summary.reconstruction_rms_m) {
+        for (name, e) in c.names().iter().zip(&self.summary.reconstruction_rms_m) {
             rms.insert(name.clone(), opt(*e).map_or(serde_json::Value::Null, serde_json::Value::from));
         }
         let frames = |which| Frames { chain: c, trial: &self.trial, which };
@@ -826,26 +826,26 @@ impl Analysis {
             sample_rate_hz: self.trial.sample_rate_hz,
             source_unit: self.trial.source_unit.symbol().to_string(),
             markers: self.file_markers.clone(),
-            model: c.model.clone(),
-            side: c.side.map(|s| s.name()),
-            chain_labels: c.labels.clone(),
+            model: c.model().to_string(),
+            side: c.side().map(|s| s.name()),
+            chain_labels: c.labels().to_vec(),
             plane: PlaneJson {
                 axes: kinanim_kinematics::plane::axes_name(o),
-                rule: c.plane_rule.clone(),
+                rule: c.plane_rule().to_string(),
                 h: o.h,
                 v: o.v,
                 normal: o.normal,
                 flip_x: o.flip_x,
             },
             segments: c
-                .segments
+                .segments()
                 .iter()
                 .zip(&self.summary.segments)
                 .enumerate()
                 .map(|(s, (name, st))| SegmentJson {
                     name: name.clone(),
-                    from: c.names[s].clone(),
-                    to: c.names[s + 1].clone(),
+                    from: c.names().get(s).cloned().unwrap_or_default(),
+                    to: c.names().get(s + 1).cloned().unwrap_or_default(),
                     length_mean_m: opt(st.length_m.0),
                     length_sd_m: opt(st.length_m.1),
                     angle_deg: frames(Which::Direction(s)),
@@ -854,11 +854,11 @@ impl Analysis {
                 })
                 .collect(),
             joints: c
-                .clinical
+                .clinical()
                 .iter()
                 .enumerate()
                 .map(|(j, rule)| JointJson {
-                    name: c.chain[j + 1].clone(),
+                    name: c.joint_name(j).to_string(),
                     neutral: match rule.neutral {
                         kinanim_kinematics::Neutral::Straight => "straight",
                         kinanim_kinematics::Neutral::Aligned => "aligned",
@@ -875,7 +875,7 @@ impl Analysis {
                 })
                 .collect(),
             root: RootJson {
-                marker: c.chain.first().cloned().unwrap_or_default(),
+                marker: c.chain().first().cloned().unwrap_or_default(),
                 translation_m: frames(Which::Translation),
                 rotation_deg: frames(Which::Rotation),
             },
@@ -897,7 +897,11 @@ impl Analysis {
 
     /// The animation character of this trial: skeleton, motion, the ball's path, the markers.
     pub fn character(&self) -> Result<kinanim_export::Character, InputError> {
-        let k = &self.kinematics()?;
+        self.character_of(&self.kinematics()?)
+    }
+
+    /// [`Analysis::character`] from the kinematics kept.
+    fn character_of(&self, k: &Kinematics) -> Result<kinanim_export::Character, InputError> {
         if k.segments.is_empty() {
             return Err(InputError::Usage {
                 path: self.path.clone(),
@@ -979,23 +983,23 @@ impl Analysis {
     /// [`Analysis::angles_csv`] written as it is computed, a block of frames at a time.
     pub fn write_angles_csv(&self, w: &mut dyn std::io::Write) -> std::io::Result<()> {
         let c = &self.chain;
-        let n_joint = c.clinical.len();
+        let n_joint = c.clinical().len();
         let mut s = String::from("# kinanim angles\nframe,time_s");
-        for name in c.chain.iter().skip(1).take(n_joint) {
+        for name in (0..n_joint).map(|j| c.joint_name(j)) {
             s.push_str(&format!(",{0}_alpha_deg,{0}_theta_deg,{0}_flexion_deg", name));
         }
-        for g in &c.segments {
+        for g in c.segments() {
             s.push_str(&format!(",{}_angle_deg", g));
         }
         s.push_str(",root_dx_m,root_dy_m,root_rotation_deg\n");
         w.write_all(s.as_bytes())?;
-        let width = 3 * n_joint + c.segments.len() + 3;
+        let width = 3 * n_joint + c.segments().len() + 3;
         let fill = |b: &kinanim_kinematics::Block, out: &mut Vec<f64>| {
             for k in 0..b.len() {
                 for j in 0..n_joint {
                     out.extend([b.alpha_rad(j)[k], b.theta_rad(j)[k], b.flexion_rad(j)[k]].map(f64::to_degrees));
                 }
-                out.extend((0..c.segments.len()).map(|g| b.direction_rad(g)[k].to_degrees()));
+                out.extend((0..c.segments().len()).map(|g| b.direction_rad(g)[k].to_degrees()));
                 let t = b.translation_m()[k];
                 out.extend([t[0], t[1], b.rotation_rad()[k].to_degrees()]);
             }
@@ -1075,7 +1079,7 @@ pub fn session_target(analyses: &[Analysis]) -> Option<kinanim_ball::Target> {
 impl Analysis {
     /// The picture's axes in the lab, in words: `right = -x, up = +z, seen from +y`.
     pub fn plane_words(&self) -> String {
-        let o = &self.chain.orientation;
+        let o = &self.chain.orientation();
         let axis = |u: [f64; 3]| -> String {
             match (0..3).find(|&a| u[a].abs() == 1.0) {
                 Some(a) => format!("{}{}", if u[a] < 0.0 { "-" } else { "+" }, ["x", "y", "z"][a]),
@@ -1090,7 +1094,7 @@ impl Analysis {
     pub fn view(&self, block: usize) -> Result<kinanim_render::TrialView, InputError> {
         let k = &self.kinematics()?;
         Ok(kinanim_render::TrialView {
-            character: self.character()?,
+            character: self.character_of(k)?,
             block,
             sample_rate_hz: self.trial.sample_rate_hz,
             joint_names: k.joints.iter().map(|j| j.name.clone()).collect(),

@@ -323,7 +323,7 @@ pub fn video_backdrop(
     calibration: &kinanim_video::plane::Calibration,
     progress: &dyn Fn(usize, Option<usize>),
 ) -> Result<kinanim_render::VideoBackdrop, PictureError> {
-    let o = &analysis.chain.orientation;
+    let o = &analysis.chain.orientation();
     let right = if o.flip_x { o.h.map(|c| -c) } else { o.h };
     let up = o.v;
     if right[2].abs() > 1e-9 || up[2].abs() > 1e-9 {

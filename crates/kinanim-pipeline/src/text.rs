@@ -14,18 +14,18 @@ pub fn summary(a: &Analysis) -> String {
         a.path.display(),
         a.trial.n_frames(),
         a.trial.sample_rate_hz,
-        c.model,
+        c.model(),
         a.file_markers.len(),
         if a.file_markers.len() == 1 { "" } else { "s" }
     );
-    let side = c.side.map(|s| format!(" ({} side)", s.name())).unwrap_or_default();
+    let side = c.side().map(|s| format!(" ({} side)", s.name())).unwrap_or_default();
     // The trial's names (unique: RKNE_2 for a repeated RKNE), root first.
     let names: Vec<&str> =
-        if c.segments.is_empty() { &c.labels } else { &c.names }.iter().map(String::as_str).collect();
+        if c.segments().is_empty() { c.labels() } else { c.names() }.iter().map(String::as_str).collect();
     _ = writeln!(out, "  chain{side}: {}", names.join(" → "));
-    let axes = kinanim_kinematics::plane::axes_name(&c.orientation);
-    _ = writeln!(out, "  plane {}: {}", axes.as_deref().unwrap_or("oblique"), c.plane_rule);
-    for (name, s) in c.segments.iter().zip(&a.summary.segments) {
+    let axes = kinanim_kinematics::plane::axes_name(&c.orientation());
+    _ = writeln!(out, "  plane {}: {}", axes.as_deref().unwrap_or("oblique"), c.plane_rule());
+    for (name, s) in c.segments().iter().zip(&a.summary.segments) {
         let (mean, sd) = s.length_m;
         if mean.is_finite() {
             _ = writeln!(out, "  segment {:<10} {:>8.4} m  (SD {:.4} m)", name, mean, sd);
@@ -33,7 +33,7 @@ pub fn summary(a: &Analysis) -> String {
             _ = writeln!(out, "  segment {:<10}  no frame has both markers", name);
         }
     }
-    for (name, j) in c.chain.iter().skip(1).zip(&a.summary.joints) {
+    for (name, j) in c.chain().iter().skip(1).zip(&a.summary.joints) {
         let missing = j.missing;
         match (j.flexion_range_rad, j.theta_range_rad) {
             (Some((flo, fhi)), Some((lo, hi))) => {
@@ -51,7 +51,7 @@ pub fn summary(a: &Analysis) -> String {
             _ => _ = writeln!(out, "  joint   {:<10} no frame has the angle", name),
         }
     }
-    if !c.segments.is_empty() {
+    if !c.segments().is_empty() {
         let worst = a.summary.reconstruction_rms_m.iter().copied().filter(|e| e.is_finite()).fold(0.0, f64::max);
         _ = writeln!(out, "  reconstruction with mean segment lengths: worst marker RMS {:.4} mm", worst * 1e3);
     }

@@ -34,7 +34,7 @@ fn analyze_file_on_a_real_c3d() {
         ..Default::default()
     };
     let a = analyze_file(&s.join("data/c3d/BMClab_Gait.c3d"), &settings).unwrap();
-    assert_eq!(kinanim_kinematics::plane::axes_name(&a.chain.orientation).as_deref(), Some("-x,z"));
+    assert_eq!(kinanim_kinematics::plane::axes_name(&a.chain.orientation()).as_deref(), Some("-x,z"));
     let (mean, sd) = a.summary.segments[0].length_m;
     // The summary is the kept series' (computed apart, a block of frames at a time).
     assert_eq!((mean, sd), a.kinematics().unwrap().segments[0].length_stats_m());

@@ -73,7 +73,8 @@ fn long_trial(frames: usize) -> Trial {
 
 #[test]
 fn a_long_trials_analysis_and_its_writing_hold_no_series() {
-    // Past 2¹⁶ frames, so the writers compute their blocks on another thread too.
+    // Past 2¹⁶ frames and at a budget of two threads, so the writers compute their blocks on
+    // another thread too.
     let frames = 200_000;
     let trial = long_trial(frames);
     let trial_bytes = 5 * frames * (24 + 1) + 8 * frames;
@@ -82,8 +83,10 @@ fn a_long_trials_analysis_and_its_writing_hold_no_series() {
     PEAK.store(before, Ordering::SeqCst);
     let a = kinanim_pipeline::analyze_trial(std::path::Path::new("long.csv"), trial, &settings).unwrap();
     assert!(a.summary.segments.iter().all(|s| s.length_m.0 > 0.1), "{:?}", a.summary.segments);
-    serde_json::to_writer(std::io::sink(), &a.report()).unwrap();
-    a.write_angles_csv(&mut std::io::sink()).unwrap();
+    kinanim_core::threads::with_budget(2, || {
+        serde_json::to_writer(std::io::sink(), &a.report()).unwrap();
+        a.write_angles_csv(&mut std::io::sink()).unwrap();
+    });
     let extra = PEAK.load(Ordering::SeqCst) - before;
     println!("held beyond the trial: {extra} bytes ({:.1} a frame)", extra as f64 / frames as f64);
     // Beyond the trial itself: one coordinate's copy and its gap-filled copy while the gaps
@@ -95,7 +98,7 @@ fn a_long_trials_analysis_and_its_writing_hold_no_series() {
         extra < bound,
         "the analysis and its writing held {extra} bytes beyond the trial's {trial_bytes} (bound {bound})"
     );
-    // What the pictures ask for is still there, and the same.
+    // What the pictures ask for is still there.
     let k = a.kinematics().unwrap();
     assert_eq!(k.joints[1].alpha_rad.len(), frames);
 }

@@ -229,6 +229,11 @@ pub fn clean(trial: &mut Trial, cleaning: &Cleaning) -> Result<CleaningReport, S
     let mut cutoffs: Vec<f64> = pending.iter().map(|p| p.2).collect();
     cutoffs.sort_by(f64::total_cmp);
     cutoffs.dedup();
+    // Every cutoff's filter is checked before any coordinate is filtered: an error leaves the
+    // trial unfiltered.
+    for &cutoff_hz in &cutoffs {
+        Lowpass { cutoff_hz, sample_rate_hz: fs, convention: cleaning.convention }.biquad()?;
+    }
     for cutoff_hz in cutoffs {
         let of_it: Vec<(usize, usize)> = pending.iter().filter(|p| p.2 == cutoff_hz).map(|p| (p.0, p.1)).collect();
         for chunk in of_it.chunks(crate::LANES * threads) {

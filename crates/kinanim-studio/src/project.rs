@@ -199,7 +199,7 @@ fn opt(x: f64) -> Option<f64> {
 pub fn live_json(a: &Analysed) -> Result<serde_json::Value, String> {
     let an = &a.analysis;
     let view = an.view(1).map_err(|e| e.to_string())?;
-    let o = &an.chain.orientation;
+    let o = &an.chain.orientation();
     let right = if o.flip_x { o.h.map(|c| -c) } else { o.h };
     let up = o.v;
     // The picture plane's (right, up) → lab (x, y) → the video's pixel.
