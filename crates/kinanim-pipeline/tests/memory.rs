@@ -57,18 +57,7 @@ fn long_trial(frames: usize) -> Trial {
         }
     }
     let markers = cols.into_iter().zip(names).map(|(c, n)| Marker::from_raw(n, n, c)).collect();
-    Trial {
-        dims: 3,
-        sample_rate_hz: 200.0,
-        frame_numbers: (0..frames as i64).collect(),
-        start_time_s: 0.0,
-        markers,
-        source_unit: LengthUnit::Metre,
-        analog: None,
-        warnings: vec![],
-        up_axis: None,
-        target_m: None,
-    }
+    Trial::new(3, 200.0, (0..frames as i64).collect(), 0.0, markers, LengthUnit::Metre).unwrap()
 }
 
 #[test]
