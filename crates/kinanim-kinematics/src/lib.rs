@@ -336,10 +336,7 @@ pub fn project(
     options: &Options,
 ) -> Result<(PlaneOrientation, Vec<Vec<[f64; 2]>>), KinematicsError> {
     let (orientation, _) = project_with_rule(trial, chain, options)?;
-    let points = chain
-        .iter()
-        .map(|&k| trial.markers[k].positions_m.iter().map(|&p| plane::project_point(&orientation, p)).collect())
-        .collect();
+    let points = chain.iter().map(|&k| plane::project_track(&orientation, &trial.markers[k].positions_m)).collect();
     Ok((orientation, points))
 }
 
@@ -816,6 +813,20 @@ pub struct Reconstruction {
 /// missing from `alpha_rad` (fewer than `lengths_m.len() − 1`) gives NaN positions beyond it.
 pub fn forward(root_m: [f64; 2], trunk_direction_rad: f64, alpha_rad: &[f64], lengths_m: &[f64]) -> Vec<[f64; 2]> {
     let mut out = Vec::with_capacity(lengths_m.len() + 1);
+    forward_into(root_m, trunk_direction_rad, alpha_rad, lengths_m, &mut out);
+    out
+}
+
+/// [`forward`] into `out` (cleared first): no allocation a frame where it is called for every
+/// frame.
+pub(crate) fn forward_into(
+    root_m: [f64; 2],
+    trunk_direction_rad: f64,
+    alpha_rad: &[f64],
+    lengths_m: &[f64],
+    out: &mut Vec<[f64; 2]>,
+) {
+    out.clear();
     out.push(root_m);
     let mut dir = trunk_direction_rad;
     let mut p = root_m;
@@ -827,7 +838,6 @@ pub fn forward(root_m: [f64; 2], trunk_direction_rad: f64, alpha_rad: &[f64], le
         p = [p[0] + l * dir.cos(), p[1] + l * dir.sin()];
         out.push(p);
     }
-    out
 }
 
 /// Rebuilds every chain marker from [`Kinematics`] with the mean segment lengths, and reports
@@ -841,14 +851,15 @@ pub fn reconstruct(kin: &Kinematics) -> Reconstruction {
     let first_root = kin.root_position_m().iter().find(|p| p[0].is_finite()).copied().unwrap_or([f64::NAN; 2]);
     let mut points_m: Vec<Vec<[f64; 2]>> = (0..m).map(|_| Vec::with_capacity(n)).collect();
     let mut alpha = vec![0.0; kin.joints.len()];
+    let mut pts = Vec::with_capacity(m);
     for i in 0..n {
         let t = kin.root.translation_m[i];
         let root = [first_root[0] + t[0], first_root[1] + t[1]];
         for (a, j) in alpha.iter_mut().zip(&kin.joints) {
             *a = j.alpha_rad[i];
         }
-        let pts = forward(root, base_dir + kin.root.rotation_rad[i], &alpha, &lengths_m);
-        for (col, p) in points_m.iter_mut().zip(pts) {
+        forward_into(root, base_dir + kin.root.rotation_rad[i], &alpha, &lengths_m, &mut pts);
+        for (col, &p) in points_m.iter_mut().zip(&pts) {
             col.push(p);
         }
     }

@@ -293,6 +293,11 @@ pub fn project_point(o: &PlaneOrientation, p: [f64; 3]) -> [f64; 2] {
     [if o.flip_x { -x } else { x }, dot(p, o.v)]
 }
 
+/// A marker's track (lab points per frame) projected into the picture plane.
+pub fn project_track(o: &PlaneOrientation, track: &[[f64; 3]]) -> Vec<[f64; 2]> {
+    track.iter().map(|&p| project_point(o, p)).collect()
+}
+
 /// A lab point's coordinate toward the viewer of the picture: along picture right × picture
 /// up (the normal, or its opposite when the horizontal is flipped), so that with
 /// [`project_point`] it makes a right-handed frame.

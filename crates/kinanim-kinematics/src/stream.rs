@@ -352,6 +352,12 @@ impl Range {
     }
 }
 
+/// A track's first present position in the plane (the root's, from which its translation
+/// is measured).
+fn first_present(o: &PlaneOrientation, track: &[[f64; 3]]) -> Option<[f64; 2]> {
+    track.iter().map(|&p| plane::project_point(o, p)).find(|p| p[0].is_finite())
+}
+
 /// A clinical angle's largest magnitude beyond π, as the materialized pass tracks it.
 #[inline]
 pub(crate) fn track_beyond(worst: &mut f64, f: f64) {
@@ -401,7 +407,7 @@ impl Chain {
         }
         let project = |p: [f64; 3]| plane::project_point(&orientation, p);
         let (root, trunk) = (&trial.markers[chain[0]].positions_m, &trial.markers[chain[1]].positions_m);
-        let first_root = root.iter().map(|&p| project(p)).find(|p| p[0].is_finite());
+        let first_root = first_present(&orientation, root);
         let first_trunk = root.iter().zip(trunk).find_map(|(&a, &b)| {
             let (a, b) = (project(a), project(b));
             let v = [b[0] - a[0], b[1] - a[1]];
@@ -437,9 +443,7 @@ impl Chain {
         plane_rule: String,
     ) -> Chain {
         let m = trial.markers.get(marker);
-        let first_root = m.and_then(|m| {
-            m.positions_m.iter().map(|&p| plane::project_point(&orientation, p)).find(|p| p[0].is_finite())
-        });
+        let first_root = m.and_then(|m| first_present(&orientation, &m.positions_m));
         Chain {
             model: model.to_string(),
             chain: m.map(|m| m.name.clone()).into_iter().collect(),
@@ -482,10 +486,7 @@ impl Chain {
 
     /// The chain's markers in the picture plane, every frame (what a release's detection reads).
     pub fn points_m(&self, trial: &Trial) -> Vec<Vec<[f64; 2]>> {
-        self.positions(trial)
-            .into_iter()
-            .map(|p| p.iter().map(|&p| plane::project_point(&self.orientation, p)).collect())
-            .collect()
+        self.positions(trial).into_iter().map(|p| plane::project_track(&self.orientation, p)).collect()
     }
 
     /// Calls `f` with every [`BLOCK`] frames of the series `want` asks for, in frame order:
@@ -502,8 +503,7 @@ impl Chain {
     fn blocks_while(&self, trial: &Trial, want: Want, mut f: impl FnMut(&Block) -> bool) {
         let positions = self.positions(trial);
         let n = positions.iter().map(|p| p.len()).min().unwrap_or(0).min(self.n_frames);
-        let (n_seg, n_joint) = (self.indices.len().saturating_sub(1), self.clinical.len());
-        let n_joint = n_joint.min(n_seg.saturating_sub(1));
+        let (n_seg, n_joint) = (self.indices.len().saturating_sub(1), self.n_joints());
         let ends = self.ends(&positions);
         let mut block = Block::new(positions.len(), n_seg, n_joint);
         let mut directions = vec![ContinuousUnwrap::default(); n_seg];
@@ -528,10 +528,7 @@ impl Chain {
                 flexion_rad: block.flexion_rad.iter_mut().map(|p| &mut p[..m]).collect(),
                 rotation_rad: &mut block.rotation_rad[..m],
             };
-            let counts = per_frame(&ends, &self.clinical, part, want);
-            for (c, b) in block.counts.iter_mut().zip(counts.into_iter().chain(std::iter::repeat((0, 0)))) {
-                *c = b;
-            }
+            block.counts = per_frame(&ends, &self.clinical, part, want);
             for (s, u) in directions.iter_mut().enumerate().filter(|(s, _)| want.wants_direction(*s)) {
                 block.directions_rad[s][..m].iter_mut().for_each(|a| *a = u.push(*a));
             }
@@ -619,8 +616,7 @@ impl Chain {
         if !self.fits(trial) {
             return Err(KinematicsError::OtherTrial);
         }
-        let (n_seg, n_joint) = (self.indices.len().saturating_sub(1), self.clinical.len());
-        let n_joint = n_joint.min(n_seg.saturating_sub(1));
+        let (n_seg, n_joint) = (self.indices.len().saturating_sub(1), self.n_joints());
         let in_space = self.dims == 3;
         // Pass 1: counts, sums, ranges.
         let mut counts = vec![(0usize, 0usize); n_seg];
@@ -675,7 +671,7 @@ impl Chain {
         if in_space {
             want = want.in_space();
         }
-        let mut alpha = vec![0.0; n_joint];
+        let (mut alpha, mut rebuilt) = (vec![0.0; n_joint], Vec::with_capacity(markers));
         self.blocks(trial, want, |b| {
             for s in 0..n_seg {
                 for &l in b.lengths_m(s).iter().filter(|l| l.is_finite()) {
@@ -696,8 +692,8 @@ impl Chain {
                 for (j, a) in alpha.iter_mut().enumerate() {
                     *a = b.alpha_rad(j)[i];
                 }
-                let rebuilt = crate::forward(root, base_dir + b.rotation_rad()[i], &alpha, &means);
-                for (k, (e, p)) in errors.iter_mut().zip(rebuilt).enumerate() {
+                crate::forward_into(root, base_dir + b.rotation_rad()[i], &alpha, &means, &mut rebuilt);
+                for (k, (e, p)) in errors.iter_mut().zip(&rebuilt).enumerate() {
                     let a = b.points_m(k)[i];
                     let e2 = (a[0] - p[0]).powi(2) + (a[1] - p[1]).powi(2);
                     if e2.is_finite() {

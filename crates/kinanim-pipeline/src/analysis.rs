@@ -219,13 +219,8 @@ fn analyze_trial_with(
     }
     let chain = Chain::new(&trial, &settings.model, &settings.kinematics, resolved).map_err(kin_err)?;
     let summary = chain.summary(&trial).map_err(kin_err)?;
-    let ball_m: Option<Vec<[f64; 2]>> = ball.map(|b| {
-        trial.markers[b]
-            .positions_m
-            .iter()
-            .map(|&p| kinanim_kinematics::plane::project_point(chain.orientation(), p))
-            .collect()
-    });
+    let ball_m: Option<Vec<[f64; 2]>> =
+        ball.map(|b| kinanim_kinematics::plane::project_track(chain.orientation(), &trial.markers[b].positions_m));
     // The target: as given, else as the file names it.
     let target = settings.release.options.target.or_else(|| {
         trial.target_m.map(|t| kinanim_ball::Target { x_m: t[0], y_m: t[1], plane: settings.release.target_plane })
@@ -283,11 +278,7 @@ fn analyze_ball(
     let k = resolved.indices[0];
     let (orientation, plane_rule) =
         kinanim_kinematics::project_with_rule(&trial, &[k], &settings.kinematics).map_err(kin_err)?;
-    let ball: Vec<[f64; 2]> = trial.markers[k]
-        .positions_m
-        .iter()
-        .map(|&p| kinanim_kinematics::plane::project_point(&orientation, p))
-        .collect();
+    let ball = kinanim_kinematics::plane::project_track(&orientation, &trial.markers[k].positions_m);
     let first = ball.iter().position(|p| p[0].is_finite()).ok_or_else(|| InputError::Usage {
         path: path.to_path_buf(),
         message: format!("marker {:?} has no samples", trial.markers[k].name),
@@ -675,7 +666,7 @@ impl Analysis {
             return None;
         }
         let ball = &self.trial.markers[ball_index(&self.trial)?];
-        let o = &self.chain.orientation();
+        let o = self.chain.orientation();
         // Gravity is down the lab's up axis (the file's, else y), whatever the picture plane.
         let up = self.trial.up_axis.as_ref().map_or(kinanim_core::SignedAxis::Y, |(a, _)| *a).unit();
         let right = if o.flip_x { o.h.map(|c| -c) } else { o.h };
@@ -809,7 +800,7 @@ impl Analysis {
 
     pub fn report(&self) -> Report<'_> {
         let c = &self.chain;
-        let o = &c.orientation();
+        let o = c.orientation();
         let (release, outcome) = match self.release_json() {
             Some((r, o)) => (Some(r), o),
             None => (None, None),
@@ -983,7 +974,7 @@ impl Analysis {
     /// [`Analysis::angles_csv`] written as it is computed, a block of frames at a time.
     pub fn write_angles_csv(&self, w: &mut dyn std::io::Write) -> std::io::Result<()> {
         let c = &self.chain;
-        let n_joint = c.clinical().len();
+        let n_joint = c.n_joints();
         let mut s = String::from("# kinanim angles\nframe,time_s");
         for name in (0..n_joint).map(|j| c.joint_name(j)) {
             s.push_str(&format!(",{0}_alpha_deg,{0}_theta_deg,{0}_flexion_deg", name));
@@ -1079,7 +1070,7 @@ pub fn session_target(analyses: &[Analysis]) -> Option<kinanim_ball::Target> {
 impl Analysis {
     /// The picture's axes in the lab, in words: `right = -x, up = +z, seen from +y`.
     pub fn plane_words(&self) -> String {
-        let o = &self.chain.orientation();
+        let o = self.chain.orientation();
         let axis = |u: [f64; 3]| -> String {
             match (0..3).find(|&a| u[a].abs() == 1.0) {
                 Some(a) => format!("{}{}", if u[a] < 0.0 { "-" } else { "+" }, ["x", "y", "z"][a]),
