@@ -97,6 +97,11 @@ pub struct CleaningReport {
     pub warnings: Vec<String>,
 }
 
+/// Marker `m`'s coordinate `d` over the trial, copied out.
+fn coordinate(m: &kinanim_core::Marker, d: usize) -> Vec<f64> {
+    m.positions_m.iter().map(|p| p[d]).collect()
+}
+
 /// Fills short gaps (flagged `Interpolated`), then low-passes every marker not excluded
 /// (present raw samples become `Filtered`). Coordinates are filtered independently, each
 /// contiguous run separately.
@@ -108,8 +113,7 @@ pub fn clean(trial: &mut Trial, cleaning: &Cleaning) -> Result<CleaningReport, S
         // Gaps are the same in every coordinate (a sample is missing as a whole).
         let mut gaps_done = false;
         for d in 0..dims {
-            let x: Vec<f64> = m.positions_m.iter().map(|p| p[d]).collect();
-            let (y, filled, left) = fill_gaps(&x, cleaning.max_gap_frames);
+            let (y, filled, left) = fill_gaps(&coordinate(m, d), cleaning.max_gap_frames);
             for g in &filled {
                 for i in g.start..g.end {
                     m.positions_m[i][d] = y[i];
@@ -158,7 +162,6 @@ pub fn clean(trial: &mut Trial, cleaning: &Cleaning) -> Result<CleaningReport, S
     // coordinate is copied out only while it is looked at or filtered (a long trial's
     // coordinates are never all copied at once).
     let mut pending: Vec<(usize, usize, f64)> = Vec::new();
-    let column = |m: &kinanim_core::Marker, d: usize| -> Vec<f64> { m.positions_m.iter().map(|p| p[d]).collect() };
     for (k, m) in trial.markers.iter_mut().enumerate() {
         if cleaning.unfiltered.contains(&m.name) {
             report.cutoffs.push(MarkerCutoffs {
@@ -169,7 +172,7 @@ pub fn clean(trial: &mut Trial, cleaning: &Cleaning) -> Result<CleaningReport, S
             continue;
         }
         if cleaning.cutoff == Cutoff::Gcv {
-            let columns: Vec<Vec<f64>> = (0..dims).map(|d| column(m, d)).collect();
+            let columns: Vec<Vec<f64>> = (0..dims).map(|d| coordinate(m, d)).collect();
             let choices = smooth_by_gcv(m, &columns, fs, cleaning.scope)?;
             if m.present_count() > 0 && choices.iter().all(Option::is_none) {
                 report.warnings.push(format!(
@@ -192,10 +195,10 @@ pub fn clean(trial: &mut Trial, cleaning: &Cleaning) -> Result<CleaningReport, S
                 let settings = ResidualAnalysis::new(fs, cleaning.convention);
                 match cleaning.scope {
                     AutoScope::Coordinate => (0..dims)
-                        .map(|d| auto_cutoff(&[column(m, d).as_slice()], &settings).map(|o| o.map(|c| c.cutoff_hz)))
+                        .map(|d| auto_cutoff(&[coordinate(m, d).as_slice()], &settings).map(|o| o.map(|c| c.cutoff_hz)))
                         .collect::<Result<_, _>>()?,
                     AutoScope::Marker => {
-                        let columns: Vec<Vec<f64>> = (0..dims).map(|d| column(m, d)).collect();
+                        let columns: Vec<Vec<f64>> = (0..dims).map(|d| coordinate(m, d)).collect();
                         let refs: Vec<&[f64]> = columns.iter().map(|c| c.as_slice()).collect();
                         vec![auto_cutoff(&refs, &settings)?.map(|c| c.cutoff_hz); dims]
                     }
@@ -229,20 +232,21 @@ pub fn clean(trial: &mut Trial, cleaning: &Cleaning) -> Result<CleaningReport, S
     let mut cutoffs: Vec<f64> = pending.iter().map(|p| p.2).collect();
     cutoffs.sort_by(f64::total_cmp);
     cutoffs.dedup();
+    let filters: Vec<Lowpass> = cutoffs
+        .into_iter()
+        .map(|cutoff_hz| Lowpass { cutoff_hz, sample_rate_hz: fs, convention: cleaning.convention })
+        .collect();
     // Every cutoff's filter is checked before any coordinate is filtered: an error leaves the
     // trial unfiltered.
-    for &cutoff_hz in &cutoffs {
-        Lowpass { cutoff_hz, sample_rate_hz: fs, convention: cleaning.convention }.biquad()?;
+    for filter in &filters {
+        filter.biquad()?;
     }
-    for cutoff_hz in cutoffs {
-        let of_it: Vec<(usize, usize)> = pending.iter().filter(|p| p.2 == cutoff_hz).map(|p| (p.0, p.1)).collect();
+    for filter in &filters {
+        let of_it: Vec<(usize, usize)> =
+            pending.iter().filter(|p| p.2 == filter.cutoff_hz).map(|p| (p.0, p.1)).collect();
         for chunk in of_it.chunks(crate::LANES * threads) {
-            let mut channels: Vec<Vec<f64>> = chunk.iter().map(|&(k, d)| column(&trial.markers[k], d)).collect();
-            lowpass_many(
-                &mut channels,
-                &Lowpass { cutoff_hz, sample_rate_hz: fs, convention: cleaning.convention },
-                threads,
-            )?;
+            let mut channels: Vec<Vec<f64>> = chunk.iter().map(|&(k, d)| coordinate(&trial.markers[k], d)).collect();
+            lowpass_many(&mut channels, filter, threads)?;
             for (&(k, d), y) in chunk.iter().zip(channels) {
                 for (p, v) in trial.markers[k].positions_m.iter_mut().zip(&y) {
                     if v.is_finite() {
