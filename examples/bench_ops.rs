@@ -29,7 +29,7 @@ fn signal(n: usize) -> Vec<f64> {
         .collect()
 }
 
-fn chain_trial(frames: usize) -> Trial {
+fn chain_trial(frames: usize) -> Result<Trial, kinanim_core::InvariantError> {
     let names = ["hip", "shoulder", "elbow", "wrist", "finger"];
     let lengths = [0.49, 0.32, 0.25, 0.18];
     let mut cols: Vec<Vec<[f64; 3]>> = (0..5).map(|_| Vec::with_capacity(frames)).collect();
@@ -44,18 +44,8 @@ fn chain_trial(frames: usize) -> Trial {
             cols[k + 1].push(p);
         }
     }
-    Trial {
-        dims: 2,
-        sample_rate_hz: 100.0,
-        frame_numbers: (1..=frames as i64).collect(),
-        start_time_s: 0.0,
-        markers: cols.into_iter().zip(names).map(|(c, n)| Marker::from_raw(n, n, c)).collect(),
-        source_unit: LengthUnit::Metre,
-        analog: None,
-        warnings: vec![],
-        up_axis: None,
-        target_m: None,
-    }
+    let markers = cols.into_iter().zip(names).map(|(c, n)| Marker::from_raw(n, n, c)).collect();
+    Trial::new(2, 100.0, (1..=frames as i64).collect(), 0.0, markers, LengthUnit::Metre)
 }
 
 fn main() -> Result<(), Box<dyn std::error::Error>> {
@@ -110,7 +100,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             })
         }
         "angles" => {
-            let trial = chain_trial(args[2].parse()?);
+            let trial = chain_trial(args[2].parse()?)?;
             let model = kinanim_kinematics::Model::arm5();
             let options = kinanim_kinematics::Options::default();
             let seconds = best(repeat, || {

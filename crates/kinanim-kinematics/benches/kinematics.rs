@@ -21,18 +21,8 @@ fn chain(frames: usize) -> Trial {
             cols[k + 1].push(p);
         }
     }
-    Trial {
-        dims: 2,
-        sample_rate_hz: 100.0,
-        frame_numbers: (1..=frames as i64).collect(),
-        start_time_s: 0.0,
-        markers: cols.into_iter().zip(names).map(|(c, n)| Marker::from_raw(n, n, c)).collect(),
-        source_unit: LengthUnit::Metre,
-        analog: None,
-        warnings: vec![],
-        up_axis: None,
-        target_m: None,
-    }
+    let markers = cols.into_iter().zip(names).map(|(c, n)| Marker::from_raw(n, n, c)).collect();
+    Trial::new(2, 100.0, (1..=frames as i64).collect(), 0.0, markers, LengthUnit::Metre).expect("a valid trial")
 }
 
 #[divan::bench(args = [72, 100_000])]

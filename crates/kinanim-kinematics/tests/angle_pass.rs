@@ -40,18 +40,8 @@ fn trial(frames: usize, seed: u64) -> Trial {
         }
     }
     let names = ["hip", "shoulder", "elbow", "wrist", "finger"];
-    Trial {
-        dims: 2,
-        sample_rate_hz: 100.0,
-        frame_numbers: (1..=frames as i64).collect(),
-        start_time_s: 0.0,
-        markers: cols.into_iter().zip(names).map(|(c, n)| Marker::from_raw(n, n, c)).collect(),
-        source_unit: LengthUnit::Metre,
-        analog: None,
-        warnings: vec![],
-        up_axis: None,
-        target_m: None,
-    }
+    let markers = cols.into_iter().zip(names).map(|(c, n)| Marker::from_raw(n, n, c)).collect();
+    Trial::new(2, 100.0, (1..=frames as i64).collect(), 0.0, markers, LengthUnit::Metre).unwrap()
 }
 
 fn same_bits(what: &str, a: &[f64], b: &[f64]) {
