@@ -17,37 +17,14 @@ mod output {
     /// `value` as pretty JSON and a newline, streamed to standard output (a million frames'
     /// analysis is a quarter of a gigabyte of text: never held whole).
     pub fn json<T: serde::Serialize + ?Sized>(value: &T) {
-        /// Keeps the first error of the writer: serde_json reports its own kind of error.
-        struct Keep<W> {
-            inner: W,
-            error: Option<std::io::Error>,
-        }
-        impl<W> Keep<W> {
-            /// The first error that ends the writing (an interrupted write is retried).
-            fn keep(&mut self, e: &std::io::Error) {
-                if e.kind() != std::io::ErrorKind::Interrupted {
-                    self.error.get_or_insert_with(|| std::io::Error::new(e.kind(), e.to_string()));
-                }
-            }
-        }
-        impl<W: Write> Write for Keep<W> {
-            fn write(&mut self, buf: &[u8]) -> std::io::Result<usize> {
-                self.inner.write(buf).inspect_err(|e| self.keep(e))
-            }
-            fn write_all(&mut self, buf: &[u8]) -> std::io::Result<()> {
-                self.inner.write_all(buf).inspect_err(|e| self.keep(e))
-            }
-            fn flush(&mut self) -> std::io::Result<()> {
-                self.inner.flush()
-            }
-        }
-        let mut out = Keep { inner: std::io::BufWriter::with_capacity(1 << 16, std::io::stdout().lock()), error: None };
+        let mut out = std::io::BufWriter::with_capacity(1 << 16, std::io::stdout().lock());
+        // serde_json hands back the writer's own error (a closed pipe stays a closed pipe).
         let r = serde_json::to_writer_pretty(&mut out, value)
-            .map_err(|e| out.error.take().unwrap_or_else(|| std::io::Error::other(e)))
+            .map_err(std::io::Error::from)
             .and_then(|()| out.write_all(b"\n"))
             .and_then(|()| out.flush());
         if let Err(e) = r {
-            failed(out.error.take().unwrap_or(e));
+            failed(e);
         }
     }
 
