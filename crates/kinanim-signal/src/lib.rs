@@ -699,13 +699,26 @@ pub struct CutoffChoice {
     /// the noise.
     pub noise_rms: f64,
     pub slope_per_hz: f64,
+    /// The grid points the analysis evaluated, ascending, and their RMS residuals: the fitted
+    /// part, and the lowest cutoffs up to at least the chosen one (the curve above the crossing
+    /// and below the fitted part decides nothing; [`residual_curve`] gives the whole curve).
     pub cutoffs_hz: Vec<f64>,
     pub residuals: Vec<f64>,
 }
 
+/// How many of the lowest cutoffs [`auto_cutoff`] evaluates at a time once it knows the noise
+/// line: two groups of [`LANES`], one a thread on two cores. A constant, not the thread count,
+/// so that the points evaluated are the same on any machine.
+const AUTO_ROUND: usize = 2 * LANES;
+
 /// Winter's residual analysis: the RMS residual against cutoff, a line fitted to its
 /// high-frequency (noise) part, and the cutoff where the curve meets that line's intercept.
 /// `None` when there are too few samples or the curve never reaches the intercept.
+///
+/// The curve is evaluated where it decides something: first the fitted part (with the lowest
+/// cutoffs that fill its last groups of lanes), then upwards from the lowest cutoff,
+/// [`AUTO_ROUND`] at a time, until it falls to the intercept. Every residual is the one of
+/// [`residual_curve`] over the whole grid, bit for bit, so the choice is too.
 pub fn auto_cutoff(xs: &[&[f64]], settings: &ResidualAnalysis) -> Result<Option<CutoffChoice>, SignalError> {
     let fs = settings.sample_rate_hz;
     let top = settings.fit_to * fs;
@@ -715,10 +728,22 @@ pub fn auto_cutoff(xs: &[&[f64]], settings: &ResidualAnalysis) -> Result<Option<
     if cutoffs_hz.len() < 4 || present < 8 {
         return Ok(None);
     }
-    let residuals = residual_curve_multi(xs, fs, settings.convention, &cutoffs_hz)?;
     let lo = settings.fit_from * fs;
-    let pts: Vec<(f64, f64)> =
-        cutoffs_hz.iter().zip(&residuals).filter(|(f, r)| **f >= lo && r.is_finite()).map(|(f, r)| (*f, *r)).collect();
+    let fitted_from = cutoffs_hz.iter().position(|f| *f >= lo).unwrap_or(cutoffs_hz.len());
+    let mut residuals: Vec<Option<f64>> = vec![None; cutoffs_hz.len()];
+    let evaluate = |ks: &[usize], residuals: &mut [Option<f64>]| -> Result<(), SignalError> {
+        let at: Vec<f64> = ks.iter().map(|&k| cutoffs_hz[k]).collect();
+        for (&k, r) in ks.iter().zip(residual_curve_multi(xs, fs, settings.convention, &at)?) {
+            residuals[k] = Some(r);
+        }
+        Ok(())
+    };
+    let fitted = cutoffs_hz.len() - fitted_from;
+    let filling = (fitted.div_ceil(AUTO_ROUND) * AUTO_ROUND - fitted).min(fitted_from);
+    evaluate(&(fitted_from..cutoffs_hz.len()).chain(0..filling).collect::<Vec<_>>(), &mut residuals)?;
+    let pts: Vec<(f64, f64)> = (fitted_from..cutoffs_hz.len())
+        .filter_map(|k| residuals[k].filter(|r| r.is_finite()).map(|r| (cutoffs_hz[k], r)))
+        .collect();
     if pts.len() < 2 {
         return Ok(None);
     }
@@ -730,17 +755,25 @@ pub fn auto_cutoff(xs: &[&[f64]], settings: &ResidualAnalysis) -> Result<Option<
     let slope = sxy / sxx;
     let intercept = my - slope * mx;
     let mut cutoff = None;
-    for k in 0..residuals.len() {
-        if residuals[k] <= intercept {
-            cutoff = Some(if k == 0 {
-                cutoffs_hz[0]
-            } else {
-                let (f0, f1, r0, r1) = (cutoffs_hz[k - 1], cutoffs_hz[k], residuals[k - 1], residuals[k]);
-                f0 + (r0 - intercept) / (r0 - r1) * (f1 - f0)
+    for k in 0..cutoffs_hz.len() {
+        // Below the fitted part, the points are evaluated upwards from the lowest: the ones
+        // below k are all known.
+        if residuals[k].is_none() {
+            evaluate(&(k..(k + AUTO_ROUND).min(fitted_from)).collect::<Vec<_>>(), &mut residuals)?;
+        }
+        let Some(r) = residuals[k] else { continue };
+        if r <= intercept {
+            cutoff = Some(match k.checked_sub(1).and_then(|j| residuals[j].map(|r0| (j, r0))) {
+                None => cutoffs_hz[0],
+                Some((j, r0)) => {
+                    let (f0, f1) = (cutoffs_hz[j], cutoffs_hz[k]);
+                    f0 + (r0 - intercept) / (r0 - r) * (f1 - f0)
+                }
             });
             break;
         }
     }
+    let (cutoffs_hz, residuals) = cutoffs_hz.iter().zip(&residuals).filter_map(|(f, r)| r.map(|r| (*f, r))).unzip();
     Ok(cutoff.map(|cutoff_hz| CutoffChoice {
         cutoff_hz,
         noise_rms: intercept,
