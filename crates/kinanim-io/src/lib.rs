@@ -280,22 +280,13 @@ pub fn trial_bytes(path: &Path, trial: &Trial) -> Result<Vec<u8>, WriteError> {
     })
 }
 
-/// Writes `bytes` to a temporary file beside `path`, then renames it over `path`.
+/// Writes `bytes` to a temporary file beside `path`, flushes it, renames it over `path`, then
+/// flushes the folder (so the rename survives a crash too).
 pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<(), WriteError> {
     use std::io::Write;
     let err = |source| WriteError::Io { path: path.to_path_buf(), source };
-    let dir = match path.parent() {
-        Some(d) if !d.as_os_str().is_empty() => d.to_path_buf(),
-        _ => PathBuf::from("."),
-    };
-    // Never replace what is not a regular file (renaming over /dev/null would replace it).
-    if let Ok(meta) = std::fs::metadata(path) {
-        if !meta.is_file() {
-            return Err(WriteError::NotRegular { path: path.to_path_buf(), what: file_kind(&meta) });
-        }
-    }
-    let file_name = path.file_name().and_then(|n| n.to_str()).unwrap_or("out");
-    let tmp = dir.join(format!(".{file_name}.tmp{}", std::process::id()));
+    refuse_not_regular(path)?;
+    let tmp = temporary_beside(path);
     let result = (|| {
         let mut f = std::fs::File::create(&tmp)?;
         f.write_all(bytes)?;
@@ -305,7 +296,40 @@ pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<(), WriteError> {
     if result.is_err() {
         let _ = std::fs::remove_file(&tmp);
     }
-    result.map_err(err)
+    result.map_err(err)?;
+    flush_folder(&folder_of(path));
+    Ok(())
+}
+
+/// The folder a file is written in (`.` for a bare name).
+fn folder_of(path: &Path) -> PathBuf {
+    match path.parent() {
+        Some(d) if !d.as_os_str().is_empty() => d.to_path_buf(),
+        _ => PathBuf::from("."),
+    }
+}
+
+/// The hidden temporary file `.NAME.tmpPID` beside `path`, where its bytes are written before
+/// the rename.
+fn temporary_beside(path: &Path) -> PathBuf {
+    let file_name = path.file_name().and_then(|n| n.to_str()).unwrap_or("out");
+    folder_of(path).join(format!(".{file_name}.tmp{}", std::process::id()))
+}
+
+/// Never replace what is not a regular file (renaming over /dev/null would replace it).
+fn refuse_not_regular(path: &Path) -> Result<(), WriteError> {
+    match std::fs::metadata(path) {
+        Ok(meta) if !meta.is_file() => Err(WriteError::NotRegular { path: path.to_path_buf(), what: file_kind(&meta) }),
+        _ => Ok(()),
+    }
+}
+
+/// A folder's own flush makes the renames into it durable; some file systems refuse it, which
+/// is not an error.
+fn flush_folder(folder: &Path) {
+    if let Ok(f) = std::fs::File::open(folder) {
+        let _ = f.sync_all();
+    }
 }
 
 /// Writes many files as [`write_atomic`] writes one, at far fewer flushes: every temporary
@@ -338,19 +362,12 @@ pub fn write_atomic_all_with(files: &[(PathBuf, FileWriter)]) -> Result<(), Writ
             let _ = std::fs::remove_file(t);
         }
     };
-    let folder_of = |path: &Path| match path.parent() {
-        Some(d) if !d.as_os_str().is_empty() => d.to_path_buf(),
-        _ => PathBuf::from("."),
-    };
     for (path, write) in files {
-        if let Ok(meta) = std::fs::metadata(path) {
-            if !meta.is_file() {
-                cleanup(&temps);
-                return Err(WriteError::NotRegular { path: path.to_path_buf(), what: file_kind(&meta) });
-            }
+        if let Err(e) = refuse_not_regular(path) {
+            cleanup(&temps);
+            return Err(e);
         }
-        let file_name = path.file_name().and_then(|n| n.to_str()).unwrap_or("out");
-        let tmp = folder_of(path).join(format!(".{file_name}.tmp{}", std::process::id()));
+        let tmp = temporary_beside(path);
         let written = std::fs::File::create(&tmp).and_then(|f| {
             let mut w = std::io::BufWriter::with_capacity(1 << 16, f);
             write(&mut w)?;
@@ -382,10 +399,7 @@ pub fn write_atomic_all_with(files: &[(PathBuf, FileWriter)]) -> Result<(), Writ
         }
     }
     for d in &folders {
-        // A folder's own flush makes its renames durable; some file systems refuse it.
-        if let Ok(f) = std::fs::File::open(d) {
-            let _ = f.sync_all();
-        }
+        flush_folder(d);
     }
     Ok(())
 }
