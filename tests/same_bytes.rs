@@ -2,6 +2,7 @@
 //! decoding, the filtering and the angle pass all share their work over threads) analysed with
 //! `KINANIM_THREADS` 1, 2 and 3 prints the same JSON, and its chain's kinematics are those of a
 //! read of every marker (the 40-marker file read for the model's five alone).
+//! Every copy of the vector loops prints the same bytes too.
 
 use std::path::PathBuf;
 use std::process::Command;
@@ -58,6 +59,45 @@ fn long_trial() -> Trial {
         warnings: vec![],
         up_axis: None,
         target_m: None,
+    }
+}
+
+/// Every copy of the vector loops (`KINANIM_SIMD` none, avx2, avx512: as wide as the processor
+/// allows) prints the same bytes: the long trial filtered at 6 Hz (the filters, the angle pass,
+/// atan2), and a real gait recording through the residual analysis.
+#[test]
+fn every_vector_width_prints_the_same_bytes() {
+    let dir = scratch("widths");
+    let long = dir.join("long.c3d");
+    kinanim_io::write_trial(&long, &long_trial()).unwrap();
+    let shared = kinanim_testkit::testdata::shared_or_skip(
+        env!("CARGO_MANIFEST_DIR"),
+        "every_vector_width_prints_the_same_bytes",
+    );
+    let leg = dir.join("leg.toml");
+    std::fs::write(&leg, "name = \"leg\"\nchain = [\"RASI\", \"RKNE_1\", \"RANK_1\", \"RTOE\"]\n").unwrap();
+    let mut runs: Vec<Vec<String>> =
+        vec![["analyze", "--json", "--filter", "6", "--max-gap", "5", long.to_str().unwrap()]
+            .map(String::from)
+            .to_vec()];
+    if let Some(shared) = &shared {
+        let gait = shared.join("data/c3d/BMClab_Gait.c3d");
+        runs.push(
+            ["analyze", "--json", "--filter", "auto", "--model", leg.to_str().unwrap(), gait.to_str().unwrap()]
+                .map(String::from)
+                .to_vec(),
+        );
+    }
+    for args in &runs {
+        let run = |cap: &str| {
+            let o = Command::new(env!("CARGO_BIN_EXE_kinanim")).args(args).env("KINANIM_SIMD", cap).output().unwrap();
+            assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+            o.stdout
+        };
+        let baseline = run("none");
+        for cap in ["avx2", "avx512"] {
+            assert!(run(cap) == baseline, "KINANIM_SIMD={cap} printed other bytes than none: {args:?}");
+        }
     }
 }
 

@@ -11,6 +11,7 @@
 use std::fmt;
 
 pub mod memory;
+pub mod simd;
 pub mod threads;
 
 /// Where a sample came from.

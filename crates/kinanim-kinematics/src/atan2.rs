@@ -98,33 +98,19 @@ pub fn atan2(y: f64, x: f64) -> f64 {
     r.copysign(y)
 }
 
-/// `out[i] = atan2(y[i], x[i])` over the shortest of the three, in SIMD lanes where the
-/// processor has them; the same bits as [`atan2`] either way.
-pub fn atan2_many(y: &[f64], x: &[f64], out: &mut [f64]) {
-    #[cfg(target_arch = "x86_64")]
-    {
-        if std::arch::is_x86_feature_detected!("avx2") {
-            // SAFETY: the processor was just found to have AVX2, all this function enables.
-            unsafe { atan2_many_avx2(y, x, out) };
-            return;
-        }
-    }
-    atan2_many_plain(y, x, out);
-}
+kinanim_core::widest_simd!(
+    /// `out[i] = atan2(y[i], x[i])` over the shortest of the three, in the widest SIMD lanes
+    /// the processor has; the same bits as [`atan2`] either way.
+    pub fn atan2_many(y: &[f64], x: &[f64], out: &mut [f64]) => atan2_many_plain
+);
 
-/// [`atan2_many`] without the processor check, for callers compiled for AVX2 themselves
+/// [`atan2_many`] without the processor check, for callers compiled for wider lanes themselves
 /// (inlined into them, it is vectorized for what they were compiled for).
 #[inline(always)]
 pub(crate) fn atan2_many_plain(y: &[f64], x: &[f64], out: &mut [f64]) {
     for ((o, &y), &x) in out.iter_mut().zip(y).zip(x) {
         *o = atan2(y, x);
     }
-}
-
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2")]
-unsafe fn atan2_many_avx2(y: &[f64], x: &[f64], out: &mut [f64]) {
-    atan2_many_plain(y, x, out);
 }
 
 #[cfg(test)]

@@ -685,25 +685,12 @@ pub(crate) struct Ends<'a> {
     pub(crate) first_trunk: Option<[f64; 2]>,
 }
 
-/// Step 1 of [`angle_pass`] on one run of frames; the (present, coincident) counts of each
-/// segment over it. Compiled twice, for AVX2 (found at run time) and without; no FMA either
-/// way, so both give the same bits.
-pub(crate) fn per_frame(ends: &Ends, clinical: &[Clinical], part: Part, want: Want) -> Vec<(usize, usize)> {
-    #[cfg(target_arch = "x86_64")]
-    {
-        if std::arch::is_x86_feature_detected!("avx2") {
-            // SAFETY: the processor was just found to have AVX2, all this function enables.
-            return unsafe { per_frame_avx2(ends, clinical, part, want) };
-        }
-    }
-    per_frame_body(ends, clinical, part, want)
-}
-
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2")]
-unsafe fn per_frame_avx2(ends: &Ends, clinical: &[Clinical], part: Part, want: Want) -> Vec<(usize, usize)> {
-    per_frame_body(ends, clinical, part, want)
-}
+kinanim_core::widest_simd!(
+    /// Step 1 of [`angle_pass`] on one run of frames; the (present, coincident) counts of each
+    /// segment over it. Compiled for AVX-512, for AVX2 (found at run time) and for neither; no
+    /// FMA in any, so all give the same bits.
+    pub(crate) fn per_frame(ends: &Ends, clinical: &[Clinical], part: Part, want: Want) -> Vec<(usize, usize)> => per_frame_body
+);
 
 #[inline(always)]
 fn per_frame_body(ends: &Ends, clinical: &[Clinical], mut part: Part, want: Want) -> Vec<(usize, usize)> {

@@ -279,26 +279,12 @@ fn filtfilt_lanes<const L: usize>(ch: [&mut [f64]; L], n: usize, bq: &Biquad) {
     }
 }
 
-/// One group of up to [`LANES`] channels of one length, with AVX2's wider registers where the
-/// processor has them (found at run time; AVX2 without FMA: the same operations, the same bits).
-fn filtfilt_group(group: &mut [&mut [f64]], bq: &Biquad) {
-    #[cfg(target_arch = "x86_64")]
-    {
-        if std::arch::is_x86_feature_detected!("avx2") {
-            // SAFETY: the processor has AVX2 (checked just above), all the function needs.
-            unsafe { filtfilt_group_avx2(group, bq) };
-            return;
-        }
-    }
-    filtfilt_group_any(group, bq);
-}
-
-/// [`filtfilt_group_any`] compiled for AVX2.
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2")]
-unsafe fn filtfilt_group_avx2(group: &mut [&mut [f64]], bq: &Biquad) {
-    filtfilt_group_any(group, bq);
-}
+kinanim_core::widest_simd!(
+    /// One group of up to [`LANES`] channels of one length, in the widest registers the
+    /// processor has (AVX-512 or AVX2, found at run time; no FMA: the same operations, the same
+    /// bits).
+    fn filtfilt_group(group: &mut [&mut [f64]], bq: &Biquad) => filtfilt_group_any
+);
 
 /// One group of up to [`LANES`] channels of one length: eight, four, two or one at a time.
 #[inline(always)]
@@ -501,27 +487,14 @@ fn lane_groups(biquads: &[Biquad], threads: usize) -> Vec<(Vec<Biquad>, usize)> 
     groups
 }
 
-/// Σ (x − y)² over the present samples of every signal, for each filter of `group` (at most
-/// [`LANES`]): the signals in order, each signal's runs of present samples in order, each run
-/// from its last sample to its first (the order the backward pass makes them in).
-/// Compiled for AVX2 too (found at run time; no FMA, so the same bits).
-fn residual_sums(xs: &[&[f64]], runs: &[Vec<std::ops::Range<usize>>], group: &[Biquad]) -> Vec<f64> {
-    #[cfg(target_arch = "x86_64")]
-    {
-        if std::arch::is_x86_feature_detected!("avx2") {
-            // SAFETY: the processor has AVX2 (checked just above), all the function needs.
-            return unsafe { residual_sums_avx2(xs, runs, group) };
-        }
-    }
-    residual_sums_any(xs, runs, group)
-}
-
-/// [`residual_sums_any`] compiled for AVX2.
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2")]
-unsafe fn residual_sums_avx2(xs: &[&[f64]], runs: &[Vec<std::ops::Range<usize>>], group: &[Biquad]) -> Vec<f64> {
-    residual_sums_any(xs, runs, group)
-}
+kinanim_core::widest_simd!(
+    /// Σ (x − y)² over the present samples of every signal, for each filter of `group` (at
+    /// most [`LANES`]): the signals in order, each signal's runs of present samples in order,
+    /// each run from its last sample to its first (the order the backward pass makes them in).
+    /// In the widest registers the processor has (AVX-512 or AVX2, found at run time; no FMA,
+    /// so the same bits).
+    fn residual_sums(xs: &[&[f64]], runs: &[Vec<std::ops::Range<usize>>], group: &[Biquad]) -> Vec<f64> => residual_sums_any
+);
 
 #[inline(always)]
 fn residual_sums_any(xs: &[&[f64]], runs: &[Vec<std::ops::Range<usize>>], group: &[Biquad]) -> Vec<f64> {
