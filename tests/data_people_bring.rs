@@ -754,10 +754,11 @@ fn a_huge_fit_frames_does_not_overflow() {
 
 #[test]
 fn every_package_inherits_the_rust_version_the_code_needs() {
-    // rust-version said 1.80 though the code needs 1.82, and no package inherited it.
+    // rust-version said 1.80 though the code needs 1.82, and no package inherited it. The code
+    // now needs 1.89 (`target_feature(enable = "avx512f")`, in `kinanim_core::widest_simd!`).
     let root = Path::new(env!("CARGO_MANIFEST_DIR"));
     let top = std::fs::read_to_string(root.join("Cargo.toml")).unwrap();
-    assert!(top.contains("rust-version = \"1.82\""));
+    assert!(top.contains("rust-version = \"1.89\""));
     let mut manifests = vec![root.join("Cargo.toml")];
     for e in std::fs::read_dir(root.join("crates")).unwrap() {
         manifests.push(e.unwrap().path().join("Cargo.toml"));
