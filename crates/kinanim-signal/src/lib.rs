@@ -304,26 +304,10 @@ fn filtfilt_group_any(group: &mut [&mut [f64]], bq: &Biquad) {
     }
 }
 
-/// The group sizes, largest first: a group of 8 (two AVX2 registers a variable) costs about
-/// what 4 do (the recurrence's latency, not its arithmetic, bounds both); 16 spill registers.
+/// The group sizes, largest first: a group of 8 (one AVX-512 or two AVX2 registers a variable)
+/// costs what 4 do where the recurrence's latency bounds both (an Intel Xeon), and little more
+/// per channel where memory does (an AMD EPYC); 16 spill registers.
 const GROUPS: [usize; 4] = [8, 4, 2, 1];
-
-/// A share of `k` channels' time, in a group of 8's (measured on the bench machine: 8, 4, 2,
-/// 1 channels take 1, 0.9, 0.65 and 0.35 of it).
-fn share_cost(mut k: usize) -> f64 {
-    let mut cost = 0.0;
-    while k > 0 {
-        let g = GROUPS.into_iter().find(|g| *g <= k).unwrap_or(1);
-        cost += match g {
-            8 => 1.0,
-            4 => 0.9,
-            2 => 0.65,
-            _ => 0.35,
-        };
-        k -= g;
-    }
-    cost
-}
 
 /// `now`'s `L` channels through [`filtfilt_lanes`].
 #[inline(always)]
@@ -350,19 +334,15 @@ pub fn lowpass_many(channels: &mut [Vec<f64>], filter: &Lowpass, threads: usize)
             x.copy_from_slice(&y);
         }
     }
-    // Each length's channels split over the threads, each share filtered in groups: an even
-    // split, or shares of whole groups of 8 where that finishes sooner.
+    // Each length's channels split evenly over the threads, each share filtered in groups.
+    // Even shares, not whole groups of 8: a group streams its channels through memory twice
+    // (forward, then backward), and on a processor whose memory, not the recurrence's
+    // latency, bounds a group of 8 (an AMD EPYC: 8, 4, 2, 1 channels take 1, 0.43, 0.28 and
+    // 0.22 of a group of 8's time) each thread must stream its half.
     let threads = threads.max(1);
     let mut shares: Vec<Vec<&mut [f64]>> = Vec::new();
     for (_, mut same) in whole {
-        let even = same.len().div_ceil(threads).max(1);
-        let whole_groups = even.div_ceil(LANES) * LANES;
-        let longest = |per: usize| {
-            let full = same.len() / per;
-            let rest = same.len() % per;
-            share_cost(per).max(if full < same.len() { share_cost(rest) } else { 0.0 })
-        };
-        let per = if longest(whole_groups) < longest(even) { whole_groups } else { even };
+        let per = same.len().div_ceil(threads).max(1);
         while !same.is_empty() {
             let rest = same.split_off(per.min(same.len()));
             shares.push(std::mem::replace(&mut same, rest));
