@@ -301,6 +301,24 @@ pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<(), WriteError> {
     Ok(())
 }
 
+/// Makes the finished temporary file `tmp` (written by another program, say) the file `path`
+/// as [`write_atomic`] does: `tmp` flushed, renamed over `path`, the folder flushed. `tmp` is
+/// removed when that fails.
+pub fn commit_temporary(tmp: &Path, path: &Path) -> Result<(), WriteError> {
+    let result = refuse_not_regular(path).and_then(|()| {
+        std::fs::File::open(tmp)
+            .and_then(|f| f.sync_all())
+            .and_then(|()| std::fs::rename(tmp, path))
+            .map_err(|source| WriteError::Io { path: path.to_path_buf(), source })
+    });
+    if result.is_err() {
+        let _ = std::fs::remove_file(tmp);
+    }
+    result?;
+    flush_folder(&folder_of(path));
+    Ok(())
+}
+
 /// The folder a file is written in (`.` for a bare name).
 fn folder_of(path: &Path) -> PathBuf {
     match path.parent() {

@@ -154,7 +154,7 @@ pub fn render_to(
 }
 
 /// An MP4 that ffmpeg (found on PATH; `hint` follows the message where it is not) writes
-/// through `write(ffmpeg, temporary file)`, renamed to `path` only when it succeeded.
+/// through `write(ffmpeg, temporary file)`, flushed and renamed to `path` only when it succeeded.
 fn mp4_into_place(
     path: &Path,
     hint: &str,
@@ -168,7 +168,7 @@ fn mp4_into_place(
         let _ = std::fs::remove_file(&tmp);
         return Err(e);
     }
-    std::fs::rename(&tmp, path).map_err(|e| PictureError::Other(format!("{}: cannot write: {e}", path.display())))
+    kinanim_io::commit_temporary(&tmp, path).map_err(|e| PictureError::Other(e.to_string()))
 }
 
 /// The session's plots, each as SVG and PNG into `dir`; returns the files written.
