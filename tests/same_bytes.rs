@@ -19,7 +19,11 @@ fn scratch(name: &str) -> PathBuf {
 /// 70 000 frames at 200 Hz of an arm swinging in a tilted plane with 35 other markers, a few
 /// gaps, in millimetres: 45 MB of C3D floats.
 fn long_trial() -> Trial {
-    let frames = 70_000;
+    arm_trial(70_000)
+}
+
+/// `frames` frames of that arm (its gaps from frame 1000 on, every 9000 frames).
+fn arm_trial(frames: usize) -> Trial {
     let names: Vec<String> = ["hip", "shoulder", "elbow", "wrist", "finger"]
         .iter()
         .map(|s| s.to_string())
@@ -64,7 +68,7 @@ fn long_trial() -> Trial {
 
 /// Every copy of the vector loops (`KINANIM_SIMD` none, avx2, avx512: as wide as the processor
 /// allows) prints the same bytes: the long trial filtered at 6 Hz (the filters, the angle pass,
-/// atan2), and a real gait recording through the residual analysis.
+/// atan2), a shorter one and a real gait recording through the residual analysis.
 #[test]
 fn every_vector_width_prints_the_same_bytes() {
     let dir = scratch("widths");
@@ -76,10 +80,14 @@ fn every_vector_width_prints_the_same_bytes() {
     );
     let leg = dir.join("leg.toml");
     std::fs::write(&leg, "name = \"leg\"\nchain = [\"RASI\", \"RKNE_1\", \"RANK_1\", \"RTOE\"]\n").unwrap();
-    let mut runs: Vec<Vec<String>> =
-        vec![["analyze", "--json", "--filter", "6", "--max-gap", "5", long.to_str().unwrap()]
-            .map(String::from)
-            .to_vec()];
+    // The residual analysis on a shorter arm (it tries up to 90 filters a coordinate; its
+    // thread counts are kinanim-signal's tests/auto_cutoff.rs).
+    let short = dir.join("short.c3d");
+    kinanim_io::write_trial(&short, &arm_trial(12_000)).unwrap();
+    let mut runs: Vec<Vec<String>> = vec![
+        ["analyze", "--json", "--filter", "6", "--max-gap", "5", long.to_str().unwrap()].map(String::from).to_vec(),
+        ["analyze", "--json", "--filter", "auto", "--max-gap", "5", short.to_str().unwrap()].map(String::from).to_vec(),
+    ];
     if let Some(shared) = &shared {
         let gait = shared.join("data/c3d/BMClab_Gait.c3d");
         runs.push(

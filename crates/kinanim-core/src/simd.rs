@@ -2,9 +2,9 @@
 //!
 //! The hot loops (the filters, the residual curve, the angle pass, atan2) are compiled three
 //! times, for AVX-512F, for AVX2 and for neither, and [`widest_simd!`](crate::widest_simd)
-//! picks one copy by [`width`]. Only these instruction sets are enabled, never FMA on its own
-//! terms: Rust does not fuse a multiply and an add it was not asked to, so every copy gives the
-//! same bits, and the output never depends on the machine.
+//! picks one copy by [`width`]. AVX-512F brings FMA with it, but Rust never fuses a multiply
+//! and an add it was not asked to (`mul_add`), and the loops ask for none: every copy does the
+//! same IEEE operations and gives the same bits, so the output never depends on the machine.
 
 use std::sync::OnceLock;
 
@@ -42,7 +42,12 @@ pub fn width() -> Width {
 fn detected() -> Width {
     #[cfg(target_arch = "x86_64")]
     {
-        if std::arch::is_x86_feature_detected!("avx512f") {
+        // What enabling `avx512f` enables with it, each checked (a virtual machine may hide one).
+        if std::arch::is_x86_feature_detected!("avx512f")
+            && std::arch::is_x86_feature_detected!("avx2")
+            && std::arch::is_x86_feature_detected!("fma")
+            && std::arch::is_x86_feature_detected!("f16c")
+        {
             return Width::Avx512;
         }
         if std::arch::is_x86_feature_detected!("avx2") {
@@ -72,19 +77,19 @@ macro_rules! widest_simd {
             #[cfg(target_arch = "x86_64")]
             {
                 #[target_feature(enable = "avx512f")]
-                unsafe fn avx512($($arg: $ty),*) $(-> $ret)? {
+                unsafe fn __widest_simd_avx512($($arg: $ty),*) $(-> $ret)? {
                     $body($($arg),*)
                 }
                 #[target_feature(enable = "avx2")]
-                unsafe fn avx2($($arg: $ty),*) $(-> $ret)? {
+                unsafe fn __widest_simd_avx2($($arg: $ty),*) $(-> $ret)? {
                     $body($($arg),*)
                 }
                 match $crate::simd::width() {
-                    // SAFETY: `width` says AVX-512F only where the processor has it, all the
-                    // copy enables.
-                    $crate::simd::Width::Avx512 => return unsafe { avx512($($arg),*) },
+                    // SAFETY: `width` says AVX-512 only where the processor has AVX-512F and
+                    // what it implies (AVX2, FMA, F16C), all the copy enables.
+                    $crate::simd::Width::Avx512 => return unsafe { __widest_simd_avx512($($arg),*) },
                     // SAFETY: as above, for AVX2.
-                    $crate::simd::Width::Avx2 => return unsafe { avx2($($arg),*) },
+                    $crate::simd::Width::Avx2 => return unsafe { __widest_simd_avx2($($arg),*) },
                     $crate::simd::Width::Baseline => {}
                 }
             }

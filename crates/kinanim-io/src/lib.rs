@@ -329,9 +329,13 @@ fn folder_of(path: &Path) -> PathBuf {
 
 /// The hidden temporary file `.NAME.tmpPID` beside `path`, where its bytes are written before
 /// the rename.
+/// (The name as the file system has it, not as text: two names that are not UTF-8 never share
+/// a temporary file.)
 fn temporary_beside(path: &Path) -> PathBuf {
-    let file_name = path.file_name().and_then(|n| n.to_str()).unwrap_or("out");
-    folder_of(path).join(format!(".{file_name}.tmp{}", std::process::id()))
+    let mut name = std::ffi::OsString::from(".");
+    name.push(path.file_name().unwrap_or(std::ffi::OsStr::new("out")));
+    name.push(format!(".tmp{}", std::process::id()));
+    folder_of(path).join(name)
 }
 
 /// Never replace what is not a regular file (renaming over /dev/null would replace it).

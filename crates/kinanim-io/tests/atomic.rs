@@ -74,3 +74,18 @@ fn a_finished_temporary_becomes_the_file() {
     assert!(e.to_string().contains("gone.mp4: cannot write"), "{e}");
     assert_eq!(entries(&dir), ["clip.mp4"]);
 }
+
+/// Regression: every name that is not UTF-8 had the one temporary name `.out.tmpPID`, so two of
+/// them in one batch shared a temporary file and one final name got the other's bytes.
+#[cfg(unix)]
+#[test]
+fn names_that_are_not_utf8_get_their_own_temporary_files() {
+    use std::os::unix::ffi::OsStrExt;
+    let dir = scratch("not_utf8");
+    let a = dir.join(std::ffi::OsStr::from_bytes(b"trial\xff1.json"));
+    let b = dir.join(std::ffi::OsStr::from_bytes(b"trial\xfe2.json"));
+    write_atomic_all(&[(a.clone(), b"first".to_vec()), (b.clone(), b"second".to_vec())]).unwrap();
+    assert_eq!(std::fs::read(&a).unwrap(), b"first");
+    assert_eq!(std::fs::read(&b).unwrap(), b"second");
+    assert_eq!(std::fs::read_dir(&dir).unwrap().count(), 2);
+}

@@ -6,8 +6,9 @@
 //! Unlike Cephes' `atan2` the reduction works on |y| and |x| directly, so each branch divides
 //! once (`−|x|/|y|`, `(|y| − |x|)/(|y| + |x|)`, `|y|/|x|`) instead of rounding `y/x` first.
 //! Every branch is computed and the right one selected, so a block of frames runs in SIMD
-//! lanes; [`atan2_many`] compiles the same code for AVX2 too, found at run time. No FMA is
-//! used (Rust does not contract), so the lanes give the scalar function's bits exactly.
+//! lanes; [`atan2_many`] compiles the same code for AVX-512 and AVX2 too, found at run time. No
+//! multiply and add is fused (Rust does not contract), so the lanes give the scalar function's
+//! bits exactly.
 //!
 //! Accuracy, against the standard library's `atan2` (glibc's, correctly rounded in practice):
 //! `cargo run --release --example atan2_error -p kinanim-kinematics -- 100000000` draws 10⁸

@@ -688,7 +688,7 @@ pub(crate) struct Ends<'a> {
 kinanim_core::widest_simd!(
     /// Step 1 of [`angle_pass`] on one run of frames; the (present, coincident) counts of each
     /// segment over it. Compiled for AVX-512, for AVX2 (found at run time) and for neither; no
-    /// FMA in any, so all give the same bits.
+    /// multiply and add fused in any, so all give the same bits.
     pub(crate) fn per_frame(ends: &Ends, clinical: &[Clinical], part: Part, want: Want) -> Vec<(usize, usize)> => per_frame_body
 );
 

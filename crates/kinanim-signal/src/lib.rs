@@ -72,6 +72,11 @@ pub enum SignalError {
     HalfOrder { half_order: usize },
     #[error("smoothing parameter {lambda} must be a finite number ≥ 0")]
     Lambda { lambda: f64 },
+    #[error(
+        "residual analysis grid: step {step_hz} Hz up to {top_hz} Hz must be a positive step of at most \
+         {MAX_GRID_STEPS} steps"
+    )]
+    Grid { step_hz: f64, top_hz: f64 },
 }
 
 /// A second-order section `b0 + b1 z⁻¹ + b2 z⁻²` over `1 + a1 z⁻¹ + a2 z⁻²`.
@@ -281,8 +286,8 @@ fn filtfilt_lanes<const L: usize>(ch: [&mut [f64]; L], n: usize, bq: &Biquad) {
 
 kinanim_core::widest_simd!(
     /// One group of up to [`LANES`] channels of one length, in the widest registers the
-    /// processor has (AVX-512 or AVX2, found at run time; no FMA: the same operations, the same
-    /// bits).
+    /// processor has (AVX-512 or AVX2, found at run time; no multiply and add fused: the same
+    /// operations, the same bits).
     fn filtfilt_group(group: &mut [&mut [f64]], bq: &Biquad) => filtfilt_group_any
 );
 
@@ -349,23 +354,22 @@ pub fn lowpass_many(channels: &mut [Vec<f64>], filter: &Lowpass, threads: usize)
         }
     }
     let bq = &biquad;
-    std::thread::scope(|s| {
-        let mut shares = shares.into_iter();
-        // The last share on this thread.
-        let last = shares.next_back();
-        for mut share in shares {
-            s.spawn(move || {
-                for g in share.chunks_mut(LANES) {
-                    filtfilt_group(g, bq);
-                }
-            });
+    let filter_share = |share: &mut Vec<&mut [f64]>| {
+        for g in share.chunks_mut(LANES) {
+            filtfilt_group(g, bq);
         }
-        if let Some(mut share) = last {
-            for g in share.chunks_mut(LANES) {
-                filtfilt_group(g, bq);
+    };
+    // At most `threads` shares at once (channels of several lengths make more shares than
+    // threads), the last of each batch on this thread.
+    for batch in shares.chunks_mut(threads) {
+        std::thread::scope(|s| {
+            let Some((last, others)) = batch.split_last_mut() else { return };
+            for share in others {
+                s.spawn(|| filter_share(share));
             }
-        }
-    });
+            filter_share(last);
+        });
+    }
     Ok(())
 }
 
@@ -425,22 +429,52 @@ pub fn residual_curve_multi(
         .iter()
         .map(|&cutoff_hz| Lowpass { cutoff_hz, sample_rate_hz, convention }.biquad())
         .collect::<Result<_, _>>()?;
-    let present: usize = xs.iter().map(|x| x.iter().filter(|v| v.is_finite()).count()).sum();
-    let samples: usize = xs.iter().map(|x| x.len()).sum();
-    // Threads pay for themselves on long signals only.
-    let threads = if samples * biquads.len() >= 1 << 22 { kinanim_core::threads::budget() } else { 1 };
-    let groups = lane_groups(&biquads, threads);
-    let runs: Vec<Vec<std::ops::Range<usize>>> = xs.iter().map(|x| present_runs(x)).collect();
-    let sums = kinanim_core::threads::map_in_order(&groups, threads, |(g, real)| {
-        let mut sums = residual_sums(xs, &runs, g);
-        sums.truncate(*real);
-        sums
-    });
-    Ok(sums
-        .into_iter()
-        .flatten()
-        .map(|sum| if present == 0 { f64::NAN } else { (sum / present as f64).sqrt() })
-        .collect())
+    let signals = Signals::new(xs);
+    Ok(signals.residuals(&biquads, signals.threads_for(biquads.len())))
+}
+
+/// The signals of one residual curve, with what every evaluation of it needs: their runs of
+/// present samples and how many samples are present.
+struct Signals<'a> {
+    xs: &'a [&'a [f64]],
+    runs: Vec<Vec<std::ops::Range<usize>>>,
+    present: usize,
+    samples: usize,
+}
+
+impl<'a> Signals<'a> {
+    fn new(xs: &'a [&'a [f64]]) -> Signals<'a> {
+        Signals {
+            xs,
+            runs: xs.iter().map(|x| present_runs(x)).collect(),
+            present: xs.iter().map(|x| x.iter().filter(|v| v.is_finite()).count()).sum(),
+            samples: xs.iter().map(|x| x.len()).sum(),
+        }
+    }
+
+    /// Threads for a curve of `cutoffs` points: they pay for themselves on long signals only.
+    fn threads_for(&self, cutoffs: usize) -> usize {
+        if self.samples.saturating_mul(cutoffs) >= 1 << 22 {
+            kinanim_core::threads::budget()
+        } else {
+            1
+        }
+    }
+
+    /// The RMS residual for each filter, on up to `threads` threads (the same bits at any).
+    fn residuals(&self, biquads: &[Biquad], threads: usize) -> Vec<f64> {
+        let groups = lane_groups(biquads, threads);
+        let sums = kinanim_core::threads::map_in_order(&groups, threads, |(g, real)| {
+            let mut sums = residual_sums(self.xs, &self.runs, g);
+            sums.truncate(*real);
+            sums
+        });
+        let present = self.present;
+        sums.into_iter()
+            .flatten()
+            .map(|sum| if present == 0 { f64::NAN } else { (sum / present as f64).sqrt() })
+            .collect()
+    }
 }
 
 /// The cutoffs' filters in groups for [`residuals_lanes`], in order: as many even, contiguous
@@ -471,8 +505,8 @@ kinanim_core::widest_simd!(
     /// Σ (x − y)² over the present samples of every signal, for each filter of `group` (at
     /// most [`LANES`]): the signals in order, each signal's runs of present samples in order,
     /// each run from its last sample to its first (the order the backward pass makes them in).
-    /// In the widest registers the processor has (AVX-512 or AVX2, found at run time; no FMA,
-    /// so the same bits).
+    /// In the widest registers the processor has (AVX-512 or AVX2, found at run time; no
+    /// multiply and add fused, so the same bits).
     fn residual_sums(xs: &[&[f64]], runs: &[Vec<std::ops::Range<usize>>], group: &[Biquad]) -> Vec<f64> => residual_sums_any
 );
 
@@ -660,9 +694,12 @@ pub struct CutoffChoice {
 }
 
 /// How many of the lowest cutoffs [`auto_cutoff`] evaluates at a time once it knows the noise
-/// line: two groups of [`LANES`], one a thread on two cores. A constant, not the thread count,
-/// so that the points evaluated are the same on any machine.
+/// line: two groups of [`LANES`], one a thread on two cores (on long signals). A constant, not
+/// the thread count, so that the points evaluated are the same on any machine.
 const AUTO_ROUND: usize = 2 * LANES;
+
+/// The most grid points a residual analysis tries (its default tries 90).
+pub const MAX_GRID_STEPS: usize = 100_000;
 
 /// Winter's residual analysis: the RMS residual against cutoff, a line fitted to its
 /// high-frequency (noise) part, and the cutoff where the curve meets that line's intercept.
@@ -675,25 +712,38 @@ const AUTO_ROUND: usize = 2 * LANES;
 pub fn auto_cutoff(xs: &[&[f64]], settings: &ResidualAnalysis) -> Result<Option<CutoffChoice>, SignalError> {
     let fs = settings.sample_rate_hz;
     let top = settings.fit_to * fs;
-    let steps = (top / settings.step_hz).floor() as usize;
+    let steps = top / settings.step_hz;
+    if !(settings.step_hz > 0.0 && steps.is_finite() && steps <= MAX_GRID_STEPS as f64) {
+        return Err(SignalError::Grid { step_hz: settings.step_hz, top_hz: top });
+    }
+    let steps = steps.floor() as usize;
     let cutoffs_hz: Vec<f64> = (1..=steps).map(|k| k as f64 * settings.step_hz).collect();
     let present: usize = xs.iter().map(|x| x.iter().filter(|v| v.is_finite()).count()).sum();
     if cutoffs_hz.len() < 4 || present < 8 {
         return Ok(None);
     }
+    // Every grid point's filter, whether evaluated or not: a grid reaching the Nyquist
+    // frequency is an error wherever the crossing falls.
+    let biquads: Vec<Biquad> = cutoffs_hz
+        .iter()
+        .map(|&cutoff_hz| Lowpass { cutoff_hz, sample_rate_hz: fs, convention: settings.convention }.biquad())
+        .collect::<Result<_, _>>()?;
+    let signals = Signals::new(xs);
+    // One thread count for every round, the whole curve's: a round is shorter than the curve,
+    // but the signals are as long.
+    let threads = signals.threads_for(cutoffs_hz.len());
     let lo = settings.fit_from * fs;
     let fitted_from = cutoffs_hz.iter().position(|f| *f >= lo).unwrap_or(cutoffs_hz.len());
     let mut residuals: Vec<Option<f64>> = vec![None; cutoffs_hz.len()];
-    let evaluate = |ks: &[usize], residuals: &mut [Option<f64>]| -> Result<(), SignalError> {
-        let at: Vec<f64> = ks.iter().map(|&k| cutoffs_hz[k]).collect();
-        for (&k, r) in ks.iter().zip(residual_curve_multi(xs, fs, settings.convention, &at)?) {
+    let evaluate = |ks: &[usize], residuals: &mut [Option<f64>]| {
+        let filters: Vec<Biquad> = ks.iter().map(|&k| biquads[k]).collect();
+        for (&k, r) in ks.iter().zip(signals.residuals(&filters, threads)) {
             residuals[k] = Some(r);
         }
-        Ok(())
     };
     let fitted = cutoffs_hz.len() - fitted_from;
     let filling = (fitted.div_ceil(AUTO_ROUND) * AUTO_ROUND - fitted).min(fitted_from);
-    evaluate(&(fitted_from..cutoffs_hz.len()).chain(0..filling).collect::<Vec<_>>(), &mut residuals)?;
+    evaluate(&(fitted_from..cutoffs_hz.len()).chain(0..filling).collect::<Vec<_>>(), &mut residuals);
     let pts: Vec<(f64, f64)> = (fitted_from..cutoffs_hz.len())
         .filter_map(|k| residuals[k].filter(|r| r.is_finite()).map(|r| (cutoffs_hz[k], r)))
         .collect();
@@ -712,7 +762,7 @@ pub fn auto_cutoff(xs: &[&[f64]], settings: &ResidualAnalysis) -> Result<Option<
         // Below the fitted part, the points are evaluated upwards from the lowest: the ones
         // below k are all known.
         if residuals[k].is_none() {
-            evaluate(&(k..(k + AUTO_ROUND).min(fitted_from)).collect::<Vec<_>>(), &mut residuals)?;
+            evaluate(&(k..(k + AUTO_ROUND).min(fitted_from)).collect::<Vec<_>>(), &mut residuals);
         }
         let Some(r) = residuals[k] else { continue };
         if r <= intercept {

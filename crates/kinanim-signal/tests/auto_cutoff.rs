@@ -5,7 +5,7 @@
 //! them (movement, noise, the digitizer's resolution, hidden markers), and on signals without a
 //! crossing.
 
-use kinanim_signal::{auto_cutoff, residual_curve_multi, Convention, CutoffChoice, ResidualAnalysis};
+use kinanim_signal::{auto_cutoff, residual_curve_multi, Convention, CutoffChoice, ResidualAnalysis, SignalError};
 
 /// A seeded uniform in [0, 1) (a linear congruential generator: the test owns its randomness).
 struct Uniform(u64);
@@ -52,14 +52,15 @@ fn digitized(u: &mut Uniform, n: usize, sample_rate_hz: f64) -> Vec<f64> {
 /// (from the lowest) whose residual is at most the intercept, interpolated linearly from the
 /// point before. No choice with fewer than 4 grid points, 8 present samples or 2 fitted
 /// points.
-fn whole_curve_choice(xs: &[&[f64]], settings: &ResidualAnalysis) -> Option<(f64, f64, f64, Vec<f64>, Vec<f64>)> {
+type WholeCurveChoice = (f64, f64, f64, Vec<f64>, Vec<f64>);
+
+fn whole_curve_choice(xs: &[&[f64]], settings: &ResidualAnalysis) -> Result<Option<WholeCurveChoice>, SignalError> {
     let fs = settings.sample_rate_hz;
-    let steps = (settings.fit_to * fs / settings.step_hz).floor() as usize;
-    let grid: Vec<f64> = (1..=steps).map(|k| k as f64 * settings.step_hz).collect();
+    let grid = self::grid(settings);
     if grid.len() < 4 || xs.iter().flat_map(|x| x.iter()).filter(|v| v.is_finite()).count() < 8 {
-        return None;
+        return Ok(None);
     }
-    let curve = residual_curve_multi(xs, fs, settings.convention, &grid).unwrap();
+    let curve = residual_curve_multi(xs, fs, settings.convention, &grid)?;
     let fitted: Vec<(f64, f64)> = grid
         .iter()
         .zip(&curve)
@@ -67,7 +68,7 @@ fn whole_curve_choice(xs: &[&[f64]], settings: &ResidualAnalysis) -> Option<(f64
         .map(|(f, r)| (*f, *r))
         .collect();
     if fitted.len() < 2 {
-        return None;
+        return Ok(None);
     }
     let n = fitted.len() as f64;
     let mean_f = fitted.iter().map(|p| p.0).sum::<f64>() / n;
@@ -76,18 +77,34 @@ fn whole_curve_choice(xs: &[&[f64]], settings: &ResidualAnalysis) -> Option<(f64
     let s_ff: f64 = fitted.iter().map(|p| (p.0 - mean_f) * (p.0 - mean_f)).sum();
     let slope = s_fr / s_ff;
     let intercept = mean_r - slope * mean_f;
-    let k = curve.iter().position(|r| *r <= intercept)?;
+    let Some(k) = curve.iter().position(|r| *r <= intercept) else { return Ok(None) };
     let cutoff = if k == 0 {
         grid[0]
     } else {
         grid[k - 1] + (curve[k - 1] - intercept) / (curve[k - 1] - curve[k]) * (grid[k] - grid[k - 1])
     };
-    Some((cutoff, intercept, slope, grid, curve))
+    Ok(Some((cutoff, intercept, slope, grid, curve)))
+}
+
+/// The grid of cutoffs the settings ask for: one step up to `fit_to`·fs.
+fn grid(settings: &ResidualAnalysis) -> Vec<f64> {
+    let steps = (settings.fit_to * settings.sample_rate_hz / settings.step_hz).floor() as usize;
+    (1..=steps).map(|k| k as f64 * settings.step_hz).collect()
 }
 
 fn assert_same_choice(xs: &[&[f64]], settings: &ResidualAnalysis, what: &str) -> Option<CutoffChoice> {
-    let got = auto_cutoff(xs, settings).unwrap();
-    let want = whole_curve_choice(xs, settings);
+    let (got, want) = match (auto_cutoff(xs, settings), whole_curve_choice(xs, settings)) {
+        (Ok(got), Ok(want)) => (got, want),
+        (Err(e), Err(f)) => {
+            assert_eq!(e, f, "{what}: another error than the whole curve's");
+            return None;
+        }
+        (got, want) => panic!(
+            "{what}: {:?} against the whole curve's {:?}",
+            got.map(|c| c.map(|c| c.cutoff_hz)),
+            want.map(|w| w.map(|w| w.0))
+        ),
+    };
     match (&got, want) {
         (None, None) => {}
         (Some(c), Some((cutoff, intercept, slope, grid, curve))) => {
@@ -138,8 +155,7 @@ fn the_cutoff_chosen_from_part_of_the_curve_is_the_whole_curves_bit_for_bit() {
         let settings = ResidualAnalysis::new(sample_rate_hz, convention);
         if let Some(c) = assert_same_choice(&refs, &settings, &format!("case {case} at {sample_rate_hz} Hz")) {
             found += 1;
-            let grid = (settings.fit_to / settings.step_hz * sample_rate_hz).floor() as usize;
-            evaluated_fewer += usize::from(c.cutoffs_hz.len() < grid);
+            evaluated_fewer += usize::from(c.cutoffs_hz.len() < grid(&settings).len());
             evaluated.insert(c.cutoffs_hz.len());
         }
     }
@@ -150,23 +166,21 @@ fn the_cutoff_chosen_from_part_of_the_curve_is_the_whole_curves_bit_for_bit() {
     assert!(evaluated.len() >= 4, "points evaluated: {evaluated:?}");
 }
 
-/// Without noise, or without a crossing, there is no cutoff, as on the whole curve: a smooth
-/// ramp, a constant, a pure sinusoid, white noise alone, too few samples.
+/// Signals without noise choose as the whole curve does: a smooth ramp, a constant and too few
+/// samples have no cutoff; a pure sinusoid whatever the whole curve gives (white noise crosses
+/// at once: below).
 #[test]
-fn signals_without_a_crossing_have_no_cutoff_as_on_the_whole_curve() {
-    let mut u = Uniform(7);
+fn signals_without_noise_choose_as_the_whole_curve() {
     let fs = 100.0;
     let settings = ResidualAnalysis::new(fs, Convention::Winter);
     let ramp: Vec<f64> = (0..2000).map(|i| 0.001 * i as f64).collect();
     let constant = vec![1.25; 2000];
-    let sine: Vec<f64> = (0..2000).map(|i| (i as f64 / fs * 2.0).sin()).collect();
-    let noise: Vec<f64> = (0..2000).map(|_| u.normal()).collect();
     let short = vec![0.5, 0.6, 0.4];
-    for (what, x) in
-        [("ramp", ramp), ("constant", constant), ("sinusoid", sine), ("white noise", noise), ("3 samples", short)]
-    {
-        assert_same_choice(&[x.as_slice()], &settings, what);
+    for (what, x) in [("ramp", ramp), ("constant", constant), ("3 samples", short)] {
+        assert!(assert_same_choice(&[x.as_slice()], &settings, what).is_none(), "{what}");
     }
+    let sine: Vec<f64> = (0..2000).map(|i| (i as f64 / fs * 2.0).sin()).collect();
+    assert_same_choice(&[sine.as_slice()], &settings, "sinusoid");
 }
 
 /// Long enough for the evaluation's rounds to be shared over threads (samples × cutoffs ≥
@@ -186,5 +200,39 @@ fn the_points_evaluated_do_not_depend_on_the_thread_budget() {
         assert_eq!(one.cutoffs_hz, other.cutoffs_hz, "{threads} threads");
         let bits = |c: &CutoffChoice| c.residuals.iter().map(|r| r.to_bits()).collect::<Vec<_>>();
         assert_eq!(bits(&one), bits(&other), "{threads} threads");
+    }
+}
+
+/// Settings other than the defaults: the fitted part from 0 Hz, a crossing at the first grid
+/// point, a fitted part the grid never reaches, a fitted part above its end, a grid reaching
+/// the Nyquist frequency (an error wherever the crossing falls, as for the whole curve), a grid
+/// of a few points.
+#[test]
+fn other_settings_choose_as_the_whole_curve_does() {
+    let mut u = Uniform(31);
+    let x = digitized(&mut u, 1500, 100.0);
+    let base = ResidualAnalysis::new(100.0, Convention::Winter);
+    let cases = [
+        ("fitted from 0 Hz", ResidualAnalysis { fit_from: 0.0, ..base }),
+        ("fitted part beyond the grid", ResidualAnalysis { fit_from: 0.6, fit_to: 0.45, ..base }),
+        ("fitted part above its end", ResidualAnalysis { fit_from: 0.4, fit_to: 0.3, ..base }),
+        ("grid up to Nyquist", ResidualAnalysis { fit_to: 0.55, ..base }),
+        ("grid beyond Nyquist, nothing fitted", ResidualAnalysis { fit_from: 0.6, fit_to: 0.55, ..base }),
+        ("four points", ResidualAnalysis { step_hz: 10.0, ..base }),
+        ("three points", ResidualAnalysis { step_hz: 12.0, ..base }),
+        ("a coarse grid", ResidualAnalysis { step_hz: 2.5, fit_from: 0.2, ..base }),
+    ];
+    for (what, settings) in cases {
+        assert_same_choice(&[x.as_slice()], &settings, what);
+    }
+    // A crossing at the first point: white noise, whose curve bends down (σ·√(1 − f/f_N)), so
+    // the line through its high part meets 0 Hz above every residual.
+    let noise: Vec<f64> = (0..1500).map(|_| u.normal()).collect();
+    let c = assert_same_choice(&[noise.as_slice()], &base, "white noise").unwrap();
+    assert_eq!(c.cutoff_hz, base.step_hz, "white noise crosses at the first grid point");
+    // Grids no analysis can walk are errors, not an allocation of the whole memory.
+    for step_hz in [0.0, -1.0, f64::NAN, 1e-9] {
+        let e = auto_cutoff(&[x.as_slice()], &ResidualAnalysis { step_hz, ..base }).unwrap_err();
+        assert!(matches!(e, SignalError::Grid { .. }), "step {step_hz}: {e}");
     }
 }
