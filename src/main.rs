@@ -73,6 +73,9 @@ fn progress(len: u64, what: &str) -> ProgressBar {
 
 fn main() -> ExitCode {
     let args = cli::Cli::parse();
+    for warning in [kinanim_core::threads::env_warning(), kinanim_core::simd::env_warning()].into_iter().flatten() {
+        eprintln!("kinanim: warning: {}", printable(&warning));
+    }
     // One budget of threads: rayon's pool (a batch's files at once) is as large as the budget
     // (KINANIM_THREADS, else the cores). A pool already built (never, here) is left as it is.
     let _ = rayon::ThreadPoolBuilder::new().num_threads(kinanim_core::threads::available()).build_global();

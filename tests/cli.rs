@@ -655,3 +655,24 @@ fn coordination_of_too_few_throws_is_an_input_error() {
     assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
     assert!(stderr(&o).contains("block 1"), "{}", stderr(&o));
 }
+
+/// A setting in the environment that means nothing is said, once, and the run goes on as
+/// without it; one that means something is not remarked on.
+#[test]
+fn an_environment_setting_that_means_nothing_is_said_and_ignored() {
+    let dir = scratch("env_settings");
+    let o = kinanim(&["synth", "--trials", "1", "--out", dir.to_str().unwrap()]);
+    assert!(o.status.success());
+    let trial = dir.join("trial_001.csv");
+    let plain = kinanim(&["analyze", "--json", trial.to_str().unwrap()]);
+    assert!(plain.status.success(), "{}", stderr(&plain));
+    for (var, bad, good) in [("KINANIM_SIMD", "sse9", "avx2"), ("KINANIM_THREADS", "zero", "1")] {
+        let o = kinanim_env(&["analyze", "--json", trial.to_str().unwrap()], &[(var, bad)]);
+        assert!(o.status.success(), "{}", stderr(&o));
+        let said = stderr(&o);
+        assert_eq!(said.matches(&format!("kinanim: warning: {var}=\"{bad}\"")).count(), 1, "{said}");
+        assert_eq!(o.stdout, plain.stdout, "{var}={bad} changed the output");
+        let o = kinanim_env(&["analyze", "--json", trial.to_str().unwrap()], &[(var, good)]);
+        assert!(!stderr(&o).contains(var), "{}", stderr(&o));
+    }
+}

@@ -39,6 +39,19 @@ pub fn width() -> Width {
     })
 }
 
+/// What is wrong with `KINANIM_SIMD`, when it is set to none of its names (it is then ignored):
+/// for the program to say so.
+pub fn env_warning() -> Option<String> {
+    let v = std::env::var_os("KINANIM_SIMD")?;
+    match v.to_str().and_then(Width::from_name) {
+        Some(_) => None,
+        None => Some(format!(
+            "KINANIM_SIMD={:?} is not none, avx2 or avx512: ignored (the widest the processor has is used)",
+            v.to_string_lossy()
+        )),
+    }
+}
+
 fn detected() -> Width {
     #[cfg(target_arch = "x86_64")]
     {

@@ -22,6 +22,19 @@ pub fn available() -> usize {
         .unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |t| t.get()))
 }
 
+/// What is wrong with `KINANIM_THREADS`, when it is set to anything but a positive whole number
+/// (it is then ignored): for the program to say so.
+pub fn env_warning() -> Option<String> {
+    let v = std::env::var_os("KINANIM_THREADS")?;
+    match v.to_str().and_then(|t| t.trim().parse::<usize>().ok()) {
+        Some(t) if t > 0 => None,
+        _ => Some(format!(
+            "KINANIM_THREADS={:?} is not a positive whole number: ignored (every core is used)",
+            v.to_string_lossy()
+        )),
+    }
+}
+
 /// Threads the current computation may use: the share set by [`with_budget`] on this thread,
 /// else [`available`]. At least 1.
 pub fn budget() -> usize {
