@@ -718,8 +718,8 @@ pub fn auto_cutoff(xs: &[&[f64]], settings: &ResidualAnalysis) -> Result<Option<
     }
     let steps = steps.floor() as usize;
     let cutoffs_hz: Vec<f64> = (1..=steps).map(|k| k as f64 * settings.step_hz).collect();
-    let present: usize = xs.iter().map(|x| x.iter().filter(|v| v.is_finite()).count()).sum();
-    if cutoffs_hz.len() < 4 || present < 8 {
+    let signals = Signals::new(xs);
+    if cutoffs_hz.len() < 4 || signals.present < 8 {
         return Ok(None);
     }
     // Every grid point's filter, whether evaluated or not: a grid reaching the Nyquist
@@ -728,7 +728,6 @@ pub fn auto_cutoff(xs: &[&[f64]], settings: &ResidualAnalysis) -> Result<Option<
         .iter()
         .map(|&cutoff_hz| Lowpass { cutoff_hz, sample_rate_hz: fs, convention: settings.convention }.biquad())
         .collect::<Result<_, _>>()?;
-    let signals = Signals::new(xs);
     // One thread count for every round, the whole curve's: a round is shorter than the curve,
     // but the signals are as long.
     let threads = signals.threads_for(cutoffs_hz.len());
