@@ -370,9 +370,14 @@ pub fn run(options: &DemoOptions, progress: &dyn Fn(&str, usize, usize)) -> Resu
         color_by: kinanim_render::ColorBy::Block,
         ..kinanim_render::raster::RenderOptions::default()
     };
-    // The animation is drawn on one core while the coordination takes the others.
+    // The animation is drawn on one core while the others coordinate and make every other
+    // file (the plots, the report, coord.json, the .glb): none of them needs the animation.
     let cores = kinanim_core::threads::budget();
-    let (rendered, coordinated) = std::thread::scope(|s| {
+    let plots_dir = options.out.join("plots");
+    let report_path = options.out.join("report.html");
+    let coord_path = options.out.join("coord.json");
+    let glb_path = options.out.join("early_late.glb");
+    let (rendered, made) = std::thread::scope(|s| {
         let gif = s.spawn(|| {
             kinanim_core::threads::with_budget(1, || {
                 crate::pictures::render_to(
@@ -383,41 +388,39 @@ pub fn run(options: &DemoOptions, progress: &dyn Fn(&str, usize, usize)) -> Resu
                 )
             })
         });
-        let coordinated = kinanim_core::threads::with_budget(cores.saturating_sub(1).max(1), || {
-            crate::session::coordinate(&rows, &coord_options)
+        let made = kinanim_core::threads::with_budget(cores.saturating_sub(1).max(1), || -> Result<_, DemoError> {
+            let (blocks, skipped) = crate::session::coordinate(&rows, &coord_options)?;
+            let coord_plots = crate::view::coord_plots(&blocks);
+            let plot_files = crate::pictures::write_plots(&session, &coord_plots, &plots_dir)?;
+            // Coloured by block, as the GIF: a throw has one colour in every picture of the demo.
+            let mut report_options = kinanim_render::report::ReportOptions {
+                title: "kinanim demo: 150 underhand throws".into(),
+                color_by: kinanim_render::ColorBy::Block,
+                ..Default::default()
+            };
+            report_options.extra_sections.push(crate::view::coord_section(&blocks, &coord_plots));
+            let report = kinanim_render::report::report_html(&session, &report_options).into_bytes();
+            let coord_json = crate::session::coord_json(&rows, &blocks, &skipped, &coord_options);
+            let coord_bytes = json_bytes(&coord_path, &coord_json)?;
+            let glb_options = kinanim_export::gltf::GlbOptions {
+                layout: kinanim_export::gltf::Layout::Overlay,
+                target: Some(Target::default()),
+                ..Default::default()
+            };
+            let glb = kinanim_export::gltf::to_glb(&early_late, &glb_options)?;
+            Ok((blocks, plot_files, report, coord_json, coord_bytes, glb))
         });
-        (gif.join(), coordinated)
+        (gif.join(), made)
     });
-    let (blocks, skipped) = coordinated?;
+    let (blocks, plot_files, report, coord_json, coord_bytes, glb) = made?;
     match rendered {
         Ok(r) => _ = r?,
         Err(_) => return Err(DemoError::Io(format!("{}: drawing the animation failed", gif_path.display()))),
     }
     progress("render", 1, 1);
-    let plots_dir = options.out.join("plots");
-    let coord_plots = crate::view::coord_plots(&blocks);
-    let plot_files = crate::pictures::write_plots(&session, &coord_plots, &plots_dir)?;
-    // Coloured by block, as the GIF: a throw has one colour in every picture of the demo.
-    let mut report_options = kinanim_render::report::ReportOptions {
-        title: "kinanim demo: 150 underhand throws".into(),
-        color_by: kinanim_render::ColorBy::Block,
-        ..Default::default()
-    };
-    report_options.extra_sections.push(crate::view::coord_section(&blocks, &coord_plots));
-    let report_path = options.out.join("report.html");
-    let coord_json = crate::session::coord_json(&rows, &blocks, &skipped, &coord_options);
-    let coord_path = options.out.join("coord.json");
-    let coord_bytes = json_bytes(&coord_path, &coord_json)?;
-    let glb_path = options.out.join("early_late.glb");
-    let glb_options = kinanim_export::gltf::GlbOptions {
-        layout: kinanim_export::gltf::Layout::Overlay,
-        target: Some(Target::default()),
-        ..Default::default()
-    };
-    let glb = kinanim_export::gltf::to_glb(&early_late, &glb_options)?;
     // Written, then flushed together (one syncfs), then renamed.
     kinanim_io::write_atomic_all(&[
-        (report_path.clone(), kinanim_render::report::report_html(&session, &report_options).into_bytes()),
+        (report_path.clone(), report),
         (options.out.join("session.csv"), crate::session::session_csv(&rows).into_bytes()),
         (coord_path, coord_bytes),
         (options.out.join("summary.csv"), score.summary_csv().as_bytes().to_vec()),
