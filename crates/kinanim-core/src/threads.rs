@@ -17,18 +17,22 @@ thread_local! {
 pub fn available() -> usize {
     std::env::var("KINANIM_THREADS")
         .ok()
-        .and_then(|t| t.trim().parse::<usize>().ok())
-        .filter(|&t| t > 0)
+        .and_then(|t| thread_count(&t))
         .unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |t| t.get()))
+}
+
+/// A `KINANIM_THREADS` value's count: a positive whole number, or none.
+fn thread_count(setting: &str) -> Option<usize> {
+    setting.trim().parse::<usize>().ok().filter(|&t| t > 0)
 }
 
 /// What is wrong with `KINANIM_THREADS`, when it is set to anything but a positive whole number
 /// (it is then ignored): for the program to say so.
 pub fn env_warning() -> Option<String> {
     let v = std::env::var_os("KINANIM_THREADS")?;
-    match v.to_str().and_then(|t| t.trim().parse::<usize>().ok()) {
-        Some(t) if t > 0 => None,
-        _ => Some(format!(
+    match v.to_str().and_then(thread_count) {
+        Some(_) => None,
+        None => Some(format!(
             "KINANIM_THREADS={:?} is not a positive whole number: ignored (every core is used)",
             v.to_string_lossy()
         )),

@@ -284,37 +284,35 @@ pub fn trial_bytes(path: &Path, trial: &Trial) -> Result<Vec<u8>, WriteError> {
 /// flushes the folder (so the rename survives a crash too).
 pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<(), WriteError> {
     use std::io::Write;
-    let err = |source| WriteError::Io { path: path.to_path_buf(), source };
     refuse_not_regular(path)?;
     let tmp = temporary_beside(path);
-    let result = (|| {
-        let mut f = std::fs::File::create(&tmp)?;
+    let flushed = std::fs::File::create(&tmp).and_then(|mut f| {
         f.write_all(bytes)?;
-        f.sync_all()?;
-        std::fs::rename(&tmp, path)
-    })();
-    if result.is_err() {
-        let _ = std::fs::remove_file(&tmp);
-    }
-    result.map_err(err)?;
-    flush_folder(&folder_of(path));
-    Ok(())
+        f.sync_all()
+    });
+    rename_into_place(&tmp, path, flushed)
 }
 
 /// Makes the finished temporary file `tmp` (written by another program, say) the file `path`
 /// as [`write_atomic`] does: `tmp` flushed, renamed over `path`, the folder flushed. `tmp` is
 /// removed when that fails.
 pub fn commit_temporary(tmp: &Path, path: &Path) -> Result<(), WriteError> {
-    let result = refuse_not_regular(path).and_then(|()| {
-        std::fs::File::open(tmp)
-            .and_then(|f| f.sync_all())
-            .and_then(|()| std::fs::rename(tmp, path))
-            .map_err(|source| WriteError::Io { path: path.to_path_buf(), source })
-    });
-    if result.is_err() {
+    if let Err(e) = refuse_not_regular(path) {
         let _ = std::fs::remove_file(tmp);
+        return Err(e);
     }
-    result?;
+    let flushed = std::fs::File::open(tmp).and_then(|f| f.sync_all());
+    rename_into_place(tmp, path, flushed)
+}
+
+/// `tmp`, written and flushed (`flushed` says whether that went well), renamed over `path`,
+/// then the folder flushed; `tmp` removed when anything failed.
+fn rename_into_place(tmp: &Path, path: &Path, flushed: std::io::Result<()>) -> Result<(), WriteError> {
+    let result = flushed.and_then(|()| std::fs::rename(tmp, path));
+    if let Err(source) = result {
+        let _ = std::fs::remove_file(tmp);
+        return Err(WriteError::Io { path: path.to_path_buf(), source });
+    }
     flush_folder(&folder_of(path));
     Ok(())
 }

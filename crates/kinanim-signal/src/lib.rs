@@ -425,12 +425,14 @@ pub fn residual_curve_multi(
     convention: Convention,
     cutoffs_hz: &[f64],
 ) -> Result<Vec<f64>, SignalError> {
-    let biquads: Vec<Biquad> = cutoffs_hz
-        .iter()
-        .map(|&cutoff_hz| Lowpass { cutoff_hz, sample_rate_hz, convention }.biquad())
-        .collect::<Result<_, _>>()?;
+    let biquads = grid_filters(cutoffs_hz, sample_rate_hz, convention)?;
     let signals = Signals::new(xs);
     Ok(signals.residuals(&biquads, signals.threads_for(biquads.len())))
+}
+
+/// Each cutoff's filter, or the first cutoff no filter can have.
+fn grid_filters(cutoffs_hz: &[f64], sample_rate_hz: f64, convention: Convention) -> Result<Vec<Biquad>, SignalError> {
+    cutoffs_hz.iter().map(|&cutoff_hz| Lowpass { cutoff_hz, sample_rate_hz, convention }.biquad()).collect()
 }
 
 /// The signals of one residual curve, with what every evaluation of it needs: their runs of
@@ -724,10 +726,7 @@ pub fn auto_cutoff(xs: &[&[f64]], settings: &ResidualAnalysis) -> Result<Option<
     }
     // Every grid point's filter, whether evaluated or not: a grid reaching the Nyquist
     // frequency is an error wherever the crossing falls.
-    let biquads: Vec<Biquad> = cutoffs_hz
-        .iter()
-        .map(|&cutoff_hz| Lowpass { cutoff_hz, sample_rate_hz: fs, convention: settings.convention }.biquad())
-        .collect::<Result<_, _>>()?;
+    let biquads = grid_filters(&cutoffs_hz, fs, settings.convention)?;
     // One thread count for every round, the whole curve's: a round is shorter than the curve,
     // but the signals are as long.
     let threads = signals.threads_for(cutoffs_hz.len());
